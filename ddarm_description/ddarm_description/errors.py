@@ -1,0 +1,20 @@
+"""One exception root for DDArm; subclasses carry the data that explains them."""
+from __future__ import annotations
+
+
+class DDArmError(Exception):
+    """Root of every error DDArm raises on purpose."""
+
+
+class ConfigError(DDArmError, ValueError):
+    """A data or scenario file is malformed: names the file and the key path."""
+
+    def __init__(self, source: str, key: str, reason: str) -> None:
+        self.source = source
+        self.key = key
+        self.reason = reason
+        super().__init__(f"{source}: {key}: {reason}")
+
+
+class InvariantError(ConfigError):
+    """A physical identity of the data (e.g. eq. 9's K* = Ka*Kt/R) does not hold."""

@@ -1,0 +1,25 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "ddarm_sim"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/scenarios", glob("scenarios/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="DDArm developers",
+    maintainer_email="ddarm-dev@example.com",
+    description="The DDArm plant (rigid-body dynamics, drives, encoders) as a lockstep ROS 2 node, and the tools that run, record, replay and analyse the graph.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": [
+        "plant = ddarm_sim.nodes.plant_node:main",
+    ]},
+)
