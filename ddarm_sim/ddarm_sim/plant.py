@@ -1,0 +1,252 @@
+"""The plant: the arm as the controllers see it (sections 2-3).
+
+``Plant`` composes the rigid-body dynamics (dynamics.py, eq. 3), the drives
+(drive.py, eqs. 4-9), friction (friction.py, eq. 18's f_c), the end stops
+(end_stops.py), external disturbances (disturbance.py) and the encoders (encoder.py,
+5.1), and integrates them over a control period with the command held
+(integrator.py). State is explicit (``state``); randomness comes from a seeded
+Generator. The same object runs in-process (``ddarm simulate``) and inside the
+plant node, so both give the same bits.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ddarm_description.params import ArmParams
+
+from .disturbance import NO_DISTURBANCE, Disturbance
+from .drive import DriveModel
+from .dynamics import ArmDynamics
+from .encoder import Encoders
+from .end_stops import end_stop_torque
+from .friction import coulomb_impulse, viscous_torque
+from .integrator import SCHEMES, Scheme
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """How the plant is built. Defaults are the paper's arm; flags switch effects off."""
+
+    control_period_s: float = 0.001
+    substeps: int = 1
+    scheme: Scheme = "rk4"
+    payload_kg: float = 0.0
+    gravity: bool = True
+    back_emf: bool = True
+    friction: bool = True
+    end_stops: bool = True
+    inductance_h: tuple[float, ...] | None = None   # eq. (5)'s L per joint; None: neglected
+    locked_joints: tuple[str, ...] = ()               # held still (3.4's single-link tests)
+    velocity_noise_sd_rad_s: tuple[float, ...] | None = None
+    position_noise_sd_rad: tuple[float, ...] | None = None
+    torque_noise_sd_nm: tuple[float, ...] | None = None
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        if not (self.control_period_s > 0 and np.isfinite(self.control_period_s)):
+            raise ValueError(f"control_period_s must be > 0, got {self.control_period_s}")
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {self.substeps}")
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
+        for name in ("inductance_h", "velocity_noise_sd_rad_s", "position_noise_sd_rad",
+                     "torque_noise_sd_nm"):
+            value = getattr(self, name)
+            if value is not None and (len(value) != 6 or min(value) < 0):
+                raise ValueError(f"{name} needs 6 values >= 0, got {value}")
+
+
+@dataclass(frozen=True)
+class PlantState:
+    tick: int
+    q: np.ndarray
+    v: np.ndarray
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the plant reports at tick k (t = k * period): sensors, truth and drives."""
+
+    tick: int
+    time_s: float
+    position: np.ndarray          # encoder reading (rad)
+    velocity: np.ndarray          # velocity-circuit reading (rad/s)
+    true_position: np.ndarray
+    true_velocity: np.ndarray
+    true_acceleration: np.ndarray  # mean over the last period
+    torque: np.ndarray             # motor torque applied over the last period (N m)
+    voltage: np.ndarray            # u applied over the last period (V)
+    current: np.ndarray
+    back_emf: np.ndarray
+    friction: np.ndarray           # mean friction torque over the last period (N m)
+    saturated: np.ndarray
+    at_limit: np.ndarray
+    faulted: np.ndarray
+
+
+def _frozen(x: np.ndarray) -> np.ndarray:
+    x = np.array(x, dtype=x.dtype if isinstance(x, np.ndarray) else float)
+    x.setflags(write=False)
+    return x
+
+
+class Plant:
+    """The simulated arm. ``step(u, dt)`` advances one control period."""
+
+    def __init__(self, params: ArmParams, config: PlantConfig = PlantConfig(),
+                 q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> None:
+        self.params = params
+        self.config = config
+        self.dynamics = ArmDynamics(params, payload_kg=config.payload_kg)
+        if not config.gravity:
+            self.dynamics.model.gravity.linear = np.zeros(3)
+        self.drive = DriveModel(params, back_emf=config.back_emf,
+                                inductance_h=None if config.inductance_h is None
+                                else np.array(config.inductance_h))
+        rng = np.random.default_rng(config.seed) if config.seed is not None else None
+        self.rng = rng
+        self.encoders = Encoders(
+            params.encoder_step, params.velocity_quantum, params.velocity_full_scale,
+            velocity_noise_sd=_opt(config.velocity_noise_sd_rad_s),
+            position_noise_sd=_opt(config.position_noise_sd_rad), rng=rng)
+        self._torque_noise = _opt(config.torque_noise_sd_nm)
+        if self._torque_noise is not None and rng is None:
+            raise ValueError("torque noise needs a seed")
+        self._fc = np.array(params.coulomb_friction) if config.friction else np.zeros(6)
+        self._b = np.array(params.viscous_friction) if config.friction else np.zeros(6)
+        self._k_stop = np.array(params.end_stops.stiffness_nm_per_rad)
+        self._b_stop = np.array(params.end_stops.damping_nms_per_rad)
+        self._free = np.array([n not in config.locked_joints for n in params.joint_names])
+        unknown = set(config.locked_joints) - set(params.joint_names)
+        if unknown:
+            raise ValueError(f"locked_joints names unknown joints {sorted(unknown)}")
+        self._integrate = SCHEMES[config.scheme]
+        self.disturbance: Disturbance = NO_DISTURBANCE
+        q = np.zeros(6) if q0 is None else np.array(q0, dtype=float)
+        v = np.zeros(6) if v0 is None else np.array(v0, dtype=float)
+        for name, x in (("q0", q), ("v0", v)):
+            if x.shape != (6,) or not np.all(np.isfinite(x)):
+                raise ValueError(f"{name} must be 6 finite values, got {x!r}")
+        v = np.where(self._free, v, 0.0)
+        self.state = PlantState(0, q, v)
+        zeros = np.zeros(6)
+        self._last = dict(acc=zeros, torque=zeros, voltage=zeros, current=zeros,
+                          back_emf=self.drive.torque(zeros, v, config.control_period_s).back_emf,
+                          friction=zeros, saturated=np.zeros(6, bool), faulted=np.zeros(6, bool))
+
+    # -- measurement -----------------------------------------------------------------
+    def measure(self) -> Measurement:
+        """The sensors' view of the present state (no state change)."""
+        s = self.state
+        _, at_limit = end_stop_torque(s.q, s.v, self.params.lower, self.params.upper,
+                                      self._k_stop, self._b_stop)
+        last = self._last
+        return Measurement(
+            tick=s.tick, time_s=s.tick * self.config.control_period_s,
+            position=_frozen(self.encoders.position(s.q)),
+            velocity=_frozen(self.encoders.velocity(s.v)),
+            true_position=_frozen(s.q), true_velocity=_frozen(s.v),
+            true_acceleration=_frozen(last["acc"]), torque=_frozen(last["torque"]),
+            voltage=_frozen(last["voltage"]), current=_frozen(last["current"]),
+            back_emf=_frozen(last["back_emf"]), friction=_frozen(last["friction"]),
+            saturated=_frozen(last["saturated"]),
+            at_limit=_frozen(at_limit & self.config.end_stops),
+            faulted=_frozen(last["faulted"]))
+
+    # -- dynamics --------------------------------------------------------------------
+    def _accel_and_minv(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                        need_minv: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        if self._free.all():
+            a = self.dynamics.forward(q, v, tau)
+            return a, self.dynamics.inverse_mass_matrix(q) if need_minv else None
+        f = self._free
+        m = self.dynamics.mass_matrix(q)
+        h = self.dynamics.bias(q, v)
+        a = np.zeros(6)
+        minv = np.zeros((6, 6))
+        mff_inv = np.linalg.inv(m[np.ix_(f, f)])
+        a[f] = mff_inv @ (tau[f] - h[f])
+        minv[np.ix_(f, f)] = mff_inv
+        return a, minv if need_minv else None
+
+    def step(self, u: np.ndarray, dt: float | None = None,
+             faulted: np.ndarray | None = None) -> Measurement:
+        """Hold amplifier inputs u (V) for one period and return the new measurement.
+
+        Joints marked ``faulted`` get the safe input u = 0 (back-EMF braking only).
+        """
+        dt = self.config.control_period_s if dt is None else float(dt)
+        u = np.array(u, dtype=float)
+        if u.shape != (6,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"u must be 6 finite voltages, got {u!r}")
+        faulted = np.zeros(6, bool) if faulted is None else np.asarray(faulted, bool)
+        u = np.where(faulted, 0.0, u)
+        u_sat, in_sat = self.drive.limit_input(u)
+        h = dt / self.config.substeps
+        s = self.state
+        q, v = s.q.copy(), s.v.copy()
+        tau_dist = np.zeros(6) if self.disturbance.is_zero else None
+        noise = (self.rng.normal(0.0, 1.0, 6) * self._torque_noise
+                 if self._torque_noise is not None else np.zeros(6))
+        torque_sum = np.zeros(6)
+        friction_sum = np.zeros(6)
+        sat_any = in_sat.copy()
+        current = back_emf = np.zeros(6)
+        need_minv = bool(self._fc.any())
+        for _ in range(self.config.substeps):
+            tau_ext = tau_dist if tau_dist is not None else self.disturbance.joint_torques(self.dynamics, q)
+            if self.drive.electrical_state:        # currents are states: hold them over h
+                held = self.drive.torque(u_sat, v, h)
+
+            def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+                out = held if self.drive.electrical_state else self.drive.torque(u_sat, vv, h)
+                tau = out.torque + viscous_torque(vv, self._b) + tau_ext + noise
+                if self.config.end_stops:
+                    tau = tau + end_stop_torque(qq, vv, self.params.lower, self.params.upper,
+                                                self._k_stop, self._b_stop)[0]
+                return self._accel_and_minv(qq, vv, tau, False)[0]
+
+            out = held if self.drive.electrical_state else self.drive.torque(u_sat, v, h)
+            q_new, v_new = self._integrate(q, v, h, accel)
+            friction_tau = viscous_torque(v, self._b)
+            if need_minv:
+                minv = (self.dynamics.inverse_mass_matrix(q) if self._free.all()
+                        else self._accel_and_minv(q, v, np.zeros(6), True)[1])
+                impulse = coulomb_impulse(v_new, minv, np.where(self._free, self._fc, 0.0), h)
+                dv = minv @ impulse
+                v_new = v_new + dv
+                q_new = q_new + h * dv
+                friction_tau = friction_tau + impulse / h
+            v_new = np.where(self._free, v_new, 0.0)
+            q_new = np.where(self._free, q_new, q)
+            q, v = q_new, v_new
+            # reported drive quantities: at the start of the step (what u produced there)
+            sat_any |= out.saturated
+            current, back_emf = out.current, out.back_emf
+            torque_sum += out.torque
+            friction_sum += friction_tau
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise FloatingPointError(f"plant state diverged at tick {s.tick}: q={q}, v={v}")
+        self._last = dict(acc=(v - s.v) / dt, torque=torque_sum / self.config.substeps,
+                          voltage=u_sat, current=current, back_emf=back_emf,
+                          friction=friction_sum / self.config.substeps,
+                          saturated=sat_any, faulted=faulted.copy())
+        self.state = PlantState(s.tick + 1, q, v)
+        return self.measure()
+
+    def set_disturbance(self, disturbance: Disturbance) -> None:
+        self.disturbance = disturbance
+
+    def energy(self) -> float:
+        """Kinetic plus potential energy of the present state (J)."""
+        s = self.state
+        return self.dynamics.kinetic_energy(s.q, s.v) + self.dynamics.potential_energy(s.q)
+
+
+def _opt(values: tuple[float, ...] | None) -> np.ndarray | None:
+    return None if values is None else np.array(values, dtype=float)
+
+
+__all__ = ["Plant", "PlantConfig", "PlantState", "Measurement", "replace", "field"]
