@@ -15,13 +15,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray, h: float) -> np.ndarray:
-    """Friction impulse (N m s) for one step: the velocity change is ``minv @ impulse``."""
+def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray,
+                    h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(impulse, stuck) for one step: the velocity change is ``minv @ impulse`` and the
+    joints in ``stuck`` end the step at rest (their velocity is exactly zero)."""
     bound = h * fc
     impulse = -bound * np.sign(v_free)
     near = (np.abs(v_free) <= np.abs(minv) @ bound) & (bound > 0)
     if not near.any():
-        return impulse
+        return impulse, near
     stick = near.copy()
     for _ in range(2 * len(v_free) + 1):
         s = np.flatnonzero(stick)
@@ -45,7 +47,7 @@ def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray, h: flo
                 changed = True
         if not changed:
             break
-    return impulse
+    return impulse, stick
 
 
 def viscous_torque(qd: np.ndarray, b: np.ndarray) -> np.ndarray:

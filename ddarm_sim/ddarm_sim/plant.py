@@ -214,10 +214,13 @@ class Plant:
             if need_minv:
                 minv = (self.dynamics.inverse_mass_matrix(q) if self._free.all()
                         else self._accel_and_minv(q, v, np.zeros(6), True)[1])
-                impulse = coulomb_impulse(v_new, minv, np.where(self._free, self._fc, 0.0), h)
+                impulse, stuck = coulomb_impulse(v_new, minv, np.where(self._free, self._fc, 0.0), h)
                 dv = minv @ impulse
-                v_new = v_new + dv
-                q_new = q_new + h * dv
+                v_new = np.where(stuck, 0.0, v_new + dv)
+                # friction acts over the whole step: its displacement is h*dv for the
+                # semi-implicit update and h*dv/2 (constant-force arc) for RK4
+                q_new = q_new + (0.5 if self.config.scheme == "rk4" else 1.0) * h * dv
+                q_new = np.where(stuck & (v == 0.0), q, q_new)   # stiction: no motion
                 friction_tau = friction_tau + impulse / h
             v_new = np.where(self._free, v_new, 0.0)
             q_new = np.where(self._free, q_new, q)
