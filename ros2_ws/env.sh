@@ -1,6 +1,7 @@
 # Source this file (bash) for a DDArm shell: the venv's ROS 2 Jazzy, the workspace's
 # install/, and localhost-only discovery. `make shell` opens such a shell.
 #   source ros2_ws/env.sh
+case $- in *u*) _ddarm_nounset=1; set +u;; *) _ddarm_nounset=;; esac  # colcon's scripts need it off
 _ddarm_ws="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 _ddarm_root="$(dirname "$_ddarm_ws")"
 export DDARM_ROOT="$_ddarm_root"
@@ -19,4 +20,5 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Who may talk to the graph: this machine only, unless you open it on purpose.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export MPLBACKEND="${MPLBACKEND:-Agg}"
-unset _ddarm_ws _ddarm_root
+[ -n "$_ddarm_nounset" ] && set -u
+unset _ddarm_ws _ddarm_root _ddarm_nounset

@@ -1,0 +1,209 @@
+"""What every DDArm node shares: topic names, QoS, parameters with bounds, status.
+
+The one place topic names and QoS profiles are defined (the README's table lists
+them). ROS-facing only; the laws live in the ROS-free modules.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+
+# -- topics ---------------------------------------------------------------------------
+JOINT_STATES = "/joint_states"
+CLOCK = "/clock"
+GROUND_TRUTH = "/ddarm/ground_truth"
+DRIVE_STATE = "/ddarm/drive_state"
+DISTURBANCE = "/ddarm/disturbance"
+REFERENCE = "/ddarm/reference"
+FEEDFORWARD = "/ddarm/feedforward"
+USER_TRAJECTORY = "/ddarm/joint_trajectory"
+
+
+def command_topic(joint_name: str) -> str:
+    return f"/ddarm/{joint_name}/command"
+
+
+def servo_state_topic(joint_name: str) -> str:
+    return f"/ddarm/{joint_name}/servo_state"
+
+
+def status_topic(node_name: str) -> str:
+    return f"/ddarm/{node_name}/status"
+
+
+# -- QoS ------------------------------------------------------------------------------
+def tick_qos(reliability: str = "best_effort") -> QoSProfile:
+    """Per-tick traffic (state, commands): keep the last few, best effort by default;
+    the lockstep plant re-sends a tick's state when a command does not come."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort"
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def latched_qos() -> QoSProfile:
+    """Whole trajectories, sent once: reliable and transient-local for late joiners."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def event_qos() -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def clock_qos() -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+# -- parameters -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Param:
+    """One declared parameter: name, default, unit, description and bounds."""
+
+    name: str
+    default: Any
+    description: str
+    unit: str = ""
+    low: float | None = None
+    high: float | None = None
+    choices: Sequence[str] = ()
+    read_only: bool = False
+
+
+def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
+    """Declare with type, unit, description and bounds; refuse bad updates with a reason."""
+    table = {p.name: p for p in params}
+    for p in params:
+        text = f"{p.description} [{p.unit}]" if p.unit else p.description
+        desc = ParameterDescriptor(description=text, read_only=p.read_only)
+        if p.choices:
+            desc.additional_constraints = "one of: " + ", ".join(p.choices)
+        if p.low is not None and isinstance(p.default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(p.low),
+                                                            to_value=float(p.high), step=0.0)]
+        elif p.low is not None and isinstance(p.default, int) and not isinstance(p.default, bool):
+            desc.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=1)]
+        node.declare_parameter(p.name, p.default, desc)
+
+    def check(updates) -> SetParametersResult:
+        for update in updates:
+            spec = table.get(update.name)
+            if spec is None:
+                continue
+            reason = _parameter_problem(spec, update.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=f"{update.name}: {reason}")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(check)
+    values = {p.name: node.get_parameter(p.name).value for p in params}
+    for p in params:
+        reason = _parameter_problem(p, values[p.name])
+        if reason:
+            raise ValueError(f"parameter {p.name}: {reason}")
+    return values
+
+
+def _parameter_problem(spec: Param, value: Any) -> str:
+    if isinstance(spec.default, bool):
+        return "" if isinstance(value, bool) else f"expected a bool, got {value!r}"
+    if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"expected a number, got {value!r}"
+        if not math.isfinite(value):
+            return f"must be finite, got {value!r}"
+        if spec.low is not None and not spec.low <= value <= spec.high:
+            return f"{value} outside [{spec.low}, {spec.high}] {spec.unit}".rstrip()
+    if isinstance(spec.default, str) and spec.choices and value not in spec.choices:
+        return f"{value!r} is not one of {list(spec.choices)}"
+    if isinstance(spec.default, (list, tuple)) and not isinstance(value, (list, tuple)):
+        return f"expected a list, got {value!r}"
+    if isinstance(spec.default, (list, tuple)) and value and isinstance(spec.default[0], float):
+        bad = [v for v in value if not (isinstance(v, (int, float)) and math.isfinite(v))]
+        if bad:
+            return f"values must be finite numbers, got {bad}"
+    return ""
+
+
+PARAMETER_TYPES = ParameterType  # re-exported for nodes that check types
+
+
+# -- status ---------------------------------------------------------------------------
+class StatusReporter:
+    """Publishes diagnostic_msgs/DiagnosticArray on /ddarm/<node>/status and logs once."""
+
+    OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+    def __init__(self, node: Node, name: str) -> None:
+        self.node = node
+        self.name = name
+        self.pub = node.create_publisher(DiagnosticArray, status_topic(name), event_qos())
+        self.counters: dict[str, int] = {}
+
+    def count(self, key: str, n: int = 1) -> int:
+        self.counters[key] = self.counters.get(key, 0) + n
+        return self.counters[key]
+
+    def report(self, level: bytes | int, message: str, stamp=None, log: bool = True,
+               **values: Any) -> None:
+        if log:
+            logger = self.node.get_logger()
+            {self.OK: logger.info, self.WARN: logger.warning}.get(level, logger.error)(message)
+        status = DiagnosticStatus(level=level if isinstance(level, bytes) else bytes([level]),
+                                  name=f"ddarm/{self.name}", message=message,
+                                  hardware_id="ddarm")
+        items = {**{k: v for k, v in self.counters.items()}, **values}
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in items.items()]
+        msg = DiagnosticArray(status=[status])
+        if stamp is not None:
+            msg.header.stamp = stamp
+        self.pub.publish(msg)
+
+
+def run_node(factory, args=None, executor_kind: str = "events") -> int:
+    """The Jazzy entry idiom (STYLE.md #15): init, spin in try, clean shutdown.
+
+    ``factory`` returns one node or a list of nodes (composed in one process, one
+    executor). SIGINT and SIGTERM both end the spin cleanly (rclpy's handlers).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args)
+    nodes = []
+    code = 0
+    try:
+        made = factory()
+        nodes = list(made) if isinstance(made, (list, tuple)) else [made]
+        if executor_kind == "events":
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
+        # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    finally:
+        for node in nodes:
+            code = getattr(node, "exit_code", code) or code
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,243 @@
+"""The plant node: the simulated arm on the ROS graph (a thin adapter over Plant).
+
+Subscribes:
+  /ddarm/joint_<i>/command   ddarm_msgs/JointCommand   amplifier input u (V) for a tick
+  /ddarm/disturbance         ddarm_msgs/Disturbance    external force / joint torques
+Publishes (every tick, stamped with simulated time t_k = k / control_rate_hz):
+  /joint_states              sensor_msgs/JointState    encoder position, velocity-circuit
+                                                       velocity, effort = motor torque
+  /ddarm/ground_truth        ddarm_msgs/ArmState       true q, qd, qdd, torque
+  /ddarm/drive_state         ddarm_msgs/DriveState     u, torque, current, EMF, flags
+  /clock                     rosgraph_msgs/Clock       the plant owns simulated time
+  /ddarm/plant/status        diagnostic_msgs/DiagnosticArray   faults, refused input
+Parameters: see PARAMETERS below (type, unit, bounds; bad updates refused).
+
+Lockstep (default): the state for t_k is published; the plant integrates one period
+only when all six commands stamped k have arrived (LockstepBarrier). Missing
+commands: the state is re-sent after ``resend_timeout_s``; after ``fault_timeout_s``
+the missing joints get u = 0 (back-EMF braking only, eq. 8), the fault is reported,
+and the run goes on. Real-time: a wall-clock timer advances with each joint's latest
+command, faulting commands older than ``command_max_age_s``.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState, JointCommand
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_TRUTH,
+                                        JOINT_STATES, Param, StatusReporter, clock_qos,
+                                        command_topic, declare_parameters, event_qos,
+                                        run_node, tick_qos)
+from ddarm_description.params import load_arm_params
+
+from ..lockstep import LockstepBarrier, Offer
+from ..plant import Measurement, Plant, PlantConfig
+from . import conversions as conv
+
+PARAMETERS = [
+    Param("control_rate_hz", 1000.0, "control (tick) rate", "Hz", 10.0, 20000.0, read_only=True),
+    Param("mode", "lockstep", "lockstep: advance when all commands arrived; realtime: wall clock",
+          choices=("lockstep", "realtime"), read_only=True),
+    Param("substeps", 1, "integration steps per control period", "", 1, 64, read_only=True),
+    Param("scheme", "rk4", "integration scheme", choices=("rk4", "semi_implicit_euler"), read_only=True),
+    Param("initial_position", [0.0] * 6, "initial joint angles", "rad", read_only=True),
+    Param("payload_kg", 0.0, "point mass at the tip (section 2: at most 6 kg)", "kg", 0.0, 6.0,
+          read_only=True),
+    Param("gravity", True, "gravity on", read_only=True),
+    Param("friction", True, "Coulomb and viscous friction on", read_only=True),
+    Param("locked_joints", "", "comma-separated joints held still (3.4 single-link tests)",
+          read_only=True),
+    Param("seed", -1, "noise seed (-1: no noise)", "", -1, 2 ** 31 - 1, read_only=True),
+    Param("velocity_noise_sd", [0.0] * 6, "velocity measurement noise sd", "rad/s", read_only=True),
+    Param("torque_noise_sd", [0.0] * 6, "torque disturbance noise sd, per tick", "N m", read_only=True),
+    Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s",
+          0.0, 1.0e7, read_only=True),
+    Param("resend_timeout_s", 0.05, "re-send the state when commands are missing this long", "s",
+          0.001, 10.0),
+    Param("fault_timeout_s", 1.0, "declare missing commands a fault after this long", "s", 0.01, 60.0),
+    Param("startup_timeout_s", 60.0, "wait this long for the first complete tick", "s", 0.1, 600.0),
+    Param("command_max_age_s", 0.01, "realtime mode: a command older than this is a fault", "s",
+          0.0001, 10.0),
+    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
+          read_only=True),
+    Param("publish_ground_truth", True, "publish /ddarm/ground_truth and /ddarm/drive_state",
+          read_only=True),
+]
+
+MAX_LOGGED_PER_KIND = 10
+
+
+class PlantNode(Node):
+    """Thin adapter: parameters -> PlantConfig; commands -> LockstepBarrier -> Plant."""
+
+    def __init__(self) -> None:
+        super().__init__("plant")
+        p = declare_parameters(self, PARAMETERS)
+        self.arm = load_arm_params()
+        self.names = list(self.arm.joint_names)
+        self.period_ns = int(round(1e9 / p["control_rate_hz"]))
+        seeded = p["seed"] >= 0
+        q0 = np.array(p["initial_position"], dtype=float)
+        if q0.shape != (6,):
+            raise ValueError(f"initial_position needs 6 values, got {len(q0)}")
+        config = PlantConfig(
+            control_period_s=self.period_ns * 1e-9, substeps=p["substeps"], scheme=p["scheme"],
+            payload_kg=p["payload_kg"], gravity=p["gravity"], friction=p["friction"],
+            locked_joints=tuple(n.strip() for n in p["locked_joints"].split(",") if n.strip()),
+            seed=p["seed"] if seeded else None,
+            velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
+            torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None)
+        self.plant = Plant(self.arm, config, q0)
+        self.p = p
+        self.n_ticks = int(round(p["duration_s"] * 1e9 / self.period_ns)) if p["duration_s"] > 0 else None
+        self.barrier = LockstepBarrier()
+        self.status = StatusReporter(self, "plant")
+        qos = tick_qos(p["qos"])
+        self.pub_js = self.create_publisher(JointState, JOINT_STATES, qos)
+        self.pub_truth = self.create_publisher(ArmState, GROUND_TRUTH, qos)
+        self.pub_drive = self.create_publisher(DriveState, DRIVE_STATE, qos)
+        self.pub_clock = self.create_publisher(Clock, CLOCK, clock_qos())
+        for i, name in enumerate(self.names):
+            self.create_subscription(JointCommand, command_topic(name),
+                                     lambda msg, i=i: self.on_command(i, msg), qos)
+        self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
+        self.latest: dict[int, tuple[float, float]] = {}     # realtime: joint -> (u, wall time)
+        self.finished = False
+        self.exit_code = 0
+        self.resends = 0
+        self.started = False
+        self._publish(self.plant.measure())
+        if p["mode"] == "lockstep":
+            self.create_timer(min(p["resend_timeout_s"], 0.01), self.watchdog)
+        else:
+            self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
+        self.get_logger().info(
+            f"plant ready: {p['mode']}, {p['control_rate_hz']:g} Hz, {config.scheme} x{config.substeps}, "
+            f"duration {p['duration_s']:g} s")
+
+    # -- publishing ----------------------------------------------------------------
+    def _publish(self, m: Measurement) -> None:
+        t = conv.stamp(m.tick, self.period_ns)
+        self.pub_clock.publish(conv.clock(t))
+        if self.p["publish_ground_truth"]:
+            self.pub_truth.publish(conv.ground_truth(m, self.names, t))
+            self.pub_drive.publish(conv.drive_state(m, self.names, t))
+        self.pub_js.publish(conv.joint_state(m, self.names, t))
+        self.last_js = conv.joint_state(m, self.names, t)
+        self.published_at = self.sent_at = time.monotonic()
+
+    def _refuse(self, kind: str, text: str) -> None:
+        n = self.status.count(f"refused_{kind}")
+        if n <= MAX_LOGGED_PER_KIND or n % 1000 == 0:
+            self.status.report(StatusReporter.WARN, f"refused command ({kind}, #{n}): {text}",
+                               stamp=conv.stamp(self.barrier.tick, self.period_ns))
+
+    # -- input -------------------------------------------------------------------------
+    def on_command(self, index: int, msg: JointCommand) -> None:
+        if self.finished:
+            return
+        name = self.names[index]
+        if msg.joint_name != name:
+            self._refuse("wrong_joint", f"command on {command_topic(name)} names {msg.joint_name!r}")
+            return
+        if self.p["mode"] == "realtime":
+            if not np.isfinite(msg.voltage):
+                self._refuse("not_finite", f"{name}: voltage {msg.voltage}")
+                return
+            self.latest[index] = (msg.voltage, time.monotonic())
+            return
+        if conv.stamp_to_ns(msg.header.stamp) != msg.tick * self.period_ns:
+            self._refuse("bad_stamp", f"{name}: stamp {conv.stamp_to_ns(msg.header.stamp)} ns "
+                                      f"is not tick {msg.tick}'s time")
+            return
+        outcome = self.barrier.offer(index, msg.tick, msg.voltage)
+        if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
+            self._refuse(outcome.value, f"{name}: tick {msg.tick} (current {self.barrier.tick}), "
+                                        f"voltage {msg.voltage}")
+        elif outcome in (Offer.STALE, Offer.DUPLICATE):
+            self.status.count(outcome.value)
+        if self.barrier.ready():
+            self._advance()
+
+    def on_disturbance(self, msg: DisturbanceMsg) -> None:
+        try:
+            dist = conv.disturbance_from_msg(msg)
+            if dist.frame:
+                self.plant.dynamics.point_jacobian(dist.frame, np.zeros(3), self.plant.state.q)
+        except (ValueError, KeyError) as exc:
+            self._refuse("disturbance", str(exc))
+            return
+        self.plant.set_disturbance(dist)
+        self.status.report(StatusReporter.OK, f"disturbance set: frame {dist.frame!r}, "
+                                              f"force {dist.force_n} N, torque {dist.joint_torque_nm} N m")
+
+    # -- time --------------------------------------------------------------------------
+    def _advance(self) -> None:
+        u, faulted = self.barrier.advance()
+        self.started = True
+        self._step(u, faulted)
+
+    def _step(self, u: np.ndarray, faulted: np.ndarray) -> None:
+        m = self.plant.step(u, faulted=faulted)
+        self._publish(m)
+        if self.n_ticks is not None and m.tick >= self.n_ticks:
+            self._finish()
+
+    def _finish(self) -> None:
+        self.finished = True
+        self.status.report(StatusReporter.OK,
+                           f"finished at tick {self.plant.state.tick} "
+                           f"({self.plant.state.tick * self.period_ns * 1e-9:g} s simulated), "
+                           f"{self.resends} re-sends", resends=self.resends)
+        # let subscribers (the recorder) take the last messages, then stop
+        self.create_timer(0.5, lambda: rclpy.try_shutdown())
+
+    def watchdog(self) -> None:
+        if self.finished:
+            return
+        now = time.monotonic()
+        fault_after = self.p["fault_timeout_s"] if self.started else self.p["startup_timeout_s"]
+        if now - self.published_at > fault_after:
+            new = self.barrier.declare_fault()
+            names = [self.names[i] for i in np.flatnonzero(new)]
+            self.status.count("faults", len(names))
+            self.status.report(StatusReporter.ERROR,
+                               f"no command from {', '.join(names)} for tick {self.barrier.tick} "
+                               f"within {fault_after:g} s: applying u = 0 (back-EMF braking only)",
+                               stamp=conv.stamp(self.barrier.tick, self.period_ns),
+                               faulted=",".join(names))
+            if self.barrier.ready():
+                self._advance()
+        elif now - self.sent_at > self.p["resend_timeout_s"]:
+            self.resends += 1          # best-effort QoS may have dropped the state
+            self.sent_at = now
+            self.pub_js.publish(self.last_js)
+
+    def realtime_tick(self) -> None:
+        if self.finished:
+            return
+        now = time.monotonic()
+        u = np.zeros(6)
+        faulted = np.ones(6, bool)
+        for i, (volts, at) in self.latest.items():
+            if now - at <= self.p["command_max_age_s"]:
+                u[i], faulted[i] = volts, False
+        if faulted.any() and self.started:
+            self.status.count("faulted_ticks")
+        self.started = self.started or not faulted.any()
+        self._step(u, faulted)
+
+
+def main(args=None) -> int:
+    return run_node(PlantNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

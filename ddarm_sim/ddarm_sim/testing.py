@@ -1,0 +1,210 @@
+"""Topic-level testing of a DDArm graph: processes on a private domain, a probe node.
+
+Use from pytest (``pytest_plugins = ["ddarm_sim.testing"]`` in a conftest.py):
+
+    def test_plant_publishes(ros_domain):
+        plant = ros_domain.start("ddarm_sim", "plant", params={"duration_s": 0.01})
+        msgs = ros_domain.probe.collect(JointState, "/joint_states", count=1, timeout=30)
+
+Every process gets the test's own ROS_DOMAIN_ID and localhost-only discovery; the
+fixture stops every process it started (SIGINT, then SIGKILL) even when a test fails.
+Executables are found the way ``ros2 run`` finds them: the package prefix from the
+ament index, then ``lib/<package>/<executable>``.
+"""
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import yaml
+
+_domain_counter = itertools.count()
+
+
+def executable_path(package: str, executable: str) -> Path:
+    """``ros2 run``'s lookup: <prefix of package>/lib/<package>/<executable>."""
+    from ament_index_python.packages import get_package_prefix
+    path = Path(get_package_prefix(package)) / "lib" / package / executable
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise FileNotFoundError(f"no executable {executable!r} in {path.parent}")
+    return path
+
+
+def pick_domain_id() -> int:
+    """A domain ID for one test or run: 1..100, spread by process id and a counter."""
+    return 1 + (os.getpid() * 7 + next(_domain_counter) * 13) % 100
+
+
+def graph_env(domain_id: int, localhost_only: bool = True) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if localhost_only else "SUBNET"
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def params_file(node_params: dict[str, dict[str, Any]], directory: Path) -> Path:
+    """A ROS 2 parameters file: ``<node>: ros__parameters: {...}``."""
+    fd, name = tempfile.mkstemp(suffix=".yaml", dir=directory)
+    with os.fdopen(fd, "w") as f:
+        yaml.safe_dump({node: {"ros__parameters": p} for node, p in node_params.items()}, f)
+    return Path(name)
+
+
+class GraphProcess:
+    """One OS process of the graph, its output in a log file."""
+
+    def __init__(self, argv: list[str], env: dict[str, str], log_path: Path, name: str) -> None:
+        self.name = name
+        self.log_path = log_path
+        self._log = open(log_path, "wb")
+        self.proc = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def log(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def wait_for_output(self, text: str, timeout: float = 60.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.log():
+                return True
+            if not self.alive():
+                return text in self.log()
+            time.sleep(0.05)
+        return False
+
+    def signal(self, sig: int) -> None:
+        if self.alive():
+            os.killpg(self.proc.pid, sig)
+
+    def stop(self, timeout: float = 5.0) -> int:
+        """SIGINT, then SIGKILL after ``timeout``; returns the exit code."""
+        if self.alive():
+            self.signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.signal(signal.SIGKILL)
+                self.proc.wait()
+        self._log.close()
+        return self.proc.returncode
+
+
+class Probe:
+    """An in-test rclpy node on the graph's domain, with waiting helpers."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("ddarm_test_probe", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return condition()
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def subscribe(self, msg_type, topic: str, qos=None) -> list:
+        from ddarm_control.nodes.common import event_qos
+        received: list = []
+        self.node.create_subscription(msg_type, topic, received.append, qos or event_qos())
+        return received
+
+    def collect(self, msg_type, topic: str, count: int, timeout: float, qos=None) -> list:
+        received = self.subscribe(msg_type, topic, qos)
+        self.spin_until(lambda: len(received) >= count, timeout)
+        return received
+
+    def wait_for_subscribers(self, publisher, count: int = 1, timeout: float = 30.0) -> bool:
+        return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout)
+
+    def close(self) -> None:
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+class RosDomain:
+    """A private ROS domain for one test: start processes, probe topics, clean up."""
+
+    def __init__(self, workdir: Path, domain_id: int | None = None) -> None:
+        self.domain_id = pick_domain_id() if domain_id is None else domain_id
+        self.workdir = workdir
+        self.env = graph_env(self.domain_id)
+        self.processes: list[GraphProcess] = []
+        self._probe: Probe | None = None
+
+    @property
+    def probe(self) -> Probe:
+        if self._probe is None:
+            self._probe = Probe(self.domain_id)
+        return self._probe
+
+    def start(self, package: str, executable: str, *, params: dict[str, Any] | None = None,
+              node_name: str | None = None, args: list[str] | None = None,
+              name: str | None = None) -> GraphProcess:
+        argv = [str(executable_path(package, executable)), *(args or [])]
+        if params:
+            argv += ["--ros-args", "--params-file",
+                     str(params_file({node_name or "/**": params}, self.workdir))]
+        label = name or executable
+        proc = GraphProcess(argv, self.env, self.workdir / f"{label}-{len(self.processes)}.log", label)
+        self.processes.append(proc)
+        return proc
+
+    def start_argv(self, argv: list[str], name: str) -> GraphProcess:
+        proc = GraphProcess(argv, self.env, self.workdir / f"{name}-{len(self.processes)}.log", name)
+        self.processes.append(proc)
+        return proc
+
+    def close(self) -> None:
+        for proc in self.processes:
+            proc.stop()
+        if self._probe is not None:
+            self._probe.close()
+
+
+try:
+    import pytest
+
+    @pytest.fixture
+    def ros_domain(tmp_path) -> Iterator[RosDomain]:
+        """A private domain; every process started through it is stopped afterwards."""
+        domain = RosDomain(tmp_path)
+        try:
+            yield domain
+        finally:
+            domain.close()
+            for proc in domain.processes:
+                if proc.proc.returncode not in (0, None, -2, -15):
+                    print(f"--- {proc.name} exited {proc.proc.returncode}; log:\n{proc.log()[-3000:]}")
+except ImportError:        # pytest is only needed for the fixture
+    pass

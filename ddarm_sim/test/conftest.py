@@ -1,0 +1,1 @@
+pytest_plugins = ["ddarm_sim.testing"]

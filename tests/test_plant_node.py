@@ -1,0 +1,115 @@
+"""The plant node between real processes: stamps, lockstep, fault, determinism."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
+
+from ddarm_control.nodes.common import command_topic, status_topic, tick_qos
+from ddarm_description.params import load_arm_params
+from ddarm_msgs.msg import JointCommand
+from ddarm_sim.nodes.conversions import stamp, stamp_to_ns
+from ddarm_sim.plant import Plant, PlantConfig
+
+pytestmark = pytest.mark.ros
+PARAMS = load_arm_params()
+PERIOD_NS = 1_000_000
+
+
+class Driver:
+    """Plays the six servos from the test process: one command per joint per tick."""
+
+    def __init__(self, domain, joints=PARAMS.joint_names):
+        self.probe = domain.probe
+        self.states = self.probe.subscribe(JointState, "/joint_states", tick_qos())
+        self.pubs = {j: self.probe.node.create_publisher(JointCommand, command_topic(j), tick_qos())
+                     for j in PARAMS.joint_names}
+        self.joints = joints
+
+    def latest_tick(self) -> int:
+        return max((stamp_to_ns(s.header.stamp) // PERIOD_NS for s in self.states), default=-1)
+
+    def wait_tick(self, k: int, timeout: float = 30.0) -> bool:
+        return self.probe.spin_until(lambda: self.latest_tick() >= k, timeout)
+
+    def send(self, k: int, u: np.ndarray) -> None:
+        for j in self.joints:
+            i = PARAMS.index(j)
+            self.pubs[j].publish(JointCommand(joint_name=j, tick=k, voltage=float(u[i]),
+                                              header=_header(k)))
+
+    def state_at(self, k: int) -> JointState:
+        return next(s for s in reversed(self.states) if stamp_to_ns(s.header.stamp) == k * PERIOD_NS)
+
+
+def _header(k):
+    from std_msgs.msg import Header
+    return Header(stamp=stamp(k, PERIOD_NS))
+
+
+def voltages(n: int) -> np.ndarray:
+    rng = np.random.default_rng(42)
+    return rng.uniform(-1.0, 1.0, size=(n, 6)) * PARAMS.input_limit * 0.2
+
+
+def run_through_node(domain, u: np.ndarray) -> np.ndarray:
+    plant = domain.start("ddarm_sim", "plant", params={"fault_timeout_s": 30.0})
+    assert plant.wait_for_output("plant ready")
+    drv = Driver(domain)
+    assert drv.wait_tick(0)
+    out = [np.array(drv.state_at(0).position)]
+    for k, uk in enumerate(u):
+        drv.send(k, uk)
+        assert drv.wait_tick(k + 1), f"plant did not advance past tick {k}"
+        out.append(np.array(drv.state_at(k + 1).position))
+    plant.stop()
+    return np.array(out)
+
+
+def test_joint_states_are_stamped_with_simulated_time(ros_domain):
+    ros_domain.start("ddarm_sim", "plant")
+    drv = Driver(ros_domain)
+    assert drv.wait_tick(0)
+    for k in range(20):
+        drv.send(k, np.zeros(6))
+        assert drv.wait_tick(k + 1)
+    stamps = sorted({stamp_to_ns(s.header.stamp) for s in drv.states})
+    assert stamps == [k * PERIOD_NS for k in range(21)]
+    s = drv.state_at(20)
+    assert list(s.name) == list(PARAMS.joint_names) and len(s.position) == 6
+
+
+def test_lockstep_waits_for_every_joint_then_declares_the_fault(ros_domain):
+    ros_domain.start("ddarm_sim", "plant", params={"fault_timeout_s": 2.0})
+    status = ros_domain.probe.subscribe(DiagnosticArray, status_topic("plant"))
+    drv = Driver(ros_domain, joints=[j for j in PARAMS.joint_names if j != "joint_3"])
+    full = Driver.__new__(Driver)
+    full.__dict__.update(drv.__dict__, joints=PARAMS.joint_names)
+    assert drv.wait_tick(0)
+    full.send(0, np.zeros(6))                 # tick 0 complete: the run has started
+    assert drv.wait_tick(1)
+    drv.send(1, np.zeros(6))                   # joint_3 missing for tick 1
+    ros_domain.probe.spin_for(1.0)
+    assert drv.latest_tick() == 1, "the plant advanced without joint_3's command"
+    assert drv.wait_tick(2, timeout=30.0), "the plant never declared the fault"
+    faults = [st for arr in status for st in arr.status if st.level == b"\x02"]
+    assert any("joint_3" in st.message and "u = 0" in st.message for st in faults)
+    drv.send(2, np.zeros(6))                   # the graph goes on: joint_3 stays faulted
+    assert drv.wait_tick(3, timeout=30.0)
+
+
+def test_same_commands_give_bit_identical_states_equal_to_in_process(ros_domain, tmp_path):
+    u = voltages(60)
+    first = run_through_node(ros_domain, u)
+    ros_domain.close()
+    from ddarm_sim.testing import RosDomain
+    second_domain = RosDomain(tmp_path / "second") if (tmp_path / "second").mkdir() is None else None
+    try:
+        second = run_through_node(second_domain, u)
+    finally:
+        second_domain.close()
+    plant = Plant(PARAMS, PlantConfig())
+    expected = [plant.measure().position] + [plant.step(uk).position for uk in u]
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(first, np.array(expected))
