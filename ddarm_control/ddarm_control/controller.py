@@ -1,0 +1,64 @@
+"""Assemble a joint's servo from the data file and a controller spec (ROS-free).
+
+The servo node and ``ddarm simulate`` both call ``servo_config`` with the same
+inputs, so the graph and the in-process run compute with the same numbers.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ddarm_description.params import ArmParams
+
+from .gains import DEFAULT_DAMPING_FACTOR, design_gains
+from .lag_compensator import LagCompensator
+from .servo import ServoConfig
+from .speed_limit import design_speed_limit, no_brake
+
+LAG_ZERO_FRACTION_OF_OMEGA_N = 0.1   # w_z a decade below the crossover (7.1)
+#: ASSUMPTION: the position-error signal's range, in amplifier input ranges (5.3's
+#: "acceleration signal" is bounded; the paper does not give its range)
+POSITION_SIGNAL_RANGE = 4.0
+
+
+@dataclass(frozen=True)
+class JointControl:
+    """Per-joint choices; None means: designed from the model."""
+
+    kp_v_per_rad: float | None = None
+    kv_v_s_per_rad: float | None = None
+    brake: bool = True
+    lag_compensator: bool = False
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    damping_factor: float = DEFAULT_DAMPING_FACTOR
+    #: configuration the gains are designed at (deg); None: the run's initial one
+    design_configuration_deg: tuple[float, ...] | None = None
+    joints: dict[str, JointControl] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not 0.1 <= self.damping_factor <= 10.0:
+            raise ValueError(f"damping_factor {self.damping_factor} outside [0.1, 10]")
+
+
+def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: np.ndarray,
+                 payload_kg: float = 0.0) -> ServoConfig:
+    i = params.index(joint)
+    gains = design_gains(params, q_design, spec.damping_factor, payload_kg)[i]
+    choice = spec.joints.get(joint, JointControl())
+    kp = gains.kp_v_per_rad if choice.kp_v_per_rad is None else choice.kp_v_per_rad
+    kv = gains.kv_v_s_per_rad if choice.kv_v_s_per_rad is None else choice.kv_v_s_per_rad
+    u_max = float(params.input_limit[i])
+    u_pos = POSITION_SIGNAL_RANGE * u_max
+    speed = (design_speed_limit(kv, float(params.speed_limit[i]), u_max, u_pos) if choice.brake
+             else no_brake(kv))
+    lag = None
+    if choice.lag_compensator:
+        omega_n = np.sqrt(kp * params.kstar[i] / gains.inertia_kg_m2)
+        lag = LagCompensator(LAG_ZERO_FRACTION_OF_OMEGA_N * float(omega_n),
+                             params.results.lag_compensator_low_frequency_gain)
+    return ServoConfig(joint, float(kp), float(kv), float(params.kstar[i]),
+                       float(params.back_emf_damping[i]), u_max, u_pos, speed, lag)

@@ -1,0 +1,88 @@
+"""The per-joint servo law (Fig. 3, eqs. 19-20), ROS-free, explicit state and dt.
+
+    u = Kp C_lag(theta_r - theta_m) - f_brake(theta'_m) + u_ff
+    u_ff = (tau_r + [Kv* theta'_r]) / K*,   Kv* = C + K* Kv          (eq. 20)
+
+theta_m and theta'_m are the *measured* encoder and velocity-circuit signals. With
+u_ff this gives eq. (19): tau = tau_r + Kp* (theta_r - theta) + Kv* (theta'_r - theta').
+The position term is clipped to the position-signal range (speed_limit.py's
+assumption); f_brake is the velocity feedback with the speed-limit brake (5.3);
+C_lag the optional phase-lag compensator (7.1).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .lag_compensator import LagCompensator
+from .speed_limit import SpeedLimit
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    joint_name: str
+    kp: float                 # V/rad
+    kv: float                 # V s/rad
+    kstar: float              # N m/V
+    back_emf_damping: float   # C, N m s/rad
+    input_limit: float        # V: amplifier input range
+    position_signal_limit: float   # V: range of the position term Kp e
+    speed_limit: SpeedLimit
+    lag: LagCompensator | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kv", "kstar", "input_limit"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{self.joint_name}: {name} must be finite and >= 0, got {value}")
+
+    @property
+    def kv_star(self) -> float:
+        """Kv* = C + K* Kv (eq. 20), N m s/rad."""
+        return self.back_emf_damping + self.kstar * self.kv
+
+    @property
+    def kp_star(self) -> float:
+        """Kp* = K* Kp (eq. 20), N m/rad."""
+        return self.kstar * self.kp
+
+
+@dataclass(frozen=True)
+class ServoState:
+    lag_state: float = 0.0
+
+
+@dataclass(frozen=True)
+class ServoOutput:
+    voltage: float
+    feedforward: float
+    error: float
+    brake_active: bool
+    saturated: bool
+
+
+class ServoLaw:
+    """One joint's controller. ``step`` is a pure function of its arguments."""
+
+    def __init__(self, config: ServoConfig) -> None:
+        self.config = config
+
+    def feedforward_voltage(self, tau_ff: float, velocity_ref: float, add_velocity_term: bool) -> float:
+        """u_ff = (tau_r + Kv* theta'_r) / K* (eq. 19-20; the velocity term is optional)."""
+        c = self.config
+        tau = tau_ff + (c.kv_star * velocity_ref if add_velocity_term else 0.0)
+        return tau / c.kstar
+
+    def step(self, state: ServoState, position_ref: float, position: float, velocity: float,
+             u_ff: float, dt: float) -> tuple[ServoState, ServoOutput]:
+        c = self.config
+        error = position_ref - position
+        shaped = c.lag.output(state.lag_state, error) if c.lag is not None else error
+        position_term = min(max(c.kp * shaped, -c.position_signal_limit), c.position_signal_limit)
+        velocity_term, brake = c.speed_limit.feedback(velocity)
+        u = position_term - velocity_term + u_ff
+        saturated = abs(u) > c.input_limit
+        lag_state = state.lag_state
+        if c.lag is not None and not (saturated and u * error > 0):   # anti-windup
+            lag_state = c.lag.next_state(state.lag_state, error, dt)
+        return ServoState(lag_state), ServoOutput(u, u_ff, error, brake, saturated)

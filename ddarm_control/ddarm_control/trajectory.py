@@ -1,0 +1,161 @@
+"""Reference trajectories, sampled at the plant's ticks (ROS-free).
+
+A ``Reference`` is a base configuration plus per-joint segments that add to it:
+step (5.2, Fig. 9-10), sinusoid (6.2, Figs. 12-13), ramp (Fig. 8's slow motion) and
+smooth point-to-point motion (quintic minimum-jerk, sized so that the peak speed and
+acceleration stay within the limits). ``sample(ticks, period)`` gives position,
+velocity and acceleration that are consistent (analytic derivatives), at exactly the
+tick times t_k = k * period, so every consumer sees the same numbers.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+
+#: minimum-jerk s(x) = 10x^3 - 15x^4 + 6x^5: peak s' = 1.875, peak |s''| = 5.7735
+MIN_JERK_PEAK_SPEED = 1.875
+MIN_JERK_PEAK_ACCEL = 10.0 / math.sqrt(3.0)
+
+
+@dataclass(frozen=True)
+class Step:
+    joint: int
+    amplitude_rad: float
+    start_s: float = 0.0
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q = np.where(t >= self.start_s, self.amplitude_rad, 0.0)
+        return q, np.zeros_like(t), np.zeros_like(t)
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    joint: int
+    amplitude_rad: float
+    frequency_hz: float
+    offset_rad: float = 0.0
+    phase_rad: float = 0.0
+    start_s: float = 0.0
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        w = 2.0 * math.pi * self.frequency_hz
+        tau = np.maximum(t - self.start_s, 0.0)
+        on = t >= self.start_s
+        arg = w * tau + self.phase_rad
+        q = self.offset_rad + self.amplitude_rad * np.sin(arg)
+        qd = np.where(on, self.amplitude_rad * w * np.cos(arg), 0.0)
+        qdd = np.where(on, -self.amplitude_rad * w * w * np.sin(arg), 0.0)
+        return q, qd, qdd
+
+
+@dataclass(frozen=True)
+class Ramp:
+    joint: int
+    speed_rad_s: float
+    start_s: float = 0.0
+    stop_s: float = math.inf
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        tau = np.clip(t, self.start_s, self.stop_s) - self.start_s
+        moving = (t >= self.start_s) & (t < self.stop_s)
+        return self.speed_rad_s * tau, np.where(moving, self.speed_rad_s, 0.0), np.zeros_like(t)
+
+
+@dataclass(frozen=True)
+class PointToPoint:
+    """Minimum-jerk motion by ``delta_rad`` starting at ``start_s``."""
+
+    joint: int
+    delta_rad: float
+    start_s: float
+    duration_s: float
+
+    @staticmethod
+    def fastest(joint: int, delta_rad: float, start_s: float, max_speed: float,
+                max_accel: float) -> "PointToPoint":
+        """The shortest duration whose peak speed and acceleration are within limits."""
+        d = abs(delta_rad)
+        duration = max(MIN_JERK_PEAK_SPEED * d / max_speed, math.sqrt(MIN_JERK_PEAK_ACCEL * d / max_accel), 1e-3)
+        return PointToPoint(joint, delta_rad, start_s, duration)
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        T = self.duration_s
+        x = np.clip((t - self.start_s) / T, 0.0, 1.0)
+        inside = (t > self.start_s) & (t < self.start_s + T)
+        s = x ** 3 * (10 - 15 * x + 6 * x * x)
+        sd = 30 * x ** 2 * (1 - x) ** 2 / T
+        sdd = 60 * x * (1 - x) * (1 - 2 * x) / T ** 2
+        d = self.delta_rad
+        return d * s, np.where(inside, d * sd, 0.0), np.where(inside, d * sdd, 0.0)
+
+
+Segment = Union[Step, Sinusoid, Ramp, PointToPoint]
+
+
+@dataclass(frozen=True)
+class Sampled:
+    """A reference sampled at ticks start_tick .. start_tick + n - 1 (arrays n x 6)."""
+
+    start_tick: int
+    period_s: float
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+    @property
+    def num_samples(self) -> int:
+        return self.position.shape[0]
+
+    def index(self, tick: int) -> int:
+        """Row for a tick; before the start: the first row, after the end: the last."""
+        return min(max(tick - self.start_tick, 0), self.num_samples - 1)
+
+
+@dataclass(frozen=True)
+class Reference:
+    base_rad: tuple[float, ...]
+    segments: tuple[Segment, ...] = field(default_factory=tuple)
+
+    def sample_times(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        q = np.tile(np.asarray(self.base_rad, dtype=float), (t.size, 1))
+        qd = np.zeros_like(q)
+        qdd = np.zeros_like(q)
+        for seg in self.segments:
+            a, b, c = seg.sample(t)
+            q[:, seg.joint] += a
+            qd[:, seg.joint] += b
+            qdd[:, seg.joint] += c
+        return q, qd, qdd
+
+    def sample(self, num_ticks: int, period_s: float, start_tick: int = 0) -> Sampled:
+        ticks = np.arange(start_tick, start_tick + num_ticks)
+        q, qd, qdd = self.sample_times(ticks * period_s)
+        return Sampled(start_tick, period_s, q, qd, qdd)
+
+
+def hermite_sample(times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None,
+                   t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Piecewise-cubic Hermite through waypoints (velocities default to finite differences)."""
+    times = np.asarray(times, dtype=float)
+    positions = np.asarray(positions, dtype=float)
+    if velocities is None:
+        velocities = np.gradient(positions, times, axis=0) if len(times) > 1 else np.zeros_like(positions)
+    t = np.clip(np.asarray(t, dtype=float), times[0], times[-1])
+    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, max(len(times) - 2, 0))
+    if len(times) == 1:
+        n = t.size
+        return np.tile(positions[0], (n, 1)), np.zeros((n, positions.shape[1])), np.zeros((n, positions.shape[1]))
+    h = (times[k + 1] - times[k])[:, None]
+    x = ((t - times[k])[:, None]) / h
+    p0, p1, v0, v1 = positions[k], positions[k + 1], velocities[k] * h, velocities[k + 1] * h
+    h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
+    q = h00 * p0 + h10 * v0 + h01 * p1 + h11 * v1
+    d00, d10, d01, d11 = 6 * x**2 - 6 * x, 3 * x**2 - 4 * x + 1, -6 * x**2 + 6 * x, 3 * x**2 - 2 * x
+    qd = (d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1) / h
+    e00, e10, e01, e11 = 12 * x - 6, 6 * x - 4, -12 * x + 6, 6 * x - 2
+    qdd = (e00 * p0 + e10 * v0 + e01 * p1 + e11 * v1) / h ** 2
+    return q, qd, qdd

@@ -1,0 +1,123 @@
+"""Validation of trajectories at the edge (pure): a list of reasons, empty when good.
+
+Checks (issue table in README): non-finite values, joint names (missing, unknown,
+duplicated; another order is accepted and reordered), array lengths, times strictly
+increasing, empty or oversized trajectories, positions outside the movable ranges,
+speeds beyond the speed limits (5.3), and accelerations whose torque (RNEA at the
+waypoint) exceeds the peak torques: such points are REFUSED, not clipped, because a
+clipped reference would silently differ from what the user asked for.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ddarm_description.params import ArmParams
+
+MAX_POINTS = 100_000
+
+
+@dataclass(frozen=True)
+class TrajectoryArrays:
+    """A trajectory as arrays in the arm's joint order (after ``reorder``)."""
+
+    times_s: np.ndarray                 # (n,)
+    positions: np.ndarray               # (n, 6)
+    velocities: np.ndarray | None       # (n, 6) or None
+    accelerations: np.ndarray | None
+
+
+def reorder(names: list[str], params: ArmParams) -> tuple[list[int] | None, list[str]]:
+    """Column order that maps message columns to joint_1..6, or (None, reasons)."""
+    reasons = []
+    known = list(params.joint_names)
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        reasons.append(f"duplicated joint names {dup}")
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        reasons.append(f"unknown joint names {unknown} (known: {known})")
+    missing = [n for n in known if n not in names]
+    if missing:
+        reasons.append(f"missing joints {missing}")
+    if reasons:
+        return None, reasons
+    return [names.index(n) for n in known], []
+
+
+def validate_points(names: list[str], times: list[float], points: list[dict[str, list[float]]],
+                    params: ArmParams, torque_fn=None) -> tuple[TrajectoryArrays | None, list[str]]:
+    """Validate raw waypoints (each a dict of positions/velocities/accelerations lists)."""
+    if len(points) == 0:
+        return None, ["empty trajectory: no points"]
+    if len(points) > MAX_POINTS:
+        return None, [f"{len(points)} points: more than the {MAX_POINTS} accepted"]
+    order, reasons = reorder(list(names), params)
+    if order is None:
+        return None, reasons
+    n_cols = len(names)
+    arrays: dict[str, np.ndarray | None] = {}
+    for field_name in ("positions", "velocities", "accelerations"):
+        rows = [p.get(field_name, []) for p in points]
+        lengths = {len(r) for r in rows}
+        if field_name == "positions" and lengths != {n_cols}:
+            return None, [f"positions: every point needs {n_cols} values, got lengths {sorted(lengths)}"]
+        if lengths == {0}:
+            arrays[field_name] = None
+            continue
+        if lengths != {n_cols}:
+            return None, [f"{field_name}: every point needs 0 or {n_cols} values, got lengths {sorted(lengths)}"]
+        arrays[field_name] = np.array(rows, dtype=float)[:, order]
+    t = np.asarray(times, dtype=float)
+    reasons = validate_arrays(TrajectoryArrays(t, arrays["positions"], arrays["velocities"],
+                                               arrays["accelerations"]), params, torque_fn)
+    if reasons:
+        return None, reasons
+    return TrajectoryArrays(t, arrays["positions"], arrays["velocities"], arrays["accelerations"]), []
+
+
+def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -> list[str]:
+    reasons: list[str] = []
+    for label, arr in (("time_from_start", traj.times_s), ("positions", traj.positions),
+                       ("velocities", traj.velocities), ("accelerations", traj.accelerations)):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            reasons.append(f"{label}: NaN or infinite values")
+    if reasons:
+        return reasons
+    if traj.times_s.size and np.any(np.diff(traj.times_s) <= 0):
+        k = int(np.argmax(np.diff(traj.times_s) <= 0)) + 1
+        reasons.append(f"time_from_start not strictly increasing at point {k}")
+    if traj.times_s.size and traj.times_s[0] < 0:
+        reasons.append("time_from_start is negative")
+    names = params.joint_names
+    low, high = np.array(params.lower), np.array(params.upper)
+    bad = np.argwhere((traj.positions < low) | (traj.positions > high))
+    if bad.size:
+        k, j = bad[0]
+        reasons.append(f"point {k}: {names[j]} position {np.degrees(traj.positions[k, j]):.2f} deg "
+                       f"outside [{np.degrees(low[j]):.1f}, {np.degrees(high[j]):.1f}] deg")
+    if traj.velocities is not None:
+        bad = np.argwhere(np.abs(traj.velocities) > np.array(params.speed_limit))
+        if bad.size:
+            k, j = bad[0]
+            reasons.append(f"point {k}: {names[j]} speed {np.degrees(traj.velocities[k, j]):.1f} deg/s "
+                           f"beyond the {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)")
+    if traj.accelerations is not None and torque_fn is not None and not reasons:
+        vel = traj.velocities if traj.velocities is not None else np.zeros_like(traj.positions)
+        step = max(1, len(traj.times_s) // 2000)          # bound the cost on long trajectories
+        for k in range(0, len(traj.times_s), step):
+            tau = torque_fn(traj.positions[k], vel[k], traj.accelerations[k])
+            over = np.flatnonzero(np.abs(tau) > np.array(params.peak_torque))
+            if over.size:
+                j = over[0]
+                reasons.append(f"point {k}: {names[j]} needs {tau[j]:.1f} N m, beyond its "
+                               f"{params.peak_torque[j]:g} N m peak torque")
+                break
+    return reasons
+
+
+def validate_sampled(position: np.ndarray, velocity: np.ndarray, params: ArmParams) -> list[str]:
+    """Checks for a sampled reference (scenario or message)."""
+    n = position.shape[0] if position.ndim == 2 else 0
+    return validate_arrays(TrajectoryArrays(np.arange(n, dtype=float), position, velocity, None), params)

@@ -1,0 +1,211 @@
+"""Scenarios: one YAML file per experiment, loaded strictly into typed objects.
+
+Angles in scenario files are in degrees (keys end in _deg), everything else SI.
+An unknown key, a missing key or a wrong type is a ConfigError naming the file and
+the key; physically impossible values (outside the joint ranges, a payload over
+6 kg, a non-positive duration) are refused the same way. Files are parsed with
+yaml.safe_load: they cannot construct Python objects.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from ddarm_control.controller import ControllerSpec, JointControl
+from ddarm_control.trajectory import PointToPoint, Ramp, Reference, Sinusoid, Step
+from ddarm_control.feedforward import Components
+from ddarm_description.errors import ConfigError
+from ddarm_description.params import ArmParams, load_arm_params
+from ddarm_description.strict_yaml import load_dataclass, read_yaml
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    payload_kg: float = 0.0
+    gravity: bool = True
+    friction: bool = True
+    locked_joints: tuple[str, ...] = ()
+    seed: int | None = None
+    velocity_noise_sd_deg_s: tuple[float, ...] | None = None
+    torque_noise_sd_nm: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    type: Literal["step", "sinusoid", "ramp", "point_to_point"]
+    joint: str
+    amplitude_deg: float = 0.0          # step size, sinusoid amplitude, p2p displacement
+    frequency_hz: float = 0.0
+    offset_deg: float = 0.0
+    phase_deg: float = 0.0
+    speed_deg_s: float = 0.0            # ramp
+    start_s: float = 0.0
+    stop_s: float | None = None         # ramp
+    duration_s: float | None = None     # point_to_point; None: fastest within limits
+    max_acceleration_deg_s2: float = 1000.0   # point_to_point sizing
+
+
+@dataclass(frozen=True)
+class JointControlSpec:
+    kp_v_per_rad: float | None = None
+    kv_v_s_per_rad: float | None = None
+    brake: bool = True
+    lag_compensator: bool = False
+
+
+@dataclass(frozen=True)
+class ControllerFileSpec:
+    damping_factor: float = 0.95
+    design_configuration_deg: tuple[float, ...] | None = None
+    joints: dict[str, JointControlSpec] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class FeedforwardSpec:
+    components: Literal["none", "gravity", "gravity+damping+coulomb", "full"] = "none"
+    payload_kg: float = 0.0             # the feedforward's model of the payload
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    frame: str = ""
+    point_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    joint_torque_nm: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    start_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class RecordSpec:
+    enabled: bool = True
+    topics: tuple[str, ...] = ()        # empty: all
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    duration_s: float
+    initial_position_deg: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    control_rate_hz: float = 1000.0
+    reference: tuple[SegmentSpec, ...] = ()
+    controller: ControllerFileSpec = ControllerFileSpec()
+    feedforward: FeedforwardSpec = FeedforwardSpec()
+    plant: PlantSpec = PlantSpec()
+    disturbance: DisturbanceSpec | None = None
+    record: RecordSpec = RecordSpec()
+
+    # -- derived, in the core's units -----------------------------------------------
+    @property
+    def period_ns(self) -> int:
+        return int(round(1e9 / self.control_rate_hz))
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ns * 1e-9
+
+    @property
+    def num_ticks(self) -> int:
+        return int(round(self.duration_s * 1e9 / self.period_ns))
+
+    @property
+    def q0(self) -> np.ndarray:
+        return np.radians(np.array(self.initial_position_deg, dtype=float))
+
+    @property
+    def q_design(self) -> np.ndarray:
+        c = self.controller.design_configuration_deg
+        return self.q0 if c is None else np.radians(np.array(c, dtype=float))
+
+    def controller_spec(self) -> ControllerSpec:
+        return ControllerSpec(self.controller.damping_factor,
+                              self.controller.design_configuration_deg,
+                              {j: JointControl(c.kp_v_per_rad, c.kv_v_s_per_rad, c.brake, c.lag_compensator)
+                               for j, c in self.controller.joints.items()})
+
+    def reference_object(self, params: ArmParams) -> Reference:
+        segments = []
+        for s in self.reference:
+            j = params.index(s.joint)
+            r = math.radians
+            if s.type == "step":
+                segments.append(Step(j, r(s.amplitude_deg), s.start_s))
+            elif s.type == "sinusoid":
+                segments.append(Sinusoid(j, r(s.amplitude_deg), s.frequency_hz, r(s.offset_deg),
+                                         r(s.phase_deg), s.start_s))
+            elif s.type == "ramp":
+                segments.append(Ramp(j, r(s.speed_deg_s), s.start_s,
+                                     math.inf if s.stop_s is None else s.stop_s))
+            elif s.duration_s is not None:
+                segments.append(PointToPoint(j, r(s.amplitude_deg), s.start_s, s.duration_s))
+            else:
+                segments.append(PointToPoint.fastest(j, r(s.amplitude_deg), s.start_s,
+                                                     float(params.speed_limit[j]),
+                                                     r(s.max_acceleration_deg_s2)))
+        return Reference(tuple(self.q0.tolist()), tuple(segments))
+
+
+def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
+    """Refuse physically impossible values, naming the key."""
+    if not scenario.duration_s > 0:
+        raise ConfigError(source, "scenario.duration_s", f"must be > 0, got {scenario.duration_s}")
+    if not 10.0 <= scenario.control_rate_hz <= 20000.0:
+        raise ConfigError(source, "scenario.control_rate_hz", "must be within [10, 20000] Hz")
+    q0 = scenario.q0
+    for i, (q, lo, hi) in enumerate(zip(q0, params.lower, params.upper)):
+        if not lo <= q <= hi:
+            raise ConfigError(source, f"scenario.initial_position_deg[{i}]",
+                              f"{math.degrees(q):g} deg outside the {params.joint_names[i]} range "
+                              f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg")
+    for key, value in (("plant.payload_kg", scenario.plant.payload_kg),
+                       ("feedforward.payload_kg", scenario.feedforward.payload_kg)):
+        if not 0.0 <= value <= params.payload.max_kg:
+            raise ConfigError(source, f"scenario.{key}",
+                              f"{value} kg outside [0, {params.payload.max_kg}] kg (section 2)")
+    for i, seg in enumerate(scenario.reference):
+        if seg.joint not in params.joint_names:
+            raise ConfigError(source, f"scenario.reference[{i}].joint",
+                              f"unknown joint {seg.joint!r} (known: {list(params.joint_names)})")
+        if seg.type == "sinusoid" and not seg.frequency_hz > 0:
+            raise ConfigError(source, f"scenario.reference[{i}].frequency_hz", "must be > 0")
+    for name in list(scenario.controller.joints) + list(scenario.plant.locked_joints):
+        if name not in params.joint_names:
+            raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
+                              f"unknown joint {name!r}")
+    from ddarm_control.validation import validate_sampled
+    ref = scenario.reference_object(params).sample(scenario.num_ticks + 1, scenario.period_s)
+    reasons = validate_sampled(ref.position, ref.velocity, params)
+    if reasons:
+        raise ConfigError(source, "scenario.reference", "; ".join(reasons))
+
+
+def load_scenario(path: Path | str, params: ArmParams | None = None) -> Scenario:
+    params = params or load_arm_params()
+    path = Path(path)
+    scenario = load_dataclass(Scenario, read_yaml(path), str(path), "scenario")
+    check_physical(scenario, params, str(path))
+    return scenario
+
+
+def scenario_dir() -> Path:
+    """The shipped scenarios: the source tree, or share/ddarm_sim/scenarios."""
+    here = Path(__file__).resolve().parents[1] / "scenarios"
+    if here.is_dir():
+        return here
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory("ddarm_sim")) / "scenarios"
+
+
+def find_scenario(name_or_path: str) -> Path:
+    """A path, or the name of a shipped scenario (with or without .yaml)."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    candidate = scenario_dir() / (name_or_path if name_or_path.endswith(".yaml") else f"{name_or_path}.yaml")
+    if candidate.is_file():
+        return candidate
+    raise ConfigError(name_or_path, "<file>", f"no such scenario file or shipped scenario in {scenario_dir()}")

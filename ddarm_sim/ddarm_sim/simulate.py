@@ -1,0 +1,105 @@
+"""``ddarm simulate``: a scenario run in-process through the same core objects.
+
+The loop does per tick exactly what the graph does (plant node, six servo nodes,
+feedforward node, trajectory node), in the same order and with the same float64
+values, so a lockstep graph run and this function give the same bits:
+  at tick k: the plant's measurement for t_k -> each servo: u_k -> plant.step(u_k).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ddarm_control.controller import servo_config
+from ddarm_control.feedforward import Feedforward
+from ddarm_control.servo import ServoLaw, ServoState
+from ddarm_control.trajectory import Sampled
+from ddarm_description.params import ArmParams, load_arm_params
+
+from .disturbance import Disturbance
+from .plant import Plant, PlantConfig
+from .scenario import Scenario
+from .tape import Tape, TapeBuilder
+
+
+def plant_config(s: Scenario) -> PlantConfig:
+    seeded = s.plant.seed is not None
+    vel_noise = s.plant.velocity_noise_sd_deg_s
+    return PlantConfig(
+        control_period_s=s.period_s, payload_kg=s.plant.payload_kg, gravity=s.plant.gravity,
+        friction=s.plant.friction, locked_joints=s.plant.locked_joints,
+        seed=s.plant.seed if seeded else None,
+        velocity_noise_sd_rad_s=tuple(math.radians(x) for x in vel_noise) if (seeded and vel_noise) else None,
+        torque_noise_sd_nm=s.plant.torque_noise_sd_nm if seeded else None)
+
+
+def disturbance(s: Scenario) -> Disturbance | None:
+    d = s.disturbance
+    if d is None:
+        return None
+    return Disturbance(d.frame, d.point_m, d.force_n, d.joint_torque_nm)
+
+
+def disturbance_tick(s: Scenario) -> int:
+    return 0 if s.disturbance is None else int(round(s.disturbance.start_s * 1e9 / s.period_ns))
+
+
+@dataclass
+class Graph:
+    """The controllers of a scenario, as the nodes would build them."""
+
+    servos: list[ServoLaw]
+    reference: Sampled
+    feedforward: np.ndarray          # (n, 6) tau_r
+    add_velocity_term: bool
+
+
+def build_controllers(s: Scenario, params: ArmParams) -> Graph:
+    spec = s.controller_spec()
+    servos = [ServoLaw(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg))
+              for j in params.joint_names]
+    ref = s.reference_object(params).sample(s.num_ticks + 1, s.period_s)
+    ff = Feedforward(params, s.feedforward.components, s.feedforward.payload_kg)
+    return Graph(servos, ref, ff.torques(ref.position, ref.velocity, ref.acceleration), ff.add_velocity_term)
+
+
+def simulate(scenario: Scenario, params: ArmParams | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Tape:
+    params = params or load_arm_params()
+    plant = Plant(params, plant_config(scenario), scenario.q0)
+    graph = build_controllers(scenario, params)
+    dist, dist_tick = disturbance(scenario), disturbance_tick(scenario)
+    n = scenario.num_ticks
+    tape = TapeBuilder(n + 1)
+    states = [ServoState() for _ in range(6)]
+    m = plant.measure()
+    dt = scenario.period_s
+    for k in range(n + 1):
+        row = graph.reference.index(k)
+        u = np.empty(6)
+        uff = np.empty(6)
+        brake = np.zeros(6)
+        sat = np.zeros(6)
+        for i, servo in enumerate(graph.servos):
+            uff[i] = servo.feedforward_voltage(float(graph.feedforward[row, i]),
+                                               float(graph.reference.velocity[row, i]), graph.add_velocity_term)
+            states[i], out = servo.step(states[i], float(graph.reference.position[row, i]),
+                                        float(m.position[i]), float(m.velocity[i]), uff[i], dt)
+            u[i], brake[i], sat[i] = out.voltage, out.brake_active, out.saturated
+        tape.row(k, time_s=m.time_s, position=m.position, velocity=m.velocity,
+                 true_position=m.true_position, true_velocity=m.true_velocity,
+                 reference_position=graph.reference.position[row],
+                 reference_velocity=graph.reference.velocity[row], feedforward=uff, brake=brake,
+                 saturated=sat)
+        if k == n:
+            break
+        if dist is not None and k == dist_tick:
+            plant.set_disturbance(dist)
+        m = plant.step(u)
+        tape.row(k, voltage=m.voltage, torque=m.torque)
+        if progress is not None and (k % 1000 == 0):
+            progress(k, n)
+    return tape.build()
