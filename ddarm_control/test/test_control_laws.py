@@ -1,0 +1,187 @@
+"""Each control law against hand-computed values (sections 5-7)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ddarm_control.controller import ControllerSpec, JointControl, servo_config
+from ddarm_control.feedforward import Feedforward
+from ddarm_control.gains import (chatters, closed_loop_poles, design_gains, inertia_at,
+                                 position_gain, quantization_kv_limit, velocity_gain)
+from ddarm_control.lag_compensator import LagCompensator
+from ddarm_control.servo import ServoLaw, ServoState
+from ddarm_control.speed_limit import design_speed_limit, no_brake
+from ddarm_control.trajectory import PointToPoint, Reference, Sinusoid, Step, hermite_sample
+from ddarm_control.validation import validate_points
+from ddarm_description.model import build_model
+from ddarm_description.params import load_arm_params
+
+PARAMS = load_arm_params()
+Q_TABLE4 = np.radians([0.0, PARAMS.identification.table_4_theta_2_deg, 0, 0, 0, 0])
+
+
+def test_servo_law_matches_hand_computation():
+    cfg = servo_config(PARAMS, ControllerSpec(joints={"joint_4": JointControl(kp_v_per_rad=20.0,
+                                                                            kv_v_s_per_rad=3.0,
+                                                                            brake=False)}),
+                       "joint_4", Q_TABLE4)
+    servo = ServoLaw(cfg)
+    _, out = servo.step(ServoState(), 0.10, 0.08, 0.5, 0.25, 1e-3)
+    assert out.voltage == pytest.approx(20.0 * 0.02 - 3.0 * 0.5 + 0.25)
+    # eq. (19)-(20): u_ff = (tau_r + Kv* qdot_r) / K*, Kv* = C + K* Kv
+    assert cfg.kv_star == pytest.approx(PARAMS.back_emf_damping[3] + PARAMS.kstar[3] * 3.0)
+    assert servo.feedforward_voltage(1.0, 2.0, True) == pytest.approx((1.0 + cfg.kv_star * 2.0) / PARAMS.kstar[3])
+    assert servo.feedforward_voltage(1.0, 2.0, False) == pytest.approx(1.0 / PARAMS.kstar[3])
+
+
+def test_gain_design_reproduces_table_4_time_constants_on_the_single_link_model():
+    gains = design_gains(PARAMS, Q_TABLE4)
+    for joint, tau_paper in zip(PARAMS.identification.joints, PARAMS.identification.feedback_time_constant_s):
+        i = PARAMS.index(joint)
+        g = gains[i]
+        c_eff = PARAMS.back_emf_damping[i] + PARAMS.kstar[i] * g.kv_v_s_per_rad
+        assert g.inertia_kg_m2 / c_eff == pytest.approx(tau_paper, rel=0.02)
+
+
+def test_position_gain_gives_the_requested_damping_factor():
+    for i, g in enumerate(design_gains(PARAMS, Q_TABLE4, zeta=0.95)):
+        poles = closed_loop_poles(g.inertia_kg_m2, PARAMS.back_emf_damping[i], PARAMS.kstar[i],
+                                  g.kp_v_per_rad, g.kv_v_s_per_rad)
+        wn = math.sqrt(np.prod(np.abs(poles)))
+        zeta = -np.real(poles).sum() / (2 * wn)
+        assert zeta == pytest.approx(0.95, rel=1e-6)
+    assert position_gain(2.0, 4.0, 1.0, 1.0) == pytest.approx(16.0 / 8.0)
+    assert velocity_gain(2.0, 0.5, 1.0, 2.0) == pytest.approx((4.0 - 1.0) / 2.0)
+
+
+def test_quantization_limit_on_kv():
+    j = inertia_at(PARAMS, Q_TABLE4)[5]
+    limit = quantization_kv_limit(j, PARAMS.kstar[5], 1e-3)
+    assert limit == pytest.approx(j / (PARAMS.kstar[5] * 1e-3))
+    assert chatters(1.01 * limit, j, PARAMS.kstar[5], 1e-3)
+    assert not chatters(0.99 * limit, j, PARAMS.kstar[5], 1e-3)
+
+
+def test_brake_cancels_the_largest_position_signal_at_the_speed_limit():
+    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0)
+    assert brake.feedback(3.0)[0] == pytest.approx(25.0)
+    assert brake.feedback(0.5) == (1.0, False)
+    assert brake.feedback(-3.0)[0] == pytest.approx(-25.0) and brake.feedback(-3.0)[1]
+    assert brake.brake_factor > 1.0
+    assert no_brake(2.0).feedback(100.0) == (200.0, False)
+
+
+def test_lag_compensator_dc_gain_ratio_is_10_and_crossover_is_untouched():
+    lag = LagCompensator(zero_rad_s=1.0, ratio=10.0)
+    assert lag.dc_gain() == pytest.approx(10.0)
+    x, e = 0.0, 1.0
+    for _ in range(200_000):                       # 200 s: far past the 10 s pole
+        x = lag.next_state(x, e, 1e-3)
+    assert lag.output(x, e) == pytest.approx(10.0, rel=1e-6)
+    w = 10.0 * lag.zero_rad_s                      # a decade above the zero
+    g = abs((1j * w + lag.zero_rad_s) / (1j * w + lag.pole_rad_s))
+    assert g == pytest.approx(1.0, abs=0.01)
+
+
+def test_lag_state_is_frozen_while_saturated_in_the_pushing_direction():
+    cfg = servo_config(PARAMS, ControllerSpec(joints={"joint_6": JointControl(lag_compensator=True)}),
+                       "joint_6", Q_TABLE4)
+    servo = ServoLaw(cfg)
+    state, out = servo.step(ServoState(), 1.0, 0.0, 0.0, 0.0, 1e-3)     # huge error: saturated
+    assert out.saturated and state.lag_state == 0.0
+    state, out = servo.step(ServoState(), 1e-4, 0.0, 0.0, 0.0, 1e-3)
+    assert not out.saturated and state.lag_state > 0.0
+
+
+def test_feedforward_full_equals_rnea_plus_friction_of_the_plant_model():
+    ff = Feedforward(PARAMS, "full")
+    model = build_model(PARAMS)
+    data = model.createData()
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q, v, a = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 6)
+        expected = pin.rnea(model, data, q, v, a) + PARAMS.coulomb_friction * np.sign(v) + PARAMS.viscous_friction * v
+        np.testing.assert_allclose(ff.torque(q, v, a), expected, atol=1e-12)
+    q = rng.uniform(-1, 1, 6)
+    np.testing.assert_allclose(Feedforward(PARAMS, "gravity").torque(q, np.ones(6), np.ones(6)),
+                               pin.computeGeneralizedGravity(model, data, q))
+    assert not Feedforward(PARAMS, "gravity").add_velocity_term
+    assert Feedforward(PARAMS, "gravity+damping+coulomb").add_velocity_term
+    assert np.all(Feedforward(PARAMS, "none").torque(q, q, q) == 0)
+    heavy = Feedforward(PARAMS, "gravity", payload_kg=6.0).torque(q, q, q)
+    assert not np.allclose(heavy, Feedforward(PARAMS, "gravity").torque(q, q, q))
+
+
+def test_trajectory_samples_are_consistent():
+    ref = Reference((0.1,) * 6, (Sinusoid(3, 0.4, 1.5, 0.2), PointToPoint.fastest(5, 1.0, 0.1, 6.0, 50.0),
+                                 Step(0, 0.05, 0.2)))
+    s = ref.sample(2001, 1e-3)
+    dt = 1e-3
+    for j in (3, 5):
+        np.testing.assert_allclose(np.gradient(s.position[:, j], dt)[5:-5], s.velocity[5:-5, j], atol=2e-3)
+        np.testing.assert_allclose(np.gradient(s.velocity[:, j], dt)[5:-5], s.acceleration[5:-5, j], atol=0.5)  # 1 % of peak
+    assert np.abs(s.velocity[:, 5]).max() <= 6.0 + 1e-9
+    assert np.abs(s.acceleration[:, 5]).max() <= 50.0 + 1e-6
+    assert s.position[150, 0] == pytest.approx(0.1) and s.position[250, 0] == pytest.approx(0.15)
+    assert s.index(-5) == 0 and s.index(10 ** 6) == s.num_samples - 1
+
+
+def test_hermite_sampling_passes_through_waypoints():
+    times = np.array([0.0, 1.0, 2.0])
+    pos = np.array([[0.0] * 6, [1.0] * 6, [0.5] * 6])
+    q, qd, _ = hermite_sample(times, pos, np.zeros_like(pos), np.array([0.0, 1.0, 2.0, 0.5]))
+    np.testing.assert_allclose(q[:3], pos)
+    np.testing.assert_allclose(qd[:3], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("case,expect", [
+    ("nan", "NaN or infinite"),
+    ("times", "not strictly increasing"),
+    ("range", "outside"),
+    ("speed", "beyond the 180 deg/s limit"),
+    ("names_missing", "missing joints"),
+    ("names_unknown", "unknown joint names"),
+    ("names_dup", "duplicated joint names"),
+    ("length", "every point needs 6 values"),
+    ("empty", "empty trajectory"),
+])
+def test_validator_gives_reasons(case, expect):
+    names = list(PARAMS.joint_names)
+    points = [{"positions": [0.0] * 6}, {"positions": [0.1] * 6}]
+    times = [0.0, 1.0]
+    if case == "nan":
+        points[1]["positions"][2] = float("nan")
+    elif case == "times":
+        times = [1.0, 1.0]
+    elif case == "range":
+        points[1]["positions"][1] = math.radians(95)
+    elif case == "speed":
+        points[1]["velocities"] = [0.0, 0.0, 0.0, math.radians(200), 0.0, 0.0]
+        points[0]["velocities"] = [0.0] * 6
+    elif case == "names_missing":
+        names = names[:5]
+        points = [{"positions": [0.0] * 5}]
+    elif case == "names_unknown":
+        names[2] = "elbow"
+    elif case == "names_dup":
+        names[2] = names[1]
+    elif case == "length":
+        points[1]["positions"] = [0.0] * 5
+    elif case == "empty":
+        points, times = [], []
+    traj, reasons = validate_points(names, times, points, PARAMS)
+    assert traj is None and any(expect in r for r in reasons), reasons
+
+
+def test_validator_reorders_known_names_and_refuses_infeasible_accelerations():
+    names = list(reversed(PARAMS.joint_names))
+    points = [{"positions": [0.0, 0.0, 0.0, 0.0, 0.1, 0.0]}, {"positions": [0.2, 0, 0, 0, 0.1, 0.0]}]
+    traj, reasons = validate_points(names, [0.0, 1.0], points, PARAMS)
+    assert not reasons and traj.positions[1, 5] == pytest.approx(0.2) and traj.positions[0, 1] == 0.1
+    ff = Feedforward(PARAMS, "full")
+    points = [{"positions": [0.0] * 6, "accelerations": [0, 0, 0, 0, 0, 5000.0]}] * 2
+    traj, reasons = validate_points(list(PARAMS.joint_names), [0.0, 1.0], points, PARAMS, ff.torque)
+    assert traj is None and any("peak torque" in r for r in reasons)
