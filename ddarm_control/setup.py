@@ -21,6 +21,7 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "servo = ddarm_control.nodes.servo_node:main",
+        "servos = ddarm_control.nodes.servo_node:main_composed",
         "feedforward = ddarm_control.nodes.feedforward_node:main",
         "trajectory = ddarm_control.nodes.trajectory_node:main",
     ]},

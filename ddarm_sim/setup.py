@@ -21,5 +21,7 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "plant = ddarm_sim.nodes.plant_node:main",
+        "recorder = ddarm_sim.nodes.recorder_node:main",
+        "ddarm = ddarm_sim.cli:main",
     ]},
 )

@@ -69,6 +69,20 @@ PARAMETERS = [
           read_only=True),
     Param("publish_ground_truth", True, "publish /ddarm/ground_truth and /ddarm/drive_state",
           read_only=True),
+    Param("min_subscribers", 0, "publish tick 0 only when /joint_states has this many subscribers "
+          "(the launcher: six servos + recorder)", "", 0, 1000, read_only=True),
+    Param("wait_for_recorder", False, "publish tick 0 only when every per-tick topic has a subscriber",
+          read_only=True),
+    Param("disturbance_frame", "", "scenario disturbance: model frame of the force", read_only=True),
+    Param("disturbance_point", [0.0, 0.0, 0.0], "scenario disturbance: point in that frame", "m",
+          read_only=True),
+    Param("disturbance_force", [0.0, 0.0, 0.0], "scenario disturbance: force, base axes", "N",
+          read_only=True),
+    Param("disturbance_torque", [0.0] * 6, "scenario disturbance: joint torques", "N m", read_only=True),
+    Param("disturbance_start_s", -1.0, "scenario disturbance: start time (-1: none)", "s", -1.0, 1e7,
+          read_only=True),
+    Param("progress_period_s", 1.0, "log progress every this much simulated time (0: never)", "s",
+          0.0, 1e6, read_only=True),
 ]
 
 MAX_LOGGED_PER_KIND = 10
@@ -113,7 +127,18 @@ class PlantNode(Node):
         self.exit_code = 0
         self.resends = 0
         self.started = False
-        self._publish(self.plant.measure())
+        self.graph_ready = False
+        self.scenario_disturbance = None
+        if p["disturbance_start_s"] >= 0:
+            from ..disturbance import Disturbance
+            self.scenario_disturbance = (
+                int(round(p["disturbance_start_s"] * 1e9 / self.period_ns)),
+                Disturbance(p["disturbance_frame"], tuple(p["disturbance_point"]),
+                            tuple(p["disturbance_force"]), tuple(p["disturbance_torque"])))
+        self.progress_ticks = (int(round(p["progress_period_s"] * 1e9 / self.period_ns))
+                               if p["progress_period_s"] > 0 else 0)
+        self.published_at = self.sent_at = time.monotonic()
+        self._check_graph_ready()
         if p["mode"] == "lockstep":
             self.create_timer(min(p["resend_timeout_s"], 0.01), self.watchdog)
         else:
@@ -141,7 +166,7 @@ class PlantNode(Node):
 
     # -- input -------------------------------------------------------------------------
     def on_command(self, index: int, msg: JointCommand) -> None:
-        if self.finished:
+        if self.finished or not self.graph_ready:
             return
         name = self.names[index]
         if msg.joint_name != name:
@@ -185,8 +210,12 @@ class PlantNode(Node):
         self._step(u, faulted)
 
     def _step(self, u: np.ndarray, faulted: np.ndarray) -> None:
+        if self.scenario_disturbance is not None and self.plant.state.tick == self.scenario_disturbance[0]:
+            self.plant.set_disturbance(self.scenario_disturbance[1])
         m = self.plant.step(u, faulted=faulted)
         self._publish(m)
+        if self.progress_ticks and m.tick % self.progress_ticks == 0:
+            self.get_logger().info(f"progress: t = {m.time_s:.3f} s simulated")
         if self.n_ticks is not None and m.tick >= self.n_ticks:
             self._finish()
 
@@ -199,8 +228,23 @@ class PlantNode(Node):
         # let subscribers (the recorder) take the last messages, then stop
         self.create_timer(0.5, lambda: rclpy.try_shutdown())
 
+    def _check_graph_ready(self) -> None:
+        """Tick 0 goes out once the expected subscribers are there, so nothing is missed."""
+        if self.graph_ready:
+            return
+        enough = self.pub_js.get_subscription_count() >= self.p["min_subscribers"]
+        if self.p["wait_for_recorder"]:
+            pubs = [self.pub_clock] + ([self.pub_truth, self.pub_drive] if self.p["publish_ground_truth"] else [])
+            enough = enough and all(pub.get_subscription_count() >= 1 for pub in pubs)
+        if enough:
+            self.graph_ready = True
+            self._publish(self.plant.measure())
+
     def watchdog(self) -> None:
         if self.finished:
+            return
+        if not self.graph_ready:
+            self._check_graph_ready()
             return
         now = time.monotonic()
         fault_after = self.p["fault_timeout_s"] if self.started else self.p["startup_timeout_s"]
@@ -222,6 +266,9 @@ class PlantNode(Node):
 
     def realtime_tick(self) -> None:
         if self.finished:
+            return
+        if not self.graph_ready:
+            self._check_graph_ready()
             return
         now = time.monotonic()
         u = np.zeros(6)

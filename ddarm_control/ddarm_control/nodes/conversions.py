@@ -1,0 +1,74 @@
+"""The one place the control messages' fields are named: arrays <-> messages."""
+from __future__ import annotations
+
+from array import array
+
+import numpy as np
+from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
+from trajectory_msgs.msg import JointTrajectory
+
+from ..trajectory import Sampled
+
+
+def _doubles(x: np.ndarray) -> array:
+    return array("d", np.ascontiguousarray(x, dtype=float).ravel().tobytes())
+
+
+def _matrix(values, n: int, name: str) -> np.ndarray:
+    arr = np.frombuffer(memoryview(values), dtype=float) if len(values) else np.zeros(0)
+    if arr.size != n * 6:
+        raise ValueError(f"{name} has {arr.size} values, expected num_samples * 6 = {n * 6}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} has NaN or infinite values")
+    return arr.reshape(n, 6).copy()
+
+
+def sampled_to_msg(s: Sampled, names: list[str], reference_id: int) -> SampledTrajectory:
+    msg = SampledTrajectory()
+    msg.reference_id = reference_id
+    msg.joint_names = names
+    msg.start_tick = s.start_tick
+    msg.period = s.period_s
+    msg.num_samples = s.num_samples
+    msg.position = _doubles(s.position)
+    msg.velocity = _doubles(s.velocity)
+    msg.acceleration = _doubles(s.acceleration)
+    return msg
+
+
+def msg_to_sampled(msg: SampledTrajectory, names: list[str]) -> Sampled:
+    """Raises ValueError (with the reason) on names, lengths or non-finite values."""
+    if list(msg.joint_names) != names:
+        raise ValueError(f"joint_names {list(msg.joint_names)} != {names}")
+    n = msg.num_samples
+    if n == 0:
+        raise ValueError("empty reference (num_samples = 0)")
+    return Sampled(msg.start_tick, msg.period, _matrix(msg.position, n, "position"),
+                   _matrix(msg.velocity, n, "velocity"), _matrix(msg.acceleration, n, "acceleration"))
+
+
+def feedforward_to_msg(torque: np.ndarray, s: Sampled, names: list[str], reference_id: int,
+                       components: str, add_velocity_term: bool) -> FeedforwardTorque:
+    msg = FeedforwardTorque()
+    msg.reference_id = reference_id
+    msg.joint_names = names
+    msg.components = components
+    msg.add_velocity_term = add_velocity_term
+    msg.start_tick = s.start_tick
+    msg.num_samples = s.num_samples
+    msg.torque = _doubles(torque)
+    return msg
+
+
+def msg_to_feedforward(msg: FeedforwardTorque, names: list[str]) -> np.ndarray:
+    if list(msg.joint_names) != names:
+        raise ValueError(f"joint_names {list(msg.joint_names)} != {names}")
+    return _matrix(msg.torque, msg.num_samples, "torque")
+
+
+def joint_trajectory_points(msg: JointTrajectory) -> tuple[list[str], list[float], list[dict]]:
+    """(names, times, points) of a trajectory_msgs/JointTrajectory, unvalidated."""
+    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    points = [{"positions": list(p.positions), "velocities": list(p.velocities),
+               "accelerations": list(p.accelerations)} for p in msg.points]
+    return list(msg.joint_names), times, points

@@ -1,0 +1,59 @@
+"""The feedforward node (eq. 18): torques for a whole reference, sent ahead of time.
+
+Subscribes:  /ddarm/reference    ddarm_msgs/SampledTrajectory (latched)
+Publishes:   /ddarm/feedforward  ddarm_msgs/FeedforwardTorque (latched): tau_r for every
+             sample of the reference, so the per-tick loop is plant <-> servos only.
+             /ddarm/feedforward/status  diagnostic_msgs/DiagnosticArray
+Parameters:  components (none | gravity | gravity+damping+coulomb | full), payload_kg.
+"""
+from __future__ import annotations
+
+import sys
+
+from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
+from rclpy.node import Node
+
+from ddarm_description.params import load_arm_params
+
+from ..feedforward import COMPONENTS, Feedforward
+from . import conversions as conv
+from .common import (FEEDFORWARD, REFERENCE, Param, StatusReporter, declare_parameters, latched_qos,
+                     run_node)
+
+PARAMETERS = [
+    Param("components", "full", "feedforward components (Fig. 12)", choices=COMPONENTS, read_only=True),
+    Param("payload_kg", 0.0, "payload in the feedforward's model", "kg", 0.0, 6.0, read_only=True),
+]
+
+
+class FeedforwardNode(Node):
+    def __init__(self) -> None:
+        super().__init__("feedforward")
+        p = declare_parameters(self, PARAMETERS)
+        self.arm = load_arm_params()
+        self.names = list(self.arm.joint_names)
+        self.model = Feedforward(self.arm, p["components"], p["payload_kg"])
+        self.status = StatusReporter(self, "feedforward")
+        self.pub = self.create_publisher(FeedforwardTorque, FEEDFORWARD, latched_qos())
+        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
+        self.get_logger().info(f"feedforward ready: {p['components']}, model payload {p['payload_kg']} kg")
+
+    def on_reference(self, msg: SampledTrajectory) -> None:
+        try:
+            ref = conv.msg_to_sampled(msg, self.names)
+        except ValueError as exc:
+            self.status.report(StatusReporter.WARN, f"refused reference: {exc}")
+            return
+        torque = self.model.torques(ref.position, ref.velocity, ref.acceleration)
+        self.pub.publish(conv.feedforward_to_msg(torque, ref, self.names, msg.reference_id,
+                                                 self.model.components, self.model.add_velocity_term))
+        self.status.report(StatusReporter.OK, f"feedforward for reference {msg.reference_id}: "
+                                              f"{ref.num_samples} samples", log=False)
+
+
+def main(args=None) -> int:
+    return run_node(FeedforwardNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,174 @@
+"""The servo node of one joint (Fig. 3): a thin adapter over ServoLaw.
+
+Subscribes:
+  /joint_states          sensor_msgs/JointState         measured position, velocity
+  /ddarm/reference       ddarm_msgs/SampledTrajectory   theta_r, theta'_r per tick
+  /ddarm/feedforward     ddarm_msgs/FeedforwardTorque   tau_r per tick (eq. 18)
+Publishes:
+  /ddarm/<joint>/command      ddarm_msgs/JointCommand   u for the tick it answers
+  /ddarm/<joint>/servo_state  ddarm_msgs/ServoState     error, u_ff, u, brake, lag
+  /ddarm/<node>/status        diagnostic_msgs/DiagnosticArray
+Answers each lockstep tick once (a re-sent state gets the cached answer, so the
+servo's state never advances twice), and only with the reference and, when
+``require_feedforward``, the feedforward computed for that reference. Gains are
+designed by ddarm_control.controller.servo_config from the parameters below.
+Run one process per joint (``servo``) or all six in one (``servos``).
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory, ServoState as ServoStateMsg
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from ddarm_description.params import load_arm_params
+
+from ..controller import ControllerSpec, JointControl, servo_config
+from ..servo import ServoLaw, ServoState
+from . import conversions as conv
+from .common import (FEEDFORWARD, JOINT_STATES, REFERENCE, Param, StatusReporter, command_topic,
+                     declare_parameters, latched_qos, run_node, servo_state_topic, tick_qos)
+
+PARAMETERS = [
+    Param("joint", "joint_1", "the joint this servo drives",
+          choices=tuple(f"joint_{i}" for i in range(1, 7)), read_only=True),
+    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
+    Param("damping_factor", 0.95, "zeta for the position gain (5.2)", "", 0.1, 10.0, read_only=True),
+    Param("kp", -1.0, "position gain; -1: designed from zeta", "V/rad", -1.0, 1.0e5, read_only=True),
+    Param("kv", -1.0, "velocity gain; -1: designed from Table 4", "V s/rad", -1.0, 1.0e4, read_only=True),
+    Param("brake", True, "speed-limit brake (5.3)", read_only=True),
+    Param("lag_compensator", False, "phase-lag compensator (7.1)", read_only=True),
+    Param("design_configuration", [0.0] * 6, "configuration the gains are designed at", "rad",
+          read_only=True),
+    Param("model_payload_kg", 0.0, "payload in the controller's model", "kg", 0.0, 6.0, read_only=True),
+    Param("require_feedforward", True, "answer a tick only with its feedforward", read_only=True),
+    Param("wait_for_recorder", False, "answer ticks only once a recorder subscribes to this servo's "
+          "topics (so a recorded run is complete)", read_only=True),
+    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
+          read_only=True),
+]
+
+MAX_LOGGED = 10
+
+
+class ServoNode(Node):
+    def __init__(self, node_name: str = "servo", joint: str | None = None) -> None:
+        super().__init__(node_name)
+        p = declare_parameters(self, PARAMETERS)
+        self.arm = load_arm_params()
+        self.names = list(self.arm.joint_names)
+        self.joint = joint or p["joint"]
+        self.index = self.arm.index(self.joint)
+        self.period_ns = int(round(1e9 / p["control_rate_hz"]))
+        self.dt = self.period_ns * 1e-9
+        spec = ControllerSpec(p["damping_factor"], None, {self.joint: JointControl(
+            None if p["kp"] < 0 else p["kp"], None if p["kv"] < 0 else p["kv"],
+            p["brake"], p["lag_compensator"])})
+        q_design = np.array(p["design_configuration"], dtype=float)
+        self.law = ServoLaw(servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"]))
+        self.state = ServoState()
+        self.require_ff = p["require_feedforward"]
+        self.reference = None
+        self.reference_id = None
+        self.feedforward: tuple[int, np.ndarray, bool] | None = None
+        self.answered: tuple[int, JointCommand] | None = None
+        self.wait_for_recorder = p["wait_for_recorder"]
+        self.status = StatusReporter(self, node_name)
+        qos = tick_qos(p["qos"])
+        self.pub_cmd = self.create_publisher(JointCommand, command_topic(self.joint), qos)
+        self.pub_state = self.create_publisher(ServoStateMsg, servo_state_topic(self.joint), qos)
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
+        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
+        self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
+        c = self.law.config
+        self.get_logger().info(f"servo {self.joint} ready: Kp {c.kp:.4g} V/rad, Kv {c.kv:.4g} V s/rad, "
+                               f"brake {'on' if c.speed_limit.brake_factor > 1 else 'off'}, "
+                               f"lag {'on' if c.lag else 'off'}")
+
+    def _refuse(self, kind: str, text: str) -> None:
+        n = self.status.count(f"refused_{kind}")
+        if n <= MAX_LOGGED or n % 1000 == 0:
+            self.status.report(StatusReporter.WARN, f"refused {kind} (#{n}): {text}")
+
+    def on_reference(self, msg: SampledTrajectory) -> None:
+        try:
+            ref = conv.msg_to_sampled(msg, self.names)
+        except ValueError as exc:
+            self._refuse("reference", str(exc))
+            return
+        self.reference, self.reference_id = ref, msg.reference_id
+
+    def on_feedforward(self, msg: FeedforwardTorque) -> None:
+        try:
+            torque = conv.msg_to_feedforward(msg, self.names)
+        except ValueError as exc:
+            self._refuse("feedforward", str(exc))
+            return
+        self.feedforward = (msg.reference_id, torque, msg.add_velocity_term)
+
+    def on_state(self, msg: JointState) -> None:
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        tick = ns // self.period_ns
+        if self.answered is not None:
+            if tick == self.answered[0]:
+                self.pub_cmd.publish(self.answered[1])      # a re-sent state: same answer
+                return
+            if tick < self.answered[0]:
+                self.status.count("stale_state")
+                return
+        try:
+            i = list(msg.name).index(self.joint)
+            position, velocity = float(msg.position[i]), float(msg.velocity[i])
+        except (ValueError, IndexError):
+            self._refuse("joint_state", f"no {self.joint} position/velocity in names {list(msg.name)}")
+            return
+        if not (np.isfinite(position) and np.isfinite(velocity)):
+            self._refuse("joint_state", f"{self.joint}: non-finite position {position} / velocity {velocity}")
+            return
+        if self.wait_for_recorder:
+            if self.pub_cmd.get_subscription_count() < 2 or self.pub_state.get_subscription_count() < 1:
+                self.status.count("waiting_recorder")
+                return
+            self.wait_for_recorder = False
+        ref = self.reference
+        if ref is None:
+            self.status.count("waiting_reference")
+            return
+        ff = self.feedforward
+        if ff is not None and ff[0] != self.reference_id:
+            ff = None
+        if self.require_ff and ff is None:
+            self.status.count("waiting_feedforward")
+            return
+        row = ref.index(tick)
+        tau_ff = float(ff[1][row, self.index]) if ff is not None else 0.0
+        u_ff = self.law.feedforward_voltage(tau_ff, float(ref.velocity[row, self.index]),
+                                            ff[2] if ff is not None else False)
+        self.state, out = self.law.step(self.state, float(ref.position[row, self.index]),
+                                        position, velocity, u_ff, self.dt)
+        cmd = JointCommand(joint_name=self.joint, tick=tick, voltage=out.voltage)
+        cmd.header.stamp = msg.header.stamp
+        self.pub_cmd.publish(cmd)
+        self.answered = (tick, cmd)
+        st = ServoStateMsg(joint_name=self.joint, tick=tick, reference=float(ref.position[row, self.index]),
+                           measured_position=position, measured_velocity=velocity, error=out.error,
+                           feedforward=u_ff, voltage=out.voltage, brake_active=out.brake_active,
+                           lag_state=self.state.lag_state)
+        st.header.stamp = msg.header.stamp
+        self.pub_state.publish(st)
+
+
+def main(args=None) -> int:
+    """One servo node (``ros2 run ddarm_control servo --ros-args -p joint:=joint_4``)."""
+    return run_node(ServoNode, args=args)
+
+
+def main_composed(args=None) -> int:
+    """Six servo nodes, servo_joint_1..6, in one process with one executor."""
+    return run_node(lambda: [ServoNode(f"servo_joint_{i}", f"joint_{i}") for i in range(1, 7)], args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

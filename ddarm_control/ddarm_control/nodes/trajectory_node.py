@@ -1,0 +1,101 @@
+"""The trajectory node: publishes the scenario's reference; takes user trajectories.
+
+Publishes:  /ddarm/reference        ddarm_msgs/SampledTrajectory (latched), sampled at
+            the plant's ticks for the whole run.
+            /ddarm/trajectory/status diagnostic_msgs/DiagnosticArray
+Subscribes: /ddarm/joint_trajectory trajectory_msgs/JointTrajectory: validated by
+            ddarm_control.validation (bad ones are refused with the reasons, logged
+            and on the status topic; the node keeps running); a good one becomes a
+            new reference starting ``lead_ticks`` after the current tick.
+            /clock                  rosgraph_msgs/Clock (the current tick)
+Parameters: scenario (path of the scenario YAML whose reference to publish).
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import JointTrajectory
+
+from ddarm_description.params import load_arm_params
+
+from ..feedforward import Feedforward
+from ..trajectory import Sampled, hermite_sample
+from ..validation import validate_points
+from . import conversions as conv
+from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
+                     declare_parameters, event_qos, latched_qos, run_node)
+
+PARAMETERS = [
+    Param("scenario", "", "scenario YAML whose reference is published (empty: hold the initial "
+                          "configuration)", read_only=True),
+    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
+    Param("initial_position", [0.0] * 6, "hold position without a scenario", "rad", read_only=True),
+    Param("lead_ticks", 100, "a user trajectory starts this many ticks after now", "", 1, 100000),
+    Param("hold_s", 10.0, "length of a hold reference without a scenario", "s", 0.001, 1e6, read_only=True),
+]
+
+
+class TrajectoryNode(Node):
+    def __init__(self) -> None:
+        super().__init__("trajectory")
+        p = declare_parameters(self, PARAMETERS)
+        self.p = p
+        self.arm = load_arm_params()
+        self.names = list(self.arm.joint_names)
+        self.status = StatusReporter(self, "trajectory")
+        self.period_s = int(round(1e9 / p["control_rate_hz"])) * 1e-9
+        self.tick = 0
+        self.reference_id = 0
+        self.pub = self.create_publisher(conv.SampledTrajectory, REFERENCE, latched_qos())
+        self.create_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory, event_qos())
+        self.create_subscription(Clock, CLOCK, self.on_clock, clock_qos())
+        self.torque_check = Feedforward(self.arm, "full").torque
+        if p["scenario"]:
+            from ddarm_sim.scenario import load_scenario       # scenario type lives with the runner
+            s = load_scenario(p["scenario"], self.arm)
+            ref = s.reference_object(self.arm).sample(s.num_ticks + 1, s.period_s)
+        else:
+            q0 = np.array(p["initial_position"], dtype=float)
+            n = int(round(p["hold_s"] / self.period_s)) + 1
+            ref = Sampled(0, self.period_s, np.tile(q0, (n, 1)), np.zeros((n, 6)), np.zeros((n, 6)))
+        self.current = ref
+        self.publish(ref)
+        self.get_logger().info(f"trajectory ready: reference of {ref.num_samples} samples")
+
+    def publish(self, ref: Sampled) -> None:
+        self.reference_id += 1
+        self.pub.publish(conv.sampled_to_msg(ref, self.names, self.reference_id))
+
+    def on_clock(self, msg: Clock) -> None:
+        self.tick = int(round((msg.clock.sec + msg.clock.nanosec * 1e-9) / self.period_s))
+
+    def on_user_trajectory(self, msg: JointTrajectory) -> None:
+        names, times, points = conv.joint_trajectory_points(msg)
+        traj, reasons = validate_points(names, times, points, self.arm, self.torque_check)
+        if traj is None:
+            self.status.count("refused_trajectories")
+            self.status.report(StatusReporter.WARN, "refused trajectory: " + "; ".join(reasons),
+                               reasons=" | ".join(reasons))
+            return
+        start = self.tick + self.p["lead_ticks"]
+        here = self.current.position[self.current.index(start)]
+        times = np.concatenate([[0.0], traj.times_s + (0.0 if traj.times_s[0] > 0 else 1e-3)])
+        positions = np.vstack([here, traj.positions])
+        velocities = (np.vstack([np.zeros(6), traj.velocities]) if traj.velocities is not None else None)
+        n = int(np.ceil(times[-1] / self.period_s)) + 1
+        q, qd, qdd = hermite_sample(times, positions, velocities, np.arange(n) * self.period_s)
+        self.current = Sampled(start, self.period_s, q, qd, qdd)
+        self.publish(self.current)
+        self.status.report(StatusReporter.OK, f"accepted trajectory of {len(times) - 1} points "
+                                              f"from tick {start} as reference {self.reference_id}")
+
+
+def main(args=None) -> int:
+    return run_node(TrajectoryNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""``ddarm analyze``: a bag (read without ROS) -> Tape -> metrics, figures, report.
+
+The bag is decoded with the mcap + mcap_ros2 readers only (no rclpy), rows indexed
+by the header stamps (tick k = stamp / period). The Markdown report and the PNG
+figures go beside the bag (its parent directory).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .bag import read_messages
+from .metrics import saturation_time_s, step_metrics, tracking_metrics
+from .tape import TapeBuilder, Tape
+
+NAMES = tuple(f"joint_{i}" for i in range(1, 7))
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def bag_to_tape(bag: Path) -> Tape:
+    rows: dict[str, dict[int, object]] = {}
+    reference = None
+    period_ns = None
+    servo: dict[tuple[int, int], object] = {}
+    for topic, _, msg in read_messages(bag):
+        if topic == "/ddarm/reference":
+            reference = msg
+            period_ns = int(round(msg.period * 1e9))
+        elif topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state"):
+            rows.setdefault(topic, {})[_ns(msg.header.stamp)] = msg
+        elif topic.endswith("/servo_state"):
+            servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
+    if reference is None or "/joint_states" not in rows:
+        raise ValueError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape")
+    ticks = sorted(t // period_ns for t in rows["/joint_states"])
+    n = ticks[-1] + 1
+    tb = TapeBuilder(n)
+    ref_pos = np.frombuffer(memoryview(reference.position), dtype=float).reshape(-1, 6) \
+        if not isinstance(reference.position, list) else np.array(reference.position).reshape(-1, 6)
+    ref_vel = np.array(reference.velocity, dtype=float).reshape(-1, 6)
+    for k in range(n):
+        t_ns = k * period_ns
+        row = min(max(k - reference.start_tick, 0), ref_pos.shape[0] - 1)
+        js = rows["/joint_states"].get(t_ns)
+        gt = rows.get("/ddarm/ground_truth", {}).get(t_ns)
+        nxt = rows.get("/ddarm/drive_state", {}).get(t_ns + period_ns)
+        values = dict(time_s=t_ns * 1e-9, reference_position=ref_pos[row], reference_velocity=ref_vel[row])
+        if js is not None:
+            values.update(position=np.array(js.position), velocity=np.array(js.velocity))
+        if gt is not None:
+            values.update(true_position=np.array(gt.position), true_velocity=np.array(gt.velocity))
+        if nxt is not None:
+            values.update(voltage=np.array(nxt.voltage), torque=np.array(nxt.torque))
+        ff = np.full(6, np.nan)
+        brake = np.zeros(6)
+        sat = np.zeros(6)
+        for j in range(6):
+            st = servo.get((j, k))
+            if st is not None:
+                ff[j], brake[j] = st.feedforward, float(st.brake_active)
+        if nxt is not None:
+            sat = np.array(nxt.saturated, dtype=float)
+        values.update(feedforward=ff, brake=brake, saturated=sat)
+        tb.row(k, **values)
+    tape = tb.build()
+    for name in ("true_position", "true_velocity"):        # without ground truth: the encoders
+        arr = getattr(tape, name)
+        src = tape.position if name == "true_position" else tape.velocity
+        arr[np.isnan(arr)] = src[np.isnan(arr)]
+    return tape
+
+
+def moving_joints(tape: Tape) -> list[int]:
+    span = np.nanmax(tape.reference_position, 0) - np.nanmin(tape.reference_position, 0)
+    return [j for j in range(6) if span[j] > 1e-9]
+
+
+def report_rows(tape: Tape, scenario=None) -> list[tuple[str, dict]]:
+    """Per moving joint: step metrics (for step references) or tracking metrics."""
+    out = []
+    for j in moving_joints(tape):
+        r = tape.reference_position[:, j]
+        jumps = np.flatnonzero(np.abs(np.diff(r)) > 1e-6 * (1 + np.abs(r[:-1])))
+        smooth = np.abs(tape.reference_velocity[:, j]).max() > 0
+        m: dict[str, float] = {}
+        if not smooth and jumps.size:
+            sm = step_metrics(tape, j, start_s=float(tape.time_s[jumps[0] + 1]))
+            m.update(delay_time_ms=sm.delay_time_s * 1e3, rise_time_ms=sm.rise_time_s * 1e3,
+                     settling_time_ms=sm.settling_time_s * 1e3, overshoot_pct=sm.overshoot_fraction * 100,
+                     steady_state_error_deg=math.degrees(sm.steady_state_error_rad))
+        freq = _sinusoid_frequency(scenario, j)
+        tm = tracking_metrics(tape, j, from_s=float(tape.time_s[-1]) / 3 if freq else 0.0, frequency_hz=freq)
+        m.update(rms_error_deg=math.degrees(tm.rms_error_rad), max_error_deg=math.degrees(tm.max_error_rad))
+        if freq:
+            m.update(offset_deg=math.degrees(tm.offset_rad), amplitude_ratio=tm.amplitude_ratio,
+                     phase_lag_deg=math.degrees(tm.phase_lag_rad))
+        m.update(peak_speed_deg_s=math.degrees(float(np.nanmax(np.abs(tape.true_velocity[:, j])))),
+                 saturation_time_ms=saturation_time_s(tape, j) * 1e3)
+        out.append((tape.joint_names[j], m))
+    return out
+
+
+def _sinusoid_frequency(scenario, j: int) -> float | None:
+    if scenario is None:
+        return None
+    for seg in scenario.reference:
+        if seg.type == "sinusoid" and seg.joint == f"joint_{j + 1}":
+            return seg.frequency_hz
+    return None
+
+
+def write_report(tape: Tape, out_dir: Path, title: str, scenario=None) -> Path:
+    from .figures import run_figures
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = run_figures(tape, out_dir / "figures", title)
+    rows = report_rows(tape, scenario)
+    lines = [f"# {title}", "", f"{tape.num_rows} ticks, {tape.time_s[-1]:.3f} s simulated.", ""]
+    for name, m in rows:
+        lines.append(f"## {name}")
+        lines.append("")
+        lines.append("| metric | value |")
+        lines.append("|---|---|")
+        lines += [f"| {k} | {v:.4g} |" for k, v in m.items()]
+        lines.append("")
+    lines.append("## Figures")
+    lines += [f"![{f.stem}](figures/{f.name})" for f in figures]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,277 @@
+"""rosbag2-compatible MCAP bags (Jazzy layout, metadata version 9), ROS-free.
+
+A bag is a directory ``<bag>/`` with ``<bag>_0.mcap`` and ``metadata.yaml``. Inside the
+MCAP file (profile ``ros2``): one schema per type (encoding ``ros2msg``: the root .msg
+text, then each dependency after a line of 80 '=' and ``MSG: pkg/Type``), one channel
+per topic (encoding ``cdr``, metadata ``offered_qos_profiles`` and
+``topic_type_hash``), messages with the CDR bytes exactly as received, and a
+``rosbag2`` metadata record (``serialized_metadata``) written at open and at close.
+The same QoS text goes into metadata.yaml and the channel (a mismatch makes rosbags
+read zero messages, silently). See shared/reference/ROSBAG2-MCAP.md.
+"""
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Message, Schema
+from mcap.writer import CompressionType, Writer
+
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+              "int32", "uint32", "int64", "uint64", "string", "wstring"}
+SEPARATOR = "=" * 80
+INFINITE = {"sec": 9223372036, "nsec": 854775807}
+
+
+def _share_dir(package: str) -> Path:
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory(package))
+
+
+def _msg_file(type_name: str) -> Path:
+    """share/<pkg>/msg/<Type>.msg for ``pkg/msg/Type`` or ``pkg/Type``."""
+    parts = type_name.split("/")
+    return _share_dir(parts[0]) / "msg" / f"{parts[-1]}.msg"
+
+
+def _dependencies(text: str, package: str) -> list[str]:
+    """Field types of a .msg text that are messages, as pkg/Type, in field order."""
+    deps = []
+    for line in text.splitlines():
+        parts = line.split("#", 1)[0].split()
+        if len(parts) < 2 or "=" in parts[1]:          # blank, comment or constant
+            continue
+        base = re.sub(r"(\[.*\]|<=\d+)$", "", parts[0])
+        if base in PRIMITIVES or re.sub(r"<=\d+$", "", base) in PRIMITIVES:
+            continue
+        deps.append(base if "/" in base else f"{package}/{base}")
+    return deps
+
+
+def message_definition(type_name: str) -> str:
+    """The ros2msg schema text for e.g. ``sensor_msgs/msg/JointState``."""
+    pkg = type_name.split("/")[0]
+    root = _msg_file(type_name).read_text()
+    seen: list[str] = []
+
+    def visit(dep: str) -> None:
+        if dep in seen:
+            return
+        seen.append(dep)
+        dpkg, dname = dep.split("/")
+        for sub in _dependencies(_msg_file(f"{dpkg}/msg/{dname}").read_text(), dpkg):
+            visit(sub)
+
+    for dep in _dependencies(root, pkg):
+        visit(dep)
+    text = root
+    for dep in seen:
+        dpkg, dname = dep.split("/")
+        text += f"\n{SEPARATOR}\nMSG: {dep}\n" + _msg_file(f"{dpkg}/msg/{dname}").read_text()
+    return text
+
+
+def qos_profiles_yaml(profiles: list[dict]) -> str:
+    """offered_qos_profiles as rosbag2 writes it (version 9: string enums)."""
+    return yaml.safe_dump(profiles, sort_keys=False, default_flow_style=False)
+
+
+def qos_dict(reliability: str, durability: str, history: str = "unknown", depth: int = 0) -> dict:
+    return {"history": history, "depth": depth, "reliability": reliability, "durability": durability,
+            "deadline": dict(INFINITE), "lifespan": dict(INFINITE), "liveliness": "automatic",
+            "liveliness_lease_duration": dict(INFINITE), "avoid_ros_namespace_conventions": False}
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str
+    qos_yaml: str
+    type_hash: str
+    channel_id: int = -1
+    count: int = 0
+
+
+@dataclass
+class BagWriter:
+    """Writes one bag; ``flush()`` makes everything so far survive a kill."""
+
+    path: Path
+    topics: dict[str, TopicInfo] = field(default_factory=dict)
+    start_ns: int | None = None
+    end_ns: int = 0
+
+    def __post_init__(self) -> None:
+        self.path = Path(self.path)
+        if self.path.exists():
+            raise FileExistsError(f"bag directory {self.path} exists (rosbag2 refuses too)")
+        self.path.mkdir(parents=True)
+        self.file = self.path / f"{self.path.name}_0.mcap"
+        self._stream = open(self.file, "wb")
+        self.writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
+        self.writer.start(profile="ros2", library="ddarm-recorder")
+        self._schemas: dict[str, int] = {}
+        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
+
+    def add_topic(self, name: str, type_name: str, qos_yaml: str, type_hash: str) -> TopicInfo:
+        if name in self.topics:
+            return self.topics[name]
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self.writer.register_schema(
+                type_name, "ros2msg", message_definition(type_name).encode())
+        info = TopicInfo(name, type_name, qos_yaml, type_hash)
+        info.channel_id = self.writer.register_channel(
+            name, "cdr", self._schemas[type_name],
+            {"offered_qos_profiles": qos_yaml, "topic_type_hash": type_hash})
+        self.topics[name] = info
+        return info
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        info = self.topics[topic]
+        self.writer.add_message(info.channel_id, log_time_ns, bytes(data), publish_time_ns, 0)
+        info.count += 1
+        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
+        self.end_ns = max(self.end_ns, log_time_ns)
+
+    def flush(self) -> None:
+        self.writer.flush()
+        self._stream.flush()
+
+    def _metadata(self) -> dict:
+        return bag_metadata(self.path.name, self.topics.values(), self.start_ns or 0, self.end_ns)
+
+    def close(self) -> None:
+        meta = self._metadata()
+        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(meta)})
+        self.writer.finish()
+        self._stream.close()
+        write_metadata_yaml(self.path, meta)
+
+
+def bag_metadata(name: str, topics, start_ns: int, end_ns: int) -> dict:
+    topics = list(topics)
+    total = sum(t.count for t in topics)
+    duration = max(end_ns - start_ns, 0) if total else 0
+    return {
+        "version": 9, "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration}, "starting_time": {"nanoseconds_since_epoch": start_ns},
+        "message_count": total,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
+                                "offered_qos_profiles": t.qos_yaml, "type_description_hash": t.type_hash},
+             "message_count": t.count} for t in topics],
+        "compression_format": "", "compression_mode": "",
+        "relative_file_paths": [f"{name}_0.mcap"],
+        "files": [{"path": f"{name}_0.mcap", "starting_time": {"nanoseconds_since_epoch": start_ns},
+                   "duration": {"nanoseconds": duration}, "message_count": total}],
+        "custom_data": {}, "ros_distro": "jazzy",
+    }
+
+
+def write_metadata_yaml(path: Path, meta: dict) -> None:
+    with open(Path(path) / "metadata.yaml", "w") as f:
+        yaml.safe_dump({"rosbag2_bagfile_information": meta}, f, sort_keys=False)
+
+
+def mcap_file(bag: Path) -> Path:
+    bag = Path(bag)
+    files = sorted(bag.glob("*.mcap"))
+    if not files:
+        raise FileNotFoundError(f"no .mcap file in {bag}")
+    return files[0]
+
+
+@dataclass(frozen=True)
+class BagSummary:
+    path: Path
+    topics: dict[str, tuple[str, int]]      # name -> (type, count)
+    start_ns: int
+    end_ns: int
+
+    @property
+    def duration_s(self) -> float:
+        return (self.end_ns - self.start_ns) * 1e-9
+
+    def text(self) -> str:
+        lines = [f"bag: {self.path}", f"duration: {self.duration_s:.3f} s",
+                 f"messages: {sum(c for _, c in self.topics.values())}", "topics:"]
+        for name, (type_name, count) in sorted(self.topics.items()):
+            lines.append(f"  {name:40s} {type_name:36s} {count}")
+        return "\n".join(lines)
+
+
+def info(bag: Path) -> BagSummary:
+    """Topics, types, counts and duration from the MCAP summary (statistics)."""
+    with open(mcap_file(bag), "rb") as f:
+        summary = make_reader(f).get_summary()
+    if summary is None or summary.statistics is None:
+        raise ValueError(f"{bag}: no summary (was the writer killed? try `ddarm bag recover`)")
+    stats = summary.statistics
+    topics = {}
+    for cid, ch in summary.channels.items():
+        topics[ch.topic] = (summary.schemas[ch.schema_id].name, stats.channel_message_counts.get(cid, 0))
+    return BagSummary(Path(bag), topics, stats.message_start_time, stats.message_end_time)
+
+
+def recover(bag: Path) -> BagSummary:
+    """Rewrite the readable records of a killed writer's file; regenerate metadata.yaml."""
+    bag = Path(bag)
+    src = mcap_file(bag)
+    tmp = src.with_suffix(".recovering")
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    infos: dict[int, TopicInfo] = {}
+    start, end = None, 0
+    with open(src, "rb") as fin, open(tmp, "wb") as fout:
+        writer = Writer(fout, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library="ddarm-recover")
+        new_schema: dict[int, int] = {}
+        new_channel: dict[int, int] = {}
+        try:
+            for record in StreamReader(fin, skip_magic=False).records:
+                if isinstance(record, Schema) and record.id not in schemas:
+                    schemas[record.id] = record
+                    new_schema[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+                elif isinstance(record, Channel) and record.id not in channels:
+                    channels[record.id] = record
+                    new_channel[record.id] = writer.register_channel(
+                        record.topic, record.message_encoding, new_schema[record.schema_id], record.metadata)
+                    infos[record.id] = TopicInfo(record.topic, schemas[record.schema_id].name,
+                                                 record.metadata.get("offered_qos_profiles", ""),
+                                                 record.metadata.get("topic_type_hash", ""))
+                elif isinstance(record, Message) and record.channel_id in new_channel:
+                    writer.add_message(new_channel[record.channel_id], record.log_time, record.data,
+                                       record.publish_time, record.sequence)
+                    infos[record.channel_id].count += 1
+                    start = record.log_time if start is None else min(start, record.log_time)
+                    end = max(end, record.log_time)
+        except Exception:          # the truncated tail of a killed file: keep what came before
+            pass
+        meta = bag_metadata(bag.name, infos.values(), start or 0, end)
+        writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(meta)})
+        writer.finish()
+    target = bag / f"{bag.name}_0.mcap"
+    tmp.replace(target)
+    if src != target and src.exists():
+        src.unlink()
+    write_metadata_yaml(bag, meta)
+    return info(bag)
+
+
+def read_messages(bag: Path, topics: set[str] | None = None):
+    """Decoded messages (topic, log_time_ns, msg) via mcap_ros2, no ROS needed."""
+    from mcap_ros2.decoder import DecoderFactory
+    with open(mcap_file(bag), "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(
+                topics=list(topics) if topics else None, log_time_order=True):
+            yield channel.topic, message.log_time, decoded
+
+
+def wall_ns() -> int:
+    return time.time_ns()

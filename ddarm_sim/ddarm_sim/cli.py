@@ -1,0 +1,154 @@
+"""The ``ddarm`` command line: launch, simulate, record, bag, replay, analyze, run-main.
+
+Every subcommand has --help. Localhost-only discovery and a fresh ROS domain are the
+defaults; --network opens discovery to the network (risk: anyone on the subnet with
+the same domain ID can read and command the simulated arm).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ddarm_description.errors import DDArmError
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _runs_dir() -> Path:
+    root = REPO_ROOT if (REPO_ROOT / "ros2_ws").is_dir() else Path.cwd()
+    return root / "runs"
+
+
+def cmd_launch(args) -> int:
+    from .launch import Launcher
+    from .scenario import find_scenario
+    path = find_scenario(args.scenario)
+    run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    result = Launcher(path, run_dir, composed=not args.separate_servos, record=not args.no_record,
+                      domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet).run()
+    if result.exit_code == 0 and result.bag is not None and args.analyze:
+        return _analyze(result.bag, path)
+    return result.exit_code
+
+
+def _analyze(bag: Path, scenario_path: Path | None) -> int:
+    from .analysis import bag_to_tape, write_report
+    from .scenario import load_scenario
+    scenario = load_scenario(scenario_path) if scenario_path else None
+    tape = bag_to_tape(bag)
+    report = write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
+                          scenario)
+    print(f"[analyze] report {report}")
+    print(f"[analyze] figures {report.parent / 'figures'}")
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    from .scenario import find_scenario
+    return _analyze(Path(args.bag), find_scenario(args.scenario) if args.scenario else None)
+
+
+def cmd_simulate(args) -> int:
+    from .analysis import write_report
+    from .scenario import find_scenario, load_scenario
+    from .simulate import simulate
+    scenario = load_scenario(find_scenario(args.scenario))
+    t0 = time.monotonic()
+    tape = simulate(scenario, progress=lambda k, n: print(f"\r[simulate] {k / max(n, 1):5.1%}", end="", flush=True))
+    print(f"\r[simulate] {scenario.name}: {scenario.duration_s:g} s simulated in {time.monotonic() - t0:.1f} s wall")
+    out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
+    out.mkdir(parents=True, exist_ok=True)
+    tape.save(out / "tape.npz")
+    print(f"[simulate] tape {out / 'tape.npz'}; report {write_report(tape, out, f'DDArm simulate: {scenario.name}', scenario)}")
+    return 0
+
+
+def cmd_record(args) -> int:
+    import subprocess
+    from .testing import executable_path
+    argv = [str(executable_path("ddarm_sim", "recorder")), "--ros-args", "-p", f"output:={args.output}"]
+    if args.topics:
+        argv += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in args.topics) + "]", "-p", "all_topics:=false"]
+    return subprocess.call(argv)
+
+
+def cmd_bag(args) -> int:
+    from . import bag
+    summary = bag.recover(Path(args.bag)) if args.action == "recover" else bag.info(Path(args.bag))
+    print(summary.text())
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from .replay import replay
+    n = replay(Path(args.bag), rate=args.rate, start_offset_s=args.start_offset, topics=args.topics or None,
+               loop=args.loop)
+    print(f"[replay] {n} messages published")
+    return 0
+
+
+def cmd_run_main(args) -> int:
+    """The main job: the default scenario through the graph, recorded and analysed."""
+    from .scenario import find_scenario
+    args.scenario, args.run_dir, args.separate_servos, args.no_record = "default", None, False, False
+    args.domain_id, args.network, args.quiet, args.analyze = None, False, True, True
+    del find_scenario
+    return cmd_launch(args)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ddarm", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("launch", help="run a scenario's node graph (recorded)")
+    s.add_argument("scenario", help="scenario file or shipped scenario name")
+    s.add_argument("--run-dir", help="output directory (default runs/<scenario>-<time>)")
+    s.add_argument("--separate-servos", action="store_true", help="one process per servo node")
+    s.add_argument("--no-record", action="store_true", help="do not record a bag")
+    s.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: picked per run and printed)")
+    s.add_argument("--network", action="store_true",
+                   help="open discovery to the network (default: localhost only); anyone on the subnet "
+                        "with the domain ID can then read and command the arm")
+    s.add_argument("--quiet", action="store_true", help="show progress only, not node logs")
+    s.add_argument("--analyze", action="store_true", help="analyse the bag afterwards")
+    s.set_defaults(func=cmd_launch)
+    s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")
+    s.add_argument("scenario")
+    s.add_argument("--out", help="output directory for tape.npz and the report")
+    s.set_defaults(func=cmd_simulate)
+    s = sub.add_parser("record", help="record topics into a rosbag2-compatible MCAP bag")
+    s.add_argument("--output", "-o", required=True, help="bag directory to create")
+    s.add_argument("topics", nargs="*", help="name:pkg/msg/Type (default: all topics)")
+    s.set_defaults(func=cmd_record)
+    s = sub.add_parser("bag", help="bag info | bag recover")
+    s.add_argument("action", choices=("info", "recover"))
+    s.add_argument("bag")
+    s.set_defaults(func=cmd_bag)
+    s = sub.add_parser("replay", help="re-publish a bag with its timing and /clock")
+    s.add_argument("bag")
+    s.add_argument("--rate", type=float, default=1.0)
+    s.add_argument("--start-offset", type=float, default=0.0, help="seconds into the bag")
+    s.add_argument("--topics", nargs="*")
+    s.add_argument("--loop", action="store_true")
+    s.set_defaults(func=cmd_replay)
+    s = sub.add_parser("analyze", help="metrics, figures and a report from a bag")
+    s.add_argument("bag")
+    s.add_argument("--scenario", help="scenario of the run (for sinusoid metrics)")
+    s.set_defaults(func=cmd_analyze)
+    s = sub.add_parser("run-main", help="the main job: default scenario launched, recorded, analysed")
+    s.set_defaults(func=cmd_run_main)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except DDArmError as exc:
+        print(f"ddarm: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

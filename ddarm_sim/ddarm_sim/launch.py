@@ -1,0 +1,198 @@
+"""``ddarm launch``: the node graph of a scenario as separate OS processes.
+
+Processes: recorder (first, so nothing is missed), trajectory, feedforward, the six
+servo nodes (one process by default, or one each), and the plant (last; it holds
+tick 0 until every servo and the recorder are subscribed). All get the run's own
+ROS_DOMAIN_ID and localhost-only discovery unless ``localhost_only=False``. Each
+node's output is prefixed with its name; progress is shown in simulated seconds.
+The run ends when the plant finishes the scenario (or on Ctrl-C / SIGTERM): the
+other nodes are stopped, the recorder last so it closes the bag. If a node dies
+first, the launcher names it, stops the rest and returns non-zero. It never leaves
+processes behind.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ddarm_description.params import load_arm_params
+
+from .scenario import Scenario, load_scenario
+from .testing import GraphProcess, executable_path, graph_env, pick_domain_id
+
+#: the graph's topics and types, recorded from the start (the recorder subscribes first)
+GRAPH_TOPICS = [
+    "/clock:rosgraph_msgs/msg/Clock", "/joint_states:sensor_msgs/msg/JointState",
+    "/ddarm/ground_truth:ddarm_msgs/msg/ArmState", "/ddarm/drive_state:ddarm_msgs/msg/DriveState",
+    "/ddarm/reference:ddarm_msgs/msg/SampledTrajectory",
+    "/ddarm/feedforward:ddarm_msgs/msg/FeedforwardTorque",
+    *[f"/ddarm/joint_{i}/{t}" for i in range(1, 7) for t in
+      ("command:ddarm_msgs/msg/JointCommand", "servo_state:ddarm_msgs/msg/ServoState")],
+    *[f"/ddarm/{n}/status:diagnostic_msgs/msg/DiagnosticArray" for n in
+      ("plant", "feedforward", "trajectory", *[f"servo_joint_{i}" for i in range(1, 7)])],
+]
+
+
+def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[str, dict]:
+    """Per-node parameters (a ROS 2 params file) from the scenario."""
+    arm = load_arm_params()
+    rate = float(s.control_rate_hz)
+    d = s.disturbance
+    plant = {
+        "control_rate_hz": rate, "initial_position": s.q0.tolist(), "payload_kg": s.plant.payload_kg,
+        "gravity": s.plant.gravity, "friction": s.plant.friction,
+        "locked_joints": ",".join(s.plant.locked_joints), "duration_s": s.duration_s,
+        "seed": -1 if s.plant.seed is None else int(s.plant.seed),
+        "velocity_noise_sd": [math.radians(x) for x in (s.plant.velocity_noise_sd_deg_s or (0.0,) * 6)],
+        "torque_noise_sd": list(s.plant.torque_noise_sd_nm or (0.0,) * 6),
+        "min_subscribers": 6 + (1 if bag else 0), "wait_for_recorder": bag is not None,
+    }
+    if d is not None:
+        plant.update(disturbance_frame=d.frame, disturbance_point=list(d.point_m),
+                     disturbance_force=list(d.force_n), disturbance_torque=list(d.joint_torque_nm),
+                     disturbance_start_s=d.start_s)
+    params = {"plant": plant,
+              "feedforward": {"components": s.feedforward.components, "payload_kg": s.feedforward.payload_kg},
+              "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate}}
+    for joint in arm.joint_names:
+        c = s.controller.joints.get(joint)
+        params[f"servo_{joint}"] = {
+            "joint": joint, "control_rate_hz": rate, "damping_factor": s.controller.damping_factor,
+            "kp": -1.0 if c is None or c.kp_v_per_rad is None else c.kp_v_per_rad,
+            "kv": -1.0 if c is None or c.kv_v_s_per_rad is None else c.kv_v_s_per_rad,
+            "brake": True if c is None else c.brake,
+            "lag_compensator": False if c is None else c.lag_compensator,
+            "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
+            "wait_for_recorder": bag is not None}
+    if bag is not None:
+        params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True}
+    return params
+
+
+@dataclass
+class LaunchResult:
+    exit_code: int
+    bag: Path | None
+    failed_node: str | None
+    wall_time_s: float
+    domain_id: int
+
+
+class Launcher:
+    def __init__(self, scenario_path: Path, run_dir: Path, *, composed: bool = True, record: bool = True,
+                 domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
+                 out=sys.stdout) -> None:
+        self.scenario_path = Path(scenario_path)
+        self.scenario = load_scenario(self.scenario_path)       # errors before any process starts
+        self.run_dir = Path(run_dir)
+        self.composed = composed
+        self.bag = self.run_dir / "bag" if record else None
+        self.domain_id = pick_domain_id() if domain_id is None else domain_id
+        self.env = graph_env(self.domain_id, localhost_only)
+        self.quiet = quiet
+        self.out = out
+        self.procs: list[GraphProcess] = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+
+    def _say(self, text: str) -> None:
+        with self._lock:
+            print(text, file=self.out, flush=True)
+
+    def _start(self, package: str, executable: str, name: str, extra: list[str], params_file: Path) -> None:
+        argv = [str(executable_path(package, executable)), "--ros-args", "--params-file", str(params_file),
+                *extra]
+        proc = GraphProcess(argv, self.env, self.run_dir / "logs" / f"{name}.log", name)
+        self.procs.append(proc)
+        threading.Thread(target=self._follow, args=(proc,), daemon=True).start()
+
+    def _follow(self, proc: GraphProcess) -> None:
+        """Prefix the node's log lines with its name; progress lines in place."""
+        pos = 0
+        while True:
+            text = proc.log_path.read_text(errors="replace") if proc.log_path.exists() else ""
+            new, pos = text[pos:], len(text)
+            for line in new.splitlines():
+                if "progress: t =" in line:
+                    t = line.split("progress: t =")[1].split("s")[0].strip()
+                    self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
+                elif not self.quiet:
+                    self._say(f"[{proc.name}] {line}")
+            if not proc.alive() and pos >= len(proc.log_path.read_text(errors="replace")):
+                return
+            time.sleep(0.1)
+
+    def run(self) -> LaunchResult:
+        t0 = time.monotonic()
+        (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
+        params = node_parameters(self.scenario, self.scenario_path, self.bag)
+        pfile = self.run_dir / "params.yaml"
+        pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
+        self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
+                  f"discovery {'localhost only' if self.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST' else 'NETWORK (open)'}, "
+                  f"{'servos composed' if self.composed else 'one process per servo'}")
+        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+        interrupted = []
+        for sig in previous:
+            signal.signal(sig, lambda n, f: (interrupted.append(n), self._stop.set()))
+        failed = None
+        code = 0
+        try:
+            if self.bag is not None:
+                self._start("ddarm_sim", "recorder", "recorder", [], pfile)
+                self.procs[-1].wait_for_output("recorder ready", timeout=60)
+            self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
+            self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
+            if self.composed:
+                self._start("ddarm_control", "servos", "servos", [], pfile)
+            else:
+                for i in range(1, 7):
+                    self._start("ddarm_control", "servo", f"servo_joint_{i}",
+                                ["-r", f"__node:=servo_joint_{i}"], pfile)
+            self._start("ddarm_sim", "plant", "plant", [], pfile)
+            plant = self.procs[-1]
+            while not self._stop.is_set():
+                if not plant.alive():
+                    if plant.proc.returncode != 0:
+                        failed, code = "plant", 1
+                    break
+                dead = [p for p in self.procs if p is not plant and not p.alive()]
+                if dead:
+                    failed, code = dead[0].name, 1
+                    break
+                time.sleep(0.05)
+            if interrupted:
+                code = 130
+        finally:
+            self._shutdown()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        if failed:
+            rc = next(p.proc.returncode for p in self.procs if p.name == failed)
+            self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
+        wall = time.monotonic() - t0
+        self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
+        return LaunchResult(code, self.bag, failed, wall, self.domain_id)
+
+    def _shutdown(self) -> None:
+        """Stop every node: the plant and controllers first, the recorder last."""
+        others = [p for p in self.procs if p.name != "recorder"]
+        for proc in others:
+            proc.signal(signal.SIGINT)
+        for proc in others:
+            proc.stop(timeout=10.0)
+        for proc in self.procs:
+            if proc.name == "recorder":
+                proc.stop(timeout=10.0)
+
+
+def launch(scenario_path: Path, run_dir: Path, **kw) -> LaunchResult:
+    return Launcher(scenario_path, run_dir, **kw).run()

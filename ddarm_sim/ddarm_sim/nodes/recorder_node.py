@@ -1,0 +1,132 @@
+"""The recorder node: topics to a rosbag2-compatible MCAP bag (``ddarm record``).
+
+Subscribes (raw, the CDR bytes exactly as received) to the topics in ``topics``
+("name:pkg/msg/Type"; their QoS is known so they are subscribed before their
+publishers exist) and, with ``all_topics``, to every other topic it discovers.
+Log time = simulated time from /clock when it runs, else the receive time.
+Flushes every ``flush_period_s`` (a killed recorder loses at most that), and closes
+the bag properly on SIGINT/SIGTERM.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+
+from ddarm_control.nodes.common import CLOCK, Param, declare_parameters, run_node
+
+from ..bag import BagWriter, qos_dict, qos_profiles_yaml
+
+PARAMETERS = [
+    Param("output", "", "bag directory to create (must not exist)", read_only=True),
+    Param("topics", [""], "topics to record, as name:pkg/msg/Type", read_only=True),
+    Param("all_topics", True, "also record every topic discovered", read_only=True),
+    Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
+    Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
+    Param("sim_time", False, "log times are simulated time from the start (0 before the first "
+          "/clock); otherwise receive time until /clock runs", read_only=True),
+]
+
+LATCHED = {"/ddarm/reference", "/ddarm/feedforward"}
+RELIABLE = {"/ddarm/disturbance", "/ddarm/joint_trajectory", "/rosout", "/parameter_events"}
+
+
+def get_message(type_name: str):
+    """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not on PyPI)."""
+    import importlib
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def _name(policy) -> str:
+    return policy.name.lower()
+
+
+def _hash_text(type_hash) -> str:
+    value = getattr(type_hash, "value", b"")
+    version = getattr(type_hash, "version", 1)
+    return f"RIHS{version:02d}_{bytes(value).hex()}" if value else ""
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        p = declare_parameters(self, PARAMETERS)
+        if not p["output"]:
+            raise ValueError("parameter output (the bag directory) is required")
+        self.bag = BagWriter(Path(p["output"]))
+        self.subscribed: dict[str, str] = {}
+        self.sim_ns: int | None = 0 if p["sim_time"] else None
+        self.p = p
+        for spec in p["topics"]:
+            if spec:
+                name, _, type_name = spec.partition(":")
+                self._subscribe(name, type_name)
+        self.create_timer(p["flush_period_s"], self.bag.flush)
+        if p["all_topics"]:
+            self.create_timer(p["discovery_period_s"], self.discover)
+        self.get_logger().info(f"recorder ready: {self.bag.path}")
+
+    def _qos_for(self, name: str) -> QoSProfile:
+        if name in LATCHED:
+            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        reliability = ReliabilityPolicy.RELIABLE if name in RELIABLE else ReliabilityPolicy.BEST_EFFORT
+        infos = self.get_publishers_info_by_topic(name)
+        if infos and name not in RELIABLE:
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            reliability = ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
+            if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
+                return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=reliability,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=reliability,
+                          durability=DurabilityPolicy.VOLATILE)
+
+    def _subscribe(self, name: str, type_name: str) -> None:
+        if name in self.subscribed:
+            return
+        msg_type = get_message(type_name)
+        self.subscribed[name] = type_name
+        self.create_subscription(msg_type, name, lambda data, info, n=name: self.on_message(n, data, info),
+                                 self._qos_for(name), raw=True)
+
+    def discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name not in self.subscribed and types:
+                self._subscribe(name, types[0])
+
+    def _register(self, name: str) -> None:
+        infos = self.get_publishers_info_by_topic(name)
+        profiles = [qos_dict(_name(i.qos_profile.reliability), _name(i.qos_profile.durability)) for i in infos]
+        type_hash = _hash_text(infos[0].topic_type_hash) if infos else ""
+        self.bag.add_topic(name, self.subscribed[name], qos_profiles_yaml(profiles), type_hash)
+
+    def on_message(self, name: str, data: bytes, info: dict) -> None:
+        if name == CLOCK:
+            c = deserialize_message(data, Clock).clock
+            self.sim_ns = c.sec * 1_000_000_000 + c.nanosec
+        if name not in self.bag.topics:
+            self._register(name)
+        received = info.get("received_timestamp", time.time_ns())
+        log_ns = self.sim_ns if self.sim_ns is not None else received
+        self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
+
+    def destroy_node(self) -> None:
+        self.bag.close()
+        self.get_logger().info(f"recorder closed {self.bag.path}: "
+                               f"{sum(t.count for t in self.bag.topics.values())} messages")
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    # EventsExecutor (rclpy 7.1.6) fails on raw subscriptions ("null argument to internal routine")
+    return run_node(RecorderNode, args=args, executor_kind="single")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,84 @@
+"""``ddarm replay``: re-publish a bag's topics with their recorded timing.
+
+Messages go out in log-time order, spaced by their log times divided by ``rate``,
+as the raw CDR bytes recorded (so subscribers get exactly what was published), with
+/clock published from the log times so a graph with use_sim_time follows the bag.
+QoS per topic is taken from the bag's offered_qos_profiles.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import yaml
+from mcap.reader import make_reader
+
+from .bag import mcap_file
+
+
+def _qos(profile_yaml: str):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    profiles = yaml.safe_load(profile_yaml) or [{}]
+    p = profiles[0]
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if p.get("reliability") == "best_effort"
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if p.get("durability") == "transient_local"
+                                  else DurabilityPolicy.VOLATILE))
+
+
+def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics: list[str] | None = None,
+           loop: bool = False, publish_clock: bool = True, wait_for_subscribers_s: float = 1.0) -> int:
+    import rclpy
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from .nodes.recorder_node import get_message
+    if rate <= 0:
+        raise ValueError(f"rate must be > 0, got {rate}")
+    rclpy.init()
+    node = rclpy.create_node("replay")
+    sent = 0
+    try:
+        with open(mcap_file(bag), "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            pubs = {}
+            for cid, ch in summary.channels.items():
+                if ch.topic == "/clock" or (topics and ch.topic not in topics):
+                    continue
+                pubs[cid] = node.create_publisher(get_message(summary.schemas[ch.schema_id].name), ch.topic,
+                                                  _qos(ch.metadata.get("offered_qos_profiles", "")))
+            clock_pub = node.create_publisher(Clock, "/clock", 10) if publish_clock else None
+            end = time.monotonic() + wait_for_subscribers_s
+            while time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            while True:
+                f.seek(0)
+                first = None
+                t_start = time.monotonic()
+                for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
+                    if first is None:
+                        first = message.log_time + int(start_offset_s * 1e9)
+                    if message.log_time < first or message.channel_id not in pubs and channel.topic != "/clock":
+                        continue
+                    due = t_start + (message.log_time - first) * 1e-9 / rate
+                    delay = due - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                    if clock_pub is not None:
+                        c = Clock()
+                        c.clock.sec, c.clock.nanosec = divmod(message.log_time, 1_000_000_000)
+                        clock_pub.publish(c)
+                    if message.channel_id in pubs:
+                        pubs[message.channel_id].publish(message.data)     # raw CDR bytes
+                        sent += 1
+                if not loop:
+                    break
+        del serialize_message
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return sent
