@@ -34,6 +34,9 @@ $(STAMP_BUILD): $(STAMP_VENV) $(PKG_SOURCES)
 	cd ros2_ws
 	colcon --log-base log build --symlink-install --event-handlers console_cohesion- status- \
 	  --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$$VIRTUAL_ENV/bin/python"
+	cd $(CURDIR)
+	printf '#!/usr/bin/env bash\n# the ddarm command: the venv and the workspace, then the CLI\nsource "%s/ros2_ws/env.sh"\nexec python -m ddarm_sim.cli "$$@"\n' "$(CURDIR)" > $(VENV)/bin/ddarm
+	chmod +x $(VENV)/bin/ddarm
 	touch $(CURDIR)/$@
 
 urdf: $(STAMP_VENV)
@@ -46,7 +49,7 @@ test: $(STAMP_BUILD)
 
 run: $(STAMP_BUILD)
 	$(ENV)
-	python -m ddarm_sim.cli run-main
+	ddarm run-main
 
 shell: $(STAMP_BUILD)
 	bash --rcfile <(echo 'source ~/.bashrc 2>/dev/null; source ros2_ws/env.sh; PS1="(ddarm) $$PS1"')

@@ -1,0 +1,72 @@
+"""Foundation: executables found as `ros2 run` finds them and start; ddarm_msgs
+between two processes; the ROS-free core imports no ROS."""
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ddarm_sim.testing import executable_path
+
+ROOT = Path(__file__).resolve().parents[1]
+EXECUTABLES = [("ddarm_description", "generate_urdf", None),
+               ("ddarm_sim", "plant", "plant ready"), ("ddarm_sim", "recorder", "recorder ready"),
+               ("ddarm_control", "servo", "servo joint_1 ready"), ("ddarm_control", "servos", "servo joint_6 ready"),
+               ("ddarm_control", "feedforward", "feedforward ready"),
+               ("ddarm_control", "trajectory", "trajectory ready"), ("ddarm_sim", "ddarm", None)]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("package,name,ready", EXECUTABLES, ids=lambda x: str(x))
+def test_installed_executable_is_found_like_ros2_run_and_starts(ros_domain, tmp_path, package, name, ready):
+    path = executable_path(package, name)
+    assert path.parent == Path(path.parents[2]) / "lib" / package
+    if ready is None:
+        out = subprocess.run([str(path), "--help"], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0 and "usage" in out.stdout.lower()
+        return
+    params = {"output": str(tmp_path / "bag")} if name == "recorder" else None
+    proc = ros_domain.start(package, name, params=params)
+    assert proc.wait_for_output(ready, timeout=120), proc.log()
+    assert proc.stop() == 0, proc.log()        # SIGINT: a clean exit
+
+
+@pytest.mark.ros
+def test_ddarm_msgs_round_trip_between_two_processes(ros_domain, tmp_path):
+    from ddarm_msgs.msg import JointCommand
+    from ddarm_control.nodes.common import event_qos
+    script = tmp_path / "talker.py"
+    script.write_text(
+        "import rclpy, time\nfrom ddarm_msgs.msg import JointCommand\nrclpy.init()\n"
+        "n = rclpy.create_node('talker')\np = n.create_publisher(JointCommand, '/roundtrip', 10)\n"
+        "for k in range(400):\n"
+        "    m = JointCommand(joint_name='joint_4', tick=k, voltage=k * 0.5)\n"
+        "    m.header.stamp.sec = k\n    p.publish(m)\n    rclpy.spin_once(n, timeout_sec=0.02)\n"
+        "rclpy.shutdown()\n")
+    got = ros_domain.probe.subscribe(JointCommand, "/roundtrip", event_qos())
+    talker = ros_domain.start_argv([sys.executable, str(script)], "talker")
+    assert ros_domain.probe.spin_until(lambda: len(got) >= 5, 60), talker.log()
+    m = got[-1]
+    assert m.joint_name == "joint_4" and m.voltage == m.tick * 0.5 and m.header.stamp.sec == m.tick
+
+
+CORE = [ROOT / "ddarm_description" / "ddarm_description",
+        *[p for p in (ROOT / "ddarm_sim" / "ddarm_sim").glob("*.py")
+          if p.stem not in ("launch", "testing", "replay", "cli")],
+        *[p for p in (ROOT / "ddarm_control" / "ddarm_control").glob("*.py")]]
+ROS = {"rclpy", "sensor_msgs", "std_msgs", "ddarm_msgs", "trajectory_msgs", "diagnostic_msgs",
+       "rosgraph_msgs", "builtin_interfaces", "rcl_interfaces"}
+
+
+def test_the_core_imports_no_ros():
+    files = [f for p in CORE for f in (p.glob("*.py") if p.is_dir() else [p])]
+    assert files
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            for n in names:
+                assert n.split(".")[0] not in ROS, f"{f.relative_to(ROOT)} imports {n}"

@@ -1,0 +1,180 @@
+"""Runs: launch -> record -> analyse through real processes; bags read back by the
+independent rosbags library; replay; interruption; bit-identity with simulate."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from ddarm_sim import bag as bagmod
+from ddarm_sim.analysis import bag_to_tape
+from ddarm_sim.launch import Launcher
+from ddarm_sim.scenario import find_scenario, load_scenario
+from ddarm_sim.simulate import simulate
+from ddarm_sim.testing import pick_domain_id
+
+pytestmark = pytest.mark.ros
+SHORT = "step_joint_6"
+
+
+@pytest.fixture(scope="module")
+def launched(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("run")
+    result = Launcher(find_scenario(SHORT), run_dir, quiet=True).run()
+    assert result.exit_code == 0, (run_dir / "logs").glob("*.log")
+    return result
+
+
+def test_bag_layout_is_rosbag2(launched):
+    bag = launched.bag
+    assert (bag / "metadata.yaml").is_file() and (bag / f"{bag.name}_0.mcap").is_file()
+    import yaml
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    from mcap.reader import make_reader
+    with open(bag / f"{bag.name}_0.mcap", "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        schema = next(s for s in summary.schemas.values() if s.name == "sensor_msgs/msg/JointState")
+        assert schema.encoding == "ros2msg" and b"MSG: std_msgs/Header" in schema.data
+        assert b"=" * 80 in schema.data and b"MSG: builtin_interfaces/Time" in schema.data
+        for ch in summary.channels.values():
+            assert ch.message_encoding == "cdr"
+            assert "offered_qos_profiles" in ch.metadata and ch.metadata["topic_type_hash"].startswith("RIHS01_")
+        assert any(m.name == "rosbag2" for m in reader.iter_metadata())
+
+
+def test_rosbags_reads_every_message_with_the_mcap_counts(launched):
+    """A QoS text mismatch between metadata.yaml and a channel makes rosbags read zero
+    messages for that topic, silently: the counts must equal the MCAP statistics."""
+    stats = bagmod.info(launched.bag)
+    with AnyReader([launched.bag]) as reader:
+        counts: dict[str, int] = {}
+        js = []
+        for conn, t, raw in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.topic == "/joint_states":
+                js.append(reader.deserialize(raw, conn.msgtype))
+    assert counts == {name: c for name, (_, c) in stats.topics.items()}
+    # every tick once (the plant also re-sends a state while it waits: same stamp, same data)
+    by_stamp = {}
+    for m in js:
+        key = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+        assert key not in by_stamp or list(by_stamp[key].position) == list(m.position)
+        by_stamp[key] = m
+    assert len(by_stamp) == load_scenario(find_scenario(SHORT)).num_ticks + 1
+    # decoded content equals what was published: the in-process run's encoder readings
+    tape = simulate(load_scenario(find_scenario(SHORT)))
+    positions = np.array([by_stamp[k].position for k in sorted(by_stamp)])
+    np.testing.assert_array_equal(positions, tape.position)
+
+
+def test_launched_graph_equals_simulate_bit_for_bit(launched):
+    """Issue 4's topic-level test too: plant + six servos + feedforward + trajectory
+    track a step on joint 6 through DDS, identical to the in-process closed loop."""
+    recorded = bag_to_tape(launched.bag)
+    expected = simulate(load_scenario(find_scenario(SHORT)))
+    for name in ("position", "velocity", "true_position", "true_velocity", "voltage", "torque", "feedforward"):
+        np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
+
+
+def test_analyze_writes_report_and_figures(launched):
+    out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag),
+                          "--scenario", SHORT], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    report = launched.bag.parent / "report.md"
+    assert "delay_time_ms" in report.read_text()
+    png = launched.bag.parent / "figures" / "run.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bag_info_and_cli_help():
+    out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0
+    for sub in ("launch", "simulate", "record", "bag", "replay", "analyze", "run-main"):
+        r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", sub, "--help"], capture_output=True, text=True)
+        assert r.returncode == 0 and "usage" in r.stdout
+
+
+def test_replay_republishes_in_order_with_the_recorded_spacing(launched, ros_domain):
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from ddarm_control.nodes.common import tick_qos
+    received = []
+    ros_domain.probe.node.create_subscription(
+        JointState, "/joint_states", lambda m: received.append((time.monotonic(), m)), tick_qos())
+    clocks = ros_domain.probe.subscribe(Clock, "/clock", tick_qos())
+    replay = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag),
+                                    "--rate", "0.5"], "replay")
+    ros_domain.probe.spin_until(lambda: not replay.alive(), 120)
+    ros_domain.probe.spin_for(0.5)
+    assert replay.proc.returncode == 0, replay.log()
+    assert len(received) > 100
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in received]
+    assert stamps == sorted(stamps)                                    # in order
+    # spacing: 1 ms of log time -> 2 ms of wall time at rate 0.5 (tolerance: 25 % of the span)
+    wall_span = received[-1][0] - received[0][0]
+    log_span = (stamps[-1] - stamps[0]) * 1e-9 / 0.5
+    assert wall_span == pytest.approx(log_span, rel=0.25)
+    assert clocks and max(c.clock.sec * 10**9 + c.clock.nanosec for c in clocks) >= stamps[-1]
+
+
+def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
+    run_dir = tmp_path / "interrupted"
+    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "default", "--run-dir",
+                             str(run_dir), "--quiet", "--domain-id", str(pick_domain_id())],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 120
+    log = ""
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        log += line
+        if "simulated 1.000" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, log + out
+    with AnyReader([run_dir / "bag"]) as reader:
+        assert sum(1 for _ in reader.messages()) > 1000
+    assert not any(p for p in _ddarm_processes(str(run_dir)))
+
+
+def _ddarm_processes(marker: str) -> list[str]:
+    out = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    return [line for line in out.splitlines() if marker in line and "pytest" not in line]
+
+
+def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
+    from sensor_msgs.msg import JointState
+    bag = tmp_path / "killed"
+    rec = ros_domain.start("ddarm_sim", "recorder", params={"output": str(bag), "flush_period_s": 1.0})
+    assert rec.wait_for_output("recorder ready")
+    pub = ros_domain.probe.node.create_publisher(JointState, "/joint_states", 10)
+    assert ros_domain.probe.wait_for_subscribers(pub)
+    sent = 0
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 3.0:
+        msg = JointState(name=["a"], position=[float(sent)])
+        msg.header.stamp.sec = sent
+        pub.publish(msg)
+        sent += 1
+        ros_domain.probe.spin_for(0.01)
+    rec.signal(signal.SIGKILL)
+    rec.proc.wait()
+    assert not (bag / "metadata.yaml").exists()
+    summary = bagmod.recover(bag)
+    with AnyReader([bag]) as reader:
+        got = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+               if c.topic == "/joint_states"]
+    assert summary.topics["/joint_states"][1] == len(got)
+    # at most the last second (plus the flush period's jitter) is lost
+    rate = sent / 3.0
+    assert len(got) >= sent - 1.5 * rate
+    assert [m.position[0] for m in got] == sorted(m.position[0] for m in got)
