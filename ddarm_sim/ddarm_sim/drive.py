@@ -49,6 +49,11 @@ class DriveModel:
             self._l = np.zeros(len(motors))
         self.electrical_state = self._l.any()
         self.motor_current = np.zeros(len(motors))
+        self._first_motor = np.unique(self._joint_of_motor, return_index=True)[1]
+
+    def torque_only(self, u_sat: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Eq. (8) with the peak limit, for the integrator's stages (L = 0)."""
+        return np.clip(self.kstar * u_sat - self.c * qd, -self.tau_limit, self.tau_limit)
 
     def limit_input(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         u_sat = np.clip(u, -self.u_limit, self.u_limit)
@@ -70,6 +75,5 @@ class DriveModel:
                          - self._emf_scale * self._kt * qd_m) / self._r
         tau = np.clip(tau_raw, -self.tau_limit, self.tau_limit)
         current = np.bincount(self._joint_of_motor, current_m, minlength=6)
-        first = np.unique(self._joint_of_motor, return_index=True)[1]
-        back_emf = self._emf_scale * self._kt[first] * qd
+        back_emf = self._emf_scale * self._kt[self._first_motor] * qd
         return DriveOutput(u_sat, tau, current, back_emf, tau != tau_raw)

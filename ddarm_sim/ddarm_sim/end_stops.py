@@ -12,6 +12,8 @@ import numpy as np
 def end_stop_torque(q: np.ndarray, qd: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                     k: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(torque, engaged mask) of the stops at configuration q, velocity qd."""
+    if not ((q > upper).any() or (q < lower).any()):       # the usual case: inside the range
+        return np.zeros_like(q), np.zeros(q.shape, bool)
     over = q - upper
     under = q - lower
     tau = np.zeros_like(q)

@@ -201,8 +201,8 @@ class Plant:
                 held = self.drive.torque(u_sat, v, h)
 
             def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-                out = held if self.drive.electrical_state else self.drive.torque(u_sat, vv, h)
-                tau = out.torque + viscous_torque(vv, self._b) + tau_ext + noise
+                tau_m = held.torque if self.drive.electrical_state else self.drive.torque_only(u_sat, vv)
+                tau = tau_m + viscous_torque(vv, self._b) + tau_ext + noise
                 if self.config.end_stops:
                     tau = tau + end_stop_torque(qq, vv, self.params.lower, self.params.upper,
                                                 self._k_stop, self._b_stop)[0]
