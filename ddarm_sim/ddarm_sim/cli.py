@@ -89,6 +89,15 @@ def cmd_replay(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    from .experiments.reproduce import reproduce
+    root = REPO_ROOT if (REPO_ROOT / "ros2_ws").is_dir() else Path.cwd()
+    report = reproduce(Path(args.out) if args.out else root / "report", everything=args.all)
+    print(f"[reproduce] report {report}")
+    print(f"[reproduce] figures {report.parent}/*.png; runs (bags, per-run reports) {report.parent / 'runs'}")
+    return 0
+
+
 def cmd_run_main(args) -> int:
     """The main job: the default scenario through the graph, recorded and analysed."""
     from .scenario import find_scenario
@@ -136,6 +145,10 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("bag")
     s.add_argument("--scenario", help="scenario of the run (for sinusoid metrics)")
     s.set_defaults(func=cmd_analyze)
+    s = sub.add_parser("reproduce", help="the paper's experiments and report/README.md")
+    s.add_argument("--all", action="store_true", help="every experiment (default: steps and feedforward)")
+    s.add_argument("--out", help="report directory (default report/)")
+    s.set_defaults(func=cmd_reproduce)
     s = sub.add_parser("run-main", help="the main job: default scenario launched, recorded, analysed")
     s.set_defaults(func=cmd_run_main)
     return p

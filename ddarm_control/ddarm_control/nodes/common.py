@@ -158,9 +158,14 @@ class StatusReporter:
 
     def report(self, level: bytes | int, message: str, stamp=None, log: bool = True,
                **values: Any) -> None:
-        if log:
+        if log:      # one call site per severity: rclpy refuses to change it at a call site
             logger = self.node.get_logger()
-            {self.OK: logger.info, self.WARN: logger.warning}.get(level, logger.error)(message)
+            if level == self.OK:
+                logger.info(message)
+            elif level == self.WARN:
+                logger.warning(message)
+            else:
+                logger.error(message)
         status = DiagnosticStatus(level=level if isinstance(level, bytes) else bytes([level]),
                                   name=f"ddarm/{self.name}", message=message,
                                   hardware_id="ddarm")
@@ -196,7 +201,14 @@ def run_node(factory, args=None, executor_kind: str = "events") -> int:
             executor.add_node(node)
         # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
+                raise
+            except Exception as exc:        # a failing callback must not take the node down
+                import traceback
+                nodes[0].get_logger().error(f"callback failed, node keeps running: {exc!r}\n"
+                                            + traceback.format_exc(limit=3))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -75,7 +75,7 @@ class ServoNode(Node):
         self.feedforward: tuple[int, np.ndarray, bool] | None = None
         self.answered: tuple[int, JointCommand] | None = None
         self.wait_for_recorder = p["wait_for_recorder"]
-        self.status = StatusReporter(self, node_name)
+        self.status = StatusReporter(self, self.get_name())
         qos = tick_qos(p["qos"])
         self.pub_cmd = self.create_publisher(JointCommand, command_topic(self.joint), qos)
         self.pub_state = self.create_publisher(ServoStateMsg, servo_state_topic(self.joint), qos)
@@ -111,13 +111,6 @@ class ServoNode(Node):
     def on_state(self, msg: JointState) -> None:
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         tick = ns // self.period_ns
-        if self.answered is not None:
-            if tick == self.answered[0]:
-                self.pub_cmd.publish(self.answered[1])      # a re-sent state: same answer
-                return
-            if tick < self.answered[0]:
-                self.status.count("stale_state")
-                return
         try:
             i = list(msg.name).index(self.joint)
             position, velocity = float(msg.position[i]), float(msg.velocity[i])
@@ -127,6 +120,13 @@ class ServoNode(Node):
         if not (np.isfinite(position) and np.isfinite(velocity)):
             self._refuse("joint_state", f"{self.joint}: non-finite position {position} / velocity {velocity}")
             return
+        if self.answered is not None:
+            if tick == self.answered[0]:
+                self.pub_cmd.publish(self.answered[1])      # a re-sent state: same answer
+                return
+            if tick < self.answered[0]:
+                self.status.count("stale_state")
+                return
         if self.wait_for_recorder:
             if self.pub_cmd.get_subscription_count() < 2 or self.pub_state.get_subscription_count() < 1:
                 self.status.count("waiting_recorder")

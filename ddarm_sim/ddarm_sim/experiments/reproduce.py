@@ -1,0 +1,285 @@
+"""``ddarm reproduce``: the paper's experiments, and a report beside the paper's numbers.
+
+Default subset (fast): step responses of joints 1, 4, 6 (Fig. 9) and joint 4's
+feedforward cases (Fig. 12), each launched through the node graph, recorded and
+analysed. ``--all`` adds the speed limit (Fig. 10) and two-joint feedforward
+(Fig. 13) through the graph, and, in-process on the same Plant: the frequency
+responses and fits of Table 4 (Figs. 4-6) and the servo stiffness of Table 5.
+Not yet reproduced (listed in the report): slow-speed vibration (Fig. 8),
+repeatability (Fig. 14) and the indirect-drive comparison (section 4).
+Writes ``report/README.md`` (experiment, quantity, paper, DDArm, ratio, note) and one
+PNG per paper figure.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ddarm_description.params import load_arm_params
+
+from ..analysis import bag_to_tape, write_report
+from ..launch import Launcher
+from ..metrics import step_metrics, tracking_metrics
+from ..scenario import find_scenario, load_scenario
+from ..tape import Tape
+
+
+@dataclass
+class Row:
+    experiment: str
+    quantity: str
+    paper: float | None
+    ddarm: float | None
+    note: str = ""
+
+    def cells(self) -> list[str]:
+        fmt = lambda x: "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.4g}"
+        ratio = (self.ddarm / self.paper) if (self.paper and self.ddarm is not None) else None
+        note = self.note
+        if ratio is not None and abs(ratio - 1) > 0.2 and not note:
+            note = "difference > 20 %: see the README's discussion"
+        return [self.experiment, self.quantity, fmt(self.paper), fmt(self.ddarm), fmt(ratio), note]
+
+
+class Progress:
+    def __init__(self, total: int, out=sys.stdout) -> None:
+        self.total, self.done, self.out, self.t0 = total, 0, out, time.monotonic()
+
+    def step(self, label: str) -> None:
+        self.done += 1
+        bar = "#" * int(30 * self.done / self.total)
+        print(f"[reproduce] [{bar:<30s}] {self.done}/{self.total} {label} "
+              f"({time.monotonic() - self.t0:.0f} s)", file=self.out, flush=True)
+
+
+def run_graph(name: str, out: Path) -> Tape:
+    """Launch a shipped scenario through the graph, record, analyse; the recorded tape."""
+    path = find_scenario(name)
+    result = Launcher(path, out / "runs" / name, quiet=True, out=open("/dev/null", "w")).run()
+    if result.exit_code != 0:
+        raise RuntimeError(f"scenario {name}: node {result.failed_node} failed; logs in {out / 'runs' / name}")
+    tape = bag_to_tape(result.bag)
+    write_report(tape, result.bag.parent, f"DDArm run: {name}", load_scenario(path))
+    return tape
+
+
+def steps(out: Path, progress: Progress) -> tuple[list[Row], dict]:
+    arm = load_arm_params()
+    paper = dict(zip(arm.results.step_delay_time_s.joints, arm.results.step_delay_time_s.values))
+    conclusion = {"joint_1": "conclusion: about 350 ms", "joint_6": "conclusion: under 60 ms"}
+    rows, tapes = [], {}
+    for j in (1, 4, 6):
+        tape = run_graph(f"step_joint_{j}", out)
+        progress.step(f"step_joint_{j}")
+        m = step_metrics(tape, j - 1, start_s=0.05)
+        tapes[j] = tape
+        name = f"joint_{j}"
+        rows.append(Row("Fig. 9 step (5.2)", f"{name} delay time (ms)", paper[name] * 1e3, m.delay_time_s * 1e3,
+                        conclusion.get(name, "")))
+        rows.append(Row("Fig. 9 step (5.2)", f"{name} settling time to 5 % (ms)", None, m.settling_time_s * 1e3))
+        rows.append(Row("Fig. 9 step (5.2)", f"{name} overshoot (%)", None, m.overshoot_fraction * 100,
+                        "damping factor 0.95 (paper: 0.9-1)"))
+    return rows, tapes
+
+
+FF_CASES = ("none", "gravity", "gravity_damping_coulomb", "full")
+
+
+def feedforward(out: Path, progress: Progress) -> tuple[list[Row], dict]:
+    rows, tapes = [], {}
+    qualitative = {"none": "(a) offset, phase lag, reduced amplitude", "gravity": "(b) offset gone",
+                   "gravity_damping_coulomb": "(c) phase lag largely gone",
+                   "full": "(d) coincides with the reference"}
+    for case in FF_CASES:
+        tape = run_graph(f"feedforward_joint_4_{case}", out)
+        progress.step(f"feedforward_joint_4_{case}")
+        tapes[case] = tape
+        m = tracking_metrics(tape, 3, from_s=1.0, frequency_hz=1.0)
+        for q, v in (("RMS error (deg)", math.degrees(m.rms_error_rad)), ("offset (deg)", math.degrees(m.offset_rad)),
+                     ("amplitude ratio", m.amplitude_ratio), ("phase lag (deg)", math.degrees(m.phase_lag_rad))):
+            rows.append(Row(f"Fig. 12 feedforward {case}", f"joint_4 {q}", None, v,
+                            f"paper: {qualitative[case]} (no number printed)"))
+    return rows, tapes
+
+
+def figure_steps(tapes: dict, path: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    for ax, (j, tape) in zip(axes, sorted(tapes.items())):
+        ax.plot(tape.time_s, np.degrees(tape.true_position[:, j - 1] - tape.reference_position[0, j - 1]), label="response")
+        ax.plot(tape.time_s, np.degrees(tape.reference_position[:, j - 1] - tape.reference_position[0, j - 1]), "k--", label="reference")
+        ax.set_title(f"joint {j}: 10 deg step, zeta 0.95")
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("position change (deg)")
+    axes[0].legend()
+    fig.suptitle("Fig. 9: step responses (through the ROS graph)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def figure_feedforward(tapes: dict, path: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True)
+    for ax, case, label in zip(axes.ravel(), FF_CASES, ("(a) none", "(b) gravity", "(c) + damping, Coulomb", "(d) full")):
+        tape = tapes[case]
+        ax.plot(tape.time_s, np.degrees(tape.reference_position[:, 3]), "k-.", lw=1, label="reference")
+        ax.plot(tape.time_s, np.degrees(tape.true_position[:, 3]), lw=1.3, label="joint 4")
+        ax.set_title(label)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend()
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle("Fig. 12: feedforward compensation, joint 4 (through the ROS graph)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def speed_limit(out: Path, progress: Progress) -> list[Row]:
+    arm = load_arm_params()
+    rows = []
+    for j in (4, 6):
+        for mode in ("brake", "no_brake"):
+            tape = run_graph(f"large_step_joint_{j}_{mode}", out)
+            progress.step(f"large_step_joint_{j}_{mode}")
+            m = step_metrics(tape, j - 1, start_s=0.05)
+            limit = arm.joints[j - 1].speed_limit_deg_s
+            rows.append(Row("Fig. 10 speed limit (5.3)", f"joint_{j} {mode} peak speed (deg/s)",
+                            limit if mode == "brake" else None, math.degrees(m.peak_speed_rad_s),
+                            "paper: the limit" if mode == "brake" else "paper: overshoots"))
+            rows.append(Row("Fig. 10 speed limit (5.3)", f"joint_{j} {mode} overshoot (%)",
+                            None, m.overshoot_fraction * 100, ""))
+    return rows
+
+
+def two_joints(out: Path, progress: Progress) -> list[Row]:
+    rows = []
+    for case in ("none", "full"):
+        tape = run_graph(f"two_joints_4_6_{case}", out)
+        progress.step(f"two_joints_4_6_{case}")
+        for j in (4, 6):
+            m = tracking_metrics(tape, j - 1, from_s=1.0)
+            rows.append(Row(f"Fig. 13 two joints, feedforward {case}", f"joint_{j} RMS error (deg)", None,
+                            math.degrees(m.rms_error_rad), "paper: interaction without, none with full"))
+    return rows
+
+
+def identification(out: Path, progress: Progress) -> list[Row]:
+    from ddarm_control.gains import design_gains
+    from .identification import fit_first_order, measure_response
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    arm = load_arm_params()
+    ident = arm.identification
+    freqs = np.geomspace(0.2, 20.0, 8)
+    rows = []
+    fig, axes = plt.subplots(2, 3, figsize=(14, 6.5))
+    cases = [(0, 0.0), (0, 45.0), (0, 90.0), (3, 0.0), (5, 0.0)]
+    for j, t2 in cases:
+        q = np.zeros(6)
+        q[1] = math.radians(t2)
+        g = design_gains(arm, q)[j]
+        open_fr = measure_response(arm, j, q, freqs, 0.3 * arm.input_limit[j])
+        fb_fr = measure_response(arm, j, q, freqs, 0.3 * arm.input_limit[j], kv=g.kv_v_s_per_rad)
+        fo, ff = fit_first_order(open_fr), fit_first_order(fb_fr)
+        progress.step(f"frequency response joint {j + 1} theta2 {t2:g}")
+        name = f"joint_{j + 1}" + (f" theta_2={t2:g}" if j == 0 else "")
+        k = ident.joints.index(f"joint_{j + 1}")
+        table = j != 0 or t2 == ident.table_4_theta_2_deg
+        rows.append(Row("Table 4 (3.4)", f"{name} open-loop T (s)", ident.open_loop_time_constant_s[k] if table else None,
+                        fo.time_constant_s, "" if table else "Fig. 4 configuration; Table 4 lists one"))
+        rows.append(Row("Table 4 (5.1)", f"{name} T under velocity feedback (s)",
+                        ident.feedback_time_constant_s[k] if table else None, ff.time_constant_s,
+                        "Kv designed from this tau on the model; the fit includes the velocity quantization"))
+        col = {0: 0, 3: 1, 5: 2}[j]
+        if j != 0 or t2 == 45.0:
+            for fr, fit, lbl in ((open_fr, fo, "open loop"), (fb_fr, ff, "velocity feedback")):
+                axes[0, col].loglog(fr.frequency_hz, np.abs(fr.response), "o", label=f"{lbl} (sim)")
+                fine = np.geomspace(0.1, 30, 200)
+                axes[0, col].loglog(fine, np.abs(fit.response(fine)), "-", lw=1, label=f"fit T={fit.time_constant_s:.3f} s")
+                axes[1, col].semilogx(fr.frequency_hz, np.degrees(np.angle(fr.response)), "o")
+                axes[1, col].semilogx(fine, np.degrees(np.angle(fit.response(fine))), "-", lw=1)
+            axes[0, col].set_title(f"joint {j + 1}" + (" (theta_2 = 45 deg)" if j == 0 else ""))
+            axes[0, col].legend(fontsize=7)
+            axes[1, col].set_xlabel("frequency (Hz)")
+    axes[0, 0].set_ylabel("|theta / u| (rad/V)")
+    axes[1, 0].set_ylabel("phase (deg)")
+    fig.suptitle("Figs. 4-6: frequency responses and fits of K/(s(Ts+1)) (in-process, other joints held)")
+    fig.tight_layout()
+    fig.savefig(out / "fig4-6_frequency_response.png", dpi=90)
+    plt.close(fig)
+    for name, j_paper, m in zip(ident.joints, np.array(ident.open_loop_time_constant_s) * arm.back_emf_damping[[0, 3, 5]],
+                                [16.3567, 0.61495, 0.013877]):
+        rows.append(Row("Table 4 (eq. 12)", f"{name} J_ii = T C (kg m^2)", float(j_paper), m,
+                        "model M_ii from Table 2 (joint 1 at theta_2 = 45 deg); rotors, gripper not in Table 2"))
+    return rows
+
+
+def stiffness(out: Path, progress: Progress) -> list[Row]:
+    from .stiffness import measure_stiffness
+    arm = load_arm_params()
+    st = arm.results.servo_stiffness
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    rows = []
+    for name, l, ks0, ks1 in zip(st.joints, st.link_length_m, st.ks_uncompensated_n_per_mm, st.ks_compensated_n_per_mm):
+        r0 = measure_stiffness(arm, name, l, q, compensated=False)
+        r1 = measure_stiffness(arm, name, l, q, compensated=True)
+        progress.step(f"stiffness {name}")
+        note = "the paper's Ks does not follow from the gains of 5.2 (eq. 21: Ks = Kp*/l^2)"
+        rows.append(Row("Table 5 (7.2)", f"{name} Ks without compensation (N/mm)", ks0, r0.ks_n_per_mm, note))
+        rows.append(Row("Table 5 (7.2)", f"{name} Ks with compensation (N/mm)", ks1, r1.ks_n_per_mm, note))
+        rows.append(Row("Table 5 (7.2)", f"{name} Ks eq. 21 without compensation (N/mm)", ks0, r0.ks_eq21_n_per_mm,
+                        "Kp* / l^2 from the designed Kp"))
+        rows.append(Row("Table 5 (7.2)", f"{name} Ks ratio with/without", ks1 / ks0, r1.ks_n_per_mm / r0.ks_n_per_mm))
+    return rows
+
+
+NOT_YET = [Row("Fig. 8 slow-speed vibration (5.1)", "Kv limit", None, None, "not reproduced yet"),
+           Row("Fig. 14 repeatability (7.1)", "joint_1 offset without / with lag (deg)", 2.208, None, "not reproduced yet"),
+           Row("Fig. 14 repeatability (7.1)", "joint_1 offset with lag (deg)", -0.287, None, "not reproduced yet"),
+           Row("Fig. 14 repeatability (7.1)", "joint_1 SD with lag (deg)", 0.019, None, "not reproduced yet"),
+           Row("Fig. 14 repeatability (7.1)", "joint_4 SD (deg)", 0.005, None, "not reproduced yet"),
+           Row("Fig. 14 repeatability (7.1)", "joint_6 SD (deg)", 0.003, None, "not reproduced yet"),
+           Row("Section 4 indirect drive", "r^2 damping, inertia variation", None, None, "not reproduced yet")]
+
+
+def reproduce(out: Path, everything: bool = False) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    progress = Progress(7 + (6 + 5 + 3 if everything else 0))
+    rows: list[Row] = []
+    step_rows, step_tapes = steps(out, progress)
+    rows += step_rows
+    figure_steps(step_tapes, out / "fig9_step_response.png")
+    ff_rows, ff_tapes = feedforward(out, progress)
+    rows += ff_rows
+    figure_feedforward(ff_tapes, out / "fig12_feedforward.png")
+    if everything:
+        rows += speed_limit(out, progress)
+        rows += two_joints(out, progress)
+        rows += identification(out, progress)
+        rows += stiffness(out, progress)
+    rows += NOT_YET
+    lines = ["# DDArm against the paper", "",
+             f"Generated by `ddarm reproduce{' --all' if everything else ''}`. Graph experiments ran "
+             "through the ROS 2 node graph (recorded bags under runs/); Table 4 and Table 5 in-process "
+             "on the same Plant. Ratio = DDArm / paper.", "",
+             "| experiment | quantity | paper | DDArm | ratio | note |", "|---|---|---|---|---|---|"]
+    lines += ["| " + " | ".join(r.cells()) + " |" for r in rows]
+    lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted(out.glob("*.png"))]
+    report = out / "README.md"
+    report.write_text("\n".join(lines) + "\n")
+    return report

@@ -1,0 +1,84 @@
+"""Servo stiffness (7.2, Table 5, eqs. 21-23), in-process on the full Plant.
+
+A force F at the tip of link i (distance l from the joint axis, perpendicular) is a
+disturbing torque f_d = F l on joint i (eq. 22's set-up, the assumption of eq. 21);
+the joint deflects by e = f_d / Kp* (eq. 21), the tip by d = l e, and the servo
+stiffness is Ks = F / d (eq. 23). Measured as the steady change of the true joint
+angle when the torque is applied, with and without the phase-lag compensator
+(7.1, 10x low-frequency gain). Friction is off here (ASSUMPTION: stiction would hold
+part of the load and hide the servo's stiffness).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ddarm_control.controller import ControllerSpec, JointControl, servo_config
+from ddarm_control.feedforward import Feedforward
+from ddarm_control.servo import ServoLaw, ServoState
+from ddarm_description.params import ArmParams
+
+from ..disturbance import Disturbance
+from ..plant import Plant, PlantConfig
+
+LOAD_FRACTION_OF_PEAK = 0.3      # f_d = 0.3 * peak torque: linear range, far from saturation
+
+
+@dataclass(frozen=True)
+class StiffnessResult:
+    joint: str
+    link_length_m: float
+    force_n: float
+    deflection_rad: float
+    ks_n_per_mm: float
+    ks_eq21_n_per_mm: float       # Kp* / l^2, eq. (21)-(23)
+
+
+def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: np.ndarray,
+                      compensated: bool, settle_s: float | None = None) -> StiffnessResult:
+    i = params.index(joint)
+    spec = ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)})
+    servos = [ServoLaw(servo_config(params, spec, name, q0)) for name in params.joint_names]
+    cfg = servos[i].config
+    tau_g = Feedforward(params, "gravity").torque(q0, np.zeros(6), np.zeros(6))
+    force = LOAD_FRACTION_OF_PEAK * params.peak_torque[i] / link_length_m
+    omega_n = math.sqrt(cfg.kp_star / _inertia(params, q0, i))
+    if settle_s is None:
+        settle_s = 8.0 / omega_n + (6.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
+    plant = Plant(params, PlantConfig(friction=False), q0)
+    dt = plant.config.control_period_s
+    states = [ServoState() for _ in range(6)]
+    m = plant.measure()
+
+    def run(seconds: float) -> np.ndarray:
+        nonlocal m
+        hist = []
+        for _ in range(int(seconds / dt)):
+            u = np.empty(6)
+            for k, servo in enumerate(servos):
+                uff = servo.feedforward_voltage(float(tau_g[k]), 0.0, False)
+                states[k], out = servo.step(states[k], float(q0[k]), float(m.position[k]),
+                                            float(m.velocity[k]), uff, dt)
+                u[k] = out.voltage
+            m = plant.step(u)
+            hist.append(m.true_position[i])
+        return np.array(hist)
+
+    before = run(0.5)
+    torque = np.zeros(6)
+    torque[i] = force * link_length_m
+    plant.set_disturbance(Disturbance(joint_torque_nm=tuple(torque)))
+    after = run(settle_s)
+    tail = max(int(0.2 / dt), 1)
+    deflection = abs(after[-tail:].mean() - before[-tail:].mean())
+    d_mm = deflection * link_length_m * 1e3
+    return StiffnessResult(joint, link_length_m, force, deflection, force / d_mm,
+                           cfg.kp_star * (params.results.lag_compensator_low_frequency_gain if compensated else 1.0)
+                           / link_length_m ** 2 * 1e-3)
+
+
+def _inertia(params: ArmParams, q0: np.ndarray, i: int) -> float:
+    from ddarm_control.gains import inertia_at
+    return float(inertia_at(params, q0)[i])

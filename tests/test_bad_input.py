@@ -1,0 +1,174 @@
+"""Bad input, table-driven: each row sends one bad message from this process to a
+running node, and asserts that the node refuses it with a clear status message (and
+log line), does not apply it, and goes on working with the next good message.
+
+To add a case, add one line to CASES: (node, topic, message factory, reason text).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ddarm_control.nodes.common import (command_topic, event_qos, latched_qos, status_topic, tick_qos)
+from ddarm_control.nodes import conversions as cconv
+from ddarm_control.trajectory import Sampled
+from ddarm_msgs.msg import Disturbance, FeedforwardTorque, JointCommand, SampledTrajectory
+from ddarm_sim.nodes.conversions import stamp
+from ddarm_sim.testing import RosDomain
+
+pytestmark = pytest.mark.ros
+NAMES = [f"joint_{i}" for i in range(1, 7)]
+
+
+def command(joint="joint_1", tick=0, voltage=0.0, stamp_tick=None):
+    return JointCommand(header=Header(stamp=stamp(tick if stamp_tick is None else stamp_tick, 1_000_000)),
+                        joint_name=joint, tick=tick, voltage=voltage)
+
+
+def joint_trajectory(names=NAMES, times=(0.5, 1.0), positions=None, velocities=None, accelerations=None):
+    msg = JointTrajectory(joint_names=list(names))
+    positions = positions if positions is not None else [[0.0] * len(names), [0.05] * len(names)]
+    for k, t in enumerate(times):
+        p = JointTrajectoryPoint(positions=list(positions[k]),
+                                 time_from_start=Duration(sec=int(t), nanosec=int((t % 1) * 1e9)))
+        if velocities is not None:
+            p.velocities = list(velocities[k])
+        if accelerations is not None:
+            p.accelerations = list(accelerations[k])
+        msg.points.append(p)
+    return msg
+
+
+def joint_state(names=NAMES, position=None, tick=0):
+    return JointState(header=Header(stamp=stamp(tick, 1_000_000)), name=list(names),
+                      position=list(position if position is not None else [0.0] * len(names)),
+                      velocity=[0.0] * len(names), effort=[0.0] * len(names))
+
+
+def sampled(n=10, bad=None):
+    s = Sampled(0, 1e-3, np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6)))
+    msg = cconv.sampled_to_msg(s, NAMES, 7)
+    if bad == "nan":
+        msg.position[3] = math.nan
+    elif bad == "length":
+        msg.num_samples = n + 1
+    return msg
+
+
+def feedforward_msg(bad="nan"):
+    s = Sampled(0, 1e-3, np.zeros((10, 6)), np.zeros((10, 6)), np.zeros((10, 6)))
+    msg = cconv.feedforward_to_msg(np.zeros((10, 6)), s, NAMES, 7, "full", True)
+    msg.torque[5] = math.inf
+    return msg
+
+
+far = math.radians(95.0)
+CASES = [
+    # node         topic                         factory                                                     reason
+    ("plant", command_topic("joint_1"), lambda: command(voltage=math.nan), "not_finite"),
+    ("plant", command_topic("joint_1"), lambda: command(voltage=math.inf), "not_finite"),
+    ("plant", command_topic("joint_2"), lambda: command(joint="joint_1"), "wrong_joint"),
+    ("plant", command_topic("joint_1"), lambda: command(tick=5), "future"),
+    ("plant", command_topic("joint_1"), lambda: command(tick=0, stamp_tick=3), "bad_stamp"),
+    ("plant", "/ddarm/disturbance", lambda: Disturbance(frame="dh_frame_6", force=[math.nan, 0.0, 0.0]), "NaN"),
+    ("plant", "/ddarm/disturbance", lambda: Disturbance(joint_torque=[1.0, 2.0]), "joint_torque has 2 values"),
+    ("plant", "/ddarm/disturbance", lambda: Disturbance(frame="no_such_link", force=[1.0, 0.0, 0.0]), "no_such_link"),
+    ("servo", "/joint_states", lambda: joint_state(position=[0, 0, 0, math.nan, 0, 0]), "non-finite"),
+    ("servo", "/joint_states", lambda: joint_state(names=NAMES[:3], position=[0.0] * 3), "no joint_4"),
+    ("servo", "/ddarm/reference", lambda: sampled(bad="nan"), "NaN or infinite"),
+    ("servo", "/ddarm/reference", lambda: sampled(bad="length"), "expected num_samples"),
+    ("servo", "/ddarm/feedforward", feedforward_msg, "NaN or infinite"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0, math.nan, 0, 0, 0, 0]]), "NaN or infinite"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(1.0, 1.0)), "not strictly increasing"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0, far, 0, 0, 0, 0]]), "outside"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(velocities=[[0.0] * 6, [0, 0, 0, 4.0, 0, 0]]), "beyond the 180 deg/s limit"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(accelerations=[[0.0] * 6, [0, 0, 0, 0, 0, 5000.0]]), "peak torque"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(), positions=[]), "empty trajectory"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5], positions=[[0.0] * 5, [0.0] * 5]), "missing joints"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5] + ["elbow"]), "unknown joint names"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5] + ["joint_5"]), "duplicated joint names"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0.0] * 5]), "every point needs 6 values"),
+]
+TYPES = {"/ddarm/disturbance": (Disturbance, event_qos), "/joint_states": (JointState, tick_qos),
+         "/ddarm/reference": (SampledTrajectory, latched_qos), "/ddarm/feedforward": (FeedforwardTorque, latched_qos),
+         "/ddarm/joint_trajectory": (JointTrajectory, event_qos)}
+STATUS = {"plant": "plant", "servo": "servo_joint_4", "trajectory": "trajectory"}
+
+
+@pytest.fixture(scope="module")
+def graph(tmp_path_factory):
+    """One plant, one servo (joint_4) and one trajectory node, with no controllers
+    attached to the plant: lockstep holds tick 0 until this test sends commands."""
+    domain = RosDomain(tmp_path_factory.mktemp("bad_input"))
+    plant = domain.start("ddarm_sim", "plant", params={"fault_timeout_s": 60.0})
+    servo = domain.start("ddarm_control", "servo", node_name="servo_joint_4",
+                         params={"joint": "joint_4", "require_feedforward": False},
+                         args=["--ros-args", "-r", "__node:=servo_joint_4"], name="servo")
+    traj = domain.start("ddarm_control", "trajectory")
+    for proc, text in ((plant, "plant ready"), (servo, "ready"), (traj, "trajectory ready")):
+        assert proc.wait_for_output(text, timeout=120), proc.log()
+    status = {node: domain.probe.subscribe(DiagnosticArray, status_topic(name), event_qos())
+              for node, name in STATUS.items()}
+    pubs = {}
+    try:
+        yield domain, status, pubs, {"plant": plant, "servo": servo, "trajectory": traj}
+    finally:
+        domain.close()
+
+
+def _publisher(domain, pubs, topic):
+    if topic not in pubs:
+        msg_type, qos = TYPES.get(topic, (JointCommand, tick_qos))
+        pubs[topic] = domain.probe.node.create_publisher(msg_type, topic, qos())
+        domain.probe.wait_for_subscribers(pubs[topic], 1, timeout=30)
+    return pubs[topic]
+
+
+@pytest.mark.parametrize("node,topic,factory,reason", CASES,
+                         ids=[f"{c[0]}:{c[3]}" for c in CASES])
+def test_bad_message_is_refused_with_a_reason(graph, node, topic, factory, reason):
+    domain, status, pubs, procs = graph
+    pub = _publisher(domain, pubs, topic)
+    before = len(status[node])
+    pub.publish(factory())
+    seen = domain.probe.spin_until(
+        lambda: any(reason in st.message for arr in status[node][before:] for st in arr.status), 30)
+    assert seen, f"no status naming {reason!r}: {[s.message for a in status[node][before:] for s in a.status]}"
+    assert procs[node].alive()
+
+
+def test_nodes_go_on_working_after_bad_input(graph):
+    domain, status, pubs, procs = graph
+    states = domain.probe.subscribe(JointState, "/joint_states", tick_qos())
+    for j in NAMES:                                   # good commands for tick 0 advance the plant
+        _publisher(domain, pubs, command_topic(j)).publish(command(joint=j, tick=0))
+    assert domain.probe.spin_until(
+        lambda: any(s.header.stamp.nanosec == 1_000_000 for s in states), 30), "plant did not advance"
+    before = len(status["trajectory"])
+    _publisher(domain, pubs, "/ddarm/joint_trajectory").publish(joint_trajectory())
+    assert domain.probe.spin_until(
+        lambda: any("accepted trajectory" in st.message for a in status["trajectory"][before:] for st in a.status), 30)
+    assert all(p.alive() for p in procs.values())
+
+
+@pytest.mark.parametrize("name,value,reason", [("resend_timeout_s", -1.0, "out of range"),
+                                               ("fault_timeout_s", "soon", ""),
+                                               ("control_rate_hz", 500.0, "read-only")])
+def test_bad_parameter_update_is_refused_with_a_reason(graph, name, value, reason):
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    domain = graph[0]
+    client = domain.probe.node.create_client(SetParameters, "/plant/set_parameters")
+    assert domain.probe.spin_until(lambda: client.service_is_ready(), 30)
+    future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+    assert domain.probe.spin_until(lambda: future.done(), 30)
+    result = future.result().results[0]
+    assert not result.successful
+    assert reason.lower() in result.reason.lower() or not reason
