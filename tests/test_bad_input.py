@@ -137,9 +137,13 @@ def test_bad_message_is_refused_with_a_reason(graph, node, topic, factory, reaso
     domain, status, pubs, procs = graph
     pub = _publisher(domain, pubs, topic)
     before = len(status[node])
-    pub.publish(factory())
-    seen = domain.probe.spin_until(
-        lambda: any(reason in st.message for arr in status[node][before:] for st in arr.status), 30)
+    seen = False
+    for _ in range(20):      # re-send: a new writer may be seen by the node a moment after it sees us
+        pub.publish(factory())
+        seen = domain.probe.spin_until(
+            lambda: any(reason in st.message for arr in status[node][before:] for st in arr.status), 1.5)
+        if seen:
+            break
     assert seen, f"no status naming {reason!r}: {[s.message for a in status[node][before:] for s in a.status]}"
     assert procs[node].alive()
 
@@ -147,10 +151,14 @@ def test_bad_message_is_refused_with_a_reason(graph, node, topic, factory, reaso
 def test_nodes_go_on_working_after_bad_input(graph):
     domain, status, pubs, procs = graph
     states = domain.probe.subscribe(JointState, "/joint_states", tick_qos())
-    for j in NAMES:                                   # good commands for tick 0 advance the plant
-        _publisher(domain, pubs, command_topic(j)).publish(command(joint=j, tick=0))
-    assert domain.probe.spin_until(
-        lambda: any(s.header.stamp.nanosec == 1_000_000 for s in states), 30), "plant did not advance"
+    advanced = False
+    for _ in range(20):                               # good commands for tick 0 advance the plant
+        for j in NAMES:
+            _publisher(domain, pubs, command_topic(j)).publish(command(joint=j, tick=0))
+        advanced = domain.probe.spin_until(lambda: any(s.header.stamp.nanosec == 1_000_000 for s in states), 1.5)
+        if advanced:
+            break
+    assert advanced, "plant did not advance"
     before = len(status["trajectory"])
     _publisher(domain, pubs, "/ddarm/joint_trajectory").publish(joint_trajectory())
     assert domain.probe.spin_until(

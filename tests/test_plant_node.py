@@ -39,6 +39,15 @@ class Driver:
             self.pubs[j].publish(JointCommand(joint_name=j, tick=k, voltage=float(u[i]),
                                               header=_header(k)))
 
+    def advance(self, k: int, u: np.ndarray, timeout: float = 30.0) -> bool:
+        """Send tick k's commands, re-sending (duplicates are ignored) until tick k+1 comes."""
+        deadline = self.probe.node.get_clock().now().nanoseconds + int(timeout * 1e9)
+        while self.probe.node.get_clock().now().nanoseconds < deadline:
+            self.send(k, u)
+            if self.wait_tick(k + 1, timeout=0.5):
+                return True
+        return False
+
     def state_at(self, k: int) -> JointState:
         return next(s for s in reversed(self.states) if stamp_to_ns(s.header.stamp) == k * PERIOD_NS)
 
@@ -60,8 +69,7 @@ def run_through_node(domain, u: np.ndarray) -> np.ndarray:
     assert drv.wait_tick(0)
     out = [np.array(drv.state_at(0).position)]
     for k, uk in enumerate(u):
-        drv.send(k, uk)
-        assert drv.wait_tick(k + 1), f"plant did not advance past tick {k}"
+        assert drv.advance(k, uk), f"plant did not advance past tick {k}"
         out.append(np.array(drv.state_at(k + 1).position))
     plant.stop()
     return np.array(out)
@@ -72,8 +80,7 @@ def test_joint_states_are_stamped_with_simulated_time(ros_domain):
     drv = Driver(ros_domain)
     assert drv.wait_tick(0)
     for k in range(20):
-        drv.send(k, np.zeros(6))
-        assert drv.wait_tick(k + 1)
+        assert drv.advance(k, np.zeros(6))
     stamps = sorted({stamp_to_ns(s.header.stamp) for s in drv.states})
     assert stamps == [k * PERIOD_NS for k in range(21)]
     s = drv.state_at(20)
@@ -87,16 +94,14 @@ def test_lockstep_waits_for_every_joint_then_declares_the_fault(ros_domain):
     full = Driver.__new__(Driver)
     full.__dict__.update(drv.__dict__, joints=PARAMS.joint_names)
     assert drv.wait_tick(0)
-    full.send(0, np.zeros(6))                 # tick 0 complete: the run has started
-    assert drv.wait_tick(1)
+    assert full.advance(0, np.zeros(6))        # tick 0 complete: the run has started
     drv.send(1, np.zeros(6))                   # joint_3 missing for tick 1
     ros_domain.probe.spin_for(1.0)
     assert drv.latest_tick() == 1, "the plant advanced without joint_3's command"
     assert drv.wait_tick(2, timeout=30.0), "the plant never declared the fault"
     faults = [st for arr in status for st in arr.status if st.level == b"\x02"]
     assert any("joint_3" in st.message and "u = 0" in st.message for st in faults)
-    drv.send(2, np.zeros(6))                   # the graph goes on: joint_3 stays faulted
-    assert drv.wait_tick(3, timeout=30.0)
+    assert drv.advance(2, np.zeros(6))         # the graph goes on: joint_3 stays faulted
 
 
 def test_same_commands_give_bit_identical_states_equal_to_in_process(ros_domain, tmp_path):

@@ -73,7 +73,9 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[
             "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
             "wait_for_recorder": bag is not None}
     if bag is not None:
-        params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True}
+        params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True,
+                              "ready_topics": ["/clock", "/joint_states", "/ddarm/ground_truth",
+                                               "/ddarm/drive_state"]}
     return params
 
 

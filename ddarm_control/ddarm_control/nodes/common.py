@@ -146,10 +146,10 @@ class StatusReporter:
 
     OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
-    def __init__(self, node: Node, name: str) -> None:
+    def __init__(self, node: Node, name: str, qos: QoSProfile | None = None) -> None:
         self.node = node
         self.name = name
-        self.pub = node.create_publisher(DiagnosticArray, status_topic(name), event_qos())
+        self.pub = node.create_publisher(DiagnosticArray, status_topic(name), qos or event_qos())
         self.counters: dict[str, int] = {}
 
     def count(self, key: str, n: int = 1) -> int:

@@ -71,8 +71,8 @@ PARAMETERS = [
           read_only=True),
     Param("min_subscribers", 0, "publish tick 0 only when /joint_states has this many subscribers "
           "(the launcher: six servos + recorder)", "", 0, 1000, read_only=True),
-    Param("wait_for_recorder", False, "publish tick 0 only when every per-tick topic has a subscriber",
-          read_only=True),
+    Param("wait_for_recorder", False, "hold tick 0 (re-sending it) until the recorder reports on "
+          "/ddarm/recorder/status that it receives every per-tick topic", read_only=True),
     Param("disturbance_frame", "", "scenario disturbance: model frame of the force", read_only=True),
     Param("disturbance_point", [0.0, 0.0, 0.0], "scenario disturbance: point in that frame", "m",
           read_only=True),
@@ -138,6 +138,12 @@ class PlantNode(Node):
         self.progress_ticks = (int(round(p["progress_period_s"] * 1e9 / self.period_ns))
                                if p["progress_period_s"] > 0 else 0)
         self.published_at = self.sent_at = time.monotonic()
+        self.recorder_ready = not p["wait_for_recorder"]
+        if p["wait_for_recorder"]:
+            from diagnostic_msgs.msg import DiagnosticArray
+            from ddarm_control.nodes.common import latched_qos, status_topic
+            self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status,
+                                     latched_qos())
         self._check_graph_ready()
         if p["mode"] == "lockstep":
             self.create_timer(min(p["resend_timeout_s"], 0.01), self.watchdog)
@@ -228,17 +234,22 @@ class PlantNode(Node):
         # let subscribers (the recorder) take the last messages, then stop
         self.create_timer(0.5, lambda: rclpy.try_shutdown())
 
+    def on_recorder_status(self, msg) -> None:
+        if any(st.message.startswith("recording") for st in msg.status):
+            self.recorder_ready = True
+
     def _check_graph_ready(self) -> None:
-        """Tick 0 goes out once the expected subscribers are there, so nothing is missed."""
+        """Tick 0 counts once the servos are subscribed and the recorder receives every
+        per-tick topic; until then tick 0 is re-sent (nothing of the run is missed)."""
         if self.graph_ready:
             return
-        enough = self.pub_js.get_subscription_count() >= self.p["min_subscribers"]
-        if self.p["wait_for_recorder"]:
-            pubs = [self.pub_clock] + ([self.pub_truth, self.pub_drive] if self.p["publish_ground_truth"] else [])
-            enough = enough and all(pub.get_subscription_count() >= 1 for pub in pubs)
-        if enough:
+        if self.pub_js.get_subscription_count() < self.p["min_subscribers"]:
+            return
+        if time.monotonic() - self.sent_at > self.p["resend_timeout_s"] or not hasattr(self, "last_js"):
+            self._publish(self.plant.measure())        # tick 0, all topics, until the recorder has them
+        if self.recorder_ready:
             self.graph_ready = True
-            self._publish(self.plant.measure())
+            self.published_at = self.sent_at = time.monotonic()
 
     def watchdog(self) -> None:
         if self.finished:

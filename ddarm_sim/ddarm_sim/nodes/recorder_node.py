@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
-from ddarm_control.nodes.common import CLOCK, Param, declare_parameters, run_node
+from ddarm_control.nodes.common import CLOCK, Param, StatusReporter, declare_parameters, latched_qos, run_node
 
 from ..bag import BagWriter, qos_dict, qos_profiles_yaml
 
@@ -28,6 +28,8 @@ PARAMETERS = [
     Param("all_topics", True, "also record every topic discovered", read_only=True),
     Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
+    Param("ready_topics", [""], "announce 'recording' on /ddarm/recorder/status once each of these "
+          "has delivered a message (the lockstep plant waits for it)", read_only=True),
     Param("sim_time", False, "log times are simulated time from the start (0 before the first "
           "/clock); otherwise receive time until /clock runs", read_only=True),
 ]
@@ -68,6 +70,8 @@ class RecorderNode(Node):
                 name, _, type_name = spec.partition(":")
                 self._subscribe(name, type_name)
         self.create_timer(p["flush_period_s"], self.bag.flush)
+        self.waiting_for = {t for t in p["ready_topics"] if t}
+        self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None
         if p["all_topics"]:
             self.create_timer(p["discovery_period_s"], self.discover)
         self.get_logger().info(f"recorder ready: {self.bag.path}")
@@ -115,6 +119,10 @@ class RecorderNode(Node):
         received = info.get("received_timestamp", time.time_ns())
         log_ns = self.sim_ns if self.sim_ns is not None else received
         self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
+        if self.waiting_for and name in self.waiting_for:
+            self.waiting_for.discard(name)
+            if not self.waiting_for:
+                self.status.report(StatusReporter.OK, "recording: every ready topic delivers")
 
     def destroy_node(self) -> None:
         self.bag.close()
