@@ -49,7 +49,7 @@ test: $(STAMP_BUILD)
 
 run: $(STAMP_BUILD)
 	$(ENV)
-	ddarm run-main
+	ddarm reproduce
 
 shell: $(STAMP_BUILD)
 	bash --rcfile <(echo 'source ~/.bashrc 2>/dev/null; source ros2_ws/env.sh; PS1="(ddarm) $$PS1"')

@@ -1,0 +1,66 @@
+"""The paper's numbers, CI-sized: step responses and Fig. 12 through the graph,
+identification and stiffness in-process. Each tolerance is written beside the
+paper's value; where DDArm differs from the paper by design the test says why."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ddarm_description.params import load_arm_params
+from ddarm_sim.experiments.identification import fit_first_order, measure_response
+from ddarm_sim.experiments.reproduce import run_graph
+from ddarm_sim.experiments.stiffness import measure_stiffness
+from ddarm_sim.metrics import step_metrics, tracking_metrics
+
+PARAMS = load_arm_params()
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("joint,paper_ms,tolerance", [
+    (4, 57.0, 0.10),      # 5.2: 57 ms; DDArm within 10 %
+    (6, 60.0, 0.10),      # conclusion: "less than 60 ms" (5.2's 82 ms disagrees): within 60 ms + 10 %
+])
+def test_step_delay_time_through_the_graph(tmp_path, joint, paper_ms, tolerance):
+    tape = run_graph(f"step_joint_{joint}", tmp_path)
+    m = step_metrics(tape, joint - 1, start_s=0.05)
+    if joint == 4:
+        assert m.delay_time_s * 1e3 == pytest.approx(paper_ms, rel=tolerance)
+    else:
+        assert m.delay_time_s * 1e3 <= paper_ms * (1 + tolerance)
+    assert m.overshoot_fraction < 0.02          # damping factor 0.95: no overshoot to speak of
+
+
+@pytest.mark.ros
+def test_feedforward_cases_of_fig_12_through_the_graph(tmp_path):
+    """(a) offset, lag, smaller amplitude; (b) offset gone; (c) lag largely gone;
+    (d) coincides (paper: qualitative only; DDArm's thresholds stated here)."""
+    m = {c: tracking_metrics(run_graph(f"feedforward_joint_4_{c}", tmp_path), 3, from_s=1.0, frequency_hz=1.0)
+         for c in ("none", "gravity", "gravity_damping_coulomb", "full")}
+    assert math.degrees(m["none"].phase_lag_rad) > 10.0
+    assert abs(m["gravity"].offset_rad) < 0.1 * abs(m["none"].offset_rad)          # offset gone
+    assert m["gravity_damping_coulomb"].phase_lag_rad < 0.2 * m["gravity"].phase_lag_rad
+    assert math.degrees(m["full"].rms_error_rad) < 0.5 and abs(m["full"].amplitude_ratio - 1) < 0.02
+    assert m["none"].rms_error_rad / m["full"].rms_error_rad >= 10.0
+
+
+def test_identification_recovers_t_and_k_to_2_percent():
+    """Synthetic data, encoder quantization on: joint 6 held alone, T = J/C, K = K*/C."""
+    q = np.zeros(6)
+    fr = measure_response(PARAMS, 5, q, np.geomspace(0.3, 15.0, 5), 0.3 * PARAMS.input_limit[5])
+    fit = fit_first_order(fr)
+    from ddarm_control.gains import inertia_at
+    t_true = inertia_at(PARAMS, q)[5] / PARAMS.back_emf_damping[5]
+    k_true = PARAMS.kstar[5] / PARAMS.back_emf_damping[5]
+    assert fit.time_constant_s == pytest.approx(t_true, rel=0.02)
+    assert fit.gain == pytest.approx(k_true, rel=0.02)
+
+
+@pytest.mark.parametrize("joint,length", [("joint_4", 0.315), ("joint_6", 0.110)])
+def test_stiffness_ratio_with_compensation_is_10(joint, length):
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    plain = measure_stiffness(PARAMS, joint, length, q, compensated=False)
+    comp = measure_stiffness(PARAMS, joint, length, q, compensated=True)
+    assert comp.ks_n_per_mm / plain.ks_n_per_mm == pytest.approx(10.0, abs=1.0)
+    assert plain.ks_n_per_mm == pytest.approx(plain.ks_eq21_n_per_mm, rel=0.1)     # eq. (21)
