@@ -118,3 +118,15 @@ def test_same_commands_give_bit_identical_states_equal_to_in_process(ros_domain,
     expected = [plant.measure().position] + [plant.step(uk).position for uk in u]
     np.testing.assert_array_equal(first, second)
     np.testing.assert_array_equal(first, np.array(expected))
+
+
+def test_realtime_mode_advances_on_the_wall_clock_and_faults_missing_commands(ros_domain):
+    ros_domain.start("ddarm_sim", "plant", params={"mode": "realtime", "control_rate_hz": 100.0})
+    states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())
+    from ddarm_msgs.msg import DriveState
+    drive = ros_domain.probe.subscribe(DriveState, "/ddarm/drive_state", tick_qos())
+    assert ros_domain.probe.spin_until(lambda: len({stamp_to_ns(s.header.stamp) for s in states}) >= 10, 60)
+    ticks = sorted({stamp_to_ns(s.header.stamp) // 10_000_000 for s in states})
+    assert ticks[-1] > ticks[0]                                # no command needed to advance
+    assert ros_domain.probe.spin_until(lambda: any(all(d.faulted) for d in drive), 30)
+    assert all(v == 0.0 for d in drive if all(d.faulted) for v in d.voltage)   # safe input

@@ -147,8 +147,8 @@ def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
 
 
 def _ddarm_processes(marker: str) -> list[str]:
-    out = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
-    return [line for line in out.splitlines() if marker in line and "pytest" not in line]
+    out = subprocess.run(["ps", "-ww", "-eo", "args"], capture_output=True, text=True).stdout
+    return [line for line in out.splitlines() if marker in line and "-m pytest" not in line]
 
 
 def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
@@ -178,3 +178,11 @@ def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
     rate = sent / 3.0
     assert len(got) >= sent - 1.5 * rate
     assert [m.position[0] for m in got] == sorted(m.position[0] for m in got)
+
+
+def test_one_process_per_servo_gives_the_same_bits(tmp_path):
+    result = Launcher(find_scenario(SHORT), tmp_path / "separate", composed=False, quiet=True).run()
+    assert result.exit_code == 0
+    recorded = bag_to_tape(result.bag)
+    expected = simulate(load_scenario(find_scenario(SHORT)))
+    np.testing.assert_array_equal(recorded.true_position, expected.true_position)

@@ -6,9 +6,11 @@ tick 0 until every servo and the recorder are subscribed). All get the run's own
 ROS_DOMAIN_ID and localhost-only discovery unless ``localhost_only=False``. Each
 node's output is prefixed with its name; progress is shown in simulated seconds.
 The run ends when the plant finishes the scenario (or on Ctrl-C / SIGTERM): the
-other nodes are stopped, the recorder last so it closes the bag. If a node dies
-first, the launcher names it, stops the rest and returns non-zero. It never leaves
-processes behind.
+other nodes are stopped, the recorder last so it closes the bag. If a node other
+than the plant dies, the launcher names it at once and the run goes on (the plant
+applies the safe input to joints without commands; a dead recorder leaves a bag that
+``ddarm bag recover`` repairs); the exit status is then 1. If the plant dies, every
+node is stopped and the exit status is 1. It never leaves processes behind.
 """
 from __future__ import annotations
 
@@ -161,15 +163,20 @@ class Launcher:
                                 ["-r", f"__node:=servo_joint_{i}"], pfile)
             self._start("ddarm_sim", "plant", "plant", [], pfile)
             plant = self.procs[-1]
+            reported: set[str] = set()
             while not self._stop.is_set():
                 if not plant.alive():
                     if plant.proc.returncode != 0:
                         failed, code = "plant", 1
                     break
-                dead = [p for p in self.procs if p is not plant and not p.alive()]
-                if dead:
-                    failed, code = dead[0].name, 1
-                    break
+                for proc in self.procs:
+                    if proc is not plant and not proc.alive() and proc.name not in reported:
+                        # the plant faults that node's joints (u = 0) and the run goes on;
+                        # the launcher names it now and exits non-zero at the end
+                        reported.add(proc.name)
+                        failed, code = failed or proc.name, 1
+                        self._say(f"[launch] node {proc.name} died (exit {proc.proc.returncode}); "
+                                  f"the run goes on, exit status will be 1")
                 time.sleep(0.05)
             if interrupted:
                 code = 130

@@ -190,7 +190,12 @@ def run_node(factory, args=None, executor_kind: str = "events") -> int:
     nodes = []
     code = 0
     try:
-        made = factory()
+        try:
+            made = factory()
+        except Exception:
+            if not rclpy.ok():           # SIGINT/SIGTERM while the nodes were being built
+                return 0
+            raise
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         if executor_kind == "events":
             from rclpy.experimental import EventsExecutor

@@ -17,6 +17,7 @@ Run one process per joint (``servo``) or all six in one (``servos``).
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory, ServoState as ServoStateMsg
@@ -48,6 +49,8 @@ PARAMETERS = [
           "topics (so a recorded run is complete)", read_only=True),
     Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
           read_only=True),
+    Param("state_timeout_s", 2.0, "report the plant missing after this long without a state", "s",
+          0.01, 600.0),
 ]
 
 MAX_LOGGED = 10
@@ -82,6 +85,10 @@ class ServoNode(Node):
         self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
         self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
         self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
+        self.last_state_at: float | None = None
+        self.reported_missing: set[str] = set()
+        self.state_timeout = p["state_timeout_s"]
+        self.create_timer(0.25, self.watchdog)
         c = self.law.config
         self.get_logger().info(f"servo {self.joint} ready: Kp {c.kp:.4g} V/rad, Kv {c.kv:.4g} V s/rad, "
                                f"brake {'on' if c.speed_limit.brake_factor > 1 else 'off'}, "
@@ -108,7 +115,27 @@ class ServoNode(Node):
             return
         self.feedforward = (msg.reference_id, torque, msg.add_velocity_term)
 
+    def watchdog(self) -> None:
+        """Report a plant or feedforward node that has gone (the servo only ever answers
+        states, so without the plant it stops commanding by construction)."""
+
+        if (self.last_state_at is not None and time.monotonic() - self.last_state_at > self.state_timeout
+                and "plant" not in self.reported_missing):
+            self.reported_missing.add("plant")
+            self.status.report(StatusReporter.ERROR, f"no state from the plant for {self.state_timeout:g} s: "
+                                                     f"not commanding {self.joint}")
+        if (self.feedforward is not None and self.count_publishers(FEEDFORWARD) == 0
+                and "feedforward" not in self.reported_missing):
+            self.reported_missing.add("feedforward")
+            self.status.report(StatusReporter.WARN, "feedforward node gone: continuing with the torques "
+                                                    "already received (feedback alone for new references)")
+
     def on_state(self, msg: JointState) -> None:
+
+        self.last_state_at = time.monotonic()
+        if "plant" in self.reported_missing:
+            self.reported_missing.discard("plant")
+            self.status.report(StatusReporter.OK, "state from the plant again")
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         tick = ns // self.period_ns
         try:

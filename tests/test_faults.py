@@ -1,0 +1,115 @@
+"""Faults survived: a node killed mid-run, clean exits on SIGINT/SIGTERM, and two
+graphs on different domains that do not see each other."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from ddarm_sim import bag as bagmod
+from ddarm_sim.testing import RosDomain, executable_path, pick_domain_id
+
+pytestmark = pytest.mark.ros
+
+
+def _pids(marker: str, name: str) -> list[int]:
+    out = subprocess.run(["ps", "-ww", "-eo", "pid,args"], capture_output=True, text=True).stdout
+    return [int(line.split()[0]) for line in out.splitlines()[1:]
+            if marker in line and name in line and "-m pytest" not in line and "ddarm_sim.cli" not in line]
+
+
+def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str]) -> tuple[int, str, Path]:
+    run_dir = tmp_path / "killed-run"
+    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "default", "--run-dir", str(run_dir),
+                             "--quiet", "--domain-id", str(pick_domain_id()), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = ""
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        log += line
+        if "simulated 1.000" in line or not line:
+            break
+    marker = str(run_dir / "params.yaml")
+    pids = _pids(marker, victim)
+    assert pids, f"no {victim} process found:\n{log}"
+    for pid in pids:
+        os.kill(pid, signal.SIGKILL)
+    out, _ = proc.communicate(timeout=180)
+    assert not _pids(marker, ""), "processes left behind"
+    return proc.returncode, log + out, run_dir / "bag"
+
+
+def test_servo_killed_mid_run_gets_the_safe_input_and_the_rest_goes_on(tmp_path):
+    code, log, bag = _launch_and_kill(tmp_path, "__node:=servo_joint_4", ["--separate-servos"])
+    assert code == 1 and "node servo_joint_4 died" in log, log
+    with AnyReader([bag]) as reader:               # the recorder kept recording and closed the bag
+        drive, faults, cmds6 = [], [], set()
+        for conn, _, raw in reader.messages():
+            if conn.topic == "/ddarm/drive_state":
+                drive.append(reader.deserialize(raw, conn.msgtype))
+            elif conn.topic == "/ddarm/plant/status":
+                faults += [s.message for s in reader.deserialize(raw, conn.msgtype).status]
+            elif conn.topic == "/ddarm/joint_6/command":
+                cmds6.add(reader.deserialize(raw, conn.msgtype).tick)
+    faulted = [d for d in drive if d.faulted[3]]
+    assert faulted and all(d.voltage[3] == 0.0 for d in faulted)           # u = 0 on joint 4
+    assert not any(d.faulted[5] for d in drive)                            # joint 6 kept its control
+    assert any("joint_4" in m and "u = 0" in m for m in faults)
+    assert max(cmds6) >= 1999                                               # to the end of the run
+
+
+def test_plant_killed_stops_the_run_non_zero_without_hanging(tmp_path):
+    code, log, _ = _launch_and_kill(tmp_path, "lib/ddarm_sim/plant", [])
+    assert code == 1 and "node plant died" in log, log
+
+
+def test_recorder_killed_the_graph_runs_on_and_the_bag_is_recoverable(tmp_path):
+    code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_sim/recorder", [])
+    assert code == 1 and "node recorder died" in log, log
+    summary = bagmod.recover(bag)
+    with AnyReader([bag]) as reader:
+        n = sum(1 for c, _, _ in reader.messages() if c.topic == "/joint_states")
+    assert n == summary.topics["/joint_states"][1] and n > 200
+
+
+@pytest.mark.parametrize("package,name", [("ddarm_sim", "plant"), ("ddarm_sim", "recorder"),
+                                          ("ddarm_control", "servo"), ("ddarm_control", "servos"),
+                                          ("ddarm_control", "feedforward"), ("ddarm_control", "trajectory")])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_every_node_exits_cleanly_within_2_s(ros_domain, tmp_path, package, name, sig):
+    params = {"output": str(tmp_path / "bag")} if name == "recorder" else None
+    proc = ros_domain.start(package, name, params=params)
+    assert proc.wait_for_output("joint_6 ready" if name == "servos" else "ready", timeout=120), proc.log()
+    t0 = time.monotonic()
+    proc.signal(sig)
+    proc.proc.wait(timeout=10)
+    assert time.monotonic() - t0 < 2.0
+    assert proc.proc.returncode == 0, proc.log()
+    if name == "recorder":
+        assert (tmp_path / "bag" / "metadata.yaml").is_file()
+
+
+def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
+    from sensor_msgs.msg import JointState
+    from ddarm_control.nodes.common import tick_qos
+    a, b = RosDomain(tmp_path / "a", domain_id=61), RosDomain(tmp_path / "b", domain_id=62)
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
+    try:
+        a.start("ddarm_sim", "plant", params={"initial_position": [0.1] * 6})
+        b.start("ddarm_sim", "plant", params={"initial_position": [-0.1] * 6})
+        got_a = a.probe.subscribe(JointState, "/joint_states", tick_qos())
+        assert a.probe.spin_until(lambda: len(got_a) >= 3, 60)
+        a.probe.spin_for(1.0)
+        assert all(abs(m.position[0] - 0.1) < 1e-3 for m in got_a)        # only its own plant
+        assert len([n for n in a.probe.node.get_node_names() if n == "plant"]) == 1
+    finally:
+        a.close()
+        b.close()
