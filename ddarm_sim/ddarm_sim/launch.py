@@ -122,7 +122,13 @@ class Launcher:
         """Prefix the node's log lines with its name; progress lines in place."""
         pos = 0
         while True:
-            text = proc.log_path.read_text(errors="replace") if proc.log_path.exists() else ""
+            try:
+                text = proc.log_path.read_text(errors="replace")
+            except OSError:             # not written yet, or the run directory is gone
+                if not proc.alive():
+                    return
+                time.sleep(0.1)
+                continue
             new, pos = text[pos:], len(text)
             for line in new.splitlines():
                 if "progress: t =" in line:
@@ -130,7 +136,7 @@ class Launcher:
                     self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
                 elif not self.quiet:
                     self._say(f"[{proc.name}] {line}")
-            if not proc.alive() and pos >= len(proc.log_path.read_text(errors="replace")):
+            if not proc.alive() and pos >= len(text):
                 return
             time.sleep(0.1)
 

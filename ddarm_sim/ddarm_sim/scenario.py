@@ -15,7 +15,7 @@ from typing import Literal
 
 import numpy as np
 
-from ddarm_control.controller import ControllerSpec, JointControl
+from ddarm_control.controller import ControllerSpec
 from ddarm_control.trajectory import PointToPoint, Ramp, Reference, Sinusoid, Step
 from ddarm_control.feedforward import Components
 from ddarm_description.errors import ConfigError
@@ -50,21 +50,6 @@ class SegmentSpec:
 
 
 @dataclass(frozen=True)
-class JointControlSpec:
-    kp_v_per_rad: float | None = None
-    kv_v_s_per_rad: float | None = None
-    brake: bool = True
-    lag_compensator: bool = False
-
-
-@dataclass(frozen=True)
-class ControllerFileSpec:
-    damping_factor: float = 0.95
-    design_configuration_deg: tuple[float, ...] | None = None
-    joints: dict[str, JointControlSpec] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
 class FeedforwardSpec:
     components: Literal["none", "gravity", "gravity+damping+coulomb", "full"] = "none"
     payload_kg: float = 0.0             # the feedforward's model of the payload
@@ -93,7 +78,7 @@ class Scenario:
     initial_position_deg: tuple[float, float, float, float, float, float] = (0.0,) * 6
     control_rate_hz: float = 1000.0
     reference: tuple[SegmentSpec, ...] = ()
-    controller: ControllerFileSpec = ControllerFileSpec()
+    controller: ControllerSpec = ControllerSpec()
     feedforward: FeedforwardSpec = FeedforwardSpec()
     plant: PlantSpec = PlantSpec()
     disturbance: DisturbanceSpec | None = None
@@ -122,10 +107,7 @@ class Scenario:
         return self.q0 if c is None else np.radians(np.array(c, dtype=float))
 
     def controller_spec(self) -> ControllerSpec:
-        return ControllerSpec(self.controller.damping_factor,
-                              self.controller.design_configuration_deg,
-                              {j: JointControl(c.kp_v_per_rad, c.kv_v_s_per_rad, c.brake, c.lag_compensator)
-                               for j, c in self.controller.joints.items()})
+        return self.controller
 
     def reference_object(self, params: ArmParams) -> Reference:
         segments = []

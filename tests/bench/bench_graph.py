@@ -100,7 +100,7 @@ def main() -> None:
         for label, fn in rows:
             values = [fn() for _ in range(args.runs)]
             results[label] = statistics.median(values)
-            print(f"{label:45s} {results[label]:8.2f} x real time  ({1e3 / results[label]:.3f} ms per 1 ms tick)",
+            print(f"{label:45s} {results[label]:8.2f} x real time  ({1.0 / results[label]:.3f} ms wall per 1 ms tick)",
                   flush=True)
         floor = results[rows[0][0]]
         print(f"\nratios to the floor: " + ", ".join(f"{k.split(',')[0]}: {v / floor:.3f}" for k, v in results.items()))

@@ -251,11 +251,15 @@ class PlantNode(Node):
             self.graph_ready = True
             self.published_at = self.sent_at = time.monotonic()
 
-    def watchdog(self) -> None:
-        if self.finished:
-            return
-        if not self.graph_ready:
+    def _running(self) -> bool:
+        """False once finished, or while the graph is not ready (then: check it)."""
+        if not self.finished and not self.graph_ready:
             self._check_graph_ready()
+            return False
+        return not self.finished
+
+    def watchdog(self) -> None:
+        if not self._running():
             return
         now = time.monotonic()
         fault_after = self.p["fault_timeout_s"] if self.started else self.p["startup_timeout_s"]
@@ -276,10 +280,7 @@ class PlantNode(Node):
             self.pub_js.publish(self.last_js)
 
     def realtime_tick(self) -> None:
-        if self.finished:
-            return
-        if not self.graph_ready:
-            self._check_graph_ready()
+        if not self._running():
             return
         now = time.monotonic()
         u = np.zeros(6)
