@@ -26,8 +26,10 @@ def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray,
         return impulse, near
     stick = near.copy()
     for _ in range(2 * len(v_free) + 1):
-        s = np.flatnonzero(stick)
-        if s.size:
+        if stick.all():                                  # the arm at rest: one solve
+            impulse = np.linalg.solve(minv, -v_free)
+        elif stick.any():
+            s = np.flatnonzero(stick)
             rest = ~stick
             rhs = -(v_free[s] + minv[np.ix_(s, rest)] @ impulse[rest])
             impulse[s] = np.linalg.solve(minv[np.ix_(s, s)], rhs)

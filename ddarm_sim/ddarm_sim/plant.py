@@ -87,7 +87,8 @@ class Measurement:
 
 
 def _frozen(x: np.ndarray) -> np.ndarray:
-    x = np.array(x, dtype=x.dtype if isinstance(x, np.ndarray) else float)
+    """Read-only view: the plant never changes an array in place once it is handed out."""
+    x = x.view()
     x.setflags(write=False)
     return x
 
@@ -116,6 +117,7 @@ class Plant:
             raise ValueError("torque noise needs a seed")
         self._fc = np.array(params.coulomb_friction) if config.friction else np.zeros(6)
         self._b = np.array(params.viscous_friction) if config.friction else np.zeros(6)
+        self._upper, self._lower = np.array(params.upper), np.array(params.lower)
         self._k_stop = np.array(params.end_stops.stiffness_nm_per_rad)
         self._b_stop = np.array(params.end_stops.damping_nms_per_rad)
         self._free = np.array([n not in config.locked_joints for n in params.joint_names])
@@ -140,8 +142,7 @@ class Plant:
     def measure(self) -> Measurement:
         """The sensors' view of the present state (no state change)."""
         s = self.state
-        _, at_limit = end_stop_torque(s.q, s.v, self.params.lower, self.params.upper,
-                                      self._k_stop, self._b_stop)
+        at_limit = (s.q > self._upper) | (s.q < self._lower)
         last = self._last
         return Measurement(
             tick=s.tick, time_s=s.tick * self.config.control_period_s,
@@ -197,14 +198,18 @@ class Plant:
         need_minv = bool(self._fc.any())
         for _ in range(self.config.substeps):
             tau_ext = tau_dist if tau_dist is not None else self.disturbance.joint_torques(self.dynamics, q)
+            # the stops can only act if a joint may reach one within this step
+            reach = np.abs(v) * h * 2.0 + 1e-3
+            stops = self.config.end_stops and bool(
+                ((self._upper - q) < reach).any() or ((q - self._lower) < reach).any())
             if self.drive.electrical_state:        # currents are states: hold them over h
                 held = self.drive.torque(u_sat, v, h)
 
             def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
                 tau_m = held.torque if self.drive.electrical_state else self.drive.torque_only(u_sat, vv)
                 tau = tau_m + viscous_torque(vv, self._b) + tau_ext + noise
-                if self.config.end_stops:
-                    tau = tau + end_stop_torque(qq, vv, self.params.lower, self.params.upper,
+                if stops:
+                    tau = tau + end_stop_torque(qq, vv, self._lower, self._upper,
                                                 self._k_stop, self._b_stop)[0]
                 return self._accel_and_minv(qq, vv, tau, False)[0]
 
