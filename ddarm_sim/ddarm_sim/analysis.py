@@ -33,7 +33,7 @@ def bag_to_tape(bag: Path) -> Tape:
             period_ns = int(round(msg.period * 1e9))
         elif topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state"):
             rows.setdefault(topic, {})[_ns(msg.header.stamp)] = msg
-        elif topic.endswith("/servo_state"):
+        elif topic.endswith("/command"):
             servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
     if reference is None or "/joint_states" not in rows:
         raise ValueError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape")

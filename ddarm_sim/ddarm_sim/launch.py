@@ -36,8 +36,7 @@ GRAPH_TOPICS = [
     "/ddarm/ground_truth:ddarm_msgs/msg/ArmState", "/ddarm/drive_state:ddarm_msgs/msg/DriveState",
     "/ddarm/reference:ddarm_msgs/msg/SampledTrajectory",
     "/ddarm/feedforward:ddarm_msgs/msg/FeedforwardTorque",
-    *[f"/ddarm/joint_{i}/{t}" for i in range(1, 7) for t in
-      ("command:ddarm_msgs/msg/JointCommand", "servo_state:ddarm_msgs/msg/ServoState")],
+    *[f"/ddarm/joint_{i}/command:ddarm_msgs/msg/JointCommand" for i in range(1, 7)],
     *[f"/ddarm/{n}/status:diagnostic_msgs/msg/DiagnosticArray" for n in
       ("plant", "feedforward", "trajectory", *[f"servo_joint_{i}" for i in range(1, 7)])],
 ]

@@ -49,6 +49,8 @@ PARAMETERS = [
           "topics (so a recorded run is complete)", read_only=True),
     Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
           read_only=True),
+    Param("publish_servo_state", False, "also publish /ddarm/<joint>/servo_state every tick "
+          "(the command already carries u_ff, error and brake)", read_only=True),
     Param("state_timeout_s", 2.0, "report the plant missing after this long without a state", "s",
           0.01, 600.0),
 ]
@@ -78,6 +80,7 @@ class ServoNode(Node):
         self.feedforward: tuple[int, np.ndarray, bool] | None = None
         self.answered: tuple[int, JointCommand] | None = None
         self.wait_for_recorder = p["wait_for_recorder"]
+        self.publish_servo_state = p["publish_servo_state"]
         self.status = StatusReporter(self, self.get_name())
         qos = tick_qos(p["qos"])
         self.pub_cmd = self.create_publisher(JointCommand, command_topic(self.joint), qos)
@@ -155,7 +158,8 @@ class ServoNode(Node):
                 self.status.count("stale_state")
                 return
         if self.wait_for_recorder:
-            if self.pub_cmd.get_subscription_count() < 2 or self.pub_state.get_subscription_count() < 1:
+            if self.pub_cmd.get_subscription_count() < 2 or (
+                    self.publish_servo_state and self.pub_state.get_subscription_count() < 1):
                 self.status.count("waiting_recorder")
                 return
             self.wait_for_recorder = False
@@ -175,10 +179,13 @@ class ServoNode(Node):
                                             ff[2] if ff is not None else False)
         self.state, out = self.law.step(self.state, float(ref.position[row, self.index]),
                                         position, velocity, u_ff, self.dt)
-        cmd = JointCommand(joint_name=self.joint, tick=tick, voltage=out.voltage)
+        cmd = JointCommand(joint_name=self.joint, tick=tick, voltage=out.voltage, feedforward=u_ff,
+                           error=out.error, brake_active=out.brake_active)
         cmd.header.stamp = msg.header.stamp
         self.pub_cmd.publish(cmd)
         self.answered = (tick, cmd)
+        if not self.publish_servo_state:
+            return
         st = ServoStateMsg(joint_name=self.joint, tick=tick, reference=float(ref.position[row, self.index]),
                            measured_position=position, measured_velocity=velocity, error=out.error,
                            feedforward=u_ff, voltage=out.voltage, brake_active=out.brake_active,
