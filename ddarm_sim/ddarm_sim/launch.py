@@ -76,7 +76,8 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[
     if bag is not None:
         params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True,
                               "ready_topics": ["/clock", "/joint_states", "/ddarm/ground_truth",
-                                               "/ddarm/drive_state"]}
+                                               "/ddarm/drive_state",
+                                               *[f"/ddarm/{j}/command" for j in arm.joint_names]]}
     return params
 
 
@@ -87,6 +88,16 @@ class LaunchResult:
     failed_node: str | None
     wall_time_s: float
     domain_id: int
+    cpu_s: dict[str, float] | None = None     # CPU time of each process when the plant ended
+
+
+def process_cpu_s(pid: int) -> float | None:
+    """utime + stime of a process from /proc (Linux), in seconds."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 class Launcher:
@@ -154,6 +165,7 @@ class Launcher:
             signal.signal(sig, lambda n, f: (interrupted.append(n), self._stop.set()))
         failed = None
         code = 0
+        cpu: dict[str, float | None] = {}
         try:
             if self.bag is not None:
                 self._start("ddarm_sim", "recorder", "recorder", [], pfile)
@@ -169,12 +181,19 @@ class Launcher:
             self._start("ddarm_sim", "plant", "plant", [], pfile)
             plant = self.procs[-1]
             reported: set[str] = set()
+            started = False
             while not self._stop.is_set():
                 if not plant.alive():
                     if plant.proc.returncode != 0:
                         failed, code = "plant", 1
+                    cpu = {p.name: process_cpu_s(p.pid) for p in self.procs if p.alive()}
                     break
+                started = started or "graph ready" in plant.log()
                 for proc in self.procs:
+                    if proc is not plant and not proc.alive() and not started:
+                        failed, code = proc.name, 1      # died before the run began: abort
+                        self._stop.set()
+                        break
                     if proc is not plant and not proc.alive() and proc.name not in reported:
                         # the plant faults that node's joints (u = 0) and the run goes on;
                         # the launcher names it now and exits non-zero at the end
@@ -194,7 +213,7 @@ class Launcher:
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
-        return LaunchResult(code, self.bag, failed, wall, self.domain_id)
+        return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu)
 
     def _shutdown(self) -> None:
         """Stop every node: the plant and controllers first, the recorder last."""

@@ -66,20 +66,29 @@ def in_process(path: Path) -> float:
     return s.duration_s / (time.perf_counter() - t0)
 
 
-def graph(path: Path, composed: bool) -> float:
+def graph(path: Path, composed: bool) -> dict:
+    """One graph run: real-time factor, per-tick wall p50/p99, resends, CPU per
+    simulated second per process, messages per tick (from the bag)."""
+    import re
+    from ddarm_sim.bag import info
+    sim = load_scenario(path).duration_s
     with tempfile.TemporaryDirectory() as d:
         with open(os.devnull, "w") as null:
-            launcher = Launcher(path, Path(d) / "run", composed=composed, quiet=True, out=null)
-            result = launcher.run()
+            result = Launcher(path, Path(d) / "run", composed=composed, quiet=True, out=null).run()
         if result.exit_code != 0:
             raise RuntimeError(f"graph run failed: {result.failed_node}")
         log = (Path(d) / "run" / "logs" / "plant.log").read_text()
-    # the plant's own wall time from its first to its last tick (start-up excluded)
+        summary = info(result.bag)
     times = [float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if "progress: t =" in line]
-    sim = load_scenario(path).duration_s
-    if len(times) >= 2:
-        return (len(times) - 1) * 1.0 / (times[-1] - times[0])
-    return sim / result.wall_time_s
+    rtf = (len(times) - 1) / (times[-1] - times[0]) if len(times) >= 2 else sim / result.wall_time_s
+    m = re.search(r"(\d+) re-sends, tick wall p50 ([\d.]+) ms p99 ([\d.]+) ms, cpu ([\d.]+) s", log)
+    cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_s or {}).items()}
+    cpu["plant"] = float(m.group(4)) / sim if m else float("nan")
+    ticks = round(sim * 1000) + 1
+    return {"rtf": rtf, "p50_ms": float(m.group(2)) if m else float("nan"),
+            "p99_ms": float(m.group(3)) if m else float("nan"), "resends": int(m.group(1)) if m else -1,
+            "cpu_per_sim_s": cpu,
+            "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks}
 
 
 def main() -> None:
@@ -92,18 +101,20 @@ def main() -> None:
           f"Python {platform.python_version()}, pinocchio {pin.__version__}, rclpy (Jazzy) {getattr(rclpy, '__version__', '7.1.6')}")
     with tempfile.TemporaryDirectory() as d:
         path = scenario_file(args.seconds, Path(d))
-        rows = [("bare Pinocchio loop (aba + PD), floor", lambda: bare_pinocchio(args.seconds)),
-                ("ddarm simulate (core in-process)", lambda: in_process(path)),
-                ("graph, servos composed, recorder on", lambda: graph(path, True)),
-                ("graph, one process per node, recorder on", lambda: graph(path, False))]
-        results = {}
-        for label, fn in rows:
-            values = [fn() for _ in range(args.runs)]
-            results[label] = statistics.median(values)
-            print(f"{label:45s} {results[label]:8.2f} x real time  ({1.0 / results[label]:.3f} ms wall per 1 ms tick)",
-                  flush=True)
-        floor = results[rows[0][0]]
-        print(f"\nratios to the floor: " + ", ".join(f"{k.split(',')[0]}: {v / floor:.3f}" for k, v in results.items()))
+        floor = statistics.median(bare_pinocchio(args.seconds) for _ in range(args.runs))
+        core = statistics.median(in_process(path) for _ in range(args.runs))
+        print(f"{'bare Pinocchio loop (aba + PD), the floor':48s} {floor:8.2f} x real time", flush=True)
+        print(f"{'ddarm simulate (the core in-process)':48s} {core:8.2f} x real time   "
+              f"{core / floor:.3f} of the floor (target >= 0.5)", flush=True)
+        for label, composed, target in (("graph, servos composed, recorder on", True, 2.0),
+                                        ("graph, one process per node, recorder on", False, 1.0)):
+            runs = sorted((graph(path, composed) for _ in range(args.runs)), key=lambda r: r["rtf"])
+            r = runs[len(runs) // 2]                                  # the median run
+            print(f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / floor:.4f} of the floor, "
+                  f"{r['rtf'] / core:.3f} of the core (target >= {target:g}x)", flush=True)
+            print(f"    tick wall p50 {r['p50_ms']:.3f} ms, p99 {r['p99_ms']:.3f} ms; "
+                  f"{r['messages_per_tick']:.1f} recorded messages per tick; {r['resends']} re-sends")
+            print("    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items())))
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ Subscribes: /ddarm/joint_trajectory trajectory_msgs/JointTrajectory: validated b
             ddarm_control.validation (bad ones are refused with the reasons, logged
             and on the status topic; the node keeps running); a good one becomes a
             new reference starting ``lead_ticks`` after the current tick.
-            /clock                  rosgraph_msgs/Clock (the current tick)
+            /clock                  rosgraph_msgs/Clock: the current tick, taken once when an
+                                    unstamped trajectory arrives (a stamped one gives it)
 Parameters: scenario (path of the scenario YAML whose reference to publish).
 """
 from __future__ import annotations
@@ -51,7 +52,8 @@ class TrajectoryNode(Node):
         self.reference_id = 0
         self.pub = self.create_publisher(conv.SampledTrajectory, REFERENCE, latched_qos())
         self.create_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory, event_qos())
-        self.create_subscription(Clock, CLOCK, self.on_clock, clock_qos())
+        self.pending: list[JointTrajectory] = []
+        self.clock_sub = None        # /clock only while a user trajectory waits for "now"
         self.torque_check = Feedforward(self.arm, "full").torque
         if p["scenario"]:
             from ddarm_sim.scenario import load_scenario       # scenario type lives with the runner
@@ -70,9 +72,39 @@ class TrajectoryNode(Node):
         self.pub.publish(conv.sampled_to_msg(ref, self.names, self.reference_id))
 
     def on_clock(self, msg: Clock) -> None:
+        """The current tick, then the waiting trajectories; /clock (1 kHz) is not kept
+        subscribed: taking every tick would cost this node a quarter of a core."""
         self.tick = int(round((msg.clock.sec + msg.clock.nanosec * 1e-9) / self.period_s))
+        if self.clock_sub is None:
+            return
+        self.destroy_subscription(self.clock_sub)
+        self.destroy_timer(self.fallback)
+        self.clock_sub = None
+        pending, self.pending = self.pending, []
+        for traj in pending:
+            self.accept(traj)
 
     def on_user_trajectory(self, msg: JointTrajectory) -> None:
+        if msg.header.stamp.sec or msg.header.stamp.nanosec:        # stamped: that is "now"
+            self.tick = int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / self.period_s))
+            self.accept(msg)
+            return
+        self.pending.append(msg)
+        if self.clock_sub is None:
+            self.clock_sub = self.create_subscription(Clock, CLOCK, self.on_clock, clock_qos())
+            self.fallback = self.create_timer(0.5, self._no_clock_fallback)
+
+    def _no_clock_fallback(self) -> None:
+        """Without a running plant (no /clock), take the trajectory from the last tick known."""
+        self.destroy_timer(self.fallback)
+        if self.pending and self.clock_sub is not None:
+            self.destroy_subscription(self.clock_sub)
+            self.clock_sub = None
+            pending, self.pending = self.pending, []
+            for traj in pending:
+                self.accept(traj)
+
+    def accept(self, msg: JointTrajectory) -> None:
         names, times, points = conv.joint_trajectory_points(msg)
         traj, reasons = validate_points(names, times, points, self.arm, self.torque_check)
         if traj is None:

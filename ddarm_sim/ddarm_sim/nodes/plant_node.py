@@ -59,7 +59,7 @@ PARAMETERS = [
     Param("torque_noise_sd", [0.0] * 6, "torque disturbance noise sd, per tick", "N m", read_only=True),
     Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s",
           0.0, 1.0e7, read_only=True),
-    Param("resend_timeout_s", 0.05, "re-send the state when commands are missing this long", "s",
+    Param("resend_timeout_s", 0.01, "re-send the state when commands are missing this long", "s",
           0.001, 10.0),
     Param("fault_timeout_s", 1.0, "declare missing commands a fault after this long", "s", 0.01, 60.0),
     Param("startup_timeout_s", 60.0, "wait this long for the first complete tick", "s", 0.1, 600.0),
@@ -126,6 +126,7 @@ class PlantNode(Node):
         self.finished = False
         self.exit_code = 0
         self.resends = 0
+        self.tick_walls: list[float] = []       # wall time of each advance (benchmark figures)
         self.started = False
         self.graph_ready = False
         self.scenario_disturbance = None
@@ -137,7 +138,7 @@ class PlantNode(Node):
                             tuple(p["disturbance_force"]), tuple(p["disturbance_torque"])))
         self.progress_ticks = (int(round(p["progress_period_s"] * 1e9 / self.period_ns))
                                if p["progress_period_s"] > 0 else 0)
-        self.published_at = self.sent_at = time.monotonic()
+        self.published_at = self.sent_at = self.created_at = time.monotonic()
         self.recorder_ready = not p["wait_for_recorder"]
         if p["wait_for_recorder"]:
             from diagnostic_msgs.msg import DiagnosticArray
@@ -146,7 +147,7 @@ class PlantNode(Node):
                                      latched_qos())
         self._check_graph_ready()
         if p["mode"] == "lockstep":
-            self.create_timer(min(p["resend_timeout_s"], 0.01), self.watchdog)
+            self.create_timer(p["resend_timeout_s"] / 2, self.watchdog)
         else:
             self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
         self.get_logger().info(
@@ -213,6 +214,7 @@ class PlantNode(Node):
     def _advance(self) -> None:
         u, faulted = self.barrier.advance()
         self.started = True
+        self.tick_walls.append(time.perf_counter())
         self._step(u, faulted)
 
     def _step(self, u: np.ndarray, faulted: np.ndarray) -> None:
@@ -227,10 +229,13 @@ class PlantNode(Node):
 
     def _finish(self) -> None:
         self.finished = True
+        gaps = np.diff(np.array(self.tick_walls)) * 1e3 if len(self.tick_walls) > 2 else np.zeros(1)
         self.status.report(StatusReporter.OK,
                            f"finished at tick {self.plant.state.tick} "
                            f"({self.plant.state.tick * self.period_ns * 1e-9:g} s simulated), "
-                           f"{self.resends} re-sends", resends=self.resends)
+                           f"{self.resends} re-sends, tick wall p50 {np.percentile(gaps, 50):.3f} ms "
+                           f"p99 {np.percentile(gaps, 99):.3f} ms, cpu {time.process_time():.2f} s",
+                           resends=self.resends)
         # let subscribers (the recorder) take the last messages, then stop
         self.create_timer(0.5, lambda: rclpy.try_shutdown())
 
@@ -243,6 +248,15 @@ class PlantNode(Node):
         per-tick topic; until then tick 0 is re-sent (nothing of the run is missed)."""
         if self.graph_ready:
             return
+        waited = time.monotonic() - self.created_at
+        if waited > self.p["startup_timeout_s"]:
+            self.status.report(StatusReporter.ERROR, f"the graph is not ready after {waited:.0f} s "
+                               f"(subscribers of /joint_states: {self.pub_js.get_subscription_count()}, "
+                               f"recorder ready: {self.recorder_ready}): giving up")
+            self.exit_code = 1
+            self.finished = True
+            rclpy.try_shutdown()
+            return
         if self.pub_js.get_subscription_count() < self.p["min_subscribers"]:
             return
         if time.monotonic() - self.sent_at > self.p["resend_timeout_s"] or not hasattr(self, "last_js"):
@@ -250,6 +264,7 @@ class PlantNode(Node):
         if self.recorder_ready:
             self.graph_ready = True
             self.published_at = self.sent_at = time.monotonic()
+            self.get_logger().info("graph ready: running from tick 0")
 
     def _running(self) -> bool:
         """False once finished, or while the graph is not ready (then: check it)."""

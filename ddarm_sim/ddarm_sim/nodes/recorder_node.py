@@ -34,6 +34,9 @@ PARAMETERS = [
           "/clock); otherwise receive time until /clock runs", read_only=True),
 ]
 
+#: the recorder is off the critical path: it wakes at most every BATCH_S and takes what
+#: has arrived (queue depth 1000 per topic covers far more than that)
+BATCH_S = 0.01
 LATCHED = {"/ddarm/reference", "/ddarm/feedforward"}
 RELIABLE = {"/ddarm/disturbance", "/ddarm/joint_trajectory", "/rosout", "/parameter_events"}
 
@@ -63,17 +66,15 @@ class RecorderNode(Node):
             raise ValueError("parameter output (the bag directory) is required")
         self.bag = BagWriter(Path(p["output"]))
         self.subscribed: dict[str, str] = {}
+        self.raw_subscriptions: list = []              # (topic, Subscription), taken by spin_recorder
         self.sim_ns: int | None = 0 if p["sim_time"] else None
         self.p = p
         for spec in p["topics"]:
             if spec:
                 name, _, type_name = spec.partition(":")
                 self._subscribe(name, type_name)
-        self.create_timer(p["flush_period_s"], self.bag.flush)
         self.waiting_for = {t for t in p["ready_topics"] if t}
         self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None
-        if p["all_topics"]:
-            self.create_timer(p["discovery_period_s"], self.discover)
         self.get_logger().info(f"recorder ready: {self.bag.path}")
 
     def _qos_for(self, name: str) -> QoSProfile:
@@ -96,8 +97,9 @@ class RecorderNode(Node):
             return
         msg_type = get_message(type_name)
         self.subscribed[name] = type_name
-        self.create_subscription(msg_type, name, lambda data, info, n=name: self.on_message(n, data, info),
-                                 self._qos_for(name), raw=True)
+        sub = self.create_subscription(msg_type, name, lambda data, info, n=name: self.on_message(n, data, info),
+                                       self._qos_for(name), raw=True)
+        self.raw_subscriptions.append((name, sub))
 
     def discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -131,9 +133,67 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
+def spin_recorder(node: RecorderNode) -> None:
+    """Wait on every subscription at once and take all ready messages.
+
+    A full executor pass per message (SingleThreadedExecutor.spin_once) cost ~150 us
+    of CPU, 76 % of the recorder's time in py-spy; the EventsExecutor fails on raw
+    subscriptions. Flushing and discovery run from this loop too.
+    """
+    from contextlib import ExitStack
+
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    ctx = node.context
+    next_flush = next_discovery = time.monotonic()
+    while ctx.ok():
+        subs = list(node.raw_subscriptions)
+        if not subs:                                   # nothing discovered yet: rcl refuses empty waits
+            time.sleep(0.05)
+        else:
+            with ExitStack() as stack:
+                for _, sub in subs:
+                    stack.enter_context(sub.handle)
+                stack.enter_context(ctx.handle)
+                wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle)
+                wait_set.clear_entities()
+                for _, sub in subs:
+                    wait_set.add_subscription(sub.handle)
+                wait_set.wait(50_000_000)
+            time.sleep(BATCH_S)          # let more messages arrive: one wake-up takes them all
+        for name, sub in subs:
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                node.on_message(name, *taken)
+        now = time.monotonic()
+        if now >= next_flush:
+            node.bag.flush()
+            next_flush = now + node.p["flush_period_s"]
+        if node.p["all_topics"] and now >= next_discovery:
+            node.discover()
+            next_discovery = now + node.p["discovery_period_s"]
+
+
 def main(args=None) -> int:
-    # EventsExecutor (rclpy 7.1.6) fails on raw subscriptions ("null argument to internal routine")
-    return run_node(RecorderNode, args=args, executor_kind="single")
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecorderNode()
+        spin_recorder(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise               # a real failure; otherwise SIGINT/SIGTERM came mid-call
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == "__main__":
