@@ -64,3 +64,12 @@ def test_stiffness_ratio_with_compensation_is_10(joint, length):
     comp = measure_stiffness(PARAMS, joint, length, q, compensated=True)
     assert comp.ks_n_per_mm / plain.ks_n_per_mm == pytest.approx(10.0, abs=1.0)
     assert plain.ks_n_per_mm == pytest.approx(plain.ks_eq21_n_per_mm, rel=0.1)     # eq. (21)
+
+
+def test_slow_speed_vibration_grows_past_the_quantization_limit():
+    """Fig. 8: past Kv_max = J/(K* dt) the speed swings by more than one quantum."""
+    from ddarm_sim.experiments.slow_speed import kv_limit, ramp_run, ripple_deg_s
+    limit = kv_limit(PARAMS)
+    quantum = math.degrees(PARAMS.velocity_quantum[5])
+    assert ripple_deg_s(ramp_run(PARAMS, 0.5 * limit)) < quantum
+    assert ripple_deg_s(ramp_run(PARAMS, 1.5 * limit)) > quantum

@@ -1,0 +1,50 @@
+"""Slow-speed vibration (5.1, Fig. 8), in-process on the full Plant.
+
+Joint 6 follows a ramp at one velocity quantum (4 deg/s) with velocity gains below
+and above the quantization limit of gains.quantization_kv_limit (J / (K* dt)). The
+velocity reading alternates between 0 and one quantum in every case; the joint's
+true speed ripples with an amplitude that grows with Kv, and past the limit it
+swings by more than one quantum: the vibration of Fig. 8.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ddarm_control.gains import inertia_at, quantization_kv_limit
+from ddarm_description.params import ArmParams
+
+from ..scenario import load_scenario
+from ..simulate import simulate
+from ..tape import Tape
+
+Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
+
+
+def ramp_run(params: ArmParams, kv: float, joint: int = 5, seconds: float = 2.0) -> Tape:
+    quantum_deg_s = math.degrees(params.velocity_quantum[joint])
+    data = {"name": "slow_speed", "description": "Fig. 8 ramp at one velocity quantum",
+            "duration_s": seconds, "initial_position_deg": Q0_DEG,
+            "reference": [{"type": "ramp", "joint": params.joint_names[joint], "speed_deg_s": quantum_deg_s,
+                           "start_s": 0.2}],
+            "controller": {"joints": {params.joint_names[joint]: {"kv_v_s_per_rad": float(kv)}}},
+            "feedforward": {"components": "gravity"}}
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "slow_speed.yaml"
+        path.write_text(yaml.safe_dump(data))
+        return simulate(load_scenario(path, params), params)
+
+
+def ripple_deg_s(tape: Tape, joint: int = 5, from_s: float = 1.0) -> float:
+    """Peak-to-peak true speed (deg/s) after the start-up transient."""
+    v = np.degrees(tape.true_velocity[tape.time_s >= from_s, joint])
+    return float(v.max() - v.min())
+
+
+def kv_limit(params: ArmParams, joint: int = 5, period_s: float = 1e-3) -> float:
+    j = inertia_at(params, np.radians(Q0_DEG))[joint]
+    return quantization_kv_limit(float(j), float(params.kstar[joint]), period_s)
