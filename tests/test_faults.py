@@ -9,12 +9,11 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
 from ddarm_sim import bag as bagmod
-from ddarm_sim.testing import RosDomain, executable_path, pick_domain_id
+from ddarm_sim.testing import RosDomain, pick_domain_id
 
 pytestmark = pytest.mark.ros
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError, InvariantError
+from .errors import InvariantError
 from .paths import arm_data_path
 from .strict_yaml import load_dataclass, read_yaml
 

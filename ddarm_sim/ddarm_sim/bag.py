@@ -12,7 +12,6 @@ read zero messages, silently). See shared/reference/ROSBAG2-MCAP.md.
 from __future__ import annotations
 
 import re
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -272,6 +271,3 @@ def read_messages(bag: Path, topics: set[str] | None = None):
                 topics=list(topics) if topics else None, log_time_order=True):
             yield channel.topic, message.log_time, decoded
 
-
-def wall_ns() -> int:
-    return time.time_ns()

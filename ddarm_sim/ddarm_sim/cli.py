@@ -99,11 +99,9 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_run_main(args) -> int:
-    """The main job: the default scenario through the graph, recorded and analysed."""
-    from .scenario import find_scenario
+    """One default run: the default scenario through the graph, recorded and analysed."""
     args.scenario, args.run_dir, args.separate_servos, args.no_record = "default", None, False, False
     args.domain_id, args.network, args.quiet, args.analyze = None, False, True, True
-    del find_scenario
     return cmd_launch(args)
 
 

@@ -10,7 +10,7 @@ plant node, so both give the same bits.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -256,5 +256,3 @@ class Plant:
 def _opt(values: tuple[float, ...] | None) -> np.ndarray | None:
     return None if values is None else np.array(values, dtype=float)
 
-
-__all__ = ["Plant", "PlantConfig", "PlantState", "Measurement", "replace", "field"]

@@ -30,7 +30,6 @@ def _qos(profile_yaml: str):
 def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics: list[str] | None = None,
            loop: bool = False, publish_clock: bool = True, wait_for_subscribers_s: float = 1.0) -> int:
     import rclpy
-    from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
 
     from .nodes.recorder_node import get_message
@@ -75,7 +74,6 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
                         sent += 1
                 if not loop:
                     break
-        del serialize_message
     except KeyboardInterrupt:
         pass
     finally:

@@ -9,7 +9,7 @@ yaml.safe_load: they cannot construct Python objects.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -17,7 +17,6 @@ import numpy as np
 
 from ddarm_control.controller import ControllerSpec
 from ddarm_control.trajectory import PointToPoint, Ramp, Reference, Sinusoid, Step
-from ddarm_control.feedforward import Components
 from ddarm_description.errors import ConfigError
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml

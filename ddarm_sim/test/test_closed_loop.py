@@ -7,9 +7,7 @@ values are DDArm's own (regression, +-5 %); README and the issue note compare.
 """
 from __future__ import annotations
 
-import math
 
-import numpy as np
 import pytest
 
 from ddarm_description.params import load_arm_params

@@ -10,8 +10,7 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
@@ -135,9 +134,6 @@ def _parameter_problem(spec: Param, value: Any) -> str:
         if bad:
             return f"values must be finite numbers, got {bad}"
     return ""
-
-
-PARAMETER_TYPES = ParameterType  # re-exported for nodes that check types
 
 
 # -- status ---------------------------------------------------------------------------

@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
-from ddarm_control.nodes.common import CLOCK, Param, StatusReporter, declare_parameters, latched_qos, run_node
+from ddarm_control.nodes.common import CLOCK, Param, StatusReporter, declare_parameters, latched_qos
 
 from ..bag import BagWriter, qos_dict, qos_profiles_yaml
 
