@@ -1,0 +1,87 @@
+"""Soak benchmark (not a test): a long lockstep run with the RSS of every process.
+
+    source ros2_ws/env.sh && python tests/bench/soak.py --seconds 3600 [--sample-s 10]
+
+Launches a scenario of all six joints on slow sinusoids with full feedforward for
+``--seconds`` of simulated time, samples VmRSS of every node process from /proc every
+``--sample-s`` wall seconds, and at the end prints per process the first, last and
+peak RSS and the growth, the plant's re-sends and tick wall p50/p99, and whether the
+bag reads back (rosbags, counts equal to the MCAP statistics).
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import yaml
+
+
+def rss_kb(pid: int) -> int | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def main() -> None:
+    from rosbags.highlevel import AnyReader
+
+    from ddarm_sim.bag import info
+    from ddarm_sim.launch import Launcher
+
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--seconds", type=float, default=3600.0, help="simulated seconds")
+    ap.add_argument("--sample-s", type=float, default=10.0, help="wall seconds between RSS samples")
+    ap.add_argument("--out", default=None, help="run directory to keep (default: temporary)")
+    args = ap.parse_args()
+    work = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ddarm-soak-"))
+    scenario = {"name": "soak", "description": "long lockstep run", "duration_s": args.seconds,
+                "initial_position_deg": [0.0, 45.0, 0.0, -45.0, 0.0, 0.0],
+                "reference": [{"type": "sinusoid", "joint": f"joint_{i}", "amplitude_deg": 10.0,
+                               "frequency_hz": 0.2 + 0.1 * i} for i in range(1, 7)],
+                "feedforward": {"components": "full"}}
+    work.mkdir(parents=True, exist_ok=True)
+    path = work / "soak.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    launcher = Launcher(path, work / "run", quiet=True)
+    samples: dict[str, list[int]] = {}
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.wait(args.sample_s):
+            for proc in list(launcher.procs):
+                kb = rss_kb(proc.pid) if proc.alive() else None
+                if kb is not None:
+                    samples.setdefault(proc.name, []).append(kb)
+
+    threading.Thread(target=sample, daemon=True).start()
+    t0 = time.monotonic()
+    result = launcher.run()
+    done.set()
+    print(f"\nsoak: {args.seconds:g} s simulated in {time.monotonic() - t0:.0f} s wall, exit {result.exit_code}")
+    print(f"{'process':14s} {'first MB':>9s} {'last MB':>8s} {'peak MB':>8s} {'growth MB':>9s} samples")
+    for name, kbs in sorted(samples.items()):
+        print(f"{name:14s} {kbs[0] / 1024:9.1f} {kbs[-1] / 1024:8.1f} {max(kbs) / 1024:8.1f} "
+              f"{(kbs[-1] - kbs[0]) / 1024:9.1f} {len(kbs)}")
+    log = (work / "run" / "logs" / "plant.log").read_text()
+    m = re.search(r"finished at tick (\d+).*?(\d+) re-sends, tick wall p50 ([\d.]+) ms p99 ([\d.]+) ms", log)
+    if m:
+        print(f"plant: {m.group(1)} ticks, {m.group(2)} re-sends, tick wall p50 {m.group(3)} ms, p99 {m.group(4)} ms")
+    stats = info(result.bag)
+    with AnyReader([result.bag]) as reader:
+        counts: dict[str, int] = {}
+        for conn, _, _ in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    same = counts == {k: c for k, (_, c) in stats.topics.items()}
+    print(f"bag: {sum(counts.values())} messages read back by rosbags, counts equal to MCAP statistics: {same}")
+
+
+if __name__ == "__main__":
+    main()
