@@ -73,3 +73,13 @@ def test_slow_speed_vibration_grows_past_the_quantization_limit():
     quantum = math.degrees(PARAMS.velocity_quantum[5])
     assert ripple_deg_s(ramp_run(PARAMS, 0.5 * limit)) < quantum
     assert ripple_deg_s(ramp_run(PARAMS, 1.5 * limit)) > quantum
+
+
+def test_repeatability_statistics_are_seeded():
+    """Fig. 14: the same seed gives the same histogram, in one process or two."""
+    from ddarm_sim.experiments.repeatability import run_trials
+    a = run_trials(PARAMS, "joint_6", False, 4, seed=7)
+    b = run_trials(PARAMS, "joint_6", False, 4, seed=7, workers=2)
+    np.testing.assert_array_equal(a.errors_deg, b.errors_deg)
+    assert a.sd_deg > 0.0                                   # the noise sources do spread it
+    assert abs(a.mean_deg) < 1.0

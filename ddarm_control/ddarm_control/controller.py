@@ -16,7 +16,9 @@ from .lag_compensator import LagCompensator
 from .servo import ServoConfig
 from .speed_limit import design_speed_limit, no_brake
 
-LAG_ZERO_FRACTION_OF_OMEGA_N = 0.1   # w_z a decade below the crossover (7.1)
+#: w_z at a third of omega_n (7.1 gives only the 10x ratio): the lag's pole (w_z/10)
+#: then settles in ~30/omega_n, the phase it costs at omega_n is ~15 deg
+LAG_ZERO_FRACTION_OF_OMEGA_N = 1.0 / 3.0
 #: ASSUMPTION: the position-error signal's range, in amplifier input ranges (5.3's
 #: "acceleration signal" is bounded; the paper does not give its range)
 POSITION_SIGNAL_RANGE = 4.0

@@ -2,7 +2,7 @@
 
 C(s) = (s + w_z) / (s + w_p),  w_p = w_z / ratio (ratio = 10, 7.1): gain ``ratio`` at
 DC, 1 well above w_z, so the crossover is left alone when w_z sits a decade below
-it (default w_z = omega_n / 10). As a state: x' = -w_p x + e, output
+it (default w_z = omega_n / 3, controller.LAG_ZERO_FRACTION_OF_OMEGA_N). As a state: x' = -w_p x + e, output
 e_c = e + (w_z - w_p) x, discretised exactly for a sample-and-hold input
 (x+ = a x + b e). Anti-windup: while the amplifier is saturated in the direction
 the compensator pushes, the state is frozen (conditional integration).

@@ -155,6 +155,15 @@ payload:
   # origin (the tip of the arm; Table 1 gives no tool offset).
   tip_offset_m: 0.0
 
+repeatability:
+  # Fig. 14 / 7.1: the spread of the final error needs physical causes. Besides the
+  # encoder quantization and the stick-slip friction above, ASSUMPTION: a white torque
+  # ripple (amplifier and brush noise) of this fraction of each joint's peak torque
+  # (standard deviation, new every 1 ms tick), seeded per run. Not tuned to the paper.
+  torque_noise_fraction_of_peak: 0.002
+  # ASSUMPTION: the paper's "high resolution encoder" reads 20 bit/rev.
+  external_encoder_bits: 20
+
 identification:                  # Table 4, joints 1, 4, 6
   joints: [joint_1, joint_4, joint_6]
   open_loop_time_constant_s: [0.885, 0.289, 0.111]

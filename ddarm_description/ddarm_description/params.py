@@ -167,6 +167,12 @@ class Payload:
 
 
 @dataclass(frozen=True)
+class RepeatabilitySources:
+    torque_noise_fraction_of_peak: float
+    external_encoder_bits: int
+
+
+@dataclass(frozen=True)
 class Identification:
     joints: tuple[str, ...]
     open_loop_time_constant_s: tuple[float, ...]
@@ -219,6 +225,7 @@ class ArmParams:
     friction: Friction
     end_stops: EndStops
     payload: Payload
+    repeatability: RepeatabilitySources
     identification: Identification
     results: Results
 

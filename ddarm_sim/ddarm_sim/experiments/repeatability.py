@@ -1,0 +1,101 @@
+"""Positioning repeatability (7.1, Fig. 14), in-process (bit-identical to the graph).
+
+Trials: a 10 deg step of one joint from the same start to the same goal, with and
+without the phase-lag compensator. The spread has physical causes only: encoder
+quantization, stick-slip friction (friction.py) and a seeded white torque ripple
+(data file ``repeatability.torque_noise_fraction_of_peak``), a new seed per trial.
+After settling (8/omega_n, plus 3 time constants of the lag's pole when it is on) the
+joint angle is read by a higher-resolution "external" encoder
+(``repeatability.external_encoder_bits``), as in the paper.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ddarm_control.controller import ControllerSpec, JointControl, servo_config
+from ddarm_description.params import ArmParams
+
+from ..scenario import load_scenario
+from ..simulate import simulate
+
+Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
+STEP_DEG = 10.0
+
+
+@dataclass(frozen=True)
+class RepeatabilityResult:
+    joint: str
+    compensated: bool
+    errors_deg: np.ndarray        # final error per trial, external encoder
+
+    @property
+    def mean_deg(self) -> float:
+        return float(self.errors_deg.mean())
+
+    @property
+    def sd_deg(self) -> float:
+        return float(self.errors_deg.std(ddof=1)) if self.errors_deg.size > 1 else 0.0
+
+
+def trial_duration_s(params: ArmParams, joint: str, compensated: bool) -> float:
+    cfg = servo_config(params, ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)}),
+                       joint, np.radians(Q0_DEG))
+    from ddarm_control.gains import inertia_at
+    omega_n = math.sqrt(cfg.kp_star / float(inertia_at(params, np.radians(Q0_DEG))[params.index(joint)]))
+    return 0.05 + 8.0 / omega_n + (3.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
+
+
+def run_trials(params: ArmParams, joint: str, compensated: bool, trials: int, seed: int = 1983,
+               progress=None, workers: int = 1) -> RepeatabilityResult:
+    """``trials`` seeded trials (seed, seed+1, ...); ``workers`` processes share them
+    (each trial is independent, so the result does not depend on ``workers``)."""
+    if workers > 1 and trials > 1:
+        import concurrent.futures as cf
+        chunks = [list(range(w, trials, workers)) for w in range(workers)]
+        with cf.ProcessPoolExecutor(workers) as pool:
+            parts = list(pool.map(_trial_errors, [joint] * workers, [compensated] * workers,
+                                  [[seed + k for k in c] for c in chunks]))
+        errors = np.empty(trials)
+        for c, part in zip(chunks, parts):
+            errors[c] = part
+        if progress is not None:
+            progress(trials, trials)
+        return RepeatabilityResult(joint, compensated, errors)
+    return RepeatabilityResult(joint, compensated,
+                               np.array(_trial_errors(joint, compensated, [seed + k for k in range(trials)],
+                                                      params, progress)))
+
+
+def _trial_errors(joint: str, compensated: bool, seeds: list[int], params: ArmParams | None = None,
+                  progress=None) -> list[float]:
+    from ddarm_description.params import load_arm_params
+    params = params or load_arm_params()
+    trials = len(seeds)
+    i = params.index(joint)
+    duration = trial_duration_s(params, joint, compensated)
+    noise = [params.repeatability.torque_noise_fraction_of_peak * float(t) for t in params.peak_torque]
+    step = 2 * math.pi / 2 ** params.repeatability.external_encoder_bits
+    goal = math.radians(Q0_DEG[i] + STEP_DEG)
+    errors = []
+    with tempfile.TemporaryDirectory() as d:
+        for k in range(trials):
+            data = {"name": "repeatability", "description": "Fig. 14 trial", "duration_s": round(duration, 3),
+                    "initial_position_deg": Q0_DEG,
+                    "reference": [{"type": "step", "joint": joint, "amplitude_deg": STEP_DEG, "start_s": 0.05}],
+                    "controller": {"joints": {joint: {"lag_compensator": compensated}}},
+                    "feedforward": {"components": "gravity"},
+                    "plant": {"seed": seeds[k], "torque_noise_sd_nm": noise}}
+            path = Path(d) / "trial.yaml"
+            path.write_text(yaml.safe_dump(data))
+            tape = simulate(load_scenario(path, params), params)
+            final = round(float(tape.true_position[-1, i]) / step) * step
+            errors.append(math.degrees(final - goal))
+            if progress is not None:
+                progress(k + 1, trials)
+    return errors
