@@ -126,7 +126,9 @@ class PlantNode(Node):
         self.finished = False
         self.exit_code = 0
         self.resends = 0
-        self.tick_walls: list[float] = []       # wall time of each advance (benchmark figures)
+        # wall time between advances, as a histogram (10 us bins to 100 ms): constant memory
+        self.tick_gap_counts = np.zeros(10_001, dtype=np.int64)
+        self.last_advance: float | None = None
         self.started = False
         self.graph_ready = False
         self.scenario_disturbance = None
@@ -214,7 +216,10 @@ class PlantNode(Node):
     def _advance(self) -> None:
         u, faulted = self.barrier.advance()
         self.started = True
-        self.tick_walls.append(time.perf_counter())
+        now = time.perf_counter()
+        if self.last_advance is not None:
+            self.tick_gap_counts[min(int((now - self.last_advance) * 1e5), 10_000)] += 1
+        self.last_advance = now
         self._step(u, faulted)
 
     def _step(self, u: np.ndarray, faulted: np.ndarray) -> None:
@@ -229,15 +234,22 @@ class PlantNode(Node):
 
     def _finish(self) -> None:
         self.finished = True
-        gaps = np.diff(np.array(self.tick_walls)) * 1e3 if len(self.tick_walls) > 2 else np.zeros(1)
         self.status.report(StatusReporter.OK,
                            f"finished at tick {self.plant.state.tick} "
                            f"({self.plant.state.tick * self.period_ns * 1e-9:g} s simulated), "
-                           f"{self.resends} re-sends, tick wall p50 {np.percentile(gaps, 50):.3f} ms "
-                           f"p99 {np.percentile(gaps, 99):.3f} ms, cpu {time.process_time():.2f} s",
+                           f"{self.resends} re-sends, tick wall p50 {self._gap_percentile(50):.3f} ms "
+                           f"p99 {self._gap_percentile(99):.3f} ms, cpu {time.process_time():.2f} s",
                            resends=self.resends)
         # let subscribers (the recorder) take the last messages, then stop
         self.create_timer(0.5, lambda: rclpy.try_shutdown())
+
+    def _gap_percentile(self, q: float) -> float:
+        """Percentile (ms) of the wall time between ticks, from the 10 us histogram."""
+        total = self.tick_gap_counts.sum()
+        if total == 0:
+            return float("nan")
+        k = int(np.searchsorted(np.cumsum(self.tick_gap_counts), q / 100.0 * total))
+        return (k + 0.5) * 0.01
 
     def on_recorder_status(self, msg) -> None:
         if any(st.message.startswith("recording") for st in msg.status):
