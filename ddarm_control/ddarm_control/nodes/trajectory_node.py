@@ -75,6 +75,10 @@ class TrajectoryNode(Node):
         """The current tick, then the waiting trajectories; /clock (1 kHz) is not kept
         subscribed: taking every tick would cost this node a quarter of a core."""
         self.tick = int(round((msg.clock.sec + msg.clock.nanosec * 1e-9) / self.period_s))
+        self._take_pending()
+
+    def _take_pending(self) -> None:
+        """Stop waiting for /clock and accept the trajectories that waited for it."""
         if self.clock_sub is None:
             return
         self.destroy_subscription(self.clock_sub)
@@ -96,13 +100,7 @@ class TrajectoryNode(Node):
 
     def _no_clock_fallback(self) -> None:
         """Without a running plant (no /clock), take the trajectory from the last tick known."""
-        self.destroy_timer(self.fallback)
-        if self.pending and self.clock_sub is not None:
-            self.destroy_subscription(self.clock_sub)
-            self.clock_sub = None
-            pending, self.pending = self.pending, []
-            for traj in pending:
-                self.accept(traj)
+        self._take_pending()
 
     def accept(self, msg: JointTrajectory) -> None:
         names, times, points = conv.joint_trajectory_points(msg)
