@@ -53,10 +53,10 @@ class DriveModel:
 
     def torque_only(self, u_sat: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Eq. (8) with the peak limit, for the integrator's stages (L = 0)."""
-        return np.clip(self.kstar * u_sat - self.c * qd, -self.tau_limit, self.tau_limit)
+        return np.minimum(np.maximum(self.kstar * u_sat - self.c * qd, -self.tau_limit), self.tau_limit)
 
     def limit_input(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u_sat = np.clip(u, -self.u_limit, self.u_limit)
+        u_sat = np.minimum(np.maximum(u, -self.u_limit), self.u_limit)
         return u_sat, u_sat != u
 
     def torque(self, u_sat: np.ndarray, qd: np.ndarray, h: float) -> DriveOutput:
@@ -73,7 +73,7 @@ class DriveModel:
             tau_raw = self.kstar * u_sat - self.c * qd
             current_m = (self._ka * u_sat[self._joint_of_motor]
                          - self._emf_scale * self._kt * qd_m) / self._r
-        tau = np.clip(tau_raw, -self.tau_limit, self.tau_limit)
+        tau = np.minimum(np.maximum(tau_raw, -self.tau_limit), self.tau_limit)
         current = np.bincount(self._joint_of_motor, current_m, minlength=6)
         back_emf = self._emf_scale * self._kt[self._first_motor] * qd
         return DriveOutput(u_sat, tau, current, back_emf, tau != tau_raw)

@@ -22,6 +22,12 @@ class ArmDynamics:
         self.model = build_model(params, payload_kg=payload_kg)
         self.data = self.model.createData()
         self.nv = self.model.nv
+        self._lower = np.tril_indices(self.nv, -1)     # Pinocchio fills the upper triangle only
+
+    def _symmetric(self, upper: np.ndarray) -> np.ndarray:
+        m = upper.copy()
+        m[self._lower] = m.T[self._lower]
+        return m
 
     def _check(self, name: str, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -40,12 +46,10 @@ class ArmDynamics:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), symmetric (CRBA fills the upper triangle)."""
-        m = pin.crba(self.model, self.data, self._check("q", q))
-        return np.triu(m) + np.triu(m, 1).T
+        return self._symmetric(pin.crba(self.model, self.data, self._check("q", q)))
 
     def inverse_mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        minv = pin.computeMinverse(self.model, self.data, q)
-        return np.triu(minv) + np.triu(minv, 1).T
+        return self._symmetric(pin.computeMinverse(self.model, self.data, q))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """g(q): the holding torques, eq. (3)'s fg."""

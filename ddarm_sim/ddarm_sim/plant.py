@@ -121,6 +121,7 @@ class Plant:
         self._k_stop = np.array(params.end_stops.stiffness_nm_per_rad)
         self._b_stop = np.array(params.end_stops.damping_nms_per_rad)
         self._free = np.array([n not in config.locked_joints for n in params.joint_names])
+        self._locked = not self._free.all()
         unknown = set(config.locked_joints) - set(params.joint_names)
         if unknown:
             raise ValueError(f"locked_joints names unknown joints {sorted(unknown)}")
@@ -227,8 +228,9 @@ class Plant:
                 q_new = q_new + (0.5 if self.config.scheme == "rk4" else 1.0) * h * dv
                 q_new = np.where(stuck & (v == 0.0), q, q_new)   # stiction: no motion
                 friction_tau = friction_tau + impulse / h
-            v_new = np.where(self._free, v_new, 0.0)
-            q_new = np.where(self._free, q_new, q)
+            if self._locked:
+                v_new = np.where(self._free, v_new, 0.0)
+                q_new = np.where(self._free, q_new, q)
             q, v = q_new, v_new
             # reported drive quantities: at the start of the step (what u produced there)
             sat_any |= out.saturated

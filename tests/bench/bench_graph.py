@@ -85,10 +85,14 @@ def graph(path: Path, composed: bool) -> dict:
     cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_s or {}).items()}
     cpu["plant"] = float(m.group(4)) / sim if m else float("nan")
     ticks = round(sim * 1000) + 1
+    per_tick = {n: c for n, (_, c) in summary.topics.items()
+                if n in ("/joint_states", "/clock", "/ddarm/ground_truth", "/ddarm/drive_state")
+                or n.endswith("/command")}
     return {"rtf": rtf, "p50_ms": float(m.group(2)) if m else float("nan"),
             "p99_ms": float(m.group(3)) if m else float("nan"), "resends": int(m.group(1)) if m else -1,
             "cpu_per_sim_s": cpu,
-            "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks}
+            "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks,
+            "fewest_per_tick_topic": (min(per_tick.values()) if len(per_tick) == 10 else 0, ticks)}
 
 
 def main() -> None:
@@ -113,7 +117,9 @@ def main() -> None:
             print(f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / floor:.4f} of the floor, "
                   f"{r['rtf'] / core:.3f} of the core (target >= {target:g}x)", flush=True)
             print(f"    tick wall p50 {r['p50_ms']:.3f} ms, p99 {r['p99_ms']:.3f} ms; "
-                  f"{r['messages_per_tick']:.1f} recorded messages per tick; {r['resends']} re-sends")
+                  f"{r['messages_per_tick']:.1f} recorded messages per tick; {r['resends']} re-sends; "
+                  f"bag {'complete' if r['fewest_per_tick_topic'][0] >= r['fewest_per_tick_topic'][1] else 'INCOMPLETE'} "
+                  f"(fewest messages on a per-tick topic: {r['fewest_per_tick_topic'][0]} of {r['fewest_per_tick_topic'][1]} ticks)")
             print("    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items())))
 
 

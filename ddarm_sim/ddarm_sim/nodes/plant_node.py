@@ -123,6 +123,7 @@ class PlantNode(Node):
                                      lambda msg, i=i: self.on_command(i, msg), qos)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
         self.latest: dict[int, tuple[float, float]] = {}     # realtime: joint -> (u, wall time)
+        self.last_js: JointState | None = None       # the latest state, re-sent when commands are late
         self.finished = False
         self.exit_code = 0
         self.resends = 0
@@ -158,14 +159,16 @@ class PlantNode(Node):
 
     # -- publishing ----------------------------------------------------------------
     def _publish(self, m: Measurement) -> None:
+        # /joint_states first: it is on the lockstep's critical path (the servos wait
+        # for it); the rest goes out while they compute.
         t = conv.stamp(m.tick, self.period_ns)
+        self.last_js = conv.joint_state(m, self.names, t)
+        self.pub_js.publish(self.last_js)
+        self.published_at = self.sent_at = time.monotonic()
         self.pub_clock.publish(conv.clock(t))
         if self.p["publish_ground_truth"]:
             self.pub_truth.publish(conv.ground_truth(m, self.names, t))
             self.pub_drive.publish(conv.drive_state(m, self.names, t))
-        self.pub_js.publish(conv.joint_state(m, self.names, t))
-        self.last_js = conv.joint_state(m, self.names, t)
-        self.published_at = self.sent_at = time.monotonic()
 
     def _refuse(self, kind: str, text: str) -> None:
         n = self.status.count(f"refused_{kind}")
@@ -271,7 +274,7 @@ class PlantNode(Node):
             return
         if self.pub_js.get_subscription_count() < self.p["min_subscribers"]:
             return
-        if time.monotonic() - self.sent_at > self.p["resend_timeout_s"] or not hasattr(self, "last_js"):
+        if time.monotonic() - self.sent_at > self.p["resend_timeout_s"] or self.last_js is None:
             self._publish(self.plant.measure())        # tick 0, all topics, until the recorder has them
         if self.recorder_ready:
             self.graph_ready = True

@@ -9,6 +9,7 @@ the bag properly on SIGINT/SIGTERM.
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -37,6 +38,12 @@ PARAMETERS = [
 #: the recorder is off the critical path: it wakes at most every BATCH_S and takes what
 #: has arrived (queue depth 1000 per topic covers far more than that)
 BATCH_S = 0.01
+#: the recorder runs at this lower CPU priority (nice), set before rclpy.init so the DDS
+#: threads inherit it: on 2 cores the lockstep's plant and servos then get the CPU
+#: first and the recorder catches up between ticks (its queues hold 1000 messages per
+#: topic; the bench checks every tick is in the bag). Measured on the bench: graph with
+#: servos composed 0.70x -> 0.85x real time. Override with DDARM_RECORDER_NICE.
+NICENESS = 10
 LATCHED = {"/ddarm/reference", "/ddarm/feedforward"}
 RELIABLE = {"/ddarm/disturbance", "/ddarm/joint_trajectory", "/rosout", "/parameter_events"}
 
@@ -179,6 +186,7 @@ def spin_recorder(node: RecorderNode) -> None:
 def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))
     rclpy.init(args=args)
     node = None
     try:
