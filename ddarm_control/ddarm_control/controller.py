@@ -55,7 +55,8 @@ def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: 
     kv = gains.kv_v_s_per_rad if choice.kv_v_s_per_rad is None else choice.kv_v_s_per_rad
     u_max = float(params.input_limit[i])
     u_pos = POSITION_SIGNAL_RANGE * u_max
-    speed = (design_speed_limit(kv, float(params.speed_limit[i]), u_max, u_pos) if choice.brake
+    # the brake is a velocity-feedback gain (5.3): none without velocity feedback
+    speed = (design_speed_limit(kv, float(params.speed_limit[i]), u_max, u_pos) if choice.brake and kv > 0
              else no_brake(kv))
     lag = None
     if choice.lag_compensator:

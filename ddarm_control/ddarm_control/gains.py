@@ -24,6 +24,11 @@ and the joint vibrates: Kv_max = J / (K* dt). dt is the velocity sampling period
 not reproduced: see README).
 
 J_ii is the model's M_ii at the configuration of the experiment (5.2).
+
+The same design serves section 4's geared comparison arm (indirect_drive.py): the
+targets tau and zeta are the direct-drive arm's, the gains are computed for the
+geared J and r^2 C. Where the gears alone already damp the joint below tau, the
+velocity gain is 0 (a negative Kv, positive velocity feedback, is not used).
 """
 from __future__ import annotations
 
@@ -32,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ddarm_description.indirect_drive import direct_drive_arm
 from ddarm_description.model import build_model
 from ddarm_description.params import ArmParams
 
@@ -80,8 +86,8 @@ def feedback_time_constants(params: ArmParams, inertia: np.ndarray) -> np.ndarra
 
 
 def velocity_gain(inertia: float, tau: float, c: float, kstar: float) -> float:
-    """Kv = (J/tau - C) / K*."""
-    return (inertia / tau - c) / kstar
+    """Kv = (J/tau - C) / K*, at least 0."""
+    return max(0.0, (inertia / tau - c) / kstar)
 
 
 def position_gain(inertia: float, c_eff: float, kstar: float, zeta: float) -> float:
@@ -95,7 +101,8 @@ def design_gains(params: ArmParams, q: np.ndarray, zeta: float = DEFAULT_DAMPING
                  payload_kg: float = 0.0) -> list[JointGains]:
     """Kv and Kp of all six joints for the configuration q of the experiment."""
     inertia = inertia_at(params, q, payload_kg)
-    taus = feedback_time_constants(params, inertia)
+    direct = direct_drive_arm(params)            # the targets are the direct-drive arm's
+    taus = feedback_time_constants(direct, inertia_at(direct, q, payload_kg))
     out = []
     for i in range(6):
         c, kstar = params.back_emf_damping[i], params.kstar[i]

@@ -164,6 +164,19 @@ repeatability:
   # ASSUMPTION: the paper's "high resolution encoder" reads 20 bit/rev.
   external_encoder_bits: 20
 
+indirect_drive:
+  # Section 4 (eqs. 13-17) compares the direct drive with a conventional geared joint;
+  # DDArm builds that comparison plant from this arm (ddarm_description/indirect_drive.py):
+  # the same links and motors behind gears of ratio r, J_T chosen by eq. (17),
+  # J_T = J_L(theta_typical) / r^2, and a transmission friction f_T. The paper gives
+  # no numbers for it, so all three are ASSUMPTIONs:
+  gear_ratio: 10.0                 # a one-stage reducer (harmonic drives go to 50-160)
+  # eq. (17)'s "typical arm configuration": Table 4's (theta_2 = 45 deg)
+  typical_configuration_deg: [0.0, 45.0, 0.0, 0.0, 0.0, 0.0]
+  # f_T (Coulomb, at the joint) as a fraction of the joint's geared peak torque r*tau_max:
+  # 5 %, a typical spur/harmonic gear loss at low speed
+  transmission_friction_fraction_of_peak: 0.05
+
 identification:                  # Table 4, joints 1, 4, 6
   joints: [joint_1, joint_4, joint_6]
   open_loop_time_constant_s: [0.885, 0.289, 0.111]

@@ -31,6 +31,7 @@ def build_model(params: ArmParams | None = None, payload_kg: float = 0.0,
     if model.nq != 6 or tuple(model.names[1:]) != params.joint_names:
         raise ConfigError(str(urdf or urdf_path()), "joints",
                           f"URDF joints {tuple(model.names[1:])} differ from the data file's")
+    model.armature = np.array(params.reflected_inertia)     # r^2 J_T (eq. 13): zero for direct drive
     if payload_kg > 0.0:
         frame = model.frames[model.getFrameId(TIP_FRAME)]
         point = frame.placement.act(np.array([0.0, 0.0, params.payload.tip_offset_m]))

@@ -79,25 +79,55 @@ class Motor:
 
 @dataclass(frozen=True)
 class Actuator:
-    """A joint's motors (summed, one common input u: 3.3) and its peak torque."""
+    """A joint's motors (summed, one common input u: 3.3) and its peak torque.
+
+    The arm is direct drive (gear_ratio 1, no transmission). The three transmission
+    fields exist for section 4's comparison plant (ddarm_description.indirect_drive):
+    behind gears of ratio r the joint sees r K* and r^2 C (eqs. 13-15), r times the
+    motors' peak torque, the transmission inertia r^2 J_T (J_T at the rotor, eq. 16)
+    and the transmission friction f_T.
+    """
 
     motors: tuple[Motor, ...]
     printed_c_nms_per_rad: float
     printed_kstar_nm_per_v: float
-    peak_torque_nm: float
+    peak_torque_nm: float             # of the motors (section 2)
+    gear_ratio: float = 1.0
+    transmission_inertia_kg_m2: float = 0.0
+    transmission_friction_nm: float = 0.0
 
     @property
-    def kstar_nm_per_v(self) -> float:
+    def motor_kstar_nm_per_v(self) -> float:
+        """Eq. (9) summed over the motors."""
         return sum(m.kstar_nm_per_v for m in self.motors)
 
     @property
-    def c_nms_per_rad(self) -> float:
+    def motor_c_nms_per_rad(self) -> float:
         return sum(m.c_nms_per_rad for m in self.motors)
+
+    @property
+    def kstar_nm_per_v(self) -> float:
+        """Torque gain at the joint: r K* (eq. 15; K* for direct drive)."""
+        return self.gear_ratio * self.motor_kstar_nm_per_v
+
+    @property
+    def c_nms_per_rad(self) -> float:
+        """Back-EMF damping at the joint: r^2 Kt^2/R (eq. 15)."""
+        return self.gear_ratio ** 2 * self.motor_c_nms_per_rad
+
+    @property
+    def joint_peak_torque_nm(self) -> float:
+        return self.gear_ratio * self.peak_torque_nm
+
+    @property
+    def reflected_inertia_kg_m2(self) -> float:
+        """r^2 J_T: the transmission's inertia seen at the joint (eq. 13)."""
+        return self.gear_ratio ** 2 * self.transmission_inertia_kg_m2
 
     @property
     def input_limit_v(self) -> float:
         """Amplifier input limit: the stall input that gives the peak torque (assumption)."""
-        return self.peak_torque_nm / self.kstar_nm_per_v
+        return self.peak_torque_nm / self.motor_kstar_nm_per_v
 
 
 @dataclass(frozen=True)
@@ -173,6 +203,15 @@ class RepeatabilitySources:
 
 
 @dataclass(frozen=True)
+class IndirectDrive:
+    """Section 4's comparison: the same arm and motors behind gears (all ASSUMPTIONs)."""
+
+    gear_ratio: float
+    typical_configuration_deg: tuple[float, ...]
+    transmission_friction_fraction_of_peak: float
+
+
+@dataclass(frozen=True)
 class Identification:
     joints: tuple[str, ...]
     open_loop_time_constant_s: tuple[float, ...]
@@ -226,6 +265,7 @@ class ArmParams:
     end_stops: EndStops
     payload: Payload
     repeatability: RepeatabilitySources
+    indirect_drive: IndirectDrive
     identification: Identification
     results: Results
 
@@ -263,7 +303,13 @@ class ArmParams:
 
     @cached_property
     def peak_torque(self) -> np.ndarray:
-        return self._vector(lambda j: j.actuator.peak_torque_nm)
+        """Peak torque at the joint (N m): the motors' (section 2), times r if geared."""
+        return self._vector(lambda j: j.actuator.joint_peak_torque_nm)
+
+    @cached_property
+    def reflected_inertia(self) -> np.ndarray:
+        """r^2 J_T per joint (kg m^2): zero for the direct-drive arm."""
+        return self._vector(lambda j: j.actuator.reflected_inertia_kg_m2)
 
     @cached_property
     def input_limit(self) -> np.ndarray:
@@ -296,11 +342,14 @@ class ArmParams:
 
     @cached_property
     def coulomb_friction(self) -> np.ndarray:
-        return self.peak_torque * self.friction.coulomb_fraction_of_peak_torque
+        """Bearing and brush friction (of the motors' peak torque) plus any f_T."""
+        return self._vector(lambda j: j.actuator.peak_torque_nm * self.friction.coulomb_fraction_of_peak_torque
+                            + j.actuator.transmission_friction_nm)
 
     @cached_property
     def viscous_friction(self) -> np.ndarray:
-        return self.back_emf_damping * self.friction.viscous_fraction_of_c
+        """Bearing viscous friction, a fraction of the motors' own C (not the geared r^2 C)."""
+        return self._vector(lambda j: j.actuator.motor_c_nms_per_rad * self.friction.viscous_fraction_of_c)
 
 
 def check_identities(params: ArmParams, source: str) -> None:
@@ -308,8 +357,8 @@ def check_identities(params: ArmParams, source: str) -> None:
     for i, joint in enumerate(params.joints):
         act = joint.actuator
         for label, computed, printed in (
-            ("printed_kstar_nm_per_v", act.kstar_nm_per_v, act.printed_kstar_nm_per_v),
-            ("printed_c_nms_per_rad", act.c_nms_per_rad, act.printed_c_nms_per_rad),
+            ("printed_kstar_nm_per_v", act.motor_kstar_nm_per_v, act.printed_kstar_nm_per_v),
+            ("printed_c_nms_per_rad", act.motor_c_nms_per_rad, act.printed_c_nms_per_rad),
         ):
             if not math.isclose(computed, printed, rel_tol=IDENTITY_RTOL):
                 raise InvariantError(

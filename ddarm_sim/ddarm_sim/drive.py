@@ -36,7 +36,8 @@ class DriveModel:
         self.tau_limit = np.array(params.peak_torque)
         motors = [(i, m) for i, j in enumerate(params.joints) for m in j.actuator.motors]
         self._joint_of_motor = np.array([i for i, _ in motors])
-        self._kt = np.array([m.kt_nm_per_a for _, m in motors])
+        # Kt as the joint sees it: r Kt (eq. 13 torque, eq. 14 back-EMF; r = 1 direct)
+        self._kt = np.array([params.joints[i].actuator.gear_ratio * m.kt_nm_per_a for i, m in motors])
         self._ka = np.array([m.ka for _, m in motors])
         self._r = np.array([m.r_ohm for _, m in motors])
         self._emf_scale = 1.0 if back_emf else 0.0

@@ -54,15 +54,16 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[
         "seed": -1 if s.plant.seed is None else int(s.plant.seed),
         "velocity_noise_sd": [math.radians(x) for x in (s.plant.velocity_noise_sd_deg_s or (0.0,) * 6)],
         "torque_noise_sd": list(s.plant.torque_noise_sd_nm or (0.0,) * 6),
-        "min_subscribers": 6 + (1 if bag else 0), "wait_for_recorder": bag is not None,
+        "min_subscribers": 6 + (1 if bag else 0), "wait_for_recorder": bag is not None, "arm": s.arm,
     }
     if d is not None:
         plant.update(disturbance_frame=d.frame, disturbance_point=list(d.point_m),
                      disturbance_force=list(d.force_n), disturbance_torque=list(d.joint_torque_nm),
                      disturbance_start_s=d.start_s)
     params = {"plant": plant,
-              "feedforward": {"components": s.feedforward.components, "payload_kg": s.feedforward.payload_kg},
-              "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate}}
+              "feedforward": {"components": s.feedforward.components, "payload_kg": s.feedforward.payload_kg,
+                              "arm": s.arm},
+              "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate, "arm": s.arm}}
     for joint in arm.joint_names:
         c = s.controller.joints.get(joint)
         params[f"servo_{joint}"] = {
@@ -72,7 +73,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[
             "brake": True if c is None else c.brake,
             "lag_compensator": False if c is None else c.lag_compensator,
             "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
-            "wait_for_recorder": bag is not None}
+            "wait_for_recorder": bag is not None, "arm": s.arm}
     if bag is not None:
         params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True,
                               "ready_topics": ["/clock", "/joint_states", "/ddarm/ground_truth",

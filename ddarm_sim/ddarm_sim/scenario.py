@@ -18,6 +18,7 @@ import numpy as np
 from ddarm_control.controller import ControllerSpec
 from ddarm_control.trajectory import PointToPoint, Ramp, Reference, Sinusoid, Step
 from ddarm_description.errors import ConfigError
+from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
 
@@ -76,6 +77,8 @@ class Scenario:
     duration_s: float
     initial_position_deg: tuple[float, float, float, float, float, float] = (0.0,) * 6
     control_rate_hz: float = 1000.0
+    #: "indirect_drive": section 4's geared comparison arm (ddarm_description.indirect_drive)
+    arm: Literal["direct_drive", "indirect_drive"] = "direct_drive"
     reference: tuple[SegmentSpec, ...] = ()
     controller: ControllerSpec = ControllerSpec()
     feedforward: FeedforwardSpec = FeedforwardSpec()
@@ -168,7 +171,7 @@ def load_scenario(path: Path | str, params: ArmParams | None = None) -> Scenario
     params = params or load_arm_params()
     path = Path(path)
     scenario = load_dataclass(Scenario, read_yaml(path), str(path), "scenario")
-    check_physical(scenario, params, str(path))
+    check_physical(scenario, select_arm(scenario.arm, params), str(path))
     return scenario
 
 

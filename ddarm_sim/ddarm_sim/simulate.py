@@ -17,6 +17,7 @@ from ddarm_control.controller import servo_config
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.servo import ServoLaw, ServoState
 from ddarm_control.trajectory import Sampled
+from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 
 from .disturbance import Disturbance
@@ -68,7 +69,7 @@ def build_controllers(s: Scenario, params: ArmParams) -> Graph:
 
 def simulate(scenario: Scenario, params: ArmParams | None = None,
              progress: Callable[[int, int], None] | None = None) -> Tape:
-    params = params or load_arm_params()
+    params = select_arm(scenario.arm, params or load_arm_params())
     plant = Plant(params, plant_config(scenario), scenario.q0)
     graph = build_controllers(scenario, params)
     dist, dist_tick = disturbance(scenario), disturbance_tick(scenario)

@@ -13,6 +13,7 @@ import sys
 from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 from rclpy.node import Node
 
+from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import COMPONENTS, Feedforward
@@ -21,6 +22,8 @@ from .common import (FEEDFORWARD, REFERENCE, Param, StatusReporter, declare_para
                      run_node)
 
 PARAMETERS = [
+    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
+          "comparison arm", choices=ARMS, read_only=True),
     Param("components", "full", "feedforward components (Fig. 12)", choices=COMPONENTS, read_only=True),
     Param("payload_kg", 0.0, "payload in the feedforward's model", "kg", 0.0, 6.0, read_only=True),
 ]
@@ -30,7 +33,7 @@ class FeedforwardNode(Node):
     def __init__(self) -> None:
         super().__init__("feedforward")
         p = declare_parameters(self, PARAMETERS)
-        self.arm = load_arm_params()
+        self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
         self.model = Feedforward(self.arm, p["components"], p["payload_kg"])
         self.status = StatusReporter(self, "feedforward")

@@ -24,6 +24,7 @@ from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory, S
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..controller import ControllerSpec, JointControl, servo_config
@@ -33,6 +34,8 @@ from .common import (FEEDFORWARD, JOINT_STATES, REFERENCE, Param, StatusReporter
                      declare_parameters, latched_qos, run_node, servo_state_topic, tick_qos)
 
 PARAMETERS = [
+    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
+          "comparison arm", choices=ARMS, read_only=True),
     Param("joint", "joint_1", "the joint this servo drives",
           choices=tuple(f"joint_{i}" for i in range(1, 7)), read_only=True),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
@@ -62,7 +65,7 @@ class ServoNode(Node):
     def __init__(self, node_name: str = "servo", joint: str | None = None) -> None:
         super().__init__(node_name)
         p = declare_parameters(self, PARAMETERS)
-        self.arm = load_arm_params()
+        self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
         self.joint = joint or p["joint"]
         self.index = self.arm.index(self.joint)

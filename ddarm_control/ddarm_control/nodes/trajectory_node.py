@@ -20,6 +20,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
+from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
@@ -30,6 +31,8 @@ from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, c
                      declare_parameters, event_qos, latched_qos, run_node)
 
 PARAMETERS = [
+    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
+          "comparison arm", choices=ARMS, read_only=True),
     Param("scenario", "", "scenario YAML whose reference is published (empty: hold the initial "
                           "configuration)", read_only=True),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
@@ -44,7 +47,7 @@ class TrajectoryNode(Node):
         super().__init__("trajectory")
         p = declare_parameters(self, PARAMETERS)
         self.p = p
-        self.arm = load_arm_params()
+        self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
         self.status = StatusReporter(self, "trajectory")
         self.period_s = int(round(1e9 / p["control_rate_hz"])) * 1e-9

@@ -26,6 +26,9 @@ from ..simulate import simulate
 
 Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
 STEP_DEG = 10.0
+#: at least this long after the step: the geared arm's (section 4) friction slows its
+#: last approach well beyond 8/omega_n (the direct-drive joints all need longer anyway)
+MIN_SETTLE_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -48,19 +51,22 @@ def trial_duration_s(params: ArmParams, joint: str, compensated: bool) -> float:
                        joint, np.radians(Q0_DEG))
     from ddarm_control.gains import inertia_at
     omega_n = math.sqrt(cfg.kp_star / float(inertia_at(params, np.radians(Q0_DEG))[params.index(joint)]))
-    return 0.05 + 8.0 / omega_n + (3.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
+    settle = max(8.0 / omega_n, MIN_SETTLE_S)
+    return 0.05 + settle + (3.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
 
 
 def run_trials(params: ArmParams, joint: str, compensated: bool, trials: int, seed: int = 1983,
-               progress=None, workers: int = 1) -> RepeatabilityResult:
+               progress=None, workers: int = 1, arm: str = "direct_drive") -> RepeatabilityResult:
     """``trials`` seeded trials (seed, seed+1, ...); ``workers`` processes share them
-    (each trial is independent, so the result does not depend on ``workers``)."""
+    (each trial is independent, so the result does not depend on ``workers``).
+    ``arm`` "indirect_drive" runs section 4's geared arm (experiments/indirect_drive.py)."""
     if workers > 1 and trials > 1:
         import concurrent.futures as cf
         chunks = [list(range(w, trials, workers)) for w in range(workers)]
         with cf.ProcessPoolExecutor(workers) as pool:
             parts = list(pool.map(_trial_errors, [joint] * workers, [compensated] * workers,
-                                  [[seed + k for k in c] for c in chunks]))
+                                  [[seed + k for k in c] for c in chunks], [params] * workers,
+                                  [None] * workers, [arm] * workers))
         errors = np.empty(trials)
         for c, part in zip(chunks, parts):
             errors[c] = part
@@ -69,24 +75,26 @@ def run_trials(params: ArmParams, joint: str, compensated: bool, trials: int, se
         return RepeatabilityResult(joint, compensated, errors)
     return RepeatabilityResult(joint, compensated,
                                np.array(_trial_errors(joint, compensated, [seed + k for k in range(trials)],
-                                                      params, progress)))
+                                                      params, progress, arm)))
 
 
 def _trial_errors(joint: str, compensated: bool, seeds: list[int], params: ArmParams | None = None,
-                  progress=None) -> list[float]:
+                  progress=None, arm: str = "direct_drive") -> list[float]:
+    from ddarm_description.indirect_drive import select_arm
     from ddarm_description.params import load_arm_params
     params = params or load_arm_params()
+    driven = select_arm(arm, params)
     trials = len(seeds)
     i = params.index(joint)
-    duration = trial_duration_s(params, joint, compensated)
-    noise = [params.repeatability.torque_noise_fraction_of_peak * float(t) for t in params.peak_torque]
+    duration = trial_duration_s(driven, joint, compensated)
+    noise = [params.repeatability.torque_noise_fraction_of_peak * float(t) for t in driven.peak_torque]
     step = 2 * math.pi / 2 ** params.repeatability.external_encoder_bits
     goal = math.radians(Q0_DEG[i] + STEP_DEG)
     errors = []
     with tempfile.TemporaryDirectory() as d:
         for k in range(trials):
             data = {"name": "repeatability", "description": "Fig. 14 trial", "duration_s": round(duration, 3),
-                    "initial_position_deg": Q0_DEG,
+                    "initial_position_deg": Q0_DEG, "arm": arm,
                     "reference": [{"type": "step", "joint": joint, "amplitude_deg": STEP_DEG, "start_s": 0.05}],
                     "controller": {"joints": {joint: {"lag_compensator": compensated}}},
                     "feedforward": {"components": "gravity"},

@@ -35,6 +35,7 @@ from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_
                                         JOINT_STATES, Param, StatusReporter, clock_qos,
                                         command_topic, declare_parameters, event_qos,
                                         run_node, tick_qos)
+from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..lockstep import LockstepBarrier, Offer
@@ -42,6 +43,8 @@ from ..plant import Measurement, Plant, PlantConfig
 from . import conversions as conv
 
 PARAMETERS = [
+    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
+          "comparison arm", choices=ARMS, read_only=True),
     Param("control_rate_hz", 1000.0, "control (tick) rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("mode", "lockstep", "lockstep: advance when all commands arrived; realtime: wall clock",
           choices=("lockstep", "realtime"), read_only=True),
@@ -94,7 +97,7 @@ class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__("plant")
         p = declare_parameters(self, PARAMETERS)
-        self.arm = load_arm_params()
+        self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
         self.period_ns = int(round(1e9 / p["control_rate_hz"]))
         seeded = p["seed"] >= 0
