@@ -113,6 +113,11 @@ class Sampled:
         """Row for a tick; before the start: the first row, after the end: the last."""
         return min(max(tick - self.start_tick, 0), self.num_samples - 1)
 
+    def joint(self, j: int) -> "Sampled":
+        """One joint's columns (n x 1 copies): what a servo keeps of a long reference."""
+        return Sampled(self.start_tick, self.period_s, self.position[:, j:j + 1].copy(),
+                       self.velocity[:, j:j + 1].copy(), self.acceleration[:, j:j + 1].copy())
+
 
 @dataclass(frozen=True)
 class Reference:

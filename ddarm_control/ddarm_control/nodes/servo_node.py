@@ -111,7 +111,8 @@ class ServoNode(Node):
         except ValueError as exc:
             self._refuse("reference", str(exc))
             return
-        self.reference, self.reference_id = ref, msg.reference_id
+        # keep this joint's columns only: a 1 h reference is 0.5 GB for all six joints
+        self.reference, self.reference_id = ref.joint(self.index), msg.reference_id
 
     def on_feedforward(self, msg: FeedforwardTorque) -> None:
         try:
@@ -119,7 +120,7 @@ class ServoNode(Node):
         except ValueError as exc:
             self._refuse("feedforward", str(exc))
             return
-        self.feedforward = (msg.reference_id, torque, msg.add_velocity_term)
+        self.feedforward = (msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term)
 
     def watchdog(self) -> None:
         """Report a plant or feedforward node that has gone (the servo only ever answers
@@ -177,10 +178,10 @@ class ServoNode(Node):
             self.status.count("waiting_feedforward")
             return
         row = ref.index(tick)
-        tau_ff = float(ff[1][row, self.index]) if ff is not None else 0.0
-        u_ff = self.law.feedforward_voltage(tau_ff, float(ref.velocity[row, self.index]),
+        tau_ff = float(ff[1][row]) if ff is not None else 0.0
+        u_ff = self.law.feedforward_voltage(tau_ff, float(ref.velocity[row, 0]),
                                             ff[2] if ff is not None else False)
-        self.state, out = self.law.step(self.state, float(ref.position[row, self.index]),
+        self.state, out = self.law.step(self.state, float(ref.position[row, 0]),
                                         position, velocity, u_ff, self.dt)
         cmd = JointCommand(joint_name=self.joint, tick=tick, voltage=out.voltage, feedforward=u_ff,
                            error=out.error, brake_active=out.brake_active)
@@ -189,7 +190,7 @@ class ServoNode(Node):
         self.answered = (tick, cmd)
         if not self.publish_servo_state:
             return
-        st = ServoStateMsg(joint_name=self.joint, tick=tick, reference=float(ref.position[row, self.index]),
+        st = ServoStateMsg(joint_name=self.joint, tick=tick, reference=float(ref.position[row, 0]),
                            measured_position=position, measured_velocity=velocity, error=out.error,
                            feedforward=u_ff, voltage=out.voltage, brake_active=out.brake_active,
                            lag_state=self.state.lag_state)
