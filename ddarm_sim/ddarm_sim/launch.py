@@ -104,7 +104,9 @@ def process_cpu_s(pid: int) -> float | None:
 class Launcher:
     def __init__(self, scenario_path: Path, run_dir: Path, *, composed: bool = True, record: bool = True,
                  domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
-                 out=sys.stdout) -> None:
+                 out=sys.stdout, command_prefix: dict[str, list[str]] | None = None) -> None:
+        """``command_prefix``: per process name (plant, servos, recorder, ...), a command
+        its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test)."""
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)       # errors before any process starts
         self.run_dir = Path(run_dir)
@@ -115,6 +117,7 @@ class Launcher:
         self.quiet = quiet
         self.out = out
         self.procs: list[GraphProcess] = []
+        self.command_prefix = command_prefix or {}
         self._lock = threading.Lock()
         self._stop = threading.Event()
 
@@ -123,8 +126,8 @@ class Launcher:
             print(text, file=self.out, flush=True)
 
     def _start(self, package: str, executable: str, name: str, extra: list[str], params_file: Path) -> None:
-        argv = [str(executable_path(package, executable)), "--ros-args", "--params-file", str(params_file),
-                *extra]
+        argv = [*self.command_prefix.get(name, []), str(executable_path(package, executable)),
+                "--ros-args", "--params-file", str(params_file), *extra]
         proc = GraphProcess(argv, self.env, self.run_dir / "logs" / f"{name}.log", name)
         self.procs.append(proc)
         threading.Thread(target=self._follow, args=(proc,), daemon=True).start()
