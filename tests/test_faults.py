@@ -24,9 +24,10 @@ def _pids(marker: str, name: str) -> list[int]:
             if marker in line and name in line and "-m pytest" not in line and "ddarm_sim.cli" not in line]
 
 
-def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str]) -> tuple[int, str, Path]:
+def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str],
+                     scenario: str = "default") -> tuple[int, str, Path]:
     run_dir = tmp_path / "killed-run"
-    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "default", "--run-dir", str(run_dir),
+    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", scenario, "--run-dir", str(run_dir),
                              "--quiet", "--domain-id", str(pick_domain_id()), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     log = ""
@@ -112,3 +113,66 @@ def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
     finally:
         a.close()
         b.close()
+
+
+def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
+    """The servos keep the feedforward already received (the whole reference's), go on
+    commanding every tick, and report the node gone once DDS notices (its lease)."""
+    scenario = tmp_path / "long.yaml"
+    scenario.write_text("name: long\ndescription: ff killed\nduration_s: 40.0\n"
+                        "initial_position_deg: [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]\n"
+                        "reference:\n  - {type: sinusoid, joint: joint_4, amplitude_deg: 10.0, frequency_hz: 0.5}\n"
+                        "feedforward: {components: full}\n")
+    code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_control/feedforward", [], scenario=str(scenario))
+    assert code == 1 and "node feedforward died" in log, log
+    with AnyReader([bag]) as reader:
+        reports, plant, ticks4 = [], [], set()
+        for conn, _, raw in reader.messages():
+            if conn.topic == "/ddarm/servo_joint_4/status":
+                reports += [s.message for s in reader.deserialize(raw, conn.msgtype).status]
+            elif conn.topic == "/ddarm/plant/status":
+                plant += [s.message for s in reader.deserialize(raw, conn.msgtype).status]
+            elif conn.topic == "/ddarm/joint_4/command":
+                ticks4.add(reader.deserialize(raw, conn.msgtype).tick)
+    assert any("feedforward node gone" in m for m in reports), reports
+    assert not any("no command" in m for m in plant), plant          # no joint was faulted
+    assert len(ticks4) >= 40_000                                     # every tick answered
+
+
+def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ddarm_control.nodes.common import event_qos, tick_qos
+    from ddarm_msgs.msg import JointCommand
+    from sensor_msgs.msg import JointState
+    servo = ros_domain.start("ddarm_control", "servo", node_name="servo_joint_4",
+                             params={"joint": "joint_4", "require_feedforward": False, "state_timeout_s": 0.5},
+                             args=["--ros-args", "-r", "__node:=servo_joint_4"], name="servo")
+    traj = ros_domain.start("ddarm_control", "trajectory")       # a hold reference to answer
+    assert servo.wait_for_output("ready", timeout=120), servo.log()
+    assert traj.wait_for_output("trajectory ready", timeout=120), traj.log()
+    probe = ros_domain.probe
+    status = probe.subscribe(DiagnosticArray, "/ddarm/servo_joint_4/status", event_qos())
+    commands = probe.subscribe(JointCommand, "/ddarm/joint_4/command", tick_qos())
+    pub = probe.node.create_publisher(JointState, "/joint_states", tick_qos())
+    assert probe.wait_for_subscribers(pub, 1, timeout=30)
+    k, seen, waited = 0, False, None
+    missing = lambda: any("no state from the plant" in s.message for a in status for s in a.status)
+    for _ in range(3):       # a report sent before our reader matched is lost: the plant "returns", dies again
+        answered = len(commands)
+        while len(commands) == answered and k < 900:   # a plant that sends states until answered, then dies
+            msg = JointState(name=[f"joint_{i}" for i in range(1, 7)], position=[0.0] * 6, velocity=[0.0] * 6)
+            msg.header.stamp.nanosec = k * 1_000_000
+            pub.publish(msg)
+            probe.spin_for(0.01)
+            k += 1
+        assert len(commands) > answered, "the servo never answered a state"
+        t_gone = time.monotonic()
+        seen = probe.spin_until(missing, 5.0)
+        waited = time.monotonic() - t_gone
+        if seen:
+            break
+    assert seen, [s.message for a in status for s in a.status]
+    assert waited < 0.5 + 1.0          # state_timeout_s + the watchdog's period and margin
+    n = len(commands)
+    probe.spin_for(1.0)
+    assert len(commands) == n and servo.alive()          # it stopped commanding and keeps running

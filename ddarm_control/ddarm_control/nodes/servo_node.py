@@ -133,6 +133,7 @@ class ServoNode(Node):
                                                      f"not commanding {self.joint}")
         if (self.feedforward is not None and self.count_publishers(FEEDFORWARD) == 0
                 and "feedforward" not in self.reported_missing):
+            # DDS notices a killed node when its lease runs out (Fast DDS: about 20 s)
             self.reported_missing.add("feedforward")
             self.status.report(StatusReporter.WARN, "feedforward node gone: continuing with the torques "
                                                     "already received (feedback alone for new references)")
@@ -174,7 +175,7 @@ class ServoNode(Node):
         ff = self.feedforward
         if ff is not None and ff[0] != self.reference_id:
             ff = None
-        if self.require_ff and ff is None:
+        if self.require_ff and ff is None and "feedforward" not in self.reported_missing:
             self.status.count("waiting_feedforward")
             return
         row = ref.index(tick)
