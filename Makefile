@@ -15,7 +15,7 @@ PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test run shell clean distclean urdf lock
+.PHONY: all setup build test run shell clean distclean urdf lock readme-params
 
 all: build
 
@@ -62,5 +62,9 @@ distclean: clean
 
 # Re-pin requirements.lock from the present venv (pip-installed distributions only: the
 # ROS wheels also carry egg-info entries, e.g. action_msgs, that are not on any index).
+readme-params: $(STAMP_BUILD)
+	$(ENV)
+	python ros2_ws/tools/parameter_table.py --write
+
 lock:
 	$(VENV)/bin/python -c "import importlib.metadata as m; rows = sorted({f\"{d.metadata['Name']}=={d.version}\" for d in m.distributions() if (d.read_text('INSTALLER') or '').strip() == 'pip' and d.metadata['Name'] != 'pip'}, key=str.lower); open('requirements.lock', 'w').write('# Every package of the venv, pinned (regenerate: make lock).\n' + '\n'.join(rows) + '\n')"

@@ -70,3 +70,35 @@ def test_the_core_imports_no_ros():
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             for n in names:
                 assert n.split(".")[0] not in ROS, f"{f.relative_to(ROOT)} imports {n}"
+
+
+def test_readme_parameter_table_is_generated_from_the_nodes():
+    """README's parameter table = ros2_ws/tools/parameter_table.py (make readme-params)."""
+    import importlib.util
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("parameter_table", root / "ros2_ws/tools/parameter_table.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    assert tool.readme_table((root / "README.md").read_text()) == tool.table(), "run: make readme-params"
+
+
+def test_localhost_only_discovery_is_the_default_of_every_entry_point(tmp_path):
+    import os
+    import subprocess
+    from pathlib import Path
+    from ddarm_sim.launch import Launcher
+    from ddarm_sim.scenario import find_scenario
+    from ddarm_sim.testing import graph_env
+    assert Launcher(find_scenario("default"), tmp_path / "a").env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert Launcher(find_scenario("default"), tmp_path / "b",
+                    localhost_only=False).env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    assert graph_env(5)["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    root = Path(__file__).resolve().parents[1]
+    env = {k: v for k, v in os.environ.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
+    out = subprocess.run(["bash", "-c", "source ros2_ws/env.sh >/dev/null && echo $ROS_AUTOMATIC_DISCOVERY_RANGE"],
+                         cwd=root, env=env, capture_output=True, text=True, timeout=60).stdout.strip()
+    assert out == "LOCALHOST"
+    from ddarm_sim.cli import parser
+    assert not parser().parse_args(["launch", "default"]).network          # opening it is explicit
+    assert parser().parse_args(["launch", "default", "--network"]).network

@@ -1,4 +1,5 @@
-"""The ``ddarm`` command line: launch, simulate, record, bag, replay, analyze, run-main.
+"""The ``ddarm`` command line: launch, params, simulate, record, bag, replay, analyze,
+reproduce, run-main.
 
 Every subcommand has --help. Localhost-only discovery and a fresh ROS domain are the
 defaults; --network opens discovery to the network (risk: anyone on the subnet with
@@ -31,6 +32,22 @@ def cmd_launch(args) -> int:
     if result.exit_code == 0 and result.bag is not None and args.analyze:
         return _analyze(result.bag, path)
     return result.exit_code
+
+
+def cmd_params(args) -> int:
+    """The nodes' ROS 2 parameters file for a scenario (to start nodes by hand, or on
+    two machines: README, "Two machines")."""
+    import yaml
+    from .launch import node_parameters
+    from .scenario import find_scenario, load_scenario
+    path = find_scenario(args.scenario)
+    params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None)
+    text = yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()})
+    if args.out:
+        Path(args.out).write_text(text)
+    else:
+        print(text, end="")
+    return 0
 
 
 def _analyze(bag: Path, scenario_path: Path | None) -> int:
@@ -120,6 +137,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="show progress only, not node logs")
     s.add_argument("--analyze", action="store_true", help="analyse the bag afterwards")
     s.set_defaults(func=cmd_launch)
+    s = sub.add_parser("params", help="the nodes' parameters file for a scenario (start nodes by hand)")
+    s.add_argument("scenario")
+    s.add_argument("--bag", help="the recorder's output bag (default: no recorder)")
+    s.add_argument("--out", help="file to write (default: stdout)")
+    s.set_defaults(func=cmd_params)
     s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")
     s.add_argument("scenario")
     s.add_argument("--out", help="output directory for tape.npz and the report")

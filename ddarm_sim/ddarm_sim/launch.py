@@ -133,24 +133,32 @@ class Launcher:
         threading.Thread(target=self._follow, args=(proc,), daemon=True).start()
 
     def _follow(self, proc: GraphProcess) -> None:
-        """Prefix the node's log lines with its name; progress lines in place."""
+        """Prefix the node's log lines with its name; progress lines in place. Reads only
+        what was appended since the last look (a 1 h run's log is long)."""
         pos = 0
+        partial = b""
         while True:
             try:
-                text = proc.log_path.read_text(errors="replace")
+                with open(proc.log_path, "rb") as f:
+                    f.seek(pos)
+                    chunk = f.read()
             except OSError:             # not written yet, or the run directory is gone
                 if not proc.alive():
                     return
                 time.sleep(0.1)
                 continue
-            new, pos = text[pos:], len(text)
-            for line in new.splitlines():
+            pos += len(chunk)
+            data = partial + chunk
+            complete, _, partial = data.rpartition(b"\n")
+            if not proc.alive() and not chunk:
+                complete, partial = data, b""
+            for line in complete.decode(errors="replace").splitlines():
                 if "progress: t =" in line:
                     t = line.split("progress: t =")[1].split("s")[0].strip()
                     self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
                 elif not self.quiet:
                     self._say(f"[{proc.name}] {line}")
-            if not proc.alive() and pos >= len(text):
+            if not proc.alive() and not chunk:
                 return
             time.sleep(0.1)
 
