@@ -9,10 +9,16 @@ import numpy as np
 from .tape import Tape
 
 
-def run_figures(tape: Tape, out_dir: Path, title: str) -> list[Path]:
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (PNG files, no display needed)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    return plt
+
+
+def run_figures(tape: Tape, out_dir: Path, title: str) -> list[Path]:
+    plt = pyplot()
     from .analysis import moving_joints
 
     out_dir.mkdir(parents=True, exist_ok=True)

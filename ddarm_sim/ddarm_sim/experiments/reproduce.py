@@ -24,6 +24,7 @@ import numpy as np
 from ddarm_description.params import load_arm_params
 
 from ..analysis import bag_to_tape, write_report
+from ..figures import pyplot
 from ..launch import Launcher
 from ..metrics import step_metrics, tracking_metrics
 from ..scenario import find_scenario, load_scenario
@@ -109,9 +110,7 @@ def feedforward(out: Path, progress: Progress) -> tuple[list[Row], dict]:
 
 
 def figure_steps(tapes: dict, path: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     for ax, (j, tape) in zip(axes, sorted(tapes.items())):
         ax.plot(tape.time_s, np.degrees(tape.true_position[:, j - 1] - tape.reference_position[0, j - 1]), label="response")
@@ -129,9 +128,7 @@ def figure_steps(tapes: dict, path: Path) -> Path:
 
 
 def figure_feedforward(tapes: dict, path: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True)
     for ax, case, label in zip(axes.ravel(), FF_CASES, ("(a) none", "(b) gravity", "(c) + damping, Coulomb", "(d) full")):
         tape = tapes[case]
@@ -181,9 +178,7 @@ def two_joints(out: Path, progress: Progress) -> list[Row]:
 def identification(out: Path, progress: Progress) -> list[Row]:
     from ddarm_control.gains import design_gains
     from .identification import fit_first_order, measure_response
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     arm = load_arm_params()
     ident = arm.identification
     freqs = np.geomspace(0.2, 20.0, 8)
@@ -251,9 +246,7 @@ def stiffness(out: Path, progress: Progress) -> list[Row]:
 
 def slow_speed(out: Path, progress: Progress) -> list[Row]:
     from .slow_speed import kv_limit, ramp_run, ripple_deg_s
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     arm = load_arm_params()
     limit = kv_limit(arm)
     quantum = math.degrees(arm.velocity_quantum[5])
@@ -288,9 +281,7 @@ REPEATABILITY_TRIALS = 200
 
 def repeatability(out: Path, progress: Progress, trials: int = REPEATABILITY_TRIALS) -> list[Row]:
     from .repeatability import run_trials
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     arm = load_arm_params()
     paper = arm.results.repeatability_deg
     rows = []
@@ -327,9 +318,7 @@ def indirect_drive(out: Path, progress: Progress, trials: int = INDIRECT_DRIVE_T
     """Section 4: the same arm and motors, direct and geared, same control design."""
     from .indirect_drive import damping_comparison, inertia_variation, step_at
     from .repeatability import run_trials
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     arm = load_arm_params()
     r = arm.indirect_drive.gear_ratio
     exp = f"Sec. 4 direct vs geared (r = {r:g})"
