@@ -76,6 +76,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[
             "wait_for_recorder": bag is not None, "arm": s.arm}
     if bag is not None:
         params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True,
+                              "tick_period_s": 1.0 / rate,
                               "ready_topics": ["/clock", "/joint_states", "/ddarm/ground_truth",
                                                "/ddarm/drive_state",
                                                *[f"/ddarm/{j}/command" for j in arm.joint_names]]}
@@ -224,6 +225,10 @@ class Launcher:
             rc = next(p.proc.returncode for p in self.procs if p.name == failed)
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
+        recorder = next((p for p in self.procs if p.name == "recorder"), None)
+        closed = [line for line in (recorder.log() if recorder else "").splitlines() if "recorder closed" in line]
+        if closed and "; " in closed[-1]:
+            self._say(f"[launch] recorder: {closed[-1].split('; ', 1)[1]}")   # every tick recorded, or not
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
         return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu)
 

@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from ddarm_control.nodes.common import CLOCK, Param, StatusReporter, declare_parameters, latched_qos
 
 from ..bag import BagWriter, qos_dict, qos_profiles_yaml
+from ..tick_coverage import TickCoverage
 
 PARAMETERS = [
     Param("output", "", "bag directory to create (must not exist)", read_only=True),
@@ -31,6 +32,8 @@ PARAMETERS = [
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
     Param("ready_topics", [""], "announce 'recording' on /ddarm/recorder/status once each of these "
           "has delivered a message (the lockstep plant waits for it)", read_only=True),
+    Param("tick_period_s", 0.0, "the control period: check that every tick of the ready_topics is "
+          "in the bag, and say so when closing (0: no check)", "s", 0.0, 10.0, read_only=True),
     Param("sim_time", False, "log times are simulated time from the start (0 before the first "
           "/clock); otherwise receive time until /clock runs", read_only=True),
 ]
@@ -81,6 +84,9 @@ class RecorderNode(Node):
                 name, _, type_name = spec.partition(":")
                 self._subscribe(name, type_name)
         self.waiting_for = {t for t in p["ready_topics"] if t}
+        self.per_tick = set(self.waiting_for)
+        self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
+                         if p["tick_period_s"] > 0 and self.per_tick else None)
         self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None
         self.get_logger().info(f"recorder ready: {self.bag.path}")
 
@@ -128,6 +134,8 @@ class RecorderNode(Node):
         received = info.get("received_timestamp", time.time_ns())
         log_ns = self.sim_ns if self.sim_ns is not None else received
         self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
+        if self.coverage is not None and name in self.per_tick:
+            self.coverage.add(name, data)
         if self.waiting_for and name in self.waiting_for:
             self.waiting_for.discard(name)
             if not self.waiting_for:
@@ -135,8 +143,9 @@ class RecorderNode(Node):
 
     def destroy_node(self) -> None:
         self.bag.close()
+        coverage = f"; {self.coverage.summary()}" if self.coverage is not None else ""
         self.get_logger().info(f"recorder closed {self.bag.path}: "
-                               f"{sum(t.count for t in self.bag.topics.values())} messages")
+                               f"{sum(t.count for t in self.bag.topics.values())} messages{coverage}")
         super().destroy_node()
 
 

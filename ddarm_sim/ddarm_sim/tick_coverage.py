@@ -1,0 +1,64 @@
+"""Which ticks of the per-tick topics a recording holds (ROS-free).
+
+Every per-tick message of the graph starts with its stamp (std_msgs/Header.stamp, or
+rosgraph_msgs/Clock.clock): in CDR, after the 4-byte encapsulation header, an int32 sec
+and a uint32 nanosec. The recorder feeds each message's bytes here, and at the end
+reports the ticks missing between the first and the last seen (best-effort topics can
+drop a message under load), and the repeats (the lockstep plant re-sends a state when a
+command is late).
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+
+_LE = struct.Struct("<iI")
+_BE = struct.Struct(">iI")
+
+
+def stamp_ns(cdr: bytes) -> int:
+    """The leading stamp of a serialized message (CDR, either byte order)."""
+    sec, nanosec = (_LE if cdr[1] & 1 else _BE).unpack_from(cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+@dataclass
+class TopicTicks:
+    first: int | None = None
+    last: int | None = None
+    seen: set[int] = field(default_factory=set)
+    repeats: int = 0
+
+    @property
+    def missing(self) -> int:
+        return 0 if self.first is None else (self.last - self.first + 1) - len(self.seen)
+
+
+class TickCoverage:
+    def __init__(self, period_ns: int) -> None:
+        if period_ns <= 0:
+            raise ValueError(f"period_ns must be > 0, got {period_ns}")
+        self.period_ns = period_ns
+        self.topics: dict[str, TopicTicks] = {}
+
+    def add(self, topic: str, cdr: bytes) -> None:
+        tick = stamp_ns(cdr) // self.period_ns
+        t = self.topics.setdefault(topic, TopicTicks())
+        if tick in t.seen:
+            t.repeats += 1
+            return
+        t.seen.add(tick)
+        t.first = tick if t.first is None else min(t.first, tick)
+        t.last = tick if t.last is None else max(t.last, tick)
+
+    def summary(self) -> str:
+        """One line: complete over which ticks, or what is missing where."""
+        if not self.topics:
+            return "no per-tick messages"
+        missing = {n: t.missing for n, t in sorted(self.topics.items()) if t.missing}
+        first = min(t.first for t in self.topics.values())
+        last = max(t.last for t in self.topics.values())
+        repeats = sum(t.repeats for t in self.topics.values())
+        if missing:
+            return f"ticks MISSING in the bag: {missing} (ticks {first}..{last}; {repeats} repeats)"
+        return f"every tick {first}..{last} of {len(self.topics)} per-tick topics recorded ({repeats} repeats)"
