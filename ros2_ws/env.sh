@@ -20,5 +20,10 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Who may talk to the graph: this machine only, unless you open it on purpose.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export MPLBACKEND="${MPLBACKEND:-Agg}"
+# Fast DDS: free a sample's memory once it is taken (ros2_ws/fastdds_profiles.xml); the
+# ROS QoS of each topic still applies. A profiles file of your own takes precedence.
+if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]; then
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$_ddarm_ws/fastdds_profiles.xml" RMW_FASTRTPS_USE_QOS_FROM_XML=1
+fi
 [ -n "$_ddarm_nounset" ] && set -u
 unset _ddarm_ws _ddarm_root _ddarm_nounset

@@ -10,7 +10,7 @@ command is late).
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 _LE = struct.Struct("<iI")
 _BE = struct.Struct(">iI")
@@ -24,14 +24,13 @@ def stamp_ns(cdr: bytes) -> int:
 
 @dataclass
 class TopicTicks:
-    first: int | None = None
-    last: int | None = None
-    seen: set[int] = field(default_factory=set)
-    repeats: int = 0
+    """Constant memory: ticks arrive in order (lockstep), a repeat is the tick just seen."""
 
-    @property
-    def missing(self) -> int:
-        return 0 if self.first is None else (self.last - self.first + 1) - len(self.seen)
+    first: int
+    last: int
+    missing: int = 0
+    repeats: int = 0
+    late: int = 0            # older than the last one seen (out of order; counted missing)
 
 
 class TickCoverage:
@@ -43,22 +42,28 @@ class TickCoverage:
 
     def add(self, topic: str, cdr: bytes) -> None:
         tick = stamp_ns(cdr) // self.period_ns
-        t = self.topics.setdefault(topic, TopicTicks())
-        if tick in t.seen:
+        t = self.topics.get(topic)
+        if t is None:
+            self.topics[topic] = TopicTicks(tick, tick)
+        elif tick == t.last:
             t.repeats += 1
-            return
-        t.seen.add(tick)
-        t.first = tick if t.first is None else min(t.first, tick)
-        t.last = tick if t.last is None else max(t.last, tick)
+        elif tick > t.last:
+            t.missing += tick - t.last - 1
+            t.last = tick
+        else:
+            t.late += 1
 
     def summary(self) -> str:
         """One line: complete over which ticks, or what is missing where."""
         if not self.topics:
             return "no per-tick messages"
         missing = {n: t.missing for n, t in sorted(self.topics.items()) if t.missing}
+        late = sum(t.late for t in self.topics.values())
         first = min(t.first for t in self.topics.values())
         last = max(t.last for t in self.topics.values())
         repeats = sum(t.repeats for t in self.topics.values())
+        extra = f", {late} out of order" if late else ""
         if missing:
-            return f"ticks MISSING in the bag: {missing} (ticks {first}..{last}; {repeats} repeats)"
-        return f"every tick {first}..{last} of {len(self.topics)} per-tick topics recorded ({repeats} repeats)"
+            return f"ticks MISSING in the bag: {missing} (ticks {first}..{last}; {repeats} repeats{extra})"
+        return (f"every tick {first}..{last} of {len(self.topics)} per-tick topics recorded "
+                f"({repeats} repeats{extra})")

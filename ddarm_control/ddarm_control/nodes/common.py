@@ -220,3 +220,23 @@ def run_node(factory, args=None, executor_kind: str = "events") -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def release_memory() -> None:
+    """Give freed heap memory back to the OS (glibc malloc_trim) after a large message.
+
+    A whole reference (or its feedforward) is one message of 150 MB per simulated hour;
+    without this, each process that took one keeps its peak size (measured: a 1 h run's
+    six servos held 4 GB). With ros2_ws/fastdds_profiles.xml (dynamic history memory,
+    set by env.sh) DDS does not keep a copy either.
+    """
+    import ctypes
+    import ctypes.util
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name) if name else None
+        if libc is not None and hasattr(libc, "malloc_trim"):
+            libc.malloc_trim(0)
+    except OSError:          # not glibc: nothing to do
+        pass
+

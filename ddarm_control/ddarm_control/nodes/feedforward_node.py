@@ -19,7 +19,7 @@ from ddarm_description.params import load_arm_params
 from ..feedforward import COMPONENTS, Feedforward
 from . import conversions as conv
 from .common import (FEEDFORWARD, REFERENCE, Param, StatusReporter, declare_parameters, latched_qos,
-                     run_node)
+                     release_memory, run_node)
 
 PARAMETERS = [
     Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
@@ -52,6 +52,8 @@ class FeedforwardNode(Node):
                                                  self.model.components, self.model.add_velocity_term))
         self.status.report(StatusReporter.OK, f"feedforward for reference {msg.reference_id}: "
                                               f"{ref.num_samples} samples", log=False)
+        del ref, torque, msg
+        release_memory()
 
 
 def main(args=None) -> int:

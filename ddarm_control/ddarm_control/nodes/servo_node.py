@@ -31,7 +31,8 @@ from ..controller import ControllerSpec, JointControl, servo_config
 from ..servo import ServoLaw, ServoState
 from . import conversions as conv
 from .common import (FEEDFORWARD, JOINT_STATES, REFERENCE, Param, StatusReporter, command_topic,
-                     declare_parameters, latched_qos, run_node, servo_state_topic, tick_qos)
+                     declare_parameters, latched_qos, release_memory, run_node, servo_state_topic,
+                     tick_qos)
 
 PARAMETERS = [
     Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
@@ -113,6 +114,8 @@ class ServoNode(Node):
             return
         # keep this joint's columns only: a 1 h reference is 0.5 GB for all six joints
         self.reference, self.reference_id = ref.joint(self.index), msg.reference_id
+        del ref, msg
+        release_memory()
 
     def on_feedforward(self, msg: FeedforwardTorque) -> None:
         try:
@@ -121,6 +124,8 @@ class ServoNode(Node):
             self._refuse("feedforward", str(exc))
             return
         self.feedforward = (msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term)
+        del torque, msg
+        release_memory()
 
     def watchdog(self) -> None:
         """Report a plant or feedforward node that has gone (the servo only ever answers

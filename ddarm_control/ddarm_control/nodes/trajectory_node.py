@@ -28,7 +28,7 @@ from ..trajectory import Sampled, hermite_sample
 from ..validation import validate_points
 from . import conversions as conv
 from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
-                     declare_parameters, event_qos, latched_qos, run_node)
+                     declare_parameters, event_qos, latched_qos, release_memory, run_node)
 
 PARAMETERS = [
     Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
@@ -73,6 +73,7 @@ class TrajectoryNode(Node):
     def publish(self, ref: Sampled) -> None:
         self.reference_id += 1
         self.pub.publish(conv.sampled_to_msg(ref, self.names, self.reference_id))
+        release_memory()
 
     def on_clock(self, msg: Clock) -> None:
         """The current tick, then the waiting trajectories; /clock (1 kHz) is not kept
