@@ -160,7 +160,7 @@ class Plant:
     # -- dynamics --------------------------------------------------------------------
     def _accel_and_minv(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                         need_minv: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        if self._free.all():
+        if not self._locked:
             a = self.dynamics.forward(q, v, tau)
             return a, self.dynamics.inverse_mass_matrix(q) if need_minv else None
         f = self._free
@@ -189,16 +189,17 @@ class Plant:
         h = dt / self.config.substeps
         s = self.state
         q, v = s.q.copy(), s.v.copy()
-        tau_dist = np.zeros(6) if self.disturbance.is_zero else None
+        no_disturbance = self.disturbance.is_zero
         noise = (self.rng.normal(0.0, 1.0, 6) * self._torque_noise
-                 if self._torque_noise is not None else np.zeros(6))
+                 if self._torque_noise is not None else None)
         torque_sum = np.zeros(6)
         friction_sum = np.zeros(6)
         sat_any = in_sat.copy()
         current = back_emf = np.zeros(6)
         need_minv = bool(self._fc.any())
         for _ in range(self.config.substeps):
-            tau_ext = tau_dist if tau_dist is not None else self.disturbance.joint_torques(self.dynamics, q)
+            # external joint torques (none: nothing is added, which changes no value)
+            ext = None if no_disturbance else self.disturbance.joint_torques(self.dynamics, q)
             # the stops can only act if a joint may reach one within this step
             reach = np.abs(v) * h * 2.0 + 1e-3
             stops = self.config.end_stops and bool(
@@ -208,7 +209,11 @@ class Plant:
 
             def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
                 tau_m = held.torque if self.drive.electrical_state else self.drive.torque_only(u_sat, vv)
-                tau = tau_m + viscous_torque(vv, self._b) + tau_ext + noise
+                tau = tau_m + viscous_torque(vv, self._b)
+                if ext is not None:
+                    tau = tau + ext
+                if noise is not None:
+                    tau = tau + noise
                 if stops:
                     tau = tau + end_stop_torque(qq, vv, self._lower, self._upper,
                                                 self._k_stop, self._b_stop)[0]
@@ -218,7 +223,7 @@ class Plant:
             q_new, v_new = self._integrate(q, v, h, accel)
             friction_tau = viscous_torque(v, self._b)
             if need_minv:
-                minv = (self.dynamics.inverse_mass_matrix(q) if self._free.all()
+                minv = (self.dynamics.inverse_mass_matrix(q) if not self._locked
                         else self._accel_and_minv(q, v, np.zeros(6), True)[1])
                 impulse, stuck = coulomb_impulse(v_new, minv, np.where(self._free, self._fc, 0.0), h)
                 dv = minv @ impulse
