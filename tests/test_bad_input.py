@@ -6,6 +6,7 @@ To add a case, add one line to CASES: (node, topic, message factory, reason text
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -69,6 +70,15 @@ def feedforward_msg(bad="nan"):
     return msg
 
 
+@functools.lru_cache(maxsize=1)
+def huge_trajectory(n: int = 10 ** 6) -> JointTrajectory:
+    """n points 1 ms apart (the same point object n times: built in a second)."""
+    msg = JointTrajectory(joint_names=list(NAMES))
+    point = JointTrajectoryPoint(positions=[0.0] * 6, time_from_start=Duration(sec=1))
+    msg.points = [point] * n
+    return msg
+
+
 far = math.radians(95.0)
 CASES = [
     # node         topic                         factory                                                     reason
@@ -95,6 +105,7 @@ CASES = [
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5] + ["elbow"]), "unknown joint names"),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5] + ["joint_5"]), "duplicated joint names"),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0.0] * 5]), "every point needs 6 values"),
+    ("trajectory", "/ddarm/joint_trajectory", huge_trajectory, "more than the 100000 accepted"),
 ]
 TYPES = {"/ddarm/disturbance": (Disturbance, event_qos), "/joint_states": (JointState, tick_qos),
          "/ddarm/reference": (SampledTrajectory, latched_qos), "/ddarm/feedforward": (FeedforwardTorque, latched_qos),
@@ -146,6 +157,25 @@ def test_bad_message_is_refused_with_a_reason(graph, node, topic, factory, reaso
             break
     assert seen, f"no status naming {reason!r}: {[s.message for a in status[node][before:] for s in a.status]}"
     assert procs[node].alive()
+
+
+def test_a_burst_of_10k_commands_in_one_second_is_refused_without_flooding(graph):
+    """10^4 commands for a future tick within a second: none applied, the log and the
+    status stay short (the first 10 of a kind, then every 1000th), the plant goes on
+    (the next test advances it with good commands)."""
+    import time
+    domain, status, pubs, procs = graph
+    pub = _publisher(domain, pubs, command_topic("joint_3"))
+    before = len(status["plant"])
+    msgs = [command(joint="joint_3", tick=7) for _ in range(10_000)]
+    t0 = time.monotonic()
+    for msg in msgs:
+        pub.publish(msg)
+    assert time.monotonic() - t0 < 1.0
+    domain.probe.spin_for(2.0)
+    refused = [s.message for a in status["plant"][before:] for s in a.status if "refused command (future" in s.message]
+    assert refused and len(refused) <= 20, refused
+    assert procs["plant"].alive()
 
 
 def test_nodes_go_on_working_after_bad_input(graph):

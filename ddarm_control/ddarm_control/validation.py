@@ -16,6 +16,19 @@ import numpy as np
 from ddarm_description.params import ArmParams
 
 MAX_POINTS = 100_000
+#: the largest serialized trajectory_msgs/JointTrajectory MAX_POINTS points of six
+#: joints make (positions, velocities, accelerations, efforts: 4 x (4 + 6 x 8) bytes,
+#: a Duration 8, per point) plus 64 KiB for header and names. A larger message is
+#: refused unread: deserializing 10^6 points takes rclpy 10 s and 1 GB.
+MAX_TRAJECTORY_BYTES = MAX_POINTS * (4 * (4 + 6 * 8) + 8) + 65536
+
+
+def oversized_trajectory(size_bytes: int) -> str:
+    """'' when a serialized trajectory of this size may hold MAX_POINTS points, else why not."""
+    if size_bytes <= MAX_TRAJECTORY_BYTES:
+        return ""
+    return (f"a message of {size_bytes / 1e6:.1f} MB: more than the {MAX_POINTS} accepted points "
+            f"can fill ({MAX_TRAJECTORY_BYTES / 1e6:.1f} MB); refused unread")
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
 from ..trajectory import Sampled, hermite_sample
-from ..validation import validate_points
+from ..validation import oversized_trajectory, validate_points
 from . import conversions as conv
 from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
                      declare_parameters, event_qos, latched_qos, release_memory, run_node)
@@ -54,7 +54,9 @@ class TrajectoryNode(Node):
         self.tick = 0
         self.reference_id = 0
         self.pub = self.create_publisher(conv.SampledTrajectory, REFERENCE, latched_qos())
-        self.create_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory, event_qos())
+        # raw: the size is checked before rclpy builds a Python object per point
+        self.create_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory_bytes,
+                                 event_qos(), raw=True)
         self.pending: list[JointTrajectory] = []
         self.clock_sub = None        # /clock only while a user trajectory waits for "now"
         self.torque_check = Feedforward(self.arm, "full").torque
@@ -92,6 +94,15 @@ class TrajectoryNode(Node):
         for traj in pending:
             self.accept(traj)
 
+    def on_user_trajectory_bytes(self, data: bytes, info: dict | None = None) -> None:
+        reason = oversized_trajectory(len(data))
+        if reason:
+            self.status.count("refused_trajectories")
+            self.status.report(StatusReporter.WARN, "refused trajectory: " + reason, reasons=reason)
+            return
+        from rclpy.serialization import deserialize_message
+        self.on_user_trajectory(deserialize_message(data, JointTrajectory))
+
     def on_user_trajectory(self, msg: JointTrajectory) -> None:
         if msg.header.stamp.sec or msg.header.stamp.nanosec:        # stamped: that is "now"
             self.tick = int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / self.period_s))
@@ -128,7 +139,8 @@ class TrajectoryNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(TrajectoryNode, args=args)
+    # single-threaded: the EventsExecutor of rclpy 7.1.6 fails on raw subscriptions
+    return run_node(TrajectoryNode, args=args, executor_kind="single")
 
 
 if __name__ == "__main__":
