@@ -27,6 +27,7 @@ def launched(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("run")
     result = Launcher(find_scenario(SHORT), run_dir, quiet=True).run()
     assert result.exit_code == 0, (run_dir / "logs").glob("*.log")
+    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     return result
 
 

@@ -40,8 +40,7 @@ def bag_to_tape(bag: Path) -> Tape:
     ticks = sorted(t // period_ns for t in rows["/joint_states"])
     n = ticks[-1] + 1
     tb = TapeBuilder(n)
-    ref_pos = np.frombuffer(memoryview(reference.position), dtype=float).reshape(-1, 6) \
-        if not isinstance(reference.position, list) else np.array(reference.position).reshape(-1, 6)
+    ref_pos = np.asarray(reference.position, dtype=float).reshape(-1, 6)     # array('d') or list
     ref_vel = np.array(reference.velocity, dtype=float).reshape(-1, 6)
     for k in range(n):
         t_ns = k * period_ns

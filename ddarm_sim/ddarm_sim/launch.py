@@ -91,6 +91,7 @@ class LaunchResult:
     wall_time_s: float
     domain_id: int
     cpu_s: dict[str, float] | None = None     # CPU time of each process when the plant ended
+    recorder_coverage: str = ""                # the recorder's closing word on the per-tick topics
 
 
 def process_cpu_s(pid: int) -> float | None:
@@ -227,10 +228,11 @@ class Launcher:
         wall = time.monotonic() - t0
         recorder = next((p for p in self.procs if p.name == "recorder"), None)
         closed = [line for line in (recorder.log() if recorder else "").splitlines() if "recorder closed" in line]
-        if closed and "; " in closed[-1]:
-            self._say(f"[launch] recorder: {closed[-1].split('; ', 1)[1]}")   # every tick recorded, or not
+        coverage = closed[-1].split("; ", 1)[1] if closed and "; " in closed[-1] else ""
+        if coverage:
+            self._say(f"[launch] recorder: {coverage}")          # every tick recorded, or which are not
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
-        return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu)
+        return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage)
 
     def _shutdown(self) -> None:
         """Stop every node: the plant and controllers first, the recorder last."""

@@ -45,8 +45,11 @@ BATCH_S = 0.01
 #: threads inherit it: on 2 cores the lockstep's plant and servos then get the CPU
 #: first and the recorder catches up between ticks (its queues hold 1000 messages per
 #: topic; the bench checks every tick is in the bag). Measured on the bench: graph with
-#: servos composed 0.70x -> 0.85x real time. Override with DDARM_RECORDER_NICE.
-NICENESS = 10
+#: servos composed 0.70x -> 0.85x real time at nice 10. Nice 5, not 10: under heavy load
+#: (another graph on the same 2 cores) a recorder at nice 10 gets ~10 % of a core and may
+#: starve long enough for its best-effort queues to overflow (the closing line says if
+#: ticks are missing). Override with DDARM_RECORDER_NICE.
+NICENESS = 5
 LATCHED = {"/ddarm/reference", "/ddarm/feedforward"}
 RELIABLE = {"/ddarm/disturbance", "/ddarm/joint_trajectory", "/rosout", "/parameter_events"}
 
