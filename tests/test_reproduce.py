@@ -57,13 +57,28 @@ def test_identification_recovers_t_and_k_to_2_percent():
     assert fit.gain == pytest.approx(k_true, rel=0.02)
 
 
-@pytest.mark.parametrize("joint,length", [("joint_4", 0.315), ("joint_6", 0.110)])
+@pytest.mark.parametrize("joint,length", [("joint_1", 0.510), ("joint_4", 0.315), ("joint_6", 0.110)])
 def test_stiffness_ratio_with_compensation_is_10(joint, length):
+    """Table 5: Ks with / without the lag compensator = 10 +- 1 (7.2); joint 1's lag pole
+    (omega_n / 30) needs ~33 s simulated to settle, ~5 s here (velocity quantization off
+    for joint 1: stiffness.py says why; the next test shows the creep with it on)."""
+    from ddarm_sim.experiments.stiffness import IDEAL_VELOCITY_JOINTS
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
-    plain = measure_stiffness(PARAMS, joint, length, q, compensated=False)
-    comp = measure_stiffness(PARAMS, joint, length, q, compensated=True)
+    ideal = joint in IDEAL_VELOCITY_JOINTS
+    plain = measure_stiffness(PARAMS, joint, length, q, compensated=False, ideal_velocity=ideal)
+    comp = measure_stiffness(PARAMS, joint, length, q, compensated=True, ideal_velocity=ideal)
     assert comp.ks_n_per_mm / plain.ks_n_per_mm == pytest.approx(10.0, abs=1.0)
     assert plain.ks_n_per_mm == pytest.approx(plain.ks_eq21_n_per_mm, rel=0.1)     # eq. (21)
+
+
+def test_compensated_joint_1_creeps_inside_the_velocity_dead_band():
+    """The reason joint 1's stiffness is measured without velocity quantization: with it,
+    the deflection under the lag compensator keeps moving after it should have settled."""
+    from ddarm_sim.experiments.stiffness import measure_stiffness
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    early = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True)
+    late = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True, settle_s=60.0)
+    assert abs(late.deflection_rad - early.deflection_rad) > 0.02 * early.deflection_rad
 
 
 def test_slow_speed_vibration_grows_past_the_quantization_limit():

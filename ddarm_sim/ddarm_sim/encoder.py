@@ -17,7 +17,7 @@ class Encoders:
     def __init__(self, position_step: np.ndarray, velocity_quantum: np.ndarray,
                  velocity_full_scale: np.ndarray, *, velocity_noise_sd: np.ndarray | None = None,
                  position_noise_sd: np.ndarray | None = None,
-                 rng: np.random.Generator | None = None) -> None:
+                 rng: np.random.Generator | None = None, quantize_velocity: bool = True) -> None:
         self.position_step = np.asarray(position_step, dtype=float)
         self.velocity_quantum = np.asarray(velocity_quantum, dtype=float)
         self.levels = np.round(np.asarray(velocity_full_scale) / self.velocity_quantum)
@@ -28,6 +28,8 @@ class Encoders:
         if noisy and rng is None:
             raise ValueError("encoder noise needs an injected numpy.random.Generator")
         self.rng = rng
+        self.quantize_velocity = quantize_velocity
+        self.full_scale = np.asarray(velocity_full_scale, dtype=float)
 
     def position(self, q: np.ndarray) -> np.ndarray:
         if self.position_noise_sd is not None and self.rng is not None:
@@ -37,5 +39,7 @@ class Encoders:
     def velocity(self, qd: np.ndarray) -> np.ndarray:
         if self.velocity_noise_sd is not None and self.rng is not None:
             qd = qd + self.rng.normal(0.0, 1.0, qd.shape) * self.velocity_noise_sd
+        if not self.quantize_velocity:
+            return np.minimum(np.maximum(qd, -self.full_scale), self.full_scale)
         levels = np.minimum(np.floor(np.abs(qd) / self.velocity_quantum), self.levels)
         return np.sign(qd) * levels * self.velocity_quantum

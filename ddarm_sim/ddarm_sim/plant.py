@@ -37,6 +37,9 @@ class PlantConfig:
     back_emf: bool = True
     friction: bool = True
     end_stops: bool = True
+    #: the velocity circuit's 1/128-of-full-scale steps and dead band (5.1); False: the
+    #: true speed (clipped at full scale), for analyses that need a quantization-free loop
+    velocity_quantization: bool = True
     inductance_h: tuple[float, ...] | None = None   # eq. (5)'s L per joint; None: neglected
     locked_joints: tuple[str, ...] = ()               # held still (3.4's single-link tests)
     velocity_noise_sd_rad_s: tuple[float, ...] | None = None
@@ -110,7 +113,7 @@ class Plant:
         self.rng = rng
         self.encoders = Encoders(
             params.encoder_step, params.velocity_quantum, params.velocity_full_scale,
-            velocity_noise_sd=_opt(config.velocity_noise_sd_rad_s),
+            velocity_noise_sd=_opt(config.velocity_noise_sd_rad_s), quantize_velocity=config.velocity_quantization,
             position_noise_sd=_opt(config.position_noise_sd_rad), rng=rng)
         self._torque_noise = _opt(config.torque_noise_sd_nm)
         if self._torque_noise is not None and rng is None:

@@ -7,6 +7,14 @@ stiffness is Ks = F / d (eq. 23). Measured as the steady change of the true join
 angle when the torque is applied, with and without the phase-lag compensator
 (7.1, 10x low-frequency gain). Friction is off here (ASSUMPTION: stiction would hold
 part of the load and hide the servo's stiffness).
+
+Joint 1 with the lag compensator is measured with the velocity quantization off
+(``ideal_velocity``): below one velocity quantum (2 deg/s) the velocity circuit reads
+0, the velocity loop is open, and the lag loop J s^3 + (C + J w_p) s^2 + (C w_p + Kp*) s
++ Kp* w_z is then unstable for joint 1 (Routh: (C + J w_p)(C w_p + Kp*) < J Kp* w_z), so
+the compensated joint creeps and never settles (measured: the ratio drifts 12.6 -> 16.6
+between 33 and 120 s simulated; 9.96 with the velocity signal unquantized). Joints 4
+and 6 keep enough back-EMF damping and are measured as built.
 """
 from __future__ import annotations
 
@@ -24,6 +32,8 @@ from ..disturbance import Disturbance
 from ..plant import Plant, PlantConfig
 
 LOAD_FRACTION_OF_PEAK = 0.3      # f_d = 0.3 * peak torque: linear range, far from saturation
+#: joints whose compensated loop is unstable inside the velocity dead band (see above)
+IDEAL_VELOCITY_JOINTS = ("joint_1",)
 
 
 @dataclass(frozen=True)
@@ -37,7 +47,8 @@ class StiffnessResult:
 
 
 def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: np.ndarray,
-                      compensated: bool, settle_s: float | None = None) -> StiffnessResult:
+                      compensated: bool, settle_s: float | None = None,
+                      ideal_velocity: bool = False) -> StiffnessResult:
     i = params.index(joint)
     spec = ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)})
     servos = [ServoLaw(servo_config(params, spec, name, q0)) for name in params.joint_names]
@@ -47,7 +58,7 @@ def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: n
     omega_n = math.sqrt(cfg.kp_star / _inertia(params, q0, i))
     if settle_s is None:
         settle_s = 8.0 / omega_n + (6.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
-    plant = Plant(params, PlantConfig(friction=False), q0)
+    plant = Plant(params, PlantConfig(friction=False, velocity_quantization=not ideal_velocity), q0)
     dt = plant.config.control_period_s
     states = [ServoState() for _ in range(6)]
     m = plant.measure()
