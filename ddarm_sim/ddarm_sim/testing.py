@@ -92,7 +92,10 @@ class GraphProcess:
 
     def signal(self, sig: int) -> None:
         if self.alive():
-            os.killpg(self.proc.pid, sig)
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:       # it ended between the check and the signal
+                pass
 
     def stop(self, timeout: float = 5.0) -> int:
         """SIGINT, then SIGKILL after ``timeout``; returns the exit code."""
