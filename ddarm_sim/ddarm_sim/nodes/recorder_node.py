@@ -41,15 +41,15 @@ PARAMETERS = [
 #: the recorder is off the critical path: it wakes at most every BATCH_S and takes what
 #: has arrived (queue depth 1000 per topic covers far more than that)
 BATCH_S = 0.01
-#: the recorder runs at this lower CPU priority (nice), set before rclpy.init so the DDS
-#: threads inherit it: on 2 cores the lockstep's plant and servos then get the CPU
-#: first and the recorder catches up between ticks (its queues hold 1000 messages per
-#: topic; the bench checks every tick is in the bag). Measured on the bench: graph with
-#: servos composed 0.70x -> 0.85x real time at nice 10. Nice 5, not 10: under heavy load
-#: (another graph on the same 2 cores) a recorder at nice 10 gets ~10 % of a core and may
-#: starve long enough for its best-effort queues to overflow (the closing line says if
-#: ticks are missing). Override with DDARM_RECORDER_NICE.
-NICENESS = 5
+#: the recorder's Python thread (taking messages, writing the bag) runs at this lower
+#: CPU priority, set after the node exists: the DDS threads, created with the node, keep
+#: the normal priority and move every message into the reader queues (1000 per topic) at
+#: once, while the bag writing yields the 2 cores to the lockstep's plant and servos.
+#: Measured on the bench: graph with servos composed 0.70x -> 0.85x real time. (Niced
+#: before rclpy.init, the DDS threads were niced too, and under heavy load -- another
+#: graph on the same cores -- their shared-memory queue overflowed: 54 ticks missing.)
+#: On Linux the nice value is per thread. Override with DDARM_RECORDER_NICE.
+NICENESS = 10
 LATCHED = {"/ddarm/reference", "/ddarm/feedforward"}
 RELIABLE = {"/ddarm/disturbance", "/ddarm/joint_trajectory", "/rosout", "/parameter_events"}
 
@@ -198,11 +198,11 @@ def spin_recorder(node: RecorderNode) -> None:
 def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))
     rclpy.init(args=args)
     node = None
     try:
         node = RecorderNode()
+        os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))      # this thread only
         spin_recorder(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
