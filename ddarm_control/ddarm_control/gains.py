@@ -35,10 +35,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from ddarm_description.indirect_drive import direct_drive_arm
-from ddarm_description.model import build_model
+from ddarm_description.model import joint_inertias
 from ddarm_description.params import ArmParams
 
 DEFAULT_DAMPING_FACTOR = 0.95
@@ -65,9 +64,7 @@ class JointGains:
 
 def inertia_at(params: ArmParams, q: np.ndarray, payload_kg: float = 0.0) -> np.ndarray:
     """Diagonal of M(q): the single-link inertias J_ii at configuration q."""
-    model = build_model(params, payload_kg=payload_kg)
-    m = pin.crba(model, model.createData(), np.asarray(q, dtype=float))
-    return np.diag(m).copy()
+    return joint_inertias(params, q, payload_kg)
 
 
 def feedback_time_constants(params: ArmParams, inertia: np.ndarray) -> np.ndarray:
@@ -102,7 +99,8 @@ def design_gains(params: ArmParams, q: np.ndarray, zeta: float = DEFAULT_DAMPING
     """Kv and Kp of all six joints for the configuration q of the experiment."""
     inertia = inertia_at(params, q, payload_kg)
     direct = direct_drive_arm(params)            # the targets are the direct-drive arm's
-    taus = feedback_time_constants(direct, inertia_at(direct, q, payload_kg))
+    direct_inertia = inertia if direct == params else inertia_at(direct, q, payload_kg)
+    taus = feedback_time_constants(direct, direct_inertia)
     out = []
     for i in range(6):
         c, kstar = params.back_emf_damping[i], params.kstar[i]

@@ -13,17 +13,14 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pinocchio as pin
 
-from .model import build_model
+from .model import joint_inertias
 from .params import ArmParams
 
 
 def link_inertia(params: ArmParams, q: np.ndarray) -> np.ndarray:
     """J_L(theta): the diagonal of the links' mass matrix, without any transmission."""
-    direct = direct_drive_arm(params)
-    model = build_model(direct)
-    return np.diag(pin.crba(model, model.createData(), np.asarray(q, dtype=float))).copy()
+    return joint_inertias(direct_drive_arm(params), q)
 
 
 def direct_drive_arm(params: ArmParams) -> ArmParams:

@@ -39,3 +39,10 @@ def build_model(params: ArmParams | None = None, payload_kg: float = 0.0,
                                 pin.Inertia(payload_kg, point, np.zeros((3, 3))),
                                 pin.SE3.Identity())
     return model
+
+
+def joint_inertias(params: ArmParams, q: np.ndarray, payload_kg: float = 0.0) -> np.ndarray:
+    """Diagonal of M(q): the single-link inertias J_ii at configuration q (with any
+    transmission inertia r^2 J_T the params carry)."""
+    model = build_model(params, payload_kg=payload_kg)
+    return np.diag(pin.crba(model, model.createData(), np.asarray(q, dtype=float))).copy()
