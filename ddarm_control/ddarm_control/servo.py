@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from .lag_compensator import LagCompensator
 from .speed_limit import SpeedLimit
@@ -47,13 +48,11 @@ class ServoConfig:
         return self.kstar * self.kp
 
 
-@dataclass(frozen=True)
-class ServoState:
+class ServoState(NamedTuple):
     lag_state: float = 0.0
 
 
-@dataclass(frozen=True)
-class ServoOutput:
+class ServoOutput(NamedTuple):
     voltage: float
     feedforward: float
     error: float

@@ -41,7 +41,8 @@ def cmd_params(args) -> int:
     from .launch import node_parameters
     from .scenario import find_scenario, load_scenario
     path = find_scenario(args.scenario)
-    params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None)
+    params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None,
+                             composed=not args.separate_servos)
     text = yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()})
     if args.out:
         Path(args.out).write_text(text)
@@ -141,6 +142,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--bag", help="the recorder's output bag (default: no recorder)")
     s.add_argument("--out", help="file to write (default: stdout)")
+    s.add_argument("--separate-servos", action="store_true",
+                   help="the servos run as six `servo` processes (default: one `servos` process)")
     s.set_defaults(func=cmd_params)
     s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")
     s.add_argument("scenario")

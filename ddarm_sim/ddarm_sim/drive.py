@@ -34,6 +34,8 @@ class DriveModel:
         self.c = np.array(params.back_emf_damping) if back_emf else np.zeros(6)
         self.u_limit = np.array(params.input_limit)
         self.tau_limit = np.array(params.peak_torque)
+        self._neg_tau_limit = -self.tau_limit
+        self._neg_u_limit = -np.array(params.input_limit)
         motors = [(i, m) for i, j in enumerate(params.joints) for m in j.actuator.motors]
         self._joint_of_motor = np.array([i for i, _ in motors])
         # Kt as the joint sees it: r Kt (eq. 13 torque, eq. 14 back-EMF; r = 1 direct)
@@ -51,20 +53,27 @@ class DriveModel:
         self.electrical_state = self._l.any()
         self.motor_current = np.zeros(len(motors))
         self._first_motor = np.unique(self._joint_of_motor, return_index=True)[1]
+        self._emf_kt = self._emf_scale * self._kt                  # E = Kt qdot per motor
+        self._emf_kt_first = self._emf_scale * self._kt[self._first_motor]
 
     def torque_only(self, u_sat: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Eq. (8) with the peak limit, for the integrator's stages (L = 0)."""
-        return np.minimum(np.maximum(self.kstar * u_sat - self.c * qd, -self.tau_limit), self.tau_limit)
+        """Eq. (8) with the peak limit (L = 0)."""
+        return self.torque_from(self.kstar * u_sat, qd)
+
+    def torque_from(self, kstar_u: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Eq. (8) with the peak limit for a precomputed K* u (the integrator's stages
+        hold u over the period, so K* u is computed once per step)."""
+        return np.minimum(np.maximum(kstar_u - self.c * qd, self._neg_tau_limit), self.tau_limit)
 
     def limit_input(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u_sat = np.minimum(np.maximum(u, -self.u_limit), self.u_limit)
+        u_sat = np.minimum(np.maximum(u, self._neg_u_limit), self.u_limit)
         return u_sat, u_sat != u
 
     def torque(self, u_sat: np.ndarray, qd: np.ndarray, h: float) -> DriveOutput:
         """Drive output for a held input over a step h; advances the currents if L > 0."""
         qd_m = qd[self._joint_of_motor]
         if self.electrical_state:
-            drive_v = self._ka * u_sat[self._joint_of_motor] - self._emf_scale * self._kt * qd_m
+            drive_v = self._ka * u_sat[self._joint_of_motor] - self._emf_kt * qd_m
             with np.errstate(divide="ignore", invalid="ignore"):
                 implicit = (self.motor_current + h / self._l * drive_v) / (1.0 + h * self._r / self._l)
             self.motor_current = np.where(self._l > 0, implicit, drive_v / self._r)
@@ -72,9 +81,8 @@ class DriveModel:
             tau_raw = np.bincount(self._joint_of_motor, self._kt * current_m, minlength=6)
         else:
             tau_raw = self.kstar * u_sat - self.c * qd
-            current_m = (self._ka * u_sat[self._joint_of_motor]
-                         - self._emf_scale * self._kt * qd_m) / self._r
-        tau = np.minimum(np.maximum(tau_raw, -self.tau_limit), self.tau_limit)
+            current_m = (self._ka * u_sat[self._joint_of_motor] - self._emf_kt * qd_m) / self._r
+        tau = np.minimum(np.maximum(tau_raw, self._neg_tau_limit), self.tau_limit)
         current = np.bincount(self._joint_of_motor, current_m, minlength=6)
-        back_emf = self._emf_scale * self._kt[self._first_motor] * qd
+        back_emf = self._emf_kt_first * qd
         return DriveOutput(u_sat, tau, current, back_emf, tau != tau_raw)

@@ -42,8 +42,10 @@ GRAPH_TOPICS = [
 ]
 
 
-def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[str, dict]:
-    """Per-node parameters (a ROS 2 params file) from the scenario."""
+def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
+                    composed: bool = True) -> dict[str, dict]:
+    """Per-node parameters (a ROS 2 params file) from the scenario. ``composed``: the six
+    servos run as one process (``servos``), which subscribes to /joint_states once."""
     arm = load_arm_params()
     rate = float(s.control_rate_hz)
     d = s.disturbance
@@ -54,7 +56,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None) -> dict[
         "seed": -1 if s.plant.seed is None else int(s.plant.seed),
         "velocity_noise_sd": [math.radians(x) for x in (s.plant.velocity_noise_sd_deg_s or (0.0,) * 6)],
         "torque_noise_sd": list(s.plant.torque_noise_sd_nm or (0.0,) * 6),
-        "min_subscribers": 6 + (1 if bag else 0), "wait_for_recorder": bag is not None, "arm": s.arm,
+        "min_subscribers": (1 if composed else 6) + (1 if bag else 0), "wait_for_recorder": bag is not None, "arm": s.arm,
     }
     if d is not None:
         plant.update(disturbance_frame=d.frame, disturbance_point=list(d.point_m),
@@ -167,7 +169,7 @@ class Launcher:
     def run(self) -> LaunchResult:
         t0 = time.monotonic()
         (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
-        params = node_parameters(self.scenario, self.scenario_path, self.bag)
+        params = node_parameters(self.scenario, self.scenario_path, self.bag, self.composed)
         pfile = self.run_dir / "params.yaml"
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
         self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "

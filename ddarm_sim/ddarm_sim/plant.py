@@ -11,8 +11,10 @@ plant node, so both give the same bits.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from ddarm_description.params import ArmParams
 
@@ -21,7 +23,7 @@ from .drive import DriveModel
 from .dynamics import ArmDynamics
 from .encoder import Encoders
 from .end_stops import end_stop_torque
-from .friction import coulomb_impulse, viscous_torque
+from .friction import coulomb_impulse
 from .integrator import SCHEMES, Scheme
 
 
@@ -68,9 +70,11 @@ class PlantState:
     v: np.ndarray
 
 
-@dataclass(frozen=True)
-class Measurement:
-    """What the plant reports at tick k (t = k * period): sensors, truth and drives."""
+class Measurement(NamedTuple):
+    """What the plant reports at tick k (t = k * period): sensors, truth and drives.
+
+    Every array is read-only: the plant hands out its own state without copying it.
+    """
 
     tick: int
     time_s: float
@@ -89,11 +93,23 @@ class Measurement:
     faulted: np.ndarray
 
 
-def _frozen(x: np.ndarray) -> np.ndarray:
-    """Read-only view: the plant never changes an array in place once it is handed out."""
-    x = x.view()
-    x.setflags(write=False)
-    return x
+class _Last(NamedTuple):
+    """The drive quantities of the last period (what ``measure`` reports with the state)."""
+
+    acc: np.ndarray
+    torque: np.ndarray
+    voltage: np.ndarray
+    current: np.ndarray
+    back_emf: np.ndarray
+    friction: np.ndarray
+    saturated: np.ndarray
+    faulted: np.ndarray
+
+
+def _freeze(*arrays: np.ndarray) -> None:
+    """Mark fresh arrays read-only: the plant never changes one once it is handed out."""
+    for x in arrays:
+        x.flags.writeable = False
 
 
 class Plant:
@@ -136,29 +152,33 @@ class Plant:
             if x.shape != (6,) or not np.all(np.isfinite(x)):
                 raise ValueError(f"{name} must be 6 finite values, got {x!r}")
         v = np.where(self._free, v, 0.0)
+        _freeze(q, v)
         self.state = PlantState(0, q, v)
+        self._neg_b = -self._b                 # viscous_torque's -b, once
+        self._free_fc = np.where(self._free, self._fc, 0.0)
+        self._coulomb = bool(self._fc.any())
+        self._rigid = not self.drive.electrical_state
+        self._no_fault = np.zeros(6, bool)
+        _freeze(self._no_fault)
         zeros = np.zeros(6)
-        self._last = dict(acc=zeros, torque=zeros, voltage=zeros, current=zeros,
-                          back_emf=self.drive.torque(zeros, v, config.control_period_s).back_emf,
-                          friction=zeros, saturated=np.zeros(6, bool), faulted=np.zeros(6, bool))
+        _freeze(zeros)
+        self._last = _Last(acc=zeros, torque=zeros, voltage=zeros, current=zeros,
+                           back_emf=self.drive.torque(zeros, v, config.control_period_s).back_emf,
+                           friction=zeros, saturated=self._no_fault, faulted=self._no_fault)
+        _freeze(self._last.back_emf)
 
     # -- measurement -----------------------------------------------------------------
     def measure(self) -> Measurement:
         """The sensors' view of the present state (no state change)."""
         s = self.state
-        at_limit = (s.q > self._upper) | (s.q < self._lower)
         last = self._last
-        return Measurement(
-            tick=s.tick, time_s=s.tick * self.config.control_period_s,
-            position=_frozen(self.encoders.position(s.q)),
-            velocity=_frozen(self.encoders.velocity(s.v)),
-            true_position=_frozen(s.q), true_velocity=_frozen(s.v),
-            true_acceleration=_frozen(last["acc"]), torque=_frozen(last["torque"]),
-            voltage=_frozen(last["voltage"]), current=_frozen(last["current"]),
-            back_emf=_frozen(last["back_emf"]), friction=_frozen(last["friction"]),
-            saturated=_frozen(last["saturated"]),
-            at_limit=_frozen(at_limit & self.config.end_stops),
-            faulted=_frozen(last["faulted"]))
+        position = self.encoders.position(s.q)
+        velocity = self.encoders.velocity(s.v)
+        at_limit = ((s.q > self._upper) | (s.q < self._lower)) & self.config.end_stops
+        _freeze(position, velocity, at_limit)
+        return Measurement(s.tick, s.tick * self.config.control_period_s, position, velocity,
+                           s.q, s.v, last.acc, last.torque, last.voltage, last.current,
+                           last.back_emf, last.friction, last.saturated, at_limit, last.faulted)
 
     # -- dynamics --------------------------------------------------------------------
     def _accel_and_minv(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -181,38 +201,45 @@ class Plant:
         """Hold amplifier inputs u (V) for one period and return the new measurement.
 
         Joints marked ``faulted`` get the safe input u = 0 (back-EMF braking only).
+        This is the hot path of every run: arrays are built once per step, nothing that
+        is zero is added, and the state is handed out read-only instead of copied.
         """
-        dt = self.config.control_period_s if dt is None else float(dt)
+        cfg = self.config
+        dt = cfg.control_period_s if dt is None else float(dt)
         u = np.array(u, dtype=float)
-        if u.shape != (6,) or not np.all(np.isfinite(u)):
+        if u.shape != (6,) or not np.isfinite(u).all():
             raise ValueError(f"u must be 6 finite voltages, got {u!r}")
-        faulted = np.zeros(6, bool) if faulted is None else np.asarray(faulted, bool)
-        u = np.where(faulted, 0.0, u)
-        u_sat, in_sat = self.drive.limit_input(u)
-        h = dt / self.config.substeps
+        if faulted is None:
+            faulted = self._no_fault
+        else:
+            faulted = np.array(faulted, dtype=bool)      # a copy: it is reported
+            u = np.where(faulted, 0.0, u)
+        drive = self.drive
+        u_sat, in_sat = drive.limit_input(u)
+        h = dt / cfg.substeps
         s = self.state
-        q, v = s.q.copy(), s.v.copy()
-        no_disturbance = self.disturbance.is_zero
+        q, v = s.q, s.v
+        ext = None                     # external joint torques: none unless a disturbance acts
         noise = (self.rng.normal(0.0, 1.0, 6) * self._torque_noise
                  if self._torque_noise is not None else None)
-        torque_sum = np.zeros(6)
-        friction_sum = np.zeros(6)
-        sat_any = in_sat.copy()
-        current = back_emf = np.zeros(6)
-        need_minv = bool(self._fc.any())
-        for _ in range(self.config.substeps):
-            # external joint torques (none: nothing is added, which changes no value)
-            ext = None if no_disturbance else self.disturbance.joint_torques(self.dynamics, q)
+        ku = drive.kstar * u_sat       # eq. (8)'s K* u, held over the period
+        neg_b = self._neg_b
+        model, data = self.dynamics.model, self.dynamics.data
+        torque_sum = friction_sum = None
+        sat_any = in_sat
+        current = back_emf = None
+        for _ in range(cfg.substeps):
+            if not self.disturbance.is_zero:
+                ext = self.disturbance.joint_torques(self.dynamics, q)
             # the stops can only act if a joint may reach one within this step
             reach = np.abs(v) * h * 2.0 + 1e-3
-            stops = self.config.end_stops and bool(
+            stops = cfg.end_stops and bool(
                 ((self._upper - q) < reach).any() or ((q - self._lower) < reach).any())
-            if self.drive.electrical_state:        # currents are states: hold them over h
-                held = self.drive.torque(u_sat, v, h)
+            held = None if self._rigid else drive.torque(u_sat, v, h)   # currents: states, held over h
 
             def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-                tau_m = held.torque if self.drive.electrical_state else self.drive.torque_only(u_sat, vv)
-                tau = tau_m + viscous_torque(vv, self._b)
+                tau = held.torque if held is not None else drive.torque_from(ku, vv)
+                tau = tau + neg_b * vv                       # viscous_torque
                 if ext is not None:
                     tau = tau + ext
                 if noise is not None:
@@ -220,37 +247,42 @@ class Plant:
                 if stops:
                     tau = tau + end_stop_torque(qq, vv, self._lower, self._upper,
                                                 self._k_stop, self._b_stop)[0]
-                return self._accel_and_minv(qq, vv, tau, False)[0]
+                if self._locked:
+                    return self._accel_and_minv(qq, vv, tau, False)[0]
+                return pin.aba(model, data, qq, vv, tau).copy()
 
-            out = held if self.drive.electrical_state else self.drive.torque(u_sat, v, h)
+            out = held if held is not None else drive.torque(u_sat, v, h)
             q_new, v_new = self._integrate(q, v, h, accel)
-            friction_tau = viscous_torque(v, self._b)
-            if need_minv:
+            friction_tau = neg_b * v
+            if self._coulomb:
                 minv = (self.dynamics.inverse_mass_matrix(q) if not self._locked
                         else self._accel_and_minv(q, v, np.zeros(6), True)[1])
-                impulse, stuck = coulomb_impulse(v_new, minv, np.where(self._free, self._fc, 0.0), h)
+                impulse, stuck = coulomb_impulse(v_new, minv, self._free_fc, h)
                 dv = minv @ impulse
-                v_new = np.where(stuck, 0.0, v_new + dv)
                 # friction acts over the whole step: its displacement is h*dv for the
                 # semi-implicit update and h*dv/2 (constant-force arc) for RK4
-                q_new = q_new + (0.5 if self.config.scheme == "rk4" else 1.0) * h * dv
-                q_new = np.where(stuck & (v == 0.0), q, q_new)   # stiction: no motion
+                q_new = q_new + (0.5 if cfg.scheme == "rk4" else 1.0) * h * dv
+                v_new = v_new + dv
+                if stuck.any():
+                    v_new = np.where(stuck, 0.0, v_new)
+                    q_new = np.where(stuck & (v == 0.0), q, q_new)   # stiction: no motion
                 friction_tau = friction_tau + impulse / h
             if self._locked:
                 v_new = np.where(self._free, v_new, 0.0)
                 q_new = np.where(self._free, q_new, q)
             q, v = q_new, v_new
             # reported drive quantities: at the start of the step (what u produced there)
-            sat_any |= out.saturated
+            sat_any = sat_any | out.saturated
             current, back_emf = out.current, out.back_emf
-            torque_sum += out.torque
-            friction_sum += friction_tau
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            torque_sum = out.torque if torque_sum is None else torque_sum + out.torque
+            friction_sum = friction_tau if friction_sum is None else friction_sum + friction_tau
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise FloatingPointError(f"plant state diverged at tick {s.tick}: q={q}, v={v}")
-        self._last = dict(acc=(v - s.v) / dt, torque=torque_sum / self.config.substeps,
-                          voltage=u_sat, current=current, back_emf=back_emf,
-                          friction=friction_sum / self.config.substeps,
-                          saturated=sat_any, faulted=faulted.copy())
+        if cfg.substeps > 1:
+            torque_sum, friction_sum = torque_sum / cfg.substeps, friction_sum / cfg.substeps
+        last = _Last((v - s.v) / dt, torque_sum, u_sat, current, back_emf, friction_sum, sat_any, faulted)
+        _freeze(q, v, *last)
+        self._last = last
         self.state = PlantState(s.tick + 1, q, v)
         return self.measure()
 

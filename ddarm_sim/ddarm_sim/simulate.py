@@ -78,23 +78,24 @@ def simulate(scenario: Scenario, params: ArmParams | None = None,
     states = [ServoState() for _ in range(6)]
     m = plant.measure()
     dt = scenario.period_s
+    ref = graph.reference
+    laws = list(enumerate(graph.servos))
+    add_velocity = graph.add_velocity_term
     for k in range(n + 1):
-        row = graph.reference.index(k)
-        u = np.empty(6)
-        uff = np.empty(6)
-        brake = np.zeros(6)
-        sat = np.zeros(6)
-        for i, servo in enumerate(graph.servos):
-            uff[i] = servo.feedforward_voltage(float(graph.feedforward[row, i]),
-                                               float(graph.reference.velocity[row, i]), graph.add_velocity_term)
-            states[i], out = servo.step(states[i], float(graph.reference.position[row, i]),
-                                        float(m.position[i]), float(m.velocity[i]), uff[i], dt)
+        row = ref.index(k)
+        # Python floats of this tick's row, as the nodes see them (float(x[i]) == x.tolist()[i])
+        tau_ff, vel_ref, pos_ref = (graph.feedforward[row].tolist(), ref.velocity[row].tolist(),
+                                    ref.position[row].tolist())
+        position, velocity = m.position.tolist(), m.velocity.tolist()
+        u, uff, brake, sat = [0.0] * 6, [0.0] * 6, [False] * 6, [False] * 6
+        for i, servo in laws:
+            uff[i] = servo.feedforward_voltage(tau_ff[i], vel_ref[i], add_velocity)
+            states[i], out = servo.step(states[i], pos_ref[i], position[i], velocity[i], uff[i], dt)
             u[i], brake[i], sat[i] = out.voltage, out.brake_active, out.saturated
         tape.row(k, time_s=m.time_s, position=m.position, velocity=m.velocity,
                  true_position=m.true_position, true_velocity=m.true_velocity,
-                 reference_position=graph.reference.position[row],
-                 reference_velocity=graph.reference.velocity[row], feedforward=uff, brake=brake,
-                 saturated=sat)
+                 reference_position=ref.position[row], reference_velocity=ref.velocity[row],
+                 feedforward=uff, brake=brake, saturated=sat)
         if k == n:
             break
         if dist is not None and k == dist_tick:

@@ -3,10 +3,12 @@
     source ros2_ws/env.sh && python tests/bench/bench_graph.py [--seconds 10] [--runs 3]
 
 Same scenario for every row: all six joints tracking sinusoids with full feedforward,
-recorder on, 1 kHz. Rows: a bare Pinocchio loop of the arm (aba + PD, the floor);
-``ddarm simulate`` (the project's core in-process); the graph with the six servos
-composed in one process; the graph with one process per node. Median of --runs.
-Prints real-time factors (simulated s / wall s) and per-tick wall time.
+recorder on, 1 kHz. Rows: a bare Pinocchio loop of the arm (aba + PD, semi-implicit
+Euler: the issue's floor); the same loop with the plant's integrator (RK4: four aba per
+tick, the like-for-like floor); ``ddarm simulate`` (the project's core in-process); the
+graph with the six servos composed in one process; the graph with one process per
+node. Median of --runs. Prints real-time factors (simulated s / wall s) and per-tick
+wall time.
 """
 from __future__ import annotations
 
@@ -42,7 +44,10 @@ def scenario_file(seconds: float, directory: Path) -> Path:
     return path
 
 
-def bare_pinocchio(seconds: float) -> float:
+def bare_pinocchio(seconds: float, scheme: str = "semi_implicit_euler") -> float:
+    """A bare loop: gravity + PD torque, aba, one integration step per 1 ms tick."""
+    from ddarm_sim.integrator import SCHEMES
+    integrate = None if scheme == "semi_implicit_euler" else SCHEMES[scheme]
     params = load_arm_params()
     model = build_model(params)
     data = model.createData()
@@ -53,9 +58,12 @@ def bare_pinocchio(seconds: float) -> float:
     t0 = time.perf_counter()
     for _ in range(n):
         tau = pin.computeGeneralizedGravity(model, data, q) + kp * (q_ref - q) - kd * v
-        a = pin.aba(model, data, q, v, tau)
-        v = v + dt * a
-        q = q + dt * v
+        if integrate is None:                     # inline: nothing but the physics
+            a = pin.aba(model, data, q, v, tau)
+            v = v + dt * a
+            q = q + dt * v
+        else:
+            q, v = integrate(q, v, dt, lambda qq, vv: pin.aba(model, data, qq, vv, tau).copy())
     return seconds / (time.perf_counter() - t0)
 
 
@@ -106,10 +114,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         path = scenario_file(args.seconds, Path(d))
         floor = statistics.median(bare_pinocchio(args.seconds) for _ in range(args.runs))
+        floor_rk4 = statistics.median(bare_pinocchio(args.seconds, "rk4") for _ in range(args.runs))
         core = statistics.median(in_process(path) for _ in range(args.runs))
-        print(f"{'bare Pinocchio loop (aba + PD), the floor':48s} {floor:8.2f} x real time", flush=True)
+        print(f"{'bare Pinocchio loop (aba + PD, Euler), floor':48s} {floor:8.2f} x real time", flush=True)
+        print(f"{'same loop with the plant RK4 (4 aba per tick)':48s} {floor_rk4:8.2f} x real time", flush=True)
         print(f"{'ddarm simulate (the core in-process)':48s} {core:8.2f} x real time   "
-              f"{core / floor:.3f} of the floor (target >= 0.5)", flush=True)
+              f"{core / floor:.3f} of the floor (target >= 0.5), {core / floor_rk4:.3f} of the RK4 floor",
+              flush=True)
         for label, composed, target in (("graph, servos composed, recorder on", True, 2.0),
                                         ("graph, one process per node, recorder on", False, 1.0)):
             runs = sorted((graph(path, composed) for _ in range(args.runs)), key=lambda r: r["rtf"])

@@ -12,7 +12,10 @@ Answers each lockstep tick once (a re-sent state gets the cached answer, so the
 servo's state never advances twice), and only with the reference and, when
 ``require_feedforward``, the feedforward computed for that reference. Gains are
 designed by ddarm_control.controller.servo_config from the parameters below.
-Run one process per joint (``servo``) or all six in one (``servos``).
+Run one process per joint (``servo``) or all six in one (``servos``). Composed, the
+process subscribes to each shared input once and hands every message to the six nodes
+(what rclcpp's intra-process communication does for C++ components): one delivery per
+tick instead of six, the same messages, the same answers.
 """
 from __future__ import annotations
 
@@ -63,7 +66,8 @@ MAX_LOGGED = 10
 
 
 class ServoNode(Node):
-    def __init__(self, node_name: str = "servo", joint: str | None = None) -> None:
+    def __init__(self, node_name: str = "servo", joint: str | None = None,
+                 subscribe_inputs: bool = True) -> None:
         super().__init__(node_name)
         p = declare_parameters(self, PARAMETERS)
         self.arm = select_arm(p["arm"], load_arm_params())
@@ -89,9 +93,11 @@ class ServoNode(Node):
         qos = tick_qos(p["qos"])
         self.pub_cmd = self.create_publisher(JointCommand, command_topic(self.joint), qos)
         self.pub_state = self.create_publisher(ServoStateMsg, servo_state_topic(self.joint), qos)
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
-        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
-        self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
+        self.qos = qos
+        if subscribe_inputs:         # composed: main_composed's fan-out subscribes for all six
+            self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
+            self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
+            self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
         self.last_state_at: float | None = None
         self.reported_missing: set[str] = set()
         self.state_timeout = p["state_timeout_s"]
@@ -209,9 +215,30 @@ def main(args=None) -> int:
     return run_node(ServoNode, args=args)
 
 
+def composed_servos() -> list[ServoNode]:
+    """Six servo nodes, servo_joint_1..6, whose shared inputs are taken once (the first
+    node holds the subscriptions) and handed to each node in joint order."""
+    nodes = [ServoNode(f"servo_joint_{i}", f"joint_{i}", subscribe_inputs=False) for i in range(1, 7)]
+
+    def fan_out(handler: str):
+        def deliver(msg) -> None:
+            for node in nodes:
+                try:
+                    getattr(node, handler)(msg)
+                except Exception as exc:        # one node's failure must not starve the others
+                    node.get_logger().error(f"{handler} failed, node keeps running: {exc!r}")
+        return deliver
+
+    owner = nodes[0]
+    owner.create_subscription(JointState, JOINT_STATES, fan_out("on_state"), owner.qos)
+    owner.create_subscription(SampledTrajectory, REFERENCE, fan_out("on_reference"), latched_qos())
+    owner.create_subscription(FeedforwardTorque, FEEDFORWARD, fan_out("on_feedforward"), latched_qos())
+    return nodes
+
+
 def main_composed(args=None) -> int:
     """Six servo nodes, servo_joint_1..6, in one process with one executor."""
-    return run_node(lambda: [ServoNode(f"servo_joint_{i}", f"joint_{i}") for i in range(1, 7)], args=args)
+    return run_node(composed_servos, args=args)
 
 
 if __name__ == "__main__":
