@@ -5,9 +5,9 @@ feedforward cases (Fig. 12), each launched through the node graph, recorded and
 analysed. ``--all`` adds the speed limit (Fig. 10) and two-joint feedforward
 (Fig. 13) through the graph, and, in-process on the same Plant: the frequency
 responses and fits of Table 4 (Figs. 4-6) and the servo stiffness of Table 5.
---all also runs the slow-speed ramp of Fig. 8 and the repeatability trials of Fig. 14
-(200 per joint and case) in-process. Not yet reproduced (listed in the report): the
-indirect-drive comparison (section 4).
+--all also runs the slow-speed ramp of Fig. 8, the repeatability trials of Fig. 14
+(200 per joint and case) and section 4's direct- against indirect-drive comparison
+(experiments/indirect_drive.py) in-process.
 Writes ``report/README.md`` (experiment, quantity, paper, DDArm, ratio, note) and one
 PNG per paper figure.
 """
