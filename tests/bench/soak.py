@@ -6,7 +6,8 @@ Launches a scenario of all six joints on slow sinusoids with full feedforward fo
 ``--seconds`` of simulated time, samples VmRSS of every node process from /proc every
 ``--sample-s`` wall seconds, and at the end prints per process the first, last and
 peak RSS and the growth, the plant's re-sends and tick wall p50/p99, and whether the
-bag reads back (rosbags, counts equal to the MCAP statistics).
+bag reads back (rosbags, counts equal to the MCAP statistics). Every sample is kept in
+``<out>/rss.csv`` (wall s, process, MB) and plotted in ``<out>/rss.png``.
 """
 from __future__ import annotations
 
@@ -28,6 +29,27 @@ def rss_kb(pid: int) -> int | None:
     except OSError:
         return None
     return None
+
+
+def write_samples(work: Path, samples: dict[str, list[int]], at: dict[str, list[float]]) -> None:
+    """rss.csv (every sample) and rss.png (RSS against wall time, one line per process)."""
+    from ddarm_sim.figures import pyplot
+    rows = ["wall_s,process,rss_mb"] + [f"{t:.1f},{name},{kb / 1024:.1f}"
+                                         for name in sorted(samples) for t, kb in zip(at[name], samples[name])]
+    (work / "rss.csv").write_text("\n".join(rows) + "\n")
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for name in sorted(samples):
+        ax.plot(at[name], [kb / 1024 for kb in samples[name]], label=name)
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel("RSS (MB)")
+    ax.set_title("soak: resident memory of each process")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(work / "rss.png", dpi=110)
+    plt.close(fig)
+    print(f"samples: {work / 'rss.csv'}, plot: {work / 'rss.png'}")
 
 
 def main() -> None:
@@ -52,6 +74,7 @@ def main() -> None:
     path.write_text(yaml.safe_dump(scenario))
     launcher = Launcher(path, work / "run", quiet=True)
     samples: dict[str, list[int]] = {}
+    sampled_at: dict[str, list[float]] = {}
     done = threading.Event()
 
     def sample() -> None:
@@ -60,9 +83,10 @@ def main() -> None:
                 kb = rss_kb(proc.pid) if proc.alive() else None
                 if kb is not None:
                     samples.setdefault(proc.name, []).append(kb)
+                    sampled_at.setdefault(proc.name, []).append(time.monotonic() - t0)
 
-    threading.Thread(target=sample, daemon=True).start()
     t0 = time.monotonic()
+    threading.Thread(target=sample, daemon=True).start()
     result = launcher.run()
     done.set()
     print(f"\nsoak: {args.seconds:g} s simulated in {time.monotonic() - t0:.0f} s wall, exit {result.exit_code}")
@@ -70,6 +94,7 @@ def main() -> None:
     for name, kbs in sorted(samples.items()):
         print(f"{name:14s} {kbs[0] / 1024:9.1f} {kbs[-1] / 1024:8.1f} {max(kbs) / 1024:8.1f} "
               f"{(kbs[-1] - kbs[0]) / 1024:9.1f} {len(kbs)}")
+    write_samples(work, samples, sampled_at)
     log = (work / "run" / "logs" / "plant.log").read_text()
     m = re.search(r"finished at tick (\d+).*?(\d+) re-sends, tick wall p50 ([\d.]+) ms p99 ([\d.]+) ms", log)
     if m:
