@@ -56,13 +56,9 @@ class DriveModel:
         self._emf_kt = self._emf_scale * self._kt                  # E = Kt qdot per motor
         self._emf_kt_first = self._emf_scale * self._kt[self._first_motor]
 
-    def torque_only(self, u_sat: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Eq. (8) with the peak limit (L = 0)."""
-        return self.torque_from(self.kstar * u_sat, qd)
-
     def torque_from(self, kstar_u: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Eq. (8) with the peak limit for a precomputed K* u (the integrator's stages
-        hold u over the period, so K* u is computed once per step)."""
+        """Eq. (8), K* u - C qdot, with the peak limit (L = 0), for a precomputed K* u:
+        the integrator's stages hold u over the period, so K* u is computed once per step."""
         return np.minimum(np.maximum(kstar_u - self.c * qd, self._neg_tau_limit), self.tau_limit)
 
     def limit_input(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

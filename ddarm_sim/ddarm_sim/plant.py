@@ -23,7 +23,7 @@ from .drive import DriveModel
 from .dynamics import ArmDynamics
 from .encoder import Encoders
 from .end_stops import end_stop_torque
-from .friction import coulomb_impulse
+from .friction import coulomb_impulse, viscous_torque
 from .integrator import SCHEMES, Scheme
 
 
@@ -154,7 +154,6 @@ class Plant:
         v = np.where(self._free, v, 0.0)
         _freeze(q, v)
         self.state = PlantState(0, q, v)
-        self._neg_b = -self._b                 # viscous_torque's -b, once
         self._free_fc = np.where(self._free, self._fc, 0.0)
         self._coulomb = bool(self._fc.any())
         self._rigid = not self.drive.electrical_state
@@ -223,7 +222,7 @@ class Plant:
         noise = (self.rng.normal(0.0, 1.0, 6) * self._torque_noise
                  if self._torque_noise is not None else None)
         ku = drive.kstar * u_sat       # eq. (8)'s K* u, held over the period
-        neg_b = self._neg_b
+        b = self._b
         model, data = self.dynamics.model, self.dynamics.data
         torque_sum = friction_sum = None
         sat_any = in_sat
@@ -239,7 +238,7 @@ class Plant:
 
             def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
                 tau = held.torque if held is not None else drive.torque_from(ku, vv)
-                tau = tau + neg_b * vv                       # viscous_torque
+                tau = tau + viscous_torque(vv, b)
                 if ext is not None:
                     tau = tau + ext
                 if noise is not None:
@@ -253,7 +252,7 @@ class Plant:
 
             out = held if held is not None else drive.torque(u_sat, v, h)
             q_new, v_new = self._integrate(q, v, h, accel)
-            friction_tau = neg_b * v
+            friction_tau = viscous_torque(v, b)
             if self._coulomb:
                 minv = (self.dynamics.inverse_mass_matrix(q) if not self._locked
                         else self._accel_and_minv(q, v, np.zeros(6), True)[1])

@@ -94,7 +94,7 @@ class ServoNode(Node):
         self.pub_cmd = self.create_publisher(JointCommand, command_topic(self.joint), qos)
         self.pub_state = self.create_publisher(ServoStateMsg, servo_state_topic(self.joint), qos)
         self.qos = qos
-        if subscribe_inputs:         # composed: main_composed's fan-out subscribes for all six
+        if subscribe_inputs:         # composed: composed_servos' fan-out subscribes for all six
             self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
             self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
             self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
