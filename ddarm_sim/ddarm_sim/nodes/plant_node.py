@@ -73,7 +73,7 @@ PARAMETERS = [
     Param("publish_ground_truth", True, "publish /ddarm/ground_truth and /ddarm/drive_state",
           read_only=True),
     Param("min_subscribers", 0, "publish tick 0 only when /joint_states has this many subscribers "
-          "(the launcher: six servos + recorder)", "", 0, 1000, read_only=True),
+          "(the launcher: the servos process or six servo processes, + the recorder)", "", 0, 1000, read_only=True),
     Param("wait_for_recorder", False, "hold tick 0 (re-sending it) until the recorder reports on "
           "/ddarm/recorder/status that it receives every per-tick topic", read_only=True),
     Param("disturbance_frame", "", "scenario disturbance: model frame of the force", read_only=True),
