@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from ddarm_description.params import ArmParams
 
@@ -156,7 +155,6 @@ class Plant:
         self.state = PlantState(0, q, v)
         self._free_fc = np.where(self._free, self._fc, 0.0)
         self._coulomb = bool(self._fc.any())
-        self._rigid = not self.drive.electrical_state
         self._no_fault = np.zeros(6, bool)
         _freeze(self._no_fault)
         zeros = np.zeros(6)
@@ -180,11 +178,9 @@ class Plant:
                            last.back_emf, last.friction, last.saturated, at_limit, last.faulted)
 
     # -- dynamics --------------------------------------------------------------------
-    def _accel_and_minv(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                        need_minv: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        if not self._locked:
-            a = self.dynamics.forward(q, v, tau)
-            return a, self.dynamics.inverse_mass_matrix(q) if need_minv else None
+    def _locked_accel_and_minv(self, q: np.ndarray, v: np.ndarray,
+                               tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Accelerations and M^-1 with the locked joints held (3.4's single-link tests)."""
         f = self._free
         m = self.dynamics.mass_matrix(q)
         h = self.dynamics.bias(q, v)
@@ -193,7 +189,7 @@ class Plant:
         mff_inv = np.linalg.inv(m[np.ix_(f, f)])
         a[f] = mff_inv @ (tau[f] - h[f])
         minv[np.ix_(f, f)] = mff_inv
-        return a, minv if need_minv else None
+        return a, minv
 
     def step(self, u: np.ndarray, dt: float | None = None,
              faulted: np.ndarray | None = None) -> Measurement:
@@ -223,7 +219,6 @@ class Plant:
                  if self._torque_noise is not None else None)
         ku = drive.kstar * u_sat       # eq. (8)'s K* u, held over the period
         b = self._b
-        model, data = self.dynamics.model, self.dynamics.data
         torque_sum = friction_sum = None
         sat_any = in_sat
         current = back_emf = None
@@ -234,7 +229,7 @@ class Plant:
             reach = np.abs(v) * h * 2.0 + 1e-3
             stops = cfg.end_stops and bool(
                 ((self._upper - q) < reach).any() or ((q - self._lower) < reach).any())
-            held = None if self._rigid else drive.torque(u_sat, v, h)   # currents: states, held over h
+            held = drive.torque(u_sat, v, h) if drive.electrical_state else None   # currents: states, held over h
 
             def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
                 tau = held.torque if held is not None else drive.torque_from(ku, vv)
@@ -247,15 +242,15 @@ class Plant:
                     tau = tau + end_stop_torque(qq, vv, self._lower, self._upper,
                                                 self._k_stop, self._b_stop)[0]
                 if self._locked:
-                    return self._accel_and_minv(qq, vv, tau, False)[0]
-                return pin.aba(model, data, qq, vv, tau).copy()
+                    return self._locked_accel_and_minv(qq, vv, tau)[0]
+                return self.dynamics.forward(qq, vv, tau)
 
             out = held if held is not None else drive.torque(u_sat, v, h)
             q_new, v_new = self._integrate(q, v, h, accel)
             friction_tau = viscous_torque(v, b)
             if self._coulomb:
                 minv = (self.dynamics.inverse_mass_matrix(q) if not self._locked
-                        else self._accel_and_minv(q, v, np.zeros(6), True)[1])
+                        else self._locked_accel_and_minv(q, v, np.zeros(6))[1])
                 impulse, stuck = coulomb_impulse(v_new, minv, self._free_fc, h)
                 dv = minv @ impulse
                 # friction acts over the whole step: its displacement is h*dv for the
