@@ -207,6 +207,8 @@ def run_node(factory, args=None, executor_kind: str = "events") -> int:
             except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
                 raise
             except Exception as exc:        # a failing callback must not take the node down
+                if not rclpy.ok():           # SIGINT/SIGTERM between ok() and the wait: a clean end
+                    break
                 import traceback
                 nodes[0].get_logger().error(f"callback failed, node keeps running: {exc!r}\n"
                                             + traceback.format_exc(limit=3))
