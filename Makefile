@@ -15,7 +15,7 @@ PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test run shell clean distclean urdf lock readme-params
+.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-figures
 
 all: build
 
@@ -60,11 +60,19 @@ clean:
 distclean: clean
 	rm -rf $(VENV)
 
-# Re-pin requirements.lock from the present venv (pip-installed distributions only: the
-# ROS wheels also carry egg-info entries, e.g. action_msgs, that are not on any index).
+# The node parameter table of ddarm_sim/README.md, from each node's PARAMETERS.
 readme-params: $(STAMP_BUILD)
 	$(ENV)
 	python ros2_ws/tools/parameter_table.py --write
 
+# The README's two pictures: the main job's figures, copied beside the docs.
+doc-figures: $(STAMP_BUILD)
+	$(ENV)
+	ddarm reproduce --out report
+	mkdir -p ddarm_sim/doc
+	cp report/fig9_step_response.png report/fig12_feedforward.png ddarm_sim/doc/
+
+# Re-pin requirements.lock from the present venv (pip-installed distributions only: the
+# ROS wheels also carry egg-info entries, e.g. action_msgs, that are not on any index).
 lock:
 	$(VENV)/bin/python -c "import importlib.metadata as m; rows = sorted({f\"{d.metadata['Name']}=={d.version}\" for d in m.distributions() if (d.read_text('INSTALLER') or '').strip() == 'pip' and d.metadata['Name'] != 'pip'}, key=str.lower); open('requirements.lock', 'w').write('# Every package of the venv, pinned (regenerate: make lock).\n' + '\n'.join(rows) + '\n')"

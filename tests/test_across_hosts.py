@@ -14,10 +14,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from ddarm_sim.analysis import bag_to_tape
-from ddarm_sim.launch import Launcher
-from ddarm_sim.scenario import find_scenario, load_scenario
-from ddarm_sim.simulate import simulate
+from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
+from ddarm_sim.runs.simulate import simulate
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SCENARIO = "step_joint_6"
@@ -88,7 +88,7 @@ def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, m
     crossed = _rx_bytes(host_b, link_b) - before
     ticks = load_scenario(find_scenario(SCENARIO)).num_ticks
     assert crossed > ticks * 100, f"only {crossed} bytes reached host_b: the state did not cross the link"
-    from ddarm_sim.bag import info
+    from ddarm_sim.recording.bag import info
     counts = {name: c for name, (_, c) in info(result.bag).topics.items()}
     short = {n: counts.get(n, 0) for n in ("/joint_states", "/ddarm/ground_truth", "/ddarm/joint_6/command")
              if counts.get(n, 0) < ticks + 1}

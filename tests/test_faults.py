@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
-from ddarm_sim import bag as bagmod
+from ddarm_sim.recording import bag as bagmod
 from ddarm_sim.testing import RosDomain, pick_domain_id
 
 pytestmark = pytest.mark.ros

@@ -53,9 +53,12 @@ def test_ddarm_msgs_round_trip_between_two_processes(ros_domain, tmp_path):
     assert m.joint_name == "joint_4" and m.voltage == m.tick * 0.5 and m.header.stamp.sec == m.tick
 
 
-CORE = [ROOT / "ddarm_description" / "ddarm_description",
-        *[p for p in (ROOT / "ddarm_sim" / "ddarm_sim").glob("*.py")
-          if p.stem not in ("launch", "testing", "replay", "cli")],
+SIM = ROOT / "ddarm_sim" / "ddarm_sim"
+#: the ROS-free cores: every folder of the physics, the analysis and the experiments,
+#: and the runs' pure modules (launch, replay and the test fixture talk ROS)
+CORE = [ROOT / "ddarm_description" / "ddarm_description", SIM / "plant", SIM / "analysis",
+        SIM / "recording", SIM / "experiments",
+        *[SIM / "runs" / f"{m}.py" for m in ("scenario", "simulate", "lockstep", "processes")],
         *[p for p in (ROOT / "ddarm_control" / "ddarm_control").glob("*.py")]]
 ROS = {"rclpy", "sensor_msgs", "std_msgs", "ddarm_msgs", "trajectory_msgs", "diagnostic_msgs",
        "rosgraph_msgs", "builtin_interfaces", "rcl_interfaces"}
@@ -63,7 +66,7 @@ ROS = {"rclpy", "sensor_msgs", "std_msgs", "ddarm_msgs", "trajectory_msgs", "dia
 
 def test_the_core_imports_no_ros():
     files = [f for p in CORE for f in (p.glob("*.py") if p.is_dir() else [p])]
-    assert files
+    assert all(p.exists() for p in CORE) and len(files) > 30
     for f in files:
         for node in ast.walk(ast.parse(f.read_text())):
             names = ([a.name for a in node.names] if isinstance(node, ast.Import)
@@ -73,22 +76,23 @@ def test_the_core_imports_no_ros():
 
 
 def test_readme_parameter_table_is_generated_from_the_nodes():
-    """README's parameter table = ros2_ws/tools/parameter_table.py (make readme-params)."""
+    """The documented parameter table = ros2_ws/tools/parameter_table.py (make readme-params)."""
     import importlib.util
     from pathlib import Path
     root = Path(__file__).resolve().parents[1]
     spec = importlib.util.spec_from_file_location("parameter_table", root / "ros2_ws/tools/parameter_table.py")
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
-    assert tool.readme_table((root / "README.md").read_text()) == tool.table(), "run: make readme-params"
+    assert tool.README == root / "ddarm_sim" / "README.md"
+    assert tool.readme_table(tool.README.read_text()) == tool.table(), "run: make readme-params"
 
 
 def test_localhost_only_discovery_is_the_default_of_every_entry_point(tmp_path):
     import os
     import subprocess
     from pathlib import Path
-    from ddarm_sim.launch import Launcher
-    from ddarm_sim.scenario import find_scenario
+    from ddarm_sim.runs.launch import Launcher
+    from ddarm_sim.runs.scenario import find_scenario
     from ddarm_sim.testing import graph_env
     assert Launcher(find_scenario("default"), tmp_path / "a").env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert Launcher(find_scenario("default"), tmp_path / "b",

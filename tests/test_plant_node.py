@@ -10,7 +10,7 @@ from ddarm_control.nodes.common import command_topic, status_topic, tick_qos
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import JointCommand
 from ddarm_sim.nodes.conversions import stamp, stamp_to_ns
-from ddarm_sim.plant import Plant, PlantConfig
+from ddarm_sim.plant.plant import Plant, PlantConfig
 
 pytestmark = pytest.mark.ros
 PARAMS = load_arm_params()

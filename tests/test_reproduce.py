@@ -12,7 +12,7 @@ from ddarm_description.params import load_arm_params
 from ddarm_sim.experiments.identification import fit_first_order, measure_response
 from ddarm_sim.experiments.reproduce import run_graph
 from ddarm_sim.experiments.stiffness import measure_stiffness
-from ddarm_sim.metrics import step_metrics, tracking_metrics
+from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
 
 PARAMS = load_arm_params()
 

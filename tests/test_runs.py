@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from ddarm_sim import bag as bagmod
-from ddarm_sim.analysis import bag_to_tape
-from ddarm_sim.launch import Launcher
-from ddarm_sim.scenario import find_scenario, load_scenario
-from ddarm_sim.simulate import simulate
+from ddarm_sim.recording import bag as bagmod
+from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
+from ddarm_sim.runs.simulate import simulate
 from ddarm_sim.testing import pick_domain_id
 
 pytestmark = pytest.mark.ros

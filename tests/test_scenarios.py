@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from ddarm_description.errors import ConfigError
-from ddarm_sim.scenario import load_scenario, scenario_dir
+from ddarm_sim.runs.scenario import load_scenario, scenario_dir
 
 SHIPPED = sorted(scenario_dir().glob("*.yaml"))
 

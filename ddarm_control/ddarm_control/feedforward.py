@@ -11,7 +11,7 @@ The model may differ from the plant's (``payload_kg``), to study model error.
 """
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 import pinocchio as pin
@@ -20,7 +20,7 @@ from ddarm_description.model import build_model
 from ddarm_description.params import ArmParams
 
 Components = Literal["none", "gravity", "gravity+damping+coulomb", "full"]
-COMPONENTS: tuple[str, ...] = ("none", "gravity", "gravity+damping+coulomb", "full")
+COMPONENTS: tuple[str, ...] = get_args(Components)
 
 
 class Feedforward:

@@ -11,9 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Union
+from pathlib import Path
+from typing import Literal, Union
 
 import numpy as np
+
+from ddarm_description.params import ArmParams
+from ddarm_description.strict_yaml import load_dataclass, read_yaml
 
 #: minimum-jerk s(x) = 10x^3 - 15x^4 + 6x^5: peak s' = 1.875, peak |s''| = 5.7735
 MIN_JERK_PEAK_SPEED = 1.875
@@ -164,3 +168,83 @@ def hermite_sample(times: np.ndarray, positions: np.ndarray, velocities: np.ndar
     e00, e10, e01, e11 = 12 * x - 6, 6 * x - 4, -12 * x + 6, 6 * x - 2
     qdd = (e00 * p0 + e10 * v0 + e01 * p1 + e11 * v1) / h ** 2
     return q, qd, qdd
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """One reference segment as a scenario file writes it (angles in degrees)."""
+
+    type: Literal["step", "sinusoid", "ramp", "point_to_point"]
+    joint: str
+    amplitude_deg: float = 0.0          # step size, sinusoid amplitude, p2p displacement
+    frequency_hz: float = 0.0
+    offset_deg: float = 0.0
+    phase_deg: float = 0.0
+    speed_deg_s: float = 0.0            # ramp
+    start_s: float = 0.0
+    stop_s: float | None = None         # ramp
+    duration_s: float | None = None     # point_to_point; None: fastest within limits
+    max_acceleration_deg_s2: float = 1000.0   # point_to_point sizing
+
+    def segment(self, params: ArmParams) -> Segment:
+        j = params.index(self.joint)
+        r = math.radians
+        if self.type == "step":
+            return Step(j, r(self.amplitude_deg), self.start_s)
+        if self.type == "sinusoid":
+            return Sinusoid(j, r(self.amplitude_deg), self.frequency_hz, r(self.offset_deg),
+                            r(self.phase_deg), self.start_s)
+        if self.type == "ramp":
+            return Ramp(j, r(self.speed_deg_s), self.start_s, math.inf if self.stop_s is None else self.stop_s)
+        if self.duration_s is not None:
+            return PointToPoint(j, r(self.amplitude_deg), self.start_s, self.duration_s)
+        return PointToPoint.fastest(j, r(self.amplitude_deg), self.start_s, float(params.speed_limit[j]),
+                                    r(self.max_acceleration_deg_s2))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceSpec:
+    """The part of a scenario file that defines its reference and its ticks.
+
+    A scenario (ddarm_sim.runs.scenario.Scenario) extends it; the trajectory node reads
+    only these keys of a scenario file (``load_reference_spec``), so the control package
+    needs nothing of the simulator's.
+    """
+
+    duration_s: float
+    initial_position_deg: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    control_rate_hz: float = 1000.0
+    reference: tuple[SegmentSpec, ...] = ()
+
+    @property
+    def period_ns(self) -> int:
+        return int(round(1e9 / self.control_rate_hz))
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ns * 1e-9
+
+    @property
+    def num_ticks(self) -> int:
+        return int(round(self.duration_s * 1e9 / self.period_ns))
+
+    @property
+    def q0(self) -> np.ndarray:
+        return np.radians(np.array(self.initial_position_deg, dtype=float))
+
+    def reference_object(self, params: ArmParams) -> Reference:
+        return Reference(tuple(self.q0.tolist()), tuple(s.segment(params) for s in self.reference))
+
+    def sampled_reference(self, params: ArmParams) -> Sampled:
+        """The reference at every tick of the run, 0 .. num_ticks."""
+        return self.reference_object(params).sample(self.num_ticks + 1, self.period_s)
+
+
+def load_reference_spec(path: Path | str) -> ReferenceSpec:
+    """The reference keys of a scenario file, strictly typed (the other keys are the
+    runner's: ``ddarm launch`` checks the whole file before any node starts)."""
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        return load_dataclass(ReferenceSpec, data, str(path), "scenario")
+    keys = {f for f in ReferenceSpec.__dataclass_fields__}
+    return load_dataclass(ReferenceSpec, {k: v for k, v in data.items() if k in keys}, str(path), "scenario")

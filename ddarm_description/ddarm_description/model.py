@@ -2,11 +2,14 @@
 
 Gravity is set from the data file along -z0 (eq. 2). An optional payload (section 2:
 at most 6 kg including the gripper) is a point mass on the z6 axis at the data file's
-``payload.tip_offset_m`` from the tip frame ``dh_frame_6``. Each call returns a new
-model: a model handed out is never changed by this module afterwards.
+``payload.tip_offset_m`` from the tip frame ``dh_frame_6``. The URDF is parsed once per
+process (``_urdf_model``); each call returns a new model (a copy), so a caller may
+change its own (the plant switches gravity off) without touching anyone else's.
+The single-link inertias J_ii(q) are computed once per (arm, q, payload).
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +29,7 @@ def build_model(params: ArmParams | None = None, payload_kg: float = 0.0,
     if not 0.0 <= payload_kg <= params.payload.max_kg:
         raise ConfigError("build_model", "payload_kg",
                           f"{payload_kg} kg outside [0, {params.payload.max_kg}] kg (section 2)")
-    model = pin.buildModelFromUrdf(str(urdf or urdf_path()))
+    model = pin.Model(_urdf_model(str(urdf or urdf_path())))
     model.gravity.linear = np.array([0.0, 0.0, -params.gravity_m_s2])
     if model.nq != 6 or tuple(model.names[1:]) != params.joint_names:
         raise ConfigError(str(urdf or urdf_path()), "joints",
@@ -41,8 +44,21 @@ def build_model(params: ArmParams | None = None, payload_kg: float = 0.0,
     return model
 
 
+@lru_cache(maxsize=8)
+def _urdf_model(path: str) -> pin.Model:
+    """The URDF parsed (once per path and process); never handed out, only copied."""
+    return pin.buildModelFromUrdf(path)
+
+
 def joint_inertias(params: ArmParams, q: np.ndarray, payload_kg: float = 0.0) -> np.ndarray:
     """Diagonal of M(q): the single-link inertias J_ii at configuration q (with any
-    transmission inertia r^2 J_T the params carry)."""
+    transmission inertia r^2 J_T the params carry). A read-only array."""
+    return _joint_inertias(params, tuple(np.asarray(q, dtype=float).tolist()), float(payload_kg))
+
+
+@lru_cache(maxsize=256)
+def _joint_inertias(params: ArmParams, q: tuple[float, ...], payload_kg: float) -> np.ndarray:
     model = build_model(params, payload_kg=payload_kg)
-    return np.diag(pin.crba(model, model.createData(), np.asarray(q, dtype=float))).copy()
+    out = np.diag(pin.crba(model, model.createData(), np.array(q))).copy()
+    out.flags.writeable = False
+    return out

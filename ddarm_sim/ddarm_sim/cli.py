@@ -23,8 +23,8 @@ def _runs_dir() -> Path:
 
 
 def cmd_launch(args) -> int:
-    from .launch import Launcher
-    from .scenario import find_scenario
+    from ddarm_sim.runs.launch import Launcher
+    from ddarm_sim.runs.scenario import find_scenario
     path = find_scenario(args.scenario)
     run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     result = Launcher(path, run_dir, composed=not args.separate_servos, record=not args.no_record,
@@ -38,8 +38,8 @@ def cmd_params(args) -> int:
     """The nodes' ROS 2 parameters file for a scenario (to start nodes by hand, or on
     two machines: README, "Two machines")."""
     import yaml
-    from .launch import node_parameters
-    from .scenario import find_scenario, load_scenario
+    from ddarm_sim.runs.launch import node_parameters
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
     path = find_scenario(args.scenario)
     params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None,
                              composed=not args.separate_servos)
@@ -52,8 +52,8 @@ def cmd_params(args) -> int:
 
 
 def _analyze(bag: Path, scenario_path: Path | None) -> int:
-    from .analysis import bag_to_tape, write_report
-    from .scenario import load_scenario
+    from ddarm_sim.analysis.report import bag_to_tape, write_report
+    from ddarm_sim.runs.scenario import load_scenario
     scenario = load_scenario(scenario_path) if scenario_path else None
     tape = bag_to_tape(bag)
     report = write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
@@ -64,14 +64,14 @@ def _analyze(bag: Path, scenario_path: Path | None) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from .scenario import find_scenario
+    from ddarm_sim.runs.scenario import find_scenario
     return _analyze(Path(args.bag), find_scenario(args.scenario) if args.scenario else None)
 
 
 def cmd_simulate(args) -> int:
-    from .analysis import write_report
-    from .scenario import find_scenario, load_scenario
-    from .simulate import simulate
+    from ddarm_sim.analysis.report import write_report
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
+    from ddarm_sim.runs.simulate import simulate
     scenario = load_scenario(find_scenario(args.scenario))
     t0 = time.monotonic()
     tape = simulate(scenario, progress=lambda k, n: print(f"\r[simulate] {k / max(n, 1):5.1%}", end="", flush=True))
@@ -85,7 +85,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_record(args) -> int:
     import subprocess
-    from .testing import executable_path
+    from ddarm_sim.runs.processes import executable_path
     argv = [str(executable_path("ddarm_sim", "recorder")), "--ros-args", "-p", f"output:={args.output}"]
     if args.topics:
         argv += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in args.topics) + "]", "-p", "all_topics:=false"]
@@ -93,14 +93,14 @@ def cmd_record(args) -> int:
 
 
 def cmd_bag(args) -> int:
-    from . import bag
+    from ddarm_sim.recording import bag
     summary = bag.recover(Path(args.bag)) if args.action == "recover" else bag.info(Path(args.bag))
     print(summary.text())
     return 0
 
 
 def cmd_replay(args) -> int:
-    from .replay import replay
+    from ddarm_sim.runs.replay import replay
     n = replay(Path(args.bag), rate=args.rate, start_offset_s=args.start_offset, topics=args.topics or None,
                loop=args.loop)
     print(f"[replay] {n} messages published")
@@ -108,7 +108,7 @@ def cmd_replay(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .experiments.reproduce import reproduce
+    from ddarm_sim.experiments.reproduce import reproduce
     root = REPO_ROOT if (REPO_ROOT / "ros2_ws").is_dir() else Path.cwd()
     report = reproduce(Path(args.out) if args.out else root / "report", everything=args.all)
     print(f"[reproduce] report {report}")

@@ -11,9 +11,9 @@ from __future__ import annotations
 import pytest
 
 from ddarm_description.params import load_arm_params
-from ddarm_sim.metrics import step_metrics, tracking_metrics
-from ddarm_sim.scenario import find_scenario, load_scenario
-from ddarm_sim.simulate import simulate
+from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
+from ddarm_sim.runs.simulate import simulate
 
 PARAMS = load_arm_params()
 

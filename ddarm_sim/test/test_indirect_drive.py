@@ -11,7 +11,7 @@ from ddarm_description.indirect_drive import (direct_drive_arm, indirect_drive_a
                                               select_arm)
 from ddarm_description.params import load_arm_params
 from ddarm_sim.experiments.indirect_drive import damping_comparison, inertia_variation, step_at
-from ddarm_sim.plant import Plant, PlantConfig
+from ddarm_sim.plant.plant import Plant, PlantConfig
 
 ARM = load_arm_params()
 GEARED = indirect_drive_arm(ARM)

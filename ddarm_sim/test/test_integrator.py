@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ddarm_description.params import load_arm_params
-from ddarm_sim.plant import Plant, PlantConfig
+from ddarm_sim.plant.plant import Plant, PlantConfig
 
 PARAMS = load_arm_params()
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from ddarm_description.params import load_arm_params
-from ddarm_sim.disturbance import Disturbance
-from ddarm_sim.encoder import Encoders
-from ddarm_sim.plant import Plant, PlantConfig
+from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.plant.encoder import Encoders
+from ddarm_sim.plant.plant import Plant, PlantConfig
 
 PARAMS = load_arm_params()
 ALL = PARAMS.joint_names
@@ -201,7 +201,7 @@ def test_faulted_joint_gets_zero_input():
 def test_tick_coverage_finds_missing_and_repeated_ticks():
     from builtin_interfaces.msg import Time  # noqa: F401  (message classes come with the ROS env)
     import struct
-    from ddarm_sim.tick_coverage import TickCoverage, stamp_ns
+    from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
 
     def cdr(ns: int, little: bool = True) -> bytes:
         head = b"\x00\x01\x00\x00" if little else b"\x00\x00\x00\x00"

@@ -1,17 +1,18 @@
-"""The README's table of node parameters, generated from each node's PARAMETERS.
+"""The table of node parameters in ddarm_sim/README.md, generated from each node's
+PARAMETERS.
 
     python ros2_ws/tools/parameter_table.py [--write]     (make readme-params)
 
-Prints the table; ``--write`` replaces it in README.md between the markers
+Prints the table; ``--write`` replaces it in ddarm_sim/README.md between the markers
 ``<!-- parameters:begin -->`` and ``<!-- parameters:end -->``. tests/test_foundation.py
-checks that the README's table is the generated one.
+checks that the documented table is the generated one.
 """
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+README = Path(__file__).resolve().parents[2] / "ddarm_sim" / "README.md"
 BEGIN, END = "<!-- parameters:begin -->", "<!-- parameters:end -->"
 
 

@@ -26,9 +26,9 @@ import yaml
 
 from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
-from ddarm_sim.launch import Launcher
-from ddarm_sim.scenario import load_scenario
-from ddarm_sim.simulate import simulate
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.scenario import load_scenario
+from ddarm_sim.runs.simulate import simulate
 
 
 def scenario_file(seconds: float, directory: Path) -> Path:
@@ -46,7 +46,7 @@ def scenario_file(seconds: float, directory: Path) -> Path:
 
 def bare_pinocchio(seconds: float, scheme: str = "semi_implicit_euler") -> float:
     """A bare loop: gravity + PD torque, aba, one integration step per 1 ms tick."""
-    from ddarm_sim.integrator import SCHEMES
+    from ddarm_sim.plant.integrator import SCHEMES
     integrate = None if scheme == "semi_implicit_euler" else SCHEMES[scheme]
     params = load_arm_params()
     model = build_model(params)
@@ -78,7 +78,7 @@ def graph(path: Path, composed: bool) -> dict:
     """One graph run: real-time factor, per-tick wall p50/p99, resends, CPU per
     simulated second per process, messages per tick (from the bag)."""
     import re
-    from ddarm_sim.bag import info
+    from ddarm_sim.recording.bag import info
     sim = load_scenario(path).duration_s
     with tempfile.TemporaryDirectory() as d:
         with open(os.devnull, "w") as null:

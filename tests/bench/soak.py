@@ -33,7 +33,7 @@ def rss_kb(pid: int) -> int | None:
 
 def write_samples(work: Path, samples: dict[str, list[int]], at: dict[str, list[float]]) -> None:
     """rss.csv (every sample) and rss.png (RSS against wall time, one line per process)."""
-    from ddarm_sim.figures import pyplot
+    from ddarm_sim.analysis.figures import pyplot
     rows = ["wall_s,process,rss_mb"] + [f"{t:.1f},{name},{kb / 1024:.1f}"
                                          for name in sorted(samples) for t, kb in zip(at[name], samples[name])]
     (work / "rss.csv").write_text("\n".join(rows) + "\n")
@@ -55,8 +55,8 @@ def write_samples(work: Path, samples: dict[str, list[int]], at: dict[str, list[
 def main() -> None:
     from rosbags.highlevel import AnyReader
 
-    from ddarm_sim.bag import info
-    from ddarm_sim.launch import Launcher
+    from ddarm_sim.recording.bag import info
+    from ddarm_sim.runs.launch import Launcher
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=3600.0, help="simulated seconds")

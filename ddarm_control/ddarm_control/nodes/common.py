@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Callable, Literal, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
@@ -81,8 +81,19 @@ class Param:
     read_only: bool = False
 
 
-def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
-    """Declare with type, unit, description and bounds; refuse bad updates with a reason."""
+class FatalError(Exception):
+    """Raised by a callback when the node cannot go on (e.g. the plant's physics failed):
+    ``run_node`` ends the process with exit status 1 instead of logging and spinning on."""
+
+
+def declare_parameters(node: Node, params: Sequence[Param],
+                       on_update: Callable[[str, Any], None] | None = None) -> dict[str, Any]:
+    """Declare with type, unit, description and bounds; refuse bad updates with a reason.
+
+    Returns the values as a live dict: an accepted update of a parameter that is not
+    read-only is written into it (and handed to ``on_update``), so a node that reads its
+    parameters from the dict sees every accepted update.
+    """
     table = {p.name: p for p in params}
     for p in params:
         text = f"{p.description} [{p.unit}]" if p.unit else p.description
@@ -104,10 +115,15 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
             reason = _parameter_problem(spec, update.value)
             if reason:
                 return SetParametersResult(successful=False, reason=f"{update.name}: {reason}")
+        for update in updates:
+            if update.name in table and not table[update.name].read_only:
+                values[update.name] = update.value
+                if on_update is not None:
+                    on_update(update.name, update.value)
         return SetParametersResult(successful=True)
 
-    node.add_on_set_parameters_callback(check)
     values = {p.name: node.get_parameter(p.name).value for p in params}
+    node.add_on_set_parameters_callback(check)
     for p in params:
         reason = _parameter_problem(p, values[p.name])
         if reason:
@@ -173,7 +189,12 @@ class StatusReporter:
         self.pub.publish(msg)
 
 
-def run_node(factory, args=None, executor_kind: str = "events") -> int:
+#: which rclpy executor a node spins in: the EventsExecutor (default) or the single-threaded
+#: one (rclpy 7.1.6's EventsExecutor fails on raw subscriptions)
+ExecutorKind = Literal["events", "single"]
+
+
+def run_node(factory, args=None, executor_kind: ExecutorKind = "events") -> int:
     """The Jazzy entry idiom (STYLE.md #15): init, spin in try, clean shutdown.
 
     ``factory`` returns one node or a list of nodes (composed in one process, one
@@ -201,11 +222,15 @@ def run_node(factory, args=None, executor_kind: str = "events") -> int:
         for node in nodes:
             executor.add_node(node)
         # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
-        while rclpy.ok():
+        while rclpy.ok() and not any(getattr(n, "stop_requested", False) for n in nodes):
             try:
                 executor.spin_once(timeout_sec=0.1)
             except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
                 raise
+            except FatalError as exc:
+                nodes[0].get_logger().fatal(f"{exc}: {exc.__cause__!r}; exiting")
+                code = 1
+                break
             except Exception as exc:        # a failing callback must not take the node down
                 if not rclpy.ok():           # SIGINT/SIGTERM between ok() and the wait: a clean end
                     break

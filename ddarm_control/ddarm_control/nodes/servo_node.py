@@ -31,7 +31,9 @@ from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..controller import ControllerSpec, JointControl, servo_config
-from ..servo import ServoLaw, ServoState
+from ..joint_servo import Command, JointServo, Waiting
+from ..servo import ServoLaw
+from ..ticks import TickClock
 from . import conversions as conv
 from .common import (FEEDFORWARD, JOINT_STATES, REFERENCE, Param, StatusReporter, command_topic,
                      declare_parameters, latched_qos, release_memory, run_node, servo_state_topic,
@@ -74,19 +76,14 @@ class ServoNode(Node):
         self.names = list(self.arm.joint_names)
         self.joint = joint or p["joint"]
         self.index = self.arm.index(self.joint)
-        self.period_ns = int(round(1e9 / p["control_rate_hz"]))
-        self.dt = self.period_ns * 1e-9
+        self.clock = TickClock.from_rate(p["control_rate_hz"])
         spec = ControllerSpec(p["damping_factor"], None, {self.joint: JointControl(
             None if p["kp"] < 0 else p["kp"], None if p["kv"] < 0 else p["kv"],
             p["brake"], p["lag_compensator"])})
         q_design = np.array(p["design_configuration"], dtype=float)
         self.law = ServoLaw(servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"]))
-        self.state = ServoState()
-        self.require_ff = p["require_feedforward"]
-        self.reference = None
-        self.reference_id = None
-        self.feedforward: tuple[int, np.ndarray, bool] | None = None
-        self.answered: tuple[int, JointCommand] | None = None
+        self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
+        self.answered_msg: JointCommand | None = None
         self.wait_for_recorder = p["wait_for_recorder"]
         self.publish_servo_state = p["publish_servo_state"]
         self.status = StatusReporter(self, self.get_name())
@@ -100,7 +97,7 @@ class ServoNode(Node):
             self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
         self.last_state_at: float | None = None
         self.reported_missing: set[str] = set()
-        self.state_timeout = p["state_timeout_s"]
+        self.p = p
         self.create_timer(0.25, self.watchdog)
         c = self.law.config
         self.get_logger().info(f"servo {self.joint} ready: Kp {c.kp:.4g} V/rad, Kv {c.kv:.4g} V s/rad, "
@@ -119,7 +116,7 @@ class ServoNode(Node):
             self._refuse("reference", str(exc))
             return
         # keep this joint's columns only: a 1 h reference is 0.5 GB for all six joints
-        self.reference, self.reference_id = ref.joint(self.index), msg.reference_id
+        self.core.set_reference(ref.joint(self.index), msg.reference_id)
         del ref, msg
         release_memory()
 
@@ -129,7 +126,7 @@ class ServoNode(Node):
         except ValueError as exc:
             self._refuse("feedforward", str(exc))
             return
-        self.feedforward = (msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term)
+        self.core.set_feedforward(msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term)
         del torque, msg
         release_memory()
 
@@ -137,15 +134,17 @@ class ServoNode(Node):
         """Report a plant or feedforward node that has gone (the servo only ever answers
         states, so without the plant it stops commanding by construction)."""
 
-        if (self.last_state_at is not None and time.monotonic() - self.last_state_at > self.state_timeout
+        timeout = self.p["state_timeout_s"]
+        if (self.last_state_at is not None and time.monotonic() - self.last_state_at > timeout
                 and "plant" not in self.reported_missing):
             self.reported_missing.add("plant")
-            self.status.report(StatusReporter.ERROR, f"no state from the plant for {self.state_timeout:g} s: "
+            self.status.report(StatusReporter.ERROR, f"no state from the plant for {timeout:g} s: "
                                                      f"not commanding {self.joint}")
-        if (self.feedforward is not None and self.count_publishers(FEEDFORWARD) == 0
+        if (self.core.has_feedforward and self.count_publishers(FEEDFORWARD) == 0
                 and "feedforward" not in self.reported_missing):
             # DDS notices a killed node when its lease runs out (Fast DDS: about 20 s)
             self.reported_missing.add("feedforward")
+            self.core.feedforward_gone = True
             self.status.report(StatusReporter.WARN, "feedforward node gone: continuing with the torques "
                                                     "already received (feedback alone for new references)")
 
@@ -155,8 +154,11 @@ class ServoNode(Node):
         if "plant" in self.reported_missing:
             self.reported_missing.discard("plant")
             self.status.report(StatusReporter.OK, "state from the plant again")
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        tick = ns // self.period_ns
+        tick = self.clock.exact(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        if tick is None:
+            self._refuse("joint_state", f"stamp {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} s "
+                                        f"is not a tick's time")
+            return
         try:
             i = list(msg.name).index(self.joint)
             position, velocity = float(msg.position[i]), float(msg.velocity[i])
@@ -166,47 +168,34 @@ class ServoNode(Node):
         if not (np.isfinite(position) and np.isfinite(velocity)):
             self._refuse("joint_state", f"{self.joint}: non-finite position {position} / velocity {velocity}")
             return
-        if self.answered is not None:
-            if tick == self.answered[0]:
-                self.pub_cmd.publish(self.answered[1])      # a re-sent state: same answer
-                return
-            if tick < self.answered[0]:
-                self.status.count("stale_state")
-                return
         if self.wait_for_recorder:
             if self.pub_cmd.get_subscription_count() < 2 or (
                     self.publish_servo_state and self.pub_state.get_subscription_count() < 1):
                 self.status.count("waiting_recorder")
                 return
             self.wait_for_recorder = False
-        ref = self.reference
-        if ref is None:
-            self.status.count("waiting_reference")
+        out = self.core.answer(tick, position, velocity)
+        if isinstance(out, Waiting):
+            self.status.count(out.value)
             return
-        ff = self.feedforward
-        if ff is not None and ff[0] != self.reference_id:
-            ff = None
-        if self.require_ff and ff is None and "feedforward" not in self.reported_missing:
-            self.status.count("waiting_feedforward")
+        if out.repeat:
+            self.pub_cmd.publish(self.answered_msg)      # a re-sent state: the same answer
             return
-        row = ref.index(tick)
-        tau_ff = float(ff[1][row]) if ff is not None else 0.0
-        u_ff = self.law.feedforward_voltage(tau_ff, float(ref.velocity[row, 0]),
-                                            ff[2] if ff is not None else False)
-        self.state, out = self.law.step(self.state, float(ref.position[row, 0]),
-                                        position, velocity, u_ff, self.dt)
-        cmd = JointCommand(joint_name=self.joint, tick=tick, voltage=out.voltage, feedforward=u_ff,
+        self._publish(out, msg.header.stamp, position, velocity)
+
+    def _publish(self, out: Command, stamp, position: float, velocity: float) -> None:
+        cmd = JointCommand(joint_name=self.joint, tick=out.tick, voltage=out.voltage, feedforward=out.feedforward,
                            error=out.error, brake_active=out.brake_active)
-        cmd.header.stamp = msg.header.stamp
+        cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
-        self.answered = (tick, cmd)
+        self.answered_msg = cmd
         if not self.publish_servo_state:
             return
-        st = ServoStateMsg(joint_name=self.joint, tick=tick, reference=float(ref.position[row, 0]),
+        st = ServoStateMsg(joint_name=self.joint, tick=out.tick, reference=out.reference_position,
                            measured_position=position, measured_velocity=velocity, error=out.error,
-                           feedforward=u_ff, voltage=out.voltage, brake_active=out.brake_active,
-                           lag_state=self.state.lag_state)
-        st.header.stamp = msg.header.stamp
+                           feedforward=out.feedforward, voltage=out.voltage, brake_active=out.brake_active,
+                           lag_state=out.lag_state)
+        st.header.stamp = stamp
         self.pub_state.publish(st)
 
 

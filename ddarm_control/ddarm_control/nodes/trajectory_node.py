@@ -24,7 +24,7 @@ from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
-from ..trajectory import Sampled, hermite_sample
+from ..trajectory import Sampled, hermite_sample, load_reference_spec
 from ..validation import oversized_trajectory, validate_points
 from . import conversions as conv
 from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
@@ -61,9 +61,7 @@ class TrajectoryNode(Node):
         self.clock_sub = None        # /clock only while a user trajectory waits for "now"
         self.torque_check = Feedforward(self.arm, "full").torque
         if p["scenario"]:
-            from ddarm_sim.scenario import load_scenario       # scenario type lives with the runner
-            s = load_scenario(p["scenario"], self.arm)
-            ref = s.reference_object(self.arm).sample(s.num_ticks + 1, s.period_s)
+            ref = load_reference_spec(p["scenario"]).sampled_reference(self.arm)
         else:
             q0 = np.array(p["initial_position"], dtype=float)
             n = int(round(p["hold_s"] / self.period_s)) + 1

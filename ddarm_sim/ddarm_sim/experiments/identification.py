@@ -19,7 +19,7 @@ from scipy.optimize import least_squares
 
 from ddarm_description.params import ArmParams
 
-from ..plant import Plant, PlantConfig
+from ddarm_sim.plant.plant import Plant, PlantConfig
 
 
 @dataclass(frozen=True)

@@ -25,9 +25,9 @@ import yaml
 from ddarm_description.indirect_drive import direct_drive_arm, indirect_drive_arm, link_inertia
 from ddarm_description.params import ArmParams
 
-from ..metrics import StepMetrics, step_metrics
-from ..scenario import load_scenario
-from ..simulate import simulate
+from ddarm_sim.analysis.metrics import StepMetrics, step_metrics
+from ddarm_sim.runs.scenario import load_scenario
+from ddarm_sim.runs.simulate import simulate
 
 COMPARED_JOINTS = ("joint_1", "joint_4", "joint_6")
 

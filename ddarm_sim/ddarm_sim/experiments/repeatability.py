@@ -21,8 +21,8 @@ import yaml
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
 from ddarm_description.params import ArmParams
 
-from ..scenario import load_scenario
-from ..simulate import simulate
+from ddarm_sim.runs.scenario import load_scenario
+from ddarm_sim.runs.simulate import simulate
 
 Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
 STEP_DEG = 10.0

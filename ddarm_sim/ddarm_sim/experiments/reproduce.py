@@ -23,12 +23,12 @@ import numpy as np
 
 from ddarm_description.params import load_arm_params
 
-from ..analysis import bag_to_tape, write_report
-from ..figures import pyplot
-from ..launch import Launcher
-from ..metrics import step_metrics, tracking_metrics
-from ..scenario import find_scenario, load_scenario
-from ..tape import Tape
+from ddarm_sim.analysis.report import bag_to_tape, write_report
+from ddarm_sim.analysis.figures import pyplot
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
+from ddarm_sim.analysis.tape import Tape
 
 
 @dataclass
@@ -177,7 +177,7 @@ def two_joints(out: Path, progress: Progress) -> list[Row]:
 
 def identification(out: Path, progress: Progress) -> list[Row]:
     from ddarm_control.gains import design_gains
-    from .identification import fit_first_order, measure_response
+    from ddarm_sim.experiments.identification import fit_first_order, measure_response
     plt = pyplot()
     arm = load_arm_params()
     ident = arm.identification
@@ -226,7 +226,7 @@ def identification(out: Path, progress: Progress) -> list[Row]:
 
 
 def stiffness(out: Path, progress: Progress) -> list[Row]:
-    from .stiffness import IDEAL_VELOCITY_JOINTS, measure_stiffness
+    from ddarm_sim.experiments.stiffness import IDEAL_VELOCITY_JOINTS, measure_stiffness
     arm = load_arm_params()
     st = arm.results.servo_stiffness
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
@@ -248,7 +248,7 @@ def stiffness(out: Path, progress: Progress) -> list[Row]:
 
 
 def slow_speed(out: Path, progress: Progress) -> list[Row]:
-    from .slow_speed import kv_limit, ramp_run, ripple_deg_s
+    from ddarm_sim.experiments.slow_speed import kv_limit, ramp_run, ripple_deg_s
     plt = pyplot()
     arm = load_arm_params()
     limit = kv_limit(arm)
@@ -283,7 +283,7 @@ REPEATABILITY_TRIALS = 200
 
 
 def repeatability(out: Path, progress: Progress, trials: int = REPEATABILITY_TRIALS) -> list[Row]:
-    from .repeatability import run_trials
+    from ddarm_sim.experiments.repeatability import run_trials
     plt = pyplot()
     arm = load_arm_params()
     paper = arm.results.repeatability_deg
@@ -319,8 +319,8 @@ INDIRECT_DRIVE_TRIALS = 50
 
 def indirect_drive(out: Path, progress: Progress, trials: int = INDIRECT_DRIVE_TRIALS) -> list[Row]:
     """Section 4: the same arm and motors, direct and geared, same control design."""
-    from .indirect_drive import damping_comparison, inertia_variation, step_at
-    from .repeatability import run_trials
+    from ddarm_sim.experiments.indirect_drive import damping_comparison, inertia_variation, step_at
+    from ddarm_sim.experiments.repeatability import run_trials
     plt = pyplot()
     arm = load_arm_params()
     r = arm.indirect_drive.gear_ratio

@@ -18,9 +18,9 @@ import yaml
 from ddarm_control.gains import inertia_at, quantization_kv_limit
 from ddarm_description.params import ArmParams
 
-from ..scenario import load_scenario
-from ..simulate import simulate
-from ..tape import Tape
+from ddarm_sim.runs.scenario import load_scenario
+from ddarm_sim.runs.simulate import simulate
+from ddarm_sim.analysis.tape import Tape
 
 Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
 

@@ -28,8 +28,8 @@ from ddarm_control.feedforward import Feedforward
 from ddarm_control.servo import ServoLaw, ServoState
 from ddarm_description.params import ArmParams
 
-from ..disturbance import Disturbance
-from ..plant import Plant, PlantConfig
+from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.plant.plant import Plant, PlantConfig
 
 LOAD_FRACTION_OF_PEAK = 0.3      # f_d = 0.3 * peak torque: linear range, far from saturation
 #: joints whose compensated loop is unstable inside the velocity dead band (see above)

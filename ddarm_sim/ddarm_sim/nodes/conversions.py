@@ -7,8 +7,8 @@ from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..disturbance import Disturbance
-from ..plant import Measurement
+from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.plant.plant import Measurement
 
 
 def stamp(tick: int, period_ns: int) -> Time:

@@ -12,44 +12,52 @@ Publishes (every tick, stamped with simulated time t_k = k / control_rate_hz):
   /ddarm/plant/status        diagnostic_msgs/DiagnosticArray   faults, refused input
 Parameters: see PARAMETERS below (type, unit, bounds; bad updates refused).
 
-Lockstep (default): the state for t_k is published; the plant integrates one period
-only when all six commands stamped k have arrived (LockstepBarrier). Missing
-commands: the state is re-sent after ``resend_timeout_s``; after ``fault_timeout_s``
-the missing joints get u = 0 (back-EMF braking only, eq. 8), the fault is reported,
-and the run goes on. Real-time: a wall-clock timer advances with each joint's latest
-command, faulting commands older than ``command_max_age_s``.
+The rules of time (start-up, lockstep, re-sends, faults, realtime) are the pure drivers
+of ddarm_sim.runs.lockstep; this node hands them the wall-clock time and what arrived,
+and carries out what they return. Lockstep (default): the plant integrates one period
+only when all six commands stamped k have arrived; missing commands: the state is
+re-sent after ``resend_timeout_s``; after ``fault_timeout_s`` the missing joints get
+u = 0 (back-EMF braking only, eq. 8), the fault is reported, and the run goes on.
+Realtime: a wall-clock timer advances with each joint's latest command, faulting
+commands older than ``command_max_age_s``. An exception in the physics ends the run:
+status ERROR, exit status 1.
 """
 from __future__ import annotations
 
 import sys
 import time
+from typing import get_args
 
 import numpy as np
-import rclpy
 from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState, JointCommand
 from rclpy.node import Node
+from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_TRUTH,
-                                        JOINT_STATES, Param, StatusReporter, clock_qos,
-                                        command_topic, declare_parameters, event_qos,
-                                        run_node, tick_qos)
+                                        JOINT_STATES, FatalError, Param, StatusReporter, clock_qos,
+                                        command_topic, declare_parameters, event_qos, latched_qos,
+                                        run_node, status_topic, tick_qos)
+from ddarm_control.ticks import TickClock
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
-from ..lockstep import LockstepBarrier, Offer
-from ..plant import Measurement, Plant, PlantConfig
-from . import conversions as conv
+from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepDriver, Offer, PlantMode, Publish,
+                                     Readiness, RealtimeDriver, Resend, StartupFailed, Timing)
+from ddarm_sim.plant.integrator import Scheme
+from ddarm_sim.plant.plant import Measurement, Plant, PlantConfig
+from ddarm_sim.nodes import conversions as conv
 
 PARAMETERS = [
     Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
           "comparison arm", choices=ARMS, read_only=True),
     Param("control_rate_hz", 1000.0, "control (tick) rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("mode", "lockstep", "lockstep: advance when all commands arrived; realtime: wall clock",
-          choices=("lockstep", "realtime"), read_only=True),
+          choices=get_args(PlantMode), read_only=True),
     Param("substeps", 1, "integration steps per control period", "", 1, 64, read_only=True),
-    Param("scheme", "rk4", "integration scheme", choices=("rk4", "semi_implicit_euler"), read_only=True),
+    Param("scheme", "rk4", "integration scheme", choices=get_args(Scheme), read_only=True),
     Param("initial_position", [0.0] * 6, "initial joint angles", "rad", read_only=True),
     Param("payload_kg", 0.0, "point mass at the tip (section 2: at most 6 kg)", "kg", 0.0, 6.0,
           read_only=True),
@@ -89,32 +97,47 @@ PARAMETERS = [
 ]
 
 MAX_LOGGED_PER_KIND = 10
+#: parameters that act while the node runs (the others are read-only): name -> Timing field
+LIVE_TIMING = {"resend_timeout_s": "resend_s", "fault_timeout_s": "fault_s",
+               "startup_timeout_s": "startup_s", "command_max_age_s": "command_max_age_s"}
 
 
 class PlantNode(Node):
-    """Thin adapter: parameters -> PlantConfig; commands -> LockstepBarrier -> Plant."""
+    """Thin adapter: parameters -> PlantConfig and a driver; ROS messages -> the driver's
+    inputs; the driver's actions -> ROS messages."""
 
     def __init__(self) -> None:
         super().__init__("plant")
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, PARAMETERS, on_update=self._on_parameters)
+        self.p = p
         self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
-        self.period_ns = int(round(1e9 / p["control_rate_hz"]))
+        self.clock = TickClock.from_rate(p["control_rate_hz"])
         seeded = p["seed"] >= 0
         q0 = np.array(p["initial_position"], dtype=float)
         if q0.shape != (6,):
             raise ValueError(f"initial_position needs 6 values, got {len(q0)}")
         config = PlantConfig(
-            control_period_s=self.period_ns * 1e-9, substeps=p["substeps"], scheme=p["scheme"],
+            control_period_s=self.clock.period_s, substeps=p["substeps"], scheme=p["scheme"],
             payload_kg=p["payload_kg"], gravity=p["gravity"], friction=p["friction"],
             locked_joints=tuple(n.strip() for n in p["locked_joints"].split(",") if n.strip()),
             seed=p["seed"] if seeded else None,
             velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
             torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None)
         self.plant = Plant(self.arm, config, q0)
-        self.p = p
-        self.n_ticks = int(round(p["duration_s"] * 1e9 / self.period_ns)) if p["duration_s"] > 0 else None
-        self.barrier = LockstepBarrier()
+        self.timing = Timing(p["resend_timeout_s"], p["fault_timeout_s"], p["startup_timeout_s"],
+                             p["command_max_age_s"])
+        disturbance = None
+        if p["disturbance_start_s"] >= 0:
+            disturbance = (self.clock.ticks_in(p["disturbance_start_s"]),
+                           Disturbance(p["disturbance_frame"], tuple(p["disturbance_point"]),
+                                       tuple(p["disturbance_force"]), tuple(p["disturbance_torque"])))
+        self.created_at = time.monotonic()
+        kw = dict(n_ticks=self.clock.ticks_in(p["duration_s"]) if p["duration_s"] > 0 else None,
+                  min_subscribers=p["min_subscribers"], disturbance=disturbance, created_at=self.created_at)
+        self.realtime = p["mode"] == "realtime"
+        self.driver = RealtimeDriver(self.plant, self.timing, **kw) if self.realtime else \
+            LockstepDriver(self.plant, self.timing, **kw)
         self.status = StatusReporter(self, "plant")
         qos = tick_qos(p["qos"])
         self.pub_js = self.create_publisher(JointState, JOINT_STATES, qos)
@@ -125,86 +148,124 @@ class PlantNode(Node):
             self.create_subscription(JointCommand, command_topic(name),
                                      lambda msg, i=i: self.on_command(i, msg), qos)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
-        self.latest: dict[int, tuple[float, float]] = {}     # realtime: joint -> (u, wall time)
         self.last_js: JointState | None = None       # the latest state, re-sent when commands are late
-        self.finished = False
         self.exit_code = 0
-        self.resends = 0
+        self.stop_requested = False
         # wall time between advances, as a histogram (10 us bins to 100 ms): constant memory
         self.tick_gap_counts = np.zeros(10_001, dtype=np.int64)
         self.last_advance: float | None = None
-        self.started = False
-        self.graph_ready = False
-        self.scenario_disturbance = None
-        if p["disturbance_start_s"] >= 0:
-            from ..disturbance import Disturbance
-            self.scenario_disturbance = (
-                int(round(p["disturbance_start_s"] * 1e9 / self.period_ns)),
-                Disturbance(p["disturbance_frame"], tuple(p["disturbance_point"]),
-                            tuple(p["disturbance_force"]), tuple(p["disturbance_torque"])))
-        self.progress_ticks = (int(round(p["progress_period_s"] * 1e9 / self.period_ns))
-                               if p["progress_period_s"] > 0 else 0)
-        self.published_at = self.sent_at = self.created_at = time.monotonic()
+        self.progress_ticks = self.clock.ticks_in(p["progress_period_s"]) if p["progress_period_s"] > 0 else 0
         self.recorder_ready = not p["wait_for_recorder"]
         if p["wait_for_recorder"]:
-            from diagnostic_msgs.msg import DiagnosticArray
-            from ddarm_control.nodes.common import latched_qos, status_topic
             self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status,
                                      latched_qos())
-        self._check_graph_ready()
-        if p["mode"] == "lockstep":
-            self.create_timer(p["resend_timeout_s"] / 2, self.watchdog)
+        self._carry_out(self.driver.on_timer(self.created_at, self._readiness()) if not self.realtime
+                        else self.driver.on_period(self.created_at, self._readiness()))
+        if self.realtime:
+            self.create_timer(self.clock.period_s, self.realtime_tick)
         else:
-            self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
+            self.watchdog_timer = self.create_timer(p["resend_timeout_s"] / 2, self.watchdog)
         self.get_logger().info(
             f"plant ready: {p['mode']}, {p['control_rate_hz']:g} Hz, {config.scheme} x{config.substeps}, "
             f"duration {p['duration_s']:g} s")
 
-    # -- publishing ----------------------------------------------------------------
+    def _on_parameters(self, name: str, value) -> None:
+        """A live parameter took a new value (bounds were checked by declare_parameters)."""
+        setattr(self.timing, LIVE_TIMING[name], float(value))
+        if name == "resend_timeout_s" and hasattr(self, "watchdog_timer"):
+            self.destroy_timer(self.watchdog_timer)
+            self.watchdog_timer = self.create_timer(float(value) / 2, self.watchdog)
+
+    def _readiness(self) -> Readiness:
+        return Readiness(self.pub_js.get_subscription_count(), self.recorder_ready)
+
+    # -- the driver's actions -----------------------------------------------------------
+    def _carry_out(self, actions: list) -> None:
+        for action in actions:
+            if isinstance(action, Publish):
+                self._publish(action.measurement)
+            elif isinstance(action, Resend):
+                self.pub_js.publish(self.last_js)          # best-effort QoS may have dropped it
+            elif isinstance(action, Fault):
+                self._report_fault(action)
+            elif isinstance(action, GraphReady):
+                self.get_logger().info("graph ready: running from tick 0")
+            elif isinstance(action, Finished):
+                self._finish(action.tick)
+            elif isinstance(action, StartupFailed):
+                self.status.report(StatusReporter.ERROR, f"the graph is not ready after {action.waited_s:.0f} s "
+                                   f"(subscribers of /joint_states: {self.pub_js.get_subscription_count()}, "
+                                   f"recorder ready: {self.recorder_ready}): giving up")
+                self.exit_code = 1
+                self.stop_requested = True
+
     def _publish(self, m: Measurement) -> None:
         # /joint_states first: it is on the lockstep's critical path (the servos wait
         # for it); the rest goes out while they compute.
-        t = conv.stamp(m.tick, self.period_ns)
+        t = conv.stamp(m.tick, self.clock.period_ns)
         self.last_js = conv.joint_state(m, self.names, t)
         self.pub_js.publish(self.last_js)
-        self.published_at = self.sent_at = time.monotonic()
         self.pub_clock.publish(conv.clock(t))
         if self.p["publish_ground_truth"]:
             self.pub_truth.publish(conv.ground_truth(m, self.names, t))
             self.pub_drive.publish(conv.drive_state(m, self.names, t))
+        if self.driver.graph_ready and m.tick > 0:
+            now = time.perf_counter()
+            if self.last_advance is not None:
+                self.tick_gap_counts[min(int((now - self.last_advance) * 1e5), 10_000)] += 1
+            self.last_advance = now
+            if self.progress_ticks and m.tick % self.progress_ticks == 0:
+                self.get_logger().info(f"progress: t = {m.time_s:.3f} s simulated")
+
+    def _report_fault(self, fault: Fault) -> None:
+        names = [self.names[i] for i in fault.joints]
+        self.status.count("faults", len(names))
+        self.status.report(StatusReporter.ERROR,
+                           f"no command from {', '.join(names)} for tick {fault.tick} "
+                           f"within {fault.after_s:g} s: applying u = 0 (back-EMF braking only)",
+                           stamp=conv.stamp(fault.tick, self.clock.period_ns), faulted=",".join(names))
 
     def _refuse(self, kind: str, text: str) -> None:
         n = self.status.count(f"refused_{kind}")
         if n <= MAX_LOGGED_PER_KIND or n % 1000 == 0:
             self.status.report(StatusReporter.WARN, f"refused command ({kind}, #{n}): {text}",
-                               stamp=conv.stamp(self.barrier.tick, self.period_ns))
+                               stamp=conv.stamp(self.plant.state.tick, self.clock.period_ns))
+
+    def _stepping(self, step):
+        """Run a driver call that may step the plant: an exception in the physics ends the run."""
+        try:
+            return step()
+        except Exception as exc:
+            self.status.report(StatusReporter.ERROR, f"the plant failed at tick {self.plant.state.tick}: "
+                                                     f"{exc!r}; stopping the run")
+            self.exit_code = 1
+            self.stop_requested = True
+            raise FatalError(f"plant step failed at tick {self.plant.state.tick}") from exc
 
     # -- input -------------------------------------------------------------------------
     def on_command(self, index: int, msg: JointCommand) -> None:
-        if self.finished or not self.graph_ready:
+        if self.driver.finished or not self.driver.graph_ready:
             return
         name = self.names[index]
         if msg.joint_name != name:
             self._refuse("wrong_joint", f"command on {command_topic(name)} names {msg.joint_name!r}")
             return
-        if self.p["mode"] == "realtime":
-            if not np.isfinite(msg.voltage):
+        now = time.monotonic()
+        if self.realtime:
+            if not self.driver.on_command(now, index, msg.voltage):
                 self._refuse("not_finite", f"{name}: voltage {msg.voltage}")
-                return
-            self.latest[index] = (msg.voltage, time.monotonic())
             return
-        if conv.stamp_to_ns(msg.header.stamp) != msg.tick * self.period_ns:
+        if self.clock.exact(conv.stamp_to_ns(msg.header.stamp)) != msg.tick:
             self._refuse("bad_stamp", f"{name}: stamp {conv.stamp_to_ns(msg.header.stamp)} ns "
                                       f"is not tick {msg.tick}'s time")
             return
-        outcome = self.barrier.offer(index, msg.tick, msg.voltage)
+        outcome, actions = self._stepping(lambda: self.driver.on_command(now, index, msg.tick, msg.voltage))
         if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
-            self._refuse(outcome.value, f"{name}: tick {msg.tick} (current {self.barrier.tick}), "
+            self._refuse(outcome.value, f"{name}: tick {msg.tick} (current {self.driver.barrier.tick}), "
                                         f"voltage {msg.voltage}")
         elif outcome in (Offer.STALE, Offer.DUPLICATE):
             self.status.count(outcome.value)
-        if self.barrier.ready():
-            self._advance()
+        self._carry_out(actions)
 
     def on_disturbance(self, msg: DisturbanceMsg) -> None:
         try:
@@ -218,36 +279,33 @@ class PlantNode(Node):
         self.status.report(StatusReporter.OK, f"disturbance set: frame {dist.frame!r}, "
                                               f"force {dist.force_n} N, torque {dist.joint_torque_nm} N m")
 
+    def on_recorder_status(self, msg) -> None:
+        if any(st.message.startswith("recording") for st in msg.status):
+            self.recorder_ready = True
+
     # -- time --------------------------------------------------------------------------
-    def _advance(self) -> None:
-        u, faulted = self.barrier.advance()
-        self.started = True
-        now = time.perf_counter()
-        if self.last_advance is not None:
-            self.tick_gap_counts[min(int((now - self.last_advance) * 1e5), 10_000)] += 1
-        self.last_advance = now
-        self._step(u, faulted)
+    def watchdog(self) -> None:
+        now = time.monotonic()
+        self._carry_out(self._stepping(lambda: self.driver.on_timer(now, self._readiness())))
 
-    def _step(self, u: np.ndarray, faulted: np.ndarray) -> None:
-        if self.scenario_disturbance is not None and self.plant.state.tick == self.scenario_disturbance[0]:
-            self.plant.set_disturbance(self.scenario_disturbance[1])
-        m = self.plant.step(u, faulted=faulted)
-        self._publish(m)
-        if self.progress_ticks and m.tick % self.progress_ticks == 0:
-            self.get_logger().info(f"progress: t = {m.time_s:.3f} s simulated")
-        if self.n_ticks is not None and m.tick >= self.n_ticks:
-            self._finish()
+    def realtime_tick(self) -> None:
+        now = time.monotonic()
+        self._carry_out(self._stepping(lambda: self.driver.on_period(now, self._readiness())))
 
-    def _finish(self) -> None:
-        self.finished = True
+    def _finish(self, tick: int) -> None:
+        resends = getattr(self.driver, "resends", 0)
+        extra = (f", {self.driver.faulted_ticks} ticks with a stale or missing command"
+                 if self.realtime else "")
         self.status.report(StatusReporter.OK,
-                           f"finished at tick {self.plant.state.tick} "
-                           f"({self.plant.state.tick * self.period_ns * 1e-9:g} s simulated), "
-                           f"{self.resends} re-sends, tick wall p50 {self._gap_percentile(50):.3f} ms "
+                           f"finished at tick {tick} ({self.clock.seconds(tick):g} s simulated), "
+                           f"{resends} re-sends{extra}, tick wall p50 {self._gap_percentile(50):.3f} ms "
                            f"p99 {self._gap_percentile(99):.3f} ms, cpu {time.process_time():.2f} s",
-                           resends=self.resends)
+                           resends=resends)
         # let subscribers (the recorder) take the last messages, then stop
-        self.create_timer(0.5, lambda: rclpy.try_shutdown())
+        self.create_timer(0.5, self._request_stop)
+
+    def _request_stop(self) -> None:
+        self.stop_requested = True
 
     def _gap_percentile(self, q: float) -> float:
         """Percentile (ms) of the wall time between ticks, from the 10 us histogram."""
@@ -256,75 +314,6 @@ class PlantNode(Node):
             return float("nan")
         k = int(np.searchsorted(np.cumsum(self.tick_gap_counts), q / 100.0 * total))
         return (k + 0.5) * 0.01
-
-    def on_recorder_status(self, msg) -> None:
-        if any(st.message.startswith("recording") for st in msg.status):
-            self.recorder_ready = True
-
-    def _check_graph_ready(self) -> None:
-        """Tick 0 counts once the servos are subscribed and the recorder receives every
-        per-tick topic; until then tick 0 is re-sent (nothing of the run is missed)."""
-        if self.graph_ready:
-            return
-        waited = time.monotonic() - self.created_at
-        if waited > self.p["startup_timeout_s"]:
-            self.status.report(StatusReporter.ERROR, f"the graph is not ready after {waited:.0f} s "
-                               f"(subscribers of /joint_states: {self.pub_js.get_subscription_count()}, "
-                               f"recorder ready: {self.recorder_ready}): giving up")
-            self.exit_code = 1
-            self.finished = True
-            rclpy.try_shutdown()
-            return
-        if self.pub_js.get_subscription_count() < self.p["min_subscribers"]:
-            return
-        if time.monotonic() - self.sent_at > self.p["resend_timeout_s"] or self.last_js is None:
-            self._publish(self.plant.measure())        # tick 0, all topics, until the recorder has them
-        if self.recorder_ready:
-            self.graph_ready = True
-            self.published_at = self.sent_at = time.monotonic()
-            self.get_logger().info("graph ready: running from tick 0")
-
-    def _running(self) -> bool:
-        """False once finished, or while the graph is not ready (then: check it)."""
-        if not self.finished and not self.graph_ready:
-            self._check_graph_ready()
-            return False
-        return not self.finished
-
-    def watchdog(self) -> None:
-        if not self._running():
-            return
-        now = time.monotonic()
-        fault_after = self.p["fault_timeout_s"] if self.started else self.p["startup_timeout_s"]
-        if now - self.published_at > fault_after:
-            new = self.barrier.declare_fault()
-            names = [self.names[i] for i in np.flatnonzero(new)]
-            self.status.count("faults", len(names))
-            self.status.report(StatusReporter.ERROR,
-                               f"no command from {', '.join(names)} for tick {self.barrier.tick} "
-                               f"within {fault_after:g} s: applying u = 0 (back-EMF braking only)",
-                               stamp=conv.stamp(self.barrier.tick, self.period_ns),
-                               faulted=",".join(names))
-            if self.barrier.ready():
-                self._advance()
-        elif now - self.sent_at > self.p["resend_timeout_s"]:
-            self.resends += 1          # best-effort QoS may have dropped the state
-            self.sent_at = now
-            self.pub_js.publish(self.last_js)
-
-    def realtime_tick(self) -> None:
-        if not self._running():
-            return
-        now = time.monotonic()
-        u = np.zeros(6)
-        faulted = np.ones(6, bool)
-        for i, (volts, at) in self.latest.items():
-            if now - at <= self.p["command_max_age_s"]:
-                u[i], faulted[i] = volts, False
-        if faulted.any() and self.started:
-            self.status.count("faulted_ticks")
-        self.started = self.started or not faulted.any()
-        self._step(u, faulted)
 
 
 def main(args=None) -> int:

@@ -21,8 +21,8 @@ from rosgraph_msgs.msg import Clock
 
 from ddarm_control.nodes.common import CLOCK, Param, StatusReporter, declare_parameters, latched_qos
 
-from ..bag import BagWriter, qos_dict, qos_profiles_yaml
-from ..tick_coverage import TickCoverage
+from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
+from ddarm_sim.recording.tick_coverage import TickCoverage
 
 PARAMETERS = [
     Param("output", "", "bag directory to create (must not exist)", read_only=True),

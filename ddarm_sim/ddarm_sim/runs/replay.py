@@ -13,7 +13,7 @@ from pathlib import Path
 import yaml
 from mcap.reader import make_reader
 
-from .bag import mcap_file
+from ddarm_sim.recording.bag import mcap_file
 
 
 def _qos(profile_yaml: str):
@@ -32,7 +32,7 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
     import rclpy
     from rosgraph_msgs.msg import Clock
 
-    from .nodes.recorder_node import get_message
+    from ddarm_sim.nodes.recorder_node import get_message
     if rate <= 0:
         raise ValueError(f"rate must be > 0, got {rate}")
     rclpy.init()

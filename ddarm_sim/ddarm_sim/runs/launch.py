@@ -27,8 +27,8 @@ import yaml
 
 from ddarm_description.params import load_arm_params
 
-from .scenario import Scenario, load_scenario
-from .testing import GraphProcess, executable_path, graph_env, pick_domain_id
+from ddarm_sim.runs.scenario import Scenario, load_scenario
+from ddarm_sim.runs.processes import GraphProcess, executable_path, graph_env, pick_domain_id
 
 #: the graph's topics and types, recorded from the start (the recorder subscribes first)
 GRAPH_TOPICS = [

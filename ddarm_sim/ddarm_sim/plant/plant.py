@@ -17,13 +17,13 @@ import numpy as np
 
 from ddarm_description.params import ArmParams
 
-from .disturbance import NO_DISTURBANCE, Disturbance
-from .drive import DriveModel
-from .dynamics import ArmDynamics
-from .encoder import Encoders
-from .end_stops import end_stop_torque
-from .friction import coulomb_impulse, viscous_torque
-from .integrator import SCHEMES, Scheme
+from ddarm_sim.plant.disturbance import NO_DISTURBANCE, Disturbance
+from ddarm_sim.plant.drive import DriveModel
+from ddarm_sim.plant.dynamics import ArmDynamics
+from ddarm_sim.plant.encoder import Encoders
+from ddarm_sim.plant.end_stops import end_stop_torque
+from ddarm_sim.plant.friction import coulomb_impulse, viscous_torque
+from ddarm_sim.plant.integrator import SCHEMES, Scheme
 
 
 @dataclass(frozen=True)
@@ -144,6 +144,9 @@ class Plant:
         if unknown:
             raise ValueError(f"locked_joints names unknown joints {sorted(unknown)}")
         self._integrate = SCHEMES[config.scheme]
+        # friction acts over the whole step: its displacement is h*dv for the semi-implicit
+        # update and h*dv/2 (constant-force arc) for RK4
+        self._friction_arc = 0.5 if config.scheme == "rk4" else 1.0
         self.disturbance: Disturbance = NO_DISTURBANCE
         q = np.zeros(6) if q0 is None else np.array(q0, dtype=float)
         v = np.zeros(6) if v0 is None else np.array(v0, dtype=float)
@@ -253,9 +256,7 @@ class Plant:
                         else self._locked_accel_and_minv(q, v, np.zeros(6))[1])
                 impulse, stuck = coulomb_impulse(v_new, minv, self._free_fc, h)
                 dv = minv @ impulse
-                # friction acts over the whole step: its displacement is h*dv for the
-                # semi-implicit update and h*dv/2 (constant-force arc) for RK4
-                q_new = q_new + (0.5 if cfg.scheme == "rk4" else 1.0) * h * dv
+                q_new = q_new + self._friction_arc * h * dv
                 v_new = v_new + dv
                 if stuck.any():
                     v_new = np.where(stuck, 0.0, v_new)

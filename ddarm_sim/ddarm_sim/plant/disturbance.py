@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dynamics import ArmDynamics
+from ddarm_sim.plant.dynamics import ArmDynamics
 
 
 @dataclass(frozen=True)

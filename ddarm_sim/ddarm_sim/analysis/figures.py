@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .tape import Tape
+from ddarm_sim.analysis.metrics import moving_joints
+from ddarm_sim.analysis.tape import Tape
 
 
 def pyplot():
@@ -19,7 +20,6 @@ def pyplot():
 
 def run_figures(tape: Tape, out_dir: Path, title: str) -> list[Path]:
     plt = pyplot()
-    from .analysis import moving_joints
 
     out_dir.mkdir(parents=True, exist_ok=True)
     joints = moving_joints(tape) or [0]

@@ -13,7 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .tape import Tape
+from ddarm_sim.analysis.tape import Tape
+
+
+def moving_joints(tape: Tape) -> list[int]:
+    """The joints whose reference moves during the run."""
+    span = np.nanmax(tape.reference_position, 0) - np.nanmin(tape.reference_position, 0)
+    return [j for j in range(6) if span[j] > 1e-9]
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import read_messages
-from .metrics import saturation_time_s, step_metrics, tracking_metrics
-from .tape import TapeBuilder, Tape
+from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
+from ddarm_sim.analysis.tape import TapeBuilder, Tape
 
 NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 
@@ -74,11 +74,6 @@ def bag_to_tape(bag: Path) -> Tape:
     return tape
 
 
-def moving_joints(tape: Tape) -> list[int]:
-    span = np.nanmax(tape.reference_position, 0) - np.nanmin(tape.reference_position, 0)
-    return [j for j in range(6) if span[j] > 1e-9]
-
-
 def report_rows(tape: Tape, scenario=None) -> list[tuple[str, dict]]:
     """Per moving joint: step metrics (for step references) or tracking metrics."""
     out = []
@@ -114,7 +109,7 @@ def _sinusoid_frequency(scenario, j: int) -> float | None:
 
 
 def write_report(tape: Tape, out_dir: Path, title: str, scenario=None) -> Path:
-    from .figures import run_figures
+    from ddarm_sim.analysis.figures import run_figures
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = run_figures(tape, out_dir / "figures", title)
     rows = report_rows(tape, scenario)

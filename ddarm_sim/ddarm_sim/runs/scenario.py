@@ -16,7 +16,8 @@ from typing import Literal
 import numpy as np
 
 from ddarm_control.controller import ControllerSpec
-from ddarm_control.trajectory import PointToPoint, Ramp, Reference, Sinusoid, Step
+from ddarm_control.feedforward import Components
+from ddarm_control.trajectory import ReferenceSpec, SegmentSpec  # noqa: F401 (SegmentSpec: a scenario's type)
 from ddarm_description.errors import ConfigError
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
@@ -35,23 +36,8 @@ class PlantSpec:
 
 
 @dataclass(frozen=True)
-class SegmentSpec:
-    type: Literal["step", "sinusoid", "ramp", "point_to_point"]
-    joint: str
-    amplitude_deg: float = 0.0          # step size, sinusoid amplitude, p2p displacement
-    frequency_hz: float = 0.0
-    offset_deg: float = 0.0
-    phase_deg: float = 0.0
-    speed_deg_s: float = 0.0            # ramp
-    start_s: float = 0.0
-    stop_s: float | None = None         # ramp
-    duration_s: float | None = None     # point_to_point; None: fastest within limits
-    max_acceleration_deg_s2: float = 1000.0   # point_to_point sizing
-
-
-@dataclass(frozen=True)
 class FeedforwardSpec:
-    components: Literal["none", "gravity", "gravity+damping+coulomb", "full"] = "none"
+    components: Components = "none"
     payload_kg: float = 0.0             # the feedforward's model of the payload
 
 
@@ -64,44 +50,19 @@ class DisturbanceSpec:
     start_s: float = 0.0
 
 
-@dataclass(frozen=True)
-class RecordSpec:
-    enabled: bool = True
-    topics: tuple[str, ...] = ()        # empty: all
+@dataclass(frozen=True, kw_only=True)
+class Scenario(ReferenceSpec):
+    """A run: its reference and ticks (ReferenceSpec), the arm, the controllers, the
+    feedforward, the plant's options and an optional disturbance."""
 
-
-@dataclass(frozen=True)
-class Scenario:
     name: str
     description: str
-    duration_s: float
-    initial_position_deg: tuple[float, float, float, float, float, float] = (0.0,) * 6
-    control_rate_hz: float = 1000.0
     #: "indirect_drive": section 4's geared comparison arm (ddarm_description.indirect_drive)
     arm: Literal["direct_drive", "indirect_drive"] = "direct_drive"
-    reference: tuple[SegmentSpec, ...] = ()
     controller: ControllerSpec = ControllerSpec()
     feedforward: FeedforwardSpec = FeedforwardSpec()
     plant: PlantSpec = PlantSpec()
     disturbance: DisturbanceSpec | None = None
-    record: RecordSpec = RecordSpec()
-
-    # -- derived, in the core's units -----------------------------------------------
-    @property
-    def period_ns(self) -> int:
-        return int(round(1e9 / self.control_rate_hz))
-
-    @property
-    def period_s(self) -> float:
-        return self.period_ns * 1e-9
-
-    @property
-    def num_ticks(self) -> int:
-        return int(round(self.duration_s * 1e9 / self.period_ns))
-
-    @property
-    def q0(self) -> np.ndarray:
-        return np.radians(np.array(self.initial_position_deg, dtype=float))
 
     @property
     def q_design(self) -> np.ndarray:
@@ -110,27 +71,6 @@ class Scenario:
 
     def controller_spec(self) -> ControllerSpec:
         return self.controller
-
-    def reference_object(self, params: ArmParams) -> Reference:
-        segments = []
-        for s in self.reference:
-            j = params.index(s.joint)
-            r = math.radians
-            if s.type == "step":
-                segments.append(Step(j, r(s.amplitude_deg), s.start_s))
-            elif s.type == "sinusoid":
-                segments.append(Sinusoid(j, r(s.amplitude_deg), s.frequency_hz, r(s.offset_deg),
-                                         r(s.phase_deg), s.start_s))
-            elif s.type == "ramp":
-                segments.append(Ramp(j, r(s.speed_deg_s), s.start_s,
-                                     math.inf if s.stop_s is None else s.stop_s))
-            elif s.duration_s is not None:
-                segments.append(PointToPoint(j, r(s.amplitude_deg), s.start_s, s.duration_s))
-            else:
-                segments.append(PointToPoint.fastest(j, r(s.amplitude_deg), s.start_s,
-                                                     float(params.speed_limit[j]),
-                                                     r(s.max_acceleration_deg_s2)))
-        return Reference(tuple(self.q0.tolist()), tuple(segments))
 
 
 def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
@@ -161,7 +101,7 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
             raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
                               f"unknown joint {name!r}")
     from ddarm_control.validation import validate_sampled
-    ref = scenario.reference_object(params).sample(scenario.num_ticks + 1, scenario.period_s)
+    ref = scenario.sampled_reference(params)
     reasons = validate_sampled(ref.position, ref.velocity, params)
     if reasons:
         raise ConfigError(source, "scenario.reference", "; ".join(reasons))

@@ -15,15 +15,16 @@ import numpy as np
 
 from ddarm_control.controller import servo_config
 from ddarm_control.feedforward import Feedforward
-from ddarm_control.servo import ServoLaw, ServoState
+from ddarm_control.joint_servo import JointServo
+from ddarm_control.servo import ServoLaw
 from ddarm_control.trajectory import Sampled
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 
-from .disturbance import Disturbance
-from .plant import Plant, PlantConfig
-from .scenario import Scenario
-from .tape import Tape, TapeBuilder
+from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.plant.plant import Plant, PlantConfig
+from ddarm_sim.runs.scenario import Scenario
+from ddarm_sim.analysis.tape import Tape, TapeBuilder
 
 
 def plant_config(s: Scenario) -> PlantConfig:
@@ -62,7 +63,7 @@ def build_controllers(s: Scenario, params: ArmParams) -> Graph:
     spec = s.controller_spec()
     servos = [ServoLaw(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg))
               for j in params.joint_names]
-    ref = s.reference_object(params).sample(s.num_ticks + 1, s.period_s)
+    ref = s.sampled_reference(params)
     ff = Feedforward(params, s.feedforward.components, s.feedforward.payload_kg)
     return Graph(servos, ref, ff.torques(ref.position, ref.velocity, ref.acceleration), ff.add_velocity_term)
 
@@ -75,23 +76,23 @@ def simulate(scenario: Scenario, params: ArmParams | None = None,
     dist, dist_tick = disturbance(scenario), disturbance_tick(scenario)
     n = scenario.num_ticks
     tape = TapeBuilder(n + 1)
-    states = [ServoState() for _ in range(6)]
     m = plant.measure()
-    dt = scenario.period_s
     ref = graph.reference
-    laws = list(enumerate(graph.servos))
-    add_velocity = graph.add_velocity_term
+    # the servo nodes' core, fed as the nodes feed it: each joint's columns of the reference
+    # and of the feedforward computed for it (reference 1)
+    servos = []
+    for i, law in enumerate(graph.servos):
+        servo = JointServo(law, scenario.period_s)
+        servo.set_reference(ref.joint(i), 1)
+        servo.set_feedforward(1, graph.feedforward[:, i].copy(), graph.add_velocity_term)
+        servos.append((i, servo))
     for k in range(n + 1):
         row = ref.index(k)
-        # Python floats of this tick's row, as the nodes see them (float(x[i]) == x.tolist()[i])
-        tau_ff, vel_ref, pos_ref = (graph.feedforward[row].tolist(), ref.velocity[row].tolist(),
-                                    ref.position[row].tolist())
         position, velocity = m.position.tolist(), m.velocity.tolist()
         u, uff, brake, sat = [0.0] * 6, [0.0] * 6, [False] * 6, [False] * 6
-        for i, servo in laws:
-            uff[i] = servo.feedforward_voltage(tau_ff[i], vel_ref[i], add_velocity)
-            states[i], out = servo.step(states[i], pos_ref[i], position[i], velocity[i], uff[i], dt)
-            u[i], brake[i], sat[i] = out.voltage, out.brake_active, out.saturated
+        for i, servo in servos:
+            out = servo.answer(k, position[i], velocity[i])
+            u[i], uff[i], brake[i], sat[i] = out.voltage, out.feedforward, out.brake_active, out.saturated
         tape.row(k, time_s=m.time_s, position=m.position, velocity=m.velocity,
                  true_position=m.true_position, true_velocity=m.true_velocity,
                  reference_position=ref.position[row], reference_velocity=ref.velocity[row],

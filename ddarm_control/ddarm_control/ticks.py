@@ -1,0 +1,52 @@
+"""The tick clock of every run: tick k is simulated time t_k = k * period (ROS-free).
+
+One place decodes times into ticks, for every node and tool:
+  ``period_ns(rate_hz)``   the control period in integer nanoseconds (1 kHz: 1 000 000);
+  ``ticks_in(seconds)``    a duration in ticks, rounded to the nearest (scenario times);
+  ``exact(ns)``            the tick whose time is exactly ns, or None (a message stamped
+                           between ticks is not a tick's: it is refused);
+  ``at_or_before(ns)``     the last tick that has begun at time ns (a user's "now").
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+def period_ns(rate_hz: float) -> int:
+    """The control period in nanoseconds, rounded (the one rounding of the rate)."""
+    if not rate_hz > 0:
+        raise ValueError(f"control rate must be > 0 Hz, got {rate_hz}")
+    return int(round(1e9 / rate_hz))
+
+
+@dataclass(frozen=True)
+class TickClock:
+    period_ns: int
+
+    def __post_init__(self) -> None:
+        if self.period_ns <= 0:
+            raise ValueError(f"period_ns must be > 0, got {self.period_ns}")
+
+    @classmethod
+    def from_rate(cls, rate_hz: float) -> "TickClock":
+        return cls(period_ns(rate_hz))
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ns * 1e-9
+
+    def ns(self, tick: int) -> int:
+        return tick * self.period_ns
+
+    def seconds(self, tick: int) -> float:
+        return tick * self.period_ns * 1e-9
+
+    def ticks_in(self, seconds: float) -> int:
+        return int(round(seconds * 1e9 / self.period_ns))
+
+    def exact(self, ns: int) -> int | None:
+        tick, rest = divmod(ns, self.period_ns)
+        return tick if rest == 0 else None
+
+    def at_or_before(self, ns: int) -> int:
+        return ns // self.period_ns

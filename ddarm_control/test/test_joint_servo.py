@@ -1,0 +1,65 @@
+"""The servo core shared by the servo node and ``ddarm simulate`` (joint_servo.py), and
+the one tick clock (ticks.py)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddarm_control.controller import ControllerSpec, servo_config
+from ddarm_control.joint_servo import JointServo, Waiting
+from ddarm_control.servo import ServoLaw
+from ddarm_control.ticks import TickClock, period_ns
+from ddarm_control.trajectory import Sampled
+from ddarm_description.params import load_arm_params
+
+PARAMS = load_arm_params()
+Q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def servo(joint: str = "joint_4", require_feedforward: bool = True) -> JointServo:
+    return JointServo(ServoLaw(servo_config(PARAMS, ControllerSpec(), joint, Q)), 0.001, require_feedforward)
+
+
+def hold(value: float, n: int = 10) -> Sampled:
+    return Sampled(0, 0.001, np.full((n, 1), value), np.zeros((n, 1)), np.zeros((n, 1)))
+
+
+def test_waits_for_a_reference_and_its_feedforward():
+    s = servo()
+    assert s.answer(0, 0.0, 0.0) is Waiting.REFERENCE
+    s.set_reference(hold(0.1), 1)
+    assert s.answer(0, 0.0, 0.0) is Waiting.FEEDFORWARD
+    s.set_feedforward(2, np.zeros(10), False)                    # for another reference
+    assert s.answer(0, 0.0, 0.0) is Waiting.FEEDFORWARD
+    s.feedforward_gone = True                                    # the node is gone: feedback alone
+    assert s.answer(0, 0.0, 0.0).feedforward == 0.0
+
+
+def test_at_rest_on_target_the_voltage_is_the_feedforward_torque_over_kstar():
+    s = servo()
+    s.set_reference(hold(0.2), 1)
+    s.set_feedforward(1, np.full(10, 12.5), False)
+    out = s.answer(3, 0.2, 0.0)
+    assert out.error == 0.0 and out.voltage == pytest.approx(12.5 / PARAMS.kstar[3], rel=1e-12)
+
+
+def test_a_tick_is_answered_once_and_repeated_without_advancing_the_state():
+    s = JointServo(ServoLaw(servo_config(PARAMS, ControllerSpec(joints={"joint_1": __import__(
+        "ddarm_control.controller", fromlist=["JointControl"]).JointControl(lag_compensator=True)}),
+        "joint_1", Q)), 0.001, require_feedforward=False)
+    s.set_reference(hold(0.1), 1)
+    first = s.answer(0, 0.0, 0.0)
+    lag = s.state.lag_state
+    again = s.answer(0, 0.05, 0.0)                               # a re-sent state
+    assert again.repeat and again.voltage == first.voltage and s.state.lag_state == lag and lag != 0.0
+    assert s.answer(1, 0.0, 0.0).tick == 1 and s.state.lag_state != lag
+    assert s.answer(0, 0.0, 0.0) is Waiting.STALE_STATE
+
+
+def test_tick_clock_decodes_one_way():
+    c = TickClock.from_rate(1000.0)
+    assert c.period_ns == 1_000_000 and c.exact(2_000_000) == 2 and c.exact(2_000_001) is None
+    assert c.at_or_before(2_999_999) == 2 and c.ticks_in(0.0015) == 2 and c.ns(7) == 7_000_000
+    assert period_ns(3000.0) == 333_333 and TickClock.from_rate(3000.0).exact(333_333 * 5) == 5
+    with pytest.raises(ValueError):
+        TickClock(0)

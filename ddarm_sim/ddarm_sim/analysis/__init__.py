@@ -1,0 +1,1 @@
+"""What a run shows: the tape, the metrics of the paper, figures and reports."""

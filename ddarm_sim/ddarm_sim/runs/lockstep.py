@@ -1,0 +1,273 @@
+"""How the plant node advances time, ROS-free: the lockstep barrier and the two drivers.
+
+The node is a thin adapter: it hands a driver the wall-clock time ``now`` and what
+arrived (commands, timer wake-ups, how many subscribers it has, whether the recorder is
+ready) and carries out the actions the driver returns (publish a tick, re-send the
+state, report a fault, finish). The drivers own every rule:
+
+Start-up (both modes): tick 0 is published (all topics) and re-sent every
+``resend_s`` until the graph is ready (enough subscribers of /joint_states and, when
+asked, the recorder receiving every per-tick topic); nothing counts before that. A graph
+not ready within ``startup_s`` fails the run.
+
+Lockstep: at tick k the plant has published the state for t_k; it advances to t_k+1 when
+every joint that is not faulted has a valid command stamped k (``LockstepBarrier``).
+Commands for other ticks are ignored and counted. The state is re-sent after
+``resend_s`` without progress; a joint whose command is missing for ``fault_s`` is
+faulted and gets the safe input u = 0 until a valid command for the current tick comes
+again. The barrier moves only once the step has been computed: a step that raises leaves
+the barrier on its tick (the node then stops the run).
+
+Realtime: every period the plant steps with each joint's latest command; a command older
+than ``command_max_age_s`` (or none) is a fault for that tick (u = 0).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Literal, NamedTuple, Union
+
+import numpy as np
+
+from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.plant.plant import Measurement, Plant
+
+#: how the plant advances: lockstep (when every command of the tick arrived) or realtime
+PlantMode = Literal["lockstep", "realtime"]
+
+
+class Offer(Enum):
+    ACCEPTED = "accepted"
+    DUPLICATE = "duplicate"        # a second command for the same tick: first one kept
+    STALE = "stale"                # stamped for an earlier tick (e.g. answer to a resend)
+    FUTURE = "future"              # stamped for a tick not yet published: refused
+    NOT_FINITE = "not_finite"
+    WRONG_JOINT = "wrong_joint"
+
+
+@dataclass
+class LockstepBarrier:
+    n_joints: int = 6
+    tick: int = 0
+    voltages: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    have: np.ndarray = field(default_factory=lambda: np.zeros(6, bool))
+    faulted: np.ndarray = field(default_factory=lambda: np.zeros(6, bool))
+
+    def offer(self, joint_index: int, tick: int, voltage: float) -> Offer:
+        """Take one servo command; returns what happened to it."""
+        outcome = self._classify(joint_index, tick, voltage)
+        if outcome is Offer.ACCEPTED:
+            self.voltages[joint_index] = voltage
+            self.have[joint_index] = True
+            self.faulted[joint_index] = False
+        return outcome
+
+    def _classify(self, joint_index: int, tick: int, voltage: float) -> Offer:
+        if not 0 <= joint_index < self.n_joints:
+            return Offer.WRONG_JOINT
+        if not math.isfinite(voltage):
+            return Offer.NOT_FINITE
+        if tick < self.tick:
+            return Offer.STALE
+        if tick > self.tick:
+            return Offer.FUTURE
+        if self.have[joint_index]:
+            return Offer.DUPLICATE
+        return Offer.ACCEPTED
+
+    @property
+    def missing(self) -> np.ndarray:
+        """Joints still awaited (faulted joints do not hold the tick back)."""
+        return ~self.have & ~self.faulted
+
+    def ready(self) -> bool:
+        return not self.missing.any()
+
+    def declare_fault(self) -> np.ndarray:
+        """Mark the joints still missing as faulted; returns the newly faulted mask."""
+        new = self.missing.copy()
+        self.faulted |= new
+        return new
+
+    def pending(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u, faulted) to apply for this tick; the barrier stays on it until ``commit``."""
+        if not self.ready():
+            raise RuntimeError(f"tick {self.tick}: joints {np.flatnonzero(self.missing)} missing")
+        return np.where(self.faulted, 0.0, self.voltages), self.faulted.copy()
+
+    def commit(self) -> None:
+        """The tick has been stepped: wait for the next one's commands."""
+        self.tick += 1
+        self.have[:] = False
+
+
+@dataclass
+class Timing:
+    """The drivers' wall-clock limits (s). Mutable: a parameter update takes effect at
+    the next decision."""
+
+    resend_s: float = 0.01
+    fault_s: float = 1.0
+    startup_s: float = 60.0
+    command_max_age_s: float = 0.01
+
+
+# -- actions ---------------------------------------------------------------------------
+class Publish(NamedTuple):
+    """Publish every per-tick topic for this measurement (a new tick, or tick 0 at start)."""
+    measurement: Measurement
+
+
+class Resend(NamedTuple):
+    """Re-send the last /joint_states (best effort may have dropped it)."""
+
+
+class Fault(NamedTuple):
+    """Joints faulted for this tick: u = 0 (back-EMF braking only)."""
+    joints: tuple[int, ...]
+    tick: int
+    after_s: float
+
+
+class GraphReady(NamedTuple):
+    """The graph is complete: the run starts from tick 0."""
+
+
+class Finished(NamedTuple):
+    tick: int
+
+
+class StartupFailed(NamedTuple):
+    waited_s: float
+
+
+Action = Union[Publish, Resend, Fault, GraphReady, Finished, StartupFailed]
+
+
+@dataclass(frozen=True)
+class Readiness:
+    """What the node knows of the graph at a wake-up."""
+
+    subscribers: int          # subscriptions of /joint_states
+    recorder_ready: bool
+
+
+class _Driver:
+    """Start-up and the step shared by both modes."""
+
+    def __init__(self, plant: Plant, timing: Timing, *, n_ticks: int | None = None,
+                 min_subscribers: int = 0, disturbance: tuple[int, Disturbance] | None = None,
+                 created_at: float = 0.0) -> None:
+        self.plant = plant
+        self.timing = timing
+        self.n_ticks = n_ticks
+        self.min_subscribers = min_subscribers
+        self.disturbance = disturbance
+        self.created_at = created_at
+        self.graph_ready = False
+        self.finished = False
+        self.sent_at: float | None = None       # last time the state was (re-)sent
+        self.published_at = created_at          # last time a new tick was published
+
+    def _startup(self, now: float, ready: Readiness) -> list[Action]:
+        waited = now - self.created_at
+        if waited > self.timing.startup_s:
+            self.finished = True
+            return [StartupFailed(waited)]
+        if ready.subscribers < self.min_subscribers:
+            return []
+        actions: list[Action] = []
+        if self.sent_at is None or now - self.sent_at > self.timing.resend_s:
+            actions.append(Publish(self.plant.measure()))      # tick 0, until the recorder has it
+            self.sent_at = now
+        if ready.recorder_ready:
+            self.graph_ready = True
+            self.published_at = self.sent_at = now
+            actions.append(GraphReady())
+        return actions
+
+    def _step(self, now: float, u: np.ndarray, faulted: np.ndarray) -> list[Action]:
+        d = self.disturbance
+        if d is not None and self.plant.state.tick == d[0]:
+            self.plant.set_disturbance(d[1])
+        m = self.plant.step(u, faulted=faulted)
+        self.published_at = self.sent_at = now
+        actions: list[Action] = [Publish(m)]
+        if self.n_ticks is not None and m.tick >= self.n_ticks:
+            self.finished = True
+            actions.append(Finished(m.tick))
+        return actions
+
+
+class LockstepDriver(_Driver):
+    def __init__(self, plant: Plant, timing: Timing, **kw) -> None:
+        super().__init__(plant, timing, **kw)
+        self.barrier = LockstepBarrier(tick=plant.state.tick)
+        self.started = False          # a tick has been stepped
+        self.resends = 0
+
+    def on_command(self, now: float, joint: int, tick: int, voltage: float) -> tuple[Offer | None, list[Action]]:
+        """A servo's command. None: not taken (the run is not running)."""
+        if self.finished or not self.graph_ready:
+            return None, []
+        outcome = self.barrier.offer(joint, tick, voltage)
+        return outcome, (self._advance(now) if self.barrier.ready() else [])
+
+    def on_timer(self, now: float, ready: Readiness) -> list[Action]:
+        if self.finished:
+            return []
+        if not self.graph_ready:
+            return self._startup(now, ready)
+        fault_after = self.timing.fault_s if self.started else self.timing.startup_s
+        if now - self.published_at > fault_after:
+            new = self.barrier.declare_fault()
+            actions: list[Action] = [Fault(tuple(int(i) for i in np.flatnonzero(new)), self.barrier.tick,
+                                           fault_after)]
+            self.published_at = now
+            if self.barrier.ready():
+                actions += self._advance(now)
+            return actions
+        if now - (self.sent_at or 0.0) > self.timing.resend_s:
+            self.resends += 1
+            self.sent_at = now
+            return [Resend()]
+        return []
+
+    def _advance(self, now: float) -> list[Action]:
+        u, faulted = self.barrier.pending()
+        actions = self._step(now, u, faulted)       # raises: the barrier stays on its tick
+        self.barrier.commit()
+        self.started = True
+        return actions
+
+
+class RealtimeDriver(_Driver):
+    def __init__(self, plant: Plant, timing: Timing, **kw) -> None:
+        super().__init__(plant, timing, **kw)
+        self.latest: dict[int, tuple[float, float]] = {}     # joint -> (u, wall time)
+        self.started = False
+        self.faulted_ticks = 0
+
+    def on_command(self, now: float, joint: int, voltage: float) -> bool:
+        """A servo's latest command; False when refused (not finite)."""
+        if not math.isfinite(voltage):
+            return False
+        if not self.finished and self.graph_ready:
+            self.latest[joint] = (voltage, now)
+        return True
+
+    def on_period(self, now: float, ready: Readiness) -> list[Action]:
+        if self.finished:
+            return []
+        if not self.graph_ready:
+            return self._startup(now, ready)
+        u = np.zeros(6)
+        faulted = np.ones(6, bool)
+        for i, (volts, at) in self.latest.items():
+            if now - at <= self.timing.command_max_age_s:
+                u[i], faulted[i] = volts, False
+        if faulted.any() and self.started:
+            self.faulted_ticks += 1
+        self.started = self.started or not faulted.any()
+        return self._step(now, u, faulted)

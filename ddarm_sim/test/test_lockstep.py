@@ -1,0 +1,157 @@
+"""The plant node's rules of time, as pure drivers (ddarm_sim.runs.lockstep): start-up,
+the lockstep barrier, re-sends, faults, a failing step, realtime freshness."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddarm_description.params import load_arm_params
+from ddarm_sim.plant.plant import Plant, PlantConfig
+from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepBarrier, LockstepDriver, Offer,
+                                     Publish, Readiness, RealtimeDriver, Resend, StartupFailed, Timing)
+
+PARAMS = load_arm_params()
+Q0 = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+READY = Readiness(subscribers=2, recorder_ready=True)
+U = [0.5, -0.2, 0.1, 0.3, -0.05, 0.02]
+
+
+def driver(**kw) -> LockstepDriver:
+    kw.setdefault("min_subscribers", 2)
+    return LockstepDriver(Plant(PARAMS, PlantConfig(), Q0), Timing(resend_s=0.01, fault_s=1.0, startup_s=60.0), **kw)
+
+
+def started(**kw) -> LockstepDriver:
+    d = driver(**kw)
+    actions = d.on_timer(0.0, READY)
+    assert [type(a) for a in actions] == [Publish, GraphReady] and actions[0].measurement.tick == 0
+    return d
+
+
+def kinds(actions) -> list[type]:
+    return [type(a) for a in actions]
+
+
+def test_start_up_waits_for_subscribers_and_the_recorder_re_sending_tick_0():
+    d = driver()
+    assert d.on_timer(0.0, Readiness(1, False)) == []                     # too few subscribers
+    first = d.on_timer(0.001, Readiness(2, False))
+    assert kinds(first) == [Publish] and first[0].measurement.tick == 0    # tick 0 goes out
+    assert d.on_timer(0.005, Readiness(2, False)) == []                   # within resend_s: nothing
+    assert kinds(d.on_timer(0.02, Readiness(2, False))) == [Publish]      # re-sent
+    offer, actions = d.on_command(0.021, 0, 0, 1.0)
+    assert offer is None and actions == []                                # not running yet: ignored
+    assert kinds(d.on_timer(0.022, Readiness(2, True))) == [GraphReady]
+    assert d.graph_ready and not d.finished
+
+
+def test_a_graph_never_ready_fails_the_run_after_the_start_up_timeout():
+    d = driver()
+    assert d.on_timer(59.0, Readiness(0, False)) == []
+    assert kinds(d.on_timer(61.0, Readiness(0, False))) == [StartupFailed]
+    assert d.finished and d.on_timer(62.0, READY) == []
+
+
+def test_the_tick_advances_on_the_sixth_command_with_exactly_those_voltages():
+    d = started()
+    for i in range(5):
+        assert d.on_command(0.1, i, 0, U[i]) == (Offer.ACCEPTED, [])
+    offer, actions = d.on_command(0.1, 5, 0, U[5])
+    assert offer is Offer.ACCEPTED and kinds(actions) == [Publish]
+    m = actions[0].measurement
+    twin = Plant(PARAMS, PlantConfig(), Q0).step(np.array(U))             # the same step, directly
+    assert m.tick == 1 and np.array_equal(m.true_position, twin.true_position)
+    assert np.array_equal(m.voltage, twin.voltage) and d.barrier.tick == 1
+
+
+def test_commands_for_other_ticks_duplicates_and_nan_are_not_applied():
+    d = started()
+    assert d.on_command(0.1, 0, 1, 1.0)[0] is Offer.FUTURE
+    assert d.on_command(0.1, 0, 0, float("nan"))[0] is Offer.NOT_FINITE
+    assert d.on_command(0.1, 0, 0, U[0])[0] is Offer.ACCEPTED
+    assert d.on_command(0.1, 0, 0, 99.0)[0] is Offer.DUPLICATE
+    assert d.on_command(0.1, 7, 0, 1.0)[0] is Offer.WRONG_JOINT
+    for i in range(1, 6):
+        _, actions = d.on_command(0.1, i, 0, U[i])
+    assert d.on_command(0.2, 0, 0, 1.0)[0] is Offer.STALE
+    twin = Plant(PARAMS, PlantConfig(), Q0).step(np.array(U))
+    assert np.array_equal(actions[0].measurement.true_velocity, twin.true_velocity)
+
+
+def test_missing_commands_are_re_sent_then_faulted_to_u_0():
+    d = started()
+    d.on_command(0.0, 0, 0, U[0])
+    for i in range(1, 6):
+        if i != 3:
+            d.on_command(0.0, i, 0, U[i])
+    assert kinds(d.on_timer(0.005, READY)) == []
+    assert kinds(d.on_timer(0.02, READY)) == [Resend] and d.resends == 1
+    # before the first step the fault waits for startup_s, then for fault_s
+    actions = d.on_timer(61.0, READY)
+    assert kinds(actions) == [Fault, Publish] and actions[0].joints == (3,)
+    m = actions[1].measurement
+    assert m.voltage[3] == 0.0 and m.faulted[3] and not m.faulted[0]
+    for i in range(6):
+        if i != 3:
+            d.on_command(61.0, i, 1, U[i])           # joint 3 stays faulted: no hold-up
+    assert d.barrier.tick == 2
+    assert kinds(d.on_timer(61.5, READY)) in ([], [Resend])
+    assert kinds(d.on_timer(62.1, READY))[0] is Fault   # after a step: fault_s (1 s)
+
+
+def test_an_updated_fault_timeout_takes_effect():
+    d = started()
+    for i in range(6):
+        d.on_command(0.0, i, 0, U[i])
+    d.timing.fault_s = 0.05
+    assert kinds(d.on_timer(0.06, READY))[0] is Fault
+
+
+def test_a_step_that_raises_leaves_the_barrier_on_its_tick():
+    d = started()
+    real_step = d.plant.step
+
+    def failing(*a, **kw):
+        raise FloatingPointError("diverged")
+
+    d.plant.step = failing
+    for i in range(5):
+        d.on_command(0.0, i, 0, U[i])
+    with pytest.raises(FloatingPointError):
+        d.on_command(0.0, 5, 0, U[5])
+    assert d.barrier.tick == 0 and d.plant.state.tick == 0
+    d.plant.step = real_step
+    offer, actions = d.on_command(0.002, 5, 0, U[5])   # the tick's commands are still held: a
+    assert offer is Offer.DUPLICATE and kinds(actions) == [Publish]   # re-sent one steps it once
+    assert d.barrier.tick == 1 and d.plant.state.tick == 1
+
+
+def test_the_run_finishes_after_n_ticks():
+    d = started(n_ticks=2)
+    for k in range(2):
+        for i in range(6):
+            _, actions = d.on_command(0.0, i, k, 0.0)
+    assert kinds(actions) == [Publish, Finished] and actions[1].tick == 2 and d.finished
+    assert d.on_command(0.0, 0, 2, 0.0) == (None, [])
+
+
+def test_realtime_applies_fresh_commands_and_faults_stale_ones():
+    d = RealtimeDriver(Plant(PARAMS, PlantConfig(), Q0), Timing(command_max_age_s=0.01), min_subscribers=0)
+    assert kinds(d.on_period(0.0, READY)) == [Publish, GraphReady]
+    for i in range(6):
+        assert d.on_command(1.0, i, U[i])
+    assert not d.on_command(1.0, 0, float("inf"))
+    m = d.on_period(1.005, READY)[0].measurement
+    assert not m.faulted.any() and np.array_equal(m.voltage, np.array(U))
+    m = d.on_period(1.02, READY)[0].measurement                  # every command 20 ms old
+    assert m.faulted.all() and not m.voltage.any() and d.faulted_ticks == 1
+
+
+def test_barrier_pending_does_not_move_until_commit():
+    b = LockstepBarrier()
+    for i in range(6):
+        b.offer(i, 0, float(i))
+    u, faulted = b.pending()
+    assert b.tick == 0 and list(u) == [0, 1, 2, 3, 4, 5] and not faulted.any()
+    b.commit()
+    assert b.tick == 1 and not b.ready()
