@@ -15,7 +15,7 @@ PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-figures
+.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-tables doc-figures
 
 all: build
 
@@ -60,10 +60,12 @@ clean:
 distclean: clean
 	rm -rf $(VENV)
 
-# The node parameter table of ddarm_sim/README.md, from each node's PARAMETERS.
-readme-params: $(STAMP_BUILD)
+# The docs' generated tables (node parameters, gains, step responses), from the current code.
+doc-tables: $(STAMP_BUILD)
 	$(ENV)
-	python ros2_ws/tools/parameter_table.py --write
+	python ros2_ws/tools/doc_tables.py --write
+
+readme-params: doc-tables
 
 # The README's two pictures: the main job's figures, copied beside the docs.
 doc-figures: $(STAMP_BUILD)

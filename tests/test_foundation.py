@@ -75,16 +75,14 @@ def test_the_core_imports_no_ros():
                 assert n.split(".")[0] not in ROS, f"{f.relative_to(ROOT)} imports {n}"
 
 
-def test_readme_parameter_table_is_generated_from_the_nodes():
-    """The documented parameter table = ros2_ws/tools/parameter_table.py (make readme-params)."""
+@pytest.mark.parametrize("name", ["parameters", "gains", "steps"])
+def test_documented_tables_are_generated_from_the_code(name):
+    """Each table of ros2_ws/tools/doc_tables.py is the one in its doc (make doc-tables)."""
     import importlib.util
-    from pathlib import Path
-    root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("parameter_table", root / "ros2_ws/tools/parameter_table.py")
+    spec = importlib.util.spec_from_file_location("doc_tables", ROOT / "ros2_ws/tools/doc_tables.py")
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
-    assert tool.README == root / "ddarm_sim" / "README.md"
-    assert tool.readme_table(tool.README.read_text()) == tool.table(), "run: make readme-params"
+    assert tool.documented(name) == tool.TABLES[name][1](), "run: make doc-tables"
 
 
 def test_localhost_only_discovery_is_the_default_of_every_entry_point(tmp_path):

@@ -40,7 +40,7 @@ BASE = "name: x\ndescription: y\nduration_s: 1.0\n"
     (BASE + "initial_position_deg: [0, 120, 0, 0, 0, 0]\n", "scenario.initial_position_deg[1]", "outside"),
     ("name: x\ndescription: y\nduration_s: -1\n", "scenario.duration_s", "must be > 0"),
     (BASE + "reference: [{type: sinusoid, joint: joint_4, amplitude_deg: 80, frequency_hz: 5}]\n",
-     "scenario.reference", "beyond the 180 deg/s limit"),
+     "scenario.reference", "beyond its 180 deg/s limit"),
     ("name: [unclosed\n", "<file>", "malformed YAML"),
     (BASE + "x: !!python/object/apply:os.system ['echo hacked']\n", "<file>", "malformed YAML"),
 ])

@@ -146,27 +146,37 @@ class Reference:
         return Sampled(start_tick, period_s, q, qd, qdd)
 
 
-def hermite_sample(times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None,
-                   t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Piecewise-cubic Hermite through waypoints (velocities default to finite differences)."""
+def interpolate_waypoints(times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None,
+                          t: np.ndarray, start_velocity: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity and acceleration through waypoints at the times ``t``.
+
+    With velocities (one row per waypoint): piecewise-cubic Hermite through positions and
+    velocities. Without: a cubic spline through the positions (continuous acceleration)
+    that starts with ``start_velocity`` (default 0) and ends at rest. Either way the
+    reference ends at the last waypoint: from the last time on it holds that position
+    with zero velocity and acceleration (as joint_trajectory_controller holds the last
+    point).
+    """
+    from scipy.interpolate import CubicHermiteSpline, CubicSpline
     times = np.asarray(times, dtype=float)
     positions = np.asarray(positions, dtype=float)
-    if velocities is None:
-        velocities = np.gradient(positions, times, axis=0) if len(times) > 1 else np.zeros_like(positions)
-    t = np.clip(np.asarray(t, dtype=float), times[0], times[-1])
-    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, max(len(times) - 2, 0))
+    t = np.asarray(t, dtype=float)
+    n_cols = positions.shape[1]
     if len(times) == 1:
         n = t.size
-        return np.tile(positions[0], (n, 1)), np.zeros((n, positions.shape[1])), np.zeros((n, positions.shape[1]))
-    h = (times[k + 1] - times[k])[:, None]
-    x = ((t - times[k])[:, None]) / h
-    p0, p1, v0, v1 = positions[k], positions[k + 1], velocities[k] * h, velocities[k + 1] * h
-    h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
-    q = h00 * p0 + h10 * v0 + h01 * p1 + h11 * v1
-    d00, d10, d01, d11 = 6 * x**2 - 6 * x, 3 * x**2 - 4 * x + 1, -6 * x**2 + 6 * x, 3 * x**2 - 2 * x
-    qd = (d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1) / h
-    e00, e10, e01, e11 = 12 * x - 6, 6 * x - 4, -12 * x + 6, 6 * x - 2
-    qdd = (e00 * p0 + e10 * v0 + e01 * p1 + e11 * v1) / h ** 2
+        return np.tile(positions[0], (n, 1)), np.zeros((n, n_cols)), np.zeros((n, n_cols))
+    v0 = np.zeros(n_cols) if start_velocity is None else np.asarray(start_velocity, dtype=float)
+    if velocities is None:
+        spline = CubicSpline(times, positions, axis=0, bc_type=((1, v0), (1, np.zeros(n_cols))))
+    else:
+        spline = CubicHermiteSpline(times, positions, np.asarray(velocities, dtype=float), axis=0)
+    inside = np.clip(t, times[0], times[-1])
+    q, qd, qdd = spline(inside), spline(inside, 1), spline(inside, 2)
+    after = t >= times[-1]
+    q[after] = positions[-1]
+    qd[after] = 0.0
+    qdd[after] = 0.0
     return q, qd, qdd
 
 

@@ -1,11 +1,15 @@
-"""Validation of trajectories at the edge (pure): a list of reasons, empty when good.
+"""Validation of references at the edge (pure): a list of reasons, empty when good.
 
-Checks (issue table in README): non-finite values, joint names (missing, unknown,
-duplicated; another order is accepted and reordered), array lengths, times strictly
-increasing, empty or oversized trajectories, positions outside the movable ranges,
-speeds beyond the speed limits (5.3), and accelerations whose torque (RNEA at the
-waypoint) exceeds the peak torques: such points are REFUSED, not clipped, because a
-clipped reference would silently differ from what the user asked for.
+Two stages. ``validate_points`` checks a user's waypoints as sent: non-finite values,
+joint names (missing, unknown, duplicated; another order is accepted and reordered),
+array lengths, times strictly increasing, empty or oversized trajectories, positions,
+given speeds and given accelerations' torques at the waypoints. ``check_reference``
+then checks the reference that will actually be sent, sampled at every tick after
+interpolation, whatever fields the user gave: positions within the movable ranges,
+speeds within the speed limits (5.3) and the torque the full feedforward needs (eq. 18:
+RNEA with friction) within the peak torques. Each limit is reported once per joint, at
+its peak, with the value and the time. A reference beyond a limit is REFUSED, not
+clipped: a clipped reference would silently differ from what the user asked for.
 """
 from __future__ import annotations
 
@@ -130,7 +134,49 @@ def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -
     return reasons
 
 
-def validate_sampled(position: np.ndarray, velocity: np.ndarray, params: ArmParams) -> list[str]:
-    """Checks for a sampled reference (scenario or message)."""
-    n = position.shape[0] if position.ndim == 2 else 0
-    return validate_arrays(TrajectoryArrays(np.arange(n, dtype=float), position, velocity, None), params)
+#: above this many samples the torque check evaluates every k-th sample plus, for each
+#: joint, the samples of peak speed and peak acceleration (bounds the cost of long runs)
+MAX_TORQUE_SAMPLES = 200_000
+
+
+def check_reference(times_s: np.ndarray, position: np.ndarray, velocity: np.ndarray,
+                    acceleration: np.ndarray | None, params: ArmParams, torques=None) -> list[str]:
+    """Every limit on a sampled reference (n x 6 arrays at the times ``times_s``).
+
+    ``torques(q, qd, qdd)`` gives the (m x 6) torques of m samples (``Feedforward.torques``
+    with the full model); None: no torque check.
+    """
+    names = params.joint_names
+    arrays = [("position", position), ("velocity", velocity)] + \
+        ([("acceleration", acceleration)] if acceleration is not None else [])
+    bad = [label for label, a in arrays if not np.all(np.isfinite(a))]
+    if bad:
+        return [f"{', '.join(bad)}: NaN or infinite values"]
+    reasons = []
+    low, high = np.array(params.lower), np.array(params.upper)
+    outside = np.maximum(position - high, low - position)
+    for j in np.flatnonzero(outside.max(axis=0) > 0):
+        k = int(np.argmax(outside[:, j]))
+        reasons.append(f"{names[j]} reaches {np.degrees(position[k, j]):.2f} deg at t = {times_s[k]:.3f} s, "
+                       f"outside its range [{np.degrees(low[j]):.1f}, {np.degrees(high[j]):.1f}] deg")
+    limit = np.array(params.speed_limit)
+    speed = np.abs(velocity)
+    for j in np.flatnonzero(speed.max(axis=0) > limit * (1 + 1e-9)):
+        k = int(np.argmax(speed[:, j]))
+        reasons.append(f"{names[j]} speed peaks at {np.degrees(speed[k, j]):.1f} deg/s at t = {times_s[k]:.3f} s, "
+                       f"beyond its {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)")
+    if torques is None or acceleration is None or reasons:
+        return reasons
+    n = position.shape[0]
+    if n > MAX_TORQUE_SAMPLES:
+        rows = np.unique(np.concatenate([np.arange(0, n, n // MAX_TORQUE_SAMPLES + 1),
+                                         np.argmax(speed, axis=0), np.argmax(np.abs(acceleration), axis=0)]))
+    else:
+        rows = np.arange(n)
+    tau = np.abs(np.asarray(torques(position[rows], velocity[rows], acceleration[rows])))
+    peak = np.array(params.peak_torque)
+    for j in np.flatnonzero(tau.max(axis=0) > peak):
+        k = int(np.argmax(tau[:, j]))
+        reasons.append(f"{names[j]} needs {tau[k, j]:.1f} N m at t = {times_s[rows[k]]:.3f} s, beyond its "
+                       f"{peak[j]:g} N m peak torque")
+    return reasons

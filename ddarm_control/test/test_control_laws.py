@@ -14,8 +14,8 @@ from ddarm_control.gains import (chatters, closed_loop_poles, design_gains, iner
 from ddarm_control.lag_compensator import LagCompensator
 from ddarm_control.servo import ServoLaw, ServoState
 from ddarm_control.speed_limit import design_speed_limit, no_brake
-from ddarm_control.trajectory import PointToPoint, Reference, Sinusoid, Step, hermite_sample
-from ddarm_control.validation import validate_points
+from ddarm_control.trajectory import PointToPoint, Reference, Sinusoid, Step, interpolate_waypoints
+from ddarm_control.validation import check_reference, validate_points
 from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
 
@@ -129,12 +129,53 @@ def test_trajectory_samples_are_consistent():
     assert s.index(-5) == 0 and s.index(10 ** 6) == s.num_samples - 1
 
 
-def test_hermite_sampling_passes_through_waypoints():
+def test_waypoints_with_velocities_pass_through_positions_and_velocities():
     times = np.array([0.0, 1.0, 2.0])
     pos = np.array([[0.0] * 6, [1.0] * 6, [0.5] * 6])
-    q, qd, _ = hermite_sample(times, pos, np.zeros_like(pos), np.array([0.0, 1.0, 2.0, 0.5]))
-    np.testing.assert_allclose(q[:3], pos)
-    np.testing.assert_allclose(qd[:3], 0.0, atol=1e-12)
+    vel = np.array([[0.0] * 6, [0.3] * 6, [0.0] * 6])
+    q, qd, _ = interpolate_waypoints(times, pos, vel, np.array([0.0, 1.0, 2.0, 0.5]))
+    np.testing.assert_allclose(q[:3], pos, atol=1e-12)
+    np.testing.assert_allclose(qd[:3], vel, atol=1e-12)
+
+
+def test_positions_only_waypoints_end_at_rest_on_the_last_point():
+    """The ROS convention (joint_trajectory_controller): a trajectory ends at its last
+    point with the velocity given there, zero when none is given; after it, the last
+    point is held."""
+    times = np.array([0.0, 0.4, 1.0])
+    pos = np.zeros((3, 6))
+    pos[:, 3] = np.radians([0.0, 12.0, 20.0])
+    t = np.arange(0, 1501) * 1e-3
+    q, qd, qdd = interpolate_waypoints(times, pos, None, t)
+    assert q[1000, 3] == pytest.approx(np.radians(20.0), abs=1e-12) and q[400, 3] == pytest.approx(np.radians(12.0))
+    assert qd[0, 3] == pytest.approx(0.0, abs=1e-12) and qd[1000, 3] == 0.0
+    assert np.all(qd[1000:] == 0.0) and np.all(qdd[1000:] == 0.0) and np.all(q[1000:, 3] == q[1000, 3])
+    # velocity is the derivative of position, and the acceleration has no jump (a C2 spline)
+    np.testing.assert_allclose(np.gradient(q[:1000, 3], 1e-3)[2:-2], qd[2:998, 3], atol=1e-4)
+    assert np.abs(np.diff(qdd[1:999, 3])).max() < 0.01 * np.abs(qdd[:, 3]).max()
+    # a start velocity is matched (a trajectory that takes over a moving reference)
+    _, qd2, _ = interpolate_waypoints(times, pos, None, t, start_velocity=np.full(6, 0.2))
+    assert qd2[0, 3] == pytest.approx(0.2) and qd2[1000, 3] == 0.0
+
+
+def test_check_reference_names_each_limit_at_its_peak():
+    n = 101
+    t = np.arange(n) * 1e-3
+    q = np.zeros((n, 6))
+    qd = np.zeros((n, 6))
+    qdd = np.zeros((n, 6))
+    qd[:, 3] = np.radians(np.concatenate([np.linspace(0, 1200, 51), np.linspace(1200, 0, 51)[1:]]))
+    reasons = check_reference(t, q, qd, qdd, PARAMS)
+    assert reasons == ["joint_4 speed peaks at 1200.0 deg/s at t = 0.050 s, beyond its 180 deg/s limit (5.3)"]
+    q[70, 1] = np.radians(100.0)
+    assert any("joint_2 reaches 100.00 deg at t = 0.070 s" in r for r in check_reference(t, q, qd, qdd, PARAMS))
+    qd[:] = 0.0
+    q[:] = 0.0
+    qdd[60, 5] = 5000.0
+    ff = Feedforward(PARAMS, "full")
+    reasons = check_reference(t, q, qd, qdd, PARAMS, ff.torques)
+    # J_66 qdd = 0.01388 x 5000 = 69.4 N m; the acceleration also loads joints 2 and 4 (M couples them)
+    assert any(r.startswith("joint_6 needs 69.4 N m at t = 0.060 s, beyond its 6.8 N m") for r in reasons)
 
 
 @pytest.mark.parametrize("case,expect", [

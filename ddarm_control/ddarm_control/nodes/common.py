@@ -205,6 +205,7 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events") -> int:
 
     rclpy.init(args=args)
     nodes = []
+    executor = None
     code = 0
     try:
         try:
@@ -242,6 +243,12 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events") -> int:
     except SystemExit as exc:
         code = int(exc.code or 0)
     finally:
+        # the executor lets go of every node before the nodes are destroyed: destroying a
+        # node's entities under a live EventsExecutor can crash the process (rclpy#1644)
+        if executor is not None:
+            for node in nodes:
+                executor.remove_node(node)
+            executor.shutdown()
         for node in nodes:
             code = getattr(node, "exit_code", code) or code
             node.destroy_node()

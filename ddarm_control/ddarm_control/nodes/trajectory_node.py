@@ -24,8 +24,8 @@ from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
-from ..trajectory import Sampled, hermite_sample, load_reference_spec
-from ..validation import oversized_trajectory, validate_points
+from ..trajectory import Sampled, interpolate_waypoints, load_reference_spec
+from ..validation import check_reference, oversized_trajectory, validate_points
 from . import conversions as conv
 from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
                      declare_parameters, event_qos, latched_qos, release_memory, run_node)
@@ -59,7 +59,7 @@ class TrajectoryNode(Node):
                                  event_qos(), raw=True)
         self.pending: list[JointTrajectory] = []
         self.clock_sub = None        # /clock only while a user trajectory waits for "now"
-        self.torque_check = Feedforward(self.arm, "full").torque
+        self.feedforward = Feedforward(self.arm, "full")     # the torques a reference needs
         if p["scenario"]:
             ref = load_reference_spec(p["scenario"]).sampled_reference(self.arm)
         else:
@@ -95,8 +95,7 @@ class TrajectoryNode(Node):
     def on_user_trajectory_bytes(self, data: bytes, info: dict | None = None) -> None:
         reason = oversized_trajectory(len(data))
         if reason:
-            self.status.count("refused_trajectories")
-            self.status.report(StatusReporter.WARN, "refused trajectory: " + reason, reasons=reason)
+            self._refuse([reason])
             return
         from rclpy.serialization import deserialize_message
         self.on_user_trajectory(deserialize_message(data, JointTrajectory))
@@ -117,23 +116,33 @@ class TrajectoryNode(Node):
 
     def accept(self, msg: JointTrajectory) -> None:
         names, times, points = conv.joint_trajectory_points(msg)
-        traj, reasons = validate_points(names, times, points, self.arm, self.torque_check)
+        traj, reasons = validate_points(names, times, points, self.arm, self.feedforward.torque)
         if traj is None:
-            self.status.count("refused_trajectories")
-            self.status.report(StatusReporter.WARN, "refused trajectory: " + "; ".join(reasons),
-                               reasons=" | ".join(reasons))
+            self._refuse(reasons)
             return
         start = self.tick + self.p["lead_ticks"]
-        here = self.current.position[self.current.index(start)]
+        row = self.current.index(start)
+        here, moving = self.current.position[row], self.current.velocity[row]
+        # the trajectory starts where (and as fast as) the present reference is at ``start``
         times = np.concatenate([[0.0], traj.times_s + (0.0 if traj.times_s[0] > 0 else 1e-3)])
         positions = np.vstack([here, traj.positions])
-        velocities = (np.vstack([np.zeros(6), traj.velocities]) if traj.velocities is not None else None)
+        velocities = np.vstack([moving, traj.velocities]) if traj.velocities is not None else None
         n = int(np.ceil(times[-1] / self.period_s)) + 1
-        q, qd, qdd = hermite_sample(times, positions, velocities, np.arange(n) * self.period_s)
+        t = np.arange(n) * self.period_s
+        q, qd, qdd = interpolate_waypoints(times, positions, velocities, t, start_velocity=moving)
+        reasons = check_reference(t, q, qd, qdd, self.arm, self.feedforward.torques)
+        if reasons:
+            self._refuse(reasons)
+            return
         self.current = Sampled(start, self.period_s, q, qd, qdd)
         self.publish(self.current)
         self.status.report(StatusReporter.OK, f"accepted trajectory of {len(times) - 1} points "
                                               f"from tick {start} as reference {self.reference_id}")
+
+    def _refuse(self, reasons: list[str]) -> None:
+        self.status.count("refused_trajectories")
+        self.status.report(StatusReporter.WARN, "refused trajectory: " + "; ".join(reasons),
+                           reasons=" | ".join(reasons))
 
 
 def main(args=None) -> int:

@@ -16,7 +16,8 @@ from typing import Literal
 import numpy as np
 
 from ddarm_control.controller import ControllerSpec
-from ddarm_control.feedforward import Components
+from ddarm_control.feedforward import Components, Feedforward
+from ddarm_control.validation import check_reference
 from ddarm_control.trajectory import ReferenceSpec, SegmentSpec  # noqa: F401 (SegmentSpec: a scenario's type)
 from ddarm_description.errors import ConfigError
 from ddarm_description.indirect_drive import select_arm
@@ -100,9 +101,9 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
         if name not in params.joint_names:
             raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
                               f"unknown joint {name!r}")
-    from ddarm_control.validation import validate_sampled
     ref = scenario.sampled_reference(params)
-    reasons = validate_sampled(ref.position, ref.velocity, params)
+    reasons = check_reference(np.arange(ref.num_samples) * ref.period_s, ref.position, ref.velocity,
+                              ref.acceleration, params, Feedforward(params, "full").torques)
     if reasons:
         raise ConfigError(source, "scenario.reference", "; ".join(reasons))
 
