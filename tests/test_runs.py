@@ -126,6 +126,34 @@ def test_replay_republishes_in_order_with_the_recorded_spacing(launched, ros_dom
     assert clocks and max(c.clock.sec * 10**9 + c.clock.nanosec for c in clocks) >= stamps[-1]
 
 
+def test_log_times_of_per_tick_messages_are_their_stamps(launched):
+    """A replay re-publishes each tick at its own time relative to /clock only if each
+    message's log time is its stamp (not the last /clock the recorder had seen)."""
+    for topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/joint_4/command", "/clock"):
+        pairs = [(log_ns, (m.clock if topic == "/clock" else m.header.stamp))
+                 for _, log_ns, m in bagmod.read_messages(launched.bag, {topic})]
+        assert len(pairs) > 500
+        assert all(log_ns == s.sec * 10**9 + s.nanosec for log_ns, s in pairs), topic
+
+
+@pytest.mark.parametrize("args,expect", [
+    (["--topics", "/joint_state"], "no topic /joint_state in the bag"),
+    (["--start-offset", "5"], "outside the bag's"),
+    (["--rate", "0"], "must be > 0"),
+])
+def test_replay_that_would_publish_nothing_is_refused(launched, args, expect):
+    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag), *args],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and expect in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_analyze_refuses_a_bag_of_another_scenario(launched):
+    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag),
+                        "--scenario", "step_joint_1"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "was not recorded from scenario 'step_joint_1'" in r.stderr, r.stderr
+    assert "moving joint_6" in r.stderr and "moving joint_1" in r.stderr
+
+
 def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
     run_dir = tmp_path / "interrupted"
     proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "default", "--run-dir",

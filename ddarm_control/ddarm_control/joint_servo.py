@@ -34,6 +34,7 @@ class Command(NamedTuple):
     saturated: bool
     reference_position: float
     lag_state: float
+    reference_id: int           # the reference this command follows
     repeat: bool = False        # the cached answer to a tick already answered
 
 
@@ -84,5 +85,5 @@ class JointServo:
                                             ff[2] if ff is not None else False)
         self.state, out = self.law.step(self.state, position_ref, position, velocity, u_ff, self.dt)
         self.answered = Command(tick, out.voltage, u_ff, out.error, out.brake_active, out.saturated,
-                                position_ref, self.state.lag_state)
+                                position_ref, self.state.lag_state, self.reference_id)
         return self.answered

@@ -8,3 +8,4 @@ float64 voltage          # u (V), before the amplifier's input limit
 float64 feedforward      # u_ff (V), part of voltage
 float64 error            # theta_r - theta_m (rad)
 bool brake_active        # speed-limit brake gain in use (5.3)
+uint32 reference_id      # the SampledTrajectory (its reference_id) this command follows; 0: none

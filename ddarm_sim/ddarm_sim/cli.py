@@ -14,12 +14,16 @@ from pathlib import Path
 
 from ddarm_description.errors import DDArmError
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-
-
 def _runs_dir() -> Path:
-    root = REPO_ROOT if (REPO_ROOT / "ros2_ws").is_dir() else Path.cwd()
-    return root / "runs"
+    """Where runs go by default: runs/ in the current directory."""
+    return Path.cwd() / "runs"
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
 
 
 def cmd_launch(args) -> int:
@@ -55,12 +59,33 @@ def _analyze(bag: Path, scenario_path: Path | None) -> int:
     from ddarm_sim.analysis.report import bag_to_tape, write_report
     from ddarm_sim.runs.scenario import load_scenario
     scenario = load_scenario(scenario_path) if scenario_path else None
+    if scenario is not None:
+        _check_bag_is_of(bag, scenario)
     tape = bag_to_tape(bag)
     report = write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
                           scenario)
     print(f"[analyze] report {report}")
     print(f"[analyze] figures {report.parent / 'figures'}")
     return 0
+
+
+def _check_bag_is_of(bag: Path, scenario) -> None:
+    """Refuse to analyse a bag as a scenario it was not recorded from: the bag's first
+    /ddarm/reference must be the scenario's reference."""
+    import numpy as np
+    from ddarm_description.indirect_drive import select_arm
+    from ddarm_description.params import load_arm_params
+    from ddarm_sim.recording.bag import read_messages
+    first = next((m for _, _, m in read_messages(bag, {"/ddarm/reference"})), None)
+    if first is None:
+        return
+    expected = scenario.sampled_reference(select_arm(scenario.arm, load_arm_params())).position
+    got = np.asarray(first.position, dtype=float).reshape(-1, 6)
+    if got.shape != expected.shape or not np.allclose(got, expected, rtol=0.0, atol=1e-9):
+        moving = lambda a: [f"joint_{j + 1}" for j in range(6) if np.ptp(a[:, j]) > 1e-9] or ["none"]  # noqa: E731
+        raise DDArmError(f"{bag} was not recorded from scenario {scenario.name!r}: its reference differs "
+                         f"({got.shape[0]} samples moving {', '.join(moving(got))}; the scenario's: "
+                         f"{expected.shape[0]} samples moving {', '.join(moving(expected))})")
 
 
 def cmd_analyze(args) -> int:
@@ -74,8 +99,17 @@ def cmd_simulate(args) -> int:
     from ddarm_sim.runs.simulate import simulate
     scenario = load_scenario(find_scenario(args.scenario))
     t0 = time.monotonic()
-    tape = simulate(scenario, progress=lambda k, n: print(f"\r[simulate] {k / max(n, 1):5.1%}", end="", flush=True))
-    print(f"\r[simulate] {scenario.name}: {scenario.duration_s:g} s simulated in {time.monotonic() - t0:.1f} s wall")
+    tty = sys.stdout.isatty()
+
+    def progress(k: int, n: int) -> None:
+        if tty:                                      # in place on a terminal
+            print(f"\r[simulate] {k / max(n, 1):5.1%}", end="", flush=True)
+        elif k % max(n // 10, 1000) == 0:            # a line each tenth when piped
+            print(f"[simulate] {k / max(n, 1):5.1%}", flush=True)
+
+    tape = simulate(scenario, progress=progress)
+    print(f"{chr(13) if tty else ''}[simulate] {scenario.name}: {scenario.duration_s:g} s simulated in "
+          f"{time.monotonic() - t0:.1f} s wall")
     out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
     out.mkdir(parents=True, exist_ok=True)
     tape.save(out / "tape.npz")
@@ -84,12 +118,27 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_record(args) -> int:
-    import subprocess
-    from ddarm_sim.runs.processes import executable_path
+    """The recorder node, stopped cleanly (its bag closed) on SIGINT, SIGTERM or SIGHUP;
+    it also ends by itself if this command is killed."""
+    import os
+    import signal
+    from ddarm_sim.runs.processes import GraphProcess, executable_path, stop_all
     argv = [str(executable_path("ddarm_sim", "recorder")), "--ros-args", "-p", f"output:={args.output}"]
     if args.topics:
         argv += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in args.topics) + "]", "-p", "all_topics:=false"]
-    return subprocess.call(argv)
+    stop: list[int] = []
+    previous = {s: signal.signal(s, lambda n, f: stop.append(n)) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    proc = GraphProcess(argv, dict(os.environ), None, "recorder")
+    try:
+        while proc.alive() and not stop:
+            time.sleep(0.05)
+    finally:
+        stop_all([proc], timeout=10.0)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if stop:
+        print(f"[record] stopped by {signal.Signals(stop[0]).name}; bag {args.output}")
+    return proc.returncode if proc.returncode not in (None, -signal.SIGINT, -signal.SIGTERM) else 0
 
 
 def cmd_bag(args) -> int:
@@ -101,16 +150,22 @@ def cmd_bag(args) -> int:
 
 def cmd_replay(args) -> int:
     from ddarm_sim.runs.replay import replay
+    import os
+    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+    scope = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").lower().replace("localhost", "localhost only")
+    print(f"[replay] publishing on ROS_DOMAIN_ID={domain} (discovery: {scope})", flush=True)
     n = replay(Path(args.bag), rate=args.rate, start_offset_s=args.start_offset, topics=args.topics or None,
                loop=args.loop)
     print(f"[replay] {n} messages published")
+    if n == 0:
+        print("ddarm: warning: nothing was published", file=sys.stderr)
+        return 1
     return 0
 
 
 def cmd_reproduce(args) -> int:
     from ddarm_sim.experiments.reproduce import reproduce
-    root = REPO_ROOT if (REPO_ROOT / "ros2_ws").is_dir() else Path.cwd()
-    report = reproduce(Path(args.out) if args.out else root / "report", everything=args.all)
+    report = reproduce(Path(args.out) if args.out else Path.cwd() / "report", everything=args.all)
     print(f"[reproduce] report {report}")
     print(f"[reproduce] figures {report.parent}/*.png; runs (bags, per-run reports) {report.parent / 'runs'}")
     return 0
@@ -128,7 +183,7 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("launch", help="run a scenario's node graph (recorded)")
     s.add_argument("scenario", help="scenario file or shipped scenario name")
-    s.add_argument("--run-dir", help="output directory (default runs/<scenario>-<time>)")
+    s.add_argument("--run-dir", help="output directory (default: runs/<scenario>-<time> in the current directory)")
     s.add_argument("--separate-servos", action="store_true", help="one process per servo node")
     s.add_argument("--no-record", action="store_true", help="do not record a bag")
     s.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: picked per run and printed)")
@@ -159,9 +214,9 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_bag)
     s = sub.add_parser("replay", help="re-publish a bag with its timing and /clock")
     s.add_argument("bag")
-    s.add_argument("--rate", type=float, default=1.0)
+    s.add_argument("--rate", type=_positive, default=1.0, help="playback speed (> 0; 2: twice as fast)")
     s.add_argument("--start-offset", type=float, default=0.0, help="seconds into the bag")
-    s.add_argument("--topics", nargs="*")
+    s.add_argument("--topics", nargs="*", help="only these topics (default: all)")
     s.add_argument("--loop", action="store_true")
     s.set_defaults(func=cmd_replay)
     s = sub.add_parser("analyze", help="metrics, figures and a report from a bag")

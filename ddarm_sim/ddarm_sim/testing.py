@@ -22,6 +22,23 @@ from ddarm_sim.runs.processes import (GraphProcess, executable_path, graph_env, 
                                       params_file, pick_domain_id)
 
 
+def processes_with(text: str) -> list[int]:
+    """PIDs of the running processes whose command line contains ``text`` (Linux /proc),
+    e.g. a run directory: every node of a launched run names its params file there."""
+    found = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit() or int(d.name) == os.getpid():
+            continue
+        try:
+            cmdline = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if text in cmdline and state != "Z":           # a zombie has ended (its parent will reap it)
+            found.append(int(d.name))
+    return found
+
+
 class Probe:
     """An in-test rclpy node on the graph's domain, with waiting helpers."""
 
@@ -47,15 +64,34 @@ class Probe:
         self.spin_until(lambda: False, seconds)
 
     def subscribe(self, msg_type, topic: str, qos=None) -> list:
-        from ddarm_control.nodes.common import event_qos
+        """Messages of ``topic`` as they arrive. ``qos``: default, one that matches the
+        graph's publisher of that topic (ddarm_control.nodes.common.subscriber_qos)."""
+        from ddarm_control.nodes.common import subscriber_qos
         received: list = []
-        self.node.create_subscription(msg_type, topic, received.append, qos or event_qos())
+        self.node.create_subscription(msg_type, topic, received.append, qos or subscriber_qos(topic))
         return received
 
     def collect(self, msg_type, topic: str, count: int, timeout: float, qos=None) -> list:
+        """``count`` messages of ``topic``; raises TimeoutError saying what is missing
+        (no publisher, or publishers whose QoS does not match) when they do not come."""
         received = self.subscribe(msg_type, topic, qos)
-        self.spin_until(lambda: len(received) >= count, timeout)
+        if not self.spin_until(lambda: len(received) >= count, timeout):
+            raise TimeoutError(self._why_not(topic, count, len(received), timeout))
         return received
+
+    def _why_not(self, topic: str, count: int, got: int, timeout: float) -> str:
+        pubs = self.node.get_publishers_info_by_topic(topic)
+        text = f"{got} of {count} messages on {topic} within {timeout:g} s; "
+        if not pubs:
+            return text + "no publisher of that topic on this domain (is the node running, on this ROS_DOMAIN_ID?)"
+        qos = ", ".join(f"{p.node_name}: {p.qos_profile.reliability.name.lower()}/"
+                        f"{p.qos_profile.durability.name.lower()}" for p in pubs)
+        subs = [s for s in self.node.get_subscriptions_info_by_topic(topic) if s.node_name == self.node.get_name()]
+        mine = (f"{subs[-1].qos_profile.reliability.name.lower()}/{subs[-1].qos_profile.durability.name.lower()}"
+                if subs else "?")
+        return text + (f"publishers ({qos}) and this subscription ({mine}): a reliable or transient-local "
+                       f"subscription gets nothing from a best-effort or volatile publisher; or the "
+                       f"publisher sent nothing in that time")
 
     def wait_for_subscribers(self, publisher, count: int = 1, timeout: float = 30.0) -> bool:
         return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout)

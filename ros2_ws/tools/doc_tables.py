@@ -11,7 +11,6 @@ tests/test_foundation.py checks that each documented table is the generated one.
 """
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 from typing import Callable

@@ -66,6 +66,21 @@ def clock_qos() -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+#: the topics whose publishers are transient local (a late subscriber gets the last message)
+LATCHED_TOPICS = (REFERENCE, FEEDFORWARD)
+
+
+def subscriber_qos(topic: str) -> QoSProfile:
+    """A subscription that matches the graph's publisher of ``topic`` whatever its QoS:
+    transient local for the latched topics (to get the last message), otherwise best
+    effort and volatile, which every publisher's QoS accepts (a reliable subscription
+    would get nothing from the best-effort per-tick topics)."""
+    if topic in LATCHED_TOPICS:
+        return latched_qos()
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+
+
 # -- parameters -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class Param:

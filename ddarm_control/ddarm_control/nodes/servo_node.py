@@ -185,7 +185,7 @@ class ServoNode(Node):
 
     def _publish(self, out: Command, stamp, position: float, velocity: float) -> None:
         cmd = JointCommand(joint_name=self.joint, tick=out.tick, voltage=out.voltage, feedforward=out.feedforward,
-                           error=out.error, brake_active=out.brake_active)
+                           error=out.error, brake_active=out.brake_active, reference_id=out.reference_id)
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.answered_msg = cmd

@@ -23,32 +23,49 @@ def _ns(stamp) -> int:
 
 
 def bag_to_tape(bag: Path) -> Tape:
+    """A launched run's tape. A bag may hold several references (a user's trajectories
+    on /ddarm/joint_trajectory): each tick of each joint is analysed against the
+    reference its servo followed there (the command's reference_id; ticks without a
+    command: the last reference known before them)."""
     rows: dict[str, dict[int, object]] = {}
-    reference = None
+    references: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}     # id -> (start tick, position, velocity)
+    first_reference = None
     period_ns = None
     servo: dict[tuple[int, int], object] = {}
     for topic, _, msg in read_messages(bag):
         if topic == "/ddarm/reference":
-            reference = msg
+            references[int(msg.reference_id)] = (int(msg.start_tick),
+                                                  np.asarray(msg.position, dtype=float).reshape(-1, 6),
+                                                  np.asarray(msg.velocity, dtype=float).reshape(-1, 6))
+            first_reference = first_reference if first_reference is not None else int(msg.reference_id)
             period_ns = int(round(msg.period * 1e9))
         elif topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state"):
             rows.setdefault(topic, {})[_ns(msg.header.stamp)] = msg
         elif topic.endswith("/command"):
             servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
-    if reference is None or "/joint_states" not in rows:
+    if not references or "/joint_states" not in rows:
         raise ValueError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape")
     ticks = sorted(t // period_ns for t in rows["/joint_states"])
     n = ticks[-1] + 1
     tb = TapeBuilder(n)
-    ref_pos = np.asarray(reference.position, dtype=float).reshape(-1, 6)     # array('d') or list
-    ref_vel = np.array(reference.velocity, dtype=float).reshape(-1, 6)
+    following = [first_reference] * 6            # per joint: the reference its servo follows
+
+    def reference_at(k: int, j: int) -> tuple[float, float]:
+        start, pos, vel = references[following[j]]
+        row = min(max(k - start, 0), pos.shape[0] - 1)
+        return pos[row, j], vel[row, j]
+
     for k in range(n):
         t_ns = k * period_ns
-        row = min(max(k - reference.start_tick, 0), ref_pos.shape[0] - 1)
+        for j in range(6):
+            st = servo.get((j, k))
+            if st is not None and int(st.reference_id) in references:
+                following[j] = int(st.reference_id)
+        ref_pos, ref_vel = np.array([reference_at(k, j) for j in range(6)]).T
         js = rows["/joint_states"].get(t_ns)
         gt = rows.get("/ddarm/ground_truth", {}).get(t_ns)
         nxt = rows.get("/ddarm/drive_state", {}).get(t_ns + period_ns)
-        values = dict(time_s=t_ns * 1e-9, reference_position=ref_pos[row], reference_velocity=ref_vel[row])
+        values = dict(time_s=t_ns * 1e-9, reference_position=ref_pos, reference_velocity=ref_vel)
         if js is not None:
             values.update(position=np.array(js.position), velocity=np.array(js.velocity))
         if gt is not None:

@@ -3,7 +3,11 @@
 Subscribes (raw, the CDR bytes exactly as received) to the topics in ``topics``
 ("name:pkg/msg/Type"; their QoS is known so they are subscribed before their
 publishers exist) and, with ``all_topics``, to every other topic it discovers.
-Log time = simulated time from /clock when it runs, else the receive time.
+Log time (``sim_time``, as ``ddarm launch`` records): for /clock and the per-tick topics
+(``ready_topics``) the message's own stamp (std_msgs/Header.stamp, /clock's time), so a
+replay re-publishes every tick at its own time relative to /clock; any other message the
+last /clock (its stamp may be wall-clock time: /rosout, /parameter_events).
+Without ``sim_time`` (``ddarm record``): the receive time, for every message.
 Flushes every ``flush_period_s`` (a killed recorder loses at most that), and closes
 the bag properly on SIGINT/SIGTERM.
 """
@@ -16,13 +20,11 @@ from pathlib import Path
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
-from rosgraph_msgs.msg import Clock
 
 from ddarm_control.nodes.common import CLOCK, Param, StatusReporter, declare_parameters, latched_qos
 
 from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
-from ddarm_sim.recording.tick_coverage import TickCoverage
+from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
 
 PARAMETERS = [
     Param("output", "", "bag directory to create (must not exist)", read_only=True),
@@ -34,8 +36,9 @@ PARAMETERS = [
           "has delivered a message (the lockstep plant waits for it)", read_only=True),
     Param("tick_period_s", 0.0, "the control period: check that every tick of the ready_topics is "
           "in the bag, and say so when closing (0: no check)", "s", 0.0, 10.0, read_only=True),
-    Param("sim_time", False, "log times are simulated time from the start (0 before the first "
-          "/clock); otherwise receive time until /clock runs", read_only=True),
+    Param("sim_time", False, "log times are simulated: the stamp of /clock and of each per-tick "
+          "(ready_topics) message, the last /clock (0 before it) for the others; otherwise the "
+          "receive time of every message", read_only=True),
 ]
 
 #: the recorder is off the critical path: it wakes at most every BATCH_S and takes what
@@ -79,6 +82,7 @@ class RecorderNode(Node):
             raise ValueError("parameter output (the bag directory) is required")
         self.bag = BagWriter(Path(p["output"]))
         self.subscribed: dict[str, str] = {}
+        self.stamped: dict[str, bool] = {}              # topic -> its type starts with a stamp
         self.raw_subscriptions: list = []              # (topic, Subscription), taken by spin_recorder
         self.sim_ns: int | None = 0 if p["sim_time"] else None
         self.p = p
@@ -113,6 +117,8 @@ class RecorderNode(Node):
             return
         msg_type = get_message(type_name)
         self.subscribed[name] = type_name
+        first = next(iter(msg_type.get_fields_and_field_types().values()), "")
+        self.stamped[name] = first in ("std_msgs/Header", "builtin_interfaces/Time")
         sub = self.create_subscription(msg_type, name, lambda data, info, n=name: self.on_message(n, data, info),
                                        self._qos_for(name), raw=True)
         self.raw_subscriptions.append((name, sub))
@@ -129,13 +135,15 @@ class RecorderNode(Node):
         self.bag.add_topic(name, self.subscribed[name], qos_profiles_yaml(profiles), type_hash)
 
     def on_message(self, name: str, data: bytes, info: dict) -> None:
-        if name == CLOCK:
-            c = deserialize_message(data, Clock).clock
-            self.sim_ns = c.sec * 1_000_000_000 + c.nanosec
         if name not in self.bag.topics:
             self._register(name)
         received = info.get("received_timestamp", time.time_ns())
-        log_ns = self.sim_ns if self.sim_ns is not None else received
+        if self.sim_ns is None:
+            log_ns = received
+        else:
+            if name == CLOCK:
+                self.sim_ns = stamp_ns(data)
+            log_ns = stamp_ns(data) if name in self.per_tick and self.stamped[name] else self.sim_ns
         self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
         if self.coverage is not None and name in self.per_tick:
             self.coverage.add(name, data)

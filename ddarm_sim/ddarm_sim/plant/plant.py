@@ -60,6 +60,14 @@ class PlantConfig:
             value = getattr(self, name)
             if value is not None and (len(value) != 6 or min(value) < 0):
                 raise ValueError(f"{name} needs 6 values >= 0, got {value}")
+        # noise of SD 0 is no noise: one configuration, however a caller spells it (zeros
+        # from a parameters file, None from a scenario), so every path draws the same numbers
+        for name in ("velocity_noise_sd_rad_s", "position_noise_sd_rad", "torque_noise_sd_nm"):
+            value = getattr(self, name)
+            if value is not None and max(value) == 0:
+                object.__setattr__(self, name, None)
+            elif value is not None and self.seed is None:
+                raise ValueError(f"{name} needs a seed (noise is drawn from a seeded generator)")
 
 
 @dataclass(frozen=True)
@@ -156,6 +164,7 @@ class Plant:
         v = np.where(self._free, v, 0.0)
         _freeze(q, v)
         self.state = PlantState(0, q, v)
+        self._reading = self._read(q, v)
         self._free_fc = np.where(self._free, self._fc, 0.0)
         self._coulomb = bool(self._fc.any())
         self._no_fault = np.zeros(6, bool)
@@ -168,14 +177,20 @@ class Plant:
         _freeze(self._last.back_emf)
 
     # -- measurement -----------------------------------------------------------------
+    def _read(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The encoders' reading of a new state: the tick's noise is drawn here, once."""
+        position = self.encoders.position(q)
+        velocity = self.encoders.velocity(v)
+        at_limit = ((q > self._upper) | (q < self._lower)) & self.config.end_stops
+        _freeze(position, velocity, at_limit)
+        return position, velocity, at_limit
+
     def measure(self) -> Measurement:
-        """The sensors' view of the present state (no state change)."""
+        """The sensors' view of the present state: no state change and no random draw, so
+        asking again (a re-sent tick) gives the same reading."""
         s = self.state
         last = self._last
-        position = self.encoders.position(s.q)
-        velocity = self.encoders.velocity(s.v)
-        at_limit = ((s.q > self._upper) | (s.q < self._lower)) & self.config.end_stops
-        _freeze(position, velocity, at_limit)
+        position, velocity, at_limit = self._reading
         return Measurement(s.tick, s.tick * self.config.control_period_s, position, velocity,
                            s.q, s.v, last.acc, last.torque, last.voltage, last.current,
                            last.back_emf, last.friction, last.saturated, at_limit, last.faulted)
@@ -279,6 +294,7 @@ class Plant:
         _freeze(q, v, *last)
         self._last = last
         self.state = PlantState(s.tick + 1, q, v)
+        self._reading = self._read(q, v)
         return self.measure()
 
     def set_disturbance(self, disturbance: Disturbance) -> None:

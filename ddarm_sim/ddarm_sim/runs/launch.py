@@ -10,12 +10,13 @@ other nodes are stopped, the recorder last so it closes the bag. If a node other
 than the plant dies, the launcher names it at once and the run goes on (the plant
 applies the safe input to joints without commands; a dead recorder leaves a bag that
 ``ddarm bag recover`` repairs); the exit status is then 1. If the plant dies, every
-node is stopped and the exit status is 1. It never leaves processes behind.
+node is stopped and the exit status is 1. It never leaves processes behind: SIGINT,
+SIGTERM and SIGHUP stop every node (SIGINT, then SIGTERM, then SIGKILL, on one deadline)
+and the launcher exits 128 + the signal's number; if the launcher itself is killed, each
+node gets SIGTERM from the kernel (a parent-death signal) and the recorder closes its bag.
 """
 from __future__ import annotations
 
-import math
-import os
 import signal
 import sys
 import threading
@@ -28,7 +29,8 @@ import yaml
 from ddarm_description.params import load_arm_params
 
 from ddarm_sim.runs.scenario import Scenario, load_scenario
-from ddarm_sim.runs.processes import GraphProcess, executable_path, graph_env, pick_domain_id
+from ddarm_sim.runs.simulate import plant_config
+from ddarm_sim.runs.processes import GraphProcess, executable_path, graph_env, pick_domain_id, stop_all
 
 #: the graph's topics and types, recorded from the start (the recorder subscribes first)
 GRAPH_TOPICS = [
@@ -49,13 +51,14 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     arm = load_arm_params()
     rate = float(s.control_rate_hz)
     d = s.disturbance
+    cfg = plant_config(s)              # the one scenario -> PlantConfig (simulate uses it too)
     plant = {
-        "control_rate_hz": rate, "initial_position": s.q0.tolist(), "payload_kg": s.plant.payload_kg,
-        "gravity": s.plant.gravity, "friction": s.plant.friction,
-        "locked_joints": ",".join(s.plant.locked_joints), "duration_s": s.duration_s,
-        "seed": -1 if s.plant.seed is None else int(s.plant.seed),
-        "velocity_noise_sd": [math.radians(x) for x in (s.plant.velocity_noise_sd_deg_s or (0.0,) * 6)],
-        "torque_noise_sd": list(s.plant.torque_noise_sd_nm or (0.0,) * 6),
+        "control_rate_hz": rate, "initial_position": s.q0.tolist(), "payload_kg": cfg.payload_kg,
+        "gravity": cfg.gravity, "friction": cfg.friction,
+        "locked_joints": ",".join(cfg.locked_joints), "duration_s": s.duration_s,
+        "seed": -1 if cfg.seed is None else int(cfg.seed),
+        "velocity_noise_sd": list(cfg.velocity_noise_sd_rad_s or (0.0,) * 6),
+        "torque_noise_sd": list(cfg.torque_noise_sd_nm or (0.0,) * 6),
         "min_subscribers": (1 if composed else 6) + (1 if bag else 0), "wait_for_recorder": bag is not None, "arm": s.arm,
     }
     if d is not None:
@@ -85,6 +88,12 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     return params
 
 
+#: a run whose plant reports no progress (a simulated second; the plant logs every
+#: ``progress_period_s``) for this long is stopped: at u = 0 after every fault timeout a
+#: zombie run would otherwise creep on for ever
+STALL_TIMEOUT_S = 120.0
+
+
 @dataclass
 class LaunchResult:
     exit_code: int
@@ -92,25 +101,19 @@ class LaunchResult:
     failed_node: str | None
     wall_time_s: float
     domain_id: int
-    cpu_s: dict[str, float] | None = None     # CPU time of each process when the plant ended
+    cpu_s: dict[str, float | None] | None = None   # CPU time of each process (rusage when reaped)
     recorder_coverage: str = ""                # the recorder's closing word on the per-tick topics
-
-
-def process_cpu_s(pid: int) -> float | None:
-    """utime + stime of a process from /proc (Linux), in seconds."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except (OSError, IndexError, ValueError):
-        return None
 
 
 class Launcher:
     def __init__(self, scenario_path: Path, run_dir: Path, *, composed: bool = True, record: bool = True,
                  domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
-                 out=sys.stdout, command_prefix: dict[str, list[str]] | None = None) -> None:
+                 out=sys.stdout, command_prefix: dict[str, list[str]] | None = None,
+                 stall_timeout_s: float = STALL_TIMEOUT_S) -> None:
         """``command_prefix``: per process name (plant, servos, recorder, ...), a command
-        its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test)."""
+        its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test).
+        ``stall_timeout_s``: a run whose simulated time has not moved for this long is
+        stopped (exit status 1)."""
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)       # errors before any process starts
         self.run_dir = Path(run_dir)
@@ -124,6 +127,8 @@ class Launcher:
         self.command_prefix = command_prefix or {}
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self.stall_timeout_s = stall_timeout_s
+        self._progress_at = time.monotonic()      # wall time of the plant's last progress line
 
     def _say(self, text: str) -> None:
         with self._lock:
@@ -158,6 +163,7 @@ class Launcher:
                 complete, partial = data, b""
             for line in complete.decode(errors="replace").splitlines():
                 if "progress: t =" in line:
+                    self._progress_at = time.monotonic()
                     t = line.split("progress: t =")[1].split("s")[0].strip()
                     self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
                 elif not self.quiet:
@@ -175,13 +181,13 @@ class Launcher:
         self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
                   f"discovery {'localhost only' if self.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST' else 'NETWORK (open)'}, "
                   f"{'servos composed' if self.composed else 'one process per servo'}")
-        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-        interrupted = []
+        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+        interrupted: list[int] = []
         for sig in previous:
             signal.signal(sig, lambda n, f: (interrupted.append(n), self._stop.set()))
         failed = None
+        stalled = False
         code = 0
-        cpu: dict[str, float | None] = {}
         try:
             if self.bag is not None:
                 self._start("ddarm_sim", "recorder", "recorder", [], pfile)
@@ -200,11 +206,16 @@ class Launcher:
             started = False
             while not self._stop.is_set():
                 if not plant.alive():
-                    if plant.proc.returncode != 0:
+                    if plant.returncode != 0:
                         failed, code = "plant", 1
-                    cpu = {p.name: process_cpu_s(p.pid) for p in self.procs if p.alive()}
                     break
-                started = started or "graph ready" in plant.log()
+                if not started and "graph ready" in plant.log():
+                    started, self._progress_at = True, time.monotonic()
+                if started and time.monotonic() - self._progress_at > self.stall_timeout_s:
+                    self._say(f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
+                              f"simulated time has not moved): stopping the run")
+                    stalled, code = True, 1
+                    break
                 for proc in self.procs:
                     if proc is not plant and not proc.alive() and not started:
                         failed, code = proc.name, 1      # died before the run began: abort
@@ -215,17 +226,18 @@ class Launcher:
                         # the launcher names it now and exits non-zero at the end
                         reported.add(proc.name)
                         failed, code = failed or proc.name, 1
-                        self._say(f"[launch] node {proc.name} died (exit {proc.proc.returncode}); "
+                        self._say(f"[launch] node {proc.name} died (exit {proc.returncode}); "
                                   f"the run goes on, exit status will be 1")
                 time.sleep(0.05)
             if interrupted:
-                code = 130
+                code = 128 + interrupted[0]          # 130 SIGINT, 143 SIGTERM, 129 SIGHUP
         finally:
             self._shutdown()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-        if failed:
-            rc = next(p.proc.returncode for p in self.procs if p.name == failed)
+        cpu = {p.name: p.cpu_s for p in self.procs}
+        if failed and not stalled:
+            rc = next(p.returncode for p in self.procs if p.name == failed)
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
         recorder = next((p for p in self.procs if p.name == "recorder"), None)
@@ -237,15 +249,10 @@ class Launcher:
         return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage)
 
     def _shutdown(self) -> None:
-        """Stop every node: the plant and controllers first, the recorder last."""
-        others = [p for p in self.procs if p.name != "recorder"]
-        for proc in others:
-            proc.signal(signal.SIGINT)
-        for proc in others:
-            proc.stop(timeout=10.0)
-        for proc in self.procs:
-            if proc.name == "recorder":
-                proc.stop(timeout=10.0)
+        """Stop every node: the plant and controllers first, the recorder last (it closes
+        the bag once the others are gone)."""
+        stop_all([p for p in self.procs if p.name != "recorder"], timeout=10.0)
+        stop_all([p for p in self.procs if p.name == "recorder"], timeout=10.0)
 
 
 def launch(scenario_path: Path, run_dir: Path, **kw) -> LaunchResult:

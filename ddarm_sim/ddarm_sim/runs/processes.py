@@ -47,24 +47,74 @@ def params_file(node_params: dict[str, dict[str, Any]], directory: Path) -> Path
     return Path(name)
 
 
-class GraphProcess:
-    """One OS process of the graph, its output in a log file."""
+def _die_with_parent(parent: int):
+    """For Popen's preexec_fn: the child gets SIGTERM when the process that started it
+    dies, however it dies (SIGKILL, the OOM killer): no node outlives its launcher
+    (Linux prctl PR_SET_PDEATHSIG; elsewhere nothing is set)."""
+    def arm() -> None:
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGTERM)            # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            return
+        if os.getppid() != parent:                   # the parent died before prctl
+            os.kill(os.getpid(), signal.SIGTERM)
+    return arm
 
-    def __init__(self, argv: list[str], env: dict[str, str], log_path: Path, name: str) -> None:
+
+class GraphProcess:
+    """One OS process of the graph, its output in a log file. It ends when the process
+    that started it dies; its resource use is read when it is reaped (``cpu_s``)."""
+
+    def __init__(self, argv: list[str], env: dict[str, str], log_path: Path | None, name: str) -> None:
+        """``log_path`` None: the output goes to this process's own stdout and stderr."""
         self.name = name
         self.log_path = log_path
-        self._log = open(log_path, "wb")
-        self.proc = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        self.rusage = None
+        self._log = open(log_path, "wb") if log_path is not None else None
+        self.proc = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT if self._log else None,
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=_die_with_parent(os.getpid()))
 
     @property
     def pid(self) -> int:
         return self.proc.pid
 
+    @property
+    def returncode(self) -> int | None:
+        return self.proc.returncode
+
     def alive(self) -> bool:
-        return self.proc.poll() is None
+        if self.proc.returncode is not None:
+            return False
+        try:
+            pid, status, rusage = os.wait4(self.proc.pid, os.WNOHANG)
+        except ChildProcessError:                    # reaped elsewhere (Popen.wait)
+            return self.proc.poll() is None
+        if pid == 0:
+            return True
+        self.proc.returncode = os.waitstatus_to_exitcode(status)
+        self.rusage = rusage
+        return False
+
+    @property
+    def cpu_s(self) -> float | None:
+        """User + system CPU time of the process, once it has ended."""
+        return None if self.rusage is None else self.rusage.ru_utime + self.rusage.ru_stime
+
+    def wait(self, timeout: float) -> bool:
+        """True when the process ended within ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
+        while self.alive():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.02)
+        return True
 
     def log(self) -> str:
+        if self._log is None:
+            return ""
         if not self._log.closed:
             self._log.flush()
         return self.log_path.read_text(errors="replace")
@@ -87,13 +137,23 @@ class GraphProcess:
                 pass
 
     def stop(self, timeout: float = 5.0) -> int:
-        """SIGINT, then SIGKILL after ``timeout``; returns the exit code."""
-        if self.alive():
-            self.signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.signal(signal.SIGKILL)
-                self.proc.wait()
-        self._log.close()
+        """SIGINT, then SIGTERM, then SIGKILL, ``timeout`` seconds apart; the exit code."""
+        stop_all([self], timeout)
+        if self._log is not None:
+            self._log.close()
         return self.proc.returncode
+
+
+def stop_all(procs: list[GraphProcess], timeout: float = 10.0) -> None:
+    """Stop processes together: SIGINT to all, then SIGTERM to those still running after
+    ``timeout`` seconds (one deadline for all), then SIGKILL after as long again (as ros2
+    launch's sigterm and sigkill timeouts)."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        running = [p for p in procs if p.alive()]
+        if not running:
+            return
+        for p in running:
+            p.signal(sig)
+        deadline = time.monotonic() + timeout
+        while any(p.alive() for p in running) and time.monotonic() < deadline:
+            time.sleep(0.02)

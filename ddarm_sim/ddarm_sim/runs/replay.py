@@ -13,7 +13,12 @@ from pathlib import Path
 import yaml
 from mcap.reader import make_reader
 
+from ddarm_description.errors import DDArmError
 from ddarm_sim.recording.bag import mcap_file
+
+
+class ReplayError(DDArmError):
+    """A replay that would publish nothing (a topic not in the bag, an offset past its end)."""
 
 
 def _qos(profile_yaml: str):
@@ -34,7 +39,17 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
 
     from ddarm_sim.nodes.recorder_node import get_message
     if rate <= 0:
-        raise ValueError(f"rate must be > 0, got {rate}")
+        raise ReplayError(f"--rate must be > 0, got {rate}")
+    with open(mcap_file(bag), "rb") as f:
+        summary = make_reader(f).get_summary()
+    in_bag = sorted({ch.topic for ch in summary.channels.values()})
+    unknown = sorted(set(topics or ()) - set(in_bag))
+    if unknown:
+        raise ReplayError(f"{bag}: no topic {', '.join(unknown)} in the bag (its topics: {', '.join(in_bag)})")
+    stats = summary.statistics
+    length_s = (stats.message_end_time - stats.message_start_time) * 1e-9 if stats and stats.message_count else 0.0
+    if start_offset_s > length_s or start_offset_s < 0:
+        raise ReplayError(f"{bag}: --start-offset {start_offset_s:g} s is outside the bag's {length_s:.3f} s")
     rclpy.init()
     node = rclpy.create_node("replay")
     sent = 0

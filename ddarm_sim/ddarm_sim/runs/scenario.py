@@ -97,6 +97,13 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
                               f"unknown joint {seg.joint!r} (known: {list(params.joint_names)})")
         if seg.type == "sinusoid" and not seg.frequency_hz > 0:
             raise ConfigError(source, f"scenario.reference[{i}].frequency_hz", "must be > 0")
+    noisy = any(x and max(x) > 0 for x in (scenario.plant.velocity_noise_sd_deg_s, scenario.plant.torque_noise_sd_nm))
+    if noisy and scenario.plant.seed is None:
+        raise ConfigError(source, "scenario.plant.seed", "noise needs a seed (the runs are reproducible)")
+    for key in ("velocity_noise_sd_deg_s", "torque_noise_sd_nm"):
+        value = getattr(scenario.plant, key)
+        if value is not None and (len(value) != 6 or min(value) < 0):
+            raise ConfigError(source, f"scenario.plant.{key}", f"needs 6 values >= 0, got {list(value)}")
     for name in list(scenario.controller.joints) + list(scenario.plant.locked_joints):
         if name not in params.joint_names:
             raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
@@ -118,7 +125,7 @@ def load_scenario(path: Path | str, params: ArmParams | None = None) -> Scenario
 
 def scenario_dir() -> Path:
     """The shipped scenarios: the source tree, or share/ddarm_sim/scenarios."""
-    here = Path(__file__).resolve().parents[1] / "scenarios"
+    here = Path(__file__).resolve().parents[2] / "scenarios"
     if here.is_dir():
         return here
     from ament_index_python.packages import get_package_share_directory

@@ -28,14 +28,14 @@ from ddarm_sim.analysis.tape import Tape, TapeBuilder
 
 
 def plant_config(s: Scenario) -> PlantConfig:
-    seeded = s.plant.seed is not None
+    """The plant of a scenario: the one conversion, used by ``simulate`` and by the
+    launcher's parameters for the plant node (which rebuild the same PlantConfig)."""
     vel_noise = s.plant.velocity_noise_sd_deg_s
     return PlantConfig(
         control_period_s=s.period_s, payload_kg=s.plant.payload_kg, gravity=s.plant.gravity,
-        friction=s.plant.friction, locked_joints=s.plant.locked_joints,
-        seed=s.plant.seed if seeded else None,
-        velocity_noise_sd_rad_s=tuple(math.radians(x) for x in vel_noise) if (seeded and vel_noise) else None,
-        torque_noise_sd_nm=s.plant.torque_noise_sd_nm if seeded else None)
+        friction=s.plant.friction, locked_joints=s.plant.locked_joints, seed=s.plant.seed,
+        velocity_noise_sd_rad_s=tuple(math.radians(x) for x in vel_noise) if vel_noise else None,
+        torque_noise_sd_nm=s.plant.torque_noise_sd_nm)
 
 
 def disturbance(s: Scenario) -> Disturbance | None:

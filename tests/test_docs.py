@@ -1,0 +1,57 @@
+"""The docs' examples run as written: every ```python block of README.md and of
+ddarm_sim/README.md is taken verbatim from the file and run (a test module among them
+runs under pytest in a directory of its own, as a user's would)."""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", ROOT / "ddarm_sim" / "README.md"]
+
+
+def blocks() -> list[tuple[str, int, str]]:
+    out = []
+    for doc in DOCS:
+        for k, code in enumerate(re.findall(r"```python\n(.*?)```", doc.read_text(), re.S)):
+            out.append((doc.relative_to(ROOT).as_posix(), k, code))
+    return out
+
+
+BLOCKS = blocks()
+
+
+def test_the_docs_have_examples():
+    assert len(BLOCKS) >= 3
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("doc,k,code", BLOCKS, ids=[f"{d}#{k}" for d, k, _ in BLOCKS])
+def test_example_runs_as_written(doc, k, code, tmp_path):
+    env = dict(os.environ)
+    graph = None
+    if "needs a running graph" in code:    # e.g. the trajectory sender: beside `ddarm launch hold`
+        from ddarm_sim.runs.processes import GraphProcess, graph_env, pick_domain_id
+        env = graph_env(pick_domain_id())
+        graph = GraphProcess([sys.executable, "-m", "ddarm_sim.cli", "launch", "hold", "--run-dir",
+                              str(tmp_path / "run"), "--domain-id", env["ROS_DOMAIN_ID"]], env,
+                             tmp_path / "launch.log", "launch")
+        assert graph.wait_for_output("[launch] simulated", timeout=180), graph.log()[-3000:]
+    if "def test_" in code:          # a user's test module: run it with pytest, from its own directory
+        (tmp_path / "test_example.py").write_text(code)
+        argv = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--rootdir", str(tmp_path),
+                "-c", os.devnull, str(tmp_path / "test_example.py")]
+    else:
+        (tmp_path / "example.py").write_text(code)
+        argv = [sys.executable, str(tmp_path / "example.py")]
+    try:
+        out = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    finally:
+        if graph is not None:
+            graph.stop()
+    assert out.returncode == 0, f"{doc} example {k}:\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"

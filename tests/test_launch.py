@@ -1,0 +1,108 @@
+"""``ddarm launch`` and ``ddarm record`` as processes: no process outlives them, however
+they end (SIGINT, SIGTERM, SIGHUP, SIGKILL), the bag is closed, the exit status says
+why; a failing plant step ends the run naming the plant."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ddarm_sim.recording import bag as bagmod
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.processes import pick_domain_id
+from ddarm_sim.testing import processes_with
+
+pytestmark = pytest.mark.ros
+
+LONG = {"name": "long_hold", "description": "a long run to interrupt", "duration_s": 600.0,
+        "initial_position_deg": [0.0, 45.0, 0.0, 0.0, 0.0, 0.0]}
+
+
+def scenario(tmp_path: Path, **changes) -> Path:
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump({**LONG, **changes}))
+    return path
+
+
+def ddarm(args: list[str], out: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", *args], stdout=open(out, "wb"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def wait_for(path: Path, text: str, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in path.read_text(errors="replace"):
+        assert time.monotonic() < deadline, path.read_text(errors="replace")[-3000:]
+        time.sleep(0.1)
+
+
+def none_left(text: str, timeout: float = 30.0) -> list[int]:
+    """The processes still running with ``text`` in their command line after ``timeout``."""
+    deadline = time.monotonic() + timeout
+    while processes_with(text) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return processes_with(text)
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGKILL, -9)],
+                         ids=["SIGTERM", "SIGHUP", "SIGKILL"])
+def test_launch_ended_by_a_signal_leaves_no_process_and_a_readable_bag(tmp_path, sig, code):
+    run = tmp_path / "run"
+    log = tmp_path / "launch.log"
+    proc = ddarm(["launch", str(scenario(tmp_path)), "--run-dir", str(run),
+                  "--domain-id", str(pick_domain_id())], log)
+    try:
+        wait_for(log, "[launch] simulated")                  # the run is under way
+        assert len(processes_with(str(run))) >= 5            # recorder, trajectory, feedforward, servos, plant
+        os.kill(proc.pid, sig)
+        assert proc.wait(timeout=60) == code, log.read_text()[-3000:]
+        assert none_left(str(run)) == [], "nodes outlived the launcher"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for pid in processes_with(str(run)):
+            os.kill(pid, signal.SIGKILL)
+    # closed by the recorder on its way out (SIGTERM from the launcher or from the kernel)
+    assert (run / "bag" / "metadata.yaml").is_file()
+    assert bagmod.info(run / "bag").topics["/joint_states"][1] > 100
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_record_stopped_by_a_signal_closes_its_bag_and_leaves_no_recorder(tmp_path, sig):
+    bag = tmp_path / "bag"
+    log = tmp_path / "record.log"
+    env_domain = str(pick_domain_id())
+    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "record", "-o", str(bag)],
+                            stdout=open(log, "wb"), stderr=subprocess.STDOUT, start_new_session=True,
+                            env={**os.environ, "ROS_DOMAIN_ID": env_domain})
+    try:
+        wait_for(log, "recorder ready")
+        os.kill(proc.pid, sig)
+        assert proc.wait(timeout=30) == 0, log.read_text()
+        assert none_left(f"output:={bag}") == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = log.read_text()
+    assert "Traceback" not in text and "stopped by" in text, text
+    assert (bag / "metadata.yaml").is_file()
+
+
+def test_a_failing_plant_step_ends_the_run_naming_the_plant(tmp_path):
+    """A disturbance of 1e250 N m makes the state diverge: the plant's step raises; the
+    plant reports it, exits 1, and the launcher stops the run (before: the barrier moved
+    on and the run crept at u = 0, possibly for ever)."""
+    path = scenario(tmp_path, duration_s=5.0,
+                    disturbance={"joint_torque_nm": [1.0e250, 0, 0, 0, 0, 0], "start_s": 0.2})
+    run = tmp_path / "run"
+    result = Launcher(path, run, quiet=True).run()
+    assert result.exit_code == 1 and result.failed_node == "plant"
+    plant_log = (run / "logs" / "plant.log").read_text()
+    assert "the plant failed at tick" in plant_log and "diverged" in plant_log
+    assert none_left(str(run), timeout=5) == []

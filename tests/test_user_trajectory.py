@@ -1,0 +1,83 @@
+"""A user's trajectory on /ddarm/joint_trajectory through a launched, recorded graph:
+followed to rest on target, several in one run analysed each over its own ticks, one
+beyond the limits refused with its peak named and the arm left where it is."""
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ddarm_control.controller import ControllerSpec, servo_config
+from ddarm_description.params import load_arm_params
+from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.recording.bag import read_messages
+
+pytestmark = pytest.mark.ros
+PARAMS = load_arm_params()
+Q0_DEG = [0.0, 45.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
+    """One waypoint, positions only: joint_4 to ``joint_4_deg`` at ``at_s``, the others held."""
+    q = [math.radians(x) for x in Q0_DEG]
+    q[3] = math.radians(joint_4_deg)
+    sec, frac = divmod(at_s, 1.0)
+    return JointTrajectory(joint_names=list(PARAMS.joint_names), points=[JointTrajectoryPoint(
+        positions=q, time_from_start=Duration(sec=int(sec), nanosec=int(round(frac * 1e9))))])
+
+
+def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
+    scenario = tmp_path / "hold.yaml"
+    scenario.write_text(yaml.safe_dump({"name": "hold", "description": "hold, for user trajectories",
+                                        "duration_s": 5.0, "initial_position_deg": Q0_DEG,
+                                        "feedforward": {"components": "full"}}))
+    run = tmp_path / "run"
+    launch = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "launch", str(scenario), "--run-dir",
+                                    str(run), "--domain-id", str(ros_domain.domain_id), "--quiet"], "launch")
+    probe = ros_domain.probe
+    clock = probe.subscribe(Clock, "/clock")
+    status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
+    pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
+
+    def sim_s() -> float:
+        return clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 if clock else -1.0
+
+    def send(traj: JointTrajectory, after_s: float, expect: str) -> str:
+        assert probe.spin_until(lambda: sim_s() >= after_s, 120), launch.log()[-3000:]
+        n = len(status)
+        pub.publish(traj)
+        assert probe.spin_until(lambda: any(expect in s.message for m in status[n:] for s in m.status), 60)
+        return next(s.message for m in status[n:] for s in m.status if expect in s.message)
+
+    assert probe.wait_for_subscribers(pub, 1, 60)
+    send(positions_only(20.0, 1.0), 0.2, "as reference 2")          # 0 -> 20 deg in 1 s
+    send(positions_only(5.0, 1.0), 2.0, "as reference 3")           # 20 -> 5 deg in 1 s
+    refused = send(positions_only(65.0, 0.05), 3.5, "refused trajectory")   # 60 deg in 50 ms
+    assert "joint_4 speed peaks at" in refused and "beyond its 180 deg/s limit" in refused, refused
+    assert launch.wait(120) and launch.returncode == 0, launch.log()[-3000:]
+
+    references = {m.reference_id: m for t, _, m in read_messages(run / "bag", {"/ddarm/reference"})}
+    assert sorted(references) == [1, 2, 3]                          # the refused one never went out
+    for rid in (2, 3):                                              # each ends at rest, exactly
+        vel = np.asarray(references[rid].velocity).reshape(-1, 6)
+        assert np.all(vel[-1] == 0.0)
+    tape = bag_to_tape(run / "bag")
+    cfg = servo_config(PARAMS, ControllerSpec(), "joint_4", np.radians(Q0_DEG))
+    # at rest the servo holds against Coulomb friction: |error| <= f_c / (K* Kp), plus an encoder step
+    bound = PARAMS.coulomb_friction[3] / (cfg.kstar * cfg.kp) + PARAMS.encoder_step[3]
+    assert abs(tape.true_position[-1, 3] - math.radians(5.0)) <= bound
+    assert tape.reference_velocity[-1, 3] == 0.0 and abs(tape.true_velocity[-1, 3]) < math.radians(0.5)
+    # each tick is analysed against the reference its servo followed: reference - measured = the
+    # error the servo itself reported in its command for that tick
+    commands = {int(m.tick): m for _, _, m in read_messages(run / "bag", {"/ddarm/joint_4/command"})}
+    ks = sorted(k for k in commands if k < len(tape.time_s))
+    err = np.array([commands[k].error for k in ks])
+    np.testing.assert_allclose(tape.reference_position[ks, 3] - tape.position[ks, 3], err, atol=1e-12)
+    assert {int(commands[k].reference_id) for k in ks} == {1, 2, 3}
