@@ -100,15 +100,19 @@ def test_every_node_exits_cleanly_within_2_s(ros_domain, tmp_path, package, name
 def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
     from sensor_msgs.msg import JointState
     from ddarm_control.nodes.common import tick_qos
-    a, b = RosDomain(tmp_path / "a", domain_id=61), RosDomain(tmp_path / "b", domain_id=62)
+    a, b = RosDomain(tmp_path / "a"), RosDomain(tmp_path / "b")      # two free domains, held
+    assert a.domain_id != b.domain_id
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
     try:
         a.start("ddarm_sim", "plant", params={"initial_position": [0.1] * 6})
         b.start("ddarm_sim", "plant", params={"initial_position": [-0.1] * 6})
         got_a = a.probe.subscribe(JointState, "/joint_states", tick_qos())
+        got_b = b.probe.subscribe(JointState, "/joint_states", tick_qos())
         assert a.probe.spin_until(lambda: len(got_a) >= 3, 60)
+        assert b.probe.spin_until(lambda: len(got_b) >= 3, 60)               # the second plant ran
         a.probe.spin_for(1.0)
         assert all(abs(m.position[0] - 0.1) < 1e-3 for m in got_a)        # only its own plant
+        assert all(abs(m.position[0] + 0.1) < 1e-3 for m in got_b)
         assert len([n for n in a.probe.node.get_node_names() if n == "plant"]) == 1
     finally:
         a.close()

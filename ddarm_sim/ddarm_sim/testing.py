@@ -18,8 +18,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from ddarm_sim.runs.processes import (GraphProcess, executable_path, graph_env,  # noqa: F401 (re-exported)
-                                      params_file, pick_domain_id)
+from ddarm_sim.runs.processes import (GraphProcess, claim_domain, executable_path,  # noqa: F401 (re-exported)
+                                      graph_env, params_file, pick_domain_id)
 
 
 def processes_with(text: str) -> list[int]:
@@ -107,7 +107,8 @@ class RosDomain:
     """A private ROS domain for one test: start processes, probe topics, clean up."""
 
     def __init__(self, workdir: Path, domain_id: int | None = None) -> None:
-        self.domain_id = pick_domain_id() if domain_id is None else domain_id
+        self.lease = claim_domain() if domain_id is None else None
+        self.domain_id = self.lease.id if self.lease is not None else domain_id
         self.workdir = workdir
         self.env = graph_env(self.domain_id)
         self.processes: list[GraphProcess] = []
@@ -141,6 +142,8 @@ class RosDomain:
             proc.stop()
         if self._probe is not None:
             self._probe.close()
+        if self.lease is not None:
+            self.lease.release()
 
 
 try:

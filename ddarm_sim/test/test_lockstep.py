@@ -155,3 +155,20 @@ def test_barrier_pending_does_not_move_until_commit():
     assert b.tick == 0 and list(u) == [0, 1, 2, 3, 4, 5] and not faulted.any()
     b.commit()
     assert b.tick == 1 and not b.ready()
+
+
+def test_domain_ids_held_by_one_run_are_not_handed_to_another():
+    """Two processes (here: two claims) never get the same domain while it is held."""
+    import subprocess
+    import sys
+    from ddarm_sim.runs.processes import claim_domain
+    held = [claim_domain() for _ in range(5)]
+    ids = {lease.id for lease in held}
+    assert len(ids) == 5
+    other = subprocess.run([sys.executable, "-c", "from ddarm_sim.runs.processes import claim_domain as c; "
+                            "print(' '.join(str(c().id) for _ in range(20)))"],
+                           capture_output=True, text=True, timeout=60)
+    assert other.returncode == 0, other.stderr
+    assert not ids & {int(x) for x in other.stdout.split()}
+    for lease in held:
+        lease.release()

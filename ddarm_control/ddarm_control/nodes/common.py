@@ -70,6 +70,21 @@ def clock_qos() -> QoSProfile:
 LATCHED_TOPICS = (REFERENCE, FEEDFORWARD)
 
 
+def publisher_qos(topic: str) -> QoSProfile | None:
+    """The QoS the graph's nodes publish ``topic`` with (default settings), None for a
+    topic that is not the graph's. The one table of it: the recorder subscribes with it."""
+    if topic in LATCHED_TOPICS:
+        return latched_qos()
+    if topic == CLOCK:
+        return clock_qos()
+    if topic in (JOINT_STATES, GROUND_TRUTH, DRIVE_STATE) or (
+            topic.startswith("/ddarm/joint_") and topic.endswith(("/command", "/servo_state"))):
+        return tick_qos()
+    if topic in (USER_TRAJECTORY, DISTURBANCE) or (topic.startswith("/ddarm/") and topic.endswith("/status")):
+        return event_qos()
+    return None
+
+
 def subscriber_qos(topic: str) -> QoSProfile:
     """A subscription that matches the graph's publisher of ``topic`` whatever its QoS:
     transient local for the latched topics (to get the last message), otherwise best

@@ -8,8 +8,9 @@ Log time (``sim_time``, as ``ddarm launch`` records): for /clock and the per-tic
 replay re-publishes every tick at its own time relative to /clock; any other message the
 last /clock (its stamp may be wall-clock time: /rosout, /parameter_events).
 Without ``sim_time`` (``ddarm record``): the receive time, for every message.
-Flushes every ``flush_period_s`` (a killed recorder loses at most that), and closes
-the bag properly on SIGINT/SIGTERM.
+Flushes every ``flush_period_s`` (a killed recorder loses at most that). On SIGINT or
+SIGTERM it takes every message still pending, then closes the bag. The topic specs are
+checked before the bag is created: a bad one leaves no bag directory behind.
 """
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ddarm_control.nodes.common import CLOCK, Param, StatusReporter, declare_parameters, latched_qos
+from ddarm_control.nodes.common import (CLOCK, LATCHED_TOPICS, Param, StatusReporter, declare_parameters,
+                                        latched_qos, publisher_qos)
 
 from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
@@ -33,7 +35,8 @@ PARAMETERS = [
     Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
     Param("ready_topics", [""], "announce 'recording' on /ddarm/recorder/status once each of these "
-          "has delivered a message (the lockstep plant waits for it)", read_only=True),
+          "has delivered a message (the lockstep plant waits for it); those not latched are the "
+          "per-tick topics", read_only=True),
     Param("tick_period_s", 0.0, "the control period: check that every tick of the ready_topics is "
           "in the bag, and say so when closing (0: no check)", "s", 0.0, 10.0, read_only=True),
     Param("sim_time", False, "log times are simulated: the stamp of /clock and of each per-tick "
@@ -53,8 +56,8 @@ BATCH_S = 0.01
 #: graph on the same cores -- their shared-memory queue overflowed: 54 ticks missing.)
 #: On Linux the nice value is per thread. Override with DDARM_RECORDER_NICE.
 NICENESS = 10
-LATCHED = {"/ddarm/reference", "/ddarm/feedforward"}
-RELIABLE = {"/ddarm/disturbance", "/ddarm/joint_trajectory", "/rosout", "/parameter_events"}
+#: topics not the graph's own that are published reliable (ROS's)
+RELIABLE = {"/rosout", "/parameter_events"}
 
 
 def get_message(type_name: str):
@@ -76,31 +79,40 @@ def _hash_text(type_hash) -> str:
 
 class RecorderNode(Node):
     def __init__(self) -> None:
-        super().__init__("recorder")
+        # no /rosout: the recorder records the graph's logs, not its own (and it logs its closing
+        # line after SIGINT has shut the context down)
+        super().__init__("recorder", enable_rosout=False)
         p = declare_parameters(self, PARAMETERS)
         if not p["output"]:
             raise ValueError("parameter output (the bag directory) is required")
+        specs = [spec.partition(":")[::2] for spec in p["topics"] if spec]
+        for name, type_name in specs:                  # every spec valid before the bag exists
+            try:
+                get_message(type_name)
+            except (ValueError, ImportError, AttributeError) as exc:
+                raise ValueError(f"topic spec {name}:{type_name}: not a message type ({exc!r})") from exc
         self.bag = BagWriter(Path(p["output"]))
         self.subscribed: dict[str, str] = {}
         self.stamped: dict[str, bool] = {}              # topic -> its type starts with a stamp
         self.raw_subscriptions: list = []              # (topic, Subscription), taken by spin_recorder
         self.sim_ns: int | None = 0 if p["sim_time"] else None
         self.p = p
-        for spec in p["topics"]:
-            if spec:
-                name, _, type_name = spec.partition(":")
-                self._subscribe(name, type_name)
+        self.stop_requested = False
+        for name, type_name in specs:
+            self._subscribe(name, type_name)
         self.waiting_for = {t for t in p["ready_topics"] if t}
-        self.per_tick = set(self.waiting_for)
+        self.per_tick = self.waiting_for - set(LATCHED_TOPICS)     # latched ones come once, not per tick
         self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
                          if p["tick_period_s"] > 0 and self.per_tick else None)
         self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None
         self.get_logger().info(f"recorder ready: {self.bag.path}")
 
     def _qos_for(self, name: str) -> QoSProfile:
-        if name in LATCHED:
-            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        graph = publisher_qos(name)          # the graph's own topics: as their nodes publish them
+        if graph is not None:
+            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10 if graph.durability ==
+                              DurabilityPolicy.TRANSIENT_LOCAL else 1000,
+                              reliability=graph.reliability, durability=graph.durability)
         reliability = ReliabilityPolicy.RELIABLE if name in RELIABLE else ReliabilityPolicy.BEST_EFFORT
         infos = self.get_publishers_info_by_topic(name)
         if infos and name not in RELIABLE:
@@ -172,7 +184,7 @@ def spin_recorder(node: RecorderNode) -> None:
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     ctx = node.context
     next_flush = next_discovery = time.monotonic()
-    while ctx.ok():
+    while ctx.ok() and not node.stop_requested:
         subs = list(node.raw_subscriptions)
         if not subs:                                   # nothing discovered yet: rcl refuses empty waits
             time.sleep(0.05)
@@ -187,13 +199,7 @@ def spin_recorder(node: RecorderNode) -> None:
                     wait_set.add_subscription(sub.handle)
                 wait_set.wait(50_000_000)
             time.sleep(BATCH_S)          # let more messages arrive: one wake-up takes them all
-        for name, sub in subs:
-            while True:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
-                node.on_message(name, *taken)
+        take_pending(node, subs)
         now = time.monotonic()
         if now >= next_flush:
             node.bag.flush()
@@ -203,20 +209,45 @@ def spin_recorder(node: RecorderNode) -> None:
             next_discovery = now + node.p["discovery_period_s"]
 
 
+def take_pending(node: RecorderNode, subs: list) -> int:
+    """Take every message waiting in the subscriptions' queues; how many."""
+    n = 0
+    for name, sub in subs:
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                break
+            node.on_message(name, *taken)
+            n += 1
+    return n
+
+
 def main(args=None) -> int:
+    """SIGINT and SIGTERM end the loop (not the ROS context): the messages still pending
+    are taken and written before the bag is closed."""
+    import signal
+
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    rclpy.init(args=args)
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+
+    def stop(signum, frame) -> None:
+        if node is not None:
+            node.stop_requested = True
+        else:
+            raise KeyboardInterrupt
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, stop)
     try:
         node = RecorderNode()
         os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))      # this thread only
         spin_recorder(node)
+        take_pending(node, list(node.raw_subscriptions))                 # what came meanwhile
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception:
-        if rclpy.ok():
-            raise               # a real failure; otherwise SIGINT/SIGTERM came mid-call
     finally:
         if node is not None:
             node.destroy_node()

@@ -12,7 +12,7 @@ read zero messages, silently). See shared/reference/ROSBAG2-MCAP.md.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -96,17 +96,15 @@ class TopicInfo:
     count: int = 0
 
 
-@dataclass
 class BagWriter:
-    """Writes one bag; ``flush()`` makes everything so far survive a kill."""
+    """Writes one bag; ``flush()`` makes everything so far survive a kill. A context
+    manager: the bag is closed (metadata written) however the block ends."""
 
-    path: Path
-    topics: dict[str, TopicInfo] = field(default_factory=dict)
-    start_ns: int | None = None
-    end_ns: int = 0
-
-    def __post_init__(self) -> None:
-        self.path = Path(self.path)
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.topics: dict[str, TopicInfo] = {}
+        self.start_ns: int | None = None
+        self.end_ns = 0
         if self.path.exists():
             raise FileExistsError(f"bag directory {self.path} exists (rosbag2 refuses too)")
         self.path.mkdir(parents=True)
@@ -115,7 +113,14 @@ class BagWriter:
         self.writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
         self.writer.start(profile="ros2", library="ddarm-recorder")
         self._schemas: dict[str, int] = {}
+        self.closed = False
         self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def add_topic(self, name: str, type_name: str, qos_yaml: str, type_hash: str) -> TopicInfo:
         if name in self.topics:
@@ -145,6 +150,9 @@ class BagWriter:
         return bag_metadata(self.path.name, self.topics.values(), self.start_ns or 0, self.end_ns)
 
     def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
         meta = self._metadata()
         self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(meta)})
         self.writer.finish()

@@ -30,7 +30,7 @@ from ddarm_description.params import load_arm_params
 
 from ddarm_sim.runs.scenario import Scenario, load_scenario
 from ddarm_sim.runs.simulate import plant_config
-from ddarm_sim.runs.processes import GraphProcess, executable_path, graph_env, pick_domain_id, stop_all
+from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env, stop_all
 
 #: the graph's topics and types, recorded from the start (the recorder subscribes first)
 GRAPH_TOPICS = [
@@ -82,10 +82,29 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     if bag is not None:
         params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True,
                               "tick_period_s": 1.0 / rate,
+                              # the run starts once each of these has reached the recorder: the
+                              # per-tick topics and the latched reference and feedforward (which
+                              # a later reference would replace before a slow discovery got it)
                               "ready_topics": ["/clock", "/joint_states", "/ddarm/ground_truth",
                                                "/ddarm/drive_state",
-                                               *[f"/ddarm/{j}/command" for j in arm.joint_names]]}
+                                               *[f"/ddarm/{j}/command" for j in arm.joint_names],
+                                               "/ddarm/reference", "/ddarm/feedforward"]}
+    check_against_declarations(params)
     return params
+
+
+def check_against_declarations(params: dict[str, dict]) -> None:
+    """Every key of a parameters file is a parameter its node declares (rclpy would ignore
+    a misspelt one silently)."""
+    from ddarm_control.nodes import feedforward_node, servo_node, trajectory_node
+    from ddarm_sim.nodes import plant_node, recorder_node
+    declared = {"plant": plant_node.PARAMETERS, "feedforward": feedforward_node.PARAMETERS,
+                "trajectory": trajectory_node.PARAMETERS, "recorder": recorder_node.PARAMETERS}
+    for node, values in params.items():
+        names = {p.name for p in declared.get(node, servo_node.PARAMETERS if node.startswith("servo") else [])}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ValueError(f"parameters for {node} name undeclared parameters {unknown}")
 
 
 #: a run whose plant reports no progress (a simulated second; the plant logs every
@@ -119,8 +138,11 @@ class Launcher:
         self.run_dir = Path(run_dir)
         self.composed = composed
         self.bag = self.run_dir / "bag" if record else None
-        self.domain_id = pick_domain_id() if domain_id is None else domain_id
+        self.lease = claim_domain() if domain_id is None else None     # released when the run ends
+        self.domain_id = self.lease.id if self.lease is not None else domain_id
         self.env = graph_env(self.domain_id, localhost_only)
+        # the nodes' own log files (rcl's) go with the run, not to ~/.ros/log
+        self.env["ROS_LOG_DIR"] = str(self.run_dir / "logs" / "ros")
         self.quiet = quiet
         self.out = out
         self.procs: list[GraphProcess] = []
@@ -236,6 +258,8 @@ class Launcher:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         cpu = {p.name: p.cpu_s for p in self.procs}
+        if self.lease is not None:
+            self.lease.release()
         if failed and not stalled:
             rc = next(p.returncode for p in self.procs if p.name == failed)
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")

@@ -25,9 +25,51 @@ def executable_path(package: str, executable: str) -> Path:
     return path
 
 
+#: where the domain locks live (as ROS's domain_coordinator: one lock per domain ID)
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "ddarm-domains"
+#: domain IDs handed out: 1..100 (valid on Linux with Fast DDS's default ports)
+DOMAIN_IDS = range(1, 101)
+_leases: dict[int, "DomainLease"] = {}
+
+
+class DomainLease:
+    """A ROS_DOMAIN_ID held by this process: an exclusive lock on its file, so no two
+    DDArm runs or tests on this machine (in any process) get the same domain."""
+
+    def __init__(self, domain_id: int, handle) -> None:
+        self.id = domain_id
+        self._handle = handle
+
+    def release(self) -> None:
+        if self._handle is not None:
+            self._handle.close()              # closing the file drops the lock
+            self._handle = None
+            _leases.pop(self.id, None)
+
+
+def claim_domain() -> DomainLease:
+    """A free domain ID, held until ``release()`` (or this process ends)."""
+    import fcntl
+    DOMAIN_LOCKS.mkdir(exist_ok=True)
+    start = (os.getpid() * 7 + next(_domain_counter) * 13) % len(DOMAIN_IDS)
+    for k in range(len(DOMAIN_IDS)):
+        domain_id = DOMAIN_IDS[(start + k) % len(DOMAIN_IDS)]
+        if domain_id in _leases:
+            continue
+        handle = open(DOMAIN_LOCKS / f"{domain_id}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        lease = _leases[domain_id] = DomainLease(domain_id, handle)
+        return lease
+    raise RuntimeError(f"every domain ID {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is held by another run")
+
+
 def pick_domain_id() -> int:
-    """A domain ID for one test or run: 1..100, spread by process id and a counter."""
-    return 1 + (os.getpid() * 7 + next(_domain_counter) * 13) % 100
+    """A free domain ID for one test or run, held until this process ends."""
+    return claim_domain().id
 
 
 def graph_env(domain_id: int, localhost_only: bool = True) -> dict[str, str]:

@@ -1,0 +1,57 @@
+"""Parameters that are not read-only take effect when updated (``ros2 param set``); the
+parameter files DDArm writes name only declared parameters."""
+from __future__ import annotations
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+
+from ddarm_sim.runs.launch import check_against_declarations
+
+pytestmark = pytest.mark.ros
+
+
+def set_parameter(probe, node: str, name: str, value) -> None:
+    client = probe.node.create_client(SetParameters, f"/{node}/set_parameters")
+    assert probe.spin_until(lambda: client.service_is_ready(), 30)
+    future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+    assert probe.spin_until(lambda: future.done(), 30)
+    assert future.result().results[0].successful, future.result().results[0].reason
+
+
+def test_an_updated_start_up_timeout_takes_effect(ros_domain):
+    """A plant without servos waits startup_timeout_s (60 s) for the first commands;
+    set to 0.5 s while it waits, it faults the joints at once."""
+    plant = ros_domain.start("ddarm_sim", "plant", params={"duration_s": 10.0})
+    assert plant.wait_for_output("graph ready", 60), plant.log()
+    status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status")
+    ros_domain.probe.spin_for(1.0)
+    assert not any("no command" in s.message for m in status for s in m.status)
+    set_parameter(ros_domain.probe, "plant", "startup_timeout_s", 0.5)
+    assert ros_domain.probe.spin_until(
+        lambda: any("no command from joint_1" in s.message and "within 0.5 s" in s.message
+                    for m in status for s in m.status), 20)
+
+
+def test_an_updated_lead_takes_effect(ros_domain):
+    from builtin_interfaces.msg import Duration, Time
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    traj = ros_domain.start("ddarm_control", "trajectory")
+    assert traj.wait_for_output("trajectory ready", 60), traj.log()
+    status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
+    set_parameter(ros_domain.probe, "trajectory", "lead_ticks", 500)
+    pub = ros_domain.probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
+    assert ros_domain.probe.wait_for_subscribers(pub, 1, 30)
+    msg = JointTrajectory(joint_names=[f"joint_{i}" for i in range(1, 7)], points=[
+        JointTrajectoryPoint(positions=[0.0, 0.0, 0.0, 0.05, 0.0, 0.0], time_from_start=Duration(sec=1))])
+    msg.header.stamp = Time(sec=2)                       # "now" = tick 2000
+    pub.publish(msg)
+    assert ros_domain.probe.spin_until(
+        lambda: any("from tick 2500 " in s.message for m in status for s in m.status), 30)
+
+
+def test_a_misspelt_key_in_a_parameters_file_is_an_error():
+    with pytest.raises(ValueError, match=r"plant name undeclared parameters \['fault_timout_s'\]"):
+        check_against_declarations({"plant": {"fault_timout_s": 1.0}})
+    check_against_declarations({"plant": {"fault_timeout_s": 1.0}, "servo_joint_4": {"kp": 1.0}})
