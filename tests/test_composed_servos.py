@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
+from ddarm_control.controller import ControllerSpec, servo_config
 from ddarm_control.nodes.common import command_topic, latched_qos, tick_qos
 from ddarm_control.nodes.conversions import sampled_to_msg
 from ddarm_control.trajectory import Sampled
@@ -39,8 +40,15 @@ def test_composed_servos_take_the_state_once_and_all_six_answer(ros_domain):
         state.header.stamp = stamp(k, 1_000_000)
         assert probe.spin_until(lambda: (js_pub.publish(state), answered(k))[1], timeout=30), \
             {j: [c.tick for c in commands[j]] for j in NAMES}
-    # each node answered with its own joint's law: the error is the reference minus the reading
+    # each node answered with its own joint's law: the error is the reference minus the
+    # reading, and at zero speed and no feedforward the voltage is that joint's own Kp e
+    # (Kp of each joint from its own design, clipped to the position-signal range)
+    kps = {j: servo_config(PARAMS, ControllerSpec(), j, np.zeros(6)) for j in NAMES}   # the default design configuration
+    assert len({round(c.kp, 9) for c in kps.values()}) == 6            # six different laws
     for j in NAMES:
         c = next(c for c in commands[j] if c.tick == 2)
         assert c.joint_name == j
         assert c.error == pytest.approx(-0.01, abs=1e-12)
+        cfg = kps[j]
+        u = max(min(cfg.kp * -0.01, cfg.position_signal_limit), -cfg.position_signal_limit)
+        assert c.voltage == pytest.approx(u, rel=1e-9), j

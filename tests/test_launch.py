@@ -73,7 +73,8 @@ def test_launch_ended_by_a_signal_leaves_no_process_and_a_readable_bag(tmp_path,
     assert bagmod.info(run / "bag").topics["/joint_states"][1] > 100
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGKILL],
+                         ids=["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
 def test_record_stopped_by_a_signal_closes_its_bag_and_leaves_no_recorder(tmp_path, sig):
     bag = tmp_path / "bag"
     log = tmp_path / "record.log"
@@ -84,14 +85,36 @@ def test_record_stopped_by_a_signal_closes_its_bag_and_leaves_no_recorder(tmp_pa
     try:
         wait_for(log, "recorder ready")
         os.kill(proc.pid, sig)
-        assert proc.wait(timeout=30) == 0, log.read_text()
+        assert proc.wait(timeout=30) == (-9 if sig == signal.SIGKILL else 0), log.read_text()
         assert none_left(f"output:={bag}") == []
     finally:
         if proc.poll() is None:
             proc.kill()
     text = log.read_text()
-    assert "Traceback" not in text and "stopped by" in text, text
-    assert (bag / "metadata.yaml").is_file()
+    assert "Traceback" not in text, text
+    assert sig == signal.SIGKILL or "stopped by" in text, text
+    assert (bag / "metadata.yaml").is_file()          # closed by the recorder, even after a SIGKILL of record
+
+
+def test_a_bad_topic_spec_leaves_no_bag_behind(tmp_path):
+    bag = tmp_path / "bag"
+    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "record", "-o", str(bag), "/x:no_such_pkg/msg/Nope"],
+                       capture_output=True, text=True, timeout=60, env={**os.environ, "ROS_DOMAIN_ID": str(pick_domain_id())})
+    assert r.returncode != 0 and "not a message type" in r.stdout + r.stderr
+    assert not bag.exists()
+
+
+def test_runs_go_to_the_current_directory(tmp_path, monkeypatch):
+    from ddarm_sim.cli import _runs_dir
+    monkeypatch.chdir(tmp_path)
+    assert _runs_dir() == tmp_path / "runs"
+
+
+def test_simulate_piped_prints_whole_lines(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "simulate", "step_joint_6", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "\r" not in r.stdout and r.stdout.endswith("\n")
+    assert all(line.startswith("[simulate]") for line in r.stdout.splitlines()), r.stdout
 
 
 def test_a_failing_plant_step_ends_the_run_naming_the_plant(tmp_path):
@@ -103,6 +126,7 @@ def test_a_failing_plant_step_ends_the_run_naming_the_plant(tmp_path):
     run = tmp_path / "run"
     result = Launcher(path, run, quiet=True).run()
     assert result.exit_code == 1 and result.failed_node == "plant"
+    assert result.cpu_s["plant"] > 0.1                 # measured when reaped (rusage), dead or alive
     plant_log = (run / "logs" / "plant.log").read_text()
     assert "the plant failed at tick" in plant_log and "diverged" in plant_log
     assert none_left(str(run), timeout=5) == []

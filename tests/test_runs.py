@@ -90,9 +90,16 @@ def test_analyze_writes_report_and_figures(launched):
                           "--scenario", SHORT], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     report = launched.bag.parent / "report.md"
-    assert "delay_time_ms" in report.read_text()
     png = launched.bag.parent / "figures" / "run.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the report's numbers are the metrics of the bag's tape (4 significant digits)
+    values = dict(line.strip("|").replace(" ", "").split("|") for line in report.read_text().splitlines()
+                  if line.startswith("| ") and not line.startswith("| metric"))
+    from ddarm_sim.analysis.metrics import step_metrics
+    m = step_metrics(bag_to_tape(launched.bag), 5, start_s=0.05)
+    assert float(values["delay_time_ms"]) == pytest.approx(m.delay_time_s * 1e3, rel=1e-3)
+    assert float(values["settling_time_ms"]) == pytest.approx(m.settling_time_s * 1e3, rel=1e-3)
+    assert float(values["peak_speed_deg_s"]) == pytest.approx(np.degrees(m.peak_speed_rad_s), rel=1e-3)
 
 
 def test_bag_info_and_cli_help():
@@ -152,6 +159,43 @@ def test_analyze_refuses_a_bag_of_another_scenario(launched):
                         "--scenario", "step_joint_1"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "was not recorded from scenario 'step_joint_1'" in r.stderr, r.stderr
     assert "moving joint_6" in r.stderr and "moving joint_1" in r.stderr
+
+
+@pytest.mark.parametrize("command", ["bag info", "bag recover", "analyze", "replay"])
+@pytest.mark.parametrize("kind", ["missing", "empty", "garbage", "truncated"])
+def test_a_bad_bag_file_gives_one_error_line_not_a_traceback(launched, tmp_path, command, kind):
+    if kind == "missing":
+        target = tmp_path / "no_such_bag"
+    elif kind == "empty":
+        (tmp_path / "empty").mkdir()
+        target = tmp_path / "empty"
+    elif kind == "garbage":
+        target = tmp_path / "garbage.mcap"
+        target.write_bytes(b"this is not an MCAP file" * 100)
+    else:
+        data = (launched.bag / f"{launched.bag.name}_0.mcap").read_bytes()
+        target = tmp_path / "truncated.mcap"
+        target.write_bytes(data[: len(data) // 2])
+    if command == "bag recover" and kind == "truncated":
+        pytest.skip("a truncated file is what recover repairs (tests/test_faults.py)")
+    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", *command.split(), str(target)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "Traceback" not in r.stderr and r.stderr.startswith("ddarm: error: ") and str(target) in r.stderr, r.stderr
+
+
+def test_a_replay_recorded_again_has_the_replay_duration(launched, ros_domain, tmp_path):
+    """``ddarm record`` (receive times) of a ``ddarm replay``: its duration is the
+    replay's, not the distance from the replayed /clock to the wall clock."""
+    bag = tmp_path / "again"
+    rec = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "record", "-o", str(bag)], "record")
+    assert rec.wait_for_output("recorder ready", 60), rec.log()
+    replay = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag)], "replay")
+    assert replay.wait(120) and replay.returncode == 0, replay.log()
+    rec.stop()
+    summary = bagmod.info(bag)
+    assert summary.topics["/joint_states"][1] > 100
+    assert 0.3 < summary.duration_s < 30.0, summary.text()
 
 
 def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):

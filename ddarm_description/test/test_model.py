@@ -5,6 +5,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from ddarm_description import lagrangian
 from ddarm_description.kinematics import dh_frames
 from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
@@ -21,27 +22,11 @@ def random_configurations(n: int = 100) -> np.ndarray:
 
 
 def dh_mass_matrix(q: np.ndarray) -> np.ndarray:
-    """M(q) = sum_k m J_v^T J_v + J_w^T R I R^T J_w, Jacobians from the DH frames."""
-    frames = dh_frames(PARAMS, q)
-    m_total = np.zeros((6, 6))
-    for k, joint in enumerate(PARAMS.joints, start=1):
-        rot, org = frames[k][:3, :3], frames[k][:3, 3]
-        com = org + rot @ np.array(joint.link.com_m)
-        jv = np.zeros((3, 6))
-        jw = np.zeros((3, 6))
-        for i in range(k):
-            z, o = frames[i][:3, 2], frames[i][:3, 3]
-            jv[:, i] = np.cross(z, com - o)
-            jw[:, i] = z
-        inertia = rot @ np.array(joint.link.inertia_kg_m2) @ rot.T
-        m_total += joint.link.mass_kg * jv.T @ jv + jw.T @ inertia @ jw
-    return m_total
+    return lagrangian.mass_matrix(PARAMS, q)
 
 
 def dh_potential(q: np.ndarray) -> float:
-    frames = dh_frames(PARAMS, q)
-    return sum(j.link.mass_kg * PARAMS.gravity_m_s2 * (f[:3, 3] + f[:3, :3] @ np.array(j.link.com_m))[2]
-               for j, f in zip(PARAMS.joints, frames[1:]))
+    return lagrangian.potential(PARAMS, q)
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,8 @@ limit and feedforward results (sections 5.2, 5.3, 6.2).
 
 Paper values: delay time joint 1 365 ms, joint 4 57 ms, joint 6 82 ms (5.2); the
 conclusion says joint 6 "less than 60 ms" and joint 1 "about 350 ms". The asserted
-values are DDArm's own (regression, +-5 %); README and the issue note compare.
+values are DDArm's own: regression values of `ddarm simulate step_joint_<i>` (+-5 %);
+ddarm_control/README.md sets them beside the paper's (`make doc-tables`).
 """
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ def run(name: str):
     return simulate(load_scenario(find_scenario(name)))
 
 
-@pytest.mark.parametrize("joint,delay_ms,settle_ms", [(1, 281.8, 730.0), (4, 58.6, 172.0), (6, 55.1, 164.0)])
+@pytest.mark.parametrize("joint,delay_ms,settle_ms", [(1, 283.8, 753.0), (4, 58.5, 171.0), (6, 54.0, 149.0)])
 def test_step_response_with_damping_factor_095(joint, delay_ms, settle_ms):
     m = step_metrics(run(f"step_joint_{joint}"), joint - 1, start_s=0.05)
     assert m.overshoot_fraction < 0.02

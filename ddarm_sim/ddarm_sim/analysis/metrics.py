@@ -1,7 +1,9 @@
 """Metrics of a run, as pure functions over a Tape (section 5.2, 6.2, 7.1).
 
-Step responses (5.2): delay time to 50 % of the final value, rise time 10-90 %,
-settling time to within 5 % of the step, overshoot, steady-state error.
+Step responses (5.2), all against the response's final value y_f (its last sample), as
+the paper defines them: delay time to 50 % of y_f, rise time from 10 % to 90 % of y_f,
+settling time to within 5 % of y_f for good, overshoot past y_f as a fraction of the
+response's change; the steady-state error is the commanded target minus y_f.
 Tracking (6.2): RMS and maximum error, and for a sinusoidal reference the offset,
 amplitude ratio and phase lag of the response's fundamental (least squares on
 sin/cos at the reference frequency).
@@ -40,7 +42,7 @@ def step_metrics(tape: Tape, joint: int, start_s: float, use_truth: bool = True)
     k0 = int(np.searchsorted(t, start_s - 1e-12))
     y0, target = y[max(k0 - 1, 0)], r[-1]
     step = target - y0
-    x = (y - y0) / step                       # normalised response
+    x = (y - y0) / (y[-1] - y0)               # normalised to the final value: x_f = 1
     after = t >= start_s
     ts, xs = t[after] - start_s, x[after]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.recording.bag import BagError, read_messages
 from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
 from ddarm_sim.analysis.tape import TapeBuilder, Tape
 
@@ -44,7 +44,8 @@ def bag_to_tape(bag: Path) -> Tape:
         elif topic.endswith("/command"):
             servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
     if not references or "/joint_states" not in rows:
-        raise ValueError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape")
+        raise BagError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape "
+                       f"(a bag recorded by `ddarm launch`)")
     ticks = sorted(t // period_ns for t in rows["/joint_states"])
     n = ticks[-1] + 1
     tb = TapeBuilder(n)

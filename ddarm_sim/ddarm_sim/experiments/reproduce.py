@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ddarm_description.model import joint_inertias
 from ddarm_description.params import load_arm_params
 
 from ddarm_sim.analysis.report import bag_to_tape, write_report
@@ -218,8 +219,11 @@ def identification(out: Path, progress: Progress) -> list[Row]:
     fig.tight_layout()
     fig.savefig(out / "fig4-6_frequency_response.png", dpi=90)
     plt.close(fig)
-    for name, j_paper, m in zip(ident.joints, np.array(ident.open_loop_time_constant_s) * arm.back_emf_damping[[0, 3, 5]],
-                                [16.3567, 0.61495, 0.013877]):
+    # the model's J_ii at Table 4's configuration (theta_2 = 45 deg, the data file's assumption)
+    model_j = joint_inertias(arm, np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0]))
+    listed = [arm.index(n) for n in ident.joints]
+    for name, j_paper, m in zip(ident.joints, np.array(ident.open_loop_time_constant_s) * arm.back_emf_damping[listed],
+                                model_j[listed]):
         rows.append(Row("Table 4 (eq. 12)", f"{name} J_ii = T C (kg m^2)", float(j_paper), m,
                         "model M_ii from Table 2 (joint 1 at theta_2 = 45 deg); rotors, gripper not in Table 2"))
     return rows

@@ -2,13 +2,13 @@
 
 The command is held over the period and integrated in ``substeps`` equal steps h.
 Schemes:
-- ``semi_implicit_euler`` (default): v += h a(q, v); q += h v. First order, cheap,
-  and (being symplectic for the rigid body) free of the secular energy drift of
-  explicit Euler.
-- ``rk4``: classical Runge-Kutta on (q, v), 4 dynamics evaluations per step.
+- ``rk4`` (the default, PlantConfig.scheme): classical Runge-Kutta on (q, v), 4 dynamics
+  evaluations per step.
+- ``semi_implicit_euler``: v += h a(q, v); q += h v. First order, cheap, and (being
+  symplectic for the rigid body) free of the secular energy drift of explicit Euler.
 Coulomb friction is applied after either update as an impulse (friction.py).
 The default, RK4 with one step per 1 ms period, comes from the accuracy test
-(ddarm_sim/test/test_integrator.py, summarised in the README): for the same four
+(ddarm_sim/test/test_integrator.py, summarised in ddarm_description/README.md): for the same four
 dynamics evaluations per period it conserves energy to ~1e-9 relative over 10 s where
 semi-implicit Euler with 4 substeps drifts ~4e-4, and its trajectories agree with a
 16-substep RK4 reference to better than one encoder count.

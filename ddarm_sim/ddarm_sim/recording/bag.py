@@ -16,6 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+
+from ddarm_description.errors import DDArmError
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from mcap.records import Channel, Message, Schema
@@ -186,10 +189,15 @@ def write_metadata_yaml(path: Path, meta: dict) -> None:
 
 
 def mcap_file(bag: Path) -> Path:
+    """The bag's MCAP file: the bag directory's, or the file itself."""
     bag = Path(bag)
+    if bag.is_file():
+        return bag
+    if not bag.exists():
+        raise BagError(f"{bag}: no such bag (a directory with an .mcap file, or an .mcap file)")
     files = sorted(bag.glob("*.mcap"))
     if not files:
-        raise FileNotFoundError(f"no .mcap file in {bag}")
+        raise BagError(f"{bag}: no .mcap file in that directory")
     return files[0]
 
 
@@ -212,12 +220,30 @@ class BagSummary:
         return "\n".join(lines)
 
 
+#: the first bytes of every MCAP file
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class BagError(DDArmError, ValueError):
+    """A file that is not a readable bag: names the file and the problem."""
+
+
+def summary_of(bag: Path):
+    """The MCAP summary, or a BagError saying why there is none."""
+    path = mcap_file(bag)
+    try:
+        with open(path, "rb") as f:
+            return make_reader(f).get_summary()
+    except McapError as exc:
+        raise BagError(f"{path}: not a complete MCAP file ({type(exc).__name__}: {exc}); "
+                       f"if a recorder was killed, try `ddarm bag recover {bag}`") from exc
+
+
 def info(bag: Path) -> BagSummary:
     """Topics, types, counts and duration from the MCAP summary (statistics)."""
-    with open(mcap_file(bag), "rb") as f:
-        summary = make_reader(f).get_summary()
+    summary = summary_of(bag)
     if summary is None or summary.statistics is None:
-        raise ValueError(f"{bag}: no summary (was the writer killed? try `ddarm bag recover`)")
+        raise BagError(f"{bag}: no summary (was the writer killed? try `ddarm bag recover {bag}`)")
     stats = summary.statistics
     topics = {}
     for cid, ch in summary.channels.items():
@@ -228,7 +254,12 @@ def info(bag: Path) -> BagSummary:
 def recover(bag: Path) -> BagSummary:
     """Rewrite the readable records of a killed writer's file; regenerate metadata.yaml."""
     bag = Path(bag)
+    if not bag.is_dir():
+        raise BagError(f"{bag}: `bag recover` takes a bag directory (the one holding metadata.yaml and the .mcap)")
     src = mcap_file(bag)
+    with open(src, "rb") as f:
+        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise BagError(f"{src}: not an MCAP file (no MCAP magic at its start): nothing to recover")
     tmp = src.with_suffix(".recovering")
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
@@ -273,9 +304,14 @@ def recover(bag: Path) -> BagSummary:
 def read_messages(bag: Path, topics: set[str] | None = None):
     """Decoded messages (topic, log_time_ns, msg) via mcap_ros2, no ROS needed."""
     from mcap_ros2.decoder import DecoderFactory
-    with open(mcap_file(bag), "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for schema, channel, message, decoded in reader.iter_decoded_messages(
-                topics=list(topics) if topics else None, log_time_order=True):
-            yield channel.topic, message.log_time, decoded
+    path = mcap_file(bag)
+    with open(path, "rb") as f:
+        try:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                    topics=list(topics) if topics else None, log_time_order=True):
+                yield channel.topic, message.log_time, decoded
+        except McapError as exc:
+            raise BagError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc}); "
+                           f"if a recorder was killed, try `ddarm bag recover {bag}`") from exc
 

@@ -14,7 +14,7 @@ import yaml
 from mcap.reader import make_reader
 
 from ddarm_description.errors import DDArmError
-from ddarm_sim.recording.bag import mcap_file
+from ddarm_sim.recording.bag import mcap_file, summary_of
 
 
 class ReplayError(DDArmError):
@@ -40,8 +40,9 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
     from ddarm_sim.nodes.recorder_node import get_message
     if rate <= 0:
         raise ReplayError(f"--rate must be > 0, got {rate}")
-    with open(mcap_file(bag), "rb") as f:
-        summary = make_reader(f).get_summary()
+    summary = summary_of(bag)
+    if summary is None:
+        raise ReplayError(f"{bag}: no summary (was the recorder killed? try `ddarm bag recover {bag}`)")
     in_bag = sorted({ch.topic for ch in summary.channels.values()})
     unknown = sorted(set(topics or ()) - set(in_bag))
     if unknown:

@@ -1,0 +1,65 @@
+"""The metrics on signals whose metrics are known in closed form."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
+from ddarm_sim.analysis.tape import Tape
+
+DT = 1e-4
+
+
+def tape(t: np.ndarray, y: np.ndarray, r: np.ndarray) -> Tape:
+    n = t.size
+    cols = {name: np.zeros((n, 6)) for name in ("position", "velocity", "true_position", "true_velocity",
+                                                 "reference_position", "reference_velocity", "voltage", "torque",
+                                                 "feedforward", "brake", "saturated")}
+    cols["true_position"][:, 0] = cols["position"][:, 0] = y
+    cols["true_velocity"][:, 0] = np.gradient(y, t)
+    cols["reference_position"][:, 0] = r
+    return Tape(t, **cols)
+
+
+def test_first_order_step_against_the_final_value():
+    """y = a (1 - exp(-t/tau)): delay tau ln 2, rise tau ln 9, settling (5 %) tau ln 20, no
+    overshoot -- whatever the final value a: here 0.9 of the commanded step (normalising
+    to the command would give a delay of tau ln(0.9/0.4) instead)."""
+    tau, start = 0.05, 0.1
+    t = np.arange(0, 2.0, DT)
+    s = np.clip(t - start, 0, None)
+    y = 0.9 * 0.2 * (1 - np.exp(-s / tau))
+    m = step_metrics(tape(t, y, np.where(t >= start, 0.2, 0.0)), 0, start_s=start)
+    assert m.delay_time_s == pytest.approx(tau * math.log(2), abs=DT)
+    assert m.rise_time_s == pytest.approx(tau * math.log(9), abs=DT)
+    assert m.settling_time_s == pytest.approx(tau * math.log(20), abs=2 * DT)
+    assert m.overshoot_fraction == pytest.approx(0.0, abs=1e-9)
+    assert m.steady_state_error_rad == pytest.approx(0.1 * 0.2, rel=1e-6)
+
+
+def test_second_order_overshoot_and_peak():
+    """Underdamped zeta: overshoot exp(-pi zeta / sqrt(1 - zeta^2)), peak speed at the
+    inflection t = atan(sqrt(1-z^2)/z)/w_d of the response."""
+    zeta, wn, start = 0.5, 40.0, 0.0
+    wd = wn * math.sqrt(1 - zeta ** 2)
+    t = np.arange(0, 1.5, DT)
+    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2) * np.sin(wd * t))
+    m = step_metrics(tape(t, y, np.ones_like(t)), 0, start_s=start)
+    assert m.overshoot_fraction == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2)), rel=1e-3)
+    t_peak_speed = math.atan(math.sqrt(1 - zeta ** 2) / zeta) / wd
+    v_peak = wn / math.sqrt(1 - zeta ** 2) * math.exp(-zeta * wn * t_peak_speed) * math.sin(wd * t_peak_speed)
+    assert m.peak_speed_rad_s == pytest.approx(v_peak, rel=1e-3)
+
+
+def test_tracking_of_a_sinusoid_of_known_lag_and_gain():
+    f, lag_deg, gain = 1.0, 12.0, 0.95
+    t = np.arange(0, 4.0, 1e-3)
+    r = 0.3 * np.sin(2 * math.pi * f * t)
+    y = gain * 0.3 * np.sin(2 * math.pi * f * t - math.radians(lag_deg))
+    m = tracking_metrics(tape(t, y, r), 0, from_s=1.0, frequency_hz=f)
+    assert math.degrees(m.phase_lag_rad) == pytest.approx(lag_deg, abs=1e-6)
+    assert m.amplitude_ratio == pytest.approx(gain, rel=1e-9)
+    rms = np.sqrt(np.mean((r - y)[t >= 1.0] ** 2))
+    assert m.rms_error_rad == pytest.approx(rms, rel=1e-9)

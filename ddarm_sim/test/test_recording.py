@@ -1,0 +1,66 @@
+"""The bags, ROS-free: a written bag reads back message for message (independently, with
+rosbags), a killed writer's file is recovered up to its last flush, and the tick coverage
+counts what is missing, repeated and late."""
+from __future__ import annotations
+
+import struct
+
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from ddarm_sim.recording.bag import BagWriter, info, qos_dict, qos_profiles_yaml, read_messages, recover
+from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
+
+QOS = qos_profiles_yaml([qos_dict("best_effort", "volatile")])
+
+
+def clock_cdr(ns: int) -> bytes:
+    """A rosgraph_msgs/Clock in CDR (little endian): what the recorder receives."""
+    return b"\x00\x01\x00\x00" + struct.pack("<iI", *divmod(ns, 1_000_000_000))
+
+
+def test_a_written_bag_reads_back_exactly_and_rosbags_agrees(tmp_path):
+    with BagWriter(tmp_path / "bag") as bag:
+        bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", QOS, "")
+        for k in range(100):
+            bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000, k * 1_000_000)
+    summary = info(tmp_path / "bag")
+    assert summary.topics == {"/clock": ("rosgraph_msgs/msg/Clock", 100)} and summary.duration_s == pytest.approx(0.099)
+    got = [(log, m.clock.sec * 10**9 + m.clock.nanosec) for _, log, m in read_messages(tmp_path / "bag")]
+    assert got == [(k * 1_000_000, k * 1_000_000) for k in range(100)]
+    with AnyReader([tmp_path / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert sum(1 for _ in reader.messages()) == 100
+
+
+def test_a_killed_writer_is_recovered_up_to_its_last_flush(tmp_path):
+    bag = BagWriter(tmp_path / "bag")
+    bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", QOS, "")
+    for k in range(50):
+        bag.write("/clock", clock_cdr(k), k, k)
+    bag.flush()
+    bag._stream.close()                     # killed: no summary, no metadata.yaml
+    with pytest.raises(ValueError, match="recover"):
+        info(tmp_path / "bag")
+    assert recover(tmp_path / "bag").topics["/clock"][1] == 50
+    assert (tmp_path / "bag" / "metadata.yaml").is_file() and info(tmp_path / "bag").topics["/clock"][1] == 50
+
+
+def test_a_bag_directory_is_never_overwritten(tmp_path):
+    (tmp_path / "bag").mkdir()
+    with pytest.raises(FileExistsError):
+        BagWriter(tmp_path / "bag")
+
+
+def test_tick_coverage_counts_missing_repeated_and_late_ticks():
+    cov = TickCoverage(1_000_000)
+    for k in (0, 0, 1, 2, 5, 3, 6):         # 0 re-sent, 3 and 4 missing, then 3 late
+        cov.add("/joint_states", clock_cdr(k * 1_000_000))
+    t = cov.topics["/joint_states"]
+    assert (t.first, t.last, t.missing, t.repeats, t.late) == (0, 6, 2, 1, 1)
+    assert cov.summary().startswith("ticks MISSING in the bag: {'/joint_states': 2}")
+    complete = TickCoverage(1_000_000)
+    for k in range(10):
+        complete.add("/clock", clock_cdr(k * 1_000_000))
+    assert complete.summary() == "every tick 0..9 of 1 per-tick topics recorded (0 repeats)"
+    assert stamp_ns(b"\x00\x00\x00\x00" + struct.pack(">iI", 3, 5)) == 3_000_000_005    # big endian too
