@@ -15,7 +15,7 @@ PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-tables doc-figures
+.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-figures
 
 all: build
 
@@ -66,6 +66,12 @@ doc-tables: $(STAMP_BUILD)
 	python ros2_ws/tools/doc_tables.py --write
 
 readme-params: doc-tables
+
+# The table of ddarm_sim/ddarm_sim/experiments/README.md: every row of `ddarm reproduce --all`.
+doc-paper-table: $(STAMP_BUILD)
+	$(ENV)
+	ddarm reproduce --all --out report
+	DDARM_REPORT=report/README.md python ros2_ws/tools/doc_tables.py --write paper
 
 # The README's two pictures: the main job's figures, copied beside the docs.
 doc-figures: $(STAMP_BUILD)

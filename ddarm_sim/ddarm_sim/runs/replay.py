@@ -78,9 +78,10 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
                     if message.log_time < first or message.channel_id not in pubs and channel.topic != "/clock":
                         continue
                     due = t_start + (message.log_time - first) * 1e-9 / rate
-                    delay = due - time.monotonic()
-                    if delay > 0:
-                        time.sleep(delay)
+                    while rclpy.ok() and (delay := due - time.monotonic()) > 0:
+                        time.sleep(min(delay, 0.1))        # SIGINT/SIGTERM end the wait
+                    if not rclpy.ok():
+                        break
                     if clock_pub is not None:
                         c = Clock()
                         c.clock.sec, c.clock.nanosec = divmod(message.log_time, 1_000_000_000)
@@ -88,7 +89,7 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
                     if message.channel_id in pubs:
                         pubs[message.channel_id].publish(message.data)     # raw CDR bytes
                         sent += 1
-                if not loop:
+                if not loop or not rclpy.ok():
                     break
     except KeyboardInterrupt:
         pass
