@@ -13,15 +13,9 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from ddarm_sim.recording import bag as bagmod
-from ddarm_sim.testing import RosDomain, pick_domain_id
+from ddarm_sim.testing import RosDomain, pick_domain_id, processes_with
 
 pytestmark = pytest.mark.ros
-
-
-def _pids(marker: str, name: str) -> list[int]:
-    out = subprocess.run(["ps", "-ww", "-eo", "pid,args"], capture_output=True, text=True).stdout
-    return [int(line.split()[0]) for line in out.splitlines()[1:]
-            if marker in line and name in line and "-m pytest" not in line and "ddarm_sim.cli" not in line]
 
 
 def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str],
@@ -38,12 +32,12 @@ def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str],
         if "simulated 1.000" in line or not line:
             break
     marker = str(run_dir / "params.yaml")
-    pids = _pids(marker, victim)
+    pids = processes_with(marker, victim, exclude=("ddarm_sim.cli",))     # the node, not its launcher
     assert pids, f"no {victim} process found:\n{log}"
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
     out, _ = proc.communicate(timeout=180)
-    assert not _pids(marker, ""), "processes left behind"
+    assert not processes_with(marker, exclude=("ddarm_sim.cli",)), "processes left behind"
     return proc.returncode, log + out, run_dir / "bag"
 
 

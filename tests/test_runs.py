@@ -16,7 +16,7 @@ from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate
-from ddarm_sim.testing import pick_domain_id
+from ddarm_sim.testing import pick_domain_id, processes_with
 
 pytestmark = pytest.mark.ros
 SHORT = "step_joint_6"
@@ -215,12 +215,7 @@ def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
     assert proc.returncode == 130, log + out
     with AnyReader([run_dir / "bag"]) as reader:
         assert sum(1 for _ in reader.messages()) > 1000
-    assert not any(p for p in _ddarm_processes(str(run_dir)))
-
-
-def _ddarm_processes(marker: str) -> list[str]:
-    out = subprocess.run(["ps", "-ww", "-eo", "args"], capture_output=True, text=True).stdout
-    return [line for line in out.splitlines() if marker in line and "-m pytest" not in line]
+    assert not processes_with(str(run_dir))
 
 
 def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):

@@ -22,9 +22,10 @@ from ddarm_sim.runs.processes import (GraphProcess, claim_domain, executable_pat
                                       graph_env, params_file, pick_domain_id)
 
 
-def processes_with(text: str) -> list[int]:
-    """PIDs of the running processes whose command line contains ``text`` (Linux /proc),
-    e.g. a run directory: every node of a launched run names its params file there."""
+def processes_with(*texts: str, exclude: tuple[str, ...] = ()) -> list[int]:
+    """PIDs of the running processes whose command line contains every one of ``texts``
+    and none of ``exclude`` (Linux /proc), e.g. a run directory: every node of a launched
+    run names its params file there."""
     found = []
     for d in Path("/proc").iterdir():
         if not d.name.isdigit() or int(d.name) == os.getpid():
@@ -34,7 +35,8 @@ def processes_with(text: str) -> list[int]:
             state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
-        if text in cmdline and state != "Z":           # a zombie has ended (its parent will reap it)
+        if (all(t in cmdline for t in texts) and not any(x in cmdline for x in exclude)
+                and state != "Z"):                       # a zombie has ended (its parent will reap it)
             found.append(int(d.name))
     return found
 
