@@ -16,12 +16,6 @@ from .lag_compensator import LagCompensator
 from .servo import ServoConfig
 from .speed_limit import design_speed_limit, no_brake
 
-#: w_z at a third of omega_n (7.1 gives only the 10x ratio): the lag's pole (w_z/10)
-#: then settles in ~30/omega_n, the phase it costs at omega_n is ~15 deg
-LAG_ZERO_FRACTION_OF_OMEGA_N = 1.0 / 3.0
-#: ASSUMPTION: the position-error signal's range, in amplifier input ranges (5.3's
-#: "acceleration signal" is bounded; the paper does not give its range)
-POSITION_SIGNAL_RANGE = 4.0
 
 
 @dataclass(frozen=True)
@@ -54,14 +48,16 @@ def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: 
     kp = gains.kp_v_per_rad if choice.kp_v_per_rad is None else choice.kp_v_per_rad
     kv = gains.kv_v_s_per_rad if choice.kv_v_s_per_rad is None else choice.kv_v_s_per_rad
     u_max = float(params.input_limit[i])
-    u_pos = POSITION_SIGNAL_RANGE * u_max
+    servo = params.servo                     # the circuit's assumed ranges (data file)
+    u_pos = servo.position_signal_range_in_input_ranges * u_max
     # the brake is a velocity-feedback gain (5.3): none without velocity feedback
-    speed = (design_speed_limit(kv, float(params.speed_limit[i]), u_max, u_pos) if choice.brake and kv > 0
+    speed = (design_speed_limit(kv, float(params.speed_limit[i]), u_max, u_pos,
+                                servo.brake_knee_fraction_of_speed_limit) if choice.brake and kv > 0
              else no_brake(kv))
     lag = None
     if choice.lag_compensator:
         omega_n = np.sqrt(kp * params.kstar[i] / gains.inertia_kg_m2)
-        lag = LagCompensator(LAG_ZERO_FRACTION_OF_OMEGA_N * float(omega_n),
+        lag = LagCompensator(servo.lag_zero_fraction_of_natural_frequency * float(omega_n),
                              params.results.lag_compensator_low_frequency_gain)
     return ServoConfig(joint, float(kp), float(kv), float(params.kstar[i]),
                        float(params.back_emf_damping[i]), u_max, u_pos, speed, lag)

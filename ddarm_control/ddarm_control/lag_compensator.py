@@ -1,8 +1,10 @@
 """Phase-lag compensator of section 7.1: 10x loop gain at low frequency.
 
 C(s) = (s + w_z) / (s + w_p),  w_p = w_z / ratio (ratio = 10, 7.1): gain ``ratio`` at
-DC, 1 well above w_z, so the crossover is left alone when w_z sits a decade below
-it (default w_z = omega_n / 3, controller.LAG_ZERO_FRACTION_OF_OMEGA_N). As a state: x' = -w_p x + e, output
+DC, 1 well above w_z; the crossover is left alone only when w_z sits well below it.
+DDArm puts w_z at omega_n / 3 (the data file's servo.lag_zero_fraction_of_natural_frequency,
+an ASSUMPTION: closer than a decade, for trials that settle in seconds; the phase it
+costs at omega_n is ~15 deg). As a state: x' = -w_p x + e, output
 e_c = e + (w_z - w_p) x, discretised exactly for a sample-and-hold input
 (x+ = a x + b e). Anti-windup: while the amplifier is saturated in the direction
 the compensator pushes, the state is frozen (conditional integration).

@@ -6,11 +6,12 @@ so that at the speed limit (180 deg/s joints 1-4, 360 deg/s joints 5-6) the brak
 signal cancels the largest position signal and leaves a full amplifier input to
 decelerate: f(v_lim) = u_pos_max + u_max ("the maximum value of the velocity
 feedback signal is large enough to cancel the acceleration signal", 5.3). u_pos_max
-is the range of the position-error signal (ASSUMPTION: 4 times the amplifier input
-range, controller.POSITION_SIGNAL_RANGE). So past the limit the net input
+is the range of the position-error signal (ASSUMPTION in the data file: servo.
+position_signal_range_in_input_ranges, 4 amplifier input ranges). So past the limit the net input
 decelerates the joint whatever the error, and a large step settles without
 overshoot; without the brake the velocity reading saturates at full scale (256 or
-512 deg/s) and cannot hold the joint back. v_b is ``normal_fraction`` (0.8) of the limit.
+512 deg/s) and cannot hold the joint back. v_b is ``normal_fraction`` of the limit (the
+data file's servo.brake_knee_fraction_of_speed_limit, 0.8).
 """
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ class SpeedLimit:
 
 
 def design_speed_limit(kv: float, speed_limit: float, u_max: float, u_pos_max: float,
-                       normal_fraction: float = 0.8) -> SpeedLimit:
+                       normal_fraction: float) -> SpeedLimit:
     """The brake with f(speed_limit) = u_pos_max + u_max (at least the normal gain)."""
     v_b = normal_fraction * speed_limit
     factor = ((u_pos_max + u_max) / kv - v_b) / (speed_limit - v_b)

@@ -66,7 +66,7 @@ def test_quantization_limit_on_kv():
 
 
 def test_brake_cancels_the_largest_position_signal_at_the_speed_limit():
-    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0)
+    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0, normal_fraction=0.8)
     assert brake.feedback(3.0)[0] == pytest.approx(25.0)
     assert brake.feedback(0.5) == (1.0, False)
     assert brake.feedback(-3.0)[0] == pytest.approx(-25.0) and brake.feedback(-3.0)[1]

@@ -135,6 +135,20 @@ amplifier:
   # motor torque to +-peak_torque (section 2).
   input_limit_rule: peak_torque_over_kstar
 
+servo:
+  # The servo circuit's own ranges and corner points (Fig. 3, Fig. 7, 7.1), which the
+  # paper does not give. All three are ASSUMPTIONs:
+  # the position-error signal K_p e is clipped to this many amplifier input ranges
+  # (5.3's "acceleration signal" is bounded; its range is not printed)
+  position_signal_range_in_input_ranges: 4.0
+  # Fig. 7's brake: the velocity gain is raised from this fraction of the speed limit on
+  # (the "normal operating range" ends there, 5.3); at the limit the braking signal cancels
+  # the largest position signal and leaves a full input to decelerate
+  brake_knee_fraction_of_speed_limit: 0.8
+  # 7.1's lag compensator: its zero w_z at this fraction of the joint's omega_n (the paper
+  # gives only the 10x low-frequency gain); the pole is w_z / 10
+  lag_zero_fraction_of_natural_frequency: 0.3333333333333333
+
 friction:
   # Eq. (18)'s f_c: Coulomb and viscous friction at brushes and bearings, "small" (3.2).
   # ASSUMPTION: the paper gives no values. Coulomb friction is 1 % of each joint's peak

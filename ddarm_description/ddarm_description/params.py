@@ -179,6 +179,23 @@ class Amplifier:
 
 
 @dataclass(frozen=True)
+class Servo:
+    """The servo circuit's ranges and corner points (ASSUMPTIONs: the paper gives none)."""
+
+    position_signal_range_in_input_ranges: float
+    brake_knee_fraction_of_speed_limit: float
+    lag_zero_fraction_of_natural_frequency: float
+
+    def __post_init__(self) -> None:
+        if not self.position_signal_range_in_input_ranges > 0:
+            raise ValueError("position_signal_range_in_input_ranges must be > 0")
+        if not 0 < self.brake_knee_fraction_of_speed_limit <= 1:
+            raise ValueError("brake_knee_fraction_of_speed_limit must be in (0, 1]")
+        if not self.lag_zero_fraction_of_natural_frequency > 0:
+            raise ValueError("lag_zero_fraction_of_natural_frequency must be > 0")
+
+
+@dataclass(frozen=True)
 class Friction:
     coulomb_fraction_of_peak_torque: float
     viscous_fraction_of_c: float
@@ -261,6 +278,7 @@ class ArmParams:
     joints: tuple[Joint, ...]
     velocity_measurement: VelocityMeasurement
     amplifier: Amplifier
+    servo: Servo
     friction: Friction
     end_stops: EndStops
     payload: Payload
