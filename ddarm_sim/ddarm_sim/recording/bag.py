@@ -12,6 +12,7 @@ read zero messages, silently). See shared/reference/ROSBAG2-MCAP.md.
 from __future__ import annotations
 
 import re
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -220,6 +221,9 @@ class BagSummary:
         return "\n".join(lines)
 
 
+#: what the mcap reader raises on a damaged file (a truncated record surfaces as a struct
+#: or EOF error, not always as an McapError)
+READ_ERRORS = (McapError, struct.error, EOFError, ValueError)
 #: the first bytes of every MCAP file
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -234,7 +238,7 @@ def summary_of(bag: Path):
     try:
         with open(path, "rb") as f:
             return make_reader(f).get_summary()
-    except McapError as exc:
+    except READ_ERRORS as exc:
         raise BagError(f"{path}: not a complete MCAP file ({type(exc).__name__}: {exc}); "
                        f"if a recorder was killed, try `ddarm bag recover {bag}`") from exc
 
@@ -311,7 +315,7 @@ def read_messages(bag: Path, topics: set[str] | None = None):
             for schema, channel, message, decoded in reader.iter_decoded_messages(
                     topics=list(topics) if topics else None, log_time_order=True):
                 yield channel.topic, message.log_time, decoded
-        except McapError as exc:
+        except READ_ERRORS as exc:
             raise BagError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc}); "
                            f"if a recorder was killed, try `ddarm bag recover {bag}`") from exc
 
