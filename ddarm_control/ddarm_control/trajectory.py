@@ -180,6 +180,22 @@ def interpolate_waypoints(times: np.ndarray, positions: np.ndarray, velocities: 
     return q, qd, qdd
 
 
+def follow_on(current: Sampled, start_tick: int, times_s: np.ndarray, positions: np.ndarray,
+              velocities: np.ndarray | None) -> Sampled:
+    """A user's waypoints as the reference that takes over from ``current`` at
+    ``start_tick``: it starts where (and as fast as) ``current`` is there, then goes
+    through the waypoints (``interpolate_waypoints``), sampled at the ticks from the start.
+    A first waypoint at time 0 is moved to the first tick after the start."""
+    row = current.index(start_tick)
+    here, moving = current.position[row], current.velocity[row]
+    times = np.concatenate([[0.0], times_s + (0.0 if times_s[0] > 0 else current.period_s)])
+    points = np.vstack([here, positions])
+    speeds = np.vstack([moving, velocities]) if velocities is not None else None
+    t = np.arange(int(np.ceil(times[-1] / current.period_s)) + 1) * current.period_s
+    q, qd, qdd = interpolate_waypoints(times, points, speeds, t, start_velocity=moving)
+    return Sampled(start_tick, current.period_s, q, qd, qdd)
+
+
 @dataclass(frozen=True)
 class SegmentSpec:
     """One reference segment as a scenario file writes it (angles in degrees)."""

@@ -12,7 +12,7 @@ from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepBarrie
 
 PARAMS = load_arm_params()
 Q0 = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
-READY = Readiness(subscribers=2, recorder_ready=True)
+READY = lambda: Readiness(subscribers=2, recorder_ready=True)  # noqa: E731 (what the node hands over)
 U = [0.5, -0.2, 0.1, 0.3, -0.05, 0.02]
 
 
@@ -34,21 +34,21 @@ def kinds(actions) -> list[type]:
 
 def test_start_up_waits_for_subscribers_and_the_recorder_re_sending_tick_0():
     d = driver()
-    assert d.on_timer(0.0, Readiness(1, False)) == []                     # too few subscribers
-    first = d.on_timer(0.001, Readiness(2, False))
+    assert d.on_timer(0.0, lambda: Readiness(1, False)) == []                     # too few subscribers
+    first = d.on_timer(0.001, lambda: Readiness(2, False))
     assert kinds(first) == [Publish] and first[0].measurement.tick == 0    # tick 0 goes out
-    assert d.on_timer(0.005, Readiness(2, False)) == []                   # within resend_s: nothing
-    assert kinds(d.on_timer(0.02, Readiness(2, False))) == [Publish]      # re-sent
+    assert d.on_timer(0.005, lambda: Readiness(2, False)) == []                   # within resend_s: nothing
+    assert kinds(d.on_timer(0.02, lambda: Readiness(2, False))) == [Publish]      # re-sent
     offer, actions = d.on_command(0.021, 0, 0, 1.0)
     assert offer is None and actions == []                                # not running yet: ignored
-    assert kinds(d.on_timer(0.022, Readiness(2, True))) == [GraphReady]
+    assert kinds(d.on_timer(0.022, lambda: Readiness(2, True))) == [GraphReady]
     assert d.graph_ready and not d.finished
 
 
 def test_a_graph_never_ready_fails_the_run_after_the_start_up_timeout():
     d = driver()
-    assert d.on_timer(59.0, Readiness(0, False)) == []
-    assert kinds(d.on_timer(61.0, Readiness(0, False))) == [StartupFailed]
+    assert d.on_timer(59.0, lambda: Readiness(0, False)) == []
+    assert kinds(d.on_timer(61.0, lambda: Readiness(0, False))) == [StartupFailed]
     assert d.finished and d.on_timer(62.0, READY) == []
 
 

@@ -22,14 +22,15 @@ from typing import Callable
 ROOT = Path(__file__).resolve().parents[2]
 
 
+#: the executables that run each node (the table's first column)
+EXECUTABLES = {"plant": "ddarm_sim plant", "servo_joint_i": "ddarm_control servo / servos",
+               "feedforward": "ddarm_control feedforward", "trajectory": "ddarm_control trajectory",
+               "recorder": "ddarm_sim recorder"}
+
+
 def nodes() -> list[tuple[str, list]]:
-    from ddarm_control.nodes import feedforward_node, servo_node, trajectory_node
-    from ddarm_sim.nodes import plant_node, recorder_node
-    return [("plant (ddarm_sim plant)", plant_node.PARAMETERS),
-            ("servo_joint_i (ddarm_control servo / servos)", servo_node.PARAMETERS),
-            ("feedforward (ddarm_control feedforward)", feedforward_node.PARAMETERS),
-            ("trajectory (ddarm_control trajectory)", trajectory_node.PARAMETERS),
-            ("recorder (ddarm_sim recorder)", recorder_node.PARAMETERS)]
+    from ddarm_sim.runs.launch import node_declarations
+    return [(f"{node} ({EXECUTABLES[node]})", params) for node, params in node_declarations().items()]
 
 
 def parameters() -> str:

@@ -24,7 +24,7 @@ from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
-from ..trajectory import Sampled, interpolate_waypoints, load_reference_spec
+from ..trajectory import Sampled, follow_on, load_reference_spec
 from ..validation import check_reference, oversized_trajectory, validate_points
 from . import conversions as conv
 from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
@@ -121,22 +121,16 @@ class TrajectoryNode(Node):
             self._refuse(reasons)
             return
         start = self.tick + self.p["lead_ticks"]
-        row = self.current.index(start)
-        here, moving = self.current.position[row], self.current.velocity[row]
-        # the trajectory starts where (and as fast as) the present reference is at ``start``
-        times = np.concatenate([[0.0], traj.times_s + (0.0 if traj.times_s[0] > 0 else 1e-3)])
-        positions = np.vstack([here, traj.positions])
-        velocities = np.vstack([moving, traj.velocities]) if traj.velocities is not None else None
-        n = int(np.ceil(times[-1] / self.period_s)) + 1
-        t = np.arange(n) * self.period_s
-        q, qd, qdd = interpolate_waypoints(times, positions, velocities, t, start_velocity=moving)
-        reasons = check_reference(t, q, qd, qdd, self.arm, self.feedforward.torques)
+        ref = follow_on(self.current, start, traj.times_s, traj.positions, traj.velocities)
+        t = np.arange(ref.num_samples) * ref.period_s
+        reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm,
+                                  self.feedforward.torques)
         if reasons:
             self._refuse(reasons)
             return
-        self.current = Sampled(start, self.period_s, q, qd, qdd)
+        self.current = ref
         self.publish(self.current)
-        self.status.report(StatusReporter.OK, f"accepted trajectory of {len(times) - 1} points "
+        self.status.report(StatusReporter.OK, f"accepted trajectory of {len(traj.times_s)} points "
                                               f"from tick {start} as reference {self.reference_id}")
 
     def _refuse(self, reasons: list[str]) -> None:

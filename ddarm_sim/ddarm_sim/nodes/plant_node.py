@@ -159,8 +159,8 @@ class PlantNode(Node):
         if p["wait_for_recorder"]:
             self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status,
                                      latched_qos())
-        self._carry_out(self.driver.on_timer(self.created_at, self._readiness()) if not self.realtime
-                        else self.driver.on_period(self.created_at, self._readiness()))
+        self._carry_out(self.driver.on_timer(self.created_at, self._readiness) if not self.realtime
+                        else self.driver.on_period(self.created_at, self._readiness))
         if self.realtime:
             self.create_timer(self.clock.period_s, self.realtime_tick)
         else:
@@ -231,10 +231,10 @@ class PlantNode(Node):
             self.status.report(StatusReporter.WARN, f"refused command ({kind}, #{n}): {text}",
                                stamp=conv.stamp(self.plant.state.tick, self.clock.period_ns))
 
-    def _stepping(self, step):
-        """Run a driver call that may step the plant: an exception in the physics ends the run."""
+    def _stepping(self, call, *args):
+        """A driver call that may step the plant: an exception in the physics ends the run."""
         try:
-            return step()
+            return call(*args)
         except Exception as exc:
             self.status.report(StatusReporter.ERROR, f"the plant failed at tick {self.plant.state.tick}: "
                                                      f"{exc!r}; stopping the run")
@@ -259,7 +259,7 @@ class PlantNode(Node):
             self._refuse("bad_stamp", f"{name}: stamp {conv.stamp_to_ns(msg.header.stamp)} ns "
                                       f"is not tick {msg.tick}'s time")
             return
-        outcome, actions = self._stepping(lambda: self.driver.on_command(now, index, msg.tick, msg.voltage))
+        outcome, actions = self._stepping(self.driver.on_command, now, index, msg.tick, msg.voltage)
         if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
             self._refuse(outcome.value, f"{name}: tick {msg.tick} (current {self.driver.barrier.tick}), "
                                         f"voltage {msg.voltage}")
@@ -286,11 +286,11 @@ class PlantNode(Node):
     # -- time --------------------------------------------------------------------------
     def watchdog(self) -> None:
         now = time.monotonic()
-        self._carry_out(self._stepping(lambda: self.driver.on_timer(now, self._readiness())))
+        self._carry_out(self._stepping(self.driver.on_timer, now, self._readiness))
 
     def realtime_tick(self) -> None:
         now = time.monotonic()
-        self._carry_out(self._stepping(lambda: self.driver.on_period(now, self._readiness())))
+        self._carry_out(self._stepping(self.driver.on_period, now, self._readiness))
 
     def _finish(self, tick: int) -> None:
         resends = getattr(self.driver, "resends", 0)

@@ -232,6 +232,12 @@ class BagError(DDArmError, ValueError):
     """A file that is not a readable bag: names the file and the problem."""
 
 
+def damaged(path: Path, bag: Path, exc: Exception) -> BagError:
+    """The error for an MCAP file the reader fails on."""
+    return BagError(f"{path}: not a complete MCAP file ({type(exc).__name__}: {exc}); "
+                    f"if a recorder was killed, try `ddarm bag recover {bag}`")
+
+
 def summary_of(bag: Path):
     """The MCAP summary, or a BagError saying why there is none."""
     path = mcap_file(bag)
@@ -239,8 +245,7 @@ def summary_of(bag: Path):
         with open(path, "rb") as f:
             return make_reader(f).get_summary()
     except READ_ERRORS as exc:
-        raise BagError(f"{path}: not a complete MCAP file ({type(exc).__name__}: {exc}); "
-                       f"if a recorder was killed, try `ddarm bag recover {bag}`") from exc
+        raise damaged(path, bag, exc) from exc
 
 
 def info(bag: Path) -> BagSummary:
@@ -316,6 +321,5 @@ def read_messages(bag: Path, topics: set[str] | None = None):
                     topics=list(topics) if topics else None, log_time_order=True):
                 yield channel.topic, message.log_time, decoded
         except READ_ERRORS as exc:
-            raise BagError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc}); "
-                           f"if a recorder was killed, try `ddarm bag recover {bag}`") from exc
+            raise damaged(path, bag, exc) from exc
 

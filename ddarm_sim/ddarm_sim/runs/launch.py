@@ -93,15 +93,22 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     return params
 
 
+def node_declarations() -> dict[str, list]:
+    """Each node of the graph (the servos as ``servo_joint_i``) and the parameters it
+    declares: the one table of them (the launcher's check, the docs' parameter table)."""
+    from ddarm_control.nodes import feedforward_node, servo_node, trajectory_node
+    from ddarm_sim.nodes import plant_node, recorder_node
+    return {"plant": plant_node.PARAMETERS, "servo_joint_i": servo_node.PARAMETERS,
+            "feedforward": feedforward_node.PARAMETERS, "trajectory": trajectory_node.PARAMETERS,
+            "recorder": recorder_node.PARAMETERS}
+
+
 def check_against_declarations(params: dict[str, dict]) -> None:
     """Every key of a parameters file is a parameter its node declares (rclpy would ignore
     a misspelt one silently)."""
-    from ddarm_control.nodes import feedforward_node, servo_node, trajectory_node
-    from ddarm_sim.nodes import plant_node, recorder_node
-    declared = {"plant": plant_node.PARAMETERS, "feedforward": feedforward_node.PARAMETERS,
-                "trajectory": trajectory_node.PARAMETERS, "recorder": recorder_node.PARAMETERS}
+    declared = node_declarations()
     for node, values in params.items():
-        names = {p.name for p in declared.get(node, servo_node.PARAMETERS if node.startswith("servo") else [])}
+        names = {p.name for p in declared.get("servo_joint_i" if node.startswith("servo_joint_") else node, [])}
         unknown = sorted(set(values) - names)
         if unknown:
             raise ValueError(f"parameters for {node} name undeclared parameters {unknown}")

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Literal, NamedTuple, Union
+from typing import Callable, Literal, NamedTuple, Union
 
 import numpy as np
 
@@ -170,11 +170,12 @@ class _Driver:
         self.sent_at: float | None = None       # last time the state was (re-)sent
         self.published_at = created_at          # last time a new tick was published
 
-    def _startup(self, now: float, ready: Readiness) -> list[Action]:
+    def _startup(self, now: float, ready: Callable[[], Readiness]) -> list[Action]:
         waited = now - self.created_at
         if waited > self.timing.startup_s:
             self.finished = True
             return [StartupFailed(waited)]
+        ready = ready()
         if ready.subscribers < self.min_subscribers:
             return []
         actions: list[Action] = []
@@ -214,7 +215,8 @@ class LockstepDriver(_Driver):
         outcome = self.barrier.offer(joint, tick, voltage)
         return outcome, (self._advance(now) if self.barrier.ready() else [])
 
-    def on_timer(self, now: float, ready: Readiness) -> list[Action]:
+    def on_timer(self, now: float, ready: Callable[[], Readiness]) -> list[Action]:
+        """``ready`` is asked only while the graph starts up."""
         if self.finished:
             return []
         if not self.graph_ready:
@@ -257,7 +259,7 @@ class RealtimeDriver(_Driver):
             self.latest[joint] = (voltage, now)
         return True
 
-    def on_period(self, now: float, ready: Readiness) -> list[Action]:
+    def on_period(self, now: float, ready: Callable[[], Readiness]) -> list[Action]:
         if self.finished:
             return []
         if not self.graph_ready:
