@@ -25,5 +25,6 @@ setup(
         "servos = ddarm_control.nodes.servo_node:main_composed",
         "feedforward = ddarm_control.nodes.feedforward_node:main",
         "trajectory = ddarm_control.nodes.trajectory_node:main",
+        "example_controller = ddarm_control.examples.pd_controller:main",
     ]},
 )

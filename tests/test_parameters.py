@@ -22,7 +22,7 @@ def set_parameter(probe, node: str, name: str, value) -> None:
 
 def test_an_updated_start_up_timeout_takes_effect(ros_domain):
     """A plant without servos waits startup_timeout_s (60 s) for the first commands;
-    set to 0.5 s while it waits, it faults the joints at once."""
+    set to 0.5 s while it waits, it gives up at once, naming the joints that never answered."""
     plant = ros_domain.start("ddarm_sim", "plant", params={"duration_s": 10.0})
     assert plant.wait_for_output("graph ready", 60), plant.log()
     status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status")
@@ -30,8 +30,9 @@ def test_an_updated_start_up_timeout_takes_effect(ros_domain):
     assert not any("no command" in s.message for m in status for s in m.status)
     set_parameter(ros_domain.probe, "plant", "startup_timeout_s", 0.5)
     assert ros_domain.probe.spin_until(
-        lambda: any("no command from joint_1" in s.message and "within 0.5 s" in s.message
+        lambda: any("cannot start" in s.message and "no command yet from joint_1, joint_2" in s.message
                     for m in status for s in m.status), 20)
+    assert plant.wait(30) and plant.returncode == 1
 
 
 def test_an_updated_lead_takes_effect(ros_domain):

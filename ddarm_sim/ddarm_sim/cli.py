@@ -32,10 +32,16 @@ def cmd_launch(args) -> int:
     path = find_scenario(args.scenario)
     run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     result = Launcher(path, run_dir, composed=not args.separate_servos, record=not args.no_record,
-                      domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet).run()
+                      domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet,
+                      external=_joint_list(args.external), startup_timeout_s=args.startup_timeout).run()
     if result.exit_code == 0 and result.bag is not None and args.analyze:
         return _analyze(result.bag, path)
     return result.exit_code
+
+
+def _joint_list(text: str | None) -> tuple[str, ...]:
+    """``joint_4,joint_6`` -> ("joint_4", "joint_6"); the names are checked by the launcher."""
+    return tuple(j.strip() for j in (text or "").split(",") if j.strip())
 
 
 def cmd_params(args) -> int:
@@ -46,7 +52,7 @@ def cmd_params(args) -> int:
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     path = find_scenario(args.scenario)
     params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None,
-                             composed=not args.separate_servos)
+                             composed=not args.separate_servos, external=_joint_list(args.external))
     text = yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()})
     if args.out:
         Path(args.out).write_text(text)
@@ -192,6 +198,11 @@ def parser() -> argparse.ArgumentParser:
                         "with the domain ID can then read and command the arm")
     s.add_argument("--quiet", action="store_true", help="show progress only, not node logs")
     s.add_argument("--analyze", action="store_true", help="analyse the bag afterwards")
+    s.add_argument("--external", metavar="JOINTS",
+                   help="joints your own controller commands, e.g. joint_4 or joint_4,joint_6: no DDArm "
+                        "servo for them; start your node before or after (ddarm_control/OWN_CONTROLLER.md)")
+    s.add_argument("--startup-timeout", type=float, metavar="S",
+                   help="how long the plant holds tick 0 for every joint's first command (default 60 s)")
     s.set_defaults(func=cmd_launch)
     s = sub.add_parser("params", help="the nodes' parameters file for a scenario (start nodes by hand)")
     s.add_argument("scenario")
@@ -199,6 +210,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="file to write (default: stdout)")
     s.add_argument("--separate-servos", action="store_true",
                    help="the servos run as six `servo` processes (default: one `servos` process)")
+    s.add_argument("--external", metavar="JOINTS", help="no servo for these joints (as for launch)")
     s.set_defaults(func=cmd_params)
     s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")
     s.add_argument("scenario")

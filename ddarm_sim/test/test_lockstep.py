@@ -78,12 +78,31 @@ def test_commands_for_other_ticks_duplicates_and_nan_are_not_applied():
     assert np.array_equal(actions[0].measurement.true_velocity, twin.true_velocity)
 
 
+def test_a_joint_that_never_sends_a_command_fails_the_start_naming_it():
+    d = started()
+    for i in (0, 1, 2, 4, 5):
+        d.on_command(0.0, i, 0, U[i])
+    assert kinds(d.on_timer(59.0, READY)) in ([], [Resend])
+    actions = d.on_timer(61.0, READY)
+    assert kinds(actions) == [StartupFailed] and actions[0].silent == (3,)
+    assert d.finished and d.barrier.tick == 0
+
+
+def test_a_graph_not_ready_names_the_joints_that_never_answered():
+    d = driver()
+    d.on_timer(0.0, lambda: Readiness(2, False))
+    d.on_command(0.01, 0, 0, U[0])                 # heard before the graph is ready (not taken)
+    actions = d.on_timer(61.0, lambda: Readiness(2, False))
+    assert kinds(actions) == [StartupFailed] and actions[0].silent == (1, 2, 3, 4, 5)
+
+
 def test_missing_commands_are_re_sent_then_faulted_to_u_0():
     d = started()
     d.on_command(0.0, 0, 0, U[0])
     for i in range(1, 6):
         if i != 3:
             d.on_command(0.0, i, 0, U[i])
+    assert d.on_command(0.0, 3, 0, float("nan"))[0] is Offer.NOT_FINITE   # there, but no valid command
     assert kinds(d.on_timer(0.005, READY)) == []
     assert kinds(d.on_timer(0.02, READY)) == [Resend] and d.resends == 1
     # before the first step the fault waits for startup_s, then for fault_s

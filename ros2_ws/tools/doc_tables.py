@@ -24,6 +24,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 #: the executables that run each node (the table's first column)
 EXECUTABLES = {"plant": "ddarm_sim plant", "servo_joint_i": "ddarm_control servo / servos",
+               "servos": "ddarm_control servos",
                "feedforward": "ddarm_control feedforward", "trajectory": "ddarm_control trajectory",
                "recorder": "ddarm_sim recorder"}
 
@@ -40,7 +41,7 @@ def parameters() -> str:
         for p in params:
             bounds = (", ".join(p.choices) if p.choices else
                       f"[{p.low:g}, {p.high:g}]" if p.low is not None else "")
-            default = [x for x in p.default if x] if isinstance(p.default, list) and p.default == [""] else p.default
+            default = "(not set)" if p.default is None else p.default
             text = p.description + (" (read-only)" if p.read_only else "")
             rows.append(f"| {node} | `{p.name}` | {default} | {p.unit} | {bounds} | {text} |")
     return "\n".join(rows)

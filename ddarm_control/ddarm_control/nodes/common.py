@@ -12,7 +12,13 @@ from typing import Any, Callable, Literal, Sequence
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+
+from ddarm_description.params import load_arm_params
+
+#: the arm's joint names (the data file's), the values a joint parameter may take
+JOINTS = tuple(load_arm_params().joint_names)
 
 # -- topics ---------------------------------------------------------------------------
 JOINT_STATES = "/joint_states"
@@ -97,9 +103,21 @@ def subscriber_qos(topic: str) -> QoSProfile:
 
 
 # -- parameters -----------------------------------------------------------------------
+#: the types a parameter without a default value (``Param.default`` None or ``[]``) is
+#: declared with: rclpy then knows its type although no value is set
+OPTIONAL_TYPES = {"double": Parameter.Type.DOUBLE, "integer": Parameter.Type.INTEGER,
+                  "string_array": Parameter.Type.STRING_ARRAY}
+
+
 @dataclass(frozen=True)
 class Param:
-    """One declared parameter: name, default, unit, description and bounds."""
+    """One declared parameter: name, default, unit, description and bounds.
+
+    ``default`` None (a number that may be left unset, e.g. a gain that is designed
+    unless given) or ``[]`` (a list of names that may be empty) needs ``type``, one of
+    OPTIONAL_TYPES: the parameter is declared with that type and no value (rclpy's
+    uninitialised parameter), and the node reads None or ``[]`` when it is not set. No
+    sentinel values (-1, ``[""]``, comma-separated strings)."""
 
     name: str
     default: Any
@@ -109,6 +127,22 @@ class Param:
     high: float | None = None
     choices: Sequence[str] = ()
     read_only: bool = False
+    type: str = ""
+
+    def __post_init__(self) -> None:
+        if (self.default is None or self.default == []) and self.type not in OPTIONAL_TYPES:
+            raise ValueError(f"parameter {self.name}: no default value needs a type "
+                             f"(one of {sorted(OPTIONAL_TYPES)})")
+
+    @property
+    def optional(self) -> bool:
+        return self.default is None or self.default == []
+
+    @property
+    def is_number(self) -> bool:
+        if self.type in ("double", "integer"):
+            return True
+        return isinstance(self.default, (int, float)) and not isinstance(self.default, bool)
 
 
 class FatalError(Exception):
@@ -130,12 +164,12 @@ def declare_parameters(node: Node, params: Sequence[Param],
         desc = ParameterDescriptor(description=text, read_only=p.read_only)
         if p.choices:
             desc.additional_constraints = "one of: " + ", ".join(p.choices)
-        if p.low is not None and isinstance(p.default, float):
+        if p.low is not None and (isinstance(p.default, float) or p.type == "double"):
             desc.floating_point_range = [FloatingPointRange(from_value=float(p.low),
                                                             to_value=float(p.high), step=0.0)]
-        elif p.low is not None and isinstance(p.default, int) and not isinstance(p.default, bool):
+        elif p.low is not None and p.is_number:
             desc.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=1)]
-        node.declare_parameter(p.name, p.default, desc)
+        node.declare_parameter(p.name, OPTIONAL_TYPES[p.type] if p.optional else p.default, desc)
 
     def check(updates) -> SetParametersResult:
         for update in updates:
@@ -152,19 +186,35 @@ def declare_parameters(node: Node, params: Sequence[Param],
                     on_update(update.name, update.value)
         return SetParametersResult(successful=True)
 
-    values = {p.name: node.get_parameter(p.name).value for p in params}
+    values = {p.name: _value(node, p) for p in params}
     node.add_on_set_parameters_callback(check)
     for p in params:
+        if p.optional and values[p.name] in (None, []):
+            continue
         reason = _parameter_problem(p, values[p.name])
         if reason:
             raise ValueError(f"parameter {p.name}: {reason}")
     return values
 
 
+def _value(node: Node, p: Param) -> Any:
+    """The parameter's value; an optional one that is not set: None, or [] for a list."""
+    value = node.get_parameter(p.name).value if not p.optional else node.get_parameter_or(p.name).value
+    if value is None and p.default == []:
+        return []
+    return list(value) if p.type == "string_array" and value is not None else value
+
+
 def _parameter_problem(spec: Param, value: Any) -> str:
     if isinstance(spec.default, bool):
         return "" if isinstance(value, bool) else f"expected a bool, got {value!r}"
-    if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
+    if spec.type == "string_array":
+        ok = isinstance(value, (list, tuple)) and all(isinstance(v, str) and v for v in value)
+        if not ok:
+            return f"expected a list of names, got {value!r}"
+        unknown = [v for v in value if spec.choices and v not in spec.choices]
+        return f"{unknown} not among {list(spec.choices)}" if unknown else ""
+    if spec.is_number:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f"expected a number, got {value!r}"
         if not math.isfinite(value):

@@ -35,7 +35,7 @@ from ..joint_servo import Command, JointServo, Waiting
 from ..servo import ServoLaw
 from ..ticks import TickClock
 from . import conversions as conv
-from .common import (FEEDFORWARD, JOINT_STATES, REFERENCE, Param, StatusReporter, command_topic,
+from .common import (FEEDFORWARD, JOINT_STATES, JOINTS, REFERENCE, Param, StatusReporter, command_topic,
                      declare_parameters, latched_qos, release_memory, run_node, servo_state_topic,
                      tick_qos)
 
@@ -43,11 +43,13 @@ PARAMETERS = [
     Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
           "comparison arm", choices=ARMS, read_only=True),
     Param("joint", "joint_1", "the joint this servo drives",
-          choices=tuple(f"joint_{i}" for i in range(1, 7)), read_only=True),
+          choices=JOINTS, read_only=True),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("damping_factor", 0.95, "zeta for the position gain (5.2)", "", 0.1, 10.0, read_only=True),
-    Param("kp", -1.0, "position gain; -1: designed from zeta", "V/rad", -1.0, 1.0e5, read_only=True),
-    Param("kv", -1.0, "velocity gain; -1: designed from Table 4", "V s/rad", -1.0, 1.0e4, read_only=True),
+    Param("kp", None, "position gain (not set: designed from zeta)", "V/rad", 0.0, 1.0e5,
+          read_only=True, type="double"),
+    Param("kv", None, "velocity gain (not set: designed from Table 4)", "V s/rad", 0.0, 1.0e4,
+          read_only=True, type="double"),
     Param("brake", True, "speed-limit brake (5.3)", read_only=True),
     Param("lag_compensator", False, "phase-lag compensator (7.1)", read_only=True),
     Param("design_configuration", [0.0] * 6, "configuration the gains are designed at", "rad",
@@ -64,6 +66,13 @@ PARAMETERS = [
           0.01, 600.0),
 ]
 
+#: the composed process's own node (``servos``): which servo nodes it runs
+COMPOSED_PARAMETERS = [
+    Param("joints", list(JOINTS), "the joints whose servo nodes (servo_<joint>) this process runs; "
+          "the others are left to other processes (e.g. a user's controller)", choices=JOINTS,
+          read_only=True, type="string_array"),
+]
+
 MAX_LOGGED = 10
 
 
@@ -78,8 +87,7 @@ class ServoNode(Node):
         self.index = self.arm.index(self.joint)
         self.clock = TickClock.from_rate(p["control_rate_hz"])
         spec = ControllerSpec(p["damping_factor"], None, {self.joint: JointControl(
-            None if p["kp"] < 0 else p["kp"], None if p["kv"] < 0 else p["kv"],
-            p["brake"], p["lag_compensator"])})
+            p["kp"], p["kv"], p["brake"], p["lag_compensator"])})
         q_design = np.array(p["design_configuration"], dtype=float)
         self.law = ServoLaw(servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"]))
         self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
@@ -204,10 +212,15 @@ def main(args=None) -> int:
     return run_node(ServoNode, args=args)
 
 
-def composed_servos() -> list[ServoNode]:
-    """Six servo nodes, servo_joint_1..6, whose shared inputs are taken once (the first
-    node holds the subscriptions) and handed to each node in joint order."""
-    nodes = [ServoNode(f"servo_joint_{i}", f"joint_{i}", subscribe_inputs=False) for i in range(1, 7)]
+def composed_servos() -> list[Node]:
+    """The servo nodes servo_<joint> of the ``servos`` node's ``joints`` (all six by
+    default), whose shared inputs are taken once by the ``servos`` node and handed to
+    each servo node in joint order."""
+    owner = Node("servos")
+    joints = declare_parameters(owner, COMPOSED_PARAMETERS)["joints"]
+    if not joints:
+        raise ValueError("parameter joints: no joint to run a servo for")
+    nodes = [ServoNode(f"servo_{j}", j, subscribe_inputs=False) for j in JOINTS if j in joints]
 
     def fan_out(handler: str):
         def deliver(msg) -> None:
@@ -218,15 +231,15 @@ def composed_servos() -> list[ServoNode]:
                     node.get_logger().error(f"{handler} failed, node keeps running: {exc!r}")
         return deliver
 
-    owner = nodes[0]
-    owner.create_subscription(JointState, JOINT_STATES, fan_out("on_state"), owner.qos)
+    owner.create_subscription(JointState, JOINT_STATES, fan_out("on_state"), nodes[0].qos)
     owner.create_subscription(SampledTrajectory, REFERENCE, fan_out("on_reference"), latched_qos())
     owner.create_subscription(FeedforwardTorque, FEEDFORWARD, fan_out("on_feedforward"), latched_qos())
-    return nodes
+    owner.get_logger().info(f"servos of {', '.join(joints)} composed in one process")
+    return [*nodes, owner]
 
 
 def main_composed(args=None) -> int:
-    """Six servo nodes, servo_joint_1..6, in one process with one executor."""
+    """The servo nodes (all six unless ``-p joints:=[...]``) in one process, one executor."""
     return run_node(composed_servos, args=args)
 
 

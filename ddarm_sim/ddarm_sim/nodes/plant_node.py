@@ -35,7 +35,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_TRUTH,
+from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_TRUTH, JOINTS,
                                         JOINT_STATES, FatalError, Param, StatusReporter, clock_qos,
                                         command_topic, declare_parameters, event_qos, latched_qos,
                                         run_node, status_topic, tick_qos)
@@ -63,9 +63,10 @@ PARAMETERS = [
           read_only=True),
     Param("gravity", True, "gravity on", read_only=True),
     Param("friction", True, "Coulomb and viscous friction on", read_only=True),
-    Param("locked_joints", "", "comma-separated joints held still (3.4 single-link tests)",
-          read_only=True),
-    Param("seed", -1, "noise seed (-1: no noise)", "", -1, 2 ** 31 - 1, read_only=True),
+    Param("locked_joints", [], "joints held still (3.4 single-link tests)", choices=JOINTS,
+          read_only=True, type="string_array"),
+    Param("seed", None, "noise seed (not set: no noise)", "", 0, 2 ** 31 - 1, read_only=True,
+          type="integer"),
     Param("velocity_noise_sd", [0.0] * 6, "velocity measurement noise sd", "rad/s", read_only=True),
     Param("torque_noise_sd", [0.0] * 6, "torque disturbance noise sd, per tick", "N m", read_only=True),
     Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s",
@@ -90,13 +91,18 @@ PARAMETERS = [
     Param("disturbance_force", [0.0, 0.0, 0.0], "scenario disturbance: force, base axes", "N",
           read_only=True),
     Param("disturbance_torque", [0.0] * 6, "scenario disturbance: joint torques", "N m", read_only=True),
-    Param("disturbance_start_s", -1.0, "scenario disturbance: start time (-1: none)", "s", -1.0, 1e7,
-          read_only=True),
+    Param("disturbance_start_s", None, "scenario disturbance: start time (not set: none)", "s",
+          0.0, 1e7, read_only=True, type="double"),
+    Param("external_joints", [], "joints commanded by a controller outside DDArm's launch (named in "
+          "the start-up messages: the plant holds tick 0 until their commands come)", choices=JOINTS,
+          read_only=True, type="string_array"),
     Param("progress_period_s", 1.0, "log progress every this much simulated time (0: never)", "s",
           0.0, 1e6, read_only=True),
 ]
 
 MAX_LOGGED_PER_KIND = 10
+#: while tick 0 waits, say what for this often (s, wall)
+WAIT_LOG_PERIOD_S = 5.0
 #: parameters that act while the node runs (the others are read-only): name -> Timing field
 LIVE_TIMING = {"resend_timeout_s": "resend_s", "fault_timeout_s": "fault_s",
                "startup_timeout_s": "startup_s", "command_max_age_s": "command_max_age_s"}
@@ -113,14 +119,14 @@ class PlantNode(Node):
         self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
         self.clock = TickClock.from_rate(p["control_rate_hz"])
-        seeded = p["seed"] >= 0
+        seeded = p["seed"] is not None
         q0 = np.array(p["initial_position"], dtype=float)
         if q0.shape != (6,):
             raise ValueError(f"initial_position needs 6 values, got {len(q0)}")
         config = PlantConfig(
             control_period_s=self.clock.period_s, substeps=p["substeps"], scheme=p["scheme"],
             payload_kg=p["payload_kg"], gravity=p["gravity"], friction=p["friction"],
-            locked_joints=tuple(n.strip() for n in p["locked_joints"].split(",") if n.strip()),
+            locked_joints=tuple(p["locked_joints"]),
             seed=p["seed"] if seeded else None,
             velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
             torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None)
@@ -128,11 +134,13 @@ class PlantNode(Node):
         self.timing = Timing(p["resend_timeout_s"], p["fault_timeout_s"], p["startup_timeout_s"],
                              p["command_max_age_s"])
         disturbance = None
-        if p["disturbance_start_s"] >= 0:
+        if p["disturbance_start_s"] is not None:
             disturbance = (self.clock.ticks_in(p["disturbance_start_s"]),
                            Disturbance(p["disturbance_frame"], tuple(p["disturbance_point"]),
                                        tuple(p["disturbance_force"]), tuple(p["disturbance_torque"])))
         self.created_at = time.monotonic()
+        self.waiting_logged_at = self.created_at
+        self.external = tuple(p["external_joints"])
         kw = dict(n_ticks=self.clock.ticks_in(p["duration_s"]) if p["duration_s"] > 0 else None,
                   min_subscribers=p["min_subscribers"], disturbance=disturbance, created_at=self.created_at)
         self.realtime = p["mode"] == "realtime"
@@ -168,6 +176,11 @@ class PlantNode(Node):
         self.get_logger().info(
             f"plant ready: {p['mode']}, {p['control_rate_hz']:g} Hz, {config.scheme} x{config.substeps}, "
             f"duration {p['duration_s']:g} s")
+        self.crowded: set[str] = set()           # command topics with more than one publisher
+        self.create_timer(1.0, self.check_publishers)
+        for joint in self.external:
+            self.get_logger().info(f"{joint} is commanded from outside the launch: holding tick 0 until its "
+                                   f"controller answers /joint_states on {command_topic(joint)}")
 
     def _on_parameters(self, name: str, value) -> None:
         """A live parameter took a new value (bounds were checked by declare_parameters)."""
@@ -175,6 +188,21 @@ class PlantNode(Node):
         if name == "resend_timeout_s" and hasattr(self, "watchdog_timer"):
             self.destroy_timer(self.watchdog_timer)
             self.watchdog_timer = self.create_timer(float(value) / 2, self.watchdog)
+
+    def _waiting_for(self, silent: tuple[int, ...]) -> str:
+        """What tick 0 is held for, in words (start-up messages)."""
+        parts = []
+        if silent:
+            parts.append("no command yet from " + ", ".join(
+                f"{self.names[i]}" + (" (external: its controller must subscribe to /joint_states "
+                                      f"and publish ddarm_msgs/JointCommand on {command_topic(self.names[i])})"
+                                      if self.names[i] in self.external else "") for i in silent))
+        count = self.pub_js.get_subscription_count()
+        if count < self.p["min_subscribers"]:
+            parts.append(f"{count} of {self.p['min_subscribers']} subscribers of /joint_states")
+        if not self.recorder_ready:
+            parts.append("the recorder has not yet received every per-tick topic")
+        return "; ".join(parts) or "nothing"
 
     def _readiness(self) -> Readiness:
         return Readiness(self.pub_js.get_subscription_count(), self.recorder_ready)
@@ -193,9 +221,8 @@ class PlantNode(Node):
             elif isinstance(action, Finished):
                 self._finish(action.tick)
             elif isinstance(action, StartupFailed):
-                self.status.report(StatusReporter.ERROR, f"the graph is not ready after {action.waited_s:.0f} s "
-                                   f"(subscribers of /joint_states: {self.pub_js.get_subscription_count()}, "
-                                   f"recorder ready: {self.recorder_ready}): giving up")
+                self.status.report(StatusReporter.ERROR, f"the run cannot start after {action.waited_s:.0f} s: "
+                                   f"{self._waiting_for(action.silent)}; giving up")
                 self.exit_code = 1
                 self.stop_requested = True
 
@@ -244,6 +271,7 @@ class PlantNode(Node):
 
     # -- input -------------------------------------------------------------------------
     def on_command(self, index: int, msg: JointCommand) -> None:
+        self.driver.hear(index)
         if self.driver.finished or not self.driver.graph_ready:
             return
         name = self.names[index]
@@ -287,6 +315,31 @@ class PlantNode(Node):
     def watchdog(self) -> None:
         now = time.monotonic()
         self._carry_out(self._stepping(self.driver.on_timer, now, self._readiness))
+        self._say_what_holds_tick_0(now)
+
+    def _say_what_holds_tick_0(self, now: float) -> None:
+        """While tick 0 waits, say every WAIT_LOG_PERIOD_S what for (a user starting an
+        external controller sees what is missing)."""
+        if self.driver.finished or getattr(self.driver, "started", True) or \
+                now - self.waiting_logged_at < WAIT_LOG_PERIOD_S:
+            return
+        self.waiting_logged_at = now
+        self.get_logger().info(f"holding tick 0 ({now - self.created_at:.0f} s of "
+                               f"{self.timing.startup_s:g} s): {self._waiting_for(self.driver.silent)}")
+
+    def check_publishers(self) -> None:
+        """A joint's commands come from one controller: a second publisher on its topic
+        is named (its commands for a tick already taken are not applied: duplicates)."""
+        for name in self.names:
+            topic = command_topic(name)
+            n = self.count_publishers(topic)
+            if n > 1 and topic not in self.crowded:
+                self.crowded.add(topic)
+                rule = ("the latest command is applied, whoever sent it" if self.realtime else
+                        "only the first command of each tick is applied, the others are refused as duplicates")
+                self.status.report(StatusReporter.WARN, f"{n} publishers on {topic}: {rule}")
+            elif n <= 1:
+                self.crowded.discard(topic)
 
     def realtime_tick(self) -> None:
         now = time.monotonic()

@@ -30,13 +30,13 @@ from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
 
 PARAMETERS = [
     Param("output", "", "bag directory to create (must not exist)", read_only=True),
-    Param("topics", [""], "topics to record, as name:pkg/msg/Type", read_only=True),
+    Param("topics", [], "topics to record, as name:pkg/msg/Type", read_only=True, type="string_array"),
     Param("all_topics", True, "also record every topic discovered", read_only=True),
     Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
-    Param("ready_topics", [""], "announce 'recording' on /ddarm/recorder/status once each of these "
+    Param("ready_topics", [], "announce 'recording' on /ddarm/recorder/status once each of these "
           "has delivered a message (the lockstep plant waits for it); those not latched are the "
-          "per-tick topics", read_only=True),
+          "per-tick topics", read_only=True, type="string_array"),
     Param("tick_period_s", 0.0, "the control period: check that every tick of the ready_topics is "
           "in the bag, and say so when closing (0: no check)", "s", 0.0, 10.0, read_only=True),
     Param("sim_time", False, "log times are simulated: the stamp of /clock and of each per-tick "
@@ -85,7 +85,7 @@ class RecorderNode(Node):
         p = declare_parameters(self, PARAMETERS)
         if not p["output"]:
             raise ValueError("parameter output (the bag directory) is required")
-        specs = [spec.partition(":")[::2] for spec in p["topics"] if spec]
+        specs = [spec.partition(":")[::2] for spec in p["topics"]]
         for name, type_name in specs:                  # every spec valid before the bag exists
             try:
                 get_message(type_name)
@@ -100,7 +100,7 @@ class RecorderNode(Node):
         self.stop_requested = False
         for name, type_name in specs:
             self._subscribe(name, type_name)
-        self.waiting_for = {t for t in p["ready_topics"] if t}
+        self.waiting_for = set(p["ready_topics"])
         self.per_tick = self.waiting_for - set(LATCHED_TOPICS)     # latched ones come once, not per tick
         self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
                          if p["tick_period_s"] > 0 and self.per_tick else None)

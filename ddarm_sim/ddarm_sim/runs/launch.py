@@ -45,21 +45,31 @@ GRAPH_TOPICS = [
 
 
 def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
-                    composed: bool = True) -> dict[str, dict]:
-    """Per-node parameters (a ROS 2 params file) from the scenario. ``composed``: the six
-    servos run as one process (``servos``), which subscribes to /joint_states once."""
+                    composed: bool = True, external: tuple[str, ...] = ()) -> dict[str, dict]:
+    """Per-node parameters (a ROS 2 params file) from the scenario. ``composed``: the
+    servos run as one process (``servos``), which subscribes to /joint_states once.
+    ``external``: joints commanded by a controller the launcher does not start (no DDArm
+    servo for them). A parameter left unset (None, or an empty list) is not written:
+    its node then uses its declared default."""
     arm = load_arm_params()
+    unknown = [j for j in external if j not in arm.joint_names]
+    if unknown:
+        raise ValueError(f"external joints {unknown} are not joints of the arm {list(arm.joint_names)}")
+    own = [j for j in arm.joint_names if j not in external]
     rate = float(s.control_rate_hz)
     d = s.disturbance
     cfg = plant_config(s)              # the one scenario -> PlantConfig (simulate uses it too)
     plant = {
         "control_rate_hz": rate, "initial_position": s.q0.tolist(), "payload_kg": cfg.payload_kg,
         "gravity": cfg.gravity, "friction": cfg.friction,
-        "locked_joints": ",".join(cfg.locked_joints), "duration_s": s.duration_s,
-        "seed": -1 if cfg.seed is None else int(cfg.seed),
+        "locked_joints": list(cfg.locked_joints), "duration_s": s.duration_s,
+        "seed": None if cfg.seed is None else int(cfg.seed),
         "velocity_noise_sd": list(cfg.velocity_noise_sd_rad_s or (0.0,) * 6),
         "torque_noise_sd": list(cfg.torque_noise_sd_nm or (0.0,) * 6),
-        "min_subscribers": (1 if composed else 6) + (1 if bag else 0), "wait_for_recorder": bag is not None, "arm": s.arm,
+        # DDArm's own subscribers of /joint_states; an external controller is waited for by
+        # its commands (the recorder's ready topics include them, the lockstep's tick 0 too)
+        "min_subscribers": ((1 if composed else len(own)) if own else 0) + (1 if bag else 0),
+        "wait_for_recorder": bag is not None, "arm": s.arm, "external_joints": list(external),
     }
     if d is not None:
         plant.update(disturbance_frame=d.frame, disturbance_point=list(d.point_m),
@@ -69,12 +79,14 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
               "feedforward": {"components": s.feedforward.components, "payload_kg": s.feedforward.payload_kg,
                               "arm": s.arm},
               "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate, "arm": s.arm}}
-    for joint in arm.joint_names:
+    if composed and own:
+        params["servos"] = {"joints": own}
+    for joint in own:
         c = s.controller.joints.get(joint)
         params[f"servo_{joint}"] = {
             "joint": joint, "control_rate_hz": rate, "damping_factor": s.controller.damping_factor,
-            "kp": -1.0 if c is None or c.kp_v_per_rad is None else c.kp_v_per_rad,
-            "kv": -1.0 if c is None or c.kv_v_s_per_rad is None else c.kv_v_s_per_rad,
+            "kp": None if c is None else c.kp_v_per_rad,
+            "kv": None if c is None else c.kv_v_s_per_rad,
             "brake": True if c is None else c.brake,
             "lag_compensator": False if c is None else c.lag_compensator,
             "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
@@ -89,6 +101,8 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
                                                "/ddarm/drive_state",
                                                *[f"/ddarm/{j}/command" for j in arm.joint_names],
                                                "/ddarm/reference", "/ddarm/feedforward"]}
+    params = {node: {k: v for k, v in values.items() if v is not None and v != []}
+              for node, values in params.items()}
     check_against_declarations(params)
     return params
 
@@ -99,6 +113,7 @@ def node_declarations() -> dict[str, list]:
     from ddarm_control.nodes import feedforward_node, servo_node, trajectory_node
     from ddarm_sim.nodes import plant_node, recorder_node
     return {"plant": plant_node.PARAMETERS, "servo_joint_i": servo_node.PARAMETERS,
+            "servos": servo_node.COMPOSED_PARAMETERS,
             "feedforward": feedforward_node.PARAMETERS, "trajectory": trajectory_node.PARAMETERS,
             "recorder": recorder_node.PARAMETERS}
 
@@ -135,15 +150,20 @@ class Launcher:
     def __init__(self, scenario_path: Path, run_dir: Path, *, composed: bool = True, record: bool = True,
                  domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
                  out=sys.stdout, command_prefix: dict[str, list[str]] | None = None,
-                 stall_timeout_s: float = STALL_TIMEOUT_S) -> None:
+                 stall_timeout_s: float = STALL_TIMEOUT_S, external: tuple[str, ...] = (),
+                 startup_timeout_s: float | None = None) -> None:
         """``command_prefix``: per process name (plant, servos, recorder, ...), a command
         its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test).
         ``stall_timeout_s``: a run whose simulated time has not moved for this long is
-        stopped (exit status 1)."""
+        stopped (exit status 1). ``external``: joints commanded by a controller the
+        launcher does not start or stop (ddarm_control/OWN_CONTROLLER.md); the plant holds tick 0
+        until it answers, for ``startup_timeout_s`` (the plant's default when None)."""
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)       # errors before any process starts
         self.run_dir = Path(run_dir)
         self.composed = composed
+        self.external = tuple(external)
+        self.startup_timeout_s = startup_timeout_s
         self.bag = self.run_dir / "bag" if record else None
         self.lease = claim_domain() if domain_id is None else None     # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
@@ -195,6 +215,8 @@ class Launcher:
                     self._progress_at = time.monotonic()
                     t = line.split("progress: t =")[1].split("s")[0].strip()
                     self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
+                elif "holding tick 0" in line or "cannot start" in line:      # what the start waits for
+                    self._say(f"[{proc.name}] " + line.split("]: ", 1)[-1])
                 elif not self.quiet:
                     self._say(f"[{proc.name}] {line}")
             if not proc.alive() and not chunk:
@@ -204,7 +226,9 @@ class Launcher:
     def run(self) -> LaunchResult:
         t0 = time.monotonic()
         (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
-        params = node_parameters(self.scenario, self.scenario_path, self.bag, self.composed)
+        params = node_parameters(self.scenario, self.scenario_path, self.bag, self.composed, self.external)
+        if self.startup_timeout_s is not None:
+            params["plant"]["startup_timeout_s"] = float(self.startup_timeout_s)
         pfile = self.run_dir / "params.yaml"
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
         self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
@@ -223,12 +247,16 @@ class Launcher:
                 self.procs[-1].wait_for_output("recorder ready", timeout=60)
             self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
             self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
-            if self.composed:
+            own = [j for j in load_arm_params().joint_names if j not in self.external]
+            if self.composed and own:
                 self._start("ddarm_control", "servos", "servos", [], pfile)
-            else:
-                for i in range(1, 7):
-                    self._start("ddarm_control", "servo", f"servo_joint_{i}",
-                                ["-r", f"__node:=servo_joint_{i}"], pfile)
+            elif own:
+                for joint in own:
+                    self._start("ddarm_control", "servo", f"servo_{joint}", ["-r", f"__node:=servo_{joint}"], pfile)
+            if self.external:
+                self._say(f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
+                          f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
+                          + ", ".join(f"/ddarm/{j}/command" for j in self.external))
             self._start("ddarm_sim", "plant", "plant", [], pfile)
             plant = self.procs[-1]
             reported: set[str] = set()

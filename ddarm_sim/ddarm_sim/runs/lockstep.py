@@ -8,7 +8,9 @@ state, report a fault, finish). The drivers own every rule:
 Start-up (both modes): tick 0 is published (all topics) and re-sent every
 ``resend_s`` until the graph is ready (enough subscribers of /joint_states and, when
 asked, the recorder receiving every per-tick topic); nothing counts before that. A graph
-not ready within ``startup_s`` fails the run.
+not ready within ``startup_s`` fails the run, and so does a joint that has sent no command
+at all by then (``StartupFailed.silent`` names them: e.g. an external controller that
+never came).
 
 Lockstep: at tick k the plant has published the state for t_k; it advances to t_k+1 when
 every joint that is not faulted has a valid command stamped k (``LockstepBarrier``).
@@ -140,6 +142,7 @@ class Finished(NamedTuple):
 
 class StartupFailed(NamedTuple):
     waited_s: float
+    silent: tuple[int, ...] = ()      # joints that sent no command at all
 
 
 Action = Union[Publish, Resend, Fault, GraphReady, Finished, StartupFailed]
@@ -169,12 +172,22 @@ class _Driver:
         self.finished = False
         self.sent_at: float | None = None       # last time the state was (re-)sent
         self.published_at = created_at          # last time a new tick was published
+        self.heard = np.zeros(6, bool)          # joints that have sent any command
+
+    def hear(self, joint: int) -> None:
+        """A command came from ``joint`` (taken or not): it is there."""
+        if 0 <= joint < 6:
+            self.heard[joint] = True
+
+    @property
+    def silent(self) -> tuple[int, ...]:
+        return tuple(int(i) for i in np.flatnonzero(~self.heard))
 
     def _startup(self, now: float, ready: Callable[[], Readiness]) -> list[Action]:
         waited = now - self.created_at
         if waited > self.timing.startup_s:
             self.finished = True
-            return [StartupFailed(waited)]
+            return [StartupFailed(waited, self.silent)]
         ready = ready()
         if ready.subscribers < self.min_subscribers:
             return []
@@ -210,6 +223,7 @@ class LockstepDriver(_Driver):
 
     def on_command(self, now: float, joint: int, tick: int, voltage: float) -> tuple[Offer | None, list[Action]]:
         """A servo's command. None: not taken (the run is not running)."""
+        self.hear(joint)
         if self.finished or not self.graph_ready:
             return None, []
         outcome = self.barrier.offer(joint, tick, voltage)
@@ -222,6 +236,9 @@ class LockstepDriver(_Driver):
         if not self.graph_ready:
             return self._startup(now, ready)
         fault_after = self.timing.fault_s if self.started else self.timing.startup_s
+        if now - self.published_at > fault_after and not self.started and (~self.heard).any():
+            self.finished = True
+            return [StartupFailed(now - self.created_at, self.silent)]
         if now - self.published_at > fault_after:
             new = self.barrier.declare_fault()
             actions: list[Action] = [Fault(tuple(int(i) for i in np.flatnonzero(new)), self.barrier.tick,
@@ -253,6 +270,7 @@ class RealtimeDriver(_Driver):
 
     def on_command(self, now: float, joint: int, voltage: float) -> bool:
         """A servo's latest command; False when refused (not finite)."""
+        self.hear(joint)
         if not math.isfinite(voltage):
             return False
         if not self.finished and self.graph_ready:

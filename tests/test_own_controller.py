@@ -1,0 +1,142 @@
+"""Your own controller in the graph (ddarm_control/OWN_CONTROLLER.md): ``ddarm launch
+--external`` leaves joints to a node the launcher does not start, the plant holds tick 0
+until it answers, every tick of its commands is applied and recorded; the shipped example
+controller (examples/pd_controller.py) is such a node."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+
+from ddarm_description.params import load_arm_params
+from ddarm_msgs.msg import JointCommand
+from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env
+from ddarm_sim.testing import processes_with
+
+pytestmark = pytest.mark.ros
+
+ARM = load_arm_params()
+
+
+class Run:
+    """``ddarm launch`` as a user runs it (a process), so a controller can be started beside it."""
+
+    def __init__(self, tmp_path: Path, scenario: str = "step_joint_4", *args: str) -> None:
+        self.lease = claim_domain()
+        self.dir = tmp_path / "run"
+        self.bag = self.dir / "bag"
+        self.out = tmp_path / "launch.log"
+        self.argv = [sys.executable, "-m", "ddarm_sim.cli", "launch", scenario, "--run-dir", str(self.dir),
+                     "--domain-id", str(self.lease.id), "--quiet", *args]
+        self.proc: subprocess.Popen | None = None
+
+    def start(self) -> "Run":
+        self.proc = subprocess.Popen(self.argv, stdout=open(self.out, "wb"), stderr=subprocess.STDOUT)
+        return self
+
+    def controller(self, joints: list[str], kp: list[float], kv: list[float], name: str = "controller") -> GraphProcess:
+        argv = [str(executable_path("ddarm_control", "example_controller")), "--ros-args",
+                "-p", f"joints:=[{','.join(joints)}]", "-p", f"kp:={kp}", "-p", f"kv:={kv}"]
+        return GraphProcess(argv, graph_env(self.lease.id), self.out.parent / f"{name}.log", name)
+
+    def text(self) -> str:
+        return self.out.read_text(errors="replace") if self.out.exists() else ""
+
+    def wait_for_output(self, text: str, timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while text not in self.text():
+            assert time.monotonic() < deadline and self.proc.poll() is None, self.text()
+            time.sleep(0.1)
+
+    def join(self, timeout: float = 240.0) -> int:
+        try:
+            return self.proc.wait(timeout)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            self.lease.release()
+
+
+def commands_and_drive(bag: Path, joint: str) -> tuple[dict[int, JointCommand], dict[int, object]]:
+    commands = {int(m.tick): m for _, _, m in read_messages(bag, {f"/ddarm/{joint}/command"})}
+    drive = {}
+    for _, _, m in read_messages(bag, {"/ddarm/drive_state"}):
+        drive[round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e6)] = m
+    return commands, drive
+
+
+def assert_applied_every_tick(bag: Path, joint: str, n_ticks: int) -> None:
+    """Each tick k's command is the voltage the plant applied over [t_k, t_k+1) (its
+    DriveState at k+1), within the amplifier's input limit; no tick faulted."""
+    commands, drive = commands_and_drive(bag, joint)
+    j = ARM.joint_names.index(joint)
+    assert set(range(n_ticks)) <= set(commands), f"{joint}: ticks missing from the bag"
+    limit = ARM.input_limit[j]
+    for k in range(n_ticks):
+        after = drive[k + 1]
+        assert after.voltage[j] == float(np.clip(commands[k].voltage, -limit, limit)), k
+        assert not after.faulted[j], f"{joint} faulted at tick {k}"
+
+
+def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_applied_and_recorded(tmp_path):
+    run = Run(tmp_path, "step_joint_4", "--external", "joint_4").start()
+    run.wait_for_output("waiting for your controller of joint_4")
+    run.wait_for_output("holding tick 0")            # the plant says what it waits for
+    assert processes_with(str(run.dir), "servos")    # DDArm's servos of the other joints run
+    ctl = run.controller(["joint_4"], [60.0], [4.0])
+    try:
+        code = run.join()
+    finally:
+        ctl.stop()
+    assert code == 0, run.text()
+    assert "[launch] recorder: every tick 0..600" in run.text(), run.text()
+    assert_applied_every_tick(run.bag, "joint_4", 600)
+    # the PD law follows the 10 deg step of joint 4 (reference_id: the scenario's reference)
+    commands, _ = commands_and_drive(run.bag, "joint_4")
+    assert all(c.reference_id == commands[0].reference_id > 0 for c in commands.values())
+    errors = np.degrees([commands[k].error for k in range(600)])
+    assert abs(errors[-1]) < 3.0 < np.abs(errors).max()
+
+
+def test_a_multi_joint_controller_started_first_runs_with_one_process_per_servo(tmp_path):
+    run = Run(tmp_path, "step_joint_4", "--external", "joint_4,joint_6", "--separate-servos")
+    ctl = run.controller(["joint_4", "joint_6"], [60.0, 6.0], [4.0, 0.3])
+    try:
+        assert ctl.wait_for_output("PD controller of", 60), ctl.log()
+        run.start()
+        run.wait_for_output("[launch] recorder:", 240)
+        code = run.join()
+    finally:
+        ctl.stop()
+    assert code == 0, run.text()
+    logs = {p.stem for p in (run.dir / "logs").glob("*.log")}
+    assert {"servo_joint_1", "servo_joint_5"} <= logs and not {"servo_joint_4", "servo_joint_6"} & logs
+    for joint in ("joint_4", "joint_6"):
+        assert_applied_every_tick(run.bag, joint, 600)
+
+
+def test_an_external_joint_that_never_answers_fails_the_start_naming_it(tmp_path):
+    run = Run(tmp_path, "step_joint_4", "--external", "joint_6", "--startup-timeout", "3", "--no-record").start()
+    code = run.join()
+    text = run.text()
+    assert code == 1 and "node plant died" in text, text
+    assert "cannot start" in text and "no command yet from joint_6 (external" in text, text
+
+
+def test_a_second_publisher_on_a_joint_s_command_topic_is_named(ros_domain):
+    ros_domain.start("ddarm_sim", "plant", params={"duration_s": 10.0})
+    status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status")
+    node = ros_domain.probe.node
+    one = node.create_publisher(JointCommand, "/ddarm/joint_4/command", 10)
+    assert ros_domain.probe.spin_until(lambda: one.get_subscription_count() > 0, 60)
+    ros_domain.probe.spin_for(2.0)
+    assert not any("publishers on" in s.message for m in status for s in m.status)
+    other = node.create_publisher(JointCommand, "/ddarm/joint_4/command", 10)   # noqa: F841 (kept alive)
+    assert ros_domain.probe.spin_until(
+        lambda: any("2 publishers on /ddarm/joint_4/command" in s.message for m in status for s in m.status), 30)
