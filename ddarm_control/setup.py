@@ -26,5 +26,6 @@ setup(
         "feedforward = ddarm_control.nodes.feedforward_node:main",
         "trajectory = ddarm_control.nodes.trajectory_node:main",
         "example_controller = ddarm_control.examples.pd_controller:main",
+        "controller = ddarm_control.nodes.controller_node:main",
     ]},
 )

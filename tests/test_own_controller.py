@@ -4,6 +4,7 @@ until it answers, every tick of its commands is applied and recorded; the shippe
 controller (examples/pd_controller.py) is such a node."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import time
@@ -140,3 +141,17 @@ def test_a_second_publisher_on_a_joint_s_command_topic_is_named(ros_domain):
     other = node.create_publisher(JointCommand, "/ddarm/joint_4/command", 10)   # noqa: F841 (kept alive)
     assert ros_domain.probe.spin_until(
         lambda: any("2 publishers on /ddarm/joint_4/command" in s.message for m in status for s in m.status), 30)
+
+
+def test_realtime_from_the_launcher_reports_how_fresh_the_commands_were(tmp_path):
+    run = Run(tmp_path, "step_joint_4", "--realtime").start()
+    code = run.join()
+    text = run.text()
+    assert code == 0, text
+    line = next(x for x in text.splitlines() if x.startswith("[launch] plant: finished at tick 600"))
+    counts = re.search(r"fresh (\d+), stale (\d+), missing (\d+)", line)
+    assert counts, line
+    fresh, stale, missing = map(int, counts.groups())
+    assert fresh > 0 and fresh + stale + missing <= 6 * 600         # joint-ticks after the start
+    ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
+    assert ages and 0 < float(ages.group(1)) <= float(ages.group(2)), line

@@ -1,5 +1,5 @@
-"""The ``ddarm`` command line: launch, params, simulate, record, bag, replay, analyze,
-reproduce, run-main.
+"""The ``ddarm`` command line: launch, params, simulate, compare, record, bag, replay,
+analyze, reproduce, run-main.
 
 Every subcommand has --help. Localhost-only discovery and a fresh ROS domain are the
 defaults; --network opens discovery to the network (risk: anyone on the subnet with
@@ -33,7 +33,8 @@ def cmd_launch(args) -> int:
     run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     result = Launcher(path, run_dir, composed=not args.separate_servos, record=not args.no_record,
                       domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet,
-                      external=_joint_list(args.external), startup_timeout_s=args.startup_timeout).run()
+                      external=_joint_list(args.external), startup_timeout_s=args.startup_timeout,
+                      realtime=args.realtime).run()
     if result.exit_code == 0 and result.bag is not None and args.analyze:
         return _analyze(result.bag, path)
     return result.exit_code
@@ -123,6 +124,18 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from ddarm_sim.experiments.compare import compare
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
+    scenario = load_scenario(find_scenario(args.scenario))
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    if len(names) < 1:
+        raise SystemExit("ddarm compare: --controllers needs at least one name")
+    out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-compare"
+    print(f"[compare] report {compare(scenario, names, out)}")
+    return 0
+
+
 def cmd_record(args) -> int:
     """The recorder node, stopped cleanly (its bag closed) on SIGINT, SIGTERM or SIGHUP;
     it also ends by itself if this command is killed."""
@@ -201,6 +214,10 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--external", metavar="JOINTS",
                    help="joints your own controller commands, e.g. joint_4 or joint_4,joint_6: no DDArm "
                         "servo for them; start your node before or after (ddarm_control/OWN_CONTROLLER.md)")
+    s.add_argument("--realtime", action="store_true",
+                   help="the plant steps on the wall clock with each joint's latest command (not lockstep: "
+                        "for controllers that are not lockstep-aware; not bit-identical); the run ends "
+                        "with how fresh the commands were")
     s.add_argument("--startup-timeout", type=float, metavar="S",
                    help="how long the plant holds tick 0 for every joint's first command (default 60 s)")
     s.set_defaults(func=cmd_launch)
@@ -216,6 +233,13 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--out", help="output directory for tape.npz and the report")
     s.set_defaults(func=cmd_simulate)
+    s = sub.add_parser("compare", help="one scenario under several controllers: one report, overlaid figures")
+    s.add_argument("scenario")
+    s.add_argument("--controllers", default="paper,computed_torque",
+                   help="comma-separated: paper (the scenario as written), computed_torque, or "
+                        "package.module:Class (default: paper,computed_torque)")
+    s.add_argument("--out", help="output directory (default: runs/<scenario>-compare)")
+    s.set_defaults(func=cmd_compare)
     s = sub.add_parser("record", help="record topics into a rosbag2-compatible MCAP bag")
     s.add_argument("--output", "-o", required=True, help="bag directory to create")
     s.add_argument("topics", nargs="*", help="name:pkg/msg/Type (default: all topics)")

@@ -166,6 +166,23 @@ def test_realtime_applies_fresh_commands_and_faults_stale_ones():
     assert m.faulted.all() and not m.voltage.any() and d.faulted_ticks == 1
 
 
+def test_realtime_counts_fresh_stale_and_missing_commands_and_their_ages():
+    d = RealtimeDriver(Plant(PARAMS, PlantConfig(), Q0), Timing(command_max_age_s=0.01), min_subscribers=0)
+    d.on_period(0.0, READY)
+    for i in range(6):
+        d.on_command(1.000, i, U[i])
+    d.on_period(1.001, READY)                       # 6 fresh, 1 ms old
+    d.on_command(1.0015, 0, U[0])
+    d.on_period(1.002, READY)                       # joint 0 fresh (0.5 ms), 5 stale (2 ms)
+    d.on_period(1.0105, READY)                      # joint 0 stale (9 ms), 5 missing (10.5 ms > 10 ms)
+    f = d.freshness
+    assert (f.fresh, f.stale, f.missing) == (7, 6, 5)
+    assert f.age_counts.sum() == 13
+    assert f.age_percentile_ms(50) == pytest.approx(1.005, abs=0.01)      # 7 of 13 ages are <= 1 ms
+    assert f.age_percentile_ms(99) == pytest.approx(9.005, abs=0.01)
+    assert "fresh 7, stale 6, missing 5" in f.summary()
+
+
 def test_barrier_pending_does_not_move_until_commit():
     b = LockstepBarrier()
     for i in range(6):

@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: the executables that run each node (the table's first column)
 EXECUTABLES = {"plant": "ddarm_sim plant", "servo_joint_i": "ddarm_control servo / servos",
                "servos": "ddarm_control servos",
+               "controller_i": "ddarm_control controller",
                "feedforward": "ddarm_control feedforward", "trajectory": "ddarm_control trajectory",
                "recorder": "ddarm_sim recorder"}
 

@@ -347,8 +347,8 @@ class PlantNode(Node):
 
     def _finish(self, tick: int) -> None:
         resends = getattr(self.driver, "resends", 0)
-        extra = (f", {self.driver.faulted_ticks} ticks with a stale or missing command"
-                 if self.realtime else "")
+        extra = (f", {self.driver.faulted_ticks} ticks with a missing command; realtime "
+                 f"{self.driver.freshness.summary()}" if self.realtime else "")
         self.status.report(StatusReporter.OK,
                            f"finished at tick {tick} ({self.clock.seconds(tick):g} s simulated), "
                            f"{resends} re-sends{extra}, tick wall p50 {self._gap_percentile(50):.3f} ms "

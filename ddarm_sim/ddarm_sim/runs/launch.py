@@ -17,6 +17,7 @@ node gets SIGTERM from the kernel (a parent-death signal) and the recorder close
 """
 from __future__ import annotations
 
+import json
 import signal
 import sys
 import threading
@@ -55,7 +56,10 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     unknown = [j for j in external if j not in arm.joint_names]
     if unknown:
         raise ValueError(f"external joints {unknown} are not joints of the arm {list(arm.joint_names)}")
-    own = [j for j in arm.joint_names if j not in external]
+    own = [j for j in s.servo_joints if j not in external]       # the paper's servo nodes
+    taken = [j for c in s.controllers for j in c.joints if j in external]
+    if taken:
+        raise ValueError(f"joints {taken} are both external and the scenario's controllers'")
     rate = float(s.control_rate_hz)
     d = s.disturbance
     cfg = plant_config(s)              # the one scenario -> PlantConfig (simulate uses it too)
@@ -68,7 +72,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
         "torque_noise_sd": list(cfg.torque_noise_sd_nm or (0.0,) * 6),
         # DDArm's own subscribers of /joint_states; an external controller is waited for by
         # its commands (the recorder's ready topics include them, the lockstep's tick 0 too)
-        "min_subscribers": ((1 if composed else len(own)) if own else 0) + (1 if bag else 0),
+        "min_subscribers": ((1 if composed else len(own)) if own else 0) + len(s.controllers) + (1 if bag else 0),
         "wait_for_recorder": bag is not None, "arm": s.arm, "external_joints": list(external),
     }
     if d is not None:
@@ -81,6 +85,10 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
               "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate, "arm": s.arm}}
     if composed and own:
         params["servos"] = {"joints": own}
+    for name, c in controller_nodes(s):
+        params[name] = {"class_path": c.class_path, "joints": list(c.joints), "options": json.dumps(c.options),
+                        "arm": s.arm, "control_rate_hz": rate, "design_configuration": s.q_design.tolist(),
+                        "wait_for_recorder": bag is not None}
     for joint in own:
         c = s.controller.joints.get(joint)
         params[f"servo_{joint}"] = {
@@ -107,13 +115,18 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     return params
 
 
+def controller_nodes(s: Scenario) -> list[tuple[str, object]]:
+    """The node name of each of the scenario's ``controllers`` (controller_1, ...)."""
+    return [(f"controller_{i}", c) for i, c in enumerate(s.controllers, 1)]
+
+
 def node_declarations() -> dict[str, list]:
     """Each node of the graph (the servos as ``servo_joint_i``) and the parameters it
     declares: the one table of them (the launcher's check, the docs' parameter table)."""
-    from ddarm_control.nodes import feedforward_node, servo_node, trajectory_node
+    from ddarm_control.nodes import controller_node, feedforward_node, servo_node, trajectory_node
     from ddarm_sim.nodes import plant_node, recorder_node
     return {"plant": plant_node.PARAMETERS, "servo_joint_i": servo_node.PARAMETERS,
-            "servos": servo_node.COMPOSED_PARAMETERS,
+            "servos": servo_node.COMPOSED_PARAMETERS, "controller_i": controller_node.PARAMETERS,
             "feedforward": feedforward_node.PARAMETERS, "trajectory": trajectory_node.PARAMETERS,
             "recorder": recorder_node.PARAMETERS}
 
@@ -123,7 +136,9 @@ def check_against_declarations(params: dict[str, dict]) -> None:
     a misspelt one silently)."""
     declared = node_declarations()
     for node, values in params.items():
-        names = {p.name for p in declared.get("servo_joint_i" if node.startswith("servo_joint_") else node, [])}
+        kind = ("servo_joint_i" if node.startswith("servo_joint_") else
+                "controller_i" if node.startswith("controller_") else node)
+        names = {p.name for p in declared.get(kind, [])}
         unknown = sorted(set(values) - names)
         if unknown:
             raise ValueError(f"parameters for {node} name undeclared parameters {unknown}")
@@ -144,6 +159,7 @@ class LaunchResult:
     domain_id: int
     cpu_s: dict[str, float | None] | None = None   # CPU time of each process (rusage when reaped)
     recorder_coverage: str = ""                # the recorder's closing word on the per-tick topics
+    plant_summary: str = ""                    # the plant's closing status (realtime: command freshness)
 
 
 class Launcher:
@@ -151,19 +167,23 @@ class Launcher:
                  domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
                  out=sys.stdout, command_prefix: dict[str, list[str]] | None = None,
                  stall_timeout_s: float = STALL_TIMEOUT_S, external: tuple[str, ...] = (),
-                 startup_timeout_s: float | None = None) -> None:
+                 startup_timeout_s: float | None = None, realtime: bool = False) -> None:
         """``command_prefix``: per process name (plant, servos, recorder, ...), a command
         its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test).
         ``stall_timeout_s``: a run whose simulated time has not moved for this long is
         stopped (exit status 1). ``external``: joints commanded by a controller the
         launcher does not start or stop (ddarm_control/OWN_CONTROLLER.md); the plant holds tick 0
-        until it answers, for ``startup_timeout_s`` (the plant's default when None)."""
+        until it answers, for ``startup_timeout_s`` (the plant's default when None).
+        ``realtime``: the plant steps on the wall clock with each joint's latest command
+        (for controllers that are not lockstep-aware); the run ends with the commands'
+        freshness (fresh, stale, missing; age p50/p99)."""
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)       # errors before any process starts
         self.run_dir = Path(run_dir)
         self.composed = composed
         self.external = tuple(external)
         self.startup_timeout_s = startup_timeout_s
+        self.realtime = realtime
         self.bag = self.run_dir / "bag" if record else None
         self.lease = claim_domain() if domain_id is None else None     # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
@@ -229,6 +249,8 @@ class Launcher:
         params = node_parameters(self.scenario, self.scenario_path, self.bag, self.composed, self.external)
         if self.startup_timeout_s is not None:
             params["plant"]["startup_timeout_s"] = float(self.startup_timeout_s)
+        if self.realtime:
+            params["plant"]["mode"] = "realtime"
         pfile = self.run_dir / "params.yaml"
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
         self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
@@ -247,12 +269,14 @@ class Launcher:
                 self.procs[-1].wait_for_output("recorder ready", timeout=60)
             self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
             self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
-            own = [j for j in load_arm_params().joint_names if j not in self.external]
+            own = [j for j in self.scenario.servo_joints if j not in self.external]
             if self.composed and own:
                 self._start("ddarm_control", "servos", "servos", [], pfile)
             elif own:
                 for joint in own:
                     self._start("ddarm_control", "servo", f"servo_{joint}", ["-r", f"__node:=servo_{joint}"], pfile)
+            for name, _ in controller_nodes(self.scenario):
+                self._start("ddarm_control", "controller", name, ["-r", f"__node:={name}"], pfile)
             if self.external:
                 self._say(f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
                           f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
@@ -304,8 +328,14 @@ class Launcher:
         coverage = closed[-1].split("; ", 1)[1] if closed and "; " in closed[-1] else ""
         if coverage:
             self._say(f"[launch] recorder: {coverage}")          # every tick recorded, or which are not
+        plant = next((p for p in self.procs if p.name == "plant"), None)
+        finished = [line.split("]: ", 1)[-1] for line in (plant.log() if plant else "").splitlines()
+                    if "finished at tick" in line]
+        summary = finished[-1] if finished else ""
+        if summary and self.realtime:
+            self._say(f"[launch] plant: {summary}")             # the commands' freshness
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
-        return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage)
+        return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage, summary)
 
     def _shutdown(self) -> None:
         """Stop every node: the plant and controllers first, the recorder last (it closes

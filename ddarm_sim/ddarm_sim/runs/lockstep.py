@@ -261,12 +261,41 @@ class LockstepDriver(_Driver):
         return actions
 
 
+@dataclass
+class Freshness:
+    """Realtime mode: what each joint's command was when the plant stepped with it, over
+    the run (joint-ticks): fresh (arrived since the previous step), stale (an older one,
+    still within ``command_max_age_s``), missing (none, or too old: u = 0); and the age
+    of each command used, as a histogram of 10 us bins to 100 ms (constant memory)."""
+
+    fresh: int = 0
+    stale: int = 0
+    missing: int = 0
+    age_counts: np.ndarray = field(default_factory=lambda: np.zeros(10_001, dtype=np.int64))
+
+    def add_age(self, age_s: float) -> None:
+        self.age_counts[min(max(int(age_s * 1e5), 0), 10_000)] += 1
+
+    def age_percentile_ms(self, q: float) -> float:
+        total = self.age_counts.sum()
+        if total == 0:
+            return float("nan")
+        k = int(np.searchsorted(np.cumsum(self.age_counts), q / 100.0 * total))
+        return (k + 0.5) * 0.01
+
+    def summary(self) -> str:
+        return (f"commands fresh {self.fresh}, stale {self.stale}, missing {self.missing} (joint-ticks); "
+                f"command age p50 {self.age_percentile_ms(50):.3f} ms, p99 {self.age_percentile_ms(99):.3f} ms")
+
+
 class RealtimeDriver(_Driver):
     def __init__(self, plant: Plant, timing: Timing, **kw) -> None:
         super().__init__(plant, timing, **kw)
         self.latest: dict[int, tuple[float, float]] = {}     # joint -> (u, wall time)
         self.started = False
         self.faulted_ticks = 0
+        self.freshness = Freshness()
+        self.stepped_at: float | None = None                  # wall time of the previous step
 
     def on_command(self, now: float, joint: int, voltage: float) -> bool:
         """A servo's latest command; False when refused (not finite)."""
@@ -290,4 +319,15 @@ class RealtimeDriver(_Driver):
         if faulted.any() and self.started:
             self.faulted_ticks += 1
         self.started = self.started or not faulted.any()
+        if self.started:
+            f = self.freshness
+            f.missing += int(faulted.sum())
+            for i, (_, at) in self.latest.items():
+                if not faulted[i]:
+                    f.add_age(now - at)
+                    if self.stepped_at is None or at > self.stepped_at:
+                        f.fresh += 1
+                    else:
+                        f.stale += 1
+        self.stepped_at = now
         return self._step(now, u, faulted)

@@ -9,7 +9,7 @@ yaml.safe_load: they cannot construct Python objects.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -51,6 +51,17 @@ class DisturbanceSpec:
     start_s: float = 0.0
 
 
+@dataclass(frozen=True)
+class ControllerChoice:
+    """A controller of the user's (ddarm_control.controllers) for some joints: a class path
+    ``package.module:Class`` or a shipped name (``paper``, ``computed_torque``), the
+    joints it drives, and its options (numbers, the class's keyword arguments)."""
+
+    class_path: str
+    joints: tuple[str, ...]
+    options: dict[str, float] = field(default_factory=dict)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Scenario(ReferenceSpec):
     """A run: its reference and ticks (ReferenceSpec), the arm, the controllers, the
@@ -61,6 +72,8 @@ class Scenario(ReferenceSpec):
     #: "indirect_drive": section 4's geared comparison arm (ddarm_description.indirect_drive)
     arm: Literal["direct_drive", "indirect_drive"] = "direct_drive"
     controller: ControllerSpec = ControllerSpec()
+    #: controllers in place of the paper's servo for some joints (the others keep it)
+    controllers: tuple[ControllerChoice, ...] = ()
     feedforward: FeedforwardSpec = FeedforwardSpec()
     plant: PlantSpec = PlantSpec()
     disturbance: DisturbanceSpec | None = None
@@ -72,6 +85,12 @@ class Scenario(ReferenceSpec):
 
     def controller_spec(self) -> ControllerSpec:
         return self.controller
+
+    @property
+    def servo_joints(self) -> tuple[str, ...]:
+        """The joints the paper's servo nodes drive: those no ``controllers`` entry takes."""
+        taken = {j for c in self.controllers for j in c.joints}
+        return tuple(j for j in load_arm_params().joint_names if j not in taken)
 
 
 def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
@@ -108,11 +127,31 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
         if name not in params.joint_names:
             raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
                               f"unknown joint {name!r}")
+    check_controllers(scenario, params, source)
     ref = scenario.sampled_reference(params)
     reasons = check_reference(np.arange(ref.num_samples) * ref.period_s, ref.position, ref.velocity,
                               ref.acceleration, params, Feedforward(params, "full").torques)
     if reasons:
         raise ConfigError(source, "scenario.reference", "; ".join(reasons))
+
+
+def check_controllers(scenario: Scenario, params: ArmParams, source: str) -> None:
+    """Each ``controllers`` entry names joints of the arm, none twice, and a class that
+    imports and builds with its options (the error names the entry)."""
+    from ddarm_control.controllers import ControllerError, make_controller
+    seen: set[str] = set()
+    for i, c in enumerate(scenario.controllers):
+        key = f"scenario.controllers[{i}]"
+        unknown = [j for j in c.joints if j not in params.joint_names]
+        twice = sorted(seen & set(c.joints)) + sorted(j for j in set(c.joints) if c.joints.count(j) > 1)
+        if not c.joints or unknown or twice:
+            raise ConfigError(source, f"{key}.joints", f"needs joints of the arm, each once: unknown {unknown}, "
+                                                       f"taken twice {twice}")
+        seen |= set(c.joints)
+        try:
+            make_controller(c.class_path, params, c.joints, scenario.period_s, scenario.q_design, c.options)
+        except ControllerError as exc:
+            raise ConfigError(source, f"{key}.class_path", str(exc)) from exc
 
 
 def load_scenario(path: Path | str, params: ArmParams | None = None) -> Scenario:

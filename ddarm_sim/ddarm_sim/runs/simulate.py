@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 
 from ddarm_control.controller import servo_config
+from ddarm_control.controllers import Controller, command_of, make_controller, tick_inputs
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.joint_servo import JointServo
 from ddarm_control.servo import ServoLaw
@@ -54,6 +55,7 @@ class Graph:
     """The controllers of a scenario, as the nodes would build them."""
 
     servos: list[ServoLaw]
+    controllers: list[Controller]     # the scenario's ``controllers``, for the other joints
     reference: Sampled
     feedforward: np.ndarray          # (n, 6) tau_r
     add_velocity_term: bool
@@ -63,9 +65,12 @@ def build_controllers(s: Scenario, params: ArmParams) -> Graph:
     spec = s.controller_spec()
     servos = [ServoLaw(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg))
               for j in params.joint_names]
+    controllers = [make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options)
+                   for c in s.controllers]
     ref = s.sampled_reference(params)
     ff = Feedforward(params, s.feedforward.components, s.feedforward.payload_kg)
-    return Graph(servos, ref, ff.torques(ref.position, ref.velocity, ref.acceleration), ff.add_velocity_term)
+    return Graph(servos, controllers, ref, ff.torques(ref.position, ref.velocity, ref.acceleration),
+                 ff.add_velocity_term)
 
 
 def simulate(scenario: Scenario, params: ArmParams | None = None,
@@ -81,7 +86,11 @@ def simulate(scenario: Scenario, params: ArmParams | None = None,
     # the servo nodes' core, fed as the nodes feed it: each joint's columns of the reference
     # and of the feedforward computed for it (reference 1)
     servos = []
+    own = set(scenario.servo_joints)
+    limit = np.asarray(params.input_limit)
     for i, law in enumerate(graph.servos):
+        if params.joint_names[i] not in own:
+            continue
         servo = JointServo(law, scenario.period_s)
         servo.set_reference(ref.joint(i), 1)
         servo.set_feedforward(1, graph.feedforward[:, i].copy(), graph.add_velocity_term)
@@ -93,6 +102,12 @@ def simulate(scenario: Scenario, params: ArmParams | None = None,
         for i, servo in servos:
             out = servo.answer(k, position[i], velocity[i])
             u[i], uff[i], brake[i], sat[i] = out.voltage, out.feedforward, out.brake_active, out.saturated
+        if graph.controllers:            # as the controller nodes build their inputs from the messages
+            inputs = tick_inputs(k, scenario.period_s, position, velocity,
+                                 (ref.position[row], ref.velocity[row], ref.acceleration[row]), graph.feedforward[row])
+            for controller in graph.controllers:
+                for i, volts in zip(controller.indices, command_of(controller, inputs).tolist()):
+                    u[i], sat[i] = volts, abs(volts) > limit[i]
         tape.row(k, time_s=m.time_s, position=m.position, velocity=m.velocity,
                  true_position=m.true_position, true_velocity=m.true_velocity,
                  reference_position=ref.position[row], reference_velocity=ref.velocity[row],

@@ -1,0 +1,156 @@
+"""The controller node: a user's ``Controller`` class in the graph (a thin adapter).
+
+    ros2 run ddarm_control controller --ros-args -p class_path:=computed_torque \
+        -p joints:="[joint_1, joint_2, joint_3, joint_4, joint_5, joint_6]"
+
+Subscribes /joint_states, /ddarm/reference and /ddarm/feedforward as the servo nodes do;
+publishes one ddarm_msgs/JointCommand per joint of ``joints`` on /ddarm/<joint>/command
+for each tick, and /ddarm/<node>/status. The class is imported once, at start, from the
+read-only ``class_path`` (no update, topic or service makes the node import code); its
+inputs are built with ``controllers.tick_inputs`` exactly as ``ddarm simulate`` builds
+them, so both give the same bits. A tick is asked once; a re-sent state gets the answer
+already given. An answer that raises, has the wrong shape or is not finite is refused
+(status ERROR naming the class and the tick) and nothing is published: the plant faults
+those joints (u = 0) until a valid command comes; the node keeps running.
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from ddarm_description.indirect_drive import ARMS, select_arm
+from ddarm_description.params import load_arm_params
+
+from ..controllers import ControllerError, command_of, make_controller, tick_inputs
+from ..ticks import TickClock
+from . import conversions as conv
+from .common import (FEEDFORWARD, JOINT_STATES, JOINTS, REFERENCE, Param, StatusReporter, command_topic,
+                     declare_parameters, latched_qos, run_node, tick_qos)
+
+PARAMETERS = [
+    Param("class_path", "", "the Controller class: package.module:Class or a shipped name (paper, "
+          "computed_torque); imported once at start", read_only=True),
+    Param("joints", [], "the joints it commands", choices=JOINTS, read_only=True, type="string_array"),
+    Param("options", "{}", "the class's options as a JSON object of numbers", read_only=True),
+    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
+          "comparison arm", choices=ARMS, read_only=True),
+    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
+    Param("design_configuration", [0.0] * 6, "configuration gains are designed at", "rad", read_only=True),
+    Param("require_feedforward", True, "answer a tick only with the feedforward of its reference",
+          read_only=True),
+    Param("wait_for_recorder", False, "answer ticks only once a recorder subscribes to the command "
+          "topics (so a recorded run is complete)", read_only=True),
+    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
+          read_only=True),
+]
+MAX_LOGGED = 10
+
+
+class ControllerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("controller")
+        p = declare_parameters(self, PARAMETERS)
+        self.arm = select_arm(p["arm"], load_arm_params())
+        self.names = list(self.arm.joint_names)
+        self.clock = TickClock.from_rate(p["control_rate_hz"])
+        try:
+            options = json.loads(p["options"])
+            if not isinstance(options, dict) or not all(isinstance(v, (int, float)) for v in options.values()):
+                raise ValueError("expected a JSON object of numbers")
+        except ValueError as exc:
+            raise ValueError(f"parameter options {p['options']!r}: {exc}") from exc
+        if not p["class_path"] or not p["joints"]:
+            raise ValueError("parameters class_path and joints are required")
+        self.controller = make_controller(p["class_path"], self.arm, tuple(p["joints"]), self.clock.period_s,
+                                          np.array(p["design_configuration"], dtype=float), options)
+        self.joints = list(p["joints"])
+        self.require_feedforward = p["require_feedforward"]
+        self.wait_for_recorder = p["wait_for_recorder"]
+        self.status = StatusReporter(self, self.get_name())
+        qos = tick_qos(p["qos"])
+        self.pubs = [self.create_publisher(JointCommand, command_topic(j), qos) for j in self.joints]
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
+        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
+        self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
+        self.reference = None
+        self.reference_id = 0
+        self.feedforward: tuple[int, np.ndarray] | None = None
+        self.answered: tuple[int, list[JointCommand]] | None = None
+        self.get_logger().info(f"controller {type(self.controller).__name__} ({p['class_path']}) ready "
+                               f"for {', '.join(self.joints)}")
+
+    def _refuse(self, kind: str, text: str, level=StatusReporter.WARN) -> None:
+        n = self.status.count(f"refused_{kind}")
+        if n <= MAX_LOGGED or n % 1000 == 0:
+            self.status.report(level, f"refused {kind} (#{n}): {text}")
+
+    def on_reference(self, msg: SampledTrajectory) -> None:
+        try:
+            self.reference = conv.msg_to_sampled(msg, self.names)
+        except ValueError as exc:
+            self._refuse("reference", str(exc))
+            return
+        self.reference_id = msg.reference_id
+
+    def on_feedforward(self, msg: FeedforwardTorque) -> None:
+        try:
+            self.feedforward = (msg.reference_id, conv.msg_to_feedforward(msg, self.names))
+        except ValueError as exc:
+            self._refuse("feedforward", str(exc))
+
+    def on_state(self, msg: JointState) -> None:
+        tick = self.clock.exact(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        if tick is None:
+            self._refuse("joint_state", "stamp is not a tick's time")
+            return
+        if self.answered is not None and tick <= self.answered[0]:
+            if tick == self.answered[0]:
+                for pub, cmd in zip(self.pubs, self.answered[1]):     # a re-sent state: the same answer
+                    pub.publish(cmd)
+            return
+        ref = self.reference
+        ff = self.feedforward if self.feedforward is not None and self.feedforward[0] == self.reference_id else None
+        if ref is None or (self.require_feedforward and ff is None):
+            self.status.count("waiting_reference" if ref is None else "waiting_feedforward")
+            return
+        if list(msg.name) != self.names or len(msg.position) != 6 or len(msg.velocity) != 6:
+            self._refuse("joint_state", f"expected position and velocity of {self.names}, got {list(msg.name)}")
+            return
+        if self.wait_for_recorder:
+            if any(pub.get_subscription_count() < 2 for pub in self.pubs):
+                self.status.count("waiting_recorder")
+                return
+            self.wait_for_recorder = False
+        row = ref.index(tick)
+        inputs = tick_inputs(tick, self.clock.period_s, msg.position, msg.velocity,
+                             (ref.position[row], ref.velocity[row], ref.acceleration[row]),
+                             ff[1][row] if ff is not None else np.zeros(6))
+        try:
+            volts = command_of(self.controller, inputs).tolist()
+        except ControllerError as exc:
+            self._refuse("command", f"{exc}; nothing published (the plant applies u = 0 after its fault "
+                                    f"timeout)", StatusReporter.ERROR)
+            return
+        commands = []
+        for pub, joint, u in zip(self.pubs, self.joints, volts):
+            i = self.names.index(joint)
+            cmd = JointCommand(joint_name=joint, tick=tick, voltage=u,
+                               error=float(inputs.reference_position[i] - inputs.position[i]),
+                               reference_id=self.reference_id)
+            cmd.header.stamp = msg.header.stamp
+            pub.publish(cmd)
+            commands.append(cmd)
+        self.answered = (tick, commands)
+
+
+def main(args=None) -> int:
+    return run_node(ControllerNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,126 @@
+"""The controller interface (ddarm_control.controllers): a class of the user's drives
+joints in ``ddarm simulate`` and, through the ``controller`` node, in the graph, with the
+same bits; the paper's servo is one implementation of it; the computed-torque law
+decouples the arm; a class that cannot be imported, raises, returns NaN or the wrong
+shape is refused naming it and never applied."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from ddarm_control.controllers import Controller, ControllerError, command_of, make_controller, tick_inputs
+from ddarm_description.errors import ConfigError
+from ddarm_description.params import load_arm_params
+from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
+from ddarm_sim.runs.simulate import simulate
+
+ARM = load_arm_params()
+ALL = list(ARM.joint_names)
+Q0 = np.radians([0.0, 45.0, 0.0, -45.0, 0.0, 0.0])
+TAPE_FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque")
+
+
+def scenario_with(tmp_path, base: str, controllers: list[dict], name: str = "s") -> str:
+    data = yaml.safe_load(find_scenario(base).read_text())
+    data["controllers"] = controllers
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def same_tape(a, b) -> None:
+    for name in TAPE_FIELDS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_the_paper_servo_through_the_interface_gives_the_servo_nodes_bits(tmp_path):
+    """Two paths to the same law: the servo core the nodes run (JointServo) and the
+    PaperServo controller class, over Fig. 12's full-feedforward run."""
+    path = scenario_with(tmp_path, "feedforward_joint_4_full", [{"class_path": "paper", "joints": ALL}])
+    same_tape(simulate(load_scenario(path)), simulate(load_scenario(find_scenario("feedforward_joint_4_full"))))
+
+
+def test_computed_torque_tracks_the_sinusoid_and_decouples_the_other_joints(tmp_path):
+    """Fig. 12's 25 deg, 1 Hz sinusoid on joint 4: the model in the loop (section 6) holds
+    the other joints an order closer than the paper's decentralised servos with full
+    feedforward, at the same closed-loop poles."""
+    ct = simulate(load_scenario(scenario_with(tmp_path, "feedforward_joint_4_full",
+                                              [{"class_path": "computed_torque", "joints": ALL}])))
+    paper = simulate(load_scenario(find_scenario("feedforward_joint_4_full")))
+
+    def errors(t):
+        e = np.degrees(t.reference_position - t.true_position)
+        return np.sqrt((e[:, 3] ** 2).mean()), np.abs(np.delete(e, 3, axis=1)).max()
+    (ct_rms, ct_others), (paper_rms, paper_others) = errors(ct), errors(paper)
+    assert ct_rms < 1.0                         # tracks (the paper's full feedforward: 0.5 deg)
+    assert ct_others < paper_others / 2, (ct_others, paper_others)
+
+
+def test_computed_torque_gains_are_the_paper_servo_poles():
+    """Kd = 1/tau, Kp = Kd^2/(4 zeta^2) give e'' + Kd e' + Kp e with the paper servo's
+    zeta: check the damping ratio Kd / (2 sqrt(Kp)) and Kd against Table 4's tau."""
+    ct = make_controller("computed_torque", ARM, tuple(ALL), 0.001, Q0, {"damping_factor": 0.9})
+    assert np.allclose(ct.kd / (2 * np.sqrt(ct.kp)), 0.9)
+    table4 = dict(zip(ARM.identification.joints, ARM.identification.feedback_time_constant_s))
+    for joint, tau in table4.items():
+        assert ct.kd[ARM.index(joint)] == pytest.approx(1.0 / tau)
+
+
+class Broken(Controller):
+    """A controller whose answer is chosen by its ``mode`` option."""
+
+    def __init__(self, arm, joints, period_s, q_design, mode: float = 0.0) -> None:
+        super().__init__(arm, joints, period_s, q_design)
+        self.mode = mode
+
+    def update(self, inputs):
+        if self.mode == 1:
+            raise RuntimeError("boom")
+        if self.mode == 2:
+            return np.full(len(self.joints), np.nan)
+        return np.zeros(len(self.joints) + 1)
+
+
+@pytest.mark.parametrize("mode,expect", [(1, "failed at tick 0: RuntimeError"), (2, "not finite"),
+                                         (3, "returned shape")])
+def test_a_bad_answer_is_refused_naming_the_class(mode, expect):
+    c = Broken(ARM, ("joint_4",), 0.001, Q0, mode=mode)
+    inputs = tick_inputs(0, 0.001, Q0, np.zeros(6), (Q0, np.zeros(6), np.zeros(6)), np.zeros(6))
+    with pytest.raises(ControllerError, match=f"controller Broken .*{expect}"):
+        command_of(c, inputs)
+
+
+@pytest.mark.parametrize("entry,expect", [
+    ({"class_path": "no_such_module:Law", "joints": ["joint_4"]}, "cannot be imported"),
+    ({"class_path": "numpy:ndarray", "joints": ["joint_4"]}, "not a subclass"),
+    ({"class_path": "paper", "joints": ["joint_9"]}, "needs joints of the arm"),
+    ({"class_path": "paper", "joints": ["joint_4"], "options": {"gain": 2.0}}, "could not be built"),
+])
+def test_a_scenario_with_a_bad_controller_is_refused_naming_it(tmp_path, entry, expect):
+    with pytest.raises(ConfigError, match=expect):
+        load_scenario(scenario_with(tmp_path, "step_joint_4", [entry]))
+
+
+def test_two_controllers_cannot_drive_one_joint(tmp_path):
+    with pytest.raises(ConfigError, match="taken twice"):
+        load_scenario(scenario_with(tmp_path, "step_joint_4", [{"class_path": "paper", "joints": ["joint_4"]},
+                                                               {"class_path": "computed_torque",
+                                                                "joints": ["joint_4", "joint_6"]}]))
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("composed", [True, False], ids=["composed", "separate"])
+def test_computed_torque_in_the_graph_gives_the_simulate_bits(tmp_path, composed):
+    """A centralised law for joints 1-4 (one controller node for four joints) beside the
+    paper's servos of joints 5 and 6; the launched graph equals ``simulate``."""
+    path = scenario_with(tmp_path, "step_joint_4", [{"class_path": "computed_torque", "joints": ALL[:4]}])
+    result = Launcher(path, tmp_path / "run", composed=composed, quiet=True).run()
+    assert result.exit_code == 0
+    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    same_tape(bag_to_tape(result.bag), simulate(load_scenario(path)))
+    joints = {m.joint_name for _, _, m in read_messages(result.bag, {"/ddarm/joint_2/command"})}
+    assert joints == {"joint_2"}
