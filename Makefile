@@ -11,7 +11,7 @@ VENV := .venv
 ENV := source ros2_ws/env.sh
 STAMP_VENV := $(VENV)/.ddarm-installed
 STAMP_BUILD := ros2_ws/install/.ddarm-built
-PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs -type f \
+PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs ros2_ws/compat -type f \
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
 
@@ -32,7 +32,9 @@ build: $(STAMP_BUILD)
 $(STAMP_BUILD): $(STAMP_VENV) $(PKG_SOURCES)
 	$(ENV)
 	cd ros2_ws
-	colcon --log-base log build --symlink-install --event-handlers console_cohesion- status- \
+	# ros2_ws/compat/tf2_msgs only where no tf2_msgs is installed (a real Jazzy has its own)
+	compat=$$(python tools/missing_packages.py tf2_msgs | sed 's#^#compat/#')
+	colcon --log-base log build --symlink-install --base-paths src $$compat --event-handlers console_cohesion- status- \
 	  --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$$VIRTUAL_ENV/bin/python"
 	cd $(CURDIR)
 	printf '#!/usr/bin/env bash\n# the ddarm command: the venv and the workspace, then the CLI\nsource "%s/ros2_ws/env.sh"\nexec python -m ddarm_sim.cli "$$@"\n' "$(CURDIR)" > $(VENV)/bin/ddarm

@@ -23,6 +23,7 @@ setup(
     entry_points={"console_scripts": [
         "plant = ddarm_sim.nodes.plant_node:main",
         "recorder = ddarm_sim.nodes.recorder_node:main",
+        "state_publisher = ddarm_sim.nodes.state_publisher_node:main",
         "ddarm = ddarm_sim.cli:main",
     ]},
 )

@@ -124,3 +124,11 @@ def test_computed_torque_in_the_graph_gives_the_simulate_bits(tmp_path, composed
     same_tape(bag_to_tape(result.bag), simulate(load_scenario(path)))
     joints = {m.joint_name for _, _, m in read_messages(result.bag, {"/ddarm/joint_2/command"})}
     assert joints == {"joint_2"}
+
+
+def test_compare_writes_one_report_with_a_column_per_controller_and_a_figure(tmp_path):
+    from ddarm_sim.cli import main
+    assert main(["compare", "step_joint_4", "--controllers", "paper,computed_torque", "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "| metric | paper | computed_torque |" in report and "| delay_time_ms |" in report
+    assert (tmp_path / "figures" / "compare.png").stat().st_size > 10_000

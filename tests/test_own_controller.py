@@ -5,6 +5,7 @@ controller (examples/pd_controller.py) is such a node."""
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -12,12 +13,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import JointCommand
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env
+from ddarm_sim.runs.scenario import find_scenario
 from ddarm_sim.testing import processes_with
 
 pytestmark = pytest.mark.ros
@@ -155,3 +158,25 @@ def test_realtime_from_the_launcher_reports_how_fresh_the_commands_were(tmp_path
     assert fresh > 0 and fresh + stale + missing <= 6 * 600         # joint-ticks after the start
     ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
     assert ages and 0 < float(ages.group(1)) <= float(ages.group(2)), line
+
+
+def test_a_controller_that_dies_mid_run_is_faulted_and_the_run_completes(tmp_path):
+    """Handled as a dead servo is: its joint gets u = 0 after the fault timeout, the
+    plant says so, the scenario completes and the launcher (which does not own the
+    controller) exits 0."""
+    data = yaml.safe_load(find_scenario("step_joint_4").read_text())
+    path = tmp_path / "long_step.yaml"
+    path.write_text(yaml.safe_dump({**data, "name": "long_step", "duration_s": 4.0}))
+    run = Run(tmp_path, str(path), "--external", "joint_4").start()
+    ctl = run.controller(["joint_4"], [60.0], [4.0])
+    try:
+        run.wait_for_output("simulated 1", 120)
+        ctl.signal(signal.SIGKILL)
+        code = run.join()
+    finally:
+        ctl.stop()
+    assert code == 0, run.text()
+    plant_log = (run.dir / "logs" / "plant.log").read_text()
+    assert "no command from joint_4" in plant_log and "applying u = 0" in plant_log
+    _, drive = commands_and_drive(run.bag, "joint_4")
+    assert drive[4000].faulted[3] and not drive[500].faulted[3]

@@ -85,6 +85,58 @@ def test_launched_graph_equals_simulate_bit_for_bit(launched):
         np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
 
 
+def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched):
+    """/robot_description and /tf_static once, /tf at 50 Hz stamped with the state's
+    stamp; the tip frame chained from the bag's /tf_static and /tf equals Table 1's DH
+    chain at the recorded joint positions (1e-9 m); /tf's type hash is Jazzy's."""
+    from ddarm_description.kinematics import dh_frames
+    from ddarm_description.params import load_arm_params
+    from ddarm_description.urdf_tree import quaternion_matrix
+    arm = load_arm_params()
+    counts = bagmod.info(launched.bag).topics
+    assert counts["/robot_description"][1] == 1 and counts["/tf_static"][1] == 1
+    # ticks 0, 20, ..., 600: from tick 0 (the recorder waits for it), the last may be lost
+    # with a best-effort /joint_states at the end
+    assert counts["/tf"][1] in (30, 31)
+    states = {bagmod_stamp(m): m for _, _, m in bagmod.read_messages(launched.bag, {"/joint_states"})}
+    parent: dict[str, tuple[str, np.ndarray]] = {}
+
+    def take(transforms) -> None:
+        for t in transforms:
+            m = np.eye(4)
+            r, p = t.transform.rotation, t.transform.translation
+            m[:3, :3] = quaternion_matrix(r.x, r.y, r.z, r.w)
+            m[:3, 3] = (p.x, p.y, p.z)
+            parent[t.child_frame_id] = (t.header.frame_id, m)
+    for _, _, m in bagmod.read_messages(launched.bag, {"/tf_static"}):
+        take(m.transforms)
+    checked = 0
+    for _, _, m in bagmod.read_messages(launched.bag, {"/tf"}):
+        take(m.transforms)
+        stamp = bagmod_stamp(m.transforms[0])
+        assert stamp % 20_000_000 == 0 and (checked > 0 or stamp == 0)
+        assert all(bagmod_stamp(t) == stamp for t in m.transforms)
+        frame, pose = "dh_frame_6", np.eye(4)
+        while frame in parent:
+            frame, step = parent[frame][0], parent[frame][1]
+            pose = step @ pose
+        assert frame == "base_link"
+        q = np.array(states[stamp].position)
+        tip = dh_frames(arm, q)[-1]
+        assert np.abs(pose[:3, 3] - tip[:3, 3]).max() < 1e-9 and np.abs(pose[:3, :3] - tip[:3, :3]).max() < 1e-9
+        checked += 1
+    assert checked == counts["/tf"][1]
+    import yaml
+    meta = yaml.safe_load((launched.bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    hashes = {t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
+              for t in meta["topics_with_message_count"]}
+    assert hashes["/tf"] == "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+
+
+def bagmod_stamp(msg) -> int:
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
 def test_analyze_writes_report_and_figures(launched):
     out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag),
                           "--scenario", SHORT], capture_output=True, text=True, timeout=300)

@@ -29,6 +29,10 @@ DISTURBANCE = "/ddarm/disturbance"
 REFERENCE = "/ddarm/reference"
 FEEDFORWARD = "/ddarm/feedforward"
 USER_TRAJECTORY = "/ddarm/joint_trajectory"
+#: the arm for viewers (ROS's conventions: robot_state_publisher's topics)
+ROBOT_DESCRIPTION = "/robot_description"
+TF = "/tf"
+TF_STATIC = "/tf_static"
 
 
 def command_topic(joint_name: str) -> str:
@@ -60,6 +64,12 @@ def latched_qos() -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def tf_qos() -> QoSProfile:
+    """/tf as tf2's broadcasters publish it: reliable, volatile, depth 100."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def event_qos() -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                       reliability=ReliabilityPolicy.RELIABLE,
@@ -73,7 +83,7 @@ def clock_qos() -> QoSProfile:
 
 
 #: the topics whose publishers are transient local (a late subscriber gets the last message)
-LATCHED_TOPICS = (REFERENCE, FEEDFORWARD)
+LATCHED_TOPICS = (REFERENCE, FEEDFORWARD, ROBOT_DESCRIPTION, TF_STATIC)
 
 
 def publisher_qos(topic: str) -> QoSProfile | None:
@@ -83,6 +93,8 @@ def publisher_qos(topic: str) -> QoSProfile | None:
         return latched_qos()
     if topic == CLOCK:
         return clock_qos()
+    if topic == TF:
+        return tf_qos()
     if topic in (JOINT_STATES, GROUND_TRUTH, DRIVE_STATE) or (
             topic.startswith("/ddarm/joint_") and topic.endswith(("/command", "/servo_state"))):
         return tick_qos()

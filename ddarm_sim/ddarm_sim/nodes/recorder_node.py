@@ -22,7 +22,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ddarm_control.nodes.common import (CLOCK, LATCHED_TOPICS, Param, StatusReporter, declare_parameters,
+from ddarm_control.nodes.common import (CLOCK, LATCHED_TOPICS, TF, Param, StatusReporter, declare_parameters,
                                         latched_qos, publisher_qos)
 
 from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
@@ -35,8 +35,8 @@ PARAMETERS = [
     Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
     Param("ready_topics", [], "announce 'recording' on /ddarm/recorder/status once each of these "
-          "has delivered a message (the lockstep plant waits for it); those not latched are the "
-          "per-tick topics", read_only=True, type="string_array"),
+          "has delivered a message (the lockstep plant waits for it); those not latched, but /tf "
+          "(every Nth tick), are the per-tick topics", read_only=True, type="string_array"),
     Param("tick_period_s", 0.0, "the control period: check that every tick of the ready_topics is "
           "in the bag, and say so when closing (0: no check)", "s", 0.0, 10.0, read_only=True),
     Param("sim_time", False, "log times are simulated: the stamp of /clock and of each per-tick "
@@ -101,7 +101,8 @@ class RecorderNode(Node):
         for name, type_name in specs:
             self._subscribe(name, type_name)
         self.waiting_for = set(p["ready_topics"])
-        self.per_tick = self.waiting_for - set(LATCHED_TOPICS)     # latched ones come once, not per tick
+        # latched ones come once, /tf every Nth tick: the others of them are on every tick
+        self.per_tick = self.waiting_for - set(LATCHED_TOPICS) - {TF}
         self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
                          if p["tick_period_s"] > 0 and self.per_tick else None)
         self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None

@@ -39,10 +39,16 @@ GRAPH_TOPICS = [
     "/ddarm/ground_truth:ddarm_msgs/msg/ArmState", "/ddarm/drive_state:ddarm_msgs/msg/DriveState",
     "/ddarm/reference:ddarm_msgs/msg/SampledTrajectory",
     "/ddarm/feedforward:ddarm_msgs/msg/FeedforwardTorque",
+    "/robot_description:std_msgs/msg/String", "/tf_static:tf2_msgs/msg/TFMessage", "/tf:tf2_msgs/msg/TFMessage",
     *[f"/ddarm/joint_{i}/command:ddarm_msgs/msg/JointCommand" for i in range(1, 7)],
     *[f"/ddarm/{n}/status:diagnostic_msgs/msg/DiagnosticArray" for n in
-      ("plant", "feedforward", "trajectory", *[f"servo_joint_{i}" for i in range(1, 7)])],
+      ("plant", "feedforward", "trajectory", "state_publisher", *[f"servo_joint_{i}" for i in range(1, 7)])],
 ]
+
+
+#: /tf in a launched run: 50 Hz of simulated time (a bag stays small: 6 transforms per
+#: message; smooth enough for a viewer or an animation at 25 fps)
+STATE_PUBLISHER_RATE_HZ = 50.0
 
 
 def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
@@ -82,7 +88,9 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     params = {"plant": plant,
               "feedforward": {"components": s.feedforward.components, "payload_kg": s.feedforward.payload_kg,
                               "arm": s.arm},
-              "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate, "arm": s.arm}}
+              "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate, "arm": s.arm},
+              "state_publisher": {"control_rate_hz": rate, "wait_for_recorder": bag is not None,
+                                  "period_ticks": max(1, round(rate / STATE_PUBLISHER_RATE_HZ))}}
     if composed and own:
         params["servos"] = {"joints": own}
     for name, c in controller_nodes(s):
@@ -108,7 +116,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
                               "ready_topics": ["/clock", "/joint_states", "/ddarm/ground_truth",
                                                "/ddarm/drive_state",
                                                *[f"/ddarm/{j}/command" for j in arm.joint_names],
-                                               "/ddarm/reference", "/ddarm/feedforward"]}
+                                               "/ddarm/reference", "/ddarm/feedforward", "/tf"]}
     params = {node: {k: v for k, v in values.items() if v is not None and v != []}
               for node, values in params.items()}
     check_against_declarations(params)
@@ -124,11 +132,11 @@ def node_declarations() -> dict[str, list]:
     """Each node of the graph (the servos as ``servo_joint_i``) and the parameters it
     declares: the one table of them (the launcher's check, the docs' parameter table)."""
     from ddarm_control.nodes import controller_node, feedforward_node, servo_node, trajectory_node
-    from ddarm_sim.nodes import plant_node, recorder_node
+    from ddarm_sim.nodes import plant_node, recorder_node, state_publisher_node
     return {"plant": plant_node.PARAMETERS, "servo_joint_i": servo_node.PARAMETERS,
             "servos": servo_node.COMPOSED_PARAMETERS, "controller_i": controller_node.PARAMETERS,
             "feedforward": feedforward_node.PARAMETERS, "trajectory": trajectory_node.PARAMETERS,
-            "recorder": recorder_node.PARAMETERS}
+            "recorder": recorder_node.PARAMETERS, "state_publisher": state_publisher_node.PARAMETERS}
 
 
 def check_against_declarations(params: dict[str, dict]) -> None:
@@ -268,6 +276,7 @@ class Launcher:
                 self._start("ddarm_sim", "recorder", "recorder", [], pfile)
                 self.procs[-1].wait_for_output("recorder ready", timeout=60)
             self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
+            self._start("ddarm_sim", "state_publisher", "state_publisher", [], pfile)
             self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
             own = [j for j in self.scenario.servo_joints if j not in self.external]
             if self.composed and own:

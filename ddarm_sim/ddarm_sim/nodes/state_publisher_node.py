@@ -1,0 +1,109 @@
+"""The robot state publisher: the arm for RViz2, Foxglove and bags (a thin adapter).
+
+Publishes:
+  /robot_description   std_msgs/String          the URDF, once (transient local)
+  /tf_static           tf2_msgs/TFMessage       the URDF's fixed joints, once (transient local)
+  /tf                  tf2_msgs/TFMessage       each revolute joint's parent -> child link
+                                                transform, every ``period_ticks``-th tick
+  /ddarm/state_publisher/status                 refused states
+Subscribes /joint_states (best effort: it is off the lockstep's critical path; the plant
+never waits for it). Frames are the URDF's link names; each /tf carries the state's
+stamp. The transforms are ddarm_description.urdf_tree's (the URDF read directly). A state
+with a non-finite value, a missing joint or arrays of the wrong length gives no /tf and a
+status naming the problem; the node keeps running.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from geometry_msgs.msg import TransformStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from builtin_interfaces.msg import Time
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
+
+from ddarm_control.nodes.common import (JOINT_STATES, ROBOT_DESCRIPTION, TF, TF_STATIC, Param,
+                                        StatusReporter, declare_parameters, latched_qos, run_node, tf_qos, tick_qos)
+from ddarm_control.ticks import TickClock
+from ddarm_description.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
+
+PARAMETERS = [
+    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
+    Param("period_ticks", 20, "publish /tf for every this many ticks (20 at 1 kHz: 50 Hz)", "", 1, 100000,
+          read_only=True),
+    Param("urdf", "", "URDF file (empty: the package's ddarm.urdf)", read_only=True),
+    Param("wait_for_recorder", False, "publish a tick's /tf only once /tf has a subscriber, and again for "
+          "a re-sent state until then (so a recorded run has /tf from tick 0)", read_only=True),
+]
+MAX_LOGGED = 10
+
+
+def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:
+    t = joint.transform(q)
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = joint.parent
+    msg.child_frame_id = joint.child
+    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (float(v) for v in t[:3, 3])
+    r = msg.transform.rotation
+    r.x, r.y, r.z, r.w = quaternion_xyzw(t[:3, :3])
+    return msg
+
+
+class StatePublisherNode(Node):
+    def __init__(self) -> None:
+        super().__init__("state_publisher")
+        p = declare_parameters(self, PARAMETERS)
+        self.tree = UrdfTree.from_file(p["urdf"] or None)
+        self.clock = TickClock.from_rate(p["control_rate_hz"])
+        self.period_ticks = p["period_ticks"]
+        self.status = StatusReporter(self, "state_publisher")
+        self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, latched_qos())
+        self.pub_static = self.create_publisher(TFMessage, TF_STATIC, latched_qos())
+        self.pub_tf = self.create_publisher(TFMessage, TF, tf_qos())
+        self.pub_description.publish(String(data=self.tree.text))
+        self.pub_static.publish(TFMessage(transforms=[transform_msg(j, 0.0, Time())
+                                                      for j in self.tree.fixed]))
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos())
+        self.last_tick: int | None = None
+        self.wait_for_recorder = p["wait_for_recorder"]
+        self.get_logger().info(f"state publisher ready: {len(self.tree.moving)} joints on /tf every "
+                               f"{self.period_ticks} ticks, {len(self.tree.fixed)} fixed on /tf_static")
+
+    def _refuse(self, text: str) -> None:
+        n = self.status.count("refused_joint_state")
+        if n <= MAX_LOGGED or n % 1000 == 0:
+            self.status.report(StatusReporter.WARN, f"refused joint_state (#{n}): {text}; no /tf for it")
+
+    def on_state(self, msg: JointState) -> None:
+        tick = self.clock.exact(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        if tick is None or tick % self.period_ticks or tick == self.last_tick:   # off-rate, or a re-send
+            return
+        names = list(msg.name)
+        if len(msg.position) != len(names):
+            self._refuse(f"{len(names)} names but {len(msg.position)} positions")
+            return
+        q = dict(zip(names, msg.position))
+        missing = [j.name for j in self.tree.moving if j.name not in q]
+        if missing:
+            self._refuse(f"no position for {missing}")
+            return
+        bad = [name for name, value in q.items() if not math.isfinite(value)]
+        if bad:
+            self._refuse(f"non-finite position of {bad}")
+            return
+        if self.wait_for_recorder and self.pub_tf.get_subscription_count() == 0:
+            return                    # not matched yet: the plant re-sends tick 0 until the recorder has it
+        self.last_tick = tick         # reliable and matched: delivered
+        self.pub_tf.publish(TFMessage(transforms=[transform_msg(j, q[j.name], msg.header.stamp)
+                                                  for j in self.tree.moving]))
+
+
+def main(args=None) -> int:
+    return run_node(StatePublisherNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

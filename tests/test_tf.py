@@ -1,0 +1,106 @@
+"""The arm for viewers: tf2_msgs built with ROS's own definition (type name and RIHS01
+hash of Jazzy's package), the state publisher's transforms against Table 1's DH chain,
+and its refusal of bad states."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from ddarm_control.nodes.common import subscriber_qos
+from ddarm_description.kinematics import dh_frames
+from ddarm_description.params import load_arm_params
+from ddarm_description.urdf_tree import UrdfTree, quaternion_matrix, quaternion_xyzw
+
+ARM = load_arm_params()
+ROOT = Path(__file__).resolve().parents[1]
+#: The RIHS01 hashes a ROS 2 Jazzy install states in share/<package>/msg/<Name>.json (a
+#: public table of Jazzy's hashes; std_msgs/String, built by the same wheels as ours,
+#: cross-checks the table).
+JAZZY_HASHES = {"tf2_msgs/msg/TFMessage": "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+                "std_msgs/msg/String": "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"}
+#: ros2/geometry2, branch jazzy, tf2_msgs/msg/TFMessage.msg (read from its repository)
+JAZZY_TFMESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
+
+
+def share_json(package: str, name: str) -> dict:
+    from ament_index_python.packages import get_package_share_directory
+    return json.loads((Path(get_package_share_directory(package)) / "msg" / f"{name}.json").read_text())
+
+
+def test_tf2_msgs_has_ros_definition_and_the_jazzy_type_hash():
+    assert (ROOT / "ros2_ws/compat/tf2_msgs/msg/TFMessage.msg").read_text() == JAZZY_TFMESSAGE
+    for type_name, expected in JAZZY_HASHES.items():
+        package, _, name = type_name.split("/")
+        first = share_json(package, name)["type_hashes"][0]
+        assert first == {"type_name": type_name, "hash_string": expected}
+
+
+def test_tf2_msgs_is_built_only_where_it_is_missing():
+    import subprocess
+    import sys
+    tool = ROOT / "ros2_ws/tools/missing_packages.py"
+    out = subprocess.run([sys.executable, str(tool), "tf2_msgs", "geometry_msgs"], capture_output=True, text=True)
+    assert out.stdout.split() == ["tf2_msgs"]          # the wheels have geometry_msgs, not tf2_msgs
+    assert (ROOT / "ros2_ws/compat/COLCON_IGNORE").exists()   # a plain `colcon build` never finds it
+
+
+def test_urdf_transforms_chain_to_table_1_dh_frames():
+    """Three formulations agree: the URDF's joints (what /tf carries), chained, give Table
+    1's DH frames at random configurations."""
+    tree = UrdfTree.from_file()
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q = rng.uniform(ARM.lower, ARM.upper)
+        poses = tree.link_poses(dict(zip(ARM.joint_names, q)))
+        for i, frame in enumerate(dh_frames(ARM, q)[1:], 1):
+            assert np.allclose(poses[f"dh_frame_{i}"], frame, atol=1e-12, rtol=0)
+
+
+def test_quaternions_round_trip_for_every_branch():
+    from scipy.spatial.transform import Rotation
+    for r in Rotation.random(200, random_state=3):
+        m = r.as_matrix()
+        x, y, z, w = quaternion_xyzw(m)
+        assert w >= 0 and abs(math.hypot(x, y, z, w) - 1) < 1e-12
+        assert np.allclose(quaternion_matrix(x, y, z, w), m, atol=1e-12)
+    for m in (np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0])):
+        assert np.allclose(quaternion_matrix(*quaternion_xyzw(m)), m)
+
+
+@pytest.mark.ros
+def test_bad_states_give_no_tf_and_a_status_naming_them(ros_domain):
+    from tf2_msgs.msg import TFMessage
+    ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 1})
+    probe = ros_domain.probe
+    tf = probe.subscribe(TFMessage, "/tf")
+    status = probe.subscribe(DiagnosticArray, "/ddarm/state_publisher/status")
+    description = probe.collect(String, "/robot_description", 1, 60, qos=subscriber_qos("/robot_description"))
+    assert "<robot" in description[0].data
+    static = probe.collect(TFMessage, "/tf_static", 1, 60, qos=subscriber_qos("/tf_static"))
+    assert {t.child_frame_id for t in static[0].transforms} == {f"dh_frame_{i}" for i in range(1, 7)}
+    pub = probe.node.create_publisher(JointState, "/joint_states", 10)
+    assert probe.wait_for_subscribers(pub, 1, 30)
+    names = list(ARM.joint_names)
+
+    def state(sec: int, names=names, position=None) -> JointState:
+        msg = JointState(name=names, position=position if position is not None else [0.1] * len(names))
+        msg.header.stamp.sec = sec
+        return msg
+    bad = [(1, state(1, position=[0.1, float("nan"), 0, 0, 0, 0]), "non-finite position of ['joint_2']"),
+           (2, state(2, names=names[:5], position=[0.0] * 5), "no position for ['joint_6']"),
+           (3, state(3, position=[0.0] * 4), "6 names but 4 positions")]
+    for _, msg, _ in bad:
+        pub.publish(msg)
+    pub.publish(state(4))                                  # a good one after them: the node runs on
+    assert probe.spin_until(lambda: any(m.transforms[0].header.stamp.sec == 4 for m in tf), 30)
+    assert {m.transforms[0].header.stamp.sec for m in tf} == {4}
+    texts = [s.message for m in status for s in m.status]
+    for _, _, reason in bad:
+        assert any(reason in t for t in texts), (reason, texts)
