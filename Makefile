@@ -80,7 +80,7 @@ doc-figures: $(STAMP_BUILD)
 	$(ENV)
 	ddarm reproduce --out report
 	mkdir -p ddarm_sim/doc
-	cp report/fig9_step_response.png report/fig12_feedforward.png ddarm_sim/doc/
+	cp report/fig9_step_response.png report/fig12_feedforward.png report/feedforward_joint_4_full_arm.gif ddarm_sim/doc/
 
 # Re-pin requirements.lock from the present venv (pip-installed distributions only: the
 # ROS wheels also carry egg-info entries, e.g. action_msgs, that are not on any index).

@@ -91,7 +91,7 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
     chain at the recorded joint positions (1e-9 m); /tf's type hash is Jazzy's."""
     from ddarm_description.kinematics import dh_frames
     from ddarm_description.params import load_arm_params
-    from ddarm_description.urdf_tree import quaternion_matrix
+    from ddarm_description.kinematics.urdf_tree import quaternion_matrix
     arm = load_arm_params()
     counts = bagmod.info(launched.bag).topics
     assert counts["/robot_description"][1] == 1 and counts["/tf_static"][1] == 1
@@ -133,6 +133,32 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
     assert hashes["/tf"] == "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
 
 
+def test_animate_writes_the_arm_from_the_bag_s_tf(launched, tmp_path):
+    """The frames' arm is the DH chain at the recorded positions (from /tf), the ghost the
+    reference's; --start/--end/--fps choose the frames; the GIF has one image per frame."""
+    from PIL import Image
+    from ddarm_description.kinematics import dh_frames
+    from ddarm_description.params import load_arm_params
+    from ddarm_sim.analysis.animation import frames_from_bag
+    arm = load_arm_params()
+    frames = frames_from_bag(launched.bag, fps=10.0, start_s=0.1, end_s=0.5)
+    assert np.allclose(frames.time_s, [0.1, 0.2, 0.3, 0.4, 0.5])
+    tape = bag_to_tape(launched.bag)
+    for k, t in enumerate(frames.time_s):
+        row = int(round(t * 1000))
+        assert np.abs(frames.arm[k][-2] - dh_frames(arm, tape.position[row])[-1][:3, 3]).max() < 1e-9
+        assert np.abs(frames.ghost[k][-2] - dh_frames(arm, tape.reference_position[row])[-1][:3, 3]).max() < 1e-9
+    gif = tmp_path / "arm.gif"
+    out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "animate", str(launched.bag), "--out", str(gif),
+                          "--fps", "10", "--end", "0.3", "--view", "30,20"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "4 frames" in out.stdout and "frame 4/4" in out.stderr          # the summary, the progress bar
+    assert Image.open(gif).n_frames == 4
+    bad = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "animate", str(launched.bag), "--out",
+                          str(tmp_path / "arm.avi")], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "the animation is a .gif" in bad.stderr
+
+
 def bagmod_stamp(msg) -> int:
     return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
@@ -144,6 +170,8 @@ def test_analyze_writes_report_and_figures(launched):
     report = launched.bag.parent / "report.md"
     png = launched.bag.parent / "figures" / "run.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "![arm](figures/arm.png)" in report.read_text()          # the arm's key frames
+    assert (launched.bag.parent / "figures" / "arm.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the report's numbers are the metrics of the bag's tape (4 significant digits)
     values = dict(line.strip("|").replace(" ", "").split("|") for line in report.read_text().splitlines()
                   if line.startswith("| ") and not line.startswith("| metric"))

@@ -16,7 +16,7 @@ from std_msgs.msg import String
 from ddarm_control.nodes.common import subscriber_qos
 from ddarm_description.kinematics import dh_frames
 from ddarm_description.params import load_arm_params
-from ddarm_description.urdf_tree import UrdfTree, quaternion_matrix, quaternion_xyzw
+from ddarm_description.kinematics.urdf_tree import UrdfTree, quaternion_matrix, quaternion_xyzw
 
 ARM = load_arm_params()
 ROOT = Path(__file__).resolve().parents[1]

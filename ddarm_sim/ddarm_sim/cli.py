@@ -1,5 +1,5 @@
 """The ``ddarm`` command line: launch, params, simulate, compare, record, bag, replay,
-analyze, reproduce, run-main.
+analyze, animate, reproduce, run-main.
 
 Every subcommand has --help. Localhost-only discovery and a fresh ROS domain are the
 defaults; --network opens discovery to the network (risk: anyone on the subnet with
@@ -33,8 +33,9 @@ def cmd_launch(args) -> int:
     run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     result = Launcher(path, run_dir, composed=not args.separate_servos, record=not args.no_record,
                       domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet,
-                      external=_joint_list(args.external), startup_timeout_s=args.startup_timeout,
-                      realtime=args.realtime).run()
+                      external=_joint_list(getattr(args, "external", None)),
+                      startup_timeout_s=getattr(args, "startup_timeout", None),
+                      realtime=getattr(args, "realtime", False)).run()
     if result.exit_code == 0 and result.bag is not None and args.analyze:
         return _analyze(result.bag, path)
     return result.exit_code
@@ -121,6 +122,22 @@ def cmd_simulate(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     tape.save(out / "tape.npz")
     print(f"[simulate] tape {out / 'tape.npz'}; report {write_report(tape, out, f'DDArm simulate: {scenario.name}', scenario)}")
+    return 0
+
+
+def cmd_animate(args) -> int:
+    from ddarm_sim.analysis.animation import animate, frames_from_bag, progress_bar
+    try:
+        azim, elev = (float(x) for x in args.view.split(","))
+    except ValueError:
+        raise SystemExit(f"ddarm animate: --view needs AZIMUTH,ELEVATION in degrees, got {args.view!r}")
+    if not args.fps > 0:
+        raise SystemExit("ddarm animate: --fps must be > 0")
+    frames = frames_from_bag(Path(args.bag), fps=args.fps, start_s=args.start, end_s=args.end)
+    out = animate(frames, Path(args.out), fps=args.fps, view=(azim, elev), title=Path(args.bag).resolve().parent.name,
+                  progress=progress_bar)
+    print(f"[animate] {len(frames.arm)} frames, {frames.time_s[0]:.3f}-{frames.time_s[-1]:.3f} s simulated"
+          f"{', reference as a ghost' if frames.ghost is not None else ''}: {out}")
     return 0
 
 
@@ -233,6 +250,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--out", help="output directory for tape.npz and the report")
     s.set_defaults(func=cmd_simulate)
+    s = sub.add_parser("animate", help="a 3-D animation of the arm from a bag (GIF; MP4 with ffmpeg)")
+    s.add_argument("bag")
+    s.add_argument("--out", required=True, help="file to write: .gif, or .mp4 where ffmpeg is installed")
+    s.add_argument("--start", type=float, default=0.0, help="from this simulated time (s)")
+    s.add_argument("--end", type=float, help="to this simulated time (s; default: the end)")
+    s.add_argument("--fps", type=float, default=25.0, help="frames per second of simulated time (default 25)")
+    s.add_argument("--view", default="45,25", help="AZIMUTH,ELEVATION of the camera in degrees (default 45,25)")
+    s.set_defaults(func=cmd_animate)
     s = sub.add_parser("compare", help="one scenario under several controllers: one report, overlaid figures")
     s.add_argument("scenario")
     s.add_argument("--controllers", default="paper,computed_torque",

@@ -127,9 +127,11 @@ def _sinusoid_frequency(scenario, j: int) -> float | None:
 
 
 def write_report(tape: Tape, out_dir: Path, title: str, scenario=None) -> Path:
+    from ddarm_sim.analysis.animation import keyframe_strip
     from ddarm_sim.analysis.figures import run_figures
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = run_figures(tape, out_dir / "figures", title)
+    figures.append(keyframe_strip(tape, out_dir / "figures" / "arm.png", f"{title}: the arm (reference: grey)"))
     rows = report_rows(tape, scenario)
     lines = [f"# {title}", "", f"{tape.num_rows} ticks, {tape.time_s[-1]:.3f} s simulated.", ""]
     for name, m in rows:

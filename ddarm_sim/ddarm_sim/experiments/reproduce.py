@@ -8,12 +8,13 @@ responses and fits of Table 4 (Figs. 4-6) and the servo stiffness of Table 5.
 --all also runs the slow-speed ramp of Fig. 8, the repeatability trials of Fig. 14
 (200 per joint and case) and section 4's direct- against indirect-drive comparison
 (experiments/indirect_drive.py) in-process.
-Writes ``report/README.md`` (experiment, quantity, paper, DDArm, ratio, note) and one
-PNG per paper figure.
+Writes ``report/README.md`` (experiment, quantity, paper, DDArm, ratio, note), one
+PNG per paper figure and an animation of the arm (Fig. 12 (d), from the run's /tf).
 """
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -63,12 +64,26 @@ class Progress:
 def run_graph(name: str, out: Path) -> Tape:
     """Launch a shipped scenario through the graph, record, analyse; the recorded tape."""
     path = find_scenario(name)
-    result = Launcher(path, out / "runs" / name, quiet=True, out=open("/dev/null", "w")).run()
+    run_dir = out / "runs" / name
+    if run_dir.exists():                  # a previous reproduce's run: replaced (a bag is never overwritten)
+        shutil.rmtree(run_dir)
+    result = Launcher(path, run_dir, quiet=True, out=open("/dev/null", "w")).run()
     if result.exit_code != 0:
         raise RuntimeError(f"scenario {name}: node {result.failed_node} failed; logs in {out / 'runs' / name}")
     tape = bag_to_tape(result.bag)
     write_report(tape, result.bag.parent, f"DDArm run: {name}", load_scenario(path))
     return tape
+
+
+#: frames per second of simulated time of the report's animations (a 3 s run: 30 frames)
+ANIMATION_FPS = 10.0
+
+
+def animate_run(out: Path, name: str, title: str) -> Path:
+    """The arm of a launched run, from its bag's /tf, as ``<name>_arm.gif``."""
+    from ddarm_sim.analysis.animation import animate, frames_from_bag
+    frames = frames_from_bag(out / "runs" / name / "bag", fps=ANIMATION_FPS)
+    return animate(frames, out / f"{name}_arm.gif", fps=ANIMATION_FPS, title=title)
 
 
 def steps(out: Path, progress: Progress) -> tuple[list[Row], dict]:
@@ -409,6 +424,7 @@ def reproduce(out: Path, everything: bool = False) -> Path:
     ff_rows, ff_tapes = feedforward(out, progress)
     rows += ff_rows
     figure_feedforward(ff_tapes, out / "fig12_feedforward.png")
+    animate_run(out, "feedforward_joint_4_full", "Fig. 12 (d): joint 4, full feedforward")
     if everything:
         rows += speed_limit(out, progress)
         rows += two_joints(out, progress)
@@ -423,7 +439,7 @@ def reproduce(out: Path, everything: bool = False) -> Path:
              "on the same Plant. Ratio = DDArm / paper.", "",
              "| experiment | quantity | paper | DDArm | ratio | note |", "|---|---|---|---|---|---|"]
     lines += ["| " + " | ".join(r.cells()) + " |" for r in rows]
-    lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted(out.glob("*.png"))]
+    lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted([*out.glob("*.png"), *out.glob("*.gif")])]
     report = out / "README.md"
     report.write_text("\n".join(lines) + "\n")
     return report

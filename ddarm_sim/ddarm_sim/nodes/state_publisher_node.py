@@ -8,7 +8,7 @@ Publishes:
   /ddarm/state_publisher/status                 refused states
 Subscribes /joint_states (best effort: it is off the lockstep's critical path; the plant
 never waits for it). Frames are the URDF's link names; each /tf carries the state's
-stamp. The transforms are ddarm_description.urdf_tree's (the URDF read directly). A state
+stamp. The transforms are ddarm_description.kinematics.urdf_tree's (the URDF read directly). A state
 with a non-finite value, a missing joint or arrays of the wrong length gives no /tf and a
 status naming the problem; the node keeps running.
 """
@@ -27,7 +27,7 @@ from tf2_msgs.msg import TFMessage
 from ddarm_control.nodes.common import (JOINT_STATES, ROBOT_DESCRIPTION, TF, TF_STATIC, Param,
                                         StatusReporter, declare_parameters, latched_qos, run_node, tf_qos, tick_qos)
 from ddarm_control.ticks import TickClock
-from ddarm_description.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
+from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
 
 PARAMETERS = [
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),

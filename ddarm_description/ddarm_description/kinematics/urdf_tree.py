@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
-from .paths import urdf_path
+from ..errors import ConfigError
+from ..paths import urdf_path
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import DH, ArmParams
+from ..params import DH, ArmParams
 
 
 def rot_x(angle: float) -> np.ndarray:
