@@ -78,7 +78,7 @@ def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, m
     host_a, host_b, link_b = two_hosts
     monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")     # no shared memory across "hosts"
     on_a = ["ip", "netns", "exec", host_a]
-    prefix = {name: on_a for name in ("recorder", "trajectory", "feedforward", "plant")}
+    prefix = {name: on_a for name in ("recorder", "trajectory", "feedforward", "state_publisher", "plant")}
     prefix["servos"] = ["ip", "netns", "exec", host_b]
     before = _rx_bytes(host_b, link_b)
     result = Launcher(find_scenario(SCENARIO), tmp_path / "run", localhost_only=False, quiet=True,

@@ -132,3 +132,53 @@ def test_compare_writes_one_report_with_a_column_per_controller_and_a_figure(tmp
     report = (tmp_path / "report.md").read_text()
     assert "| metric | paper | computed_torque |" in report and "| delay_time_ms |" in report
     assert (tmp_path / "figures" / "compare.png").stat().st_size > 10_000
+
+
+USER_LAW = '''
+import numpy as np
+from ddarm_control.controllers import Controller
+
+class NanAfter(Controller):
+    """Holds its joints (PD), then answers NaN from tick ``bad_tick`` on."""
+    def __init__(self, arm, joints, period_s, q_design, bad_tick: float = 100):
+        super().__init__(arm, joints, period_s, q_design)
+        self.bad_tick = bad_tick
+
+    def update(self, x):
+        i = self.indices
+        if x.tick >= self.bad_tick:
+            return np.full(len(i), np.nan)
+        return 60.0 * (x.reference_position[i] - x.position[i]) - 4.0 * x.velocity[i]
+'''
+
+
+@pytest.mark.ros
+def test_a_user_class_s_bad_answer_is_never_applied_in_the_graph(tmp_path, monkeypatch):
+    """A user's module on PYTHONPATH, named by the scenario: in the graph its NaN answers
+    are refused (status naming the class and tick), nothing is published for those ticks,
+    the plant faults the joint (u = 0) and the run completes; ``simulate`` stops with the
+    same error."""
+    (tmp_path / "my_laws.py").write_text(USER_LAW)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", f"{tmp_path}:{__import__('os').environ.get('PYTHONPATH', '')}")
+    path = scenario_with(tmp_path, "step_joint_4", [{"class_path": "my_laws:NanAfter", "joints": ["joint_4"]}])
+    with pytest.raises(ControllerError, match="controller NanAfter returned .* at tick 100: not finite"):
+        simulate(load_scenario(path))
+    result = Launcher(path, tmp_path / "run", quiet=True).run()
+    assert result.exit_code == 0
+    ticks = {int(m.tick) for _, _, m in read_messages(result.bag, {"/ddarm/joint_4/command"})}
+    assert set(range(100)) <= ticks and not any(t >= 100 for t in ticks)
+    drive = {round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e6): m
+             for _, _, m in read_messages(result.bag, {"/ddarm/drive_state"})}
+    assert not drive[100].faulted[3] and drive[101].faulted[3] and drive[600].faulted[3]
+    assert all(drive[k].voltage[3] == 0.0 for k in range(101, 601))
+    log = (tmp_path / "run" / "logs" / "controller_1.log").read_text()
+    assert "controller NanAfter returned [nan] at tick 100: not finite" in log, log[-2000:]
+
+
+@pytest.mark.ros
+def test_a_controller_node_whose_class_cannot_be_imported_never_starts(ros_domain):
+    node = ros_domain.start("ddarm_control", "controller",
+                            params={"class_path": "no_such_package.laws:Law", "joints": ["joint_4"]})
+    assert node.wait(60) and node.returncode != 0
+    assert "cannot be imported" in node.log()

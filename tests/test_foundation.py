@@ -16,7 +16,9 @@ EXECUTABLES = [("ddarm_description", "generate_urdf", None),
                ("ddarm_sim", "plant", "plant ready"), ("ddarm_sim", "recorder", "recorder ready"),
                ("ddarm_control", "servo", "servo joint_1 ready"), ("ddarm_control", "servos", "servo joint_6 ready"),
                ("ddarm_control", "feedforward", "feedforward ready"),
-               ("ddarm_control", "trajectory", "trajectory ready"), ("ddarm_sim", "ddarm", None)]
+               ("ddarm_control", "trajectory", "trajectory ready"), ("ddarm_sim", "ddarm", None),
+               ("ddarm_sim", "state_publisher", "state publisher ready"),
+               ("ddarm_control", "example_controller", "PD controller of")]
 
 
 @pytest.mark.ros

@@ -130,3 +130,31 @@ def test_a_failing_plant_step_ends_the_run_naming_the_plant(tmp_path):
     plant_log = (run / "logs" / "plant.log").read_text()
     assert "the plant failed at tick" in plant_log and "diverged" in plant_log
     assert none_left(str(run), timeout=5) == []
+
+
+def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path):
+    """A plant that stops advancing (SIGSTOP: it holds its tick, alive) is a run without
+    progress: after stall_timeout_s the launcher says so, stops every node and exits 1."""
+    import threading
+    import io
+    run = tmp_path / "run"
+    out = io.StringIO()
+    launcher = Launcher(scenario(tmp_path), run, quiet=True, out=out, stall_timeout_s=3.0)
+    stopped: list[int] = []
+
+    def freeze_the_plant() -> None:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            plant = next((p for p in launcher.procs if p.name == "plant"), None)
+            if plant is not None and "progress: t =" in plant.log():
+                os.kill(plant.pid, signal.SIGSTOP)
+                stopped.append(plant.pid)
+                return
+            time.sleep(0.05)
+    threading.Thread(target=freeze_the_plant, daemon=True).start()
+    t0 = time.monotonic()
+    result = launcher.run()
+    assert stopped, out.getvalue()
+    assert result.exit_code == 1 and "no progress for 3 s" in out.getvalue(), out.getvalue()
+    assert time.monotonic() - t0 < 100                      # not the scenario's 600 s
+    assert none_left(str(run), timeout=30) == []

@@ -96,11 +96,17 @@ def test_bad_states_give_no_tf_and_a_status_naming_them(ros_domain):
     bad = [(1, state(1, position=[0.1, float("nan"), 0, 0, 0, 0]), "non-finite position of ['joint_2']"),
            (2, state(2, names=names[:5], position=[0.0] * 5), "no position for ['joint_6']"),
            (3, state(3, position=[0.0] * 4), "6 names but 4 positions")]
-    for _, msg, _ in bad:
-        pub.publish(msg)
-    pub.publish(state(4))                                  # a good one after them: the node runs on
-    assert probe.spin_until(lambda: any(m.transforms[0].header.stamp.sec == 4 for m in tf), 30)
+    texts = lambda: [s.message for m in status for s in m.status]  # noqa: E731
+    named = lambda: sum(any(r in t for t in texts()) for _, _, r in bad) == 3  # noqa: E731
+    for _ in range(3):                 # best effort: again if one was lost (the status names 10)
+        for _, msg, _ in bad:
+            pub.publish(msg)
+        if probe.spin_until(named, 5):
+            break
+    assert named(), texts()
+    for _ in range(50):                                    # a good one after them: the node runs on
+        pub.publish(state(4))
+        if probe.spin_until(lambda: any(m.transforms[0].header.stamp.sec == 4 for m in tf), 0.5):
+            break
+    assert any(m.transforms[0].header.stamp.sec == 4 for m in tf)
     assert {m.transforms[0].header.stamp.sec for m in tf} == {4}
-    texts = [s.message for m in status for s in m.status]
-    for _, _, reason in bad:
-        assert any(reason in t for t in texts), (reason, texts)
