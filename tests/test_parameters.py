@@ -56,3 +56,12 @@ def test_a_misspelt_key_in_a_parameters_file_is_an_error():
     with pytest.raises(ValueError, match=r"plant name undeclared parameters \['fault_timout_s'\]"):
         check_against_declarations({"plant": {"fault_timout_s": 1.0}})
     check_against_declarations({"plant": {"fault_timeout_s": 1.0}, "servo_joint_4": {"kp": 1.0}})
+
+
+def test_a_joint_s_own_damping_factor_reaches_its_servo_node(tmp_path):
+    from ddarm_sim.runs.launch import node_parameters
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
+    path = find_scenario("fig9_joint_1_overdamped")
+    params = node_parameters(load_scenario(path), path, None)
+    assert params["servo_joint_1"]["damping_factor"] == 1.1
+    assert params["servo_joint_4"]["damping_factor"] == 0.95          # the controller's default

@@ -26,6 +26,12 @@ class JointControl:
     kv_v_s_per_rad: float | None = None
     brake: bool = True
     lag_compensator: bool = False
+    #: this joint's damping factor for Kp (None: the controller's damping_factor)
+    damping_factor: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.damping_factor is not None and not 0.1 <= self.damping_factor <= 10.0:
+            raise ValueError(f"damping_factor {self.damping_factor} outside [0.1, 10]")
 
 
 @dataclass(frozen=True)
@@ -43,8 +49,9 @@ class ControllerSpec:
 def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: np.ndarray,
                  payload_kg: float = 0.0) -> ServoConfig:
     i = params.index(joint)
-    gains = design_gains(params, q_design, spec.damping_factor, payload_kg)[i]
     choice = spec.joints.get(joint, JointControl())
+    zeta = spec.damping_factor if choice.damping_factor is None else choice.damping_factor
+    gains = design_gains(params, q_design, zeta, payload_kg)[i]
     kp = gains.kp_v_per_rad if choice.kp_v_per_rad is None else choice.kp_v_per_rad
     kv = gains.kv_v_s_per_rad if choice.kv_v_s_per_rad is None else choice.kv_v_s_per_rad
     u_max = float(params.input_limit[i])

@@ -63,3 +63,18 @@ def test_tick_clock_decodes_one_way():
     assert period_ns(3000.0) == 333_333 and TickClock.from_rate(3000.0).exact(333_333 * 5) == 5
     with pytest.raises(ValueError):
         TickClock(0)
+
+
+def test_a_joint_s_own_damping_factor_designs_its_gains():
+    """controller.joints.<joint>.damping_factor overrides the controller's for that joint
+    only (Fig. 9's panels): its Kp is the design for that zeta, the others keep 0.95."""
+    import numpy as np
+    from ddarm_control.controller import ControllerSpec, JointControl, servo_config
+    from ddarm_control.gains import design_gains
+    from ddarm_description.params import load_arm_params
+    arm = load_arm_params()
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    spec = ControllerSpec(0.95, None, {"joint_1": JointControl(damping_factor=1.1)})
+    assert servo_config(arm, spec, "joint_1", q).kp == design_gains(arm, q, 1.1)[0].kp_v_per_rad
+    assert servo_config(arm, spec, "joint_4", q).kp == design_gains(arm, q, 0.95)[3].kp_v_per_rad
+    assert design_gains(arm, q, 1.1)[0].kp_v_per_rad < design_gains(arm, q, 0.95)[0].kp_v_per_rad

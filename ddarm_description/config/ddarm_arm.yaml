@@ -137,15 +137,15 @@ amplifier:
 
 servo:
   # The servo circuit's own ranges and corner points (Fig. 3, Fig. 7, 7.1), which the
-  # paper does not give. All three are ASSUMPTIONs:
-  # the position-error signal K_p e is clipped to this many amplifier input ranges
+  # paper does not give.
+  # ASSUMPTION: the position-error signal K_p e is clipped to this many amplifier input ranges
   # (5.3's "acceleration signal" is bounded; its range is not printed)
   position_signal_range_in_input_ranges: 4.0
-  # Fig. 7's brake: the velocity gain is raised from this fraction of the speed limit on
+  # ASSUMPTION, Fig. 7's brake: the velocity gain is raised from this fraction of the speed limit on
   # (the "normal operating range" ends there, 5.3); at the limit the braking signal cancels
   # the largest position signal and leaves a full input to decelerate
   brake_knee_fraction_of_speed_limit: 0.8
-  # 7.1's lag compensator: its zero w_z at this fraction of the joint's omega_n (the paper
+  # ASSUMPTION, 7.1's lag compensator: its zero w_z at this fraction of the joint's omega_n (the paper
   # gives only the 10x low-frequency gain); the pole is w_z / 10
   lag_zero_fraction_of_natural_frequency: 0.3333333333333333
 
@@ -177,6 +177,19 @@ repeatability:
   torque_noise_fraction_of_peak: 0.002
   # ASSUMPTION: the paper's "high resolution encoder" reads 20 bit/rev.
   external_encoder_bits: 20
+  # ASSUMPTION: the trials hold the other joints with gravity feedforward (7.1 describes
+  # the servo with the lag compensator, not the feedforward used in the trials); without
+  # it the other joints sag and move the measured joint's load during the trial
+  feedforward_components: gravity
+
+stiffness:
+  # 7.2 / Table 5 measure the servo stiffness with a force at the tip; the paper prints
+  # no load. ASSUMPTION: the disturbing torque f_d is this fraction of the joint's peak
+  # torque: in the linear range, far from saturation (the servo's stiffness, not its limit)
+  load_fraction_of_peak_torque: 0.3
+  # ASSUMPTION: friction off for the measurement: stiction would hold part of the load and
+  # hide the servo's stiffness (eq. 21 has no friction term)
+  friction: false
 
 indirect_drive:
   # Section 4 (eqs. 13-17) compares the direct drive with a conventional geared joint;

@@ -217,6 +217,15 @@ class Payload:
 class RepeatabilitySources:
     torque_noise_fraction_of_peak: float
     external_encoder_bits: int
+    feedforward_components: str          # the trials' feedforward (ASSUMPTION, data file)
+
+
+@dataclass(frozen=True)
+class StiffnessSetup:
+    """7.2's stiffness measurement, where the paper does not say (ASSUMPTIONs, data file)."""
+
+    load_fraction_of_peak_torque: float
+    friction: bool
 
 
 @dataclass(frozen=True)
@@ -283,6 +292,7 @@ class ArmParams:
     end_stops: EndStops
     payload: Payload
     repeatability: RepeatabilitySources
+    stiffness: StiffnessSetup
     indirect_drive: IndirectDrive
     identification: Identification
     results: Results
@@ -391,3 +401,38 @@ def load_arm_params(path: Path | str | None = None) -> ArmParams:
     params = load_dataclass(ArmParams, read_yaml(path), str(path), "arm")
     check_identities(params, str(path))
     return params
+
+
+def assumptions(path: Path | str | None = None) -> list[tuple[str, str]]:
+    """Every ASSUMPTION of the data file, as (key path, its comment text): the comment
+    block (or inline comment) that says ASSUMPTION and the key it stands on or above
+    (a block at the end of a section: the key above it)."""
+    lines = Path(path or arm_data_path()).read_text().splitlines()
+    out: list[tuple[str, str]] = []
+    stack: list[tuple[int, str]] = []           # (indent, key) of the enclosing keys
+    block: list[str] = []
+    for line in [*lines, "end:"]:
+        text = line.strip()
+        indent = len(line) - len(line.lstrip())
+        if text.startswith("#"):
+            block.append(text.lstrip("# "))
+            continue
+        if not text:
+            continue
+        body = text[2:] if text.startswith("- ") else text
+        key, _, value = body.partition(":")
+        if text.startswith("- ") and key == "name":
+            key = value.split("#")[0].strip()            # a list item: its name
+        inline = line.split(" # ", 1)[1].strip() if " # " in line else ""
+        pending = " ".join(" ".join(block).split())
+        if "ASSUMPTION" in pending and stack and (indent == 0 or indent < stack[-1][0]):
+            out.append((".".join(k for _, k in stack), pending))       # closes the section above
+            pending = ""
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        stack.append((indent, key.strip()))
+        words = " ".join(w for w in (pending, inline) if w)
+        if "ASSUMPTION" in words and indent > 0:
+            out.append((".".join(k for _, k in stack), words))
+        block = []
+    return out

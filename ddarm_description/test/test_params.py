@@ -83,3 +83,19 @@ def test_loaded_data_is_frozen():
         params.gravity_m_s2 = 1.0
     with pytest.raises(ValueError):
         params.kstar[0] = 0.0
+
+
+def test_every_assumption_of_the_data_file_is_listed_with_its_key():
+    """Each line that says ASSUMPTION (but the header's rule) is in exactly one listed
+    entry, under a key of the file; the report's list cannot miss one."""
+    from ddarm_description.params import assumptions
+    from ddarm_description.paths import arm_data_path
+    listed = assumptions()
+    marked = [line.split("#", 1)[1].lstrip("# ").strip() for line in arm_data_path().read_text().splitlines()
+              if "ASSUMPTION" in line and "Every ASSUMPTION" not in line]
+    assert len(marked) >= 15
+    for text in marked:
+        assert sum(" ".join(text.split()) in entry for _, entry in listed) == 1, text
+    keys = {k for k, _ in listed}
+    assert {"stiffness.load_fraction_of_peak_torque", "repeatability.feedforward_components",
+            "servo.brake_knee_fraction_of_speed_limit", "joints.joint_3.actuator.peak_torque_nm"} <= keys

@@ -6,6 +6,7 @@ them). ROS-facing only; the laws live in the ROS-free modules.
 from __future__ import annotations
 
 import math
+import signal
 from dataclasses import dataclass
 from typing import Any, Callable, Literal, Sequence
 
@@ -299,21 +300,26 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events") -> int:
     nodes = []
     executor = None
     code = 0
+    # SIGINT/SIGTERM wait (blocked) while the nodes are built and handed to the executor:
+    # a KeyboardInterrupt inside add_node can leave callbacks registered with the
+    # EventsExecutor that no remove_node takes back, and its destructor then aborts the
+    # process ("Destroying callback manager with callbacks remaining"). Delivered once
+    # the setup is whole, the signal ends the spin below cleanly.
+    stop_signals = {signal.SIGINT, signal.SIGTERM}
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, stop_signals)
     try:
         try:
             made = factory()
-        except Exception:
-            if not rclpy.ok():           # SIGINT/SIGTERM while the nodes were being built
-                return 0
-            raise
-        nodes = list(made) if isinstance(made, (list, tuple)) else [made]
-        if executor_kind == "events":
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
-        else:
-            executor = SingleThreadedExecutor()
-        for node in nodes:
-            executor.add_node(node)
+            nodes = list(made) if isinstance(made, (list, tuple)) else [made]
+            if executor_kind == "events":
+                from rclpy.experimental import EventsExecutor
+                executor = EventsExecutor()
+            else:
+                executor = SingleThreadedExecutor()
+            for node in nodes:
+                executor.add_node(node)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
         while rclpy.ok() and not any(getattr(n, "stop_requested", False) for n in nodes):
             try:

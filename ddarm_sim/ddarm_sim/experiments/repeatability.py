@@ -97,7 +97,7 @@ def _trial_errors(joint: str, compensated: bool, seeds: list[int], params: ArmPa
                     "initial_position_deg": Q0_DEG, "arm": arm,
                     "reference": [{"type": "step", "joint": joint, "amplitude_deg": STEP_DEG, "start_s": 0.05}],
                     "controller": {"joints": {joint: {"lag_compensator": compensated}}},
-                    "feedforward": {"components": "gravity"},
+                    "feedforward": {"components": params.repeatability.feedforward_components},
                     "plant": {"seed": seeds[k], "torque_noise_sd_nm": noise}}
             path = Path(d) / "trial.yaml"
             path.write_text(yaml.safe_dump(data))

@@ -86,23 +86,39 @@ def animate_run(out: Path, name: str, title: str) -> Path:
     return animate(frames, out / f"{name}_arm.gif", fps=ANIMATION_FPS, title=title)
 
 
+#: Fig. 9's panels with the damping 5.2 states for each (the scenarios give the values
+#: and their reasons): (a) joint 1 overdamped, (b) joint 4 underdamped, (c) joint 6
+#: critically damped
+PANELS = {1: ("fig9_joint_1_overdamped", "(a) overdamped"), 4: ("fig9_joint_4_underdamped", "(b) underdamped"),
+          6: ("fig9_joint_6_critical", "(c) critically damped")}
+
+
 def steps(out: Path, progress: Progress) -> tuple[list[Row], dict]:
+    """Fig. 9 twice: each panel with its stated damping (PANELS), and all three with the
+    one design damping 0.95 (the step_joint_<i> scenarios). The delay depends on tau
+    and zeta only (the inertia cancels in the design, gains.py)."""
     arm = load_arm_params()
     paper = dict(zip(arm.results.step_delay_time_s.joints, arm.results.step_delay_time_s.values))
     conclusion = {"joint_1": "conclusion: about 350 ms", "joint_6": "conclusion: under 60 ms"}
     rows, tapes = [], {}
     for j in (1, 4, 6):
-        tape = run_graph(f"step_joint_{j}", out)
-        progress.step(f"step_joint_{j}")
-        m = step_metrics(tape, j - 1, start_s=0.05)
-        tapes[j] = tape
         name = f"joint_{j}"
-        rows.append(Row("Fig. 9 step (5.2)", f"{name} delay time (ms)", paper[name] * 1e3, m.delay_time_s * 1e3,
-                        conclusion.get(name, "")))
-        rows.append(Row("Fig. 9 step (5.2)", f"{name} settling time to 5 % (ms)", None, m.settling_time_s * 1e3))
-        rows.append(Row("Fig. 9 step (5.2)", f"{name} overshoot (%)", None, m.overshoot_fraction * 100,
-                        "damping factor 0.95 (paper: 0.9-1)"))
+        for scenario, label in ((PANELS[j][0], f"Fig. 9 {PANELS[j][1]}"), (f"step_joint_{j}", "Fig. 9, zeta 0.95")):
+            tape = run_graph(scenario, out)
+            progress.step(scenario)
+            zeta = _damping(load_scenario(find_scenario(scenario)), name)
+            m = step_metrics(tape, j - 1, start_s=0.05)
+            tapes[(j, scenario)] = (tape, zeta, label)
+            rows.append(Row(label, f"{name} delay time (ms)", paper[name] * 1e3, m.delay_time_s * 1e3,
+                            "; ".join(x for x in (f"zeta {zeta:g}", conclusion.get(name, "")) if x)))
+            rows.append(Row(label, f"{name} settling time to 5 % (ms)", None, m.settling_time_s * 1e3))
+            rows.append(Row(label, f"{name} overshoot (%)", None, m.overshoot_fraction * 100, f"zeta {zeta:g}"))
     return rows, tapes
+
+
+def _damping(scenario, joint: str) -> float:
+    c = scenario.controller.joints.get(joint)
+    return scenario.controller.damping_factor if c is None or c.damping_factor is None else c.damping_factor
 
 
 FF_CASES = ("none", "gravity", "gravity_damping_coulomb", "full")
@@ -126,17 +142,24 @@ def feedforward(out: Path, progress: Progress) -> tuple[list[Row], dict]:
 
 
 def figure_steps(tapes: dict, path: Path) -> Path:
+    """One panel per joint: the response with the panel's stated damping (solid) and with
+    the design damping 0.95 (dashed), and the reference."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    for ax, (j, tape) in zip(axes, sorted(tapes.items())):
-        ax.plot(tape.time_s, np.degrees(tape.true_position[:, j - 1] - tape.reference_position[0, j - 1]), label="response")
-        ax.plot(tape.time_s, np.degrees(tape.reference_position[:, j - 1] - tape.reference_position[0, j - 1]), "k--", label="reference")
-        ax.set_title(f"joint {j}: 10 deg step, zeta 0.95")
+    for ax, j in zip(axes, (1, 4, 6)):
+        runs = [v for (jj, _), v in sorted(tapes.items()) if jj == j]
+        for (tape, zeta, label), style in zip(runs, ("-", "--")):
+            base = tape.reference_position[0, j - 1]
+            ax.plot(tape.time_s, np.degrees(tape.true_position[:, j - 1] - base), style, label=f"zeta {zeta:g}")
+        tape = runs[0][0]
+        ax.plot(tape.time_s, np.degrees(tape.reference_position[:, j - 1] - tape.reference_position[0, j - 1]),
+                ":", color="k", label="reference")
+        ax.set_title(f"joint {j}: {runs[0][2].removeprefix('Fig. 9 ')}")
         ax.set_xlabel("time (s)")
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     axes[0].set_ylabel("position change (deg)")
-    axes[0].legend()
-    fig.suptitle("Fig. 9: step responses (through the ROS graph)")
+    fig.suptitle("Fig. 9: 10 deg step responses (through the ROS graph), each panel's stated damping and 0.95")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -416,7 +439,7 @@ def indirect_drive(out: Path, progress: Progress, trials: int = INDIRECT_DRIVE_T
 
 def reproduce(out: Path, everything: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
-    progress = Progress(7 + (6 + 5 + 3 + 1 + 6 + 4 if everything else 0))
+    progress = Progress(10 + (6 + 5 + 3 + 1 + 6 + 4 if everything else 0))
     rows: list[Row] = []
     step_rows, step_tapes = steps(out, progress)
     rows += step_rows
@@ -439,6 +462,11 @@ def reproduce(out: Path, everything: bool = False) -> Path:
              "on the same Plant. Ratio = DDArm / paper.", "",
              "| experiment | quantity | paper | DDArm | ratio | note |", "|---|---|---|---|---|---|"]
     lines += ["| " + " | ".join(r.cells()) + " |" for r in rows]
+    from ddarm_description.params import assumptions
+    lines += ["", "## Assumptions", "", "What the paper does not give, as the data file "
+              "(ddarm_description/config/ddarm_arm.yaml) states it, each with its reason:", "",
+              "| key | assumption |", "|---|---|"]
+    lines += [f"| `{key}` | {text} |" for key, text in assumptions()]
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted([*out.glob("*.png"), *out.glob("*.gif")])]
     report = out / "README.md"
     report.write_text("\n".join(lines) + "\n")

@@ -5,8 +5,8 @@ disturbing torque f_d = F l on joint i (eq. 22's set-up, the assumption of eq. 2
 the joint deflects by e = f_d / Kp* (eq. 21), the tip by d = l e, and the servo
 stiffness is Ks = F / d (eq. 23). Measured as the steady change of the true joint
 angle when the torque is applied, with and without the phase-lag compensator
-(7.1, 10x low-frequency gain). Friction is off here (ASSUMPTION: stiction would hold
-part of the load and hide the servo's stiffness).
+(7.1, 10x low-frequency gain). The load and friction (off) are the data file's
+``stiffness`` section (ASSUMPTIONs with their reasons).
 
 Joint 1 with the lag compensator is measured with the velocity quantization off
 (``ideal_velocity``): below one velocity quantum (2 deg/s) the velocity circuit reads
@@ -31,7 +31,6 @@ from ddarm_description.params import ArmParams
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Plant, PlantConfig
 
-LOAD_FRACTION_OF_PEAK = 0.3      # f_d = 0.3 * peak torque: linear range, far from saturation
 #: joints whose compensated loop is unstable inside the velocity dead band (see above)
 IDEAL_VELOCITY_JOINTS = ("joint_1",)
 
@@ -54,11 +53,11 @@ def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: n
     servos = [ServoLaw(servo_config(params, spec, name, q0)) for name in params.joint_names]
     cfg = servos[i].config
     tau_g = Feedforward(params, "gravity").torque(q0, np.zeros(6), np.zeros(6))
-    force = LOAD_FRACTION_OF_PEAK * params.peak_torque[i] / link_length_m
+    force = params.stiffness.load_fraction_of_peak_torque * params.peak_torque[i] / link_length_m
     omega_n = math.sqrt(cfg.kp_star / _inertia(params, q0, i))
     if settle_s is None:
         settle_s = 8.0 / omega_n + (6.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
-    plant = Plant(params, PlantConfig(friction=False, velocity_quantization=not ideal_velocity), q0)
+    plant = Plant(params, PlantConfig(friction=params.stiffness.friction, velocity_quantization=not ideal_velocity), q0)
     dt = plant.config.control_period_s
     states = [ServoState() for _ in range(6)]
     m = plant.measure()

@@ -44,6 +44,7 @@ from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.runs import announce
 from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepDriver, Offer, PlantMode, Publish,
                                      Readiness, RealtimeDriver, Resend, StartupFailed, Timing)
 from ddarm_sim.plant.integrator import Scheme
@@ -179,7 +180,7 @@ class PlantNode(Node):
         self.crowded: set[str] = set()           # command topics with more than one publisher
         self.create_timer(1.0, self.check_publishers)
         for joint in self.external:
-            self.get_logger().info(f"{joint} is commanded from outside the launch: holding tick 0 until its "
+            self.get_logger().info(f"{joint} is commanded from outside the launch: {announce.HOLDING} until its "
                                    f"controller answers /joint_states on {command_topic(joint)}")
 
     def _on_parameters(self, name: str, value) -> None:
@@ -217,11 +218,11 @@ class PlantNode(Node):
             elif isinstance(action, Fault):
                 self._report_fault(action)
             elif isinstance(action, GraphReady):
-                self.get_logger().info("graph ready: running from tick 0")
+                self.get_logger().info(f"{announce.GRAPH_READY}: running from tick 0")
             elif isinstance(action, Finished):
                 self._finish(action.tick)
             elif isinstance(action, StartupFailed):
-                self.status.report(StatusReporter.ERROR, f"the run cannot start after {action.waited_s:.0f} s: "
+                self.status.report(StatusReporter.ERROR, f"the run {announce.CANNOT_START} after {action.waited_s:.0f} s: "
                                    f"{self._waiting_for(action.silent)}; giving up")
                 self.exit_code = 1
                 self.stop_requested = True
@@ -242,7 +243,7 @@ class PlantNode(Node):
                 self.tick_gap_counts[min(int((now - self.last_advance) * 1e5), 10_000)] += 1
             self.last_advance = now
             if self.progress_ticks and m.tick % self.progress_ticks == 0:
-                self.get_logger().info(f"progress: t = {m.time_s:.3f} s simulated")
+                self.get_logger().info(announce.progress_line(m.time_s))
 
     def _report_fault(self, fault: Fault) -> None:
         names = [self.names[i] for i in fault.joints]
@@ -324,7 +325,7 @@ class PlantNode(Node):
                 now - self.waiting_logged_at < WAIT_LOG_PERIOD_S:
             return
         self.waiting_logged_at = now
-        self.get_logger().info(f"holding tick 0 ({now - self.created_at:.0f} s of "
+        self.get_logger().info(f"{announce.HOLDING} ({now - self.created_at:.0f} s of "
                                f"{self.timing.startup_s:g} s): {self._waiting_for(self.driver.silent)}")
 
     def check_publishers(self) -> None:
@@ -350,7 +351,7 @@ class PlantNode(Node):
         extra = (f", {self.driver.faulted_ticks} ticks with a missing command; realtime "
                  f"{self.driver.freshness.summary()}" if self.realtime else "")
         self.status.report(StatusReporter.OK,
-                           f"finished at tick {tick} ({self.clock.seconds(tick):g} s simulated), "
+                           f"{announce.FINISHED} {tick} ({self.clock.seconds(tick):g} s simulated), "
                            f"{resends} re-sends{extra}, tick wall p50 {self._gap_percentile(50):.3f} ms "
                            f"p99 {self._gap_percentile(99):.3f} ms, cpu {time.process_time():.2f} s",
                            resends=resends)

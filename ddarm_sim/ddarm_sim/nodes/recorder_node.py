@@ -25,6 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ddarm_control.nodes.common import (CLOCK, LATCHED_TOPICS, TF, Param, StatusReporter, declare_parameters,
                                         latched_qos, publisher_qos)
 
+from ddarm_sim.runs import announce
 from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
 
@@ -106,7 +107,7 @@ class RecorderNode(Node):
         self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
                          if p["tick_period_s"] > 0 and self.per_tick else None)
         self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None
-        self.get_logger().info(f"recorder ready: {self.bag.path}")
+        self.get_logger().info(f"{announce.RECORDER_READY}: {self.bag.path}")
 
     def _qos_for(self, name: str) -> QoSProfile:
         graph = publisher_qos(name)          # the graph's own topics: as their nodes publish them
@@ -168,7 +169,7 @@ class RecorderNode(Node):
     def destroy_node(self) -> None:
         self.bag.close()
         coverage = f"; {self.coverage.summary()}" if self.coverage is not None else ""
-        self.get_logger().info(f"recorder closed {self.bag.path}: "
+        self.get_logger().info(f"{announce.RECORDER_CLOSED} {self.bag.path}: "
                                f"{sum(t.count for t in self.bag.topics.values())} messages{coverage}")
         super().destroy_node()
 

@@ -30,6 +30,7 @@ import yaml
 from ddarm_description.params import load_arm_params
 
 from ddarm_sim.runs.scenario import Scenario, load_scenario
+from ddarm_sim.runs import announce
 from ddarm_sim.runs.simulate import plant_config
 from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env, stop_all
 
@@ -100,7 +101,9 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     for joint in own:
         c = s.controller.joints.get(joint)
         params[f"servo_{joint}"] = {
-            "joint": joint, "control_rate_hz": rate, "damping_factor": s.controller.damping_factor,
+            "joint": joint, "control_rate_hz": rate,
+            "damping_factor": s.controller.damping_factor if c is None or c.damping_factor is None
+            else c.damping_factor,
             "kp": None if c is None else c.kp_v_per_rad,
             "kv": None if c is None else c.kv_v_s_per_rad,
             "brake": True if c is None else c.brake,
@@ -239,11 +242,11 @@ class Launcher:
             if not proc.alive() and not chunk:
                 complete, partial = data, b""
             for line in complete.decode(errors="replace").splitlines():
-                if "progress: t =" in line:
+                t = announce.progress_of(line)
+                if t is not None:
                     self._progress_at = time.monotonic()
-                    t = line.split("progress: t =")[1].split("s")[0].strip()
                     self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
-                elif "holding tick 0" in line or "cannot start" in line:      # what the start waits for
+                elif announce.HOLDING in line or announce.CANNOT_START in line:   # what the start waits for
                     self._say(f"[{proc.name}] " + line.split("]: ", 1)[-1])
                 elif not self.quiet:
                     self._say(f"[{proc.name}] {line}")
@@ -274,7 +277,7 @@ class Launcher:
         try:
             if self.bag is not None:
                 self._start("ddarm_sim", "recorder", "recorder", [], pfile)
-                self.procs[-1].wait_for_output("recorder ready", timeout=60)
+                self.procs[-1].wait_for_output(announce.RECORDER_READY, timeout=60)
             self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
             self._start("ddarm_sim", "state_publisher", "state_publisher", [], pfile)
             self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
@@ -299,7 +302,7 @@ class Launcher:
                     if plant.returncode != 0:
                         failed, code = "plant", 1
                     break
-                if not started and "graph ready" in plant.log():
+                if not started and announce.GRAPH_READY in plant.log():
                     started, self._progress_at = True, time.monotonic()
                 if started and time.monotonic() - self._progress_at > self.stall_timeout_s:
                     self._say(f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
@@ -333,13 +336,13 @@ class Launcher:
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
         recorder = next((p for p in self.procs if p.name == "recorder"), None)
-        closed = [line for line in (recorder.log() if recorder else "").splitlines() if "recorder closed" in line]
+        closed = [line for line in (recorder.log() if recorder else "").splitlines() if announce.RECORDER_CLOSED in line]
         coverage = closed[-1].split("; ", 1)[1] if closed and "; " in closed[-1] else ""
         if coverage:
             self._say(f"[launch] recorder: {coverage}")          # every tick recorded, or which are not
         plant = next((p for p in self.procs if p.name == "plant"), None)
         finished = [line.split("]: ", 1)[-1] for line in (plant.log() if plant else "").splitlines()
-                    if "finished at tick" in line]
+                    if announce.FINISHED in line]
         summary = finished[-1] if finished else ""
         if summary and self.realtime:
             self._say(f"[launch] plant: {summary}")             # the commands' freshness

@@ -1,0 +1,29 @@
+"""What the nodes say in their logs that the launcher acts on: one definition for both.
+
+The launcher supervises processes (it may run them in other network namespaces or on
+other hosts through a command prefix, where it has no view of DDS), so, like ros2
+launch's process-output event handlers, it reads the lines each node writes. The
+nodes' own readiness between themselves is on topics (the recorder's latched status,
+the lockstep's tick 0); these lines only start processes in order, show progress and
+detect a stalled run.
+"""
+from __future__ import annotations
+
+RECORDER_READY = "recorder ready"          # the recorder's subscriptions exist: start the others
+RECORDER_CLOSED = "recorder closed"        # the bag is closed; the rest of the line: tick coverage
+GRAPH_READY = "graph ready"                # the plant runs from tick 0
+HOLDING = "holding tick 0"                 # the plant waits for the graph (what for follows)
+CANNOT_START = "cannot start"              # the plant gave up waiting
+FINISHED = "finished at tick"              # the plant's closing status
+PROGRESS = "progress: t ="                 # each progress_period_s of simulated time
+
+
+def progress_line(time_s: float) -> str:
+    return f"{PROGRESS} {time_s:.3f} s simulated"
+
+
+def progress_of(line: str) -> str | None:
+    """The simulated time (text, s) of a progress line, None for another line."""
+    if PROGRESS not in line:
+        return None
+    return line.split(PROGRESS, 1)[1].split("s", 1)[0].strip()
