@@ -466,7 +466,7 @@ def reproduce(out: Path, everything: bool = False) -> Path:
     lines += ["", "## Assumptions", "", "What the paper does not give, as the data file "
               "(ddarm_description/config/ddarm_arm.yaml) states it, each with its reason:", "",
               "| key | assumption |", "|---|---|"]
-    lines += [f"| `{key}` | {text} |" for key, text in assumptions()]
+    lines += [f"| `{key}` | {text.replace('|', chr(92) + '|')} |" for key, text in assumptions()]
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted([*out.glob("*.png"), *out.glob("*.gif")])]
     report = out / "README.md"
     report.write_text("\n".join(lines) + "\n")
