@@ -56,7 +56,7 @@ def test_computed_torque_tracks_the_sinusoid_and_decouples_the_other_joints(tmp_
         e = np.degrees(t.reference_position - t.true_position)
         return np.sqrt((e[:, 3] ** 2).mean()), np.abs(np.delete(e, 3, axis=1)).max()
     (ct_rms, ct_others), (paper_rms, paper_others) = errors(ct), errors(paper)
-    assert ct_rms < 1.0                         # tracks (the paper's full feedforward: 0.5 deg)
+    assert ct_rms < min(1.0, paper_rms)         # tracks, better than the paper's full feedforward
     assert ct_others < paper_others / 2, (ct_others, paper_others)
 
 

@@ -46,6 +46,7 @@ from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.runs import announce
 from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepDriver, Offer, PlantMode, Publish,
+                                     histogram_bin, histogram_percentile_ms,
                                      Readiness, RealtimeDriver, Resend, StartupFailed, Timing)
 from ddarm_sim.plant.integrator import Scheme
 from ddarm_sim.plant.plant import Measurement, Plant, PlantConfig
@@ -240,7 +241,7 @@ class PlantNode(Node):
         if self.driver.graph_ready and m.tick > 0:
             now = time.perf_counter()
             if self.last_advance is not None:
-                self.tick_gap_counts[min(int((now - self.last_advance) * 1e5), 10_000)] += 1
+                self.tick_gap_counts[histogram_bin(now - self.last_advance)] += 1
             self.last_advance = now
             if self.progress_ticks and m.tick % self.progress_ticks == 0:
                 self.get_logger().info(announce.progress_line(m.time_s))
@@ -362,12 +363,8 @@ class PlantNode(Node):
         self.stop_requested = True
 
     def _gap_percentile(self, q: float) -> float:
-        """Percentile (ms) of the wall time between ticks, from the 10 us histogram."""
-        total = self.tick_gap_counts.sum()
-        if total == 0:
-            return float("nan")
-        k = int(np.searchsorted(np.cumsum(self.tick_gap_counts), q / 100.0 * total))
-        return (k + 0.5) * 0.01
+        """Percentile (ms) of the wall time between ticks."""
+        return histogram_percentile_ms(self.tick_gap_counts, q)
 
 
 def main(args=None) -> int:

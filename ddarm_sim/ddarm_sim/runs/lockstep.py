@@ -261,6 +261,20 @@ class LockstepDriver(_Driver):
         return actions
 
 
+def histogram_bin(seconds: float) -> int:
+    """The bin of a wall-clock duration in a 10 us histogram to 100 ms (constant memory)."""
+    return min(max(int(seconds * 1e5), 0), 10_000)
+
+
+def histogram_percentile_ms(counts: np.ndarray, q: float) -> float:
+    """Percentile q (ms) of a 10 us histogram (bin centres); NaN when empty."""
+    total = counts.sum()
+    if total == 0:
+        return float("nan")
+    k = int(np.searchsorted(np.cumsum(counts), q / 100.0 * total))
+    return (k + 0.5) * 0.01
+
+
 @dataclass
 class Freshness:
     """Realtime mode: what each joint's command was when the plant stepped with it, over
@@ -274,14 +288,10 @@ class Freshness:
     age_counts: np.ndarray = field(default_factory=lambda: np.zeros(10_001, dtype=np.int64))
 
     def add_age(self, age_s: float) -> None:
-        self.age_counts[min(max(int(age_s * 1e5), 0), 10_000)] += 1
+        self.age_counts[histogram_bin(age_s)] += 1
 
     def age_percentile_ms(self, q: float) -> float:
-        total = self.age_counts.sum()
-        if total == 0:
-            return float("nan")
-        k = int(np.searchsorted(np.cumsum(self.age_counts), q / 100.0 * total))
-        return (k + 0.5) * 0.01
+        return histogram_percentile_ms(self.age_counts, q)
 
     def summary(self) -> str:
         return (f"commands fresh {self.fresh}, stale {self.stale}, missing {self.missing} (joint-ticks); "
