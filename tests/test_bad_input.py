@@ -84,9 +84,10 @@ CASES = [
     # node         topic                         factory                                                     reason
     ("plant", command_topic("joint_1"), lambda: command(voltage=math.nan), "not_finite"),
     ("plant", command_topic("joint_1"), lambda: command(voltage=math.inf), "not_finite"),
-    ("plant", command_topic("joint_2"), lambda: command(joint="joint_1"), "wrong_joint"),
-    ("plant", command_topic("joint_1"), lambda: command(tick=5), "future"),
-    ("plant", command_topic("joint_1"), lambda: command(tick=0, stamp_tick=3), "bad_stamp"),
+    # refused commands carry a voltage (7 V) that would show in the next state if applied
+    ("plant", command_topic("joint_2"), lambda: command(joint="joint_1", voltage=7.0), "wrong_joint"),
+    ("plant", command_topic("joint_1"), lambda: command(tick=5, voltage=7.0), "future"),
+    ("plant", command_topic("joint_1"), lambda: command(tick=0, stamp_tick=3, voltage=7.0), "bad_stamp"),
     ("plant", "/ddarm/disturbance", lambda: Disturbance(frame="dh_frame_6", force=[math.nan, 0.0, 0.0]), "NaN"),
     ("plant", "/ddarm/disturbance", lambda: Disturbance(joint_torque=[1.0, 2.0]), "joint_torque has 2 values"),
     ("plant", "/ddarm/disturbance", lambda: Disturbance(frame="no_such_link", force=[1.0, 0.0, 0.0]), "no_such_link"),
@@ -120,7 +121,8 @@ def graph(tmp_path_factory):
     """One plant, one servo (joint_4) and one trajectory node, with no controllers
     attached to the plant: lockstep holds tick 0 until this test sends commands."""
     domain = RosDomain(tmp_path_factory.mktemp("bad_input"))
-    plant = domain.start("ddarm_sim", "plant", params={"fault_timeout_s": 60.0})
+    # no servo for joints 1-3, 5, 6: the start-up timeout must outlast the module's tests
+    plant = domain.start("ddarm_sim", "plant", params={"fault_timeout_s": 60.0, "startup_timeout_s": 600.0})
     servo = domain.start("ddarm_control", "servo", node_name="servo_joint_4",
                          params={"joint": "joint_4", "require_feedforward": False},
                          args=["--ros-args", "-r", "__node:=servo_joint_4"], name="servo")
@@ -181,16 +183,32 @@ def test_a_burst_of_10k_commands_in_one_second_is_refused_without_flooding(graph
 
 
 def test_nodes_go_on_working_after_bad_input(graph):
+    """After every refused message, good commands for tick 0 advance the plant, and its
+    state at tick 1 is exactly Plant.step with the accepted voltages alone (no refused
+    command, NaN or disturbance in it): the same step computed in this process."""
+    from ddarm_description.params import load_arm_params
+    from ddarm_msgs.msg import ArmState, DriveState
+    from ddarm_sim.plant.plant import Plant, PlantConfig
     domain, status, pubs, procs = graph
     states = domain.probe.subscribe(JointState, "/joint_states", tick_qos())
+    truth = domain.probe.subscribe(ArmState, "/ddarm/ground_truth", tick_qos())
+    drive = domain.probe.subscribe(DriveState, "/ddarm/drive_state", tick_qos())
+    at_tick_1 = lambda msgs: [m for m in msgs if m.header.stamp.nanosec == 1_000_000]  # noqa: E731
     advanced = False
     for _ in range(20):                               # good commands for tick 0 advance the plant
         for j in NAMES:
             _publisher(domain, pubs, command_topic(j)).publish(command(joint=j, tick=0))
-        advanced = domain.probe.spin_until(lambda: any(s.header.stamp.nanosec == 1_000_000 for s in states), 1.5)
+        advanced = domain.probe.spin_until(lambda: at_tick_1(states) and at_tick_1(truth) and at_tick_1(drive), 1.5)
         if advanced:
             break
     assert advanced, "plant did not advance"
+    applied = np.array(at_tick_1(drive)[0].voltage)
+    assert np.all(np.isfinite(applied)) and not np.any(applied == 7.0), applied
+    assert np.array_equal(np.delete(applied, 3), np.zeros(5))      # joint 4: its servo's answer
+    twin = Plant(load_arm_params(), PlantConfig(), np.zeros(6)).step(applied)
+    state = at_tick_1(truth)[0]
+    assert np.array_equal(np.array(state.position), twin.true_position)
+    assert np.array_equal(np.array(state.velocity), twin.true_velocity)
     before = len(status["trajectory"])
     _publisher(domain, pubs, "/ddarm/joint_trajectory").publish(joint_trajectory())
     assert domain.probe.spin_until(

@@ -1,0 +1,49 @@
+"""Same bits through the graph for each feature a scenario can switch on: a launched run
+equals ``ddarm simulate`` of the same file, field by field (np.array_equal), with a
+disturbance, a payload (plant and feedforward), the lag compensator, a joint's own
+damping, two joints with full feedforward, and section 4's geared arm."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
+from ddarm_sim.runs.simulate import simulate
+
+pytestmark = pytest.mark.ros
+FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque", "reference_position")
+
+
+def variant(tmp_path, base: str, **changes) -> str:
+    data = yaml.safe_load(find_scenario(base).read_text())
+    for key, value in changes.items():
+        data[key] = {**data.get(key, {}), **value} if isinstance(value, dict) else value
+    path = tmp_path / f"{base}_variant.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+VARIANTS = {
+    "disturbance": ("step_joint_4", {"disturbance": {"joint_torque_nm": [0.0, 0.0, 0.0, 2.0, 0.0, 0.0],
+                                                     "start_s": 0.2}}),
+    "payload": ("step_joint_4", {"plant": {"payload_kg": 2.0}, "feedforward": {"payload_kg": 2.0}}),
+    "lag_compensator": ("step_joint_4", {"controller": {"joints": {"joint_4": {"lag_compensator": True}}}}),
+    "own_damping": ("fig9_joint_1_overdamped", {"duration_s": 0.8}),
+    "two_joints_full": ("two_joints_4_6_full", {"duration_s": 1.0}),
+    "geared_arm": ("indirect_drive_step_joint_1", {"duration_s": 0.6}),
+}
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_a_feature_switched_on_keeps_the_graph_equal_to_simulate(tmp_path, name):
+    base, changes = VARIANTS[name]
+    path = variant(tmp_path, base, **changes)
+    result = Launcher(path, tmp_path / "run", quiet=True).run()
+    assert result.exit_code == 0
+    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(recorded, field), getattr(expected, field), err_msg=field)
