@@ -48,3 +48,37 @@ def test_bad_scenario_is_refused_naming_file_and_key(tmp_path, text, key, reason
     with pytest.raises(ConfigError) as err:
         load_scenario(_write(tmp_path, text))
     assert err.value.key == key and reason in err.value.reason and "bad.yaml" in err.value.source
+
+
+BASE = "name: x\ndescription: y\ninitial_position_deg: [0, 45, 0, 0, 0, 0]\n"
+
+
+@pytest.mark.parametrize("written", ["2e-1", "0.2", "2.0e-1", "2E-1", "+2.0e-1"])
+def test_a_number_in_exponent_form_is_a_number_however_written(tmp_path, written):
+    """PyYAML reads YAML 1.1, where 2e-1 or 1.0e9 are strings; DDArm reads them as numbers."""
+    assert load_scenario(_write(tmp_path, BASE + f"duration_s: {written}\n")).duration_s == 0.2
+
+
+def test_a_run_too_long_for_memory_is_refused_before_it_starts_naming_the_longest(tmp_path):
+    """duration_s: 1.0e9 (11.6 days): a clear error that says what fits, not a numpy
+    allocation traceback or the kernel's OOM killer."""
+    with pytest.raises(ConfigError, match=r"scenario.duration_s: 1e\+09 s at 1000 Hz .* at most about"):
+        load_scenario(_write(tmp_path, BASE + "duration_s: 1.0e9\n"))
+
+
+def test_the_memory_per_tick_is_what_a_run_holds():
+    """BYTES_PER_TICK against the arrays a simulated run really holds: the tape and the
+    sampled reference (measured with nbytes), so the up-front limit cannot drift."""
+    from dataclasses import fields
+    from ddarm_description.params import load_arm_params
+    from ddarm_sim.runs.scenario import BYTES_PER_TICK, check_memory, find_scenario
+    from ddarm_sim.runs.simulate import simulate
+    s = load_scenario(find_scenario("step_joint_6"))
+    tape = simulate(s)
+    ref = s.sampled_reference(load_arm_params())
+    held = sum(getattr(tape, f.name).nbytes for f in fields(tape) if f.name != "joint_names")
+    held += ref.position.nbytes + ref.velocity.nbytes + ref.acceleration.nbytes
+    assert abs(held - (s.num_ticks + 1) * BYTES_PER_TICK) <= 3 * 6 * 8          # within one reference row
+    check_memory(s, "x", available=10 ** 9)                       # 0.6 s fits in 1 GB
+    with pytest.raises(ConfigError, match="at most about"):
+        check_memory(s, "x", available=(s.num_ticks + 1) * BYTES_PER_TICK)   # needs more than 80 % of it

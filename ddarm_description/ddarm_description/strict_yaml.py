@@ -1,8 +1,8 @@
 """Strict loading of YAML into frozen dataclasses.
 
 An unknown key, a missing key or a value of the wrong type is a ``ConfigError``
-naming the file and the dotted key path. YAML is read with ``yaml.safe_load`` so a
-file can never construct Python objects.
+naming the file and the dotted key path. YAML is read with a ``yaml.SafeLoader`` (so a
+file can never construct Python objects) that also reads YAML 1.2's floats (``1e9``).
 """
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import math
 import types
 import typing
 from pathlib import Path
+import re
 from typing import Any, TypeVar
 
 import yaml
@@ -18,6 +19,18 @@ import yaml
 from .errors import ConfigError
 
 T = TypeVar("T")
+
+
+class _Loader(yaml.SafeLoader):
+    """yaml's SafeLoader with YAML 1.2's floats: PyYAML follows YAML 1.1, where ``1.0e9``
+    and ``1e9`` (no sign in the exponent) are strings; a user writing a duration that way
+    means a number."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
 
 
 def read_yaml(path: Path | str) -> Any:
@@ -28,7 +41,7 @@ def read_yaml(path: Path | str) -> Any:
     except OSError as exc:
         raise ConfigError(str(path), "<file>", f"cannot read: {exc}") from exc
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_Loader)       # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as exc:
         raise ConfigError(str(path), "<file>", f"malformed YAML: {exc}") from exc
 

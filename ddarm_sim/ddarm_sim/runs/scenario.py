@@ -24,6 +24,8 @@ from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
 
+from ddarm_sim.analysis.tape import JOINT_FIELDS
+
 
 @dataclass(frozen=True)
 class PlantSpec:
@@ -128,11 +130,46 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
             raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
                               f"unknown joint {name!r}")
     check_controllers(scenario, params, source)
+    check_memory(scenario, source)
     ref = scenario.sampled_reference(params)
     reasons = check_reference(np.arange(ref.num_samples) * ref.period_s, ref.position, ref.velocity,
                               ref.acceleration, params, Feedforward(params, "full").torques)
     if reasons:
         raise ConfigError(source, "scenario.reference", "; ".join(reasons))
+
+
+#: memory a run holds per tick, whole for the run: the tape's per-joint float64 fields and
+#: its time, and the sampled reference (position, velocity, acceleration of six joints)
+BYTES_PER_TICK = (len(JOINT_FIELDS) * 6 + 1) * 8 + 3 * 6 * 8
+#: the share of the machine's available memory a run may plan to take
+MEMORY_SHARE = 0.8
+
+
+def available_memory_bytes() -> int | None:
+    """MemAvailable of /proc/meminfo (Linux), None where it cannot be read."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def check_memory(scenario: Scenario, source: str, available: int | None = None) -> None:
+    """Refuse, before anything runs, a scenario whose tape and reference would not fit in
+    memory (a run holds them whole), naming the longest duration that would."""
+    available = available_memory_bytes() if available is None else available
+    if available is None:
+        return
+    need = (scenario.num_ticks + 1) * BYTES_PER_TICK
+    if need > MEMORY_SHARE * available:
+        longest = MEMORY_SHARE * available / BYTES_PER_TICK / scenario.control_rate_hz
+        raise ConfigError(source, "scenario.duration_s",
+                          f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} "
+                          f"ticks; a run holds its tape and reference whole, {BYTES_PER_TICK} bytes a tick "
+                          f"({need / 1e9:.3g} GB), and this machine has {available / 1e9:.3g} GB available: at most "
+                          f"about {longest:.3g} s ({longest / 3600:.3g} h) at this rate")
 
 
 def check_controllers(scenario: Scenario, params: ArmParams, source: str) -> None:
