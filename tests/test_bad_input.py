@@ -230,3 +230,44 @@ def test_bad_parameter_update_is_refused_with_a_reason(graph, name, value, reaso
     result = future.result().results[0]
     assert not result.successful
     assert reason.lower() in result.reason.lower() or not reason
+
+
+def test_a_refused_reference_leaves_the_servo_on_the_previous_one(ros_domain):
+    """A servo given a good reference, then a NaN one, answers the next states exactly as
+    the in-process law does with the good reference alone (the refused one had no effect)."""
+    from ddarm_control.controller import ControllerSpec, servo_config
+    from ddarm_control.joint_servo import JointServo
+    from ddarm_control.servo import ServoLaw
+    from ddarm_description.params import load_arm_params
+    servo = ros_domain.start("ddarm_control", "servo", params={"joint": "joint_4", "require_feedforward": False})
+    assert servo.wait_for_output("ready", 120), servo.log()
+    probe = ros_domain.probe
+    commands = probe.subscribe(JointCommand, command_topic("joint_4"), tick_qos())
+    status = probe.subscribe(DiagnosticArray, status_topic("servo"), event_qos())
+    refs = probe.node.create_publisher(SampledTrajectory, "/ddarm/reference", latched_qos())
+    states = probe.node.create_publisher(JointState, "/joint_states", tick_qos())
+    assert probe.wait_for_subscribers(refs, 1, 30) and probe.wait_for_subscribers(states, 1, 30)
+    good = Sampled(0, 1e-3, np.full((10, 6), 0.1), np.zeros((10, 6)), np.zeros((10, 6)))
+    law = JointServo(ServoLaw(servo_config(load_arm_params(), ControllerSpec(), "joint_4", np.zeros(6))), 1e-3,
+                     require_feedforward=False)
+    law.set_reference(good.joint(3), 1)
+    readings = [(0.0, 0.0), (0.001, 0.02), (0.003, 0.05), (0.006, 0.04)]
+
+    def answered(k: int) -> JointCommand:
+        q, v = readings[k]
+        msg = joint_state(position=[0, 0, 0, q, 0, 0], tick=k)
+        msg.velocity = [0, 0, 0, v, 0, 0]
+        for _ in range(50):                       # best effort: again until this tick is answered
+            states.publish(msg)
+            if probe.spin_until(lambda: any(c.tick == k for c in commands), 0.2):
+                break
+        return next(c for c in commands if c.tick == k)
+    refs.publish(cconv.sampled_to_msg(good, NAMES, 1))
+    # the latched topic keeps one message: the good one must have arrived before the bad one
+    first = answered(0)
+    refs.publish(sampled(bad="nan"))
+    assert probe.spin_until(lambda: any("NaN or infinite" in s.message for m in status for s in m.status), 30)
+    for k in range(len(readings)):
+        got = first if k == 0 else answered(k)
+        expected = law.answer(k, *readings[k])
+        assert got.voltage == expected.voltage and got.reference_id == 1, (k, got.voltage, expected.voltage)
