@@ -57,6 +57,24 @@ def test_identification_recovers_t_and_k_to_2_percent():
     assert fit.gain == pytest.approx(k_true, rel=0.02)
 
 
+def test_one_velocity_gain_gives_a_time_constant_that_follows_the_configuration():
+    """Fig. 4 / 3.4 with the paper's one circuit: joint 1's Kv designed at Table 4's
+    theta_2 = 45 deg and held; under feedback T = J_11 / C' with C' fixed, so the fitted T
+    at theta_2 = 0 and 90 deg scale as the model's J_11 (5.0 and 26.5 kg m^2, Table 2),
+    which a re-design per configuration would hide."""
+    from ddarm_control.gains import design_gains, inertia_at
+    kv = design_gains(PARAMS, np.radians([0, 45, 0, 0, 0, 0]))[0].kv_v_s_per_rad
+    taus, inertias = [], []
+    for t2 in (0.0, 90.0):
+        q = np.radians([0, t2, 0, 0, 0, 0])
+        fr = measure_response(PARAMS, 0, q, np.geomspace(0.5, 8.0, 4), 0.3 * PARAMS.input_limit[0], kv=kv,
+                              quantized=False, cycles=3)
+        taus.append(fit_first_order(fr).time_constant_s)
+        inertias.append(inertia_at(PARAMS, q)[0])
+    assert taus[1] / taus[0] == pytest.approx(inertias[1] / inertias[0], rel=0.05)
+    assert inertias[1] / inertias[0] > 4.0
+
+
 @pytest.mark.parametrize("joint,length", [("joint_1", 0.510), ("joint_4", 0.315), ("joint_6", 0.110)])
 def test_stiffness_ratio_with_compensation_is_10(joint, length):
     """Table 5: Ks with / without the lag compensator = 10 +- 1 (7.2); joint 1's lag pole

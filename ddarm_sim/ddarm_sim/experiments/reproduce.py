@@ -224,10 +224,17 @@ def identification(out: Path, progress: Progress) -> list[Row]:
     rows = []
     fig, axes = plt.subplots(2, 3, figsize=(14, 6.5))
     cases = [(0, 0.0), (0, 45.0), (0, 90.0), (3, 0.0), (5, 0.0)]
+    # Kv designed once, at the experiment's configuration (joint 1: Table 4's theta_2), and
+    # held at the other configurations as the paper's one circuit was: Fig. 4 then shows
+    # how the response under feedback changes with the configuration
+    q_design = np.zeros(6)
+    q_design[1] = math.radians(ident.table_4_theta_2_deg)
+    designed = design_gains(arm, q_design)
+    colors = {0.0: "tab:blue", 45.0: "tab:orange", 90.0: "tab:green"}
     for j, t2 in cases:
         q = np.zeros(6)
         q[1] = math.radians(t2)
-        g = design_gains(arm, q)[j]
+        g = designed[j] if j == 0 else design_gains(arm, q)[j]
         open_fr = measure_response(arm, j, q, freqs, 0.3 * arm.input_limit[j])
         fb_fr = measure_response(arm, j, q, freqs, 0.3 * arm.input_limit[j], kv=g.kv_v_s_per_rad)
         fo, ff = fit_first_order(open_fr), fit_first_order(fb_fr)
@@ -239,18 +246,22 @@ def identification(out: Path, progress: Progress) -> list[Row]:
                         fo.time_constant_s, "" if table else "Fig. 4 configuration; Table 4 lists one"))
         rows.append(Row("Table 4 (5.1)", f"{name} T under velocity feedback (s)",
                         ident.feedback_time_constant_s[k] if table else None, ff.time_constant_s,
-                        "Kv designed from this tau on the model; the fit includes the velocity quantization"))
+                        "Kv designed from this tau on the model; the fit includes the velocity quantization"
+                        if table else f"Kv of theta_2 = {ident.table_4_theta_2_deg:g} deg held (one circuit)"))
         col = {0: 0, 3: 1, 5: 2}[j]
-        if j != 0 or t2 == 45.0:
-            for fr, fit, lbl in ((open_fr, fo, "open loop"), (fb_fr, ff, "velocity feedback")):
-                axes[0, col].loglog(fr.frequency_hz, np.abs(fr.response), "o", label=f"{lbl} (sim)")
-                fine = np.geomspace(0.1, 30, 200)
-                axes[0, col].loglog(fine, np.abs(fit.response(fine)), "-", lw=1, label=f"fit T={fit.time_constant_s:.3f} s")
-                axes[1, col].semilogx(fr.frequency_hz, np.degrees(np.angle(fr.response)), "o")
-                axes[1, col].semilogx(fine, np.degrees(np.angle(fit.response(fine))), "-", lw=1)
-            axes[0, col].set_title(f"joint {j + 1}" + (" (theta_2 = 45 deg)" if j == 0 else ""))
-            axes[0, col].legend(fontsize=7)
-            axes[1, col].set_xlabel("frequency (Hz)")
+        fine = np.geomspace(0.1, 30, 200)
+        for fr, fit, lbl, mark in ((open_fr, fo, "open loop", "o"), (fb_fr, ff, "velocity feedback", "s")):
+            extra = {"color": colors[t2]} if j == 0 else {}
+            where = f", theta_2 {t2:g}" if j == 0 else ""
+            axes[0, col].loglog(fr.frequency_hz, np.abs(fr.response), mark, ms=4, label=f"{lbl}{where}: T={fit.time_constant_s:.3f} s", **extra)
+            axes[0, col].loglog(fine, np.abs(fit.response(fine)), "-", lw=1, **extra)
+            # phase unwrapped from the lowest frequency: a response past -180 deg is drawn there
+            axes[1, col].semilogx(fr.frequency_hz, np.degrees(np.unwrap(np.angle(fr.response))), mark, ms=4, **extra)
+            axes[1, col].semilogx(fine, np.degrees(np.unwrap(np.angle(fit.response(fine)))), "-", lw=1, **extra)
+        axes[0, col].set_title(f"joint {j + 1}" + (" (Fig. 4: theta_2 = 0, 45, 90 deg)" if j == 0 else ""))
+        axes[0, col].legend(fontsize=6)
+        axes[1, col].axhline(-180.0, color="0.7", lw=0.8)
+        axes[1, col].set_xlabel("frequency (Hz)")
     axes[0, 0].set_ylabel("|theta / u| (rad/V)")
     axes[1, 0].set_ylabel("phase (deg)")
     fig.suptitle("Figs. 4-6: frequency responses and fits of K/(s(Ts+1)) (in-process, other joints held)")
