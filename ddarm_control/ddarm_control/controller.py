@@ -45,13 +45,17 @@ class ControllerSpec:
         if not 0.1 <= self.damping_factor <= 10.0:
             raise ValueError(f"damping_factor {self.damping_factor} outside [0.1, 10]")
 
+    def damping_for(self, joint: str) -> float:
+        """The joint's own damping factor, else the controller's."""
+        own = self.joints.get(joint, JointControl()).damping_factor
+        return self.damping_factor if own is None else own
+
 
 def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: np.ndarray,
                  payload_kg: float = 0.0) -> ServoConfig:
     i = params.index(joint)
     choice = spec.joints.get(joint, JointControl())
-    zeta = spec.damping_factor if choice.damping_factor is None else choice.damping_factor
-    gains = design_gains(params, q_design, zeta, payload_kg)[i]
+    gains = design_gains(params, q_design, spec.damping_for(joint), payload_kg)[i]
     kp = gains.kp_v_per_rad if choice.kp_v_per_rad is None else choice.kp_v_per_rad
     kv = gains.kv_v_s_per_rad if choice.kv_v_s_per_rad is None else choice.kv_v_s_per_rad
     u_max = float(params.input_limit[i])

@@ -5,11 +5,18 @@ One place decodes times into ticks, for every node and tool:
   ``ticks_in(seconds)``    a duration in ticks, rounded to the nearest (scenario times);
   ``exact(ns)``            the tick whose time is exactly ns, or None (a message stamped
                            between ticks is not a tick's: it is refused);
-  ``at_or_before(ns)``     the last tick that has begun at time ns (a user's "now").
+  ``at_or_before(ns)``     the last tick that has begun at time ns (a user's "now");
+  ``tick_of(stamp)``       ``exact`` of a builtin_interfaces/Time (a message's header stamp).
+``stamp_ns(stamp)`` is a stamp's time in integer nanoseconds.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time (anything with sec and nanosec) in integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def period_ns(rate_hz: float) -> int:
@@ -50,3 +57,6 @@ class TickClock:
 
     def at_or_before(self, ns: int) -> int:
         return ns // self.period_ns
+
+    def tick_of(self, stamp) -> int | None:
+        return self.exact(stamp_ns(stamp))

@@ -73,7 +73,7 @@ def gains() -> str:
 def steps() -> str:
     from ddarm_description.params import load_arm_params
     from ddarm_sim.analysis.metrics import step_metrics
-    from ddarm_sim.experiments.reproduce import PANELS, _damping
+    from ddarm_sim.experiments.reproduce import PANELS
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     from ddarm_sim.runs.simulate import simulate
     arm = load_arm_params()
@@ -85,7 +85,7 @@ def steps() -> str:
         for scenario in (PANELS[j][0], f"step_{name}"):
             s = load_scenario(find_scenario(scenario))
             m = step_metrics(simulate(s), j - 1, start_s=s.reference[0].start_s)
-            rows.append(f"| {name} | `{scenario}` | {_damping(s, name):g} | {m.delay_time_s * 1e3:.1f} ms | "
+            rows.append(f"| {name} | `{scenario}` | {s.controller.damping_for(name):g} | {m.delay_time_s * 1e3:.1f} ms | "
                         f"{paper[name] * 1e3:.0f} ms | {m.settling_time_s * 1e3:.0f} ms | "
                         f"{max(m.overshoot_fraction, 0.0) * 100:.1f} % |")
     return "\n".join(rows)

@@ -246,6 +246,10 @@ def _parameter_problem(spec: Param, value: Any) -> str:
 
 
 # -- status ---------------------------------------------------------------------------
+#: how many refusals of one kind a node reports before it reports only every 1000th
+MAX_REPORTED = 10
+
+
 class StatusReporter:
     """Publishes diagnostic_msgs/DiagnosticArray on /ddarm/<node>/status and logs once."""
 
@@ -260,6 +264,15 @@ class StatusReporter:
     def count(self, key: str, n: int = 1) -> int:
         self.counters[key] = self.counters.get(key, 0) + n
         return self.counters[key]
+
+    def refuse(self, kind: str, text: str, level: bytes | int = DiagnosticStatus.WARN, subject: str = "",
+               stamp=None) -> None:
+        """A refused input of ``kind``, counted; reported (status and log) the first
+        MAX_REPORTED times, then every 1000th, so a flood of bad input cannot flood the log."""
+        n = self.count(f"refused_{kind}")
+        if n <= MAX_REPORTED or n % 1000 == 0:
+            what = f"{subject} ({kind}, #{n})" if subject else f"{kind} (#{n})"
+            self.report(level, f"refused {what}: {text}", stamp=stamp)
 
     def report(self, level: bytes | int, message: str, stamp=None, log: bool = True,
                **values: Any) -> None:

@@ -48,7 +48,6 @@ PARAMETERS = [
     Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
           read_only=True),
 ]
-MAX_LOGGED = 10
 
 
 class ControllerNode(Node):
@@ -84,16 +83,11 @@ class ControllerNode(Node):
         self.get_logger().info(f"controller {type(self.controller).__name__} ({p['class_path']}) ready "
                                f"for {', '.join(self.joints)}")
 
-    def _refuse(self, kind: str, text: str, level=StatusReporter.WARN) -> None:
-        n = self.status.count(f"refused_{kind}")
-        if n <= MAX_LOGGED or n % 1000 == 0:
-            self.status.report(level, f"refused {kind} (#{n}): {text}")
-
     def on_reference(self, msg: SampledTrajectory) -> None:
         try:
             self.reference = conv.msg_to_sampled(msg, self.names)
         except ValueError as exc:
-            self._refuse("reference", str(exc))
+            self.status.refuse("reference", str(exc))
             return
         self.reference_id = msg.reference_id
 
@@ -101,12 +95,12 @@ class ControllerNode(Node):
         try:
             self.feedforward = (msg.reference_id, conv.msg_to_feedforward(msg, self.names))
         except ValueError as exc:
-            self._refuse("feedforward", str(exc))
+            self.status.refuse("feedforward", str(exc))
 
     def on_state(self, msg: JointState) -> None:
-        tick = self.clock.exact(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        tick = self.clock.tick_of(msg.header.stamp)
         if tick is None:
-            self._refuse("joint_state", "stamp is not a tick's time")
+            self.status.refuse("joint_state", "stamp is not a tick's time")
             return
         if self.answered is not None and tick <= self.answered[0]:
             if tick == self.answered[0]:
@@ -119,7 +113,7 @@ class ControllerNode(Node):
             self.status.count("waiting_reference" if ref is None else "waiting_feedforward")
             return
         if list(msg.name) != self.names or len(msg.position) != 6 or len(msg.velocity) != 6:
-            self._refuse("joint_state", f"expected position and velocity of {self.names}, got {list(msg.name)}")
+            self.status.refuse("joint_state", f"expected position and velocity of {self.names}, got {list(msg.name)}")
             return
         if self.wait_for_recorder:
             if any(pub.get_subscription_count() < 2 for pub in self.pubs):
@@ -133,7 +127,7 @@ class ControllerNode(Node):
         try:
             volts = command_of(self.controller, inputs).tolist()
         except ControllerError as exc:
-            self._refuse("command", f"{exc}; nothing published (the plant applies u = 0 after its fault "
+            self.status.refuse("command", f"{exc}; nothing published (the plant applies u = 0 after its fault "
                                     f"timeout)", StatusReporter.ERROR)
             return
         commands = []

@@ -73,7 +73,6 @@ COMPOSED_PARAMETERS = [
           read_only=True, type="string_array"),
 ]
 
-MAX_LOGGED = 10
 
 
 class ServoNode(Node):
@@ -112,16 +111,11 @@ class ServoNode(Node):
                                f"brake {'on' if c.speed_limit.brake_factor > 1 else 'off'}, "
                                f"lag {'on' if c.lag else 'off'}")
 
-    def _refuse(self, kind: str, text: str) -> None:
-        n = self.status.count(f"refused_{kind}")
-        if n <= MAX_LOGGED or n % 1000 == 0:
-            self.status.report(StatusReporter.WARN, f"refused {kind} (#{n}): {text}")
-
     def on_reference(self, msg: SampledTrajectory) -> None:
         try:
             ref = conv.msg_to_sampled(msg, self.names)
         except ValueError as exc:
-            self._refuse("reference", str(exc))
+            self.status.refuse("reference", str(exc))
             return
         # keep this joint's columns only: a 1 h reference is 0.5 GB for all six joints
         self.core.set_reference(ref.joint(self.index), msg.reference_id)
@@ -132,7 +126,7 @@ class ServoNode(Node):
         try:
             torque = conv.msg_to_feedforward(msg, self.names)
         except ValueError as exc:
-            self._refuse("feedforward", str(exc))
+            self.status.refuse("feedforward", str(exc))
             return
         self.core.set_feedforward(msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term)
         del torque, msg
@@ -162,19 +156,19 @@ class ServoNode(Node):
         if "plant" in self.reported_missing:
             self.reported_missing.discard("plant")
             self.status.report(StatusReporter.OK, "state from the plant again")
-        tick = self.clock.exact(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        tick = self.clock.tick_of(msg.header.stamp)
         if tick is None:
-            self._refuse("joint_state", f"stamp {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} s "
+            self.status.refuse("joint_state", f"stamp {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} s "
                                         f"is not a tick's time")
             return
         try:
             i = list(msg.name).index(self.joint)
             position, velocity = float(msg.position[i]), float(msg.velocity[i])
         except (ValueError, IndexError):
-            self._refuse("joint_state", f"no {self.joint} position/velocity in names {list(msg.name)}")
+            self.status.refuse("joint_state", f"no {self.joint} position/velocity in names {list(msg.name)}")
             return
         if not (np.isfinite(position) and np.isfinite(velocity)):
-            self._refuse("joint_state", f"{self.joint}: non-finite position {position} / velocity {velocity}")
+            self.status.refuse("joint_state", f"{self.joint}: non-finite position {position} / velocity {velocity}")
             return
         if self.wait_for_recorder:
             if self.pub_cmd.get_subscription_count() < 2 or (

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ddarm_description.kinematics.urdf_tree import UrdfTree, quaternion_matrix
+from ddarm_control.ticks import stamp_ns
 
 from ddarm_sim.analysis.figures import pyplot
 from ddarm_sim.analysis.tape import Tape
@@ -47,9 +48,6 @@ def _with_marker(poses: list[np.ndarray]) -> np.ndarray:
     tip = poses[-1]
     return np.array([p[:3, 3] for p in poses] + [tip[:3, 3] + TIP_MARKER_M * tip[:3, 0]])
 
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _matrix(t) -> np.ndarray:
@@ -85,10 +83,10 @@ def frames_from_bag(bag: Path, fps: float = 25.0, start_s: float = 0.0, end_s: f
         if topic == "/tf_static":
             static.update({t.child_frame_id: (t.header.frame_id, _matrix(t)) for t in msg.transforms})
         elif topic == "/tf" and msg.transforms:
-            tf.append((_ns(msg.transforms[0].header.stamp),
+            tf.append((stamp_ns(msg.transforms[0].header.stamp),
                        {t.child_frame_id: (t.header.frame_id, _matrix(t)) for t in msg.transforms}))
         elif topic == "/joint_states":
-            states.append((_ns(msg.header.stamp), tuple(msg.name), np.array(msg.position)))
+            states.append((stamp_ns(msg.header.stamp), tuple(msg.name), np.array(msg.position)))
         else:
             references.append(msg)
     use_tf = bool(tf) and _tf_points({**static, **tf[0][1]}) is not None

@@ -11,15 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ddarm_control.ticks import stamp_ns
 from ddarm_sim.recording.bag import BagError, read_messages
 from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
 from ddarm_sim.analysis.tape import TapeBuilder, Tape
 
 NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def bag_to_tape(bag: Path) -> Tape:
@@ -40,7 +38,7 @@ def bag_to_tape(bag: Path) -> Tape:
             first_reference = first_reference if first_reference is not None else int(msg.reference_id)
             period_ns = int(round(msg.period * 1e9))
         elif topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state"):
-            rows.setdefault(topic, {})[_ns(msg.header.stamp)] = msg
+            rows.setdefault(topic, {})[stamp_ns(msg.header.stamp)] = msg
         elif topic.endswith("/command"):
             servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
     if not references or "/joint_states" not in rows:

@@ -106,7 +106,7 @@ def steps(out: Path, progress: Progress) -> tuple[list[Row], dict]:
         for scenario, label in ((PANELS[j][0], f"Fig. 9 {PANELS[j][1]}"), (f"step_joint_{j}", "Fig. 9, zeta 0.95")):
             tape = run_graph(scenario, out)
             progress.step(scenario)
-            zeta = _damping(load_scenario(find_scenario(scenario)), name)
+            zeta = load_scenario(find_scenario(scenario)).controller.damping_for(name)
             m = step_metrics(tape, j - 1, start_s=0.05)
             tapes[(j, scenario)] = (tape, zeta, label)
             rows.append(Row(label, f"{name} delay time (ms)", paper[name] * 1e3, m.delay_time_s * 1e3,
@@ -114,11 +114,6 @@ def steps(out: Path, progress: Progress) -> tuple[list[Row], dict]:
             rows.append(Row(label, f"{name} settling time to 5 % (ms)", None, m.settling_time_s * 1e3))
             rows.append(Row(label, f"{name} overshoot (%)", None, m.overshoot_fraction * 100, f"zeta {zeta:g}"))
     return rows, tapes
-
-
-def _damping(scenario, joint: str) -> float:
-    c = scenario.controller.joints.get(joint)
-    return scenario.controller.damping_factor if c is None or c.damping_factor is None else c.damping_factor
 
 
 FF_CASES = ("none", "gravity", "gravity_damping_coulomb", "full")

@@ -7,6 +7,8 @@ from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from ddarm_control.ticks import stamp_ns
+
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Measurement
 
@@ -17,8 +19,7 @@ def stamp(tick: int, period_ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def stamp_to_ns(t: Time) -> int:
-    return t.sec * 1_000_000_000 + t.nanosec
+stamp_to_ns = stamp_ns      # ddarm_control.ticks: the one decoding of a stamp
 
 
 def joint_state(m: Measurement, names: list[str], t: Time) -> JointState:

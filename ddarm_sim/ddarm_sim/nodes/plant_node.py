@@ -102,7 +102,6 @@ PARAMETERS = [
           0.0, 1e6, read_only=True),
 ]
 
-MAX_LOGGED_PER_KIND = 10
 #: while tick 0 waits, say what for this often (s, wall)
 WAIT_LOG_PERIOD_S = 5.0
 #: parameters that act while the node runs (the others are read-only): name -> Timing field
@@ -255,10 +254,8 @@ class PlantNode(Node):
                            stamp=conv.stamp(fault.tick, self.clock.period_ns), faulted=",".join(names))
 
     def _refuse(self, kind: str, text: str) -> None:
-        n = self.status.count(f"refused_{kind}")
-        if n <= MAX_LOGGED_PER_KIND or n % 1000 == 0:
-            self.status.report(StatusReporter.WARN, f"refused command ({kind}, #{n}): {text}",
-                               stamp=conv.stamp(self.plant.state.tick, self.clock.period_ns))
+        self.status.refuse(kind, text, subject="command",
+                           stamp=conv.stamp(self.plant.state.tick, self.clock.period_ns))
 
     def _stepping(self, call, *args):
         """A driver call that may step the plant: an exception in the physics ends the run."""

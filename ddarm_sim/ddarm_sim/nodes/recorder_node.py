@@ -4,7 +4,7 @@ Subscribes (raw, the CDR bytes exactly as received) to the topics in ``topics``
 ("name:pkg/msg/Type"; their QoS is known so they are subscribed before their
 publishers exist) and, with ``all_topics``, to every other topic it discovers.
 Log time (``sim_time``, as ``ddarm launch`` records): for /clock and the per-tick topics
-(``ready_topics``) the message's own stamp (std_msgs/Header.stamp, /clock's time), so a
+(``tick_topics``) the message's own stamp (std_msgs/Header.stamp, /clock's time), so a
 replay re-publishes every tick at its own time relative to /clock; any other message the
 last /clock (its stamp may be wall-clock time: /rosout, /parameter_events).
 Without ``sim_time`` (``ddarm record``): the receive time, for every message.
@@ -22,7 +22,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ddarm_control.nodes.common import (CLOCK, LATCHED_TOPICS, TF, Param, StatusReporter, declare_parameters,
+from ddarm_control.nodes.common import (CLOCK, Param, StatusReporter, declare_parameters,
                                         latched_qos, publisher_qos)
 
 from ddarm_sim.runs import announce
@@ -36,12 +36,13 @@ PARAMETERS = [
     Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
     Param("ready_topics", [], "announce 'recording' on /ddarm/recorder/status once each of these "
-          "has delivered a message (the lockstep plant waits for it); those not latched, but /tf "
-          "(every Nth tick), are the per-tick topics", read_only=True, type="string_array"),
-    Param("tick_period_s", 0.0, "the control period: check that every tick of the ready_topics is "
+          "has delivered a message (the lockstep plant waits for it)", read_only=True, type="string_array"),
+    Param("tick_topics", [], "the per-tick topics (stamped with their tick's time, one message a tick)",
+          read_only=True, type="string_array"),
+    Param("tick_period_s", 0.0, "the control period: check that every tick of the tick_topics is "
           "in the bag, and say so when closing (0: no check)", "s", 0.0, 10.0, read_only=True),
-    Param("sim_time", False, "log times are simulated: the stamp of /clock and of each per-tick "
-          "(ready_topics) message, the last /clock (0 before it) for the others; otherwise the "
+    Param("sim_time", False, "log times are simulated: the stamp of /clock and of each tick_topics "
+          "message, the last /clock (0 before it) for the others; otherwise the "
           "receive time of every message", read_only=True),
 ]
 
@@ -102,8 +103,7 @@ class RecorderNode(Node):
         for name, type_name in specs:
             self._subscribe(name, type_name)
         self.waiting_for = set(p["ready_topics"])
-        # latched ones come once, /tf every Nth tick: the others of them are on every tick
-        self.per_tick = self.waiting_for - set(LATCHED_TOPICS) - {TF}
+        self.per_tick = set(p["tick_topics"])
         self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
                          if p["tick_period_s"] > 0 and self.per_tick else None)
         self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None

@@ -37,7 +37,6 @@ PARAMETERS = [
     Param("wait_for_recorder", False, "publish a tick's /tf only once /tf has a subscriber, and again for "
           "a re-sent state until then (so a recorded run has /tf from tick 0)", read_only=True),
 ]
-MAX_LOGGED = 10
 
 
 def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:
@@ -73,12 +72,10 @@ class StatePublisherNode(Node):
                                f"{self.period_ticks} ticks, {len(self.tree.fixed)} fixed on /tf_static")
 
     def _refuse(self, text: str) -> None:
-        n = self.status.count("refused_joint_state")
-        if n <= MAX_LOGGED or n % 1000 == 0:
-            self.status.report(StatusReporter.WARN, f"refused joint_state (#{n}): {text}; no /tf for it")
+        self.status.refuse("joint_state", f"{text}; no /tf for it")
 
     def on_state(self, msg: JointState) -> None:
-        tick = self.clock.exact(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        tick = self.clock.tick_of(msg.header.stamp)
         if tick is None or tick % self.period_ticks or tick == self.last_tick:   # off-rate, or a re-send
             return
         names = list(msg.name)

@@ -27,3 +27,10 @@ def progress_of(line: str) -> str | None:
     if PROGRESS not in line:
         return None
     return line.split(PROGRESS, 1)[1].split("s", 1)[0].strip()
+
+
+def last_line(log: str, marker: str) -> str:
+    """The message (after the logger's "[...]: " prefix) of the last line of ``log`` that
+    contains ``marker``; empty when none does."""
+    lines = [line for line in log.splitlines() if marker in line]
+    return lines[-1].split("]: ", 1)[-1] if lines else ""

@@ -63,7 +63,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     unknown = [j for j in external if j not in arm.joint_names]
     if unknown:
         raise ValueError(f"external joints {unknown} are not joints of the arm {list(arm.joint_names)}")
-    own = [j for j in s.servo_joints if j not in external]       # the paper's servo nodes
+    own = own_servo_joints(s, external)
     taken = [j for c in s.controllers for j in c.joints if j in external]
     if taken:
         raise ValueError(f"joints {taken} are both external and the scenario's controllers'")
@@ -101,9 +101,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     for joint in own:
         c = s.controller.joints.get(joint)
         params[f"servo_{joint}"] = {
-            "joint": joint, "control_rate_hz": rate,
-            "damping_factor": s.controller.damping_factor if c is None or c.damping_factor is None
-            else c.damping_factor,
+            "joint": joint, "control_rate_hz": rate, "damping_factor": s.controller.damping_for(joint),
             "kp": None if c is None else c.kp_v_per_rad,
             "kv": None if c is None else c.kv_v_s_per_rad,
             "brake": True if c is None else c.brake,
@@ -111,19 +109,24 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
             "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
             "wait_for_recorder": bag is not None, "arm": s.arm}
     if bag is not None:
+        per_tick = ["/clock", "/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state",
+                    *[f"/ddarm/{j}/command" for j in arm.joint_names]]
         params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True,
-                              "tick_period_s": 1.0 / rate,
+                              "tick_period_s": 1.0 / rate, "tick_topics": per_tick,
                               # the run starts once each of these has reached the recorder: the
-                              # per-tick topics and the latched reference and feedforward (which
+                              # per-tick topics, the latched reference and feedforward (which
                               # a later reference would replace before a slow discovery got it)
-                              "ready_topics": ["/clock", "/joint_states", "/ddarm/ground_truth",
-                                               "/ddarm/drive_state",
-                                               *[f"/ddarm/{j}/command" for j in arm.joint_names],
-                                               "/ddarm/reference", "/ddarm/feedforward", "/tf"]}
+                              # and /tf (every Nth tick: the bag has it from tick 0)
+                              "ready_topics": [*per_tick, "/ddarm/reference", "/ddarm/feedforward", "/tf"]}
     params = {node: {k: v for k, v in values.items() if v is not None and v != []}
               for node, values in params.items()}
     check_against_declarations(params)
     return params
+
+
+def own_servo_joints(s: Scenario, external: tuple[str, ...]) -> list[str]:
+    """The joints DDArm's servo nodes drive: neither external nor a ``controllers`` entry's."""
+    return [j for j in s.servo_joints if j not in external]
 
 
 def controller_nodes(s: Scenario) -> list[tuple[str, object]]:
@@ -281,7 +284,7 @@ class Launcher:
             self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
             self._start("ddarm_sim", "state_publisher", "state_publisher", [], pfile)
             self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
-            own = [j for j in self.scenario.servo_joints if j not in self.external]
+            own = own_servo_joints(self.scenario, self.external)
             if self.composed and own:
                 self._start("ddarm_control", "servos", "servos", [], pfile)
             elif own:
@@ -336,14 +339,12 @@ class Launcher:
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
         recorder = next((p for p in self.procs if p.name == "recorder"), None)
-        closed = [line for line in (recorder.log() if recorder else "").splitlines() if announce.RECORDER_CLOSED in line]
-        coverage = closed[-1].split("; ", 1)[1] if closed and "; " in closed[-1] else ""
+        closed = announce.last_line(recorder.log() if recorder else "", announce.RECORDER_CLOSED)
+        coverage = closed.split("; ", 1)[1] if "; " in closed else ""
         if coverage:
             self._say(f"[launch] recorder: {coverage}")          # every tick recorded, or which are not
         plant = next((p for p in self.procs if p.name == "plant"), None)
-        finished = [line.split("]: ", 1)[-1] for line in (plant.log() if plant else "").splitlines()
-                    if announce.FINISHED in line]
-        summary = finished[-1] if finished else ""
+        summary = announce.last_line(plant.log() if plant else "", announce.FINISHED)
         if summary and self.realtime:
             self._say(f"[launch] plant: {summary}")             # the commands' freshness
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
