@@ -309,20 +309,27 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events") -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+    # SIGINT/SIGTERM wait (blocked) while the nodes are built and handed to the executor:
+    # a KeyboardInterrupt inside add_node can leave callbacks registered with the
+    # EventsExecutor that no remove_node takes back, and its destructor then aborts the
+    # process ("Destroying callback manager with callbacks remaining"). Blocked before
+    # rclpy.init, so every thread rclpy and DDS start inherits the mask and the signal can
+    # only reach this thread once it unblocks: delivered when the setup is whole, it ends
+    # the spin below cleanly.
+    stop_signals = {signal.SIGINT, signal.SIGTERM}
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, stop_signals)
     rclpy.init(args=args)
     nodes = []
     executor = None
     code = 0
-    # SIGINT/SIGTERM wait (blocked) while the nodes are built and handed to the executor:
-    # a KeyboardInterrupt inside add_node can leave callbacks registered with the
-    # EventsExecutor that no remove_node takes back, and its destructor then aborts the
-    # process ("Destroying callback manager with callbacks remaining"). Delivered once
-    # the setup is whole, the signal ends the spin below cleanly.
-    stop_signals = {signal.SIGINT, signal.SIGTERM}
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, stop_signals)
     try:
         try:
-            made = factory()
+            try:
+                made = factory()
+            except Exception:
+                if not rclpy.ok():       # the context ended while the nodes were being built
+                    return 0
+                raise
             nodes = list(made) if isinstance(made, (list, tuple)) else [made]
             if executor_kind == "events":
                 from rclpy.experimental import EventsExecutor
