@@ -6,7 +6,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
-from ddarm_control.nodes.common import command_topic, status_topic, tick_qos
+from ddarm_control.nodes.common import RECORDER_PROGRESS, command_topic, progress_qos, status_topic, tick_qos
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import JointCommand
 from ddarm_sim.nodes.conversions import stamp, stamp_to_ns
@@ -102,6 +102,30 @@ def test_lockstep_waits_for_every_joint_then_declares_the_fault(ros_domain):
     faults = [st for arr in status for st in arr.status if st.level == b"\x02"]
     assert any("joint_3" in st.message and "u = 0" in st.message for st in faults)
     assert drv.advance(2, np.zeros(6))         # the graph goes on: joint_3 stays faulted
+
+
+def test_a_recorded_run_holds_the_plant_until_the_recorder_reports_progress(ros_domain):
+    """recorder_window_ticks: the plant never publishes a tick more than the window ahead of
+    the latest /joint_states the recorder says it has written (here the test plays the
+    recorder), and goes on as soon as the progress comes."""
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    ros_domain.start("ddarm_sim", "plant", params={"recorder_window_ticks": 5, "fault_timeout_s": 30.0})
+    progress = ros_domain.probe.node.create_publisher(Clock, RECORDER_PROGRESS, progress_qos())
+    drv = Driver(ros_domain)
+    assert drv.wait_tick(0)
+    for k in range(5):
+        assert drv.advance(k, np.zeros(6))     # ticks 1..5: within 5 of tick 0
+    drv.send(5, np.zeros(6))                  # tick 5 complete; tick 6 would be 6 ahead
+    ros_domain.probe.spin_for(2.0)
+    assert drv.latest_tick() == 5, "the plant ran past its window ahead of the recorder"
+    assert ros_domain.probe.wait_for_subscribers(progress)
+    progress.publish(Clock(clock=Time(sec=0, nanosec=3 * PERIOD_NS)))     # the recorder has tick 3
+    assert drv.wait_tick(6, timeout=30.0), "the progress did not release the plant"
+    assert drv.advance(6, np.zeros(6)) and drv.advance(7, np.zeros(6))   # up to 3 + 5
+    drv.send(8, np.zeros(6))
+    ros_domain.probe.spin_for(1.0)
+    assert drv.latest_tick() == 8
 
 
 def test_same_commands_give_bit_identical_states_equal_to_in_process(ros_domain, tmp_path):

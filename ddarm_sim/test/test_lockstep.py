@@ -8,7 +8,8 @@ import pytest
 from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.plant import Plant, PlantConfig
 from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepBarrier, LockstepDriver, Offer,
-                                     Publish, Readiness, RealtimeDriver, Resend, StartupFailed, Timing)
+                                     Publish, Readiness, RealtimeDriver, RecorderLost, Resend, StartupFailed,
+                                     Timing)
 
 PARAMS = load_arm_params()
 Q0 = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
@@ -116,6 +117,41 @@ def test_missing_commands_are_re_sent_then_faulted_to_u_0():
     assert d.barrier.tick == 2
     assert kinds(d.on_timer(61.5, READY)) in ([], [Resend])
     assert kinds(d.on_timer(62.1, READY))[0] is Fault   # after a step: fault_s (1 s)
+
+
+def tick_all(d: LockstepDriver, now: float) -> list:
+    """Every joint's command for the current tick; the actions of the last one."""
+    tick = d.barrier.tick
+    return [d.on_command(now, i, tick, U[i])[1] for i in range(6)][-1]
+
+
+def test_the_plant_waits_for_a_recorder_that_falls_behind_then_goes_on_without_losing_a_tick():
+    d = started(recorder_window=3)
+    for k in range(3):                                         # ticks 1..3: within 3 of tick 0
+        assert kinds(tick_all(d, 0.1)) == [Publish]
+    assert d.barrier.tick == 3 and tick_all(d, 0.1) == []     # tick 4 would be 4 ahead: held
+    assert d.held and d.holds == 1
+    assert d.on_timer(5.0, READY) == []                        # held: no re-send, no fault
+    assert d.on_recorded(5.1, 0) == []                         # no progress: still held
+    actions = d.on_recorded(5.2, 2)                            # the recorder has caught up to tick 2
+    assert kinds(actions) == [Publish] and actions[0].measurement.tick == 4
+    assert d.barrier.tick == 4 and not d.held
+    twin = Plant(PARAMS, PlantConfig(), Q0)                    # the hold changes nothing but timing
+    for _ in range(4):
+        m = twin.step(np.array(U))
+    assert np.array_equal(actions[0].measurement.true_position, m.true_position)
+
+
+def test_a_silent_recorder_is_given_up_after_its_timeout_and_the_run_goes_on():
+    d = started(recorder_window=1)
+    assert kinds(tick_all(d, 0.0)) == [Publish]
+    assert tick_all(d, 0.0) == []                              # tick 2: held
+    assert d.on_timer(9.0, READY) == []                        # within recorder_s (10 s)
+    actions = d.on_timer(10.5, READY)
+    assert kinds(actions) == [RecorderLost, Publish] and actions[0].recorded == 0
+    assert d.recorder_window is None and kinds(tick_all(d, 10.6)) == [Publish]   # no hold any more
+    with pytest.raises(ValueError, match="recorder_window"):
+        driver(recorder_window=0)
 
 
 def test_an_updated_fault_timeout_takes_effect():

@@ -63,3 +63,18 @@ def test_tracking_of_a_sinusoid_of_known_lag_and_gain():
     assert m.amplitude_ratio == pytest.approx(gain, rel=1e-9)
     rms = np.sqrt(np.mean((r - y)[t >= 1.0] ** 2))
     assert m.rms_error_rad == pytest.approx(rms, rel=1e-9)
+
+
+def test_the_arm_s_picture_of_a_tape_with_holes_uses_the_nearest_complete_rows(tmp_path):
+    """A bag that misses ticks gives NaN rows: the keyframes are the nearest whole rows."""
+    from ddarm_sim.analysis.animation import frames_from_tape, keyframe_strip
+    t = np.arange(100) * 0.01
+    y = np.linspace(0.0, 1.0, 100)
+    holed = tape(t, y, y)
+    holed.true_position[40:60] = np.nan               # 20 ticks lost
+    holed.time_s[40:60] = np.nan
+    frames = frames_from_tape(holed, np.array([0.0, 0.45, 0.99]))
+    assert all(np.isfinite(p).all() for p in frames.arm)
+    whole = frames_from_tape(tape(t, y, y), np.array([0.39]))
+    assert np.array_equal(frames.arm[1], whole.arm[0])            # 0.45 s -> the row at 0.39 s
+    assert keyframe_strip(holed, tmp_path / "arm.png", "holes", count=3).exists()

@@ -34,6 +34,9 @@ USER_TRAJECTORY = "/ddarm/joint_trajectory"
 ROBOT_DESCRIPTION = "/robot_description"
 TF = "/tf"
 TF_STATIC = "/tf_static"
+#: the recorder's flow control: the stamp of the latest /joint_states it has written (the
+#: lockstep plant of a recorded run stays at most ``recorder_window_ticks`` ahead of it)
+RECORDER_PROGRESS = "/ddarm/recorder/progress"
 
 
 def command_topic(joint_name: str) -> str:
@@ -77,6 +80,13 @@ def event_qos() -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def progress_qos() -> QoSProfile:
+    """The recorder's progress: reliable, so the latest value always arrives (a plant held
+    for it would otherwise wait for the next one)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def clock_qos() -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -96,6 +106,8 @@ def publisher_qos(topic: str) -> QoSProfile | None:
         return clock_qos()
     if topic == TF:
         return tf_qos()
+    if topic == RECORDER_PROGRESS:
+        return progress_qos()
     if topic in (JOINT_STATES, GROUND_TRUTH, DRIVE_STATE) or (
             topic.startswith("/ddarm/joint_") and topic.endswith(("/command", "/servo_state"))):
         return tick_qos()

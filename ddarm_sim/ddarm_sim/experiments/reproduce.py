@@ -28,6 +28,7 @@ from ddarm_description.params import load_arm_params
 from ddarm_sim.analysis.report import bag_to_tape, write_report
 from ddarm_sim.analysis.figures import pyplot
 from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.recording.tick_coverage import MISSING
 from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.analysis.tape import Tape
@@ -70,6 +71,8 @@ def run_graph(name: str, out: Path) -> Tape:
     result = Launcher(path, run_dir, quiet=True, out=open("/dev/null", "w")).run()
     if result.exit_code != 0:
         raise RuntimeError(f"scenario {name}: node {result.failed_node} failed; logs in {out / 'runs' / name}")
+    if result.recorder_coverage.startswith(MISSING):          # a result from a bag with holes is not one
+        raise RuntimeError(f"scenario {name}: {result.recorder_coverage}; logs in {out / 'runs' / name}")
     tape = bag_to_tape(result.bag)
     write_report(tape, result.bag.parent, f"DDArm run: {name}", load_scenario(path))
     return tape

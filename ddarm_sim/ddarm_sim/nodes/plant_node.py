@@ -36,9 +36,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_TRUTH, JOINTS,
-                                        JOINT_STATES, FatalError, Param, StatusReporter, clock_qos,
-                                        command_topic, declare_parameters, event_qos, latched_qos,
-                                        run_node, status_topic, tick_qos)
+                                        JOINT_STATES, RECORDER_PROGRESS, FatalError, Param, StatusReporter,
+                                        clock_qos, command_topic, declare_parameters, event_qos, latched_qos,
+                                        progress_qos, run_node, status_topic, tick_qos)
 from ddarm_control.ticks import TickClock
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
@@ -46,8 +46,8 @@ from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.runs import announce
 from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepDriver, Offer, PlantMode, Publish,
-                                     histogram_bin, histogram_percentile_ms,
-                                     Readiness, RealtimeDriver, Resend, StartupFailed, Timing)
+                                     histogram_bin, histogram_percentile_ms, Readiness, RealtimeDriver,
+                                     RecorderLost, Resend, StartupFailed, Timing)
 from ddarm_sim.plant.integrator import Scheme
 from ddarm_sim.plant.plant import Measurement, Plant, PlantConfig
 from ddarm_sim.nodes import conversions as conv
@@ -87,6 +87,11 @@ PARAMETERS = [
           "(the launcher: the servos process or six servo processes, + the recorder)", "", 0, 1000, read_only=True),
     Param("wait_for_recorder", False, "hold tick 0 (re-sending it) until the recorder reports on "
           "/ddarm/recorder/status that it receives every per-tick topic", read_only=True),
+    Param("recorder_window_ticks", 0, "lockstep: publish no tick more than this many ahead of the "
+          f"latest one the recorder has written ({RECORDER_PROGRESS}; 0: no flow control)", "", 0,
+          1_000_000, read_only=True),
+    Param("recorder_timeout_s", 10.0, "give the flow control up when the recorder reports nothing "
+          "this long while the plant waits for it", "s", 0.1, 600.0),
     Param("disturbance_frame", "", "scenario disturbance: model frame of the force", read_only=True),
     Param("disturbance_point", [0.0, 0.0, 0.0], "scenario disturbance: point in that frame", "m",
           read_only=True),
@@ -106,7 +111,8 @@ PARAMETERS = [
 WAIT_LOG_PERIOD_S = 5.0
 #: parameters that act while the node runs (the others are read-only): name -> Timing field
 LIVE_TIMING = {"resend_timeout_s": "resend_s", "fault_timeout_s": "fault_s",
-               "startup_timeout_s": "startup_s", "command_max_age_s": "command_max_age_s"}
+               "startup_timeout_s": "startup_s", "command_max_age_s": "command_max_age_s",
+               "recorder_timeout_s": "recorder_s"}
 
 
 class PlantNode(Node):
@@ -133,7 +139,7 @@ class PlantNode(Node):
             torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None)
         self.plant = Plant(self.arm, config, q0)
         self.timing = Timing(p["resend_timeout_s"], p["fault_timeout_s"], p["startup_timeout_s"],
-                             p["command_max_age_s"])
+                             p["command_max_age_s"], p["recorder_timeout_s"])
         disturbance = None
         if p["disturbance_start_s"] is not None:
             disturbance = (self.clock.ticks_in(p["disturbance_start_s"]),
@@ -145,8 +151,9 @@ class PlantNode(Node):
         kw = dict(n_ticks=self.clock.ticks_in(p["duration_s"]) if p["duration_s"] > 0 else None,
                   min_subscribers=p["min_subscribers"], disturbance=disturbance, created_at=self.created_at)
         self.realtime = p["mode"] == "realtime"
+        window = p["recorder_window_ticks"] or None
         self.driver = RealtimeDriver(self.plant, self.timing, **kw) if self.realtime else \
-            LockstepDriver(self.plant, self.timing, **kw)
+            LockstepDriver(self.plant, self.timing, recorder_window=window, **kw)
         self.status = StatusReporter(self, "plant")
         qos = tick_qos(p["qos"])
         self.pub_js = self.create_publisher(JointState, JOINT_STATES, qos)
@@ -168,6 +175,8 @@ class PlantNode(Node):
         if p["wait_for_recorder"]:
             self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status,
                                      latched_qos())
+        if window is not None and not self.realtime:
+            self.create_subscription(Clock, RECORDER_PROGRESS, self.on_recorder_progress, progress_qos())
         self._carry_out(self.driver.on_timer(self.created_at, self._readiness) if not self.realtime
                         else self.driver.on_period(self.created_at, self._readiness))
         if self.realtime:
@@ -221,6 +230,11 @@ class PlantNode(Node):
                 self.get_logger().info(f"{announce.GRAPH_READY}: running from tick 0")
             elif isinstance(action, Finished):
                 self._finish(action.tick)
+            elif isinstance(action, RecorderLost):
+                self.status.report(StatusReporter.ERROR,
+                                   f"the recorder has written nothing past tick {action.recorded} for "
+                                   f"{action.waited_s:.1f} s while tick {action.tick + 1} waited for it: going "
+                                   "on without flow control (the bag may miss ticks)")
             elif isinstance(action, StartupFailed):
                 self.status.report(StatusReporter.ERROR, f"the run {announce.CANNOT_START} after {action.waited_s:.0f} s: "
                                    f"{self._waiting_for(action.silent)}; giving up")
@@ -306,6 +320,10 @@ class PlantNode(Node):
         self.status.report(StatusReporter.OK, f"disturbance set: frame {dist.frame!r}, "
                                               f"force {dist.force_n} N, torque {dist.joint_torque_nm} N m")
 
+    def on_recorder_progress(self, msg: Clock) -> None:
+        tick = self.clock.at_or_before(conv.stamp_to_ns(msg.clock))
+        self._carry_out(self._stepping(self.driver.on_recorded, time.monotonic(), tick))
+
     def on_recorder_status(self, msg) -> None:
         if any(st.message.startswith("recording") for st in msg.status):
             self.recorder_ready = True
@@ -346,11 +364,13 @@ class PlantNode(Node):
 
     def _finish(self, tick: int) -> None:
         resends = getattr(self.driver, "resends", 0)
+        holds = getattr(self.driver, "holds", 0)
         extra = (f", {self.driver.faulted_ticks} ticks with a missing command; realtime "
                  f"{self.driver.freshness.summary()}" if self.realtime else "")
         self.status.report(StatusReporter.OK,
                            f"{announce.FINISHED} {tick} ({self.clock.seconds(tick):g} s simulated), "
-                           f"{resends} re-sends{extra}, tick wall p50 {self._gap_percentile(50):.3f} ms "
+                           f"{resends} re-sends, {holds} holds for the recorder{extra}, "
+                           f"tick wall p50 {self._gap_percentile(50):.3f} ms "
                            f"p99 {self._gap_percentile(99):.3f} ms, cpu {time.process_time():.2f} s",
                            resends=resends)
         # let subscribers (the recorder) take the last messages, then stop

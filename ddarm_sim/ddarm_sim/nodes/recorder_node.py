@@ -8,6 +8,10 @@ Log time (``sim_time``, as ``ddarm launch`` records): for /clock and the per-tic
 replay re-publishes every tick at its own time relative to /clock; any other message the
 last /clock (its stamp may be wall-clock time: /rosout, /parameter_events).
 Without ``sim_time`` (``ddarm record``): the receive time, for every message.
+With ``sim_time``, after each batch it publishes on /ddarm/recorder/progress the stamp of
+the latest /joint_states written (the lockstep plant's flow control: the plant does not
+run more than its ``recorder_window_ticks`` ahead, so no per-tick message is dropped from
+a full queue when this low-priority process falls behind).
 Flushes every ``flush_period_s`` (a killed recorder loses at most that). On SIGINT or
 SIGTERM it takes every message still pending, then closes the bag. The topic specs are
 checked before the bag is created: a bad one leaves no bag directory behind.
@@ -19,11 +23,13 @@ import sys
 import time
 from pathlib import Path
 
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ddarm_control.nodes.common import (CLOCK, Param, StatusReporter, declare_parameters,
-                                        latched_qos, publisher_qos)
+from ddarm_control.nodes.common import (CLOCK, JOINT_STATES, RECORDER_PROGRESS, Param, StatusReporter,
+                                        declare_parameters, latched_qos, progress_qos, publisher_qos)
 
 from ddarm_sim.runs import announce
 from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
@@ -58,6 +64,8 @@ BATCH_S = 0.01
 #: graph on the same cores -- their shared-memory queue overflowed: 54 ticks missing.)
 #: On Linux the nice value is per thread. Override with DDARM_RECORDER_NICE.
 NICENESS = 10
+#: the progress is published after every batch it changed in, and at least this often (s)
+PROGRESS_PERIOD_S = 0.5
 #: topics not the graph's own that are published reliable (ROS's)
 RELIABLE = {"/rosout", "/parameter_events"}
 
@@ -107,6 +115,10 @@ class RecorderNode(Node):
         self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
                          if p["tick_period_s"] > 0 and self.per_tick else None)
         self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None
+        self.written_ns = -1                          # stamp of the latest /joint_states written
+        self.progress = (self.create_publisher(Clock, RECORDER_PROGRESS, progress_qos())
+                         if self.sim_ns is not None else None)
+        self.progress_sent: tuple[int, float] = (-1, 0.0)       # (stamp, monotonic time)
         self.get_logger().info(f"{announce.RECORDER_READY}: {self.bag.path}")
 
     def _qos_for(self, name: str) -> QoSProfile:
@@ -137,9 +149,19 @@ class RecorderNode(Node):
                                        self._qos_for(name), raw=True)
         self.raw_subscriptions.append((name, sub))
 
+    def publish_progress(self) -> None:
+        """The latest /joint_states written, when it moved or every PROGRESS_PERIOD_S."""
+        now = time.monotonic()
+        if self.progress is None or self.written_ns < 0 or (
+                self.written_ns == self.progress_sent[0] and now - self.progress_sent[1] < PROGRESS_PERIOD_S):
+            return
+        sec, nanosec = divmod(self.written_ns, 1_000_000_000)
+        self.progress.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
+        self.progress_sent = (self.written_ns, now)
+
     def discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name not in self.subscribed and types:
+            if name != RECORDER_PROGRESS and name not in self.subscribed and types:
                 self._subscribe(name, types[0])
 
     def _register(self, name: str) -> None:
@@ -159,6 +181,8 @@ class RecorderNode(Node):
                 self.sim_ns = stamp_ns(data)
             log_ns = stamp_ns(data) if name in self.per_tick and self.stamped[name] else self.sim_ns
         self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
+        if name == JOINT_STATES and self.sim_ns is not None:
+            self.written_ns = max(self.written_ns, log_ns)
         if self.coverage is not None and name in self.per_tick:
             self.coverage.add(name, data)
         if self.waiting_for and name in self.waiting_for:
@@ -202,6 +226,7 @@ def spin_recorder(node: RecorderNode) -> None:
                 wait_set.wait(50_000_000)
             time.sleep(BATCH_S)          # let more messages arrive: one wake-up takes them all
         take_pending(node, subs)
+        node.publish_progress()
         now = time.monotonic()
         if now >= next_flush:
             node.bag.flush()

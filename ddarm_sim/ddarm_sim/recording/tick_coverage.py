@@ -12,6 +12,9 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
+#: how the summary of a recording with holes begins
+MISSING = "ticks MISSING in the bag"
+
 _LE = struct.Struct("<iI")
 _BE = struct.Struct(">iI")
 
@@ -64,6 +67,6 @@ class TickCoverage:
         repeats = sum(t.repeats for t in self.topics.values())
         extra = f", {late} out of order" if late else ""
         if missing:
-            return f"ticks MISSING in the bag: {missing} (ticks {first}..{last}; {repeats} repeats{extra})"
+            return f"{MISSING}: {missing} (ticks {first}..{last}; {repeats} repeats{extra})"
         return (f"every tick {first}..{last} of {len(self.topics)} per-tick topics recorded "
                 f"({repeats} repeats{extra})")

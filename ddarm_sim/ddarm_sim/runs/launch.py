@@ -51,6 +51,16 @@ GRAPH_TOPICS = [
 #: message; smooth enough for a viewer or an animation at 25 fps)
 STATE_PUBLISHER_RATE_HZ = 50.0
 
+#: a recorded lockstep run: the plant runs at most this many ticks ahead of the latest
+#: /joint_states the recorder has written (the plant's recorder_window_ticks). It bounds
+#: every message between the plant and the recorder's bag, in the transport too: 25 ticks
+#: of at most 16 per-tick topics (with servo_state) is 400 messages of < 1 kB, inside the
+#: recorder's queues (1000 a topic) and Fast DDS's shared-memory segment (512 kB) and port
+#: queue, so none overflows when the low-priority recorder is starved. 25 ms of simulated
+#: time at 1 kHz, about two of the recorder's batches (10 ms + the take): a recorder that
+#: keeps up holds a run rarely (feedforward_joint_4_full: 1 hold in 3000 ticks).
+RECORDER_WINDOW_TICKS = 25
+
 
 def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
                     composed: bool = True, external: tuple[str, ...] = ()) -> dict[str, dict]:
@@ -81,6 +91,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
         # its commands (the recorder's ready topics include them, the lockstep's tick 0 too)
         "min_subscribers": ((1 if composed else len(own)) if own else 0) + len(s.controllers) + (1 if bag else 0),
         "wait_for_recorder": bag is not None, "arm": s.arm, "external_joints": list(external),
+        "recorder_window_ticks": RECORDER_WINDOW_TICKS if bag is not None else 0,
     }
     if d is not None:
         plant.update(disturbance_frame=d.frame, disturbance_point=list(d.point_m),
@@ -264,7 +275,8 @@ class Launcher:
         if self.startup_timeout_s is not None:
             params["plant"]["startup_timeout_s"] = float(self.startup_timeout_s)
         if self.realtime:
-            params["plant"]["mode"] = "realtime"
+            params["plant"]["mode"] = "realtime"            # no flow control: the wall clock leads
+            params["plant"].pop("recorder_window_ticks", None)
         pfile = self.run_dir / "params.yaml"
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
         self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "

@@ -20,6 +20,13 @@ faulted and gets the safe input u = 0 until a valid command for the current tick
 again. The barrier moves only once the step has been computed: a step that raises leaves
 the barrier on its tick (the node then stops the run).
 
+Flow control with the recorder (lockstep, ``recorder_window`` ticks): the recorder reports
+the latest tick it has written; the plant does not publish a tick more than the window
+ahead of it. A recorder that falls behind (its queues hold 1000 messages a topic; on two
+busy cores a low-priority recorder can lag by more) then holds the plant instead of losing
+ticks: a held tick is neither re-sent nor faulted. A recorder silent for ``recorder_s``
+while it holds the plant is given up (``RecorderLost``): the run goes on without the hold.
+
 Realtime: every period the plant steps with each joint's latest command; a command older
 than ``command_max_age_s`` (or none) is a fault for that tick (u = 0).
 """
@@ -113,6 +120,7 @@ class Timing:
     fault_s: float = 1.0
     startup_s: float = 60.0
     command_max_age_s: float = 0.01
+    recorder_s: float = 10.0
 
 
 # -- actions ---------------------------------------------------------------------------
@@ -145,7 +153,14 @@ class StartupFailed(NamedTuple):
     silent: tuple[int, ...] = ()      # joints that sent no command at all
 
 
-Action = Union[Publish, Resend, Fault, GraphReady, Finished, StartupFailed]
+class RecorderLost(NamedTuple):
+    """The recorder reported nothing for ``waited_s`` while the plant waited for it."""
+    tick: int
+    recorded: int
+    waited_s: float
+
+
+Action = Union[Publish, Resend, Fault, GraphReady, Finished, StartupFailed, RecorderLost]
 
 
 @dataclass(frozen=True)
@@ -215,11 +230,17 @@ class _Driver:
 
 
 class LockstepDriver(_Driver):
-    def __init__(self, plant: Plant, timing: Timing, **kw) -> None:
+    def __init__(self, plant: Plant, timing: Timing, *, recorder_window: int | None = None, **kw) -> None:
         super().__init__(plant, timing, **kw)
         self.barrier = LockstepBarrier(tick=plant.state.tick)
         self.started = False          # a tick has been stepped
         self.resends = 0
+        if recorder_window is not None and recorder_window < 1:
+            raise ValueError(f"recorder_window must be >= 1 tick (or None: no flow control), got {recorder_window}")
+        self.recorder_window = recorder_window
+        self.recorded = plant.state.tick          # the latest tick the recorder has written
+        self.recorded_at = self.created_at
+        self.holds = 0                            # times a complete tick waited for the recorder
 
     def on_command(self, now: float, joint: int, tick: int, voltage: float) -> tuple[Offer | None, list[Action]]:
         """A servo's command. None: not taken (the run is not running)."""
@@ -227,14 +248,42 @@ class LockstepDriver(_Driver):
         if self.finished or not self.graph_ready:
             return None, []
         outcome = self.barrier.offer(joint, tick, voltage)
-        return outcome, (self._advance(now) if self.barrier.ready() else [])
+        return outcome, (self._advance_unless_held(now) if self.barrier.ready() else [])
+
+    def on_recorded(self, now: float, tick: int) -> list[Action]:
+        """The recorder has written every /joint_states up to ``tick``."""
+        if tick > self.recorded:
+            self.recorded, self.recorded_at = tick, now
+        if self.finished or not self.graph_ready or not self.barrier.ready() or self.held:
+            return []
+        return self._advance(now)
+
+    @property
+    def held(self) -> bool:
+        """The next tick would be more than the window ahead of the recorder."""
+        return self.recorder_window is not None and self.barrier.tick + 1 - self.recorded > self.recorder_window
+
+    def _advance_unless_held(self, now: float) -> list[Action]:
+        if self.held:
+            self.holds += 1                  # the tick is complete; on_recorded advances it
+            return []
+        return self._advance(now)
 
     def on_timer(self, now: float, ready: Callable[[], Readiness]) -> list[Action]:
         """``ready`` is asked only while the graph starts up."""
         if self.finished:
             return []
         if not self.graph_ready:
-            return self._startup(now, ready)
+            actions = self._startup(now, ready)
+            if self.graph_ready:
+                self.recorded_at = now
+            return actions
+        if self.barrier.ready() and self.held:          # complete, waiting for the recorder
+            waited = now - max(self.recorded_at, self.published_at)
+            if waited <= self.timing.recorder_s:
+                return []
+            self.recorder_window = None
+            return [RecorderLost(self.barrier.tick, self.recorded, waited), *self._advance(now)]
         fault_after = self.timing.fault_s if self.started else self.timing.startup_s
         if now - self.published_at > fault_after and not self.started and (~self.heard).any():
             self.finished = True
@@ -245,7 +294,7 @@ class LockstepDriver(_Driver):
                                            fault_after)]
             self.published_at = now
             if self.barrier.ready():
-                actions += self._advance(now)
+                actions += self._advance_unless_held(now)
             return actions
         if now - (self.sent_at or 0.0) > self.timing.resend_s:
             self.resends += 1
