@@ -63,7 +63,9 @@ def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: 
     u_pos = servo.position_signal_range_in_input_ranges * u_max
     # the brake is a velocity-feedback gain (5.3): none without velocity feedback
     speed = (design_speed_limit(kv, float(params.speed_limit[i]), u_max, u_pos,
-                                servo.brake_knee_fraction_of_speed_limit) if choice.brake and kv > 0
+                                servo.brake_knee_fraction_of_speed_limit, servo.brake_full_fraction_of_speed_limit,
+                                servo.brake_lookahead_periods, float(params.velocity_quantum[i]))
+             if choice.brake and kv > 0
              else no_brake(kv))
     lag = None
     if choice.lag_compensator:

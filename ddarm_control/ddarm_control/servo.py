@@ -50,6 +50,7 @@ class ServoConfig:
 
 class ServoState(NamedTuple):
     lag_state: float = 0.0
+    last_velocity: float | None = None     # the previous period's velocity reading (the brake's)
 
 
 class ServoOutput(NamedTuple):
@@ -78,10 +79,10 @@ class ServoLaw:
         error = position_ref - position
         shaped = c.lag.output(state.lag_state, error) if c.lag is not None else error
         position_term = min(max(c.kp * shaped, -c.position_signal_limit), c.position_signal_limit)
-        velocity_term, brake = c.speed_limit.feedback(velocity)
+        velocity_term, brake = c.speed_limit.feedback(velocity, state.last_velocity)
         u = position_term - velocity_term + u_ff
         saturated = abs(u) > c.input_limit
         lag_state = state.lag_state
         if c.lag is not None and not (saturated and u * error > 0):   # anti-windup
             lag_state = c.lag.next_state(state.lag_state, error, dt)
-        return ServoState(lag_state), ServoOutput(u, u_ff, error, brake, saturated)
+        return ServoState(lag_state, velocity), ServoOutput(u, u_ff, error, brake, saturated)

@@ -65,13 +65,38 @@ def test_quantization_limit_on_kv():
     assert not chatters(0.99 * limit, j, PARAMS.kstar[5], 1e-3)
 
 
-def test_brake_cancels_the_largest_position_signal_at_the_speed_limit():
-    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0, normal_fraction=0.8)
-    assert brake.feedback(3.0)[0] == pytest.approx(25.0)
+def test_brake_is_fig_7_s_curve_at_a_steady_speed_and_cancels_the_largest_position_signal():
+    """Knee at the limit (3 rad/s), full brake at 1.01 of it: f(v_full) = u_pos_max + u_max
+    = 25 V; below the knee the plain Kv v; symmetric in v."""
+    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0,
+                               knee_fraction=1.0, full_fraction=1.01, lookahead_periods=3.0, quantum=0.02)
+    assert brake.feedback(3.03, 3.03) == (pytest.approx(25.0), True)
+    assert brake.feedback(-3.03, -3.03) == (pytest.approx(-25.0), True)
+    assert brake.feedback(3.0, 3.0) == (6.0, False)            # at the limit: not braked
     assert brake.feedback(0.5) == (1.0, False)
-    assert brake.feedback(-3.0)[0] == pytest.approx(-25.0) and brake.feedback(-3.0)[1]
-    assert brake.brake_factor > 1.0
-    assert no_brake(2.0).feedback(100.0) == (200.0, False)
+    # Fig. 7: straight lines of slope Kv, then F Kv, meeting at the knee
+    v1, v2 = 3.01, 3.02
+    slope = (brake.feedback(v2, v2)[0] - brake.feedback(v1, v1)[0]) / (v2 - v1)
+    assert slope == pytest.approx(brake.brake_factor * 2.0)
+    assert no_brake(2.0).feedback(100.0, 0.0) == (200.0, False)
+    with pytest.raises(ValueError, match="beyond the knee"):
+        design_speed_limit(2.0, 3.0, 5.0, 20.0, knee_fraction=1.0, full_fraction=1.0, lookahead_periods=0.0)
+
+
+def test_the_brake_looks_ahead_by_the_reading_s_last_change_beyond_one_quantum():
+    """h = 3 periods, quantum 0.02 rad/s: 2.9 rad/s after a change of 0.06 may be
+    2.9 + 3 (0.06 - 0.02) = 3.02 before the command acts (braked, rising or falling);
+    after a change of one quantum (the quantizer alone) or none, 2.9 is 2.9 (not braked)."""
+    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0, knee_fraction=1.0,
+                               full_fraction=1.01, lookahead_periods=3.0, quantum=0.02)
+    extra = 2.0 * (brake.brake_factor - 1.0) * 0.02
+    for v_prev in (2.84, 2.96):
+        u, braked = brake.feedback(2.9, v_prev)
+        assert braked and u == pytest.approx(2.0 * 2.9 + extra)
+    assert brake.feedback(-2.9, -2.84) == (pytest.approx(-2.0 * 2.9 - extra), True)
+    for v_prev in (2.9, 2.88, 2.92):
+        assert brake.feedback(2.9, v_prev) == (pytest.approx(5.8), False)
+    assert brake.feedback(2.99, 2.97) == (pytest.approx(5.98), False)     # at the limit, steady
 
 
 def test_lag_compensator_dc_gain_ratio_is_10_and_crossover_is_untouched():

@@ -141,10 +141,22 @@ servo:
   # ASSUMPTION: the position-error signal K_p e is clipped to this many amplifier input ranges
   # (5.3's "acceleration signal" is bounded; its range is not printed)
   position_signal_range_in_input_ranges: 4.0
-  # ASSUMPTION, Fig. 7's brake: the velocity gain is raised from this fraction of the speed limit on
-  # (the "normal operating range" ends there, 5.3); at the limit the braking signal cancels
-  # the largest position signal and leaves a full input to decelerate
-  brake_knee_fraction_of_speed_limit: 0.8
+  # ASSUMPTION, Fig. 7's brake: the velocity gain is raised from this fraction of the speed limit on.
+  # The "normal operating range" (5.3) ends at the limit itself: 6.2 reports excellent tracking
+  # "provided none of the driving torque, angular velocity and acceleration exceeds their
+  # limits", so a reference within the limit must never be braked
+  brake_knee_fraction_of_speed_limit: 1.0
+  # ASSUMPTION, Fig. 7's brake: at this fraction of the speed limit (as read) the braking signal
+  # cancels the largest position signal and leaves a full input to decelerate (5.3). The
+  # speed may pass the limit by at most 2 %; the reading truncates toward zero by up to a
+  # quantum (1/128 of full scale: 1.1 % of the limit), so the reading's margin is 1 %
+  brake_full_fraction_of_speed_limit: 1.01
+  # ASSUMPTION, the sampled brake (speed_limit.py): it compares with the knee the reading plus this
+  # many periods of its last change beyond one quantum. The paper's analog circuit acts at
+  # once; sampled at 1 kHz, a full input adds 7.5 deg/s (joint 4) to 28 deg/s (joint 6) a
+  # period. 3 is the smallest that keeps a 120 deg step of joints 4 and 6 within 2 % of the
+  # limit (measured with the large_step scenarios: 2 periods let joint 4 reach 2.5 % over)
+  brake_lookahead_periods: 3.0
   # ASSUMPTION, 7.1's lag compensator: its zero w_z at this fraction of the joint's omega_n (the paper
   # gives only the 10x low-frequency gain); the pole is w_z / 10
   lag_zero_fraction_of_natural_frequency: 0.3333333333333333

@@ -184,6 +184,8 @@ class Servo:
 
     position_signal_range_in_input_ranges: float
     brake_knee_fraction_of_speed_limit: float
+    brake_full_fraction_of_speed_limit: float
+    brake_lookahead_periods: float
     lag_zero_fraction_of_natural_frequency: float
 
     def __post_init__(self) -> None:
@@ -191,6 +193,10 @@ class Servo:
             raise ValueError("position_signal_range_in_input_ranges must be > 0")
         if not 0 < self.brake_knee_fraction_of_speed_limit <= 1:
             raise ValueError("brake_knee_fraction_of_speed_limit must be in (0, 1]")
+        if not self.brake_full_fraction_of_speed_limit > self.brake_knee_fraction_of_speed_limit:
+            raise ValueError("brake_full_fraction_of_speed_limit must be above the knee")
+        if not self.brake_lookahead_periods >= 0:
+            raise ValueError("brake_lookahead_periods must be >= 0")
         if not self.lag_zero_fraction_of_natural_frequency > 0:
             raise ValueError("lag_zero_fraction_of_natural_frequency must be > 0")
 

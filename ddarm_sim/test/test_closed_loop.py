@@ -33,14 +33,47 @@ def test_step_response_with_damping_factor_095(joint, delay_ms, settle_ms):
 
 @pytest.mark.parametrize("joint", [4, 6])
 def test_large_step_brake_keeps_the_speed_limit_and_does_not_overshoot(joint):
+    """Fig. 10 / 5.3 on the full plant (true speed): with the brake a 120 deg step peaks at
+    most 2 % above the speed limit and overshoots at most 2 %; without it, it passes the
+    limit and overshoots."""
     i = joint - 1
     limit = PARAMS.speed_limit[i]
     braked = step_metrics(run(f"large_step_joint_{joint}_brake"), i, start_s=0.05)
     free = step_metrics(run(f"large_step_joint_{joint}_no_brake"), i, start_s=0.05)
-    assert braked.peak_speed_rad_s < limit
-    assert braked.overshoot_fraction < 0.01
-    assert free.peak_speed_rad_s > limit
+    assert braked.peak_speed_rad_s <= 1.02 * limit
+    assert braked.peak_speed_rad_s > 0.9 * limit                 # the step does reach the limit
+    assert braked.overshoot_fraction <= 0.02
+    assert free.peak_speed_rad_s > 1.1 * limit
     assert free.overshoot_fraction > 0.03
+
+
+@pytest.mark.parametrize("name", ["feedforward_joint_4_full", "two_joints_4_6_full"])
+def test_a_reference_within_the_speed_limit_is_never_braked(name):
+    """6.2: tracking within the limits is not the brake's business (the Fig. 12/13
+    references peak at 157 deg/s, below 180)."""
+    tape = run(name)
+    assert (abs(tape.reference_velocity) < PARAMS.speed_limit).all()
+    assert not tape.brake.any()
+
+
+@pytest.mark.parametrize("joint", [4, 6])
+def test_a_reference_at_the_speed_limit_itself_is_never_braked(joint, tmp_path):
+    """A minimum-jerk move of 120 deg in T = 1.875 x 120 deg / limit peaks exactly at the limit."""
+    duration = 1.875 * 120.0 / PARAMS.joints[joint - 1].speed_limit_deg_s
+    path = tmp_path / "at_the_limit.yaml"
+    path.write_text(f"""name: at_the_limit
+description: a minimum-jerk 120 deg move whose peak speed is the speed limit
+duration_s: 1.8
+initial_position_deg: [0.0, 45.0, 0.0, -60.0, 0.0, -60.0]
+reference:
+  - {{type: point_to_point, joint: joint_{joint}, amplitude_deg: 120.0, start_s: 0.05, duration_s: {duration}}}
+feedforward:
+  components: full
+""")
+    tape = simulate(load_scenario(path))
+    i = joint - 1
+    assert abs(tape.reference_velocity[:, i]).max() == pytest.approx(PARAMS.speed_limit[i], rel=1e-4)
+    assert not tape.brake[:, i].any()
 
 
 def test_feedforward_improves_at_each_step_and_full_is_ten_times_better():

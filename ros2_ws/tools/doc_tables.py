@@ -7,6 +7,7 @@ Each table lives in a doc between the markers ``<!-- NAME:begin -->`` and
   parameters  ddarm_sim/README.md       every node's parameters (PARAMETERS of each node)
   gains       ddarm_control/README.md   the servo gains at the experiments' configuration
   steps       ddarm_control/README.md   the 10 deg steps of Fig. 9 (``ddarm simulate``)
+  speed       ddarm_control/README.md   the 120 deg steps of Fig. 10 and the Fig. 12 tracking
   paper       ddarm_sim/ddarm_sim/experiments/README.md   every row of ``ddarm reproduce --all``
               (read from the report it wrote: DDARM_REPORT, default report/README.md;
               ``make doc-paper-table`` runs it, about 14 min)
@@ -91,6 +92,38 @@ def steps() -> str:
     return "\n".join(rows)
 
 
+def speed() -> str:
+    """Fig. 10's large steps with and without the brake, and Fig. 12's feedforward
+    tracking (how often the brake acts on a reference within the limit)."""
+    import math
+
+    from ddarm_description.params import load_arm_params
+    from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
+    from ddarm_sim.runs.simulate import simulate
+    arm = load_arm_params()
+    rows = ["| scenario | joint | peak speed (true) | of the limit | overshoot | ticks braked |",
+            "|---|---|---|---|---|---|"]
+    for j in (4, 6):
+        for mode in ("brake", "no_brake"):
+            name = f"large_step_joint_{j}_{mode}"
+            tape = simulate(load_scenario(find_scenario(name)))
+            m = step_metrics(tape, j - 1, start_s=0.05)
+            rows.append(f"| `{name}` | joint_{j} | {math.degrees(m.peak_speed_rad_s):.1f} deg/s | "
+                        f"{m.peak_speed_rad_s / arm.speed_limit[j - 1] * 100:.1f} % | "
+                        f"{max(m.overshoot_fraction, 0.0) * 100:.1f} % | {int(tape.brake[:, j - 1].sum())} |")
+    rows += ["", "| scenario | joint 4 RMS error | phase lag | peak reference speed | ticks braked |",
+             "|---|---|---|---|---|"]
+    for case in ("none", "gravity", "gravity_damping_coulomb", "full"):
+        name = f"feedforward_joint_4_{case}"
+        tape = simulate(load_scenario(find_scenario(name)))
+        m = tracking_metrics(tape, 3, from_s=1.0, frequency_hz=1.0)
+        rows.append(f"| `{name}` | {math.degrees(m.rms_error_rad):.3f} deg | {math.degrees(m.phase_lag_rad):.2f} deg | "
+                    f"{math.degrees(abs(tape.reference_velocity[:, 3]).max()):.0f} deg/s | "
+                    f"{int(tape.brake[:, 3].sum())} |")
+    return "\n".join(rows)
+
+
 def paper() -> str:
     import os
     report = Path(os.environ.get("DDARM_REPORT", ROOT / "report" / "README.md"))
@@ -105,6 +138,7 @@ TABLES: dict[str, tuple[Path, Callable[[], str]]] = {
     "parameters": (ROOT / "ddarm_sim" / "README.md", parameters),
     "gains": (ROOT / "ddarm_control" / "README.md", gains),
     "steps": (ROOT / "ddarm_control" / "README.md", steps),
+    "speed": (ROOT / "ddarm_control" / "README.md", speed),
     "paper": (ROOT / "ddarm_sim" / "ddarm_sim" / "experiments" / "README.md", paper),
 }
 
