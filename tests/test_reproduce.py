@@ -77,26 +77,42 @@ def test_one_velocity_gain_gives_a_time_constant_that_follows_the_configuration(
 
 @pytest.mark.parametrize("joint,length", [("joint_1", 0.510), ("joint_4", 0.315), ("joint_6", 0.110)])
 def test_stiffness_ratio_with_compensation_is_10(joint, length):
-    """Table 5: Ks with / without the lag compensator = 10 +- 1 (7.2); joint 1's lag pole
-    (omega_n / 30) needs ~33 s simulated to settle, ~5 s here (velocity quantization off
-    for joint 1: stiffness.py says why; the next test shows the creep with it on)."""
-    from ddarm_sim.experiments.stiffness import IDEAL_VELOCITY_JOINTS
+    """Table 5: Ks with / without the lag compensator = 10 +- 1 (7.2), on the plant as
+    built (velocity quantization on) with the compensator of Fig. 14."""
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
-    ideal = joint in IDEAL_VELOCITY_JOINTS
-    plain = measure_stiffness(PARAMS, joint, length, q, compensated=False, ideal_velocity=ideal)
-    comp = measure_stiffness(PARAMS, joint, length, q, compensated=True, ideal_velocity=ideal)
+    plain = measure_stiffness(PARAMS, joint, length, q, compensated=False)
+    comp = measure_stiffness(PARAMS, joint, length, q, compensated=True)
     assert comp.ks_n_per_mm / plain.ks_n_per_mm == pytest.approx(10.0, abs=1.0)
     assert plain.ks_n_per_mm == pytest.approx(plain.ks_eq21_n_per_mm, rel=0.1)     # eq. (21)
 
 
-def test_compensated_joint_1_creeps_inside_the_velocity_dead_band():
-    """The reason joint 1's stiffness is measured without velocity quantization: with it,
-    the deflection under the lag compensator keeps moving after it should have settled."""
-    from ddarm_sim.experiments.stiffness import measure_stiffness
+def test_compensated_joint_1_settles_inside_the_velocity_dead_band():
+    """With the zero a decade below the crossover the deflection under the lag stays put
+    after it has settled (velocity quantization on): no creep."""
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
-    early = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True)
-    late = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True, settle_s=60.0)
-    assert abs(late.deflection_rad - early.deflection_rad) > 0.02 * early.deflection_rad
+    settled = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True)
+    later = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True, settle_s=60.0)
+    assert later.deflection_rad == pytest.approx(settled.deflection_rad, rel=0.01)
+
+
+@pytest.mark.parametrize("joint", ["joint_1", "joint_4", "joint_6"])
+def test_the_designed_lag_is_stable_with_the_velocity_loop_open(joint):
+    """Routh on J s^3 + (C + J w_p) s^2 + (C w_p + Kp*) s + Kp* w_z (inside the velocity
+    dead band only C damps), checked against the roots; with the zero at omega_n / 3
+    (too close to the crossover) joints 1 and 4 are not stable."""
+    from ddarm_control.controller import ControllerSpec, JointControl, servo_config
+    from ddarm_control.gains import inertia_at
+    from ddarm_control.lag_compensator import LagCompensator, compensated_loop, stable_in_dead_band
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    cfg = servo_config(PARAMS, ControllerSpec(joints={joint: JointControl(lag_compensator=True)}), joint, q)
+    inertia = float(inertia_at(PARAMS, q)[PARAMS.index(joint)])
+    c = cfg.back_emf_damping
+    assert stable_in_dead_band(inertia, c, cfg.kp_star, cfg.lag)
+    assert (np.roots(compensated_loop(inertia, c, cfg.kp_star, cfg.lag)).real < 0).all()
+    close = LagCompensator(math.sqrt(cfg.kp_star / inertia) / 3.0)
+    unstable = (np.roots(compensated_loop(inertia, c, cfg.kp_star, close)).real > 0).any()
+    assert stable_in_dead_band(inertia, c, cfg.kp_star, close) == (not unstable)
+    assert unstable == (joint in ("joint_1", "joint_4"))
 
 
 def test_slow_speed_vibration_grows_past_the_quantization_limit():

@@ -12,7 +12,7 @@ import numpy as np
 from ddarm_description.params import ArmParams
 
 from .gains import DEFAULT_DAMPING_FACTOR, design_gains
-from .lag_compensator import LagCompensator
+from .lag_compensator import LagCompensator, position_loop_crossover
 from .servo import ServoConfig
 from .speed_limit import design_speed_limit, no_brake
 
@@ -69,8 +69,9 @@ def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: 
              else no_brake(kv))
     lag = None
     if choice.lag_compensator:
-        omega_n = np.sqrt(kp * params.kstar[i] / gains.inertia_kg_m2)
-        lag = LagCompensator(servo.lag_zero_fraction_of_natural_frequency * float(omega_n),
+        crossover = position_loop_crossover(gains.inertia_kg_m2, float(params.back_emf_damping[i] + params.kstar[i] * kv),
+                                            float(kp * params.kstar[i]))
+        lag = LagCompensator(servo.lag_zero_fraction_of_crossover * crossover,
                              params.results.lag_compensator_low_frequency_gain)
     return ServoConfig(joint, float(kp), float(kv), float(params.kstar[i]),
                        float(params.back_emf_damping[i]), u_max, u_pos, speed, lag)

@@ -157,9 +157,11 @@ servo:
   # period. 3 is the smallest that keeps a 120 deg step of joints 4 and 6 within 2 % of the
   # limit (measured with the large_step scenarios: 2 periods let joint 4 reach 2.5 % over)
   brake_lookahead_periods: 3.0
-  # ASSUMPTION, 7.1's lag compensator: its zero w_z at this fraction of the joint's omega_n (the paper
-  # gives only the 10x low-frequency gain); the pole is w_z / 10
-  lag_zero_fraction_of_natural_frequency: 0.3333333333333333
+  # ASSUMPTION, 7.1's lag compensator: its zero w_z at this fraction of the crossover of the joint's
+  # position loop (the paper gives only the 10x low-frequency gain): a decade below, the
+  # classic placement, which leaves the crossover's phase (~5 deg less) and keeps the
+  # loop stable inside the velocity dead band for joints 1, 4 and 6; the pole is w_z / 10
+  lag_zero_fraction_of_crossover: 0.1
 
 friction:
   # Eq. (18)'s f_c: Coulomb and viscous friction at brushes and bearings, "small" (3.2).

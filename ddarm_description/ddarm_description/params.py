@@ -186,7 +186,7 @@ class Servo:
     brake_knee_fraction_of_speed_limit: float
     brake_full_fraction_of_speed_limit: float
     brake_lookahead_periods: float
-    lag_zero_fraction_of_natural_frequency: float
+    lag_zero_fraction_of_crossover: float
 
     def __post_init__(self) -> None:
         if not self.position_signal_range_in_input_ranges > 0:
@@ -197,8 +197,8 @@ class Servo:
             raise ValueError("brake_full_fraction_of_speed_limit must be above the knee")
         if not self.brake_lookahead_periods >= 0:
             raise ValueError("brake_lookahead_periods must be >= 0")
-        if not self.lag_zero_fraction_of_natural_frequency > 0:
-            raise ValueError("lag_zero_fraction_of_natural_frequency must be > 0")
+        if not 0 < self.lag_zero_fraction_of_crossover < 1:
+            raise ValueError("lag_zero_fraction_of_crossover must be in (0, 1)")
 
 
 @dataclass(frozen=True)

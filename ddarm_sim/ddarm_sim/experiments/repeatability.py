@@ -4,8 +4,8 @@ Trials: a 10 deg step of one joint from the same start to the same goal, with an
 without the phase-lag compensator. The spread has physical causes only: encoder
 quantization, stick-slip friction (friction.py) and a seeded white torque ripple
 (data file ``repeatability.torque_noise_fraction_of_peak``), a new seed per trial.
-After settling (8/omega_n, plus 3 time constants of the lag's pole when it is on) the
-joint angle is read by a higher-resolution "external" encoder
+After settling (SETTLE_TIME_CONSTANTS of the closed loop's slowest time constant: with the
+lag, the pole it leaves near its zero, 3.4 s for joint 1) the joint angle is read by a higher-resolution "external" encoder
 (``repeatability.external_encoder_bits``), as in the paper.
 """
 from __future__ import annotations
@@ -26,8 +26,11 @@ from ddarm_sim.runs.simulate import simulate
 
 Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
 STEP_DEG = 10.0
+#: a trial lasts this many of the slowest closed-loop time constants after the step
+#: (e^-7: the rest of the tail is 0.1 % of it, below the external encoder's step)
+SETTLE_TIME_CONSTANTS = 7.0
 #: at least this long after the step: the geared arm's (section 4) friction slows its
-#: last approach well beyond 8/omega_n (the direct-drive joints all need longer anyway)
+#: last approach well beyond its linear time constants
 MIN_SETTLE_S = 0.25
 
 
@@ -50,9 +53,10 @@ def trial_duration_s(params: ArmParams, joint: str, compensated: bool) -> float:
     cfg = servo_config(params, ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)}),
                        joint, np.radians(Q0_DEG))
     from ddarm_control.gains import inertia_at
-    omega_n = math.sqrt(cfg.kp_star / float(inertia_at(params, np.radians(Q0_DEG))[params.index(joint)]))
-    settle = max(8.0 / omega_n, MIN_SETTLE_S)
-    return 0.05 + settle + (3.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
+    from ddarm_control.lag_compensator import slowest_time_constant
+    inertia = float(inertia_at(params, np.radians(Q0_DEG))[params.index(joint)])
+    slowest = slowest_time_constant(inertia, cfg.back_emf_damping, cfg.kv_star, cfg.kp_star, cfg.lag)
+    return 0.05 + max(SETTLE_TIME_CONSTANTS * slowest, MIN_SETTLE_S)
 
 
 def run_trials(params: ArmParams, joint: str, compensated: bool, trials: int, seed: int = 1983,

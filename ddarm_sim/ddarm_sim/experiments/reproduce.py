@@ -277,15 +277,14 @@ def identification(out: Path, progress: Progress) -> list[Row]:
 
 
 def stiffness(out: Path, progress: Progress) -> list[Row]:
-    from ddarm_sim.experiments.stiffness import IDEAL_VELOCITY_JOINTS, measure_stiffness
+    from ddarm_sim.experiments.stiffness import measure_stiffness
     arm = load_arm_params()
     st = arm.results.servo_stiffness
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
     rows = []
     for name, l, ks0, ks1 in zip(st.joints, st.link_length_m, st.ks_uncompensated_n_per_mm, st.ks_compensated_n_per_mm):
-        ideal = name in IDEAL_VELOCITY_JOINTS
-        r0 = measure_stiffness(arm, name, l, q, compensated=False, ideal_velocity=ideal)
-        r1 = measure_stiffness(arm, name, l, q, compensated=True, ideal_velocity=ideal)
+        r0 = measure_stiffness(arm, name, l, q, compensated=False)
+        r1 = measure_stiffness(arm, name, l, q, compensated=True)
         progress.step(f"stiffness {name}")
         note = "the paper's Ks does not follow from the gains of 5.2 (eq. 21: Ks = Kp*/l^2)"
         rows.append(Row("Table 5 (7.2)", f"{name} Ks without compensation (N/mm)", ks0, r0.ks_n_per_mm, note))
@@ -293,8 +292,7 @@ def stiffness(out: Path, progress: Progress) -> list[Row]:
         rows.append(Row("Table 5 (7.2)", f"{name} Ks eq. 21 without compensation (N/mm)", ks0, r0.ks_eq21_n_per_mm,
                         "Kp* / l^2 from the designed Kp"))
         rows.append(Row("Table 5 (7.2)", f"{name} Ks ratio with/without", ks1 / ks0, r1.ks_n_per_mm / r0.ks_n_per_mm,
-                        "velocity quantization off: with it the compensated joint 1 creeps "
-                        "(stiffness.py)" if ideal else ""))
+                        "the same compensator and plant as Fig. 14 (velocity quantization on)"))
     return rows
 
 

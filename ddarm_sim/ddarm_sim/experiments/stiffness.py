@@ -8,31 +8,30 @@ angle when the torque is applied, with and without the phase-lag compensator
 (7.1, 10x low-frequency gain). The load and friction (off) are the data file's
 ``stiffness`` section (ASSUMPTIONs with their reasons).
 
-Joint 1 with the lag compensator is measured with the velocity quantization off
-(``ideal_velocity``): below one velocity quantum (2 deg/s) the velocity circuit reads
-0, the velocity loop is open, and the lag loop J s^3 + (C + J w_p) s^2 + (C w_p + Kp*) s
-+ Kp* w_z is then unstable for joint 1 (Routh: (C + J w_p)(C w_p + Kp*) < J Kp* w_z), so
-the compensated joint creeps and never settles (measured: the ratio drifts 12.6 -> 16.6
-between 33 and 120 s simulated; 9.96 with the velocity signal unquantized). Joints 4
-and 6 keep enough back-EMF damping and are measured as built.
+Every joint is measured as built, velocity quantization on: with the lag's zero a
+decade below the crossover (lag_compensator.py) the compensated loop is stable even
+inside the velocity dead band, where the velocity loop is open. The load is applied
+after 0.5 s and the deflection read after SETTLE_TIME_CONSTANTS of the closed loop's
+slowest time constant (the pole the lag leaves near its zero: 3.4 s for joint 1).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
 from ddarm_control.feedforward import Feedforward
+from ddarm_control.lag_compensator import slowest_time_constant
 from ddarm_control.servo import ServoLaw, ServoState
 from ddarm_description.params import ArmParams
 
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Plant, PlantConfig
 
-#: joints whose compensated loop is unstable inside the velocity dead band (see above)
-IDEAL_VELOCITY_JOINTS = ("joint_1",)
+#: the deflection is read after this many of the slowest closed-loop time constants
+#: (e^-8: the rest of the tail is 0.03 % of it)
+SETTLE_TIME_CONSTANTS = 8.0
 
 
 @dataclass(frozen=True)
@@ -46,18 +45,17 @@ class StiffnessResult:
 
 
 def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: np.ndarray,
-                      compensated: bool, settle_s: float | None = None,
-                      ideal_velocity: bool = False) -> StiffnessResult:
+                      compensated: bool, settle_s: float | None = None) -> StiffnessResult:
     i = params.index(joint)
     spec = ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)})
     servos = [ServoLaw(servo_config(params, spec, name, q0)) for name in params.joint_names]
     cfg = servos[i].config
     tau_g = Feedforward(params, "gravity").torque(q0, np.zeros(6), np.zeros(6))
     force = params.stiffness.load_fraction_of_peak_torque * params.peak_torque[i] / link_length_m
-    omega_n = math.sqrt(cfg.kp_star / _inertia(params, q0, i))
     if settle_s is None:
-        settle_s = 8.0 / omega_n + (6.0 / cfg.lag.pole_rad_s if cfg.lag else 0.0)
-    plant = Plant(params, PlantConfig(friction=params.stiffness.friction, velocity_quantization=not ideal_velocity), q0)
+        settle_s = SETTLE_TIME_CONSTANTS * slowest_time_constant(
+            _inertia(params, q0, i), cfg.back_emf_damping, cfg.kv_star, cfg.kp_star, cfg.lag)
+    plant = Plant(params, PlantConfig(friction=params.stiffness.friction), q0)
     dt = plant.config.control_period_s
     states = [ServoState() for _ in range(6)]
     m = plant.measure()
