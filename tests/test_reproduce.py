@@ -132,3 +132,26 @@ def test_repeatability_statistics_are_seeded():
     np.testing.assert_array_equal(a.errors_deg, b.errors_deg)
     assert a.sd_deg > 0.0                                   # the noise sources do spread it
     assert abs(a.mean_deg) < 1.0
+
+
+def test_open_loop_phase_is_the_continuous_model_plus_half_a_period_of_hold():
+    """Fig. 4's 'no phase curve passes -180 deg': the model J s^2 + C s never does
+    (-90 - atan(w J/C)); the sampled plant adds the zero-order hold's w dt / 2, which is
+    what takes joint 1 past -180 deg at 20 Hz (reproduce's 'Figs. 4-6 phase' row)."""
+    from ddarm_control.gains import inertia_at
+    from ddarm_sim.experiments.identification import measure_response
+    from ddarm_sim.plant.plant import PlantConfig
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    f = 20.0
+    fr = measure_response(PARAMS, 0, q, np.array([f]), 0.3 * PARAMS.input_limit[0], quantized=False)
+    w = 2 * math.pi * f
+    t_open = float(inertia_at(PARAMS, q)[0]) / PARAMS.back_emf_damping[0]
+    continuous = -90.0 - math.degrees(math.atan(w * t_open))
+    hold = math.degrees(w * PlantConfig().control_period_s / 2)
+    measured = math.degrees(np.angle(fr.response[0]))
+    measured = measured - 360.0 if measured > 0 else measured            # unwrapped: below -90 deg
+    assert continuous > -180.0
+    # within 1 deg: the fit's linear drift term leaves ~0.5 deg of the start transient
+    # (the velocity settles with T = 0.9 s, slower than the 0.2 s fitted)
+    assert measured == pytest.approx(continuous - hold, abs=1.0)
+    assert measured < -180.0

@@ -213,6 +213,36 @@ def test_replay_republishes_in_order_with_the_recorded_spacing(launched, ros_dom
     assert clocks and max(c.clock.sec * 10**9 + c.clock.nanosec for c in clocks) >= stamps[-1]
 
 
+def test_replay_sends_the_bag_s_own_messages_from_the_offset_only_and_loops(launched, ros_domain):
+    """Content, not only order: every replayed /joint_states equals the bag's message of
+    its stamp; --start-offset skips what comes before; --loop starts over (a stamp goes
+    back), and --topics leaves the other topics out."""
+    from sensor_msgs.msg import JointState
+    from ddarm_msgs.msg import ArmState
+    recorded = {}
+    for _, log_ns, m in bagmod.read_messages(launched.bag, {"/joint_states"}):
+        recorded.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
+    first_ns, last_ns = min(recorded), max(recorded)
+    offset_s = round((last_ns - first_ns) * 0.5e-9, 3)                # the second half
+    states = ros_domain.probe.subscribe(JointState, "/joint_states")
+    truth = ros_domain.probe.subscribe(ArmState, "/ddarm/ground_truth")
+    replay = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag),
+                                    "--topics", "/joint_states", "--start-offset", str(offset_s),
+                                    "--rate", "4", "--loop"], "replay")
+    stamp = lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec         # noqa: E731
+    looped = lambda: any(stamp(b) < stamp(a) for a, b in zip(states, states[1:]))  # noqa: E731
+    assert ros_domain.probe.spin_until(looped, 120), f"no second pass in {len(states)} messages"
+    replay.stop()
+    assert len(states) > 100 and not truth                           # --topics: only /joint_states
+    for m in states:
+        k = stamp(m)
+        assert k >= first_ns + int(offset_s * 1e9) - 1_000_000, k   # nothing before the offset
+        want = recorded[k]
+        assert list(m.name) == list(want.name)
+        assert np.array_equal(m.position, want.position) and np.array_equal(m.velocity, want.velocity)
+        assert np.array_equal(m.effort, want.effort)
+
+
 def test_log_times_of_per_tick_messages_are_their_stamps(launched):
     """A replay re-publishes each tick at its own time relative to /clock only if each
     message's log time is its stamp (not the last /clock the recorder had seen)."""

@@ -8,6 +8,7 @@ ddarm_control/README.md sets them beside the paper's (`make doc-tables`).
 """
 from __future__ import annotations
 
+import math
 
 import pytest
 
@@ -77,7 +78,12 @@ feedforward:
 
 
 def test_feedforward_improves_at_each_step_and_full_is_ten_times_better():
-    rms = [tracking_metrics(run(f"feedforward_joint_4_{c}"), 3, from_s=1.0, frequency_hz=1.0).rms_error_rad
+    """Fig. 12's order (the paper's claim), and DDArm's own RMS errors pinned as regression
+    values (deg, +-5 %) of `ddarm simulate feedforward_joint_4_<components>` (the speed
+    table of ddarm_control/README.md, `make doc-tables`): a change that moves them shows."""
+    rms = [math.degrees(tracking_metrics(run(f"feedforward_joint_4_{c}"), 3, from_s=1.0,
+                                         frequency_hz=1.0).rms_error_rad)
            for c in ("none", "gravity", "gravity_damping_coulomb", "full")]
     assert rms[0] > rms[1] > rms[2] > rms[3]
     assert rms[0] / rms[3] >= 10.0
+    assert rms == pytest.approx([7.728, 7.616, 0.835, 0.063], rel=0.05)

@@ -27,8 +27,9 @@ from ddarm_sim.runs.simulate import simulate
 Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
 STEP_DEG = 10.0
 #: a trial lasts this many of the slowest closed-loop time constants after the step
-#: (e^-7: the rest of the tail is 0.1 % of it, below the external encoder's step)
-SETTLE_TIME_CONSTANTS = 7.0
+#: (e^-8: the rest of the tail is 0.03 % of it, below the external encoder's step;
+#: without the lag, 8.4/omega_n at a damping factor of 0.95)
+SETTLE_TIME_CONSTANTS = 8.0
 #: at least this long after the step: the geared arm's (section 4) friction slows its
 #: last approach well beyond its linear time constants
 MIN_SETTLE_S = 0.25

@@ -32,6 +32,7 @@ from ddarm_sim.recording.tick_coverage import MISSING
 from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.analysis.tape import Tape
+from ddarm_sim.plant.plant import PlantConfig
 
 
 @dataclass
@@ -246,6 +247,8 @@ def identification(out: Path, progress: Progress) -> list[Row]:
                         ident.feedback_time_constant_s[k] if table else None, ff.time_constant_s,
                         "Kv designed from this tau on the model; the fit includes the velocity quantization"
                         if table else f"Kv of theta_2 = {ident.table_4_theta_2_deg:g} deg held (one circuit)"))
+        if j != 0 or t2 == ident.table_4_theta_2_deg:
+            rows.append(_phase_row(name, open_fr, fo, PlantConfig().control_period_s))
         col = {0: 0, 3: 1, 5: 2}[j]
         fine = np.geomspace(0.1, 30, 200)
         for fr, fit, lbl, mark in ((open_fr, fo, "open loop", "o"), (fb_fr, ff, "velocity feedback", "s")):
@@ -274,6 +277,23 @@ def identification(out: Path, progress: Progress) -> list[Row]:
         rows.append(Row("Table 4 (eq. 12)", f"{name} J_ii = T C (kg m^2)", float(j_paper), m,
                         "model M_ii from Table 2 (joint 1 at theta_2 = 45 deg); rotors, gripper not in Table 2"))
     return rows
+
+
+def _phase_row(name: str, fr, fit, dt: float) -> Row:
+    """Fig. 4's "no phase curve passes -180 deg", checked at the highest frequency: the
+    sampled plant's open-loop phase against the continuous model -90 - atan(w T), which
+    never passes -180 deg; an armature lag L/R adds -atan(w L/R), so the paper's statement
+    bounds L/R <= 1/(w^2 T) (atan(w T) + atan(w L/R) <= 90 deg)."""
+    f = float(fr.frequency_hz[-1])
+    w = 2 * math.pi * f
+    measured = float(np.degrees(np.unwrap(np.angle(fr.response)))[-1])
+    model = -90.0 - math.degrees(math.atan(w * fit.time_constant_s))
+    hold = math.degrees(w * dt / 2)
+    bound_us = 1e6 / (w * w * fit.time_constant_s)
+    return Row("Figs. 4-6 phase (3.4)", f"{name} open-loop phase at {f:g} Hz (deg)", None, measured,
+               f"paper: no curve past -180 deg. Continuous model {model:.1f} deg (never past -180); "
+               f"the 1 kHz hold adds -{hold:.1f} deg; an armature L/R above {bound_us:.0f} us would "
+               "pass -180 deg (inductance neglected, 3.3)")
 
 
 def stiffness(out: Path, progress: Progress) -> list[Row]:
