@@ -177,6 +177,7 @@ def test_a_controller_that_dies_mid_run_is_faulted_and_the_run_completes(tmp_pat
         ctl.stop()
     assert code == 0, run.text()
     plant_log = (run.dir / "logs" / "plant.log").read_text()
-    assert "no command from joint_4" in plant_log and "applying u = 0" in plant_log
+    # joint_4 is named among the silent joints (the others answer once the plant runs again)
+    assert re.search(r"no command from [^\n]*\bjoint_4\b[^\n]*applying u = 0", plant_log), plant_log
     _, drive = commands_and_drive(run.bag, "joint_4")
     assert drive[4000].faulted[3] and not drive[500].faulted[3]

@@ -154,6 +154,21 @@ def test_a_silent_recorder_is_given_up_after_its_timeout_and_the_run_goes_on():
         driver(recorder_window=0)
 
 
+def test_a_stall_of_the_plant_itself_is_not_the_servos_silence():
+    """1.5 s without the plant running (excused by the node): the commands that waited
+    meanwhile are taken, and no joint is faulted for the plant's own stall."""
+    d = started()
+    assert kinds(tick_all(d, 0.0)) == [Publish]               # running: fault_s (1 s) applies
+    for i in range(5):
+        d.on_command(0.0, i, 1, U[i])
+    assert d.on_timer(0.004, READY) == []
+    d.excuse(1.5)                                              # the node found it had not run
+    assert kinds(d.on_timer(1.505, READY)) in ([], [Resend])  # no fault: 0.005 s of silence
+    assert kinds(d.on_command(1.506, 5, 1, U[5])[1]) == [Publish] and d.stalls == 1
+    assert not d.barrier.faulted.any()
+    assert kinds(d.on_timer(3.0, READY))[0] is Fault          # a real silence still is one
+
+
 def test_an_updated_fault_timeout_takes_effect():
     d = started()
     for i in range(6):

@@ -109,6 +109,11 @@ PARAMETERS = [
 
 #: while tick 0 waits, say what for this often (s, wall)
 WAIT_LOG_PERIOD_S = 5.0
+#: a watchdog wake this much later than the previous one (its period is resend_timeout_s / 2)
+#: means the plant itself did not run -- descheduled, or blocked in a DDS write (seen: ~1 s
+#: when a subscriber is SIGKILLed) -- and that time is excused, not counted as the servos'
+#: silence; the wake then decides nothing, so the commands queued meanwhile are taken first
+STALL_S = 0.2
 #: parameters that act while the node runs (the others are read-only): name -> Timing field
 LIVE_TIMING = {"resend_timeout_s": "resend_s", "fault_timeout_s": "fault_s",
                "startup_timeout_s": "startup_s", "command_max_age_s": "command_max_age_s",
@@ -147,6 +152,7 @@ class PlantNode(Node):
                                        tuple(p["disturbance_force"]), tuple(p["disturbance_torque"])))
         self.created_at = time.monotonic()
         self.waiting_logged_at = self.created_at
+        self.last_watchdog = self.created_at
         self.external = tuple(p["external_joints"])
         kw = dict(n_ticks=self.clock.ticks_in(p["duration_s"]) if p["duration_s"] > 0 else None,
                   min_subscribers=p["min_subscribers"], disturbance=disturbance, created_at=self.created_at)
@@ -331,6 +337,10 @@ class PlantNode(Node):
     # -- time --------------------------------------------------------------------------
     def watchdog(self) -> None:
         now = time.monotonic()
+        gap, self.last_watchdog = now - self.last_watchdog, now
+        if gap > STALL_S and self.driver.graph_ready:
+            self.driver.excuse(gap)
+            return
         self._carry_out(self._stepping(self.driver.on_timer, now, self._readiness))
         self._say_what_holds_tick_0(now)
 
@@ -365,11 +375,13 @@ class PlantNode(Node):
     def _finish(self, tick: int) -> None:
         resends = getattr(self.driver, "resends", 0)
         holds = getattr(self.driver, "holds", 0)
+        stalls = getattr(self.driver, "stalls", 0)
         extra = (f", {self.driver.faulted_ticks} ticks with a missing command; realtime "
                  f"{self.driver.freshness.summary()}" if self.realtime else "")
         self.status.report(StatusReporter.OK,
                            f"{announce.FINISHED} {tick} ({self.clock.seconds(tick):g} s simulated), "
-                           f"{resends} re-sends, {holds} holds for the recorder{extra}, "
+                           f"{resends} re-sends, {holds} holds for the recorder, {stalls} plant stalls "
+                           f"excused{extra}, "
                            f"tick wall p50 {self._gap_percentile(50):.3f} ms "
                            f"p99 {self._gap_percentile(99):.3f} ms, cpu {time.process_time():.2f} s",
                            resends=resends)

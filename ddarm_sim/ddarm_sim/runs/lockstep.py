@@ -27,6 +27,11 @@ busy cores a low-priority recorder can lag by more) then holds the plant instead
 ticks: a held tick is neither re-sent nor faulted. A recorder silent for ``recorder_s``
 while it holds the plant is given up (``RecorderLost``): the run goes on without the hold.
 
+The plant's own stalls are nobody's silence: when the node finds that it did not run for
+a while (its watchdog wakes far later than its period: the process descheduled, or
+blocked in a DDS write), it ``excuse``s that time before any decision, so the commands
+that waited in its queue meanwhile are taken before a fault could be declared.
+
 Realtime: every period the plant steps with each joint's latest command; a command older
 than ``command_max_age_s`` (or none) is a fault for that tick (u = 0).
 """
@@ -241,6 +246,7 @@ class LockstepDriver(_Driver):
         self.recorded = plant.state.tick          # the latest tick the recorder has written
         self.recorded_at = self.created_at
         self.holds = 0                            # times a complete tick waited for the recorder
+        self.stalls = 0                           # times the plant found it had not run (excuse)
 
     def on_command(self, now: float, joint: int, tick: int, voltage: float) -> tuple[Offer | None, list[Action]]:
         """A servo's command. None: not taken (the run is not running)."""
@@ -249,6 +255,14 @@ class LockstepDriver(_Driver):
             return None, []
         outcome = self.barrier.offer(joint, tick, voltage)
         return outcome, (self._advance_unless_held(now) if self.barrier.ready() else [])
+
+    def excuse(self, seconds: float) -> None:
+        """The plant did not run for ``seconds``: that time counts toward no timeout."""
+        self.stalls += 1
+        self.published_at += seconds
+        if self.sent_at is not None:
+            self.sent_at += seconds
+        self.recorded_at += seconds
 
     def on_recorded(self, now: float, tick: int) -> list[Action]:
         """The recorder has written every /joint_states up to ``tick``."""
