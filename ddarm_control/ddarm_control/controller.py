@@ -5,7 +5,7 @@ inputs, so the graph and the in-process run compute with the same numbers.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -67,11 +67,10 @@ def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: 
                                 servo.brake_lookahead_periods, float(params.velocity_quantum[i]))
              if choice.brake and kv > 0
              else no_brake(kv))
-    lag = None
-    if choice.lag_compensator:
-        crossover = position_loop_crossover(gains.inertia_kg_m2, float(params.back_emf_damping[i] + params.kstar[i] * kv),
-                                            float(kp * params.kstar[i]))
-        lag = LagCompensator(servo.lag_zero_fraction_of_crossover * crossover,
-                             params.results.lag_compensator_low_frequency_gain)
-    return ServoConfig(joint, float(kp), float(kv), float(params.kstar[i]),
-                       float(params.back_emf_damping[i]), u_max, u_pos, speed, lag)
+    config = ServoConfig(joint, float(kp), float(kv), float(params.kstar[i]),
+                         float(params.back_emf_damping[i]), u_max, u_pos, speed)
+    if not choice.lag_compensator:
+        return config
+    crossover = position_loop_crossover(gains.inertia_kg_m2, config.kv_star, config.kp_star)
+    return replace(config, lag=LagCompensator(servo.lag_zero_fraction_of_crossover * crossover,
+                                              params.results.lag_compensator_low_frequency_gain))

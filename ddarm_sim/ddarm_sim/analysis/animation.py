@@ -136,9 +136,8 @@ def frames_from_tape(tape: Tape, times_s: np.ndarray) -> ArmFrames:
         np.isfinite(tape.reference_position).all(axis=1)
     if not whole.any():
         raise ValueError("the tape has no row with the whole state and reference")
-    distance = np.where(whole, np.abs(np.nan_to_num(tape.time_s, nan=np.inf)[:, None] - np.asarray(times_s)).T,
-                        np.inf)
-    rows = [int(k) for k in np.argmin(distance, axis=1)]
+    complete = np.flatnonzero(whole)
+    rows = [int(complete[np.argmin(np.abs(tape.time_s[complete] - t))]) for t in times_s]
     return ArmFrames(np.asarray(times_s, dtype=float),
                      [chain_points(tree, tape.true_position[k], tape.joint_names) for k in rows],
                      [chain_points(tree, tape.reference_position[k], tape.joint_names) for k in rows])
