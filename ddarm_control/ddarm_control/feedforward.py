@@ -16,7 +16,7 @@ from typing import Literal, get_args
 import numpy as np
 import pinocchio as pin
 
-from ddarm_description.model import build_model
+from ddarm_description.model import Arm
 from ddarm_description.params import ArmParams
 
 Components = Literal["none", "gravity", "gravity+damping+coulomb", "full"]
@@ -24,13 +24,15 @@ COMPONENTS: tuple[str, ...] = get_args(Components)
 
 
 class Feedforward:
-    def __init__(self, params: ArmParams, components: Components = "full",
+    def __init__(self, arm: Arm | ArmParams, components: Components = "full",
                  payload_kg: float = 0.0) -> None:
         if components not in COMPONENTS:
             raise ValueError(f"components must be one of {COMPONENTS}, got {components!r}")
         self.components = components
-        self.model = build_model(params, payload_kg=payload_kg)
-        self.data = self.model.createData()
+        arm = Arm.of(arm, payload_kg)
+        params = arm.params
+        self.model = arm.model
+        self.data = arm.new_data()
         self.fc = np.array(params.coulomb_friction)
         self.bv = np.array(params.viscous_friction)
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddarm_description.indirect_drive import direct_drive_arm
-from ddarm_description.model import joint_inertias
+from ddarm_description.model import Arm
 from ddarm_description.params import ArmParams
 
 DEFAULT_DAMPING_FACTOR = 0.95
@@ -62,9 +62,9 @@ class JointGains:
         return float(np.sqrt(self.kp_v_per_rad * self.kstar_nm_per_v / self.inertia_kg_m2))
 
 
-def inertia_at(params: ArmParams, q: np.ndarray, payload_kg: float = 0.0) -> np.ndarray:
-    """Diagonal of M(q): the single-link inertias J_ii at configuration q."""
-    return joint_inertias(params, q, payload_kg)
+def inertia_at(arm: Arm | ArmParams, q: np.ndarray, payload_kg: float = 0.0) -> np.ndarray:
+    """Diagonal of M(q): the single-link inertias J_ii at configuration q (``Arm.inertias``)."""
+    return Arm.of(arm, payload_kg).inertias(q)
 
 
 def feedback_time_constants(params: ArmParams, inertia: np.ndarray) -> np.ndarray:
@@ -94,10 +94,12 @@ def position_gain(inertia: float, c_eff: float, kstar: float, zeta: float) -> fl
     return c_eff ** 2 / (4.0 * zeta ** 2 * inertia * kstar)
 
 
-def design_gains(params: ArmParams, q: np.ndarray, zeta: float = DEFAULT_DAMPING_FACTOR,
+def design_gains(arm: Arm | ArmParams, q: np.ndarray, zeta: float = DEFAULT_DAMPING_FACTOR,
                  payload_kg: float = 0.0) -> list[JointGains]:
     """Kv and Kp of all six joints for the configuration q of the experiment."""
-    inertia = inertia_at(params, q, payload_kg)
+    arm = Arm.of(arm, payload_kg)
+    params = arm.params
+    inertia = arm.inertias(q)
     direct = direct_drive_arm(params)            # the targets are the direct-drive arm's
     direct_inertia = inertia if direct == params else inertia_at(direct, q, payload_kg)
     taus = feedback_time_constants(direct, direct_inertia)

@@ -14,8 +14,8 @@ import dataclasses
 
 import numpy as np
 
-from .model import joint_inertias
-from .params import ArmParams
+from .model import Arm, joint_inertias
+from .params import ArmParams, load_arm_params
 
 
 def link_inertia(params: ArmParams, q: np.ndarray) -> np.ndarray:
@@ -64,3 +64,8 @@ def select_arm(name: str, params: ArmParams) -> ArmParams:
     if name == "indirect_drive":
         return indirect_drive_arm(params)
     raise ValueError(f"unknown arm {name!r}; known: {ARMS}")
+
+
+def load_arm(name: str = "direct_drive", payload_kg: float = 0.0) -> Arm:
+    """The process's Arm of one of ``ARMS`` built from the installed data file."""
+    return Arm.of(select_arm(name, load_arm_params()), payload_kg)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -402,8 +402,20 @@ def check_identities(params: ArmParams, source: str) -> None:
 
 
 def load_arm_params(path: Path | str | None = None) -> ArmParams:
-    """Load and check the arm's data file (default: the installed config/ddarm_arm.yaml)."""
-    path = Path(path) if path is not None else arm_data_path()
+    """Load and check the arm's data file (default: the installed config/ddarm_arm.yaml).
+
+    The installed file is read once per process (the same object every call)."""
+    if path is None:
+        return _installed_arm_params()
+    return _load(Path(path))
+
+
+@lru_cache(maxsize=1)
+def _installed_arm_params() -> ArmParams:
+    return _load(arm_data_path())
+
+
+def _load(path: Path) -> ArmParams:
     params = load_dataclass(ArmParams, read_yaml(path), str(path), "arm")
     check_identities(params, str(path))
     return params

@@ -216,3 +216,38 @@ def test_tick_coverage_finds_missing_and_repeated_ticks():
     assert cov.topics["/joint_states"].missing == 1 and cov.topics["/joint_states"].repeats == 1
     assert cov.topics["/clock"].missing == 0
     assert "MISSING" in cov.summary() and "'/joint_states': 1" in cov.summary()
+
+
+def test_one_arm_object_per_configuration_and_process(monkeypatch):
+    """The plant, the gain design, the feedforward and the computed-torque law of one
+    configuration share one Arm: its model is built once, each user has its own data,
+    and a plant without gravity changes a copy, not the shared model."""
+    import ddarm_description.model as model
+    from ddarm_control.controllers.computed_torque import ComputedTorque
+    from ddarm_control.feedforward import Feedforward
+    from ddarm_control.gains import design_gains
+    from ddarm_description.indirect_drive import load_arm, select_arm
+
+    built = []
+    original = model.build_model
+    monkeypatch.setattr(model, "build_model", lambda *a, **k: built.append(k) or original(*a, **k))
+    model._arm.cache_clear()
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    arm = load_arm("direct_drive")
+    plant = Plant(arm, PlantConfig(), q)
+    no_gravity = Plant(PARAMS, PlantConfig(gravity=False), q)
+    feedforward = Feedforward(PARAMS, "full")
+    design_gains(PARAMS, q)
+    ComputedTorque(PARAMS, ALL, 1e-3, q)
+    assert len(built) == 1
+    assert plant.dynamics.model is feedforward.model is arm.model
+    assert plant.dynamics.data is not feedforward.data
+    assert no_gravity.dynamics.model is not arm.model
+    assert np.array_equal(arm.model.gravity.linear, [0.0, 0.0, -PARAMS.gravity_m_s2])
+    assert not np.any(no_gravity.dynamics.gravity(q))
+    # another configuration is another Arm (and model): the payload, the geared arm
+    assert Plant(arm, PlantConfig(payload_kg=2.0), q).dynamics.arm is arm.with_payload(2.0) is not arm
+    assert load_arm("indirect_drive") is model.Arm.of(select_arm("indirect_drive", PARAMS))
+    assert len(built) == 3
+    # Table 4's inertias are the mass matrix's diagonal at Table 4's configuration
+    assert np.array_equal(arm.table_4_inertias, np.diag(plant.dynamics.mass_matrix(q)))

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ddarm_description.model import build_model
+from ddarm_description.model import Arm
 
 from ..gains import DEFAULT_DAMPING_FACTOR, design_gains
 from .interface import Controller, TickInputs
@@ -41,7 +41,7 @@ class ComputedTorque(Controller):
         tau = np.array([g.feedback_time_constant_s for g in design_gains(arm, self.q_design, damping_factor)])
         self.kd = 1.0 / tau
         self.kp = self.kd ** 2 / (4.0 * damping_factor ** 2)
-        self.model = build_model(arm, payload_kg=payload_kg)
+        self.model = Arm.of(arm, payload_kg).model
         self.data = self.model.createData()
         self.kstar = np.array(arm.kstar)
         self.c = np.array(arm.back_emf_damping)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddarm_description.model import joint_inertias
+from ddarm_description.model import Arm
 from ddarm_description.params import load_arm_params
 
 from ddarm_sim.analysis.report import bag_to_tape, write_report
@@ -226,9 +226,7 @@ def identification(out: Path, progress: Progress) -> list[Row]:
     # Kv designed once, at the experiment's configuration (joint 1: Table 4's theta_2), and
     # held at the other configurations as the paper's one circuit was: Fig. 4 then shows
     # how the response under feedback changes with the configuration
-    q_design = np.zeros(6)
-    q_design[1] = math.radians(ident.table_4_theta_2_deg)
-    designed = design_gains(arm, q_design)
+    designed = design_gains(arm, Arm.of(arm).table_4_configuration)
     colors = {0.0: "tab:blue", 45.0: "tab:orange", 90.0: "tab:green"}
     for j, t2 in cases:
         q = np.zeros(6)
@@ -269,8 +267,8 @@ def identification(out: Path, progress: Progress) -> list[Row]:
     fig.tight_layout()
     fig.savefig(out / "fig4-6_frequency_response.png", dpi=90)
     plt.close(fig)
-    # the model's J_ii at Table 4's configuration (theta_2 = 45 deg, the data file's assumption)
-    model_j = joint_inertias(arm, np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0]))
+    # the model's J_ii at Table 4's configuration (theta_2 from the data file, an assumption)
+    model_j = Arm.of(arm).table_4_inertias
     listed = [arm.index(n) for n in ident.joints]
     for name, j_paper, m in zip(ident.joints, np.array(ident.open_loop_time_constant_s) * arm.back_emf_damping[listed],
                                 model_j[listed]):

@@ -9,17 +9,23 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ddarm_description.model import build_model
+from ddarm_description.model import Arm
 from ddarm_description.params import ArmParams
 
 
 class ArmDynamics:
-    """Pinocchio model + data of the arm (with an optional tip payload)."""
+    """The arm's Pinocchio model (with an optional tip payload) and data of its own.
 
-    def __init__(self, params: ArmParams, payload_kg: float = 0.0) -> None:
-        self.params = params
+    The model is the Arm's (shared); without gravity it is a copy of it."""
+
+    def __init__(self, arm: Arm | ArmParams, payload_kg: float = 0.0, gravity: bool = True) -> None:
+        self.arm = Arm.of(arm, payload_kg)
+        self.params = self.arm.params
         self.payload_kg = payload_kg
-        self.model = build_model(params, payload_kg=payload_kg)
+        self.model = self.arm.model
+        if not gravity:
+            self.model = self.arm.model_copy()
+            self.model.gravity.linear = np.zeros(3)
         self.data = self.model.createData()
         self.nv = self.model.nv
         self._lower = np.tril_indices(self.nv, -1)     # Pinocchio fills the upper triangle only

@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ddarm_description.model import Arm
 from ddarm_description.params import ArmParams
 
 from ddarm_sim.plant.disturbance import NO_DISTURBANCE, Disturbance
@@ -122,13 +123,11 @@ def _freeze(*arrays: np.ndarray) -> None:
 class Plant:
     """The simulated arm. ``step(u, dt)`` advances one control period."""
 
-    def __init__(self, params: ArmParams, config: PlantConfig = PlantConfig(),
+    def __init__(self, params: Arm | ArmParams, config: PlantConfig = PlantConfig(),
                  q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> None:
-        self.params = params
         self.config = config
-        self.dynamics = ArmDynamics(params, payload_kg=config.payload_kg)
-        if not config.gravity:
-            self.dynamics.model.gravity.linear = np.zeros(3)
+        self.dynamics = ArmDynamics(params, payload_kg=config.payload_kg, gravity=config.gravity)
+        params = self.params = self.dynamics.params
         self.drive = DriveModel(params, back_emf=config.back_emf,
                                 inductance_h=None if config.inductance_h is None
                                 else np.array(config.inductance_h))
