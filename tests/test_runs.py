@@ -13,6 +13,7 @@ from rosbags.highlevel import AnyReader
 
 from ddarm_sim.recording import bag as bagmod
 from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.runs import announce
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate
@@ -29,6 +30,14 @@ def launched(tmp_path_factory):
     assert result.exit_code == 0, (run_dir / "logs").glob("*.log")
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     return result
+
+
+def test_the_plant_s_closing_status_is_read_back(launched):
+    """The closing line the launcher and the benchmark read (runs/announce.py)."""
+    values = announce.finished_values(launched.plant_summary)
+    assert values is not None, launched.plant_summary
+    assert values["tick"] == load_scenario(find_scenario(SHORT)).num_ticks
+    assert values["cpu_s"] > 0 and values["p99_ms"] >= values["p50_ms"] > 0
 
 
 def test_bag_layout_is_rosbag2(launched):

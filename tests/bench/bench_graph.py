@@ -77,8 +77,8 @@ def in_process(path: Path) -> float:
 def graph(path: Path, composed: bool) -> dict:
     """One graph run: real-time factor, per-tick wall p50/p99, resends, CPU per
     simulated second per process, messages per tick (from the bag)."""
-    import re
     from ddarm_sim.recording.bag import info
+    from ddarm_sim.runs import announce
     sim = load_scenario(path).duration_s
     with tempfile.TemporaryDirectory() as d:
         with open(os.devnull, "w") as null:
@@ -87,17 +87,18 @@ def graph(path: Path, composed: bool) -> dict:
             raise RuntimeError(f"graph run failed: {result.failed_node}")
         log = (Path(d) / "run" / "logs" / "plant.log").read_text()
         summary = info(result.bag)
-    times = [float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if "progress: t =" in line]
+    times = [float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if announce.PROGRESS in line]
     rtf = (len(times) - 1) / (times[-1] - times[0]) if len(times) >= 2 else sim / result.wall_time_s
-    m = re.search(r"(\d+) re-sends, tick wall p50 ([\d.]+) ms p99 ([\d.]+) ms, cpu ([\d.]+) s", log)
+    done = announce.finished_values(announce.last_line(log, announce.FINISHED))
+    if done is None:
+        raise RuntimeError(f"no closing status in the plant's log: {log[-500:]}")
     cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_s or {}).items()}
-    cpu["plant"] = float(m.group(4)) / sim if m else float("nan")
+    cpu["plant"] = done["cpu_s"] / sim
     ticks = round(sim * 1000) + 1
     per_tick = {n: c for n, (_, c) in summary.topics.items()
                 if n in ("/joint_states", "/clock", "/ddarm/ground_truth", "/ddarm/drive_state")
                 or n.endswith("/command")}
-    return {"rtf": rtf, "p50_ms": float(m.group(2)) if m else float("nan"),
-            "p99_ms": float(m.group(3)) if m else float("nan"), "resends": int(m.group(1)) if m else -1,
+    return {"rtf": rtf, "p50_ms": done["p50_ms"], "p99_ms": done["p99_ms"], "resends": int(done["resends"]),
             "cpu_per_sim_s": cpu,
             "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks,
             "fewest_per_tick_topic": (min(per_tick.values()) if len(per_tick) == 10 else 0, ticks)}

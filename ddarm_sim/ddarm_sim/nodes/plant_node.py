@@ -379,11 +379,9 @@ class PlantNode(Node):
         extra = (f", {self.driver.faulted_ticks} ticks with a missing command; realtime "
                  f"{self.driver.freshness.summary()}" if self.realtime else "")
         self.status.report(StatusReporter.OK,
-                           f"{announce.FINISHED} {tick} ({self.clock.seconds(tick):g} s simulated), "
-                           f"{resends} re-sends, {holds} holds for the recorder, {stalls} plant stalls "
-                           f"excused{extra}, "
-                           f"tick wall p50 {self._gap_percentile(50):.3f} ms "
-                           f"p99 {self._gap_percentile(99):.3f} ms, cpu {time.process_time():.2f} s",
+                           announce.finished_line(tick, self.clock.seconds(tick), resends, holds, stalls, extra,
+                                                  self._gap_percentile(50), self._gap_percentile(99),
+                                                  time.process_time()),
                            resends=resends)
         # let subscribers (the recorder) take the last messages, then stop
         self.create_timer(0.5, self._request_stop)

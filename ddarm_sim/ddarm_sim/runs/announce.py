@@ -9,6 +9,8 @@ detect a stalled run.
 """
 from __future__ import annotations
 
+import re
+
 RECORDER_READY = "recorder ready"          # the recorder's subscriptions exist: start the others
 RECORDER_CLOSED = "recorder closed"        # the bag is closed; the rest of the line: tick coverage
 GRAPH_READY = "graph ready"                # the plant runs from tick 0
@@ -16,6 +18,26 @@ HOLDING = "holding tick 0"                 # the plant waits for the graph (what
 CANNOT_START = "cannot start"              # the plant gave up waiting
 FINISHED = "finished at tick"              # the plant's closing status
 PROGRESS = "progress: t ="                 # each progress_period_s of simulated time
+
+
+def finished_line(tick: int, time_s: float, resends: int, holds: int, stalls: int, extra: str,
+                  p50_ms: float, p99_ms: float, cpu_s: float) -> str:
+    """The plant's closing status (read back by ``finished_values``)."""
+    return (f"{FINISHED} {tick} ({time_s:g} s simulated), {resends} re-sends, {holds} holds for "
+            f"the recorder, {stalls} plant stalls excused{extra}, tick wall p50 {p50_ms:.3f} ms "
+            f"p99 {p99_ms:.3f} ms, cpu {cpu_s:.2f} s")
+
+
+_FINISHED_VALUES = re.compile(
+    r"(?P<tick>\d+) \((?P<time_s>[\d.e+-]+) s simulated\), (?P<resends>\d+) re-sends, (?P<holds>\d+) holds "
+    r"for the recorder, (?P<stalls>\d+) plant stalls excused.*tick wall p50 (?P<p50_ms>[\d.]+|nan) ms "
+    r"p99 (?P<p99_ms>[\d.]+|nan) ms, cpu (?P<cpu_s>[\d.]+) s")
+
+
+def finished_values(line: str) -> dict[str, float] | None:
+    """The numbers of the plant's closing status line, None for another line."""
+    m = _FINISHED_VALUES.search(line) if FINISHED in line else None
+    return {k: float(v) for k, v in m.groupdict().items()} if m else None
 
 
 def progress_line(time_s: float) -> str:
