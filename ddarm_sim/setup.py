@@ -24,6 +24,7 @@ setup(
         "plant = ddarm_sim.nodes.plant_node:main",
         "recorder = ddarm_sim.nodes.recorder_node:main",
         "state_publisher = ddarm_sim.nodes.state_publisher_node:main",
+        "container = ddarm_sim.nodes.container_node:main",
         "ddarm = ddarm_sim.cli:main",
     ]},
 )

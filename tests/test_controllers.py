@@ -116,12 +116,12 @@ def test_two_controllers_cannot_drive_one_joint(tmp_path):
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("composed", [True, False], ids=["composed", "separate"])
-def test_computed_torque_in_the_graph_gives_the_simulate_bits(tmp_path, composed):
+@pytest.mark.parametrize("layout", ["container", "separate"])
+def test_computed_torque_in_the_graph_gives_the_simulate_bits(tmp_path, layout):
     """A centralised law for joints 1-4 (one controller node for four joints) beside the
     paper's servos of joints 5 and 6; the launched graph equals ``simulate``."""
     path = scenario_with(tmp_path, "step_joint_4", [{"class_path": "computed_torque", "joints": ALL[:4]}])
-    result = Launcher(path, tmp_path / "run", composed=composed, quiet=True).run()
+    result = Launcher(path, tmp_path / "run", layout=layout, quiet=True).run()
     assert result.exit_code == 0
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     same_tape(bag_to_tape(result.bag), simulate(load_scenario(path)))

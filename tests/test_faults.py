@@ -19,11 +19,12 @@ pytestmark = pytest.mark.ros
 
 
 def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str],
-                     scenario: str = "default") -> tuple[int, str, Path]:
+                     scenario: str = "default", env: dict[str, str] | None = None) -> tuple[int, str, Path]:
     run_dir = tmp_path / "killed-run"
     proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", scenario, "--run-dir", str(run_dir),
                              "--quiet", "--domain-id", str(pick_domain_id()), *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, **(env or {})})
     log = ""
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline:
@@ -76,18 +77,20 @@ def test_recorder_killed_the_graph_runs_on_and_the_bag_is_recoverable(tmp_path):
 
 @pytest.mark.parametrize("package,name", [("ddarm_sim", "plant"), ("ddarm_sim", "recorder"),
                                           ("ddarm_control", "servo"), ("ddarm_control", "servos"),
-                                          ("ddarm_control", "feedforward"), ("ddarm_control", "trajectory")])
+                                          ("ddarm_control", "feedforward"), ("ddarm_control", "trajectory"),
+                                          ("ddarm_sim", "container")])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_every_node_exits_cleanly_within_2_s(ros_domain, tmp_path, package, name, sig):
-    params = {"output": str(tmp_path / "bag")} if name == "recorder" else None
+    params = {"output": str(tmp_path / "bag")} if name in ("recorder", "container") else None
     proc = ros_domain.start(package, name, params=params)
-    assert proc.wait_for_output("joint_6 ready" if name == "servos" else "ready", timeout=120), proc.log()
+    ready = {"servos": "joint_6 ready", "container": "[container]: container:"}.get(name, "ready")
+    assert proc.wait_for_output(ready, timeout=120), proc.log()
     t0 = time.monotonic()
     proc.signal(sig)
     proc.proc.wait(timeout=10)
     assert time.monotonic() - t0 < 2.0
     assert proc.proc.returncode == 0, proc.log()
-    if name == "recorder":
+    if name in ("recorder", "container"):
         assert (tmp_path / "bag" / "metadata.yaml").is_file()
 
 
@@ -113,15 +116,33 @@ def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
         b.close()
 
 
+#: a Fast DDS participant that announces itself every second and is declared gone 5 s
+#: after its last announcement (Fast DDS's defaults: 3 s and 20 s), so that DDS notices a
+#: killed node within a short run; added to the project's own profile (env.sh's)
+SHORT_LEASE = """  <participant profile_name="short_lease" is_default_profile="true">
+    <rtps><builtin><discovery_config>
+      <leaseDuration><sec>5</sec></leaseDuration>
+      <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+    </discovery_config></builtin></rtps>
+  </participant>
+"""
+
+
 def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
     """The servos keep the feedforward already received (the whole reference's), go on
-    commanding every tick, and report the node gone once DDS notices (its lease)."""
+    commanding every tick, and report the node gone once DDS notices (its lease: 5 s
+    here, SHORT_LEASE)."""
     scenario = tmp_path / "long.yaml"
-    scenario.write_text("name: long\ndescription: ff killed\nduration_s: 40.0\n"
+    scenario.write_text("name: long\ndescription: ff killed\nduration_s: 15.0\n"
                         "initial_position_deg: [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]\n"
                         "reference:\n  - {type: sinusoid, joint: joint_4, amplitude_deg: 10.0, frequency_hz: 0.5}\n"
                         "feedforward: {components: full}\n")
-    code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_control/feedforward", [], scenario=str(scenario))
+    profile = tmp_path / "short_lease.xml"
+    own = Path(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]).read_text()
+    profile.write_text(own.replace("</profiles>", SHORT_LEASE + "</profiles>"))
+    code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_control/feedforward", [], scenario=str(scenario),
+                                      env={"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile),
+                                           "RMW_FASTRTPS_USE_QOS_FROM_XML": "1"})
     assert code == 1 and "node feedforward died" in log, log
     with AnyReader([bag]) as reader:
         reports, plant, ticks4 = [], [], set()
@@ -134,7 +155,7 @@ def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
                 ticks4.add(reader.deserialize(raw, conn.msgtype).tick)
     assert any("feedforward node gone" in m for m in reports), reports
     assert not any("no command" in m for m in plant), plant          # no joint was faulted
-    assert len(ticks4) >= 40_000                                     # every tick answered
+    assert len(ticks4) >= 15_000                                     # every tick answered
 
 
 def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):

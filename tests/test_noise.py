@@ -1,5 +1,5 @@
 """Seeded noise keeps "same bits": a noisy scenario gives identical tapes in-process and
-through the graph, with the servos composed or one process each; and the noise is real
+through the graph in every layout (one process, the servos composed, one process each); and the noise is real
 (the configured spread, different between seeds)."""
 from __future__ import annotations
 
@@ -30,10 +30,10 @@ def write(tmp_path, **plant) -> str:
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("composed", [True, False], ids=["composed", "separate"])
-def test_a_seeded_noisy_run_is_bit_identical_in_every_layout(tmp_path, composed):
+@pytest.mark.parametrize("layout", ["container", "composed", "separate"])
+def test_a_seeded_noisy_run_is_bit_identical_in_every_layout(tmp_path, layout):
     path = write(tmp_path)
-    result = Launcher(path, tmp_path / "run", composed=composed, quiet=True).run()
+    result = Launcher(path, tmp_path / "run", layout=layout, quiet=True).run()
     assert result.exit_code == 0
     recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
     for name in ("position", "velocity", "true_position", "true_velocity", "voltage", "torque"):

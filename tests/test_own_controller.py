@@ -88,11 +88,14 @@ def assert_applied_every_tick(bag: Path, joint: str, n_ticks: int) -> None:
         assert not after.faulted[j], f"{joint} faulted at tick {k}"
 
 
-def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_applied_and_recorded(tmp_path):
-    run = Run(tmp_path, "step_joint_4", "--external", "joint_4").start()
+@pytest.mark.parametrize("layout", ["composed", "container"])
+def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_applied_and_recorded(
+        tmp_path, layout):
+    run = Run(tmp_path, "step_joint_4", "--external", "joint_4", "--layout", layout).start()
     run.wait_for_output("waiting for your controller of joint_4")
     run.wait_for_output("holding tick 0")            # the plant says what it waits for
-    assert processes_with(str(run.dir), "servos")    # DDArm's servos of the other joints run
+    # DDArm's servos of the other joints run (in the container: beside the plant)
+    assert processes_with(str(run.dir), "servos" if layout == "composed" else "container")
     ctl = run.controller(["joint_4"], [60.0], [4.0])
     try:
         code = run.join()

@@ -367,7 +367,7 @@ def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
 
 
 def test_one_process_per_servo_gives_the_same_bits(tmp_path):
-    result = Launcher(find_scenario(SHORT), tmp_path / "separate", composed=False, quiet=True).run()
+    result = Launcher(find_scenario(SHORT), tmp_path / "separate", layout="separate", quiet=True).run()
     assert result.exit_code == 0
     recorded = bag_to_tape(result.bag)
     expected = simulate(load_scenario(find_scenario(SHORT)))

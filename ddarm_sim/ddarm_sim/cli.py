@@ -31,7 +31,7 @@ def cmd_launch(args) -> int:
     from ddarm_sim.runs.scenario import find_scenario
     path = find_scenario(args.scenario)
     run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
-    result = Launcher(path, run_dir, composed=not args.separate_servos, record=not args.no_record,
+    result = Launcher(path, run_dir, layout=_layout(args), record=not args.no_record,
                       domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet,
                       external=_joint_list(getattr(args, "external", None)),
                       startup_timeout_s=getattr(args, "startup_timeout", None),
@@ -39,6 +39,13 @@ def cmd_launch(args) -> int:
     if result.exit_code == 0 and result.bag is not None and args.analyze:
         return _analyze(result.bag, path)
     return result.exit_code
+
+
+def _layout(args) -> str:
+    """--layout, or "separate" for --separate-servos (the same as --layout separate)."""
+    if args.separate_servos and args.layout not in (None, "separate"):
+        raise SystemExit(f"ddarm: error: --separate-servos and --layout {args.layout} contradict each other")
+    return "separate" if args.separate_servos else (args.layout or "composed")
 
 
 def _joint_list(text: str | None) -> tuple[str, ...]:
@@ -54,7 +61,7 @@ def cmd_params(args) -> int:
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     path = find_scenario(args.scenario)
     params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None,
-                             composed=not args.separate_servos, external=_joint_list(args.external))
+                             layout=_layout(args), external=_joint_list(args.external))
     text = yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()})
     if args.out:
         Path(args.out).write_text(text)
@@ -220,7 +227,11 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("launch", help="run a scenario's node graph (recorded)")
     s.add_argument("scenario", help="scenario file or shipped scenario name")
     s.add_argument("--run-dir", help="output directory (default: runs/<scenario>-<time> in the current directory)")
-    s.add_argument("--separate-servos", action="store_true", help="one process per servo node")
+    s.add_argument("--layout", choices=("container", "composed", "separate"),
+                   help="processes: every node in one process (container, the fastest), the servos in one "
+                        "process (composed, the default), or one process per node (separate); "
+                        "ddarm_sim/README.md, Layouts")
+    s.add_argument("--separate-servos", action="store_true", help="the same as --layout separate")
     s.add_argument("--no-record", action="store_true", help="do not record a bag")
     s.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: picked per run and printed)")
     s.add_argument("--network", action="store_true",
@@ -242,8 +253,10 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("scenario")
     s.add_argument("--bag", help="the recorder's output bag (default: no recorder)")
     s.add_argument("--out", help="file to write (default: stdout)")
-    s.add_argument("--separate-servos", action="store_true",
-                   help="the servos run as six `servo` processes (default: one `servos` process)")
+    s.add_argument("--layout", choices=("container", "composed", "separate"),
+                   help="as for launch: the file then has a `container` entry (container), or the "
+                        "servos as six `servo` processes (separate); default composed")
+    s.add_argument("--separate-servos", action="store_true", help="the same as --layout separate")
     s.add_argument("--external", metavar="JOINTS", help="no servo for these joints (as for launch)")
     s.set_defaults(func=cmd_params)
     s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")

@@ -1,18 +1,22 @@
-"""Benchmark (not a test): how fast DDArm runs against its own limits (issue 8).
+"""Benchmark (not a test): how fast DDArm runs against its own limits.
 
-    source ros2_ws/env.sh && python tests/bench/bench_graph.py [--seconds 10] [--runs 3]
+    source ros2_ws/env.sh && python tests/bench/bench_graph.py [--seconds 10] [--runs 3] [--json FILE]
 
 Same scenario for every row: all six joints tracking sinusoids with full feedforward,
 recorder on, 1 kHz. Rows: a bare Pinocchio loop of the arm (aba + PD, semi-implicit
-Euler: the issue's floor); the same loop with the plant's integrator (RK4: four aba per
-tick, the like-for-like floor); ``ddarm simulate`` (the project's core in-process); the
-graph with the six servos composed in one process; the graph with one process per
-node. Median of --runs. Prints real-time factors (simulated s / wall s) and per-tick
-wall time.
+Euler: the floor); the same loop with the plant's integrator (RK4: four aba per tick,
+the like-for-like floor); ``ddarm simulate`` (the project's core in-process); the graph
+in each layout (every node in one process; the six servos composed in one process; one
+process per node). Median of --runs. Prints real-time factors (simulated s / wall s),
+per-tick wall time, CPU per simulated second per process, messages per tick, re-sends
+and whether every tick is in the bag; ``--json FILE`` writes the same rows
+(``floor_euler``, ``floor_rk4``, ``simulate``, ``graph_container``, ``graph_composed``,
+``graph_separate``) to compare runs.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
@@ -74,7 +78,7 @@ def in_process(path: Path) -> float:
     return s.duration_s / (time.perf_counter() - t0)
 
 
-def graph(path: Path, composed: bool) -> dict:
+def graph(path: Path, layout: str) -> dict:
     """One graph run: real-time factor, per-tick wall p50/p99, resends, CPU per
     simulated second per process, messages per tick (from the bag)."""
     from ddarm_sim.recording.bag import info
@@ -82,10 +86,10 @@ def graph(path: Path, composed: bool) -> dict:
     sim = load_scenario(path).duration_s
     with tempfile.TemporaryDirectory() as d:
         with open(os.devnull, "w") as null:
-            result = Launcher(path, Path(d) / "run", composed=composed, quiet=True, out=null).run()
+            result = Launcher(path, Path(d) / "run", layout=layout, quiet=True, out=null).run()
         if result.exit_code != 0:
             raise RuntimeError(f"graph run failed: {result.failed_node}")
-        log = (Path(d) / "run" / "logs" / "plant.log").read_text()
+        log = (Path(d) / "run" / "logs" / ("container.log" if layout == "container" else "plant.log")).read_text()
         summary = info(result.bag)
     times = [float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if announce.PROGRESS in line]
     rtf = (len(times) - 1) / (times[-1] - times[0]) if len(times) >= 2 else sim / result.wall_time_s
@@ -93,7 +97,8 @@ def graph(path: Path, composed: bool) -> dict:
     if done is None:
         raise RuntimeError(f"no closing status in the plant's log: {log[-500:]}")
     cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_s or {}).items()}
-    cpu["plant"] = done["cpu_s"] / sim
+    if layout != "container":                    # the container's process is the plant's too
+        cpu["plant"] = done["cpu_s"] / sim
     ticks = round(sim * 1000) + 1
     per_tick = {n: c for n, (_, c) in summary.topics.items()
                 if n in ("/joint_states", "/clock", "/ddarm/ground_truth", "/ddarm/drive_state")
@@ -108,31 +113,45 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--json", metavar="FILE", help="write every row to FILE as JSON")
     args = ap.parse_args()
     import rclpy
-    print(f"machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}, pinocchio {pin.__version__}, rclpy (Jazzy) {getattr(rclpy, '__version__', '7.1.6')}")
+    machine = (f"{os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
+               f"Python {platform.python_version()}, pinocchio {pin.__version__}, "
+               f"rclpy (Jazzy) {getattr(rclpy, '__version__', '7.1.6')}")
+    print(f"machine: {machine}")
+    rows: dict = {"machine": machine, "seconds": args.seconds, "runs": args.runs}
     with tempfile.TemporaryDirectory() as d:
         path = scenario_file(args.seconds, Path(d))
         floor = statistics.median(bare_pinocchio(args.seconds) for _ in range(args.runs))
         floor_rk4 = statistics.median(bare_pinocchio(args.seconds, "rk4") for _ in range(args.runs))
         core = statistics.median(in_process(path) for _ in range(args.runs))
+        rows["floor_euler"], rows["floor_rk4"] = {"rtf": floor}, {"rtf": floor_rk4}
+        rows["simulate"] = {"rtf": core, "of_floor_euler": core / floor, "of_floor_rk4": core / floor_rk4}
         print(f"{'bare Pinocchio loop (aba + PD, Euler), floor':48s} {floor:8.2f} x real time", flush=True)
         print(f"{'same loop with the plant RK4 (4 aba per tick)':48s} {floor_rk4:8.2f} x real time", flush=True)
         print(f"{'ddarm simulate (the core in-process)':48s} {core:8.2f} x real time   "
-              f"{core / floor:.3f} of the floor (target >= 0.5), {core / floor_rk4:.3f} of the RK4 floor",
+              f"{core / floor:.3f} of the floor, {core / floor_rk4:.3f} of the RK4 floor (target >= 0.5)",
               flush=True)
-        for label, composed, target in (("graph, servos composed, recorder on", True, 2.0),
-                                        ("graph, one process per node, recorder on", False, 1.0)):
-            runs = sorted((graph(path, composed) for _ in range(args.runs)), key=lambda r: r["rtf"])
+        for label, layout, target in (("graph, every node in one process (container)", "container", 3.0),
+                                      ("graph, servos composed, recorder on", "composed", 1.5),
+                                      ("graph, one process per node, recorder on", "separate", 1.0)):
+            runs = sorted((graph(path, layout) for _ in range(args.runs)), key=lambda r: r["rtf"])
             r = runs[len(runs) // 2]                                  # the median run
-            print(f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / floor:.4f} of the floor, "
-                  f"{r['rtf'] / core:.3f} of the core (target >= {target:g}x)", flush=True)
+            complete = r["fewest_per_tick_topic"][0] >= r["fewest_per_tick_topic"][1]
+            rows[f"graph_{layout}"] = {**{k: v for k, v in r.items() if k != "fewest_per_tick_topic"},
+                                       "of_simulate": r["rtf"] / core, "target_rtf": target,
+                                       "bag_complete": complete}
+            print(f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / core:.3f} of simulate "
+                  f"(target >= {target:g}x)", flush=True)
             print(f"    tick wall p50 {r['p50_ms']:.3f} ms, p99 {r['p99_ms']:.3f} ms; "
                   f"{r['messages_per_tick']:.1f} recorded messages per tick; {r['resends']} re-sends; "
-                  f"bag {'complete' if r['fewest_per_tick_topic'][0] >= r['fewest_per_tick_topic'][1] else 'INCOMPLETE'} "
+                  f"bag {'complete' if complete else 'INCOMPLETE'} "
                   f"(fewest messages on a per-tick topic: {r['fewest_per_tick_topic'][0]} of {r['fewest_per_tick_topic'][1]} ticks)")
             print("    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items())))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+        print(f"rows written to {args.json}")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ bag reads back (rosbags, counts equal to the MCAP statistics). Every sample is k
 from __future__ import annotations
 
 import argparse
-import re
 import tempfile
 import threading
 import time
@@ -56,12 +55,14 @@ def main() -> None:
     from rosbags.highlevel import AnyReader
 
     from ddarm_sim.recording.bag import info
-    from ddarm_sim.runs.launch import Launcher
+    from ddarm_sim.runs import announce
+    from ddarm_sim.runs.launch import LAYOUTS, Launcher
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=3600.0, help="simulated seconds")
     ap.add_argument("--sample-s", type=float, default=10.0, help="wall seconds between RSS samples")
     ap.add_argument("--out", default=None, help="run directory to keep (default: temporary)")
+    ap.add_argument("--layout", default="composed", choices=LAYOUTS, help="the graph's processes (default composed)")
     args = ap.parse_args()
     work = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ddarm-soak-"))
     scenario = {"name": "soak", "description": "long lockstep run", "duration_s": args.seconds,
@@ -72,7 +73,7 @@ def main() -> None:
     work.mkdir(parents=True, exist_ok=True)
     path = work / "soak.yaml"
     path.write_text(yaml.safe_dump(scenario))
-    launcher = Launcher(path, work / "run", quiet=True)
+    launcher = Launcher(path, work / "run", layout=args.layout, quiet=True)
     samples: dict[str, list[int]] = {}
     sampled_at: dict[str, list[float]] = {}
     done = threading.Event()
@@ -95,10 +96,11 @@ def main() -> None:
         print(f"{name:14s} {kbs[0] / 1024:9.1f} {kbs[-1] / 1024:8.1f} {max(kbs) / 1024:8.1f} "
               f"{(kbs[-1] - kbs[0]) / 1024:9.1f} {len(kbs)}")
     write_samples(work, samples, sampled_at)
-    log = (work / "run" / "logs" / "plant.log").read_text()
-    m = re.search(r"finished at tick (\d+).*?(\d+) re-sends, tick wall p50 ([\d.]+) ms p99 ([\d.]+) ms", log)
-    if m:
-        print(f"plant: {m.group(1)} ticks, {m.group(2)} re-sends, tick wall p50 {m.group(3)} ms, p99 {m.group(4)} ms")
+    log = (work / "run" / "logs" / ("container.log" if args.layout == "container" else "plant.log")).read_text()
+    done_values = announce.finished_values(announce.last_line(log, announce.FINISHED))
+    if done_values:
+        print(f"plant: {done_values['tick']:.0f} ticks, {done_values['resends']:.0f} re-sends, tick wall "
+              f"p50 {done_values['p50_ms']} ms, p99 {done_values['p99_ms']} ms")
     stats = info(result.bag)
     with AnyReader([result.bag]) as reader:
         counts: dict[str, int] = {}

@@ -312,11 +312,14 @@ class StatusReporter:
 ExecutorKind = Literal["events", "single"]
 
 
-def run_node(factory, args=None, executor_kind: ExecutorKind = "events") -> int:
+def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
+             between: Callable[[], bool] | None = None) -> int:
     """The Jazzy entry idiom (STYLE.md #15): init, spin in try, clean shutdown.
 
     ``factory`` returns one node or a list of nodes (composed in one process, one
     executor). SIGINT and SIGTERM both end the spin cleanly (rclpy's handlers).
+    ``between`` runs between executor passes (the container's intra-process delivery);
+    it returns whether it has more to do (then the executor does not wait).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -355,7 +358,8 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events") -> int:
         # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
         while rclpy.ok() and not any(getattr(n, "stop_requested", False) for n in nodes):
             try:
-                executor.spin_once(timeout_sec=0.1)
+                busy = between() if between is not None else False
+                executor.spin_once(timeout_sec=0.0 if busy else (0.01 if between is not None else 0.1))
             except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
                 raise
             except FatalError as exc:

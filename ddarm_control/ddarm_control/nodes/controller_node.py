@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
-from rclpy.node import Node
+from .intra_process import GraphNode
 from sensor_msgs.msg import JointState
 
 from ddarm_description.indirect_drive import ARMS, select_arm
@@ -50,9 +50,9 @@ PARAMETERS = [
 ]
 
 
-class ControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("controller")
+class ControllerNode(GraphNode):
+    def __init__(self, node_name: str = "controller") -> None:
+        super().__init__(node_name)
         p = declare_parameters(self, PARAMETERS)
         self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)

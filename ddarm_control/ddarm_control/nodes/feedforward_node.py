@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 
 from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
-from rclpy.node import Node
+from .intra_process import GraphNode
 
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
@@ -29,7 +29,7 @@ PARAMETERS = [
 ]
 
 
-class FeedforwardNode(Node):
+class FeedforwardNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("feedforward")
         p = declare_parameters(self, PARAMETERS)

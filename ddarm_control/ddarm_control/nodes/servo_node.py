@@ -25,6 +25,7 @@ import time
 import numpy as np
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory, ServoState as ServoStateMsg
 from rclpy.node import Node
+from .intra_process import GraphNode
 from sensor_msgs.msg import JointState
 
 from ddarm_description.indirect_drive import ARMS, select_arm
@@ -75,7 +76,7 @@ COMPOSED_PARAMETERS = [
 
 
 
-class ServoNode(Node):
+class ServoNode(GraphNode):
     def __init__(self, node_name: str = "servo", joint: str | None = None,
                  subscribe_inputs: bool = True) -> None:
         super().__init__(node_name)
@@ -210,7 +211,7 @@ def composed_servos() -> list[Node]:
     """The servo nodes servo_<joint> of the ``servos`` node's ``joints`` (all six by
     default), whose shared inputs are taken once by the ``servos`` node and handed to
     each servo node in joint order."""
-    owner = Node("servos")
+    owner = GraphNode("servos")
     joints = declare_parameters(owner, COMPOSED_PARAMETERS)["joints"]
     if not joints:
         raise ValueError("parameter joints: no joint to run a servo for")

@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from rclpy.node import Node
+from .intra_process import GraphNode
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
@@ -42,7 +42,7 @@ PARAMETERS = [
 ]
 
 
-class TrajectoryNode(Node):
+class TrajectoryNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("trajectory")
         p = declare_parameters(self, PARAMETERS)

@@ -69,7 +69,8 @@ def run_graph(name: str, out: Path) -> Tape:
     run_dir = out / "runs" / name
     if run_dir.exists():                  # a previous reproduce's run: replaced (a bag is never overwritten)
         shutil.rmtree(run_dir)
-    result = Launcher(path, run_dir, quiet=True, out=open("/dev/null", "w")).run()
+    # every node in one process: the fastest layout, bit-identical to the others (tested)
+    result = Launcher(path, run_dir, layout="container", quiet=True, out=open("/dev/null", "w")).run()
     if result.exit_code != 0:
         raise RuntimeError(f"scenario {name}: node {result.failed_node} failed; logs in {out / 'runs' / name}")
     if result.recorder_coverage.startswith(MISSING):          # a result from a bag with holes is not one

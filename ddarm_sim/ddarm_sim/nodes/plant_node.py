@@ -30,7 +30,7 @@ from typing import get_args
 
 import numpy as np
 from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState, JointCommand
-from rclpy.node import Node
+from ddarm_control.nodes.intra_process import GraphNode
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -120,7 +120,7 @@ LIVE_TIMING = {"resend_timeout_s": "resend_s", "fault_timeout_s": "fault_s",
                "recorder_timeout_s": "recorder_s"}
 
 
-class PlantNode(Node):
+class PlantNode(GraphNode):
     """Thin adapter: parameters -> PlantConfig and a driver; ROS messages -> the driver's
     inputs; the driver's actions -> ROS messages."""
 

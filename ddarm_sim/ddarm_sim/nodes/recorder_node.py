@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 from builtin_interfaces.msg import Time
-from rclpy.node import Node
+from ddarm_control.nodes.intra_process import GraphNode
 from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -87,7 +87,7 @@ def _hash_text(type_hash) -> str:
     return f"RIHS{version:02d}_{bytes(value).hex()}" if value else ""
 
 
-class RecorderNode(Node):
+class RecorderNode(GraphNode):
     def __init__(self) -> None:
         # no /rosout: the recorder records the graph's logs, not its own (and it logs its closing
         # line after SIGINT has shut the context down)
@@ -119,6 +119,7 @@ class RecorderNode(Node):
         self.progress = (self.create_publisher(Clock, RECORDER_PROGRESS, progress_qos())
                          if self.sim_ns is not None else None)
         self.progress_sent: tuple[int, float] = (-1, 0.0)       # (stamp, monotonic time)
+        self.next_flush = self.next_discovery = time.monotonic()
         self.get_logger().info(f"{announce.RECORDER_READY}: {self.bag.path}")
 
     def _qos_for(self, name: str) -> QoSProfile:
@@ -158,6 +159,18 @@ class RecorderNode(Node):
         sec, nanosec = divmod(self.written_ns, 1_000_000_000)
         self.progress.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
         self.progress_sent = (self.written_ns, now)
+
+    def housekeeping(self) -> None:
+        """Between takes: progress for the plant, the bag flushed and new topics
+        subscribed on their periods."""
+        self.publish_progress()
+        now = time.monotonic()
+        if now >= self.next_flush:
+            self.bag.flush()
+            self.next_flush = now + self.p["flush_period_s"]
+        if self.p["all_topics"] and now >= self.next_discovery:
+            self.discover()
+            self.next_discovery = now + self.p["discovery_period_s"]
 
     def discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -209,7 +222,6 @@ def spin_recorder(node: RecorderNode) -> None:
 
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     ctx = node.context
-    next_flush = next_discovery = time.monotonic()
     while ctx.ok() and not node.stop_requested:
         subs = list(node.raw_subscriptions)
         if not subs:                                   # nothing discovered yet: rcl refuses empty waits
@@ -226,14 +238,7 @@ def spin_recorder(node: RecorderNode) -> None:
                 wait_set.wait(50_000_000)
             time.sleep(BATCH_S)          # let more messages arrive: one wake-up takes them all
         take_pending(node, subs)
-        node.publish_progress()
-        now = time.monotonic()
-        if now >= next_flush:
-            node.bag.flush()
-            next_flush = now + node.p["flush_period_s"]
-        if node.p["all_topics"] and now >= next_discovery:
-            node.discover()
-            next_discovery = now + node.p["discovery_period_s"]
+        node.housekeeping()
 
 
 def take_pending(node: RecorderNode, subs: list) -> int:

@@ -18,7 +18,7 @@ import math
 import sys
 
 from geometry_msgs.msg import TransformStamped
-from rclpy.node import Node
+from ddarm_control.nodes.intra_process import GraphNode
 from sensor_msgs.msg import JointState
 from builtin_interfaces.msg import Time
 from std_msgs.msg import String
@@ -51,7 +51,7 @@ def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:
     return msg
 
 
-class StatePublisherNode(Node):
+class StatePublisherNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("state_publisher")
         p = declare_parameters(self, PARAMETERS)

@@ -1,8 +1,10 @@
-"""``ddarm launch``: the node graph of a scenario as separate OS processes.
+"""``ddarm launch``: the node graph of a scenario as OS processes.
 
-Processes: recorder (first, so nothing is missed), trajectory, feedforward, the six
-servo nodes (one process by default, or one each), and the plant (last; it holds
-tick 0 until every servo and the recorder are subscribed). All get the run's own
+Processes (``layout``): recorder (first, so nothing is missed), trajectory,
+state_publisher, feedforward, the six servo nodes (one process, "composed", the
+default; or one each, "separate"), and the plant (last; it holds tick 0 until every
+servo and the recorder are subscribed); or all of these nodes in one process
+("container"), which hands messages between them without DDS. All get the run's own
 ROS_DOMAIN_ID and localhost-only discovery unless ``localhost_only=False``. Each
 node's output is prefixed with its name; progress is shown in simulated seconds.
 The run ends when the plant finishes the scenario (or on Ctrl-C / SIGTERM): the
@@ -23,6 +25,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass
+from typing import Literal, get_args
 from pathlib import Path
 
 import yaml
@@ -62,10 +65,19 @@ STATE_PUBLISHER_RATE_HZ = 50.0
 RECORDER_WINDOW_TICKS = 25
 
 
+#: how the graph's nodes are laid out in processes (ddarm_sim/README.md, "Layouts")
+Layout = Literal["container", "composed", "separate"]
+LAYOUTS: tuple[str, ...] = get_args(Layout)
+LAYOUT_WORDS = {"container": "every node in one process (container)", "composed": "servos composed",
+                "separate": "one process per servo"}
+
+
 def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
-                    composed: bool = True, external: tuple[str, ...] = ()) -> dict[str, dict]:
-    """Per-node parameters (a ROS 2 params file) from the scenario. ``composed``: the
-    servos run as one process (``servos``), which subscribes to /joint_states once.
+                    layout: Layout = "composed", external: tuple[str, ...] = ()) -> dict[str, dict]:
+    """Per-node parameters (a ROS 2 params file) from the scenario. ``layout`` (LAYOUTS):
+    "composed", the servos run as one process (``servos``), which subscribes to
+    /joint_states once; "separate", one process per servo node; "container", every node
+    in one process (a ``container`` entry names them), delivered without DDS.
     ``external``: joints commanded by a controller the launcher does not start (no DDArm
     servo for them). A parameter left unset (None, or an empty list) is not written:
     its node then uses its declared default."""
@@ -73,6 +85,9 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
     unknown = [j for j in external if j not in arm.joint_names]
     if unknown:
         raise ValueError(f"external joints {unknown} are not joints of the arm {list(arm.joint_names)}")
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout {layout!r}: one of {LAYOUTS}")
+    composed = layout != "separate"
     own = own_servo_joints(s, external)
     taken = [j for c in s.controllers for j in c.joints if j in external]
     if taken:
@@ -91,7 +106,8 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
         # its commands (the recorder's ready topics include them, the lockstep's tick 0 too)
         "min_subscribers": ((1 if composed else len(own)) if own else 0) + len(s.controllers) + (1 if bag else 0),
         "wait_for_recorder": bag is not None, "arm": s.arm, "external_joints": list(external),
-        "recorder_window_ticks": RECORDER_WINDOW_TICKS if bag is not None else 0,
+        # in a container the recorder writes each message as it is published: nothing to wait for
+        "recorder_window_ticks": RECORDER_WINDOW_TICKS if bag is not None and layout != "container" else 0,
     }
     if d is not None:
         plant.update(disturbance_frame=d.frame, disturbance_point=list(d.point_m),
@@ -119,6 +135,10 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
             "lag_compensator": False if c is None else c.lag_compensator,
             "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
             "wait_for_recorder": bag is not None, "arm": s.arm}
+    if layout == "container":
+        params["container"] = {"nodes": [*(["recorder"] if bag is not None else []), "trajectory",
+                                         "state_publisher", "feedforward", *(["servos"] if own else []),
+                                         *(name for name, _ in controller_nodes(s)), "plant"]}
     if bag is not None:
         per_tick = ["/clock", "/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state",
                     *[f"/ddarm/{j}/command" for j in arm.joint_names]]
@@ -149,8 +169,8 @@ def node_declarations() -> dict[str, list]:
     """Each node of the graph (the servos as ``servo_joint_i``) and the parameters it
     declares: the one table of them (the launcher's check, the docs' parameter table)."""
     from ddarm_control.nodes import controller_node, feedforward_node, servo_node, trajectory_node
-    from ddarm_sim.nodes import plant_node, recorder_node, state_publisher_node
-    return {"plant": plant_node.PARAMETERS, "servo_joint_i": servo_node.PARAMETERS,
+    from ddarm_sim.nodes import container_node, plant_node, recorder_node, state_publisher_node
+    return {"container": container_node.PARAMETERS, "plant": plant_node.PARAMETERS, "servo_joint_i": servo_node.PARAMETERS,
             "servos": servo_node.COMPOSED_PARAMETERS, "controller_i": controller_node.PARAMETERS,
             "feedforward": feedforward_node.PARAMETERS, "trajectory": trajectory_node.PARAMETERS,
             "recorder": recorder_node.PARAMETERS, "state_publisher": state_publisher_node.PARAMETERS}
@@ -188,12 +208,12 @@ class LaunchResult:
 
 
 class Launcher:
-    def __init__(self, scenario_path: Path, run_dir: Path, *, composed: bool = True, record: bool = True,
+    def __init__(self, scenario_path: Path, run_dir: Path, *, layout: Layout = "composed", record: bool = True,
                  domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
                  out=sys.stdout, command_prefix: dict[str, list[str]] | None = None,
                  stall_timeout_s: float = STALL_TIMEOUT_S, external: tuple[str, ...] = (),
                  startup_timeout_s: float | None = None, realtime: bool = False) -> None:
-        """``command_prefix``: per process name (plant, servos, recorder, ...), a command
+        """``layout``: one of LAYOUTS (node_parameters). ``command_prefix``: per process name (plant, servos, recorder, ...), a command
         its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test).
         ``stall_timeout_s``: a run whose simulated time has not moved for this long is
         stopped (exit status 1). ``external``: joints commanded by a controller the
@@ -205,7 +225,11 @@ class Launcher:
         self.scenario_path = Path(scenario_path)
         self.scenario = load_scenario(self.scenario_path)       # errors before any process starts
         self.run_dir = Path(run_dir)
-        self.composed = composed
+        if layout not in LAYOUTS:
+            raise ValueError(f"layout {layout!r}: one of {LAYOUTS}")
+        if layout == "container" and command_prefix:
+            raise ValueError("a container is one process: no per-process command prefix")
+        self.layout = layout
         self.external = tuple(external)
         self.startup_timeout_s = startup_timeout_s
         self.realtime = realtime
@@ -271,7 +295,7 @@ class Launcher:
     def run(self) -> LaunchResult:
         t0 = time.monotonic()
         (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
-        params = node_parameters(self.scenario, self.scenario_path, self.bag, self.composed, self.external)
+        params = node_parameters(self.scenario, self.scenario_path, self.bag, self.layout, self.external)
         if self.startup_timeout_s is not None:
             params["plant"]["startup_timeout_s"] = float(self.startup_timeout_s)
         if self.realtime:
@@ -281,7 +305,7 @@ class Launcher:
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
         self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
                   f"discovery {'localhost only' if self.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST' else 'NETWORK (open)'}, "
-                  f"{'servos composed' if self.composed else 'one process per servo'}")
+                  f"{LAYOUT_WORDS[self.layout]}")
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
         interrupted: list[int] = []
         for sig in previous:
@@ -290,32 +314,20 @@ class Launcher:
         stalled = False
         code = 0
         try:
-            if self.bag is not None:
+            if self.layout == "container":
+                self._start_container(pfile)
+            if self.layout != "container" and self.bag is not None:
                 self._start("ddarm_sim", "recorder", "recorder", [], pfile)
                 self.procs[-1].wait_for_output(announce.RECORDER_READY, timeout=60)
-            self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
-            self._start("ddarm_sim", "state_publisher", "state_publisher", [], pfile)
-            self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
-            own = own_servo_joints(self.scenario, self.external)
-            if self.composed and own:
-                self._start("ddarm_control", "servos", "servos", [], pfile)
-            elif own:
-                for joint in own:
-                    self._start("ddarm_control", "servo", f"servo_{joint}", ["-r", f"__node:=servo_{joint}"], pfile)
-            for name, _ in controller_nodes(self.scenario):
-                self._start("ddarm_control", "controller", name, ["-r", f"__node:={name}"], pfile)
-            if self.external:
-                self._say(f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
-                          f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
-                          + ", ".join(f"/ddarm/{j}/command" for j in self.external))
-            self._start("ddarm_sim", "plant", "plant", [], pfile)
+            if self.layout != "container":
+                self._start_nodes(pfile)
             plant = self.procs[-1]
             reported: set[str] = set()
             started = False
             while not self._stop.is_set():
                 if not plant.alive():
                     if plant.returncode != 0:
-                        failed, code = "plant", 1
+                        failed, code = plant.name, 1
                     break
                 if not started and announce.GRAPH_READY in plant.log():
                     started, self._progress_at = True, time.monotonic()
@@ -350,17 +362,44 @@ class Launcher:
             rc = next(p.returncode for p in self.procs if p.name == failed)
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
-        recorder = next((p for p in self.procs if p.name == "recorder"), None)
+        recorder = next((p for p in self.procs if p.name in ("recorder", "container")), None)
         closed = announce.last_line(recorder.log() if recorder else "", announce.RECORDER_CLOSED)
         coverage = closed.split("; ", 1)[1] if "; " in closed else ""
         if coverage:
             self._say(f"[launch] recorder: {coverage}")          # every tick recorded, or which are not
-        plant = next((p for p in self.procs if p.name == "plant"), None)
+        plant = next((p for p in self.procs if p.name in ("plant", "container")), None)
         summary = announce.last_line(plant.log() if plant else "", announce.FINISHED)
         if summary and self.realtime:
             self._say(f"[launch] plant: {summary}")             # the commands' freshness
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
         return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage, summary)
+
+    def _start_nodes(self, pfile: Path) -> None:
+        """Every node but the recorder, one process each (the servos composed or not);
+        the plant last."""
+        self._start("ddarm_control", "trajectory", "trajectory", [], pfile)
+        self._start("ddarm_sim", "state_publisher", "state_publisher", [], pfile)
+        self._start("ddarm_control", "feedforward", "feedforward", [], pfile)
+        own = own_servo_joints(self.scenario, self.external)
+        if self.layout == "composed" and own:
+            self._start("ddarm_control", "servos", "servos", [], pfile)
+        elif own:
+            for joint in own:
+                self._start("ddarm_control", "servo", f"servo_{joint}", ["-r", f"__node:=servo_{joint}"], pfile)
+        for name, _ in controller_nodes(self.scenario):
+            self._start("ddarm_control", "controller", name, ["-r", f"__node:={name}"], pfile)
+        self._say_external()
+        self._start("ddarm_sim", "plant", "plant", [], pfile)
+
+    def _start_container(self, pfile: Path) -> None:
+        self._say_external()
+        self._start("ddarm_sim", "container", "container", [], pfile)
+
+    def _say_external(self) -> None:
+        if self.external:
+            self._say(f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
+                      f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
+                      + ", ".join(f"/ddarm/{j}/command" for j in self.external))
 
     def _shutdown(self) -> None:
         """Stop every node: the plant and controllers first, the recorder last (it closes

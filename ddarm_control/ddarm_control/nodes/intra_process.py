@@ -1,0 +1,221 @@
+"""Intra-process delivery between the nodes of one process (the container layout).
+
+rclcpp's component containers hand a message from one node to another node of the same
+process without DDS (intra-process communication); rclpy has none. This module does it
+for DDArm's nodes, which all derive from ``GraphNode``: in a process that has installed
+an ``IntraProcess`` (``install``), their publishers and subscriptions go through it.
+
+The rules:
+- A topic with a publisher in the process is delivered in the process: each of its
+  subscribers there gets the published object itself (no serialization, no wake-up), a
+  raw subscriber (the recorder) the message serialized once. Delivery is in publish
+  order, from the process's loop (``drain``), never inside ``publish``, so a chain of
+  callbacks (state -> servo -> command -> plant -> next state) is a loop, not a recursion.
+- Such a message goes through DDS as well only when a subscriber outside the process is
+  matched (a user's node, ``ros2 topic echo``, a viewer), and always on a transient-local
+  topic (a late joiner outside gets its latched copy from DDS).
+- A topic with no publisher in the process (a user's trajectory, an external controller's
+  commands, a disturbance) is subscribed through DDS as usual. A publisher outside the
+  process on a topic that has one inside is not heard inside (DDArm's graph has no such
+  topic: each topic has one publishing node).
+- A transient-local publisher keeps its last ``depth`` messages for subscribers that come
+  later, as DDS's durability does.
+Which subscriptions are local is decided once every node of the process exists
+(``connect``); a subscription created later is decided when it is created.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import Any, Callable
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.serialization import serialize_message
+
+from .common import FatalError
+
+#: how often a publisher asks DDS whether a subscriber outside the process is matched: a
+#: subscriber that comes during a run gets its messages from at most this much later
+OUTSIDE_COUNT_PERIOD_S = 0.1
+
+#: the process's intra-process delivery, when the process has one (``install``)
+_INSTALLED: "IntraProcess | None" = None
+
+
+def install(bus: "IntraProcess | None") -> None:
+    """Route every GraphNode created from now on through ``bus`` (None: plain DDS)."""
+    global _INSTALLED
+    _INSTALLED = bus
+
+
+class LocalSubscription:
+    """A subscription served by the process's IntraProcess, or through DDS (``dds``)."""
+
+    def __init__(self, node: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile,
+                 raw: bool, kwargs: dict) -> None:
+        self.node, self.msg_type, self.topic_name = node, msg_type, topic
+        self.callback, self.qos, self.raw, self.kwargs = callback, qos, raw, kwargs
+        self.dds = None                     # the rclpy Subscription, when served by DDS
+        self.local = False
+
+    @property
+    def handle(self):
+        return self.dds.handle if self.dds is not None else None
+
+    def deliver(self, msg: Any, serialized: list) -> None:
+        if self.raw:
+            if not serialized:
+                serialized.append(serialize_message(msg))
+            now = time.time_ns()
+            self.callback(serialized[0], {"source_timestamp": now, "received_timestamp": now})
+        else:
+            self.callback(msg)
+
+
+class LocalPublisher:
+    """A publisher whose messages reach the process's subscribers directly."""
+
+    def __init__(self, bus: "IntraProcess", dds, topic: str, qos: QoSProfile) -> None:
+        self.bus, self.dds, self.topic_name = bus, dds, topic
+        self.latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        self.history: deque | None = deque(maxlen=max(1, qos.depth)) if self.latched else None
+        self._outside = (0, -1.0)            # (subscribers outside the process, when counted)
+
+    def publish(self, msg: Any) -> None:
+        subscribers = self.bus.local.get(self.topic_name)
+        if subscribers:
+            self.bus.queue.append((tuple(subscribers), msg))
+        if self.history is not None:
+            self.history.append(msg)
+        if self.latched or self._subscribers_outside() > 0:
+            self.dds.publish(msg)
+
+    def _subscribers_outside(self) -> int:
+        """DDS's count, asked at most every OUTSIDE_COUNT_PERIOD_S (matching is
+        asynchronous anyway; asking on every publish cost ~3 us a message)."""
+        count, at = self._outside
+        now = time.monotonic()
+        if now - at > OUTSIDE_COUNT_PERIOD_S:
+            count = self.dds.get_subscription_count()
+            self._outside = (count, now)
+        return count
+
+    def get_subscription_count(self) -> int:
+        """Subscribers in the process and outside it."""
+        return len(self.bus.local.get(self.topic_name, ())) + self.dds.get_subscription_count()
+
+    def __getattr__(self, name: str) -> Any:           # handle, destroy, wait_for_all_acked, ...
+        return getattr(self.dds, name)
+
+
+class IntraProcess:
+    """``running``: whether the process still runs (rclpy.ok: delivery stops once SIGINT
+    or SIGTERM has shut the context down)."""
+
+    def __init__(self, running: Callable[[], bool] = lambda: True) -> None:
+        self.running = running
+        self.publishers: dict[str, list[LocalPublisher]] = {}
+        self.local: dict[str, list[LocalSubscription]] = {}
+        self.undecided: list[LocalSubscription] = []
+        self.connected = False
+        self.queue: deque = deque()
+
+    # -- building ----------------------------------------------------------------------
+    def publisher(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, **kwargs) -> LocalPublisher:
+        dds = Node.create_publisher(node, msg_type, topic, qos, **kwargs)
+        pub = LocalPublisher(self, dds, dds.topic_name, qos)
+        self.publishers.setdefault(pub.topic_name, []).append(pub)
+        return pub
+
+    def subscription(self, node: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile,
+                     raw: bool = False, **kwargs) -> LocalSubscription:
+        sub = LocalSubscription(node, msg_type, node.resolve_topic_name(topic), callback, qos, raw, kwargs)
+        if self.connected:
+            self._decide(sub)
+        else:
+            self.undecided.append(sub)
+        return sub
+
+    def connect(self) -> None:
+        """Every node of the process exists: serve each subscription in the process or by DDS."""
+        self.connected = True
+        for sub in self.undecided:
+            self._decide(sub)
+        self.undecided = []
+
+    def _decide(self, sub: LocalSubscription) -> None:
+        pubs = self.publishers.get(sub.topic_name)
+        if not pubs:
+            sub.dds = Node.create_subscription(sub.node, sub.msg_type, sub.topic_name, sub.callback, sub.qos,
+                                               raw=sub.raw, **sub.kwargs)
+            return
+        sub.local = True
+        self.local.setdefault(sub.topic_name, []).append(sub)
+        for pub in pubs:                     # what a transient-local publisher has kept
+            if pub.history and sub.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+                self.queue.extend(((sub,), msg) for msg in pub.history)
+
+    def remove(self, sub: LocalSubscription) -> None:
+        if sub.local:
+            self.local[sub.topic_name].remove(sub)
+            sub.local = False
+        elif sub.dds is not None:
+            sub.node.destroy_subscription(sub.dds)
+            sub.dds = None
+
+    # -- running -----------------------------------------------------------------------
+    def drain(self, budget_s: float) -> bool:
+        """Deliver queued messages (and what their callbacks publish) for up to
+        ``budget_s`` of wall time; whether some are still queued. A callback that raises
+        is logged by its node and the others still get the message; a FatalError ends
+        the process's loop."""
+        queue = self.queue
+        end = time.perf_counter() + budget_s
+        n = 0
+        while queue:
+            n += 1
+            if n % 32 == 0 and not self.running():      # asking costs ~2 us: now and then
+                break
+            subscribers, msg = queue.popleft()
+            serialized: list = []
+            for sub in subscribers:
+                if not sub.local:
+                    continue                                  # removed since
+                try:
+                    sub.deliver(msg, serialized)
+                except FatalError:
+                    raise
+                except Exception as exc:                      # as the executor's loop does
+                    sub.node.get_logger().error(f"callback on {sub.topic_name} failed, node keeps "
+                                                f"running: {exc!r}")
+            if time.perf_counter() > end:
+                break
+        return bool(queue)
+
+
+class GraphNode(Node):
+    """A DDArm node: plain rclpy, or delivered in the process when an IntraProcess is
+    installed (the container layout)."""
+
+    intra_process: IntraProcess | None = None      # rclpy's own publishers (parameter events): DDS
+
+    def __init__(self, node_name: str, **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self.intra_process = _INSTALLED
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        if self.intra_process is None:
+            return super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        return self.intra_process.publisher(self, msg_type, topic, qos_profile, **kwargs)
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        if self.intra_process is None:
+            return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        return self.intra_process.subscription(self, msg_type, topic, callback, qos_profile, **kwargs)
+
+    def destroy_subscription(self, subscription) -> bool:
+        if isinstance(subscription, LocalSubscription):
+            self.intra_process.remove(subscription)
+            return True
+        return super().destroy_subscription(subscription)

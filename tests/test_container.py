@@ -1,0 +1,74 @@
+"""The container layout (``ddarm launch --layout container``): every node in one process,
+messages handed over without DDS, DDS only for subscribers in other processes."""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from sensor_msgs.msg import JointState
+
+from ddarm_control.nodes.common import latched_qos, tick_qos
+from ddarm_msgs.msg import SampledTrajectory
+from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
+from ddarm_sim.runs.simulate import simulate
+
+pytestmark = pytest.mark.ros
+
+
+def test_a_container_run_is_one_process_bit_identical_to_simulate_with_every_tick_recorded(tmp_path):
+    """Fig. 13's two-joint run with full feedforward: plant, six servos, feedforward,
+    trajectory, state publisher and recorder in one process."""
+    path = find_scenario("two_joints_4_6_full")
+    result = Launcher(path, tmp_path / "run", layout="container", quiet=True).run()
+    assert result.exit_code == 0
+    assert set(result.cpu_s) == {"container"}                             # one process
+    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
+    for name in ("position", "velocity", "true_position", "true_velocity", "voltage", "torque", "feedforward"):
+        np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
+    log = (tmp_path / "run" / "logs" / "container.log").read_text()
+    assert "[plant]: finished at tick" in log and "[recorder]: recorder closed" in log
+
+
+def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain, tmp_path):
+    """The test process is the other process: it hears /joint_states (best effort, per
+    tick) and the latched reference through DDS, with the values the bag holds."""
+    data = yaml.safe_load(find_scenario("step_joint_4").read_text())
+    path = tmp_path / "longer.yaml"
+    # long enough to outlast discovery: the plant does not wait for subscribers it does not know
+    path.write_text(yaml.safe_dump({**data, "name": "longer", "duration_s": 10.0}))
+    states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())
+    references = ros_domain.probe.subscribe(SampledTrajectory, "/ddarm/reference", latched_qos())
+    run_dir = tmp_path / "run"
+    launch = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "launch", str(path), "--layout",
+                                    "container", "--run-dir", str(run_dir), "--domain-id",
+                                    str(ros_domain.domain_id), "--quiet"], "launch")
+    assert ros_domain.probe.spin_until(lambda: not launch.alive(), 240), launch.log()
+    ros_domain.probe.spin_for(0.5)
+    assert launch.returncode == 0, launch.log()
+    assert len(references) == 1 and references[0].num_samples == 10001
+    bag = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position)
+           for _, _, m in read_messages(run_dir / "bag", {"/joint_states"})}
+    heard = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position) for m in states}
+    assert heard, "no /joint_states heard outside the container"
+    assert all(bag[stamp] == position for stamp, position in heard.items())
+    # from the first state heard on: most ticks (best effort may drop some on a busy machine)
+    after_first = [stamp for stamp in bag if stamp >= min(heard)]
+    assert len(heard) > 0.5 * len(after_first) and len(heard) > 1000, (len(heard), len(after_first))
+
+
+def test_a_container_stopped_while_it_builds_its_nodes_closes_its_bag(ros_domain, tmp_path):
+    """SIGTERM as soon as the servos exist (before the plant): the nodes built so far are
+    destroyed, the recorder's bag is closed (metadata.yaml), exit status 0."""
+    import signal
+    proc = ros_domain.start("ddarm_sim", "container", params={"output": str(tmp_path / "bag")})
+    assert proc.wait_for_output("composed in one process", timeout=120), proc.log()
+    proc.signal(signal.SIGTERM)
+    proc.proc.wait(timeout=30)
+    assert proc.proc.returncode == 0, proc.log()
+    assert (tmp_path / "bag" / "metadata.yaml").is_file(), proc.log()
