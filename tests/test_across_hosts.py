@@ -81,8 +81,13 @@ def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, m
     prefix = {name: on_a for name in ("recorder", "trajectory", "feedforward", "state_publisher", "plant")}
     prefix["servos"] = ["ip", "netns", "exec", host_b]
     before = _rx_bytes(host_b, link_b)
+    # UDP only, the recorder too: the kernel charges each small datagram ~1 kB of the
+    # socket's receive buffer (212 kB by default), so the launcher's window of 25 ticks
+    # (10 datagrams a tick) can overflow it while the low-priority recorder waits for a core
+    # (seen: 3-4 ticks lost on every topic); 5 ticks stays well inside it. Shared memory
+    # (every other run, and a recorder beside its plant on a real host) has no such limit.
     result = Launcher(find_scenario(SCENARIO), tmp_path / "run", localhost_only=False, quiet=True,
-                      command_prefix=prefix).run()
+                      command_prefix=prefix, node_params={"plant": {"recorder_window_ticks": 5}}).run()
     logs = {p.name: p.read_text()[-2000:] for p in (tmp_path / "run" / "logs").glob("*.log")}
     assert result.exit_code == 0, logs
     crossed = _rx_bytes(host_b, link_b) - before

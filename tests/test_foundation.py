@@ -18,7 +18,8 @@ EXECUTABLES = [("ddarm_description", "generate_urdf", None),
                ("ddarm_control", "feedforward", "feedforward ready"),
                ("ddarm_control", "trajectory", "trajectory ready"), ("ddarm_sim", "ddarm", None),
                ("ddarm_sim", "state_publisher", "state publisher ready"),
-               ("ddarm_control", "example_controller", "PD controller of")]
+               ("ddarm_control", "example_controller", "PD controller of"),
+               ("ddarm_sim", "container", "[container]: container:")]
 
 
 @pytest.mark.ros
@@ -30,7 +31,7 @@ def test_installed_executable_is_found_like_ros2_run_and_starts(ros_domain, tmp_
         out = subprocess.run([str(path), "--help"], capture_output=True, text=True, timeout=120)
         assert out.returncode == 0 and "usage" in out.stdout.lower()
         return
-    params = {"output": str(tmp_path / "bag")} if name == "recorder" else None
+    params = {"output": str(tmp_path / "bag")} if name in ("recorder", "container") else None
     proc = ros_domain.start(package, name, params=params)
     assert proc.wait_for_output(ready, timeout=120), proc.log()
     assert proc.stop() == 0, proc.log()        # SIGINT: a clean exit

@@ -37,6 +37,14 @@ VARIANTS = {
 }
 
 
+#: node parameters that are not scenario keys, set over a launched run's
+NODE_PARAMS = {
+    "reliable_qos_and_servo_state": ("step_joint_4", {
+        "plant": {"qos": "reliable"},
+        **{f"servo_joint_{i}": {"qos": "reliable", "publish_servo_state": True} for i in range(1, 7)}}),
+}
+
+
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_a_feature_switched_on_keeps_the_graph_equal_to_simulate(tmp_path, name):
     base, changes = VARIANTS[name]
@@ -47,3 +55,27 @@ def test_a_feature_switched_on_keeps_the_graph_equal_to_simulate(tmp_path, name)
     recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(recorded, field), getattr(expected, field), err_msg=field)
+
+
+@pytest.mark.parametrize("name", list(NODE_PARAMS))
+def test_node_parameters_keep_the_graph_equal_to_simulate(tmp_path, name):
+    """Per-tick topics reliable, and every servo's internal signals on
+    /ddarm/<joint>/servo_state: the same bits, and each tick's servo state is the command
+    that servo sent for it."""
+    base, params = NODE_PARAMS[name]
+    path = find_scenario(base)
+    result = Launcher(path, tmp_path / "run", quiet=True, node_params=params).run()
+    assert result.exit_code == 0
+    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(recorded, field), getattr(expected, field), err_msg=field)
+    from ddarm_sim.recording.bag import read_messages
+    n = load_scenario(path).num_ticks
+    for joint in ("joint_1", "joint_4", "joint_6"):
+        states = {int(m.tick): m for _, _, m in read_messages(result.bag, {f"/ddarm/{joint}/servo_state"})}
+        commands = {int(m.tick): m for _, _, m in read_messages(result.bag, {f"/ddarm/{joint}/command"})}
+        assert set(range(n)) <= set(states), f"{joint}: servo states missing"
+        for k in range(n):
+            assert (states[k].voltage, states[k].error, states[k].feedforward) == \
+                (commands[k].voltage, commands[k].error, commands[k].feedforward), (joint, k)

@@ -134,6 +134,18 @@ def test_repeatability_statistics_are_seeded():
     assert abs(a.mean_deg) < 1.0
 
 
+def test_fig_14_repeatability_regression_values():
+    """Regression values, not the paper's: the first 20 of ``ddarm reproduce --all``'s
+    seeded trials of joint 6 without the lag compensator (seeds 1983..2002), from
+    ``run_trials(load_arm_params(), "joint_6", False, 20)`` on the current model; a change
+    that moves their mean or SD by more than 2 % is seen here (all 200 trials:
+    experiments/README.md, -0.2147 / 0.008094 deg)."""
+    from ddarm_sim.experiments.repeatability import run_trials
+    r = run_trials(PARAMS, "joint_6", False, 20)
+    assert r.mean_deg == pytest.approx(-0.21834, rel=0.02)
+    assert r.sd_deg == pytest.approx(0.0085293, rel=0.02)
+
+
 def test_open_loop_phase_is_the_continuous_model_plus_half_a_period_of_hold():
     """Fig. 4's 'no phase curve passes -180 deg': the model J s^2 + C s never does
     (-90 - atan(w J/C)); the sampled plant adds the zero-order hold's w dt / 2, which is

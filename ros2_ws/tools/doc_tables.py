@@ -28,7 +28,8 @@ EXECUTABLES = {"plant": "ddarm_sim plant", "servo_joint_i": "ddarm_control servo
                "servos": "ddarm_control servos",
                "controller_i": "ddarm_control controller",
                "feedforward": "ddarm_control feedforward", "trajectory": "ddarm_control trajectory",
-               "recorder": "ddarm_sim recorder", "state_publisher": "ddarm_sim state_publisher"}
+               "recorder": "ddarm_sim recorder", "state_publisher": "ddarm_sim state_publisher",
+               "container": "ddarm_sim container"}
 
 
 def nodes() -> list[tuple[str, list]]:

@@ -212,9 +212,12 @@ class Launcher:
                  domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
                  out=sys.stdout, command_prefix: dict[str, list[str]] | None = None,
                  stall_timeout_s: float = STALL_TIMEOUT_S, external: tuple[str, ...] = (),
-                 startup_timeout_s: float | None = None, realtime: bool = False) -> None:
-        """``layout``: one of LAYOUTS (node_parameters). ``command_prefix``: per process name (plant, servos, recorder, ...), a command
-        its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test).
+                 startup_timeout_s: float | None = None, realtime: bool = False,
+                 node_params: dict[str, dict] | None = None) -> None:
+        """``layout``: one of LAYOUTS (node_parameters). ``node_params``: node -> parameters
+        set over the scenario's (e.g. ``{"plant": {"qos": "reliable"}}``; checked against the
+        nodes' declarations like every parameter). ``command_prefix``: per process name
+        (plant, servos, recorder, ...), a command its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test).
         ``stall_timeout_s``: a run whose simulated time has not moved for this long is
         stopped (exit status 1). ``external``: joints commanded by a controller the
         launcher does not start or stop (ddarm_control/OWN_CONTROLLER.md); the plant holds tick 0
@@ -233,6 +236,7 @@ class Launcher:
         self.external = tuple(external)
         self.startup_timeout_s = startup_timeout_s
         self.realtime = realtime
+        self.node_params = node_params or {}
         self.bag = self.run_dir / "bag" if record else None
         self.lease = claim_domain() if domain_id is None else None     # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
@@ -296,6 +300,9 @@ class Launcher:
         t0 = time.monotonic()
         (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
         params = node_parameters(self.scenario, self.scenario_path, self.bag, self.layout, self.external)
+        for node, values in self.node_params.items():
+            params.setdefault(node, {}).update(values)
+        check_against_declarations(params)
         if self.startup_timeout_s is not None:
             params["plant"]["startup_timeout_s"] = float(self.startup_timeout_s)
         if self.realtime:
