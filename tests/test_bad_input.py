@@ -163,19 +163,17 @@ def test_bad_message_is_refused_with_a_reason(graph, node, topic, factory, reaso
     assert procs[node].alive()
 
 
-def test_a_burst_of_10k_commands_in_one_second_is_refused_without_flooding(graph):
-    """10^4 commands for a future tick within a second: none applied, the log and the
-    status stay short (the first 10 of a kind, then every 1000th), the plant goes on
-    (the next test advances it with good commands)."""
-    import time
+def test_a_burst_of_10k_commands_is_refused_without_flooding(graph):
+    """10^4 commands for a future tick, as fast as this process publishes them (about a
+    second here; the limit is a count, not a rate, so no timing is asserted): none
+    applied, the log and the status stay short (the first 10 of a kind, then every
+    1000th), the plant goes on (the next test advances it with good commands)."""
     domain, status, pubs, procs = graph
     pub = _publisher(domain, pubs, command_topic("joint_3"))
     before = len(status["plant"])
     msgs = [command(joint="joint_3", tick=7) for _ in range(10_000)]
-    t0 = time.monotonic()
     for msg in msgs:
         pub.publish(msg)
-    assert time.monotonic() - t0 < 1.0
     domain.probe.spin_for(2.0)
     refused = [s.message for a in status["plant"][before:] for s in a.status if "refused command (future" in s.message]
     assert refused and len(refused) <= 20, refused

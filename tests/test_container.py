@@ -4,18 +4,15 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
 import pytest
-import yaml
 from sensor_msgs.msg import JointState
 
 from ddarm_control.nodes.common import latched_qos, tick_qos
 from ddarm_msgs.msg import SampledTrajectory
-from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.launch import Launcher
-from ddarm_sim.runs.scenario import find_scenario, load_scenario
-from ddarm_sim.runs.simulate import simulate
+from ddarm_sim.runs.scenario import find_scenario
+from ddarm_sim.testing import SAME_BITS, TAPE_FIELDS, assert_same_bits, scenario_variant
 
 pytestmark = pytest.mark.ros
 
@@ -24,13 +21,11 @@ def test_a_container_run_is_one_process_bit_identical_to_simulate_with_every_tic
     """Fig. 13's two-joint run with full feedforward: plant, six servos, feedforward,
     trajectory, state publisher and recorder in one process."""
     path = find_scenario("two_joints_4_6_full")
-    result = Launcher(path, tmp_path / "run", layout="container", quiet=True).run()
+    result = Launcher(path, tmp_path / "run", layout="container", quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
     assert set(result.cpu_s) == {"container"}                             # one process
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
-    recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
-    for name in ("position", "velocity", "true_position", "true_velocity", "voltage", "torque", "feedforward"):
-        np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
+    assert_same_bits(result.bag, path, (*TAPE_FIELDS, "feedforward"))
     log = (tmp_path / "run" / "logs" / "container.log").read_text()
     assert "[plant]: finished at tick" in log and "[recorder]: recorder closed" in log
 
@@ -38,10 +33,8 @@ def test_a_container_run_is_one_process_bit_identical_to_simulate_with_every_tic
 def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain, tmp_path):
     """The test process is the other process: it hears /joint_states (best effort, per
     tick) and the latched reference through DDS, with the values the bag holds."""
-    data = yaml.safe_load(find_scenario("step_joint_4").read_text())
-    path = tmp_path / "longer.yaml"
     # long enough to outlast discovery: the plant does not wait for subscribers it does not know
-    path.write_text(yaml.safe_dump({**data, "name": "longer", "duration_s": 10.0}))
+    path = scenario_variant(tmp_path, "step_joint_4", "longer", duration_s=10.0)
     states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())
     references = ros_domain.probe.subscribe(SampledTrajectory, "/ddarm/reference", latched_qos())
     run_dir = tmp_path / "run"

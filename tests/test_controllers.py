@@ -7,29 +7,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
 
 from ddarm_control.controllers import Controller, ControllerError, command_of, make_controller, tick_inputs
 from ddarm_description.errors import ConfigError
 from ddarm_description.params import load_arm_params
-from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate
+from ddarm_sim.testing import SAME_BITS, TAPE_FIELDS, assert_same_bits, scenario_variant
 
 ARM = load_arm_params()
 ALL = list(ARM.joint_names)
 Q0 = np.radians([0.0, 45.0, 0.0, -45.0, 0.0, 0.0])
-TAPE_FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque")
 
 
 def scenario_with(tmp_path, base: str, controllers: list[dict], name: str = "s") -> str:
-    data = yaml.safe_load(find_scenario(base).read_text())
-    data["controllers"] = controllers
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return str(path)
+    return str(scenario_variant(tmp_path, base, name, controllers=controllers))
 
 
 def same_tape(a, b) -> None:
@@ -121,10 +115,10 @@ def test_computed_torque_in_the_graph_gives_the_simulate_bits(tmp_path, layout):
     """A centralised law for joints 1-4 (one controller node for four joints) beside the
     paper's servos of joints 5 and 6; the launched graph equals ``simulate``."""
     path = scenario_with(tmp_path, "step_joint_4", [{"class_path": "computed_torque", "joints": ALL[:4]}])
-    result = Launcher(path, tmp_path / "run", layout=layout, quiet=True).run()
+    result = Launcher(path, tmp_path / "run", layout=layout, quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
-    same_tape(bag_to_tape(result.bag), simulate(load_scenario(path)))
+    assert_same_bits(result.bag, path)
     joints = {m.joint_name for _, _, m in read_messages(result.bag, {"/ddarm/joint_2/command"})}
     assert joints == {"joint_2"}
 

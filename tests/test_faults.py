@@ -72,6 +72,9 @@ def test_recorder_killed_the_graph_runs_on_and_the_bag_is_recoverable(tmp_path):
     summary = bagmod.recover(bag)
     with AnyReader([bag]) as reader:
         n = sum(1 for c, _, _ in reader.messages() if c.topic == "/joint_states")
+    # the recovered bag holds what the recorder flushed before the kill (every 1 s of wall
+    # time, flush_period_s): how many ticks that is depends on the machine's speed, so the
+    # bound is only that some second's worth of ticks, at any speed above 0.2x, is there
     assert n == summary.topics["/joint_states"][1] and n > 200
 
 

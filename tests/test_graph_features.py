@@ -4,26 +4,14 @@ disturbance, a payload (plant and feedforward), the lag compensator, a joint's o
 damping, two joints with full feedforward, and section 4's geared arm."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
-import yaml
 
-from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
-from ddarm_sim.runs.simulate import simulate
+from ddarm_sim.testing import SAME_BITS, TAPE_FIELDS, assert_same_bits, scenario_variant
 
 pytestmark = pytest.mark.ros
-FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque", "reference_position")
-
-
-def variant(tmp_path, base: str, **changes) -> str:
-    data = yaml.safe_load(find_scenario(base).read_text())
-    for key, value in changes.items():
-        data[key] = {**data.get(key, {}), **value} if isinstance(value, dict) else value
-    path = tmp_path / f"{base}_variant.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return str(path)
+FIELDS = (*TAPE_FIELDS, "reference_position")
 
 
 VARIANTS = {
@@ -48,13 +36,11 @@ NODE_PARAMS = {
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_a_feature_switched_on_keeps_the_graph_equal_to_simulate(tmp_path, name):
     base, changes = VARIANTS[name]
-    path = variant(tmp_path, base, **changes)
-    result = Launcher(path, tmp_path / "run", quiet=True).run()
+    path = scenario_variant(tmp_path, base, **changes)
+    result = Launcher(path, tmp_path / "run", quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
-    recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
-    for field in FIELDS:
-        np.testing.assert_array_equal(getattr(recorded, field), getattr(expected, field), err_msg=field)
+    assert_same_bits(result.bag, path, FIELDS)
 
 
 @pytest.mark.parametrize("name", list(NODE_PARAMS))
@@ -64,12 +50,11 @@ def test_node_parameters_keep_the_graph_equal_to_simulate(tmp_path, name):
     that servo sent for it."""
     base, params = NODE_PARAMS[name]
     path = find_scenario(base)
+    params = {**params, "plant": {**SAME_BITS["plant"], **params.get("plant", {})}}
     result = Launcher(path, tmp_path / "run", quiet=True, node_params=params).run()
     assert result.exit_code == 0
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
-    recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
-    for field in FIELDS:
-        np.testing.assert_array_equal(getattr(recorded, field), getattr(expected, field), err_msg=field)
+    assert_same_bits(result.bag, path, FIELDS)
     from ddarm_sim.recording.bag import read_messages
     n = load_scenario(path).num_ticks
     for joint in ("joint_1", "joint_4", "joint_6"):

@@ -158,3 +158,12 @@ def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path):
     assert result.exit_code == 1 and "no progress for 3 s" in out.getvalue(), out.getvalue()
     assert time.monotonic() - t0 < 100                      # not the scenario's 600 s
     assert none_left(str(run), timeout=30) == []
+
+
+def test_a_run_directory_that_holds_a_bag_is_refused_before_any_process_starts(tmp_path):
+    (tmp_path / "run" / "bag").mkdir(parents=True)
+    out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "launch", "step_joint_6", "--run-dir",
+                          str(tmp_path / "run"), "--quiet"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert out.stderr.startswith("ddarm: error: ") and "exists" in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "run" / "logs").exists()                 # nothing started

@@ -10,11 +10,9 @@ import pytest
 import yaml
 
 from ddarm_description.params import load_arm_params
-from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.plant.plant import Plant, PlantConfig
 from ddarm_sim.runs.launch import Launcher
-from ddarm_sim.runs.scenario import load_scenario
-from ddarm_sim.runs.simulate import simulate
+from ddarm_sim.testing import SAME_BITS, assert_same_bits
 
 NOISY = {"name": "noisy_step", "description": "a step of joint 4 with seeded noise", "duration_s": 0.6,
          "initial_position_deg": [0.0, 45.0, 0.0, 0.0, 0.0, 0.0],
@@ -33,11 +31,9 @@ def write(tmp_path, **plant) -> str:
 @pytest.mark.parametrize("layout", ["container", "composed", "separate"])
 def test_a_seeded_noisy_run_is_bit_identical_in_every_layout(tmp_path, layout):
     path = write(tmp_path)
-    result = Launcher(path, tmp_path / "run", layout=layout, quiet=True).run()
+    result = Launcher(path, tmp_path / "run", layout=layout, quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
-    recorded, expected = bag_to_tape(result.bag), simulate(load_scenario(path))
-    for name in ("position", "velocity", "true_position", "true_velocity", "voltage", "torque"):
-        np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
+    assert_same_bits(result.bag, path)
 
 
 def test_measuring_again_draws_nothing():

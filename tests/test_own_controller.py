@@ -13,15 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import JointCommand
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env
-from ddarm_sim.runs.scenario import find_scenario
-from ddarm_sim.testing import processes_with
+from ddarm_sim.testing import processes_with, scenario_variant
 
 pytestmark = pytest.mark.ros
 
@@ -167,9 +165,7 @@ def test_a_controller_that_dies_mid_run_is_faulted_and_the_run_completes(tmp_pat
     """Handled as a dead servo is: its joint gets u = 0 after the fault timeout, the
     plant says so, the scenario completes and the launcher (which does not own the
     controller) exits 0."""
-    data = yaml.safe_load(find_scenario("step_joint_4").read_text())
-    path = tmp_path / "long_step.yaml"
-    path.write_text(yaml.safe_dump({**data, "name": "long_step", "duration_s": 4.0}))
+    path = scenario_variant(tmp_path, "step_joint_4", "long_step", name="long_step", duration_s=4.0)
     run = Run(tmp_path, str(path), "--external", "joint_4").start()
     ctl = run.controller(["joint_4"], [60.0], [4.0])
     try:

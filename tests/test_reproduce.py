@@ -131,7 +131,13 @@ def test_repeatability_statistics_are_seeded():
     b = run_trials(PARAMS, "joint_6", False, 4, seed=7, workers=2)
     np.testing.assert_array_equal(a.errors_deg, b.errors_deg)
     assert a.sd_deg > 0.0                                   # the noise sources do spread it
-    assert abs(a.mean_deg) < 1.0
+    # without the lag compensator each trial stops inside Coulomb friction's dead band
+    # f_c / (K* Kp) (0.29 deg for joint 6), read by the encoder to within one step
+    from ddarm_control.gains import design_gains
+    from ddarm_sim.experiments.repeatability import Q0_DEG
+    kp = design_gains(PARAMS, np.radians(Q0_DEG))[5].kp_v_per_rad
+    band = math.degrees(PARAMS.coulomb_friction[5] / (PARAMS.kstar[5] * kp))
+    assert np.all(np.abs(a.errors_deg) <= band + math.degrees(PARAMS.encoder_step[5])), a.errors_deg
 
 
 def test_fig_14_repeatability_regression_values():

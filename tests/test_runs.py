@@ -17,7 +17,7 @@ from ddarm_sim.runs import announce
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate
-from ddarm_sim.testing import pick_domain_id, processes_with
+from ddarm_sim.testing import SAME_BITS, pick_domain_id, processes_with
 
 pytestmark = pytest.mark.ros
 SHORT = "step_joint_6"
@@ -26,7 +26,7 @@ SHORT = "step_joint_6"
 @pytest.fixture(scope="module")
 def launched(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("run")
-    result = Launcher(find_scenario(SHORT), run_dir, quiet=True).run()
+    result = Launcher(find_scenario(SHORT), run_dir, quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0, (run_dir / "logs").glob("*.log")
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     return result
@@ -367,7 +367,8 @@ def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
 
 
 def test_one_process_per_servo_gives_the_same_bits(tmp_path):
-    result = Launcher(find_scenario(SHORT), tmp_path / "separate", layout="separate", quiet=True).run()
+    result = Launcher(find_scenario(SHORT), tmp_path / "separate", layout="separate", quiet=True,
+                      node_params=SAME_BITS).run()
     assert result.exit_code == 0
     recorded = bag_to_tape(result.bag)
     expected = simulate(load_scenario(find_scenario(SHORT)))

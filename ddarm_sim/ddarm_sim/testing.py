@@ -21,6 +21,40 @@ from typing import Any, Callable, Iterator
 from ddarm_sim.runs.processes import (GraphProcess, claim_domain, executable_path,  # noqa: F401 (re-exported)
                                       graph_env, params_file, pick_domain_id)
 
+#: what a launched run and ``ddarm simulate`` of the same scenario share bit for bit
+TAPE_FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque")
+
+#: node parameters for a launched run that must equal ``ddarm simulate``: a fault timeout
+#: no healthy run reaches, so that a servo descheduled for a second on a loaded machine
+#: delays the run instead of faulting its joint (``Launcher(..., node_params=SAME_BITS)``)
+SAME_BITS = {"plant": {"fault_timeout_s": 60.0}}
+
+
+def scenario_variant(directory: Path, base: str | Path, stem: str = "variant", **changes: Any) -> Path:
+    """A shipped scenario (or scenario file) with top-level keys changed, written to
+    ``directory/<stem>.yaml``: a dict value is merged into that key's dict (``plant={"seed":
+    7}`` keeps the other plant keys), any other value replaces the key's."""
+    import yaml
+    from ddarm_sim.runs.scenario import find_scenario
+    data = yaml.safe_load(find_scenario(str(base)).read_text())
+    for key, value in changes.items():
+        data[key] = {**(data.get(key) or {}), **value} if isinstance(value, dict) else value
+    path = Path(directory) / f"{stem}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def assert_same_bits(bag: Path, scenario: str | Path, fields: tuple[str, ...] = TAPE_FIELDS) -> None:
+    """The run recorded in ``bag`` equals ``ddarm simulate`` of ``scenario``, field by field
+    (np.array_equal; the tape's NaN rows at the same places)."""
+    import numpy as np
+    from ddarm_sim.analysis.report import bag_to_tape
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
+    from ddarm_sim.runs.simulate import simulate
+    recorded, expected = bag_to_tape(bag), simulate(load_scenario(find_scenario(str(scenario))))
+    for name in fields:
+        np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
+
 
 def processes_with(*texts: str, exclude: tuple[str, ...] = ()) -> list[int]:
     """PIDs of the running processes whose command line contains every one of ``texts``

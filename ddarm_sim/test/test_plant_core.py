@@ -55,7 +55,10 @@ def test_energy_is_conserved_without_damping_friction_or_input():
     for _ in range(10_000):                                       # 10 s at 1 kHz
         plant.step(np.zeros(6))
         drift = max(drift, abs(plant.energy() - e0))
-    assert drift / abs(e0) < 1e-4
+    # RK4 at 1 ms over 10 s keeps the energy to 7e-10 of itself here (its error is of
+    # order dt^4); 1e-8 leaves room for other platforms' floating point, not for a
+    # first-order scheme or a wrong force term (drift of order 1e-3 and more)
+    assert drift / abs(e0) < 1e-8
 
 
 def test_energy_never_increases_with_back_emf_damping():

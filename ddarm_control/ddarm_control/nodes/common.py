@@ -393,7 +393,7 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
 def release_memory() -> None:
     """Give freed heap memory back to the OS (glibc malloc_trim) after a large message.
 
-    A whole reference (or its feedforward) is one message of 150 MB per simulated hour;
+    A whole reference (or its feedforward) is one message of 518 (173) MB per simulated hour;
     without this, each process that took one keeps its peak size (measured: a 1 h run's
     six servos held 4 GB). With ros2_ws/fastdds_profiles.xml (dynamic history memory,
     set by env.sh) DDS does not keep a copy either.

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import yaml
 
+from ddarm_description.errors import DDArmError
 from ddarm_description.params import load_arm_params
 
 from ddarm_sim.runs.scenario import Scenario, load_scenario
@@ -195,6 +196,10 @@ def check_against_declarations(params: dict[str, dict]) -> None:
 STALL_TIMEOUT_S = 120.0
 
 
+class RunExists(DDArmError, FileExistsError):
+    """The run directory already holds a bag (the recorder, like rosbag2, would refuse it)."""
+
+
 @dataclass
 class LaunchResult:
     exit_code: int
@@ -238,6 +243,9 @@ class Launcher:
         self.realtime = realtime
         self.node_params = node_params or {}
         self.bag = self.run_dir / "bag" if record else None
+        if self.bag is not None and self.bag.exists():        # the recorder would refuse it
+            raise RunExists(f"{self.bag} exists: a run directory holds one run's bag "
+                            "(choose another --run-dir, or remove it)")
         self.lease = claim_domain() if domain_id is None else None     # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
         self.env = graph_env(self.domain_id, localhost_only)
