@@ -65,3 +65,41 @@ def test_a_container_stopped_while_it_builds_its_nodes_closes_its_bag(ros_domain
     proc.proc.wait(timeout=30)
     assert proc.proc.returncode == 0, proc.log()
     assert (tmp_path / "bag" / "metadata.yaml").is_file(), proc.log()
+
+
+def test_intra_process_delivery_rules(ros_domain):
+    """ddarm_control.nodes.intra_process on two nodes of this process: a topic published
+    here is delivered here, in publish order, never inside publish, latched history to a
+    later subscriber, serialized once for a raw one, and counted as a subscriber; a topic
+    nobody here publishes is a DDS subscription."""
+    import rclpy
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, LocalSubscription, install
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain.domain_id)
+    bus = IntraProcess()
+    install(bus)
+    try:
+        a, b = GraphNode("a", context=context), GraphNode("b", context=context)
+        got, raw = [], []
+        pub = a.create_publisher(String, "/t", tick_qos())
+        latched = a.create_publisher(String, "/latched", latched_qos())
+        latched.publish(String(data="kept"))                     # before anyone subscribes
+        b.create_subscription(String, "/t", lambda m: got.append(m.data), tick_qos())
+        b.create_subscription(String, "/t", lambda d, info: raw.append(d), tick_qos(), raw=True)
+        outside = b.create_subscription(String, "/elsewhere", lambda m: None, tick_qos())
+        bus.connect()
+        late = b.create_subscription(String, "/latched", lambda m: got.append(m.data), latched_qos())
+        assert isinstance(late, LocalSubscription) and late.local
+        assert outside.dds is not None and not outside.local            # nobody here publishes it
+        assert pub.get_subscription_count() == 2                        # the two local ones
+        for text in ("one", "two"):
+            pub.publish(String(data=text))
+        assert got == [] and raw == []                                  # not inside publish
+        assert not bus.drain(1.0)
+        assert got == ["kept", "one", "two"]
+        assert raw == [serialize_message(String(data="one")), serialize_message(String(data="two"))]
+    finally:
+        install(None)
+        rclpy.try_shutdown(context=context)

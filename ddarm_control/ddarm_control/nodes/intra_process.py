@@ -59,10 +59,6 @@ class LocalSubscription:
         self.dds = None                     # the rclpy Subscription, when served by DDS
         self.local = False
 
-    @property
-    def handle(self):
-        return self.dds.handle if self.dds is not None else None
-
     def deliver(self, msg: Any, serialized: list) -> None:
         if self.raw:
             if not serialized:

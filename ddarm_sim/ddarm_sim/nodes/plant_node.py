@@ -30,7 +30,6 @@ from typing import get_args
 
 import numpy as np
 from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState, JointCommand
-from ddarm_control.nodes.intra_process import GraphNode
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -39,6 +38,7 @@ from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_
                                         JOINT_STATES, RECORDER_PROGRESS, FatalError, Param, StatusReporter,
                                         clock_qos, command_topic, declare_parameters, event_qos, latched_qos,
                                         progress_qos, run_node, status_topic, tick_qos)
+from ddarm_control.nodes.intra_process import GraphNode
 from ddarm_control.ticks import TickClock
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params

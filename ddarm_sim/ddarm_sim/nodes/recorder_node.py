@@ -24,12 +24,12 @@ import time
 from pathlib import Path
 
 from builtin_interfaces.msg import Time
-from ddarm_control.nodes.intra_process import GraphNode
 from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ddarm_control.nodes.common import (CLOCK, JOINT_STATES, RECORDER_PROGRESS, Param, StatusReporter,
                                         declare_parameters, latched_qos, progress_qos, publisher_qos)
+from ddarm_control.nodes.intra_process import GraphNode
 
 from ddarm_sim.runs import announce
 from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml

@@ -18,7 +18,6 @@ import math
 import sys
 
 from geometry_msgs.msg import TransformStamped
-from ddarm_control.nodes.intra_process import GraphNode
 from sensor_msgs.msg import JointState
 from builtin_interfaces.msg import Time
 from std_msgs.msg import String
@@ -26,6 +25,7 @@ from tf2_msgs.msg import TFMessage
 
 from ddarm_control.nodes.common import (JOINT_STATES, ROBOT_DESCRIPTION, TF, TF_STATIC, Param,
                                         StatusReporter, declare_parameters, latched_qos, run_node, tf_qos, tick_qos)
+from ddarm_control.nodes.intra_process import GraphNode
 from ddarm_control.ticks import TickClock
 from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
 

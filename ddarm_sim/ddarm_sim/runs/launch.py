@@ -25,8 +25,8 @@ import sys
 import threading
 import time
 from dataclasses import dataclass
-from typing import Literal, get_args
 from pathlib import Path
+from typing import Literal, get_args
 
 import yaml
 
@@ -171,8 +171,8 @@ def node_declarations() -> dict[str, list]:
     declares: the one table of them (the launcher's check, the docs' parameter table)."""
     from ddarm_control.nodes import controller_node, feedforward_node, servo_node, trajectory_node
     from ddarm_sim.nodes import container_node, plant_node, recorder_node, state_publisher_node
-    return {"container": container_node.PARAMETERS, "plant": plant_node.PARAMETERS, "servo_joint_i": servo_node.PARAMETERS,
-            "servos": servo_node.COMPOSED_PARAMETERS, "controller_i": controller_node.PARAMETERS,
+    return {"container": container_node.PARAMETERS, "plant": plant_node.PARAMETERS,
+            "servo_joint_i": servo_node.PARAMETERS, "servos": servo_node.COMPOSED_PARAMETERS, "controller_i": controller_node.PARAMETERS,
             "feedforward": feedforward_node.PARAMETERS, "trajectory": trajectory_node.PARAMETERS,
             "recorder": recorder_node.PARAMETERS, "state_publisher": state_publisher_node.PARAMETERS}
 
@@ -222,7 +222,8 @@ class Launcher:
         """``layout``: one of LAYOUTS (node_parameters). ``node_params``: node -> parameters
         set over the scenario's (e.g. ``{"plant": {"qos": "reliable"}}``; checked against the
         nodes' declarations like every parameter). ``command_prefix``: per process name
-        (plant, servos, recorder, ...), a command its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]`` (the two-host test).
+        (plant, servos, recorder, ...), a command its argv is run under, e.g. ``["ip",
+        "netns", "exec", "host_b"]`` (the two-host test).
         ``stall_timeout_s``: a run whose simulated time has not moved for this long is
         stopped (exit status 1). ``external``: joints commanded by a controller the
         launcher does not start or stop (ddarm_control/OWN_CONTROLLER.md); the plant holds tick 0
@@ -331,12 +332,12 @@ class Launcher:
         try:
             if self.layout == "container":
                 self._start_container(pfile)
-            if self.layout != "container" and self.bag is not None:
-                self._start("ddarm_sim", "recorder", "recorder", [], pfile)
-                self.procs[-1].wait_for_output(announce.RECORDER_READY, timeout=60)
-            if self.layout != "container":
+            else:
+                if self.bag is not None:
+                    self._start("ddarm_sim", "recorder", "recorder", [], pfile)
+                    self.procs[-1].wait_for_output(announce.RECORDER_READY, timeout=60)
                 self._start_nodes(pfile)
-            plant = self.procs[-1]
+            plant = self.procs[-1]                   # the plant's process (the container's)
             reported: set[str] = set()
             started = False
             while not self._stop.is_set():
