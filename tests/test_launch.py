@@ -157,6 +157,9 @@ def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path):
     assert stopped, out.getvalue()
     assert result.exit_code == 1 and "no progress for 3 s" in out.getvalue(), out.getvalue()
     assert time.monotonic() - t0 < 100                      # not the scenario's 600 s
+    # the stopped plant was continued with its SIGINT (stop_all): it ended on it, not on SIGKILL
+    plant = next(p for p in launcher.procs if p.name == "plant")
+    assert plant.returncode != -signal.SIGKILL, plant.returncode
     assert none_left(str(run), timeout=30) == []
 
 

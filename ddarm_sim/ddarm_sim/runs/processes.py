@@ -189,13 +189,17 @@ class GraphProcess:
 def stop_all(procs: list[GraphProcess], timeout: float = 10.0) -> None:
     """Stop processes together: SIGINT to all, then SIGTERM to those still running after
     ``timeout`` seconds (one deadline for all), then SIGKILL after as long again (as ros2
-    launch's sigterm and sigkill timeouts)."""
+    launch's sigterm and sigkill timeouts). Each SIGINT and SIGTERM is followed by
+    SIGCONT (as systemd does), so a stopped process (SIGSTOP, Ctrl-Z) handles it now
+    instead of waiting for the SIGKILL."""
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         running = [p for p in procs if p.alive()]
         if not running:
             return
         for p in running:
             p.signal(sig)
+            if sig != signal.SIGKILL:
+                p.signal(signal.SIGCONT)
         deadline = time.monotonic() + timeout
         while any(p.alive() for p in running) and time.monotonic() < deadline:
             time.sleep(0.02)
