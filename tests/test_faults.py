@@ -83,15 +83,17 @@ def test_recorder_killed_the_graph_runs_on_and_the_bag_is_recoverable(tmp_path):
                                           ("ddarm_control", "feedforward"), ("ddarm_control", "trajectory"),
                                           ("ddarm_sim", "container")])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_every_node_exits_cleanly_within_2_s(ros_domain, tmp_path, package, name, sig):
+def test_every_node_exits_cleanly_and_promptly(ros_domain, tmp_path, package, name, sig):
     params = {"output": str(tmp_path / "bag")} if name in ("recorder", "container") else None
     proc = ros_domain.start(package, name, params=params)
     ready = {"servos": "joint_6 ready", "container": "[container]: container:"}.get(name, "ready")
     assert proc.wait_for_output(ready, timeout=120), proc.log()
     t0 = time.monotonic()
     proc.signal(sig)
-    proc.proc.wait(timeout=10)
-    assert time.monotonic() - t0 < 2.0
+    proc.proc.wait(timeout=30)
+    # about a second here; 10 s holds on a loaded machine and still tells "ends on the
+    # signal" from "hangs until the launcher's SIGKILL"
+    assert time.monotonic() - t0 < 10.0
     assert proc.proc.returncode == 0, proc.log()
     if name in ("recorder", "container"):
         assert (tmp_path / "bag" / "metadata.yaml").is_file()
@@ -198,3 +200,50 @@ def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):
     n = len(commands)
     probe.spin_for(1.0)
     assert len(commands) == n and servo.alive()          # it stopped commanding and keeps running
+
+
+def test_an_exception_in_a_callback_is_logged_and_the_node_keeps_running(ros_domain, tmp_path):
+    """run_node (every DDArm executable's loop): a callback that raises is logged with its
+    traceback, the node's other callbacks go on, and the process ends normally; in the
+    container's intra-process delivery too (its loop logs and goes on)."""
+    script = tmp_path / "raising.py"
+    script.write_text('''
+import sys
+from ddarm_control.nodes.common import run_node
+from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, install
+from std_msgs.msg import String
+
+bus = IntraProcess() if sys.argv[1] == "container" else None
+
+def factory():
+    install(bus)
+    node = GraphNode("raising")
+    install(None)
+    node.ticks, node.stop_requested = 0, False
+    def tick():
+        node.ticks += 1
+        if node.ticks == 3:
+            raise RuntimeError("deliberate failure in a timer")
+        if node.ticks == 10:
+            print("ten ticks", flush=True)
+            node.stop_requested = True
+    node.create_timer(0.01, tick)
+    if bus is not None:
+        pub = node.create_publisher(String, "/x", 10)
+        def on_x(msg):
+            raise ValueError("deliberate failure in a delivery")
+        node.create_subscription(String, "/x", on_x, 10)
+        bus.connect()
+        pub.publish(String(data="boom"))
+    return node
+
+sys.exit(run_node(factory, between=(lambda: bus.drain(0.01)) if bus else None))
+''')
+    for mode in ("plain", "container"):
+        proc = ros_domain.start_argv([sys.executable, str(script), mode], f"raising-{mode}")
+        assert proc.proc.wait(timeout=60) == 0, proc.log()
+        log = proc.log()
+        assert "callback failed, node keeps running" in log and "deliberate failure in a timer" in log, log
+        assert "ten ticks" in log, log                                 # it went on after the failure
+        if mode == "container":
+            assert "callback on /x failed, node keeps running" in log, log

@@ -118,15 +118,18 @@ class IntraProcess:
         self.queue: deque = deque()
 
     # -- building ----------------------------------------------------------------------
-    def publisher(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile, **kwargs) -> LocalPublisher:
+    def publisher(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile | int,
+                  **kwargs) -> LocalPublisher:
+        qos = _profile(qos)
         dds = Node.create_publisher(node, msg_type, topic, qos, **kwargs)
         pub = LocalPublisher(self, dds, dds.topic_name, qos)
         self.publishers.setdefault(pub.topic_name, []).append(pub)
         return pub
 
-    def subscription(self, node: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile,
+    def subscription(self, node: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile | int,
                      raw: bool = False, **kwargs) -> LocalSubscription:
-        sub = LocalSubscription(node, msg_type, node.resolve_topic_name(topic), callback, qos, raw, kwargs)
+        sub = LocalSubscription(node, msg_type, node.resolve_topic_name(topic), callback, _profile(qos), raw,
+                                kwargs)
         if self.connected:
             self._decide(sub)
         else:
@@ -188,6 +191,11 @@ class IntraProcess:
             if time.perf_counter() > end:
                 break
         return bool(queue)
+
+
+def _profile(qos: QoSProfile | int) -> QoSProfile:
+    """rclpy takes a depth for a profile too (keep last, reliable, volatile)."""
+    return QoSProfile(depth=qos) if isinstance(qos, int) else qos
 
 
 class GraphNode(Node):
