@@ -11,7 +11,8 @@ process per node). Median of --runs. Prints real-time factors (simulated s / wal
 per-tick wall time, CPU per simulated second per process, messages per tick, re-sends
 and whether every tick is in the bag; ``--json FILE`` writes the same rows
 (``floor_euler``, ``floor_rk4``, ``simulate``, ``graph_container``, ``graph_composed``,
-``graph_separate``) to compare runs.
+``graph_separate``, ``graph_realtime``) to compare runs. The last row runs the plant on the
+wall clock (``--realtime``): its tick period and how fresh the servos' commands are.
 """
 from __future__ import annotations
 
@@ -76,6 +77,27 @@ def in_process(path: Path) -> float:
     t0 = time.perf_counter()
     simulate(s)
     return s.duration_s / (time.perf_counter() - t0)
+
+
+def realtime(path: Path) -> dict:
+    """The plant on the wall clock (``ddarm launch --realtime``, servos composed): how
+    close to its 1 ms period it steps and how fresh the servos' commands are."""
+    import re
+    from ddarm_sim.runs import announce
+    with tempfile.TemporaryDirectory() as d:
+        with open(os.devnull, "w") as null:
+            result = Launcher(path, Path(d) / "run", realtime=True, quiet=True, out=null).run()
+        if result.exit_code != 0:
+            raise RuntimeError(f"realtime run failed: {result.failed_node}")
+        line = announce.last_line((Path(d) / "run" / "logs" / "plant.log").read_text(), announce.FINISHED)
+    done = announce.finished_values(line) or {}
+    fresh = re.search(r"fresh (\d+), stale (\d+), missing (\d+)", line)
+    ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
+    return {"p50_ms": done.get("p50_ms"),
+            "p99_ms": done.get("p99_ms"),
+            "fresh": int(fresh.group(1)) if fresh else None, "stale": int(fresh.group(2)) if fresh else None,
+            "missing": int(fresh.group(3)) if fresh else None,
+            "age_p50_ms": float(ages.group(1)) if ages else None, "age_p99_ms": float(ages.group(2)) if ages else None}
 
 
 def graph(path: Path, layout: str) -> dict:
@@ -149,6 +171,12 @@ def main() -> None:
                   f"bag {'complete' if complete else 'INCOMPLETE'} "
                   f"(fewest messages on a per-tick topic: {r['fewest_per_tick_topic'][0]} of {r['fewest_per_tick_topic'][1]} ticks)")
             print("    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items())))
+        r = realtime(path)
+        rows["graph_realtime"] = r
+        print(f"{'graph, realtime (wall clock), servos composed':48s} tick wall p50 {r['p50_ms']:.3f} ms, "
+              f"p99 {r['p99_ms']:.3f} ms (period 1 ms); commands fresh {r['fresh']}, stale {r['stale']}, "
+              f"missing {r['missing']} (joint-ticks), age p50 {r['age_p50_ms']} ms, p99 {r['age_p99_ms']} ms",
+              flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
         print(f"rows written to {args.json}")
