@@ -215,12 +215,12 @@ def test_replay_republishes_in_order_with_the_recorded_spacing(launched, ros_dom
     assert len(received) > 100
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in received]
     assert stamps == sorted(stamps)                                    # in order
-    # spacing: 1 ms of log time -> 2 ms of wall time at rate 0.5. The replay never runs
-    # ahead of that (it waits for each message's time); a loaded machine can only make it
-    # later, so the upper bound is loose (the pacing's accuracy is a benchmark matter)
+    # spacing: 1 ms of log time -> 2 ms of wall time at rate 0.5 (tolerance: 25 % of the
+    # span: the first message heard may itself come late, after discovery, which shortens
+    # the span as a late last message lengthens it)
     wall_span = received[-1][0] - received[0][0]
     log_span = (stamps[-1] - stamps[0]) * 1e-9 / 0.5
-    assert 0.95 * log_span <= wall_span <= 3.0 * log_span, (wall_span, log_span)
+    assert wall_span == pytest.approx(log_span, rel=0.25)
     assert clocks and max(c.clock.sec * 10**9 + c.clock.nanosec for c in clocks) >= stamps[-1]
 
 
