@@ -88,6 +88,7 @@ def test_every_node_exits_cleanly_and_promptly(ros_domain, tmp_path, package, na
     proc = ros_domain.start(package, name, params=params)
     ready = {"servos": "joint_6 ready", "container": "[container]: container:"}.get(name, "ready")
     assert proc.wait_for_output(ready, timeout=120), proc.log()
+    time.sleep(1.0)     # past the executor's set-up (a signal within it: a known abort, see #15)
     t0 = time.monotonic()
     proc.signal(sig)
     proc.proc.wait(timeout=30)
