@@ -312,51 +312,51 @@ class StatusReporter:
 ExecutorKind = Literal["events", "single"]
 
 
+#: set by SIGINT or SIGTERM in a process run by ``run_node``: its loops end cleanly
+_SIGNALLED: list[int] = []
+
+
+def stop_signalled() -> bool:
+    """Whether SIGINT or SIGTERM has asked this process (``run_node``) to stop."""
+    return bool(_SIGNALLED)
+
+
 def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
              between: Callable[[], bool] | None = None) -> int:
     """The Jazzy entry idiom (STYLE.md #15): init, spin in try, clean shutdown.
 
     ``factory`` returns one node or a list of nodes (composed in one process, one
-    executor). SIGINT and SIGTERM both end the spin cleanly (rclpy's handlers).
+    executor). SIGINT and SIGTERM both end the spin cleanly: Python's handlers, which run
+    in this thread between callbacks, not rclpy's, which shut the context down from
+    whichever thread the kernel picks (numpy's OpenBLAS and rclpy start threads at import,
+    before any mask could cover them): a signal during the set-up then shut the context
+    down under a half-built EventsExecutor, whose destructor aborted the process
+    ("Destroying callback manager with callbacks remaining"; 1 start in 30 by hand).
     ``between`` runs between executor passes (the container's intra-process delivery);
     it returns whether it has more to do (then the executor does not wait).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    # SIGINT/SIGTERM wait (blocked) while the nodes are built and handed to the executor:
-    # a KeyboardInterrupt inside add_node can leave callbacks registered with the
-    # EventsExecutor that no remove_node takes back, and its destructor then aborts the
-    # process ("Destroying callback manager with callbacks remaining"). Blocked before
-    # rclpy.init, so every thread rclpy and DDS start inherits the mask and the signal can
-    # only reach this thread once it unblocks: delivered when the setup is whole, it ends
-    # the spin below cleanly.
-    stop_signals = {signal.SIGINT, signal.SIGTERM}
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, stop_signals)
-    rclpy.init(args=args)
+    previous = {sig: signal.signal(sig, lambda n, f: _SIGNALLED.append(n)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     executor = None
     code = 0
     try:
-        try:
-            try:
-                made = factory()
-            except Exception:
-                if not rclpy.ok():       # the context ended while the nodes were being built
-                    return 0
-                raise
-            nodes = list(made) if isinstance(made, (list, tuple)) else [made]
-            if executor_kind == "events":
-                from rclpy.experimental import EventsExecutor
-                executor = EventsExecutor()
-            else:
-                executor = SingleThreadedExecutor()
-            for node in nodes:
-                executor.add_node(node)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        nodes = factory()
+        nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
+        if executor_kind == "events":
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
         # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
-        while rclpy.ok() and not any(getattr(n, "stop_requested", False) for n in nodes):
+        while (rclpy.ok() and not _SIGNALLED
+               and not any(getattr(n, "stop_requested", False) for n in nodes)):
             try:
                 busy = between() if between is not None else False
                 executor.spin_once(timeout_sec=0.0 if busy else (0.01 if between is not None else 0.1))
@@ -367,7 +367,7 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
                 code = 1
                 break
             except Exception as exc:        # a failing callback must not take the node down
-                if not rclpy.ok():           # SIGINT/SIGTERM between ok() and the wait: a clean end
+                if not rclpy.ok():
                     break
                 import traceback
                 nodes[0].get_logger().error(f"callback failed, node keeps running: {exc!r}\n"
@@ -387,6 +387,8 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
             code = getattr(node, "exit_code", code) or code
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code
 
 

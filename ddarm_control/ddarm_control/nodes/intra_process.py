@@ -106,8 +106,8 @@ class LocalPublisher:
 
 
 class IntraProcess:
-    """``running``: whether the process still runs (rclpy.ok: delivery stops once SIGINT
-    or SIGTERM has shut the context down)."""
+    """``running``: whether the process still runs (delivery stops once SIGINT or SIGTERM
+    has asked it to)."""
 
     def __init__(self, running: Callable[[], bool] = lambda: True) -> None:
         self.running = running

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import sys
 
-from ddarm_control.nodes.common import Param, declare_parameters, run_node
+from ddarm_control.nodes.common import Param, declare_parameters, run_node, stop_signalled
 from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, install
 
 #: how long one pass of intra-process delivery may run before timers, DDS messages and
@@ -60,7 +60,7 @@ def main(args=None) -> int:
     from ddarm_sim.nodes.recorder_node import RecorderNode
 
     import rclpy
-    bus = IntraProcess(running=rclpy.ok)
+    bus = IntraProcess(running=lambda: rclpy.ok() and not stop_signalled())
     recorder: list[RecorderNode] = []
 
     def factory() -> list[GraphNode]:
