@@ -88,7 +88,8 @@ def test_every_node_exits_cleanly_and_promptly(ros_domain, tmp_path, package, na
     proc = ros_domain.start(package, name, params=params)
     ready = {"servos": "joint_6 ready", "container": "[container]: container:"}.get(name, "ready")
     assert proc.wait_for_output(ready, timeout=120), proc.log()
-    time.sleep(1.0)     # past the executor's set-up (a signal within it: a known abort, see #15)
+    # at once: the signal can land while the executor is still being set up (common.run_node
+    # takes it in the main thread, so it ends the run there, never under a half-built executor)
     t0 = time.monotonic()
     proc.signal(sig)
     proc.proc.wait(timeout=30)

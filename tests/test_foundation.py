@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import ast
 import subprocess
-import time
 import sys
 from pathlib import Path
 
@@ -35,10 +34,7 @@ def test_installed_executable_is_found_like_ros2_run_and_starts(ros_domain, tmp_
     params = {"output": str(tmp_path / "bag")} if name in ("recorder", "container") else None
     proc = ros_domain.start(package, name, params=params)
     assert proc.wait_for_output(ready, timeout=120), proc.log()
-    # past the executor's set-up: a signal within it can abort the process (a known rclpy
-    # EventsExecutor race, the closing note's #15), which is not what this test is about
-    time.sleep(1.0)
-    assert proc.stop() == 0, proc.log()        # SIGINT: a clean exit
+    assert proc.stop() == 0, proc.log()        # SIGINT at once: a clean exit
 
 
 @pytest.mark.ros

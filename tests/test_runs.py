@@ -60,6 +60,38 @@ def test_bag_layout_is_rosbag2(launched):
         assert any(m.name == "rosbag2" for m in reader.iter_metadata())
 
 
+def test_a_channel_registered_after_its_publisher_left_is_described_as_while_it_lived(ros_domain):
+    """A status a node sends while it shuts down can reach the recorder after the node has
+    left the graph: its channel gets the QoS the graph publishes it with and the installed
+    type's hash, which must equal what the live publisher reports (rmw's own hash)."""
+    import rclpy
+    from rclpy.node import Node
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from ddarm_control.nodes.common import JOINT_STATES, REFERENCE, publisher_qos, status_topic
+    from ddarm_msgs.msg import SampledTrajectory
+    from ddarm_sim.nodes.recorder_node import channel_metadata
+    topics = {status_topic("servo_joint_1"): ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray),
+              JOINT_STATES: ("sensor_msgs/msg/JointState", JointState),
+              REFERENCE: ("ddarm_msgs/msg/SampledTrajectory", SampledTrajectory)}
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain.domain_id)
+    try:
+        node = Node("publisher", context=context)
+        for name, (_, msg_type) in topics.items():
+            node.create_publisher(msg_type, name, publisher_qos(name))
+        for name, (type_name, _) in topics.items():
+            deadline = time.monotonic() + 30.0          # discovery within the process
+            while not (infos := node.get_publishers_info_by_topic(name)) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            live = channel_metadata(name, type_name, infos)
+            assert live[1].startswith("RIHS01_") and "reliability" in live[0], (name, live)
+            assert channel_metadata(name, type_name, []) == live, name
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def test_rosbags_reads_every_message_with_the_mcap_counts(launched):
     """A QoS text mismatch between metadata.yaml and a channel makes rosbags read zero
     messages for that topic, silently: the counts must equal the MCAP statistics."""

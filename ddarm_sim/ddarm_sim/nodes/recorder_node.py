@@ -87,6 +87,32 @@ def _hash_text(type_hash) -> str:
     return f"RIHS{version:02d}_{bytes(value).hex()}" if value else ""
 
 
+def installed_type_hash(type_name: str) -> str:
+    """The RIHS01 hash of ``pkg/msg/Type`` from its installed type description
+    (share/pkg/msg/Type.json, written by rosidl), "" when there is none."""
+    import json
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    pkg, kind, name = type_name.split("/")
+    try:
+        text = (Path(get_package_share_directory(pkg)) / kind / f"{name}.json").read_text()
+        return json.loads(text)["type_hashes"][0]["hash_string"]
+    except (PackageNotFoundError, OSError, ValueError, KeyError, IndexError):
+        return ""
+
+
+def channel_metadata(name: str, type_name: str, publishers: list) -> tuple[str, str]:
+    """A channel's offered QoS (rosbag2's YAML) and type hash: what the topic's publishers
+    report (``get_publishers_info_by_topic``); when they are already gone (a status sent
+    while its node shuts down can reach the recorder after the node has left), the QoS the
+    graph publishes the topic with and the hash of the installed message type."""
+    profiles = [qos_dict(_name(i.qos_profile.reliability), _name(i.qos_profile.durability)) for i in publishers]
+    type_hash = _hash_text(publishers[0].topic_type_hash) if publishers else ""
+    if not profiles:
+        graph = publisher_qos(name)
+        profiles = [qos_dict(_name(graph.reliability), _name(graph.durability))] if graph else []
+    return qos_profiles_yaml(profiles), type_hash or installed_type_hash(type_name)
+
+
 class RecorderNode(GraphNode):
     def __init__(self) -> None:
         # no /rosout: the recorder records the graph's logs, not its own (and it logs its closing
@@ -178,10 +204,9 @@ class RecorderNode(GraphNode):
                 self._subscribe(name, types[0])
 
     def _register(self, name: str) -> None:
-        infos = self.get_publishers_info_by_topic(name)
-        profiles = [qos_dict(_name(i.qos_profile.reliability), _name(i.qos_profile.durability)) for i in infos]
-        type_hash = _hash_text(infos[0].topic_type_hash) if infos else ""
-        self.bag.add_topic(name, self.subscribed[name], qos_profiles_yaml(profiles), type_hash)
+        """The topic's channel, at its first message."""
+        qos_yaml, type_hash = channel_metadata(name, self.subscribed[name], self.get_publishers_info_by_topic(name))
+        self.bag.add_topic(name, self.subscribed[name], qos_yaml, type_hash)
 
     def on_message(self, name: str, data: bytes, info: dict) -> None:
         if name not in self.bag.topics:
