@@ -60,6 +60,8 @@ def sampled(n=10, bad=None):
         msg.position[3] = math.nan
     elif bad == "length":
         msg.num_samples = n + 1
+    elif bad == "end":
+        msg.end_tick = n - 2            # the reference would end inside this window
     return msg
 
 
@@ -95,6 +97,7 @@ CASES = [
     ("servo", "/joint_states", lambda: joint_state(names=NAMES[:3], position=[0.0] * 3), "no joint_4"),
     ("servo", "/ddarm/reference", lambda: sampled(bad="nan"), "NaN or infinite"),
     ("servo", "/ddarm/reference", lambda: sampled(bad="length"), "expected num_samples"),
+    ("servo", "/ddarm/reference", lambda: sampled(bad="end"), "end_tick 8 before the window's last tick 9"),
     ("servo", "/ddarm/feedforward", feedforward_msg, "NaN or infinite"),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0, math.nan, 0, 0, 0, 0]]), "NaN or infinite"),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(1.0, 1.0)), "not strictly increasing"),

@@ -59,26 +59,51 @@ def test_a_number_in_exponent_form_is_a_number_however_written(tmp_path, written
     assert load_scenario(_write(tmp_path, BASE + f"duration_s: {written}\n")).duration_s == 0.2
 
 
-def test_a_run_too_long_for_memory_is_refused_before_it_starts_naming_the_longest(tmp_path):
-    """duration_s: 1.0e9 (11.6 days): a clear error that says what fits, not a numpy
-    allocation traceback or the kernel's OOM killer."""
-    with pytest.raises(ConfigError, match=r"scenario.duration_s: 1e\+09 s at 1000 Hz .* at most about"):
+def test_a_run_too_long_for_any_machine_is_refused_before_its_reference_is_sampled(tmp_path):
+    """duration_s: 1.0e9 (11.6 days): a clear error that says what fits, not hours of
+    sampling, a numpy allocation traceback or the kernel's OOM killer."""
+    with pytest.raises(ConfigError, match=r"scenario.duration_s: 1e\+09 s at 1000 Hz is 1e\+12 ticks, more than "
+                                          r"the 1e\+09 a run may have .* at most 1e\+06 s"):
         load_scenario(_write(tmp_path, BASE + "duration_s: 1.0e9\n"))
 
 
-def test_the_memory_per_tick_is_what_a_run_holds():
-    """BYTES_PER_TICK against the arrays a simulated run really holds: the tape and the
-    sampled reference (measured with nbytes), so the up-front limit cannot drift."""
+@pytest.mark.parametrize("runner", ["simulate", "launch"])
+def test_a_run_too_long_for_the_disk_is_refused_before_its_reference_is_checked(tmp_path, monkeypatch, capsys,
+                                                                                runner):
+    """An hour at 1 kHz on a machine with 1 GB of free disk: `ddarm simulate` (its tape:
+    1.9 GB) and `ddarm launch` (its bag: 3.6 GB) refuse it in one line naming the need and
+    the longest run that fits, before the reference's limits are sampled (which would take
+    a while for a long run) and before any process starts."""
+    from ddarm_sim import cli
+    from ddarm_sim.runs import launch, scenario as scenarios
+    monkeypatch.setattr(scenarios, "free_disk_bytes", lambda where: 10 ** 9)
+    monkeypatch.setattr(launch, "free_disk_bytes", lambda where: 10 ** 9)
+
+    def not_yet(*args):
+        raise AssertionError("the reference was checked before the room")
+    monkeypatch.setattr(scenarios, "check_reference_limits", not_yet)
+    path = _write(tmp_path, BASE + "duration_s: 3600\n")
+    args = ["--out", str(tmp_path / "out")] if runner == "simulate" else ["--run-dir", str(tmp_path / "run")]
+    assert cli.main([runner, str(path), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    need = {"simulate": "536 bytes a tick (1.93 GB)", "launch": "1000 bytes a tick (3.6 GB)"}[runner]
+    assert err.startswith("ddarm: error: ") and "\n" not in err, err
+    assert "scenario.duration_s: 3600 s at 1000 Hz is 3.6e+06 ticks; its " in err and need in err, err
+    assert "1 GB of disk available: at most about" in err, err
+    assert not (tmp_path / "out").exists() and not (tmp_path / "run").exists()
+
+
+def test_the_bytes_a_tape_row_takes_are_what_a_simulated_tape_holds():
+    """BYTES_PER_ROW (the in-memory and the disk limits) against the arrays of a simulated
+    tape (measured with nbytes), so the up-front limits cannot drift."""
     from dataclasses import fields
-    from ddarm_description.params import load_arm_params
-    from ddarm_sim.runs.scenario import BYTES_PER_TICK, check_memory, find_scenario
+    from ddarm_sim.analysis.tape import BYTES_PER_ROW
+    from ddarm_sim.runs.scenario import check_room, find_scenario
     from ddarm_sim.runs.simulate import simulate
     s = load_scenario(find_scenario("step_joint_6"))
     tape = simulate(s)
-    ref = s.sampled_reference(load_arm_params())
     held = sum(getattr(tape, f.name).nbytes for f in fields(tape) if f.name != "joint_names")
-    held += ref.position.nbytes + ref.velocity.nbytes + ref.acceleration.nbytes
-    assert abs(held - (s.num_ticks + 1) * BYTES_PER_TICK) <= 3 * 6 * 8          # within one reference row
-    check_memory(s, "x", available=10 ** 9)                       # 0.6 s fits in 1 GB
-    with pytest.raises(ConfigError, match="at most about"):
-        check_memory(s, "x", available=(s.num_ticks + 1) * BYTES_PER_TICK)   # needs more than 80 % of it
+    assert held == (s.num_ticks + 1) * BYTES_PER_ROW
+    check_room(s, "x", BYTES_PER_ROW, "the tape", available=10 ** 9)          # 0.6 s fits in 1 GB
+    with pytest.raises(ConfigError, match=r"the tape: 536 bytes a tick .* of disk available: at most about"):
+        check_room(s, "x", BYTES_PER_ROW, "the tape", available=held, resource="disk")   # > 80 % of it

@@ -2,7 +2,9 @@
 both run, so the graph and the in-process loop answer every tick with the same bits.
 
 ``JointServo`` holds the law (servo.py), its state, the joint's columns of the current
-reference and the feedforward torques computed for that reference. ``answer(tick,
+reference and the feedforward torques computed for that reference: the latest window of
+each (a long reference comes in windows: ``trajectory.WindowSchedule``). A tick past the
+window held while the reference goes on waits for the next window. ``answer(tick,
 position, velocity)`` returns the command for that tick, or why it cannot answer yet
 (``Waiting``). A tick is answered once: asked again (a re-sent state) it returns the
 same command (``repeat=True``) without advancing the law's state; an earlier tick is
@@ -16,13 +18,13 @@ from typing import NamedTuple
 import numpy as np
 
 from .servo import ServoLaw, ServoState
-from .trajectory import Sampled
+from .trajectory import Sampled, window_row
 
 
 class Waiting(Enum):
     STALE_STATE = "stale_state"                  # a state older than the last answered tick
-    REFERENCE = "waiting_reference"              # no reference yet
-    FEEDFORWARD = "waiting_feedforward"          # no feedforward for the current reference
+    REFERENCE = "waiting_reference"              # no reference (or window) for the tick yet
+    FEEDFORWARD = "waiting_feedforward"          # no feedforward for the tick of the current reference
 
 
 class Command(NamedTuple):
@@ -38,6 +40,14 @@ class Command(NamedTuple):
     repeat: bool = False        # the cached answer to a tick already answered
 
 
+class _Feedforward(NamedTuple):
+    reference_id: int
+    start_tick: int
+    end_tick: int
+    torque: np.ndarray            # tau_r of this joint, one per tick from start_tick
+    add_velocity_term: bool
+
+
 class JointServo:
     def __init__(self, law: ServoLaw, dt: float, require_feedforward: bool = True) -> None:
         self.law = law
@@ -48,16 +58,22 @@ class JointServo:
         self.state = ServoState()
         self.reference: Sampled | None = None        # this joint's columns (n x 1)
         self.reference_id: int | None = None
-        self._ff: tuple[int, np.ndarray, bool] | None = None   # (reference id, tau_r column, velocity term)
+        self._ff: _Feedforward | None = None
         self.answered: Command | None = None
 
     def set_reference(self, reference: Sampled, reference_id: int) -> None:
-        """This joint's columns of a reference (``Sampled.joint(i)``)."""
+        """This joint's columns of a reference or of its latest window (``Sampled.joint(i)``)."""
         self.reference, self.reference_id = reference, reference_id
 
-    def set_feedforward(self, reference_id: int, torque: np.ndarray, add_velocity_term: bool) -> None:
-        """tau_r of this joint for every row of the reference ``reference_id``."""
-        self._ff = (reference_id, torque, add_velocity_term)
+    def set_feedforward(self, reference_id: int, torque: np.ndarray, add_velocity_term: bool,
+                        start_tick: int | None = None, end_tick: int | None = None) -> None:
+        """tau_r of this joint at ticks start_tick .. start_tick + len(torque) - 1 of the
+        reference ``reference_id``, which ends at ``end_tick`` (defaults: the rows of the
+        reference held, a whole reference)."""
+        if start_tick is None:
+            start_tick = self.reference.start_tick if self.reference is not None else 0
+        end = start_tick + len(torque) - 1 if end_tick is None else end_tick
+        self._ff = _Feedforward(reference_id, start_tick, end, torque, add_velocity_term)
 
     @property
     def has_feedforward(self) -> bool:
@@ -71,18 +87,18 @@ class JointServo:
             if tick < last.tick:
                 return Waiting.STALE_STATE
         ref = self.reference
-        if ref is None:
+        row = ref.row(tick) if ref is not None else None
+        if row is None:
             return Waiting.REFERENCE
-        ff = self._ff
-        if ff is not None and ff[0] != self.reference_id:
-            ff = None
-        if self.require_feedforward and ff is None and not self.feedforward_gone:
+        ff, ff_row = self._ff, None
+        if ff is not None and ff.reference_id == self.reference_id:
+            ff_row = window_row(ff.start_tick, len(ff.torque), ff.end_tick, tick)
+        if self.require_feedforward and ff_row is None and not self.feedforward_gone:
             return Waiting.FEEDFORWARD
-        row = ref.index(tick)
         position_ref = float(ref.position[row, 0])
-        tau_ff = float(ff[1][row]) if ff is not None else 0.0
+        tau_ff = float(ff.torque[ff_row]) if ff_row is not None else 0.0
         u_ff = self.law.feedforward_voltage(tau_ff, float(ref.velocity[row, 0]),
-                                            ff[2] if ff is not None else False)
+                                            ff.add_velocity_term if ff_row is not None else False)
         self.state, out = self.law.step(self.state, position_ref, position, velocity, u_ff, self.dt)
         self.answered = Command(tick, out.voltage, u_ff, out.error, out.brake_active, out.saturated,
                                 position_ref, self.state.lag_state, self.reference_id)

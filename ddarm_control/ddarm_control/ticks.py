@@ -7,11 +7,26 @@ One place decodes times into ticks, for every node and tool:
                            between ticks is not a tick's: it is refused);
   ``at_or_before(ns)``     the last tick that has begun at time ns (a user's "now");
   ``tick_of(stamp)``       ``exact`` of a builtin_interfaces/Time (a message's header stamp).
-``stamp_ns(stamp)`` is a stamp's time in integer nanoseconds.
+``stamp_ns(stamp)`` is a stamp's time in integer nanoseconds, ``cdr_stamp_ns(bytes)`` a
+serialized message's leading stamp.
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
+
+
+_LE = struct.Struct("<iI")
+_BE = struct.Struct(">iI")
+
+
+def cdr_stamp_ns(cdr: bytes) -> int:
+    """The leading stamp of a serialized message (CDR, either byte order): every
+    per-tick message of the graph starts with one (std_msgs/Header.stamp or
+    rosgraph_msgs/Clock.clock): after the 4-byte encapsulation header, an int32 sec and a
+    uint32 nanosec."""
+    sec, nanosec = (_LE if cdr[1] & 1 else _BE).unpack_from(cdr, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def stamp_ns(stamp) -> int:

@@ -9,15 +9,30 @@ tick times t_k = k * period, so every consumer sees the same numbers.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Union
+from typing import Iterator, Literal, Union
 
 import numpy as np
 
 from ddarm_description.params import ArmParams
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
+
+#: a run's reference is sampled (and checked, and its feedforward computed) this many
+#: ticks at a time by ``ddarm simulate`` and the scenario checks: 8.2 s at 1 kHz, 1.2 MB of
+#: samples, so the memory a run needs does not grow with its length. Any size gives the
+#: same bits (each sample is computed from its own tick time alone; tested).
+WINDOW_TICKS = 8192
+#: the graph's windows overlap by this share of a window (2048 ticks, 2 s at 1 kHz, for
+#: WINDOW_TICKS): a consumer that holds only the latest window still has the ticks after it
+#: while the next window is on its way
+WINDOW_OVERLAP = 0.25
+
+
+def window_overlap(window_ticks: int) -> int:
+    return int(window_ticks * WINDOW_OVERLAP)
 
 #: minimum-jerk s(x) = 10x^3 - 15x^4 + 6x^5: peak s' = 1.875, peak |s''| = 5.7735
 MIN_JERK_PEAK_SPEED = 1.875
@@ -99,28 +114,87 @@ class PointToPoint:
 Segment = Union[Step, Sinusoid, Ramp, PointToPoint]
 
 
+def window_row(start_tick: int, num_samples: int, end_tick: int, tick: int) -> int | None:
+    """The row of ``tick`` in a window of samples start_tick .. start_tick + n - 1 of a
+    reference whose last sample is at ``end_tick``: before the window its first row, after
+    the reference's end its last row (it holds), None for a tick the window does not reach
+    while the reference goes on (its next window is due)."""
+    row = tick - start_tick
+    if row < 0:
+        return 0
+    if row < num_samples:
+        return row
+    return num_samples - 1 if start_tick + num_samples - 1 >= end_tick else None
+
+
 @dataclass(frozen=True)
 class Sampled:
-    """A reference sampled at ticks start_tick .. start_tick + n - 1 (arrays n x 6)."""
+    """A reference sampled at ticks start_tick .. start_tick + n - 1 (arrays n x 6): the
+    whole reference, or one window of it when ``end_tick`` (the tick of the reference's
+    last sample) is beyond this window's last tick."""
 
     start_tick: int
     period_s: float
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
+    end_tick: int | None = None      # None: this window's own last tick (the whole reference)
 
     @property
     def num_samples(self) -> int:
         return self.position.shape[0]
 
+    @property
+    def last_tick(self) -> int:
+        """The tick of the reference's last sample."""
+        return self.start_tick + self.num_samples - 1 if self.end_tick is None else self.end_tick
+
     def index(self, tick: int) -> int:
         """Row for a tick; before the start: the first row, after the end: the last."""
         return min(max(tick - self.start_tick, 0), self.num_samples - 1)
 
+    def row(self, tick: int) -> int | None:
+        """Row for a tick, None when it lies in a later window of the reference (``window_row``)."""
+        return window_row(self.start_tick, self.num_samples, self.last_tick, tick)
+
     def joint(self, j: int) -> "Sampled":
         """One joint's columns (n x 1 copies): what a servo keeps of a long reference."""
         return Sampled(self.start_tick, self.period_s, self.position[:, j:j + 1].copy(),
-                       self.velocity[:, j:j + 1].copy(), self.acceleration[:, j:j + 1].copy())
+                       self.velocity[:, j:j + 1].copy(), self.acceleration[:, j:j + 1].copy(), self.end_tick)
+
+    def window(self, start_tick: int, num_samples: int) -> "Sampled":
+        """Ticks start_tick .. + num_samples - 1 of this reference, as a window of it."""
+        a = start_tick - self.start_tick
+        b = a + num_samples
+        return Sampled(start_tick, self.period_s, self.position[a:b], self.velocity[a:b],
+                       self.acceleration[a:b], self.last_tick)
+
+
+class WindowSchedule:
+    """When a reference's publisher sends which window (the trajectory node's rule).
+
+    The reference spans ticks ``first_tick`` .. ``end_tick``. Window w holds ticks
+    first + w * size .. first + (w + 1) * size + overlap - 1 (cut at the end): it is due
+    once the plant's clock reaches its first tick (window 0 at once), so a consumer holding
+    only the latest window (a latched topic of depth 1) has the present tick and, for
+    ``overlap`` ticks more, the next window's start: time for the next window to arrive.
+    """
+
+    def __init__(self, first_tick: int, end_tick: int, size: int, overlap: int) -> None:
+        self.first, self.end, self.size, self.overlap = first_tick, end_tick, size, overlap
+        self.sent = -1                # the last window sent
+
+    def due(self, tick: int) -> list[tuple[int, int]]:
+        """(start tick, samples) of the windows due by ``tick`` and not yet sent: the
+        latest only (a consumer needs no window the clock has passed)."""
+        # the first window that reaches the end is the last
+        last = max(0, -(-(self.end - self.first + 1 - self.overlap) // self.size) - 1)
+        w = min(max(tick - self.first, 0) // self.size, last)
+        if w <= self.sent:
+            return []
+        self.sent = w
+        start = self.first + w * self.size
+        return [(start, min(self.size + self.overlap, self.end - start + 1))]
 
 
 @dataclass(frozen=True)
@@ -264,6 +338,13 @@ class ReferenceSpec:
     def sampled_reference(self, params: ArmParams) -> Sampled:
         """The reference at every tick of the run, 0 .. num_ticks."""
         return self.reference_object(params).sample(self.num_ticks + 1, self.period_s)
+
+    def sampled_windows(self, params: ArmParams, size: int | None = None) -> Iterator[Sampled]:
+        """The same samples as ``sampled_reference``, ``size`` (WINDOW_TICKS) ticks at a time."""
+        reference, rows, size = self.reference_object(params), self.num_ticks + 1, size or WINDOW_TICKS
+        for start in range(0, rows, size):
+            window = reference.sample(min(size, rows - start), self.period_s, start)
+            yield dataclasses.replace(window, end_tick=rows - 1)
 
 
 def load_reference_spec(path: Path | str) -> ReferenceSpec:

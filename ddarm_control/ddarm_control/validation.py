@@ -139,44 +139,81 @@ def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -
 MAX_TORQUE_SAMPLES = 200_000
 
 
+class ReferenceCheck:
+    """``check_reference`` over a reference given window by window (``add`` each, in
+    order), in one pass and bounded memory: a run of hours is checked without sampling it
+    whole. Each limit is kept at its peak over every window seen (the first sample of an
+    equal peak, as one window would give). ``total_rows``: the reference's length, which
+    sets the torque check's subsampling (every k-th row of the whole, plus each window's
+    rows of peak speed and acceleration)."""
+
+    def __init__(self, params: ArmParams, torques=None, total_rows: int = 0) -> None:
+        self.params = params
+        self.torques = torques
+        self.stride = total_rows // MAX_TORQUE_SAMPLES + 1 if total_rows > MAX_TORQUE_SAMPLES else 1
+        self.rows_seen = 0
+        self.not_finite: set[str] = set()
+        self.peaks: dict[str, list[tuple[float, float, float]]] = {}   # kind -> per joint (key, value, time)
+
+    def _keep(self, kind: str, key: np.ndarray, value: np.ndarray, times_s: np.ndarray) -> None:
+        """Per joint, the largest ``key`` seen so far, with ``value`` and time there."""
+        best = self.peaks.setdefault(kind, [(-np.inf, 0.0, 0.0)] * key.shape[1])
+        at = np.argmax(key, axis=0)
+        for j, k in enumerate(at):
+            if key[k, j] > best[j][0]:
+                best[j] = (float(key[k, j]), float(value[k, j]), float(times_s[k]))
+
+    def add(self, times_s: np.ndarray, position: np.ndarray, velocity: np.ndarray,
+            acceleration: np.ndarray | None) -> None:
+        first = self.rows_seen
+        self.rows_seen += position.shape[0]
+        arrays = [("position", position), ("velocity", velocity)] + \
+            ([("acceleration", acceleration)] if acceleration is not None else [])
+        bad = {label for label, a in arrays if not np.all(np.isfinite(a))}
+        if bad or self.not_finite:
+            self.not_finite |= bad
+            return
+        low, high = np.array(self.params.lower), np.array(self.params.upper)
+        self._keep("range", np.maximum(position - high, low - position), position, times_s)
+        speed = np.abs(velocity)
+        self._keep("speed", speed, speed, times_s)
+        if self.torques is None or acceleration is None:
+            return
+        if self.stride > 1:
+            rows = np.unique(np.concatenate([np.arange(-first % self.stride, position.shape[0], self.stride),
+                                             np.argmax(speed, axis=0), np.argmax(np.abs(acceleration), axis=0)]))
+        else:
+            rows = np.arange(position.shape[0])
+        tau = np.abs(np.asarray(self.torques(position[rows], velocity[rows], acceleration[rows])))
+        self._keep("torque", tau, tau, times_s[rows])
+
+    def reasons(self) -> list[str]:
+        if self.not_finite:
+            order = [label for label in ("position", "velocity", "acceleration") if label in self.not_finite]
+            return [f"{', '.join(order)}: NaN or infinite values"]
+        names, params = self.params.joint_names, self.params
+        low, high = np.degrees(params.lower), np.degrees(params.upper)
+        reasons = [f"{names[j]} reaches {np.degrees(q):.2f} deg at t = {t:.3f} s, "
+                   f"outside its range [{low[j]:.1f}, {high[j]:.1f}] deg"
+                   for j, (excess, q, t) in enumerate(self.peaks.get("range", [])) if excess > 0]
+        limit = np.array(params.speed_limit)
+        reasons += [f"{names[j]} speed peaks at {np.degrees(v):.1f} deg/s at t = {t:.3f} s, "
+                    f"beyond its {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)"
+                    for j, (v, _, t) in enumerate(self.peaks.get("speed", [])) if v > limit[j] * (1 + 1e-9)]
+        if reasons:
+            return reasons
+        peak = np.array(params.peak_torque)
+        return [f"{names[j]} needs {tau:.1f} N m at t = {t:.3f} s, beyond its {peak[j]:g} N m peak torque"
+                for j, (tau, _, t) in enumerate(self.peaks.get("torque", [])) if tau > peak[j]]
+
+
 def check_reference(times_s: np.ndarray, position: np.ndarray, velocity: np.ndarray,
                     acceleration: np.ndarray | None, params: ArmParams, torques=None) -> list[str]:
     """Every limit on a sampled reference (n x 6 arrays at the times ``times_s``).
 
     ``torques(q, qd, qdd)`` gives the (m x 6) torques of m samples (``Feedforward.torques``
-    with the full model); None: no torque check.
+    with the full model); None: no torque check. (One window of ``ReferenceCheck``.)
     """
-    names = params.joint_names
-    arrays = [("position", position), ("velocity", velocity)] + \
-        ([("acceleration", acceleration)] if acceleration is not None else [])
-    bad = [label for label, a in arrays if not np.all(np.isfinite(a))]
-    if bad:
-        return [f"{', '.join(bad)}: NaN or infinite values"]
-    reasons = []
-    low, high = np.array(params.lower), np.array(params.upper)
-    outside = np.maximum(position - high, low - position)
-    for j in np.flatnonzero(outside.max(axis=0) > 0):
-        k = int(np.argmax(outside[:, j]))
-        reasons.append(f"{names[j]} reaches {np.degrees(position[k, j]):.2f} deg at t = {times_s[k]:.3f} s, "
-                       f"outside its range [{np.degrees(low[j]):.1f}, {np.degrees(high[j]):.1f}] deg")
-    limit = np.array(params.speed_limit)
-    speed = np.abs(velocity)
-    for j in np.flatnonzero(speed.max(axis=0) > limit * (1 + 1e-9)):
-        k = int(np.argmax(speed[:, j]))
-        reasons.append(f"{names[j]} speed peaks at {np.degrees(speed[k, j]):.1f} deg/s at t = {times_s[k]:.3f} s, "
-                       f"beyond its {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)")
-    if torques is None or acceleration is None or reasons:
-        return reasons
-    n = position.shape[0]
-    if n > MAX_TORQUE_SAMPLES:
-        rows = np.unique(np.concatenate([np.arange(0, n, n // MAX_TORQUE_SAMPLES + 1),
-                                         np.argmax(speed, axis=0), np.argmax(np.abs(acceleration), axis=0)]))
-    else:
-        rows = np.arange(n)
-    tau = np.abs(np.asarray(torques(position[rows], velocity[rows], acceleration[rows])))
-    peak = np.array(params.peak_torque)
-    for j in np.flatnonzero(tau.max(axis=0) > peak):
-        k = int(np.argmax(tau[:, j]))
-        reasons.append(f"{names[j]} needs {tau[k, j]:.1f} N m at t = {times_s[rows[k]]:.3f} s, beyond its "
-                       f"{peak[j]:g} N m peak torque")
-    return reasons
+    check = ReferenceCheck(params, torques, position.shape[0])
+    check.add(times_s, position, velocity, acceleration)
+    return check.reasons()

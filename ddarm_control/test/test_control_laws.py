@@ -203,6 +203,41 @@ def test_check_reference_names_each_limit_at_its_peak():
     assert any(r.startswith("joint_6 needs 69.4 N m at t = 0.060 s, beyond its 6.8 N m") for r in reasons)
 
 
+@pytest.mark.parametrize("max_samples", [10 ** 9, 97])
+def test_a_reference_checked_window_by_window_gives_the_whole_reference_s_reasons(monkeypatch, max_samples):
+    """A long run's reference is checked in windows (ReferenceCheck): any cut into windows
+    gives the reasons the whole reference gives, at the same peaks and times; with the
+    torque check subsampled (97 rows) it names the same joints, at torques at least as high
+    (each window adds its own peak rows)."""
+    import ddarm_control.validation as validation
+    monkeypatch.setattr(validation, "MAX_TORQUE_SAMPLES", max_samples)
+    rng = np.random.default_rng(4)
+    n = 1000
+    t = np.arange(n) * 1e-3
+    q, qd, qdd = rng.normal(0, 0.5, (n, 6)), rng.normal(0, 2.0, (n, 6)), rng.normal(0, 300.0, (n, 6))
+    ff = Feedforward(PARAMS, "full")
+    cases = [(q, qd, qdd), (q * 0.1, qd * 0.01, qdd)]      # range and speed; then torques alone
+    for arrays in cases:
+        whole = check_reference(t, *arrays, PARAMS, ff.torques)
+        assert whole, "the case must break a limit"
+        for cuts in ([333, 667], sorted(rng.choice(np.arange(1, n), 9, replace=False))):
+            check = validation.ReferenceCheck(PARAMS, ff.torques, n)
+            for a, b in zip([0, *cuts], [*cuts, n]):
+                check.add(t[a:b], *(x[a:b] for x in arrays))
+            if max_samples > n or " needs " not in whole[0]:      # range and speed: every row
+                assert check.reasons() == whole, cuts
+            else:   # subsampled: each window's peak rows are a superset of the whole's, never fewer
+                named = {r.split(" needs ")[0]: float(r.split(" needs ")[1].split()[0]) for r in whole}
+                found = {r.split(" needs ")[0]: float(r.split(" needs ")[1].split()[0]) for r in check.reasons()}
+                assert all(found.get(j, -1) >= tau for j, tau in named.items()), (cuts, named, found)
+    bad = qd.copy()
+    bad[500, 2] = np.nan
+    check = validation.ReferenceCheck(PARAMS, ff.torques, n)
+    check.add(t[:400], q[:400], qd[:400], qdd[:400])
+    check.add(t[400:], q[400:], bad[400:], qdd[400:])
+    assert check.reasons() == ["velocity: NaN or infinite values"]
+
+
 @pytest.mark.parametrize("case,expect", [
     ("nan", "NaN or infinite"),
     ("times", "not strictly increasing"),

@@ -78,3 +78,45 @@ def test_a_joint_s_own_damping_factor_designs_its_gains():
     assert servo_config(arm, spec, "joint_1", q).kp == design_gains(arm, q, 1.1)[0].kp_v_per_rad
     assert servo_config(arm, spec, "joint_4", q).kp == design_gains(arm, q, 0.95)[3].kp_v_per_rad
     assert design_gains(arm, q, 1.1)[0].kp_v_per_rad < design_gains(arm, q, 0.95)[0].kp_v_per_rad
+
+
+def window(start: int, n: int, end: int) -> Sampled:
+    """Ticks start..start+n-1 of a reference whose value at tick k is k mrad, ending at end."""
+    k = np.arange(start, start + n, dtype=float)[:, None]
+    return Sampled(start, 0.001, k * 1e-3, np.zeros((n, 1)), np.zeros((n, 1)), end)
+
+
+def test_a_tick_past_the_window_waits_for_the_next_one_and_the_end_holds():
+    """A reference in windows: the tick past the held window waits (never the last
+    sample's value), the next window answers it with its own sample; past end_tick the
+    last sample holds; the feedforward's own window is looked up by its own start."""
+    s = servo()
+    s.set_reference(window(0, 10, 24), 1)
+    s.set_feedforward(1, np.full(10, 1.0), False, 0, 24)
+    assert s.answer(9, 0.0, 0.0).reference_position == pytest.approx(9e-3)
+    assert s.answer(10, 0.0, 0.0) is Waiting.REFERENCE                 # not 9 mrad again
+    s.set_reference(window(8, 10, 24), 1)                             # the next window (overlapping)
+    assert s.answer(10, 0.0, 0.0) is Waiting.FEEDFORWARD              # its torques not yet here
+    s.set_feedforward(1, np.full(10, 2.0), False, 8, 24)
+    out = s.answer(10, 0.0, 0.0)
+    assert out.reference_position == pytest.approx(10e-3) and out.feedforward == pytest.approx(2.0 / PARAMS.kstar[3])
+    s.set_reference(window(16, 9, 24), 1)                             # the last window: 16..24
+    s.set_feedforward(1, np.full(9, 3.0), False, 16, 24)
+    assert s.answer(30, 0.0, 0.0).reference_position == pytest.approx(24e-3)    # after the end it holds
+
+
+def test_the_window_schedule_sends_each_window_when_the_clock_reaches_it():
+    """WindowSchedule (the trajectory node's rule): windows of 50 ticks and 10 of overlap
+    over ticks 0..600, each sent once when the clock reaches its start; together they hold
+    every tick, and each holds the next window's first 10 ticks."""
+    from ddarm_control.trajectory import WindowSchedule
+    plan = WindowSchedule(0, 600, 50, 10)
+    sent = {tick: plan.due(tick) for tick in range(0, 700)}
+    windows = [w for tick in sorted(sent) for w in sent[tick]]
+    assert sent[0] == [(0, 60)] and sent[49] == [] and sent[50] == [(50, 60)]
+    assert windows[-1] == (550, 51) and len(windows) == 12                 # 550..600, the end
+    covered = set().union(*(range(a, a + n) for a, n in windows))
+    assert covered == set(range(601))
+    assert all(a + n - 1 >= b + 9 for (a, n), (b, _) in zip(windows, windows[1:]))
+    late = WindowSchedule(100, 120, 50, 10)        # a user's reference from tick 100: one window
+    assert late.due(90) == [(100, 21)] and late.due(200) == []

@@ -94,13 +94,16 @@ def _check_bag_is_of(bag: Path, scenario) -> None:
     first = next((m for _, _, m in read_messages(bag, {"/ddarm/reference"})), None)
     if first is None:
         return
-    expected = scenario.sampled_reference(select_arm(scenario.arm, load_arm_params())).position
-    got = np.asarray(first.position, dtype=float).reshape(-1, 6)
-    if got.shape != expected.shape or not np.allclose(got, expected, rtol=0.0, atol=1e-9):
+    reference = scenario.reference_object(select_arm(scenario.arm, load_arm_params()))
+    expected = reference.sample(max(first.num_samples, 1), scenario.period_s, first.start_tick).position
+    got = np.asarray(first.position, dtype=float).reshape(-1, 6)       # its first window
+    if (first.end_tick != scenario.num_ticks or got.shape != expected.shape
+            or not np.allclose(got, expected, rtol=0.0, atol=1e-9)):
         moving = lambda a: [f"joint_{j + 1}" for j in range(6) if np.ptp(a[:, j]) > 1e-9] or ["none"]  # noqa: E731
         raise DDArmError(f"{bag} was not recorded from scenario {scenario.name!r}: its reference differs "
-                         f"({got.shape[0]} samples moving {', '.join(moving(got))}; the scenario's: "
-                         f"{expected.shape[0]} samples moving {', '.join(moving(expected))})")
+                         f"({first.end_tick + 1} samples, the first {got.shape[0]} moving {', '.join(moving(got))}; "
+                         f"the scenario's: {scenario.num_ticks + 1} samples, the first {expected.shape[0]} moving "
+                         f"{', '.join(moving(expected))})")
 
 
 def cmd_analyze(args) -> int:
@@ -110,9 +113,19 @@ def cmd_analyze(args) -> int:
 
 def cmd_simulate(args) -> int:
     from ddarm_sim.analysis.report import write_report
-    from ddarm_sim.runs.scenario import find_scenario, load_scenario
+    from ddarm_description.indirect_drive import select_arm
+    from ddarm_description.params import load_arm_params
+    from ddarm_sim.analysis.tape import BYTES_PER_ROW, HEAD_ROWS, TapeStream
+    from ddarm_sim.runs.scenario import check_room, find_scenario, free_disk_bytes, load_scenario
     from ddarm_sim.runs.simulate import simulate
-    scenario = load_scenario(find_scenario(args.scenario))
+
+    def room(s, source: str) -> None:          # a long run's tape goes to disk as it runs
+        if s.num_ticks + 1 > HEAD_ROWS:
+            where = Path(args.out) if args.out else _runs_dir()
+            check_room(s, source, BYTES_PER_ROW, f"its tape, written to {where} as it runs,",
+                       available=free_disk_bytes(where), resource="disk")
+
+    scenario = load_scenario(find_scenario(args.scenario), room=room)
     t0 = time.monotonic()
     tty = sys.stdout.isatty()
 
@@ -122,14 +135,52 @@ def cmd_simulate(args) -> int:
         elif k % max(n // 10, 1000) == 0:            # a line each tenth when piped
             print(f"[simulate] {k / max(n, 1):5.1%}", flush=True)
 
-    tape = simulate(scenario, progress=progress)
+    out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
+    title = f"DDArm simulate: {scenario.name}"
+    rows = scenario.num_ticks + 1
+    if rows <= HEAD_ROWS:                                   # the whole tape in memory: tape.npz
+        tape = simulate(scenario, progress=progress)
+        _done(scenario, t0, tty)
+        out.mkdir(parents=True, exist_ok=True)
+        _remove_streamed(out / "tape")
+        tape.save(out / "tape.npz")
+        print(f"[simulate] tape {out / 'tape.npz'}; report {write_report(tape, out, title, scenario)}")
+        return 0
+    _remove_streamed(out / "tape")
+    (out / "tape.npz").unlink(missing_ok=True)
+    stream = TapeStream(out / "tape", rows, select_arm(scenario.arm, load_arm_params()).joint_names)
+    try:
+        result = simulate(scenario, progress=progress, tape=stream)
+    except KeyboardInterrupt:
+        stream.close()
+        print(f"\n[simulate] interrupted: {stream.written} of {rows} rows in {out / 'tape'}", file=sys.stderr)
+        return 130
+    _done(scenario, t0, tty)
+    head_s = float(result.head.time_s[-1])
+    report = write_report(result.head, out, title, scenario, figures_tape=result.decimated,
+                          note=f"{result.num_rows} ticks, {scenario.duration_s:g} s simulated. "
+                               f"Metrics over the first {head_s:g} s ({result.head.num_rows} ticks); figures of "
+                               f"the whole run, every {result.stride}th tick; the whole tape: `Tape.open('tape')` "
+                               f"(one .npy per field, memory-mapped).")
+    print(f"[simulate] tape {out / 'tape'} ({result.num_rows} rows, one .npy per field); report {report}")
+    return 0
+
+
+def _done(scenario, t0: float, tty: bool) -> None:
     print(f"{chr(13) if tty else ''}[simulate] {scenario.name}: {scenario.duration_s:g} s simulated in "
           f"{time.monotonic() - t0:.1f} s wall")
-    out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
-    out.mkdir(parents=True, exist_ok=True)
-    tape.save(out / "tape.npz")
-    print(f"[simulate] tape {out / 'tape.npz'}; report {write_report(tape, out, f'DDArm simulate: {scenario.name}', scenario)}")
-    return 0
+
+
+def _remove_streamed(directory: Path) -> None:
+    """An earlier run's streamed tape in the output directory (only a tape: it has
+    joint_names.txt and .npy files alone)."""
+    import shutil
+    if directory.is_dir():
+        files = list(directory.iterdir())
+        if not all(f.name == "joint_names.txt" or f.suffix == ".npy" for f in files):
+            raise DDArmError(f"{directory}: exists and is not a tape written by `ddarm simulate`; remove it or "
+                             f"choose another --out")
+        shutil.rmtree(directory)
 
 
 def cmd_animate(args) -> int:
@@ -261,7 +312,8 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_params)
     s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")
     s.add_argument("scenario")
-    s.add_argument("--out", help="output directory for tape.npz and the report")
+    s.add_argument("--out", help="output directory: tape.npz (or, for a run longer than 65 536 ticks, "
+                                 "tape/, one .npy per field, written as it runs) and the report")
     s.set_defaults(func=cmd_simulate)
     s = sub.add_parser("animate", help="a 3-D animation of the arm from a bag (GIF; MP4 with ffmpeg)")
     s.add_argument("bag")

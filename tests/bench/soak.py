@@ -20,6 +20,15 @@ from pathlib import Path
 import yaml
 
 
+def soak_scenario(seconds: float) -> dict:
+    """All six joints on slow sinusoids with full feedforward, for ``seconds``."""
+    return {"name": "soak", "description": "long lockstep run", "duration_s": seconds,
+            "initial_position_deg": [0.0, 45.0, 0.0, -45.0, 0.0, 0.0],
+            "reference": [{"type": "sinusoid", "joint": f"joint_{i}", "amplitude_deg": 10.0,
+                           "frequency_hz": 0.2 + 0.1 * i} for i in range(1, 7)],
+            "feedforward": {"components": "full"}}
+
+
 def rss_kb(pid: int) -> int | None:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -65,11 +74,7 @@ def main() -> None:
     ap.add_argument("--layout", default="composed", choices=LAYOUTS, help="the graph's processes (default composed)")
     args = ap.parse_args()
     work = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ddarm-soak-"))
-    scenario = {"name": "soak", "description": "long lockstep run", "duration_s": args.seconds,
-                "initial_position_deg": [0.0, 45.0, 0.0, -45.0, 0.0, 0.0],
-                "reference": [{"type": "sinusoid", "joint": f"joint_{i}", "amplitude_deg": 10.0,
-                               "frequency_hz": 0.2 + 0.1 * i} for i in range(1, 7)],
-                "feedforward": {"components": "full"}}
+    scenario = soak_scenario(args.seconds)
     work.mkdir(parents=True, exist_ok=True)
     path = work / "soak.yaml"
     path.write_text(yaml.safe_dump(scenario))

@@ -30,7 +30,7 @@ from sensor_msgs.msg import JointState
 #: the plant's per-tick topics: best effort (it re-sends a state whose answer is late)
 TICK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
-#: the reference is sent once per trajectory, latched for late joiners
+#: the reference, sent in windows (the latest one latched for late joiners)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -61,7 +61,11 @@ class PdController(Node):
         tick, off_tick = divmod(stamp_ns, round(ref.period * 1e9))
         if off_tick:             # not a tick's time: not the plant's state
             return
-        n = min(max(tick - ref.start_tick, 0), ref.num_samples - 1)   # the last sample holds
+        n = max(tick - ref.start_tick, 0)
+        if n >= ref.num_samples:
+            if ref.start_tick + ref.num_samples - 1 < ref.end_tick:
+                return           # a window of a longer reference: the next window is on its way
+            n = ref.num_samples - 1                                  # after the end the last sample holds
         width = len(ref.joint_names)
         for joint, kp, kv in zip(self.joints, self.kp, self.kv):
             i, c = list(msg.name).index(joint), list(ref.joint_names).index(joint)

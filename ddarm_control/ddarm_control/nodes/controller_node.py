@@ -28,6 +28,7 @@ from ddarm_description.params import load_arm_params
 
 from ..controllers import ControllerError, command_of, make_controller, tick_inputs
 from ..ticks import TickClock
+from ..trajectory import window_row
 from . import conversions as conv
 from .common import (FEEDFORWARD, JOINT_STATES, JOINTS, REFERENCE, Param, StatusReporter, command_topic,
                      declare_parameters, latched_qos, run_node, tick_qos)
@@ -78,7 +79,7 @@ class ControllerNode(GraphNode):
         self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
         self.reference = None
         self.reference_id = 0
-        self.feedforward: tuple[int, np.ndarray] | None = None
+        self.feedforward: tuple[int, int, int, np.ndarray] | None = None   # (id, start, end, torques)
         self.answered: tuple[int, list[JointCommand]] | None = None
         self.get_logger().info(f"controller {type(self.controller).__name__} ({p['class_path']}) ready "
                                f"for {', '.join(self.joints)}")
@@ -93,7 +94,8 @@ class ControllerNode(GraphNode):
 
     def on_feedforward(self, msg: FeedforwardTorque) -> None:
         try:
-            self.feedforward = (msg.reference_id, conv.msg_to_feedforward(msg, self.names))
+            self.feedforward = (msg.reference_id, msg.start_tick, msg.end_tick,
+                                conv.msg_to_feedforward(msg, self.names))
         except ValueError as exc:
             self.status.refuse("feedforward", str(exc))
 
@@ -107,10 +109,13 @@ class ControllerNode(GraphNode):
                 for pub, cmd in zip(self.pubs, self.answered[1]):     # a re-sent state: the same answer
                     pub.publish(cmd)
             return
-        ref = self.reference
-        ff = self.feedforward if self.feedforward is not None and self.feedforward[0] == self.reference_id else None
-        if ref is None or (self.require_feedforward and ff is None):
-            self.status.count("waiting_reference" if ref is None else "waiting_feedforward")
+        ref = self.reference              # the latest window of each (trajectory.WindowSchedule)
+        row = ref.row(tick) if ref is not None else None
+        ff, ff_row = self.feedforward, None
+        if ff is not None and ff[0] == self.reference_id:
+            ff_row = window_row(ff[1], ff[3].shape[0], ff[2], tick)
+        if row is None or (self.require_feedforward and ff_row is None):
+            self.status.count("waiting_reference" if row is None else "waiting_feedforward")
             return
         if list(msg.name) != self.names or len(msg.position) != 6 or len(msg.velocity) != 6:
             self.status.refuse("joint_state", f"expected position and velocity of {self.names}, got {list(msg.name)}")
@@ -120,10 +125,9 @@ class ControllerNode(GraphNode):
                 self.status.count("waiting_recorder")
                 return
             self.wait_for_recorder = False
-        row = ref.index(tick)
         inputs = tick_inputs(tick, self.clock.period_s, msg.position, msg.velocity,
                              (ref.position[row], ref.velocity[row], ref.acceleration[row]),
-                             ff[1][row] if ff is not None else np.zeros(6))
+                             ff[3][ff_row] if ff_row is not None else np.zeros(6))
         try:
             volts = command_of(self.controller, inputs).tolist()
         except ControllerError as exc:

@@ -28,6 +28,7 @@ def sampled_to_msg(s: Sampled, names: list[str], reference_id: int) -> SampledTr
     msg.reference_id = reference_id
     msg.joint_names = names
     msg.start_tick = s.start_tick
+    msg.end_tick = s.last_tick
     msg.period = s.period_s
     msg.num_samples = s.num_samples
     msg.position = _doubles(s.position)
@@ -43,8 +44,15 @@ def msg_to_sampled(msg: SampledTrajectory, names: list[str]) -> Sampled:
     n = msg.num_samples
     if n == 0:
         raise ValueError("empty reference (num_samples = 0)")
-    return Sampled(msg.start_tick, msg.period, _matrix(msg.position, n, "position"),
-                   _matrix(msg.velocity, n, "velocity"), _matrix(msg.acceleration, n, "acceleration"))
+    arrays = [_matrix(getattr(msg, name), n, name) for name in ("position", "velocity", "acceleration")]
+    _check_end(msg)
+    return Sampled(msg.start_tick, msg.period, *arrays, msg.end_tick)
+
+
+def _check_end(msg) -> None:
+    if msg.end_tick < msg.start_tick + msg.num_samples - 1:
+        raise ValueError(f"end_tick {msg.end_tick} before the window's last tick "
+                         f"{msg.start_tick + msg.num_samples - 1} (start_tick + num_samples - 1)")
 
 
 def feedforward_to_msg(torque: np.ndarray, s: Sampled, names: list[str], reference_id: int,
@@ -55,6 +63,7 @@ def feedforward_to_msg(torque: np.ndarray, s: Sampled, names: list[str], referen
     msg.components = components
     msg.add_velocity_term = add_velocity_term
     msg.start_tick = s.start_tick
+    msg.end_tick = s.last_tick
     msg.num_samples = s.num_samples
     msg.torque = _doubles(torque)
     return msg
@@ -63,7 +72,9 @@ def feedforward_to_msg(torque: np.ndarray, s: Sampled, names: list[str], referen
 def msg_to_feedforward(msg: FeedforwardTorque, names: list[str]) -> np.ndarray:
     if list(msg.joint_names) != names:
         raise ValueError(f"joint_names {list(msg.joint_names)} != {names}")
-    return _matrix(msg.torque, msg.num_samples, "torque")
+    torque = _matrix(msg.torque, msg.num_samples, "torque")
+    _check_end(msg)
+    return torque
 
 
 def joint_trajectory_points(msg: JointTrajectory) -> tuple[list[str], list[float], list[dict]]:

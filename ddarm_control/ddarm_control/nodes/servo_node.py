@@ -118,7 +118,7 @@ class ServoNode(GraphNode):
         except ValueError as exc:
             self.status.refuse("reference", str(exc))
             return
-        # keep this joint's columns only: a 1 h reference is 0.5 GB for all six joints
+        # this joint's columns of the latest window only
         self.core.set_reference(ref.joint(self.index), msg.reference_id)
         del ref, msg
         release_memory()
@@ -129,7 +129,8 @@ class ServoNode(GraphNode):
         except ValueError as exc:
             self.status.refuse("feedforward", str(exc))
             return
-        self.core.set_feedforward(msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term)
+        self.core.set_feedforward(msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term,
+                                  msg.start_tick, msg.end_tick)
         del torque, msg
         release_memory()
 

@@ -1,19 +1,27 @@
-"""The trajectory node: publishes the scenario's reference; takes user trajectories.
+"""The trajectory node: publishes the scenario's reference in windows; takes user trajectories.
 
 Publishes:  /ddarm/reference        ddarm_msgs/SampledTrajectory (latched), sampled at
-            the plant's ticks for the whole run.
+            the plant's ticks, one window at a time (``trajectory.WindowSchedule``):
+            window w, ticks w * window_ticks .. (w + 1.25) * window_ticks - 1 of the
+            reference (WINDOW_OVERLAP), is sent when /clock reaches its first tick; ``end_tick``
+            says where the reference ends. No process holds a run's whole reference.
             /ddarm/trajectory/status diagnostic_msgs/DiagnosticArray
 Subscribes: /ddarm/joint_trajectory trajectory_msgs/JointTrajectory: validated by
             ddarm_control.validation (bad ones are refused with the reasons, logged
             and on the status topic; the node keeps running); a good one becomes a
             new reference starting ``lead_ticks`` after the current tick.
-            /clock                  rosgraph_msgs/Clock: the current tick, taken once when an
-                                    unstamped trajectory arrives (a stamped one gives it)
+            /clock                  rosgraph_msgs/Clock: the current tick (the stamp read from
+                                    the serialized message, no message object built), which
+                                    sends the windows as they fall due; an unstamped
+                                    trajectory starts from it
 Parameters: scenario (path of the scenario YAML whose reference to publish).
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from .intra_process import GraphNode
@@ -24,7 +32,9 @@ from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
-from ..trajectory import Sampled, follow_on, load_reference_spec
+from ..ticks import cdr_stamp_ns
+from ..trajectory import (WINDOW_OVERLAP, WINDOW_TICKS, Reference, Sampled, WindowSchedule, follow_on,
+                          load_reference_spec, window_overlap)
 from ..validation import check_reference, oversized_trajectory, validate_points
 from . import conversions as conv
 from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
@@ -39,7 +49,21 @@ PARAMETERS = [
     Param("initial_position", [0.0] * 6, "hold position without a scenario", "rad", read_only=True),
     Param("lead_ticks", 100, "a user trajectory starts this many ticks after now", "", 1, 100000),
     Param("hold_s", 10.0, "length of a hold reference without a scenario", "s", 0.001, 1e6, read_only=True),
+    Param("window_ticks", WINDOW_TICKS, "the reference goes out in windows of this many ticks (and "
+          f"{WINDOW_OVERLAP:.0%} more of overlap), each when /clock reaches it", "", 1, 10 ** 7, read_only=True),
 ]
+
+
+@dataclass
+class Source:
+    """The reference being published: ticks ``first_tick`` .. ``end_tick``, sampled on
+    demand (``sample(start_tick, num_samples)``, a window), and its schedule."""
+
+    reference_id: int
+    first_tick: int
+    end_tick: int
+    sample: Callable[[int, int], Sampled]
+    schedule: WindowSchedule
 
 
 class TrajectoryNode(GraphNode):
@@ -58,36 +82,46 @@ class TrajectoryNode(GraphNode):
         self.create_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory_bytes,
                                  event_qos(), raw=True)
         self.pending: list[JointTrajectory] = []
-        self.clock_sub = None        # /clock only while a user trajectory waits for "now"
+        self.fallback = None          # a timer while a trajectory waits for /clock
         self.feedforward = Feedforward(self.arm, "full")     # the torques a reference needs
         if p["scenario"]:
-            ref = load_reference_spec(p["scenario"]).sampled_reference(self.arm)
+            spec = load_reference_spec(p["scenario"])
+            reference, last = spec.reference_object(self.arm), spec.num_ticks
         else:
-            q0 = np.array(p["initial_position"], dtype=float)
-            n = int(round(p["hold_s"] / self.period_s)) + 1
-            ref = Sampled(0, self.period_s, np.tile(q0, (n, 1)), np.zeros((n, 6)), np.zeros((n, 6)))
-        self.current = ref
-        self.publish(ref)
-        self.get_logger().info(f"trajectory ready: reference of {ref.num_samples} samples")
+            reference = Reference(tuple(float(x) for x in p["initial_position"]))
+            last = int(round(p["hold_s"] / self.period_s))
+        self.source: Source | None = None
+        self.start(0, last, lambda a, n: dataclasses.replace(reference.sample(n, self.period_s, a), end_tick=last))
+        self.create_subscription(Clock, CLOCK, self.on_clock_bytes, clock_qos(), raw=True)
+        self.get_logger().info(f"trajectory ready: reference of {last + 1} samples, in windows of "
+                               f"{p['window_ticks']} ticks")
 
-    def publish(self, ref: Sampled) -> None:
+    def start(self, first: int, end: int, sample: Callable[[int, int], Sampled]) -> None:
+        """A new reference, ticks first..end: its first window goes out now."""
         self.reference_id += 1
-        self.pub.publish(conv.sampled_to_msg(ref, self.names, self.reference_id))
-        release_memory()
+        self.source = Source(self.reference_id, first, end, sample,
+                             WindowSchedule(first, end, self.p["window_ticks"],
+                                            window_overlap(self.p["window_ticks"])))
+        self.send_due()
 
-    def on_clock(self, msg: Clock) -> None:
-        """The current tick, then the waiting trajectories; /clock (1 kHz) is not kept
-        subscribed: taking every tick would cost this node a quarter of a core."""
-        self.tick = int(round((msg.clock.sec + msg.clock.nanosec * 1e-9) / self.period_s))
-        self._take_pending()
+    def send_due(self) -> None:
+        src = self.source
+        for a, n in src.schedule.due(self.tick):
+            self.pub.publish(conv.sampled_to_msg(src.sample(a, n), self.names, src.reference_id))
+            release_memory()
+
+    def on_clock_bytes(self, data: bytes, info: dict | None = None) -> None:
+        """The current tick: the windows due, then the trajectories that waited for it."""
+        self.tick = int(round(cdr_stamp_ns(data) * 1e-9 / self.period_s))
+        self.send_due()
+        if self.pending:
+            self._take_pending()
 
     def _take_pending(self) -> None:
-        """Stop waiting for /clock and accept the trajectories that waited for it."""
-        if self.clock_sub is None:
-            return
-        self.destroy_subscription(self.clock_sub)
-        self.destroy_timer(self.fallback)
-        self.clock_sub = None
+        """Accept the trajectories that waited for the current tick."""
+        if self.fallback is not None:
+            self.destroy_timer(self.fallback)
+            self.fallback = None
         pending, self.pending = self.pending, []
         for traj in pending:
             self.accept(traj)
@@ -105,9 +139,8 @@ class TrajectoryNode(GraphNode):
             self.tick = int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / self.period_s))
             self.accept(msg)
             return
-        self.pending.append(msg)
-        if self.clock_sub is None:
-            self.clock_sub = self.create_subscription(Clock, CLOCK, self.on_clock, clock_qos())
+        self.pending.append(msg)          # taken at the next /clock (without one: after 0.5 s)
+        if self.fallback is None:
             self.fallback = self.create_timer(0.5, self._no_clock_fallback)
 
     def _no_clock_fallback(self) -> None:
@@ -121,15 +154,16 @@ class TrajectoryNode(GraphNode):
             self._refuse(reasons)
             return
         start = self.tick + self.p["lead_ticks"]
-        ref = follow_on(self.current, start, traj.times_s, traj.positions, traj.velocities)
+        src = self.source
+        there = src.sample(min(max(start, src.first_tick), src.end_tick), 1)   # the reference at the start
+        ref = follow_on(there, start, traj.times_s, traj.positions, traj.velocities)
         t = np.arange(ref.num_samples) * ref.period_s
         reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm,
                                   self.feedforward.torques)
         if reasons:
             self._refuse(reasons)
             return
-        self.current = ref
-        self.publish(self.current)
+        self.start(start, start + ref.num_samples - 1, ref.window)
         self.status.report(StatusReporter.OK, f"accepted trajectory of {len(traj.times_s)} points "
                                               f"from tick {start} as reference {self.reference_id}")
 

@@ -26,15 +26,16 @@ def bag_to_tape(bag: Path) -> Tape:
     reference its servo followed there (the command's reference_id; ticks without a
     command: the last reference known before them)."""
     rows: dict[str, dict[int, object]] = {}
-    references: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}     # id -> (start tick, position, velocity)
+    # id -> its windows in order (start tick, position, velocity): a reference comes in windows
+    references: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
     first_reference = None
     period_ns = None
     servo: dict[tuple[int, int], object] = {}
     for topic, _, msg in read_messages(bag):
         if topic == "/ddarm/reference":
-            references[int(msg.reference_id)] = (int(msg.start_tick),
-                                                  np.asarray(msg.position, dtype=float).reshape(-1, 6),
-                                                  np.asarray(msg.velocity, dtype=float).reshape(-1, 6))
+            references.setdefault(int(msg.reference_id), []).append(
+                (int(msg.start_tick), np.asarray(msg.position, dtype=float).reshape(-1, 6),
+                 np.asarray(msg.velocity, dtype=float).reshape(-1, 6)))
             first_reference = first_reference if first_reference is not None else int(msg.reference_id)
             period_ns = int(round(msg.period * 1e9))
         elif topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state"):
@@ -50,7 +51,9 @@ def bag_to_tape(bag: Path) -> Tape:
     following = [first_reference] * 6            # per joint: the reference its servo follows
 
     def reference_at(k: int, j: int) -> tuple[float, float]:
-        start, pos, vel = references[following[j]]
+        """The latest window of the followed reference begun by tick k (its first before)."""
+        windows = references[following[j]]
+        start, pos, vel = next((w for w in reversed(windows) if w[0] <= k), windows[0])
         row = min(max(k - start, 0), pos.shape[0] - 1)
         return pos[row, j], vel[row, j]
 
@@ -124,14 +127,20 @@ def _sinusoid_frequency(scenario, j: int) -> float | None:
     return None
 
 
-def write_report(tape: Tape, out_dir: Path, title: str, scenario=None) -> Path:
+def write_report(tape: Tape, out_dir: Path, title: str, scenario=None, figures_tape: Tape | None = None,
+                 note: str = "") -> Path:
+    """report.md and its figures: metrics over ``tape``, figures of ``figures_tape`` (by
+    default the same; a long run's decimated copy), ``note`` said under the title."""
     from ddarm_sim.analysis.animation import keyframe_strip
     from ddarm_sim.analysis.figures import run_figures
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = run_figures(tape, out_dir / "figures", title)
-    figures.append(keyframe_strip(tape, out_dir / "figures" / "arm.png", f"{title}: the arm (reference: grey)"))
+    shown = tape if figures_tape is None else figures_tape
+    figures = run_figures(shown, out_dir / "figures", title)
+    figures.append(keyframe_strip(shown, out_dir / "figures" / "arm.png", f"{title}: the arm (reference: grey)"))
     rows = report_rows(tape, scenario)
     lines = [f"# {title}", "", f"{tape.num_rows} ticks, {tape.time_s[-1]:.3f} s simulated.", ""]
+    if note:
+        lines[2:3] = [note]
     for name, m in rows:
         lines.append(f"## {name}")
         lines.append("")

@@ -9,20 +9,12 @@ command is late).
 """
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass
+
+from ddarm_control.ticks import cdr_stamp_ns as stamp_ns  # noqa: F401 (the recorder's name for it)
 
 #: how the summary of a recording with holes begins
 MISSING = "ticks MISSING in the bag"
-
-_LE = struct.Struct("<iI")
-_BE = struct.Struct(">iI")
-
-
-def stamp_ns(cdr: bytes) -> int:
-    """The leading stamp of a serialized message (CDR, either byte order)."""
-    sec, nanosec = (_LE if cdr[1] & 1 else _BE).unpack_from(cdr, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 @dataclass

@@ -33,7 +33,7 @@ import yaml
 from ddarm_description.errors import DDArmError
 from ddarm_description.params import load_arm_params
 
-from ddarm_sim.runs.scenario import Scenario, load_scenario
+from ddarm_sim.runs.scenario import Scenario, check_room, free_disk_bytes, load_scenario
 from ddarm_sim.runs import announce
 from ddarm_sim.runs.simulate import plant_config
 from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env, stop_all
@@ -196,6 +196,12 @@ def check_against_declarations(params: dict[str, dict]) -> None:
 STALL_TIMEOUT_S = 120.0
 
 
+#: bytes a recorded run's bag takes per tick: the 300 s soak's bag (tests/bench/README.md:
+#: 259 MB for 300 001 ticks, 863 bytes a tick: ten per-tick topics, the reference and
+#: feedforward windows, the logs), with a margin for the windows' overlap and a longer log
+BAG_BYTES_PER_TICK = 1000
+
+
 class RunExists(DDArmError, FileExistsError):
     """The run directory already holds a bag (the recorder, like rosbag2, would refuse it)."""
 
@@ -232,8 +238,13 @@ class Launcher:
         (for controllers that are not lockstep-aware); the run ends with the commands'
         freshness (fresh, stale, missing; age p50/p99)."""
         self.scenario_path = Path(scenario_path)
-        self.scenario = load_scenario(self.scenario_path)       # errors before any process starts
         self.run_dir = Path(run_dir)
+        self.bag = self.run_dir / "bag" if record else None
+        if self.bag is not None and self.bag.exists():        # the recorder would refuse it
+            raise RunExists(f"{self.bag} exists: a run directory holds one run's bag "
+                            "(choose another --run-dir, or remove it)")
+        # errors before any process starts; the bag's room before the reference is checked
+        self.scenario = load_scenario(self.scenario_path, room=self._bag_room)
         if layout not in LAYOUTS:
             raise ValueError(f"layout {layout!r}: one of {LAYOUTS}")
         if layout == "container" and command_prefix:
@@ -243,10 +254,6 @@ class Launcher:
         self.startup_timeout_s = startup_timeout_s
         self.realtime = realtime
         self.node_params = node_params or {}
-        self.bag = self.run_dir / "bag" if record else None
-        if self.bag is not None and self.bag.exists():        # the recorder would refuse it
-            raise RunExists(f"{self.bag} exists: a run directory holds one run's bag "
-                            "(choose another --run-dir, or remove it)")
         self.lease = claim_domain() if domain_id is None else None     # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
         self.env = graph_env(self.domain_id, localhost_only)
@@ -304,6 +311,11 @@ class Launcher:
             if not proc.alive() and not chunk:
                 return
             time.sleep(0.1)
+
+    def _bag_room(self, scenario: Scenario, source: str) -> None:
+        if self.bag is not None:
+            check_room(scenario, source, BAG_BYTES_PER_TICK, f"its bag, written to {self.bag},",
+                       available=free_disk_bytes(self.run_dir), resource="disk")
 
     def run(self) -> LaunchResult:
         t0 = time.monotonic()

@@ -3,7 +3,9 @@
 Messages go out in log-time order, spaced by their log times divided by ``rate``,
 as the raw CDR bytes recorded (so subscribers get exactly what was published), with
 /clock published from the log times so a graph with use_sim_time follows the bag.
-QoS per topic is taken from the bag's offered_qos_profiles.
+QoS per topic is taken from the bag's offered_qos_profiles. Before the first message it
+waits (``wait_for_subscribers_s``, at most) for discovery: until a subscriber has matched
+one of its topics, then ``SETTLE_S`` for the others to match too.
 """
 from __future__ import annotations
 
@@ -15,6 +17,11 @@ from mcap.reader import make_reader
 
 from ddarm_description.errors import DDArmError
 from ddarm_sim.recording.bag import mcap_file, summary_of
+
+
+#: after the first subscriber has matched, the time the others get to match before the
+#: first message goes out (on one host discovery of the rest follows within milliseconds)
+SETTLE_S = 0.5
 
 
 class ReplayError(DDArmError):
@@ -33,7 +40,7 @@ def _qos(profile_yaml: str):
 
 
 def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics: list[str] | None = None,
-           loop: bool = False, publish_clock: bool = True, wait_for_subscribers_s: float = 1.0) -> int:
+           loop: bool = False, publish_clock: bool = True, wait_for_subscribers_s: float = 10.0) -> int:
     import rclpy
     from rosgraph_msgs.msg import Clock
 
@@ -68,6 +75,8 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
             end = time.monotonic() + wait_for_subscribers_s
             while time.monotonic() < end:
                 rclpy.spin_once(node, timeout_sec=0.05)
+                if any(pub.get_subscription_count() for pub in pubs.values()):
+                    end = min(end, time.monotonic() + SETTLE_S)
             while True:
                 f.seek(0)
                 first = None

@@ -11,20 +11,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 
 from ddarm_control.controller import ControllerSpec
 from ddarm_control.feedforward import Components, Feedforward
-from ddarm_control.validation import check_reference
+from ddarm_control.validation import ReferenceCheck
 from ddarm_control.trajectory import ReferenceSpec, SegmentSpec  # noqa: F401 (SegmentSpec: a scenario's type)
 from ddarm_description.errors import ConfigError
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
 
-from ddarm_sim.analysis.tape import JOINT_FIELDS
+from ddarm_sim.analysis.tape import BYTES_PER_ROW
+
 
 
 @dataclass(frozen=True)
@@ -130,18 +131,33 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
             raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
                               f"unknown joint {name!r}")
     check_controllers(scenario, params, source)
-    check_memory(scenario, source)
-    ref = scenario.sampled_reference(params)
-    reasons = check_reference(np.arange(ref.num_samples) * ref.period_s, ref.position, ref.velocity,
-                              ref.acceleration, params, Feedforward(params, "full").torques)
+    if scenario.num_ticks > MAX_TICKS:
+        raise ConfigError(source, "scenario.duration_s",
+                          f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} "
+                          f"ticks, more than the {MAX_TICKS:.0e} a run may have (its tape alone would take "
+                          f"{MAX_TICKS * BYTES_PER_ROW / 1e9:.0f} GB): at most {MAX_TICKS / scenario.control_rate_hz:.3g} s "
+                          f"at this rate")
+
+
+
+def check_reference_limits(scenario: Scenario, params: ArmParams, source: str) -> None:
+    """The sampled reference within the arm's ranges, speed limits and peak torques, at
+    every tick of the run, window by window (its cost grows with the run's length: the
+    runners check the run fits the machine first)."""
+    check = ReferenceCheck(params, Feedforward(params, "full").torques, scenario.num_ticks + 1)
+    for window in scenario.sampled_windows(params):
+        ticks = np.arange(window.start_tick, window.start_tick + window.num_samples)
+        check.add(ticks * window.period_s, window.position, window.velocity, window.acceleration)
+    reasons = check.reasons()
     if reasons:
         raise ConfigError(source, "scenario.reference", "; ".join(reasons))
 
 
-#: memory a run holds per tick, whole for the run: the tape's per-joint float64 fields and
-#: its time, and the sampled reference (position, velocity, acceleration of six joints)
-BYTES_PER_TICK = (len(JOINT_FIELDS) * 6 + 1) * 8 + 3 * 6 * 8
-#: the share of the machine's available memory a run may plan to take
+#: the most ticks a scenario may have (11.6 days at 1 kHz): its tape alone, streamed to
+#: disk, would take 536 GB, more than the machines DDArm runs on have; checked before the
+#: reference is sampled (which takes time in proportion to the ticks)
+MAX_TICKS = 10 ** 9
+#: the share of the machine's available memory (or free disk) a run may plan to take
 MEMORY_SHARE = 0.8
 
 
@@ -156,20 +172,34 @@ def available_memory_bytes() -> int | None:
     return None
 
 
-def check_memory(scenario: Scenario, source: str, available: int | None = None) -> None:
-    """Refuse, before anything runs, a scenario whose tape and reference would not fit in
-    memory (a run holds them whole), naming the longest duration that would."""
-    available = available_memory_bytes() if available is None else available
+def free_disk_bytes(directory: Path) -> int | None:
+    """Free space for a new file in ``directory`` (or its nearest existing parent)."""
+    import shutil
+    directory = Path(directory).resolve()
+    while not directory.exists() and directory != directory.parent:
+        directory = directory.parent
+    try:
+        return shutil.disk_usage(directory).free
+    except OSError:
+        return None
+
+
+def check_room(scenario: Scenario, source: str, bytes_per_tick: float, why: str,
+                 available: int | None = None, resource: str = "memory") -> None:
+    """Refuse, before anything runs, a scenario that would need more than MEMORY_SHARE of
+    the ``available`` memory (or disk: ``resource``) at ``bytes_per_tick``, naming what it
+    needs and the longest duration that would fit. ``why``: what holds the bytes."""
+    available = available_memory_bytes() if available is None and resource == "memory" else available
     if available is None:
         return
-    need = (scenario.num_ticks + 1) * BYTES_PER_TICK
+    need = (scenario.num_ticks + 1) * bytes_per_tick
     if need > MEMORY_SHARE * available:
-        longest = MEMORY_SHARE * available / BYTES_PER_TICK / scenario.control_rate_hz
+        longest = MEMORY_SHARE * available / bytes_per_tick / scenario.control_rate_hz
         raise ConfigError(source, "scenario.duration_s",
                           f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} "
-                          f"ticks; a run holds its tape and reference whole, {BYTES_PER_TICK} bytes a tick "
-                          f"({need / 1e9:.3g} GB), and this machine has {available / 1e9:.3g} GB available: at most "
-                          f"about {longest:.3g} s ({longest / 3600:.3g} h) at this rate")
+                          f"ticks; {why}: {bytes_per_tick:g} bytes a tick ({need / 1e9:.3g} GB), and this machine "
+                          f"has {available / 1e9:.3g} GB of {resource} available: at most about {longest:.3g} s "
+                          f"({longest / 3600:.3g} h) at this rate")
 
 
 def check_controllers(scenario: Scenario, params: ArmParams, source: str) -> None:
@@ -191,11 +221,19 @@ def check_controllers(scenario: Scenario, params: ArmParams, source: str) -> Non
             raise ConfigError(source, f"{key}.class_path", str(exc)) from exc
 
 
-def load_scenario(path: Path | str, params: ArmParams | None = None) -> Scenario:
+def load_scenario(path: Path | str, params: ArmParams | None = None,
+                  room: Callable[[Scenario, str], None] | None = None) -> Scenario:
+    """A scenario file, strictly typed and checked (``ConfigError`` names the key).
+    ``room(scenario, source)``: a runner's check that the run fits the machine (memory,
+    disk), made before the reference's limits, which take time in proportion to the run."""
     params = params or load_arm_params()
     path = Path(path)
     scenario = load_dataclass(Scenario, read_yaml(path), str(path), "scenario")
-    check_physical(scenario, select_arm(scenario.arm, params), str(path))
+    arm = select_arm(scenario.arm, params)
+    check_physical(scenario, arm, str(path))
+    if room is not None:
+        room(scenario, str(path))
+    check_reference_limits(scenario, arm, str(path))
     return scenario
 
 

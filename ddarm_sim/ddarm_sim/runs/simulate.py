@@ -18,14 +18,13 @@ from ddarm_control.controllers import Controller, command_of, make_controller, t
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.joint_servo import JointServo
 from ddarm_control.servo import ServoLaw
-from ddarm_control.trajectory import Sampled
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Plant, PlantConfig
-from ddarm_sim.runs.scenario import Scenario
-from ddarm_sim.analysis.tape import Tape, TapeBuilder
+from ddarm_sim.runs.scenario import Scenario, check_room
+from ddarm_sim.analysis.tape import BYTES_PER_ROW, StreamedTape, Tape, TapeBuilder, TapeStream
 
 
 def plant_config(s: Scenario) -> PlantConfig:
@@ -56,9 +55,7 @@ class Graph:
 
     servos: list[ServoLaw]
     controllers: list[Controller]     # the scenario's ``controllers``, for the other joints
-    reference: Sampled
-    feedforward: np.ndarray          # (n, 6) tau_r
-    add_velocity_term: bool
+    feedforward: Feedforward
 
 
 def build_controllers(s: Scenario, params: ArmParams) -> Graph:
@@ -67,57 +64,60 @@ def build_controllers(s: Scenario, params: ArmParams) -> Graph:
               for j in params.joint_names]
     controllers = [make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options)
                    for c in s.controllers]
-    ref = s.sampled_reference(params)
-    ff = Feedforward(params, s.feedforward.components, s.feedforward.payload_kg)
-    return Graph(servos, controllers, ref, ff.torques(ref.position, ref.velocity, ref.acceleration),
-                 ff.add_velocity_term)
+    return Graph(servos, controllers, Feedforward(params, s.feedforward.components, s.feedforward.payload_kg))
 
 
 def simulate(scenario: Scenario, params: ArmParams | None = None,
-             progress: Callable[[int, int], None] | None = None) -> Tape:
+             progress: Callable[[int, int], None] | None = None,
+             tape: TapeBuilder | TapeStream | None = None) -> Tape | StreamedTape:
+    """The run, on ``tape``: by default a ``TapeBuilder`` (the whole tape in memory,
+    refused up front when it would not fit: ``check_room``); a ``TapeStream`` writes it
+    to files as it goes (``ddarm simulate``), in memory bounded whatever the length.
+    The reference and its feedforward are computed one window (``WINDOW_TICKS``) at a time."""
     params = select_arm(scenario.arm, params or load_arm_params())
+    n = scenario.num_ticks
+    if tape is None:
+        check_room(scenario, scenario.name, BYTES_PER_ROW, "`ddarm simulate` holds its tape whole in "
+                     "memory; `ddarm simulate --out DIR` writes it to DIR as it runs")
+        tape = TapeBuilder(n + 1)
     plant = Plant(params, plant_config(scenario), scenario.q0)
     graph = build_controllers(scenario, params)
     dist, dist_tick = disturbance(scenario), disturbance_tick(scenario)
-    n = scenario.num_ticks
-    tape = TapeBuilder(n + 1)
     m = plant.measure()
-    ref = graph.reference
     # the servo nodes' core, fed as the nodes feed it: each joint's columns of the reference
-    # and of the feedforward computed for it (reference 1)
-    servos = []
+    # and of the feedforward computed for it (reference 1), one window at a time
     own = set(scenario.servo_joints)
+    servos = [(i, JointServo(law, scenario.period_s)) for i, law in enumerate(graph.servos)
+              if params.joint_names[i] in own]
     limit = np.asarray(params.input_limit)
-    for i, law in enumerate(graph.servos):
-        if params.joint_names[i] not in own:
-            continue
-        servo = JointServo(law, scenario.period_s)
-        servo.set_reference(ref.joint(i), 1)
-        servo.set_feedforward(1, graph.feedforward[:, i].copy(), graph.add_velocity_term)
-        servos.append((i, servo))
-    for k in range(n + 1):
-        row = ref.index(k)
-        position, velocity = m.position.tolist(), m.velocity.tolist()
-        u, uff, brake, sat = [0.0] * 6, [0.0] * 6, [False] * 6, [False] * 6
+    add_velocity_term = graph.feedforward.add_velocity_term
+    for ref in scenario.sampled_windows(params):
+        feedforward = graph.feedforward.torques(ref.position, ref.velocity, ref.acceleration)
         for i, servo in servos:
-            out = servo.answer(k, position[i], velocity[i])
-            u[i], uff[i], brake[i], sat[i] = out.voltage, out.feedforward, out.brake_active, out.saturated
-        if graph.controllers:            # as the controller nodes build their inputs from the messages
-            inputs = tick_inputs(k, scenario.period_s, position, velocity,
-                                 (ref.position[row], ref.velocity[row], ref.acceleration[row]), graph.feedforward[row])
-            for controller in graph.controllers:
-                for i, volts in zip(controller.indices, command_of(controller, inputs).tolist()):
-                    u[i], sat[i] = volts, abs(volts) > limit[i]
-        tape.row(k, time_s=m.time_s, position=m.position, velocity=m.velocity,
-                 true_position=m.true_position, true_velocity=m.true_velocity,
-                 reference_position=ref.position[row], reference_velocity=ref.velocity[row],
-                 feedforward=uff, brake=brake, saturated=sat)
-        if k == n:
-            break
-        if dist is not None and k == dist_tick:
-            plant.set_disturbance(dist)
-        m = plant.step(u)
-        tape.row(k, voltage=m.voltage, torque=m.torque)
-        if progress is not None and (k % 1000 == 0):
-            progress(k, n)
+            servo.set_reference(ref.joint(i), 1)
+            servo.set_feedforward(1, feedforward[:, i].copy(), add_velocity_term, ref.start_tick, n)
+        for row, k in enumerate(range(ref.start_tick, ref.start_tick + ref.num_samples)):
+            position, velocity = m.position.tolist(), m.velocity.tolist()
+            u, uff, brake, sat = [0.0] * 6, [0.0] * 6, [False] * 6, [False] * 6
+            for i, servo in servos:
+                out = servo.answer(k, position[i], velocity[i])
+                u[i], uff[i], brake[i], sat[i] = out.voltage, out.feedforward, out.brake_active, out.saturated
+            if graph.controllers:            # as the controller nodes build their inputs from the messages
+                inputs = tick_inputs(k, scenario.period_s, position, velocity,
+                                     (ref.position[row], ref.velocity[row], ref.acceleration[row]), feedforward[row])
+                for controller in graph.controllers:
+                    for i, volts in zip(controller.indices, command_of(controller, inputs).tolist()):
+                        u[i], sat[i] = volts, abs(volts) > limit[i]
+            tape.row(k, time_s=m.time_s, position=m.position, velocity=m.velocity,
+                     true_position=m.true_position, true_velocity=m.true_velocity,
+                     reference_position=ref.position[row], reference_velocity=ref.velocity[row],
+                     feedforward=uff, brake=brake, saturated=sat)
+            if k == n:
+                break
+            if dist is not None and k == dist_tick:
+                plant.set_disturbance(dist)
+            m = plant.step(u)
+            tape.row(k, voltage=m.voltage, torque=m.torque)
+            if progress is not None and (k % 1000 == 0):
+                progress(k, n)
     return tape.build()

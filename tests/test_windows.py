@@ -1,0 +1,49 @@
+"""References in windows through the graph: the trajectory node sends the reference one
+window at a time as /clock reaches it, the feedforward node answers each window, the
+servos and controller nodes hold the latest; the run gives ``ddarm simulate``'s bits across
+every window boundary (windows of 64 ticks here, 8192 by default)."""
+from __future__ import annotations
+
+import pytest
+
+from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.scenario import find_scenario
+from ddarm_sim.testing import SAME_BITS, TAPE_FIELDS, assert_same_bits, scenario_variant
+
+pytestmark = pytest.mark.ros
+WINDOW = 64
+
+
+def windowed(**extra) -> dict:
+    return {**SAME_BITS, "trajectory": {"window_ticks": WINDOW}, **extra}
+
+
+def reference_windows(bag) -> list:
+    return [m for _, _, m in read_messages(bag, {"/ddarm/reference"})]
+
+
+@pytest.mark.parametrize("layout", ["container", "composed"])
+def test_a_reference_in_windows_gives_the_simulate_bits(tmp_path, layout):
+    """Fig. 13's two joints with full feedforward, 3001 ticks: 47 windows of 64 (+16)."""
+    path = find_scenario("two_joints_4_6_full")
+    result = Launcher(path, tmp_path / "run", layout=layout, quiet=True, node_params=windowed()).run()
+    assert result.exit_code == 0
+    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert_same_bits(result.bag, path, (*TAPE_FIELDS, "feedforward", "reference_position"))
+    windows = reference_windows(result.bag)
+    assert [(m.start_tick, m.num_samples) for m in windows[:2]] == [(0, 80), (64, 80)]
+    assert len(windows) == 47 and {m.reference_id for m in windows} == {1}
+    assert {m.end_tick for m in windows} == {3000} and windows[-1].start_tick + windows[-1].num_samples == 3001
+    feedforward = [(m.start_tick, m.num_samples) for _, _, m in read_messages(result.bag, {"/ddarm/feedforward"})]
+    assert feedforward == [(m.start_tick, m.num_samples) for m in windows]
+
+
+def test_a_controller_node_follows_a_reference_in_windows(tmp_path):
+    """The controller node (a user's class) holds the latest window as the servos do."""
+    path = scenario_variant(tmp_path, "step_joint_4", "ct", controllers=[
+        {"class_path": "computed_torque", "joints": ["joint_1", "joint_2", "joint_3", "joint_4"]}])
+    result = Launcher(path, tmp_path / "run", layout="container", quiet=True, node_params=windowed()).run()
+    assert result.exit_code == 0
+    assert len(reference_windows(result.bag)) == 10
+    assert_same_bits(result.bag, path)
