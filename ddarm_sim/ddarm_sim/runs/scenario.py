@@ -133,11 +133,13 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
     check_controllers(scenario, params, source)
     if scenario.num_ticks > MAX_TICKS:
         raise ConfigError(source, "scenario.duration_s",
-                          f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} "
-                          f"ticks, more than the {MAX_TICKS:.0e} a run may have (its tape alone would take "
+                          f"{_run_size(scenario)}, more than the {MAX_TICKS:.0e} a run may have (its tape alone would take "
                           f"{MAX_TICKS * BYTES_PER_ROW / 1e9:.0f} GB): at most {MAX_TICKS / scenario.control_rate_hz:.3g} s "
                           f"at this rate")
 
+
+def _run_size(scenario: Scenario) -> str:
+    return (f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} ticks")
 
 
 def check_reference_limits(scenario: Scenario, params: ArmParams, source: str) -> None:
@@ -196,8 +198,7 @@ def check_room(scenario: Scenario, source: str, bytes_per_tick: float, why: str,
     if need > MEMORY_SHARE * available:
         longest = MEMORY_SHARE * available / bytes_per_tick / scenario.control_rate_hz
         raise ConfigError(source, "scenario.duration_s",
-                          f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} "
-                          f"ticks; {why}: {bytes_per_tick:g} bytes a tick ({need / 1e9:.3g} GB), and this machine "
+                          f"{_run_size(scenario)}; {why}: {bytes_per_tick:g} bytes a tick ({need / 1e9:.3g} GB), and this machine "
                           f"has {available / 1e9:.3g} GB of {resource} available: at most about {longest:.3g} s "
                           f"({longest / 3600:.3g} h) at this rate")
 
