@@ -139,7 +139,10 @@ def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path):
     import io
     run = tmp_path / "run"
     out = io.StringIO()
-    launcher = Launcher(scenario(tmp_path), run, quiet=True, out=out, stall_timeout_s=3.0)
+    # progress every 0.05 s simulated: the 3 s without progress the launcher waits for holds
+    # down to 0.02x real time (at 1 s simulated, a machine below 0.33x would look stalled)
+    launcher = Launcher(scenario(tmp_path), run, quiet=True, out=out, stall_timeout_s=3.0,
+                        node_params={"plant": {"progress_period_s": 0.05}})
     stopped: list[int] = []
 
     def freeze_the_plant() -> None:
