@@ -314,6 +314,22 @@ def test_analyze_refuses_a_bag_of_another_scenario(launched):
     assert "moving joint_6" in r.stderr and "moving joint_1" in r.stderr
 
 
+def test_a_long_bag_is_analysed_over_its_first_rows_and_says_so(launched, monkeypatch, capsys):
+    """A bag longer than HEAD_ROWS ticks (here 200 of its 601) is read up to there only:
+    the report says what it covers, and its tape is the whole tape's first rows."""
+    from ddarm_sim import cli
+    from ddarm_sim.analysis import tape as tapes
+    whole = bag_to_tape(launched.bag)
+    monkeypatch.setattr(tapes, "HEAD_ROWS", 200)
+    assert cli.main(["analyze", str(launched.bag), "--scenario", SHORT]) == 0
+    report = (launched.bag.parent / "report.md").read_text()
+    assert "0.600 s recorded; metrics and figures over the first 0.199 s (200 ticks" in report, report
+    head = bag_to_tape(launched.bag, 200 * 1_000_000)
+    assert head.num_rows == 200
+    for name in ("position", "velocity", "reference_position", "voltage"):   # the last row's voltage: tick 200's
+        np.testing.assert_array_equal(getattr(head, name)[:199], getattr(whole, name)[:199], err_msg=name)
+
+
 @pytest.mark.parametrize("command", ["bag info", "bag recover", "analyze", "replay"])
 @pytest.mark.parametrize("kind", ["missing", "empty", "garbage", "truncated"])
 def test_a_bad_bag_file_gives_one_error_line_not_a_traceback(launched, tmp_path, command, kind):

@@ -76,12 +76,35 @@ def _analyze(bag: Path, scenario_path: Path | None) -> int:
     scenario = load_scenario(scenario_path) if scenario_path else None
     if scenario is not None:
         _check_bag_is_of(bag, scenario)
-    tape = bag_to_tape(bag)
+    head_ns, length_s = _analysed_part(bag)
+    tape = bag_to_tape(bag, head_ns)
+    note = "" if head_ns is None else (
+        f"{length_s:.3f} s recorded; metrics and figures over the first {tape.time_s[-1]:.3f} s "
+        f"({tape.num_rows} ticks: a run is analysed up to HEAD_ROWS ticks, analysis/tape.py).")
     report = write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
-                          scenario)
+                          scenario, note=note)
     print(f"[analyze] report {report}")
     print(f"[analyze] figures {report.parent / 'figures'}")
     return 0
+
+
+def _analysed_part(bag: Path) -> tuple[int | None, float]:
+    """(end of the part of a bag ``ddarm analyze`` reads, None for all of it; the bag's
+    length in s): a run longer than HEAD_ROWS ticks is analysed over its first HEAD_ROWS
+    (its decoded messages would not fit in memory whole)."""
+    from ddarm_sim.analysis.tape import HEAD_ROWS
+    from ddarm_sim.recording.bag import read_messages, summary_of
+    summary = summary_of(bag)
+    stats = summary.statistics if summary is not None else None
+    if stats is None or not stats.message_count:
+        return None, 0.0
+    length_s = (stats.message_end_time - stats.message_start_time) * 1e-9
+    first = next((m for _, _, m in read_messages(bag, {"/ddarm/reference"})), None)
+    if first is None or first.period <= 0:
+        return None, length_s
+    period_ns = int(round(first.period * 1e9))
+    end_ns = HEAD_ROWS * period_ns
+    return (end_ns if stats.message_end_time >= end_ns else None), length_s
 
 
 def _check_bag_is_of(bag: Path, scenario) -> None:

@@ -20,10 +20,11 @@ NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 
 
 
-def bag_to_tape(bag: Path) -> Tape:
-    """A launched run's tape. A bag may hold several references (a user's trajectories
-    on /ddarm/joint_trajectory): each tick of each joint is analysed against the
-    reference its servo followed there (the command's reference_id; ticks without a
+def bag_to_tape(bag: Path, end_ns: int | None = None) -> Tape:
+    """A launched run's tape (with ``end_ns``: its ticks before that time only, read from
+    the start of the bag and no further). A bag may hold several references (a user's
+    trajectories on /ddarm/joint_trajectory): each tick of each joint is analysed against
+    the reference its servo followed there (the command's reference_id; ticks without a
     command: the last reference known before them)."""
     rows: dict[str, dict[int, object]] = {}
     # id -> its windows in order (start tick, position, velocity): a reference comes in windows
@@ -31,7 +32,7 @@ def bag_to_tape(bag: Path) -> Tape:
     first_reference = None
     period_ns = None
     servo: dict[tuple[int, int], object] = {}
-    for topic, _, msg in read_messages(bag):
+    for topic, _, msg in read_messages(bag, end_ns=end_ns):
         if topic == "/ddarm/reference":
             references.setdefault(int(msg.reference_id), []).append(
                 (int(msg.start_tick), np.asarray(msg.position, dtype=float).reshape(-1, 6),

@@ -310,15 +310,16 @@ def recover(bag: Path) -> BagSummary:
     return info(bag)
 
 
-def read_messages(bag: Path, topics: set[str] | None = None):
-    """Decoded messages (topic, log_time_ns, msg) via mcap_ros2, no ROS needed."""
+def read_messages(bag: Path, topics: set[str] | None = None, end_ns: int | None = None):
+    """Decoded messages (topic, log_time_ns, msg) via mcap_ros2, no ROS needed; with
+    ``end_ns``, only those logged before it (read from the start, no further)."""
     from mcap_ros2.decoder import DecoderFactory
     path = mcap_file(bag)
     with open(path, "rb") as f:
         try:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             for schema, channel, message, decoded in reader.iter_decoded_messages(
-                    topics=list(topics) if topics else None, log_time_order=True):
+                    topics=list(topics) if topics else None, end_time=end_ns, log_time_order=True):
                 yield channel.topic, message.log_time, decoded
         except READ_ERRORS as exc:
             raise damaged(path, bag, exc) from exc
