@@ -136,7 +136,7 @@ SHORT_LEASE = """  <participant profile_name="short_lease" is_default_profile="t
 
 
 def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
-    """The servos keep the feedforward already received (the whole reference's), go on
+    """The servos keep the feedforward already received (its window's), go on
     commanding every tick, and report the node gone once DDS notices (its lease: 5 s
     here, SHORT_LEASE)."""
     scenario = tmp_path / "long.yaml"

@@ -71,7 +71,7 @@ def test_a_run_too_long_for_any_machine_is_refused_before_its_reference_is_sampl
 def test_a_run_too_long_for_the_disk_is_refused_before_its_reference_is_checked(tmp_path, monkeypatch, capsys,
                                                                                 runner):
     """An hour at 1 kHz on a machine with 1 GB of free disk: `ddarm simulate` (its tape:
-    1.9 GB) and `ddarm launch` (its bag: 3.6 GB) refuse it in one line naming the need and
+    1.9 GB) and `ddarm launch` (its bag: 4.3 GB) refuse it in one line naming the need and
     the longest run that fits, before the reference's limits are sampled (which would take
     a while for a long run) and before any process starts."""
     from ddarm_sim import cli
@@ -86,7 +86,7 @@ def test_a_run_too_long_for_the_disk_is_refused_before_its_reference_is_checked(
     args = ["--out", str(tmp_path / "out")] if runner == "simulate" else ["--run-dir", str(tmp_path / "run")]
     assert cli.main([runner, str(path), *args]) == 2
     err = capsys.readouterr().err.strip()
-    need = {"simulate": "536 bytes a tick (1.93 GB)", "launch": "1000 bytes a tick (3.6 GB)"}[runner]
+    need = {"simulate": "536 bytes a tick (1.93 GB)", "launch": "1200 bytes a tick (4.32 GB)"}[runner]
     assert err.startswith("ddarm: error: ") and "\n" not in err, err
     assert "scenario.duration_s: 3600 s at 1000 Hz is 3.6e+06 ticks; its " in err and need in err, err
     assert "1 GB of disk available: at most about" in err, err

@@ -62,7 +62,8 @@ def tick_qos(reliability: str = "best_effort") -> QoSProfile:
 
 
 def latched_qos() -> QoSProfile:
-    """Whole trajectories, sent once: reliable and transient-local for late joiners."""
+    """References and their torques, window by window: reliable, and transient local so a late
+    joiner gets the latest."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -395,9 +396,10 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
 def release_memory() -> None:
     """Give freed heap memory back to the OS (glibc malloc_trim) after a large message.
 
-    A whole reference (or its feedforward) is one message of 518 (173) MB per simulated hour;
-    without this, each process that took one keeps its peak size (measured: a 1 h run's
-    six servos held 4 GB). With ros2_ws/fastdds_profiles.xml (dynamic history memory,
+    A reference window (or its feedforward) is one message of 1.5 (0.5) MB at the default
+    window (a user's trajectory is one message however long); without this, each process
+    that took one keeps its peak size (measured when a whole one-hour reference was one
+    message: the six servos held 4 GB). With ros2_ws/fastdds_profiles.xml (dynamic history memory,
     set by env.sh) DDS does not keep a copy either.
     """
     import ctypes

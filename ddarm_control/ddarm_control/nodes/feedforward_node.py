@@ -1,8 +1,9 @@
-"""The feedforward node (eq. 18): torques for a whole reference, sent ahead of time.
+"""The feedforward node (eq. 18): torques for each window of the reference, sent ahead of time.
 
 Subscribes:  /ddarm/reference    ddarm_msgs/SampledTrajectory (latched)
 Publishes:   /ddarm/feedforward  ddarm_msgs/FeedforwardTorque (latched): tau_r for every
-             sample of the reference, so the per-tick loop is plant <-> servos only.
+             sample of each reference window (the same ticks and end_tick), so the per-tick
+             loop is plant <-> servos only.
              /ddarm/feedforward/status  diagnostic_msgs/DiagnosticArray
 Parameters:  components (none | gravity | gravity+damping+coulomb | full), payload_kg.
 """

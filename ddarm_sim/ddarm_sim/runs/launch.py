@@ -196,10 +196,10 @@ def check_against_declarations(params: dict[str, dict]) -> None:
 STALL_TIMEOUT_S = 120.0
 
 
-#: bytes a recorded run's bag takes per tick: the 300 s soak's bag (tests/bench/README.md:
-#: 259 MB for 300 001 ticks, 863 bytes a tick: ten per-tick topics, the reference and
-#: feedforward windows, the logs), with a margin for the windows' overlap and a longer log
-BAG_BYTES_PER_TICK = 1000
+#: bytes a recorded run's bag takes per tick: the soak's bag (tests/bench/README.md: 41.7 MB
+#: for 42 858 ticks, 973 bytes a tick: ten per-tick topics, their re-sends, the reference
+#: and feedforward windows, the logs), with a 20 % margin
+BAG_BYTES_PER_TICK = 1200
 
 
 class RunExists(DDArmError, FileExistsError):
