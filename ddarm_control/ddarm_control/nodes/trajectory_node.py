@@ -32,7 +32,7 @@ from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
-from ..ticks import cdr_stamp_ns
+from ..ticks import TickClock, cdr_stamp_ns
 from ..trajectory import (WINDOW_OVERLAP, WINDOW_TICKS, Reference, Sampled, WindowSchedule, follow_on,
                           load_reference_spec, window_overlap)
 from ..validation import check_reference, oversized_trajectory, validate_points
@@ -56,12 +56,10 @@ PARAMETERS = [
 
 @dataclass
 class Source:
-    """The reference being published: ticks ``first_tick`` .. ``end_tick``, sampled on
-    demand (``sample(start_tick, num_samples)``, a window), and its schedule."""
+    """The reference being published: sampled on demand (``sample(start_tick,
+    num_samples)``, a window), and its schedule (which holds its first and last tick)."""
 
     reference_id: int
-    first_tick: int
-    end_tick: int
     sample: Callable[[int, int], Sampled]
     schedule: WindowSchedule
 
@@ -74,7 +72,8 @@ class TrajectoryNode(GraphNode):
         self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
         self.status = StatusReporter(self, "trajectory")
-        self.period_s = int(round(1e9 / p["control_rate_hz"])) * 1e-9
+        self.clock = TickClock.from_rate(p["control_rate_hz"])
+        self.period_s = self.clock.period_s
         self.tick = 0
         self.reference_id = 0
         self.pub = self.create_publisher(conv.SampledTrajectory, REFERENCE, latched_qos())
@@ -99,7 +98,7 @@ class TrajectoryNode(GraphNode):
     def start(self, first: int, end: int, sample: Callable[[int, int], Sampled]) -> None:
         """A new reference, ticks first..end: its first window goes out now."""
         self.reference_id += 1
-        self.source = Source(self.reference_id, first, end, sample,
+        self.source = Source(self.reference_id, sample,
                              WindowSchedule(first, end, self.p["window_ticks"],
                                             window_overlap(self.p["window_ticks"])))
         self.send_due()
@@ -112,7 +111,7 @@ class TrajectoryNode(GraphNode):
 
     def on_clock_bytes(self, data: bytes, info: dict | None = None) -> None:
         """The current tick: the windows due, then the trajectories that waited for it."""
-        self.tick = int(round(cdr_stamp_ns(data) * 1e-9 / self.period_s))
+        self.tick = self.clock.at_or_before(cdr_stamp_ns(data))
         self.send_due()
         if self.pending:
             self._take_pending()
@@ -155,7 +154,7 @@ class TrajectoryNode(GraphNode):
             return
         start = self.tick + self.p["lead_ticks"]
         src = self.source
-        there = src.sample(min(max(start, src.first_tick), src.end_tick), 1)   # the reference at the start
+        there = src.sample(min(max(start, src.schedule.first), src.schedule.end), 1)   # the reference at the start
         ref = follow_on(there, start, traj.times_s, traj.positions, traj.velocities)
         t = np.arange(ref.num_samples) * ref.period_s
         reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm,
