@@ -2,6 +2,7 @@
 independent rosbags library; replay; interruption; bit-identity with simulate."""
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -330,27 +331,74 @@ def test_a_long_bag_is_analysed_over_its_first_rows_and_says_so(launched, monkey
         np.testing.assert_array_equal(getattr(head, name)[:199], getattr(whole, name)[:199], err_msg=name)
 
 
+def truncated_copy(bag, target):
+    """What a recorder killed half way through the run leaves: the bag's messages written
+    again in chunks of 200 (flushed, as the recorder flushes), the writer stopped after half
+    of them with the file cut in the middle of its last chunk: no summary, a damaged tail.
+    Returns the number of messages in the complete chunks."""
+    source = bagmod.BagFile(bag)
+    writer = bagmod.BagWriter(target)
+    for ch in source.channels.values():
+        writer.add_topic(ch.topic, source.schemas[ch.schema_id].name, ch.metadata["offered_qos_profiles"],
+                         ch.metadata["topic_type_hash"])
+    half = sum(source.counts.values()) // 2
+    ends = []
+    for i, (_, ch, m) in enumerate(source.messages()):
+        writer.write(ch.topic, m.data, m.log_time, m.publish_time)
+        if i % 200 == 199:
+            writer.flush()
+            ends.append((writer._stream.tell(), i + 1))
+        if i + 1 == half:
+            break
+    writer._stream.close()
+    path = target / f"{target.name}_0.mcap"
+    path.write_bytes(path.read_bytes()[: (ends[-2][0] + ends[-1][0]) // 2])
+    return ends[-2][1]
+
+
 @pytest.mark.parametrize("command", ["bag info", "bag recover", "analyze", "replay"])
-@pytest.mark.parametrize("kind", ["missing", "empty", "garbage", "truncated"])
+@pytest.mark.parametrize("kind", ["missing", "empty", "garbage"])
 def test_a_bad_bag_file_gives_one_error_line_not_a_traceback(launched, tmp_path, command, kind):
     if kind == "missing":
         target = tmp_path / "no_such_bag"
     elif kind == "empty":
         (tmp_path / "empty").mkdir()
         target = tmp_path / "empty"
-    elif kind == "garbage":
+    else:
         target = tmp_path / "garbage.mcap"
         target.write_bytes(b"this is not an MCAP file" * 100)
-    else:
-        data = (launched.bag / f"{launched.bag.name}_0.mcap").read_bytes()
-        target = tmp_path / "truncated.mcap"
-        target.write_bytes(data[: len(data) // 2])
-    if command == "bag recover" and kind == "truncated":
-        pytest.skip("a truncated file is what recover repairs (tests/test_faults.py)")
     r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", *command.split(), str(target)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert "Traceback" not in r.stderr and r.stderr.startswith("ddarm: error: ") and str(target) in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("command", ["bag info", "analyze", "replay"])
+def test_a_truncated_bag_is_read_up_to_its_tail_with_one_warning_line(launched, ros_domain, tmp_path, command):
+    """A killed recorder's bag (``ddarm bag recover`` repairs it: tests/test_faults.py)
+    is read as far as it can be, saying how much is missing."""
+    target = tmp_path / "truncated"
+    kept = truncated_copy(launched.bag, target)
+    with pytest.warns(bagmod.BagTruncatedWarning):
+        readable = bagmod.BagFile(target)
+    assert sum(readable.counts.values()) == kept
+    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", *command.split(), str(target)],
+                       capture_output=True, text=True, timeout=180, env=ros_domain.env)
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    warning = [line for line in r.stderr.splitlines() if line.startswith("ddarm: ")]
+    assert warning == [f"ddarm: warning: {readable.truncation.text()}"], r.stderr
+    assert f"read {kept} messages" in warning[0] and "Traceback" not in r.stderr
+    if command == "bag info":
+        for topic, (_, count) in readable.topics().items():
+            assert re.search(rf"^  {re.escape(topic)} .* {count}$", r.stdout, re.M), (topic, r.stdout)
+    elif command == "analyze":
+        ticks = bag_to_tape(readable).num_rows
+        assert 100 < ticks < 600
+        report = (tmp_path / "report.md").read_text()
+        assert f"The bag is truncated (its recorder was killed?): {ticks} ticks of the run's 601 are in it" in report
+    else:
+        clock = readable.topics()["/clock"][1]
+        assert f"[replay] {kept - clock} messages published" in r.stdout, r.stdout
 
 
 def test_a_replay_recorded_again_has_the_replay_duration(launched, ros_domain, tmp_path):

@@ -1,4 +1,4 @@
-"""One exception root for DDArm; subclasses carry the data that explains them."""
+"""One exception root for DDArm (and one warning root); subclasses carry the data that explain them."""
 from __future__ import annotations
 
 
@@ -18,3 +18,8 @@ class ConfigError(DDArmError, ValueError):
 
 class InvariantError(ConfigError):
     """A physical identity of the data (e.g. eq. 9's K* = Ka*Kt/R) does not hold."""
+
+
+class DDArmWarning(UserWarning):
+    """Root of DDArm's warnings: something was done, with a caveat the user must see
+    (``ddarm`` prints each as one line ``ddarm: warning: ...``)."""

@@ -10,9 +10,10 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from pathlib import Path
 
-from ddarm_description.errors import DDArmError
+from ddarm_description.errors import DDArmError, DDArmWarning
 
 def _runs_dir() -> Path:
     """Where runs go by default: runs/ in the current directory."""
@@ -72,51 +73,47 @@ def cmd_params(args) -> int:
 
 def _analyze(bag: Path, scenario_path: Path | None) -> int:
     from ddarm_sim.analysis.report import bag_to_tape, write_report
+    from ddarm_sim.recording.bag import BagFile, read_messages
     from ddarm_sim.runs.scenario import load_scenario
     scenario = load_scenario(scenario_path) if scenario_path else None
-    if scenario is not None:
-        _check_bag_is_of(bag, scenario)
-    head_ns, length_s = _analysed_part(bag)
-    tape = bag_to_tape(bag, head_ns)
-    note = "" if head_ns is None else (
-        f"{length_s:.3f} s recorded; metrics and figures over the first {tape.time_s[-1]:.3f} s "
-        f"({tape.num_rows} ticks: a run is analysed up to HEAD_ROWS ticks, analysis/tape.py).")
+    bag_file = BagFile(bag)
+    first = next((m for _, _, m in read_messages(bag_file, {"/ddarm/reference"})), None)   # its first window
+    if scenario is not None and first is not None:
+        _check_bag_is_of(bag, first, scenario)
+    head_ns = _analysed_part(bag_file, first)
+    tape = bag_to_tape(bag_file, head_ns)
+    notes = []
+    if head_ns is not None:
+        notes.append(f"{bag_file.length_s:.3f} s recorded; metrics and figures over the first {tape.time_s[-1]:.3f} s "
+                     f"({tape.num_rows} ticks: a run is analysed up to HEAD_ROWS ticks, analysis/tape.py).")
+    if bag_file.truncation is not None:
+        planned = f" of the run's {first.end_tick + 1}" if first is not None else ""
+        notes.append(f"The bag is truncated (its recorder was killed?): {tape.num_rows} ticks{planned} are in it; "
+                     f"the rest is lost.")
     report = write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
-                          scenario, note=note)
+                          scenario, note=" ".join(notes))
     print(f"[analyze] report {report}")
     print(f"[analyze] figures {report.parent / 'figures'}")
     return 0
 
 
-def _analysed_part(bag: Path) -> tuple[int | None, float]:
-    """(end of the part of a bag ``ddarm analyze`` reads, None for all of it; the bag's
-    length in s): a run longer than HEAD_ROWS ticks is analysed over its first HEAD_ROWS
-    (its decoded messages would not fit in memory whole)."""
+def _analysed_part(bag_file, first) -> int | None:
+    """The end of the part of a bag ``ddarm analyze`` reads (None: all of it): a run
+    longer than HEAD_ROWS ticks is analysed over its first HEAD_ROWS (its decoded messages
+    would not fit in memory whole). ``first``: the bag's first /ddarm/reference."""
     from ddarm_sim.analysis.tape import HEAD_ROWS
-    from ddarm_sim.recording.bag import read_messages, summary_of
-    summary = summary_of(bag)
-    stats = summary.statistics if summary is not None else None
-    if stats is None or not stats.message_count:
-        return None, 0.0
-    length_s = (stats.message_end_time - stats.message_start_time) * 1e-9
-    first = next((m for _, _, m in read_messages(bag, {"/ddarm/reference"})), None)
-    if first is None or first.period <= 0:
-        return None, length_s
-    period_ns = int(round(first.period * 1e9))
-    end_ns = HEAD_ROWS * period_ns
-    return (end_ns if stats.message_end_time >= end_ns else None), length_s
+    if bag_file.end_ns is None or first is None or first.period <= 0:
+        return None
+    end_ns = HEAD_ROWS * int(round(first.period * 1e9))
+    return end_ns if bag_file.end_ns >= end_ns else None
 
 
-def _check_bag_is_of(bag: Path, scenario) -> None:
+def _check_bag_is_of(bag: Path, first, scenario) -> None:
     """Refuse to analyse a bag as a scenario it was not recorded from: the bag's first
-    /ddarm/reference must be the scenario's reference."""
+    /ddarm/reference (``first``) must be the scenario's reference."""
     import numpy as np
     from ddarm_description.indirect_drive import select_arm
     from ddarm_description.params import load_arm_params
-    from ddarm_sim.recording.bag import read_messages
-    first = next((m for _, _, m in read_messages(bag, {"/ddarm/reference"})), None)
-    if first is None:
-        return
     reference = scenario.reference_object(select_arm(scenario.arm, load_arm_params()))
     expected = reference.sample(max(first.num_samples, 1), scenario.period_s, first.start_tick).position
     got = np.asarray(first.position, dtype=float).reshape(-1, 6)       # its first window
@@ -381,13 +378,27 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """DDArm's own warnings as one line each; any other as Python shows it."""
+    if issubclass(category, DDArmWarning):
+        print(f"ddarm: warning: {message}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
+
+
+_python_show_warning = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except DDArmError as exc:
-        print(f"ddarm: error: {exc}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        warnings.simplefilter("always", DDArmWarning)
+        try:
+            return args.func(args)
+        except DDArmError as exc:
+            print(f"ddarm: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from ddarm_sim.recording.bag import BagWriter, info, qos_dict, qos_profiles_yaml, read_messages, recover
+from ddarm_sim.recording.bag import BagFile, BagTruncatedWarning, BagWriter, info, qos_dict, qos_profiles_yaml, read_messages, recover
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
 
 QOS = qos_profiles_yaml([qos_dict("best_effort", "volatile")])
@@ -40,10 +40,42 @@ def test_a_killed_writer_is_recovered_up_to_its_last_flush(tmp_path):
         bag.write("/clock", clock_cdr(k), k, k)
     bag.flush()
     bag._stream.close()                     # killed: no summary, no metadata.yaml
-    with pytest.raises(ValueError, match="recover"):
-        info(tmp_path / "bag")
+    with pytest.warns(BagTruncatedWarning, match="read 50 messages, logged up to 0.000 s"):
+        assert info(tmp_path / "bag").topics["/clock"][1] == 50
     assert recover(tmp_path / "bag").topics["/clock"][1] == 50
     assert (tmp_path / "bag" / "metadata.yaml").is_file() and info(tmp_path / "bag").topics["/clock"][1] == 50
+
+
+def test_a_truncated_bag_is_read_up_to_its_damaged_tail_with_a_warning(tmp_path):
+    """Three chunks flushed (ticks 0-29), a fourth cut in its middle: the first three are
+    read, in order, and the warning says how much of the file was readable."""
+    bag = BagWriter(tmp_path / "bag")
+    bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", QOS, "")
+    ends = []
+    for k in range(40):
+        bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000, k * 1_000_000)
+        if k % 10 == 9:
+            bag.flush()
+            ends.append(bag._stream.tell())
+    bag._stream.close()
+    path = tmp_path / "bag" / "bag_0.mcap"
+    cut = (ends[2] + ends[3]) // 2                              # into the fourth chunk
+    path.write_bytes(path.read_bytes()[:cut])
+    with pytest.warns(BagTruncatedWarning) as caught:
+        f = BagFile(tmp_path / "bag")
+    assert len(caught) == 1
+    text = str(caught[0].message)
+    assert "read 30 messages, logged up to 0.029 s" in text and f"from the first {ends[2]} of its {cut} bytes" in text, text
+    assert f.length_s == pytest.approx(0.029)
+    got = [log for _, log, _ in read_messages(f)]
+    assert got == [k * 1_000_000 for k in range(30)]
+    assert [log for _, log, _ in read_messages(f, end_ns=5_000_000)] == [k * 1_000_000 for k in range(5)]
+
+
+def test_a_file_that_is_not_mcap_is_refused_naming_it(tmp_path):
+    (tmp_path / "x.mcap").write_bytes(b"not a bag" * 10)
+    with pytest.raises(ValueError, match=r"x.mcap: not an MCAP file"):
+        BagFile(tmp_path / "x.mcap")
 
 
 def test_a_bag_directory_is_never_overwritten(tmp_path):

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ddarm_control.ticks import stamp_ns
-from ddarm_sim.recording.bag import BagError, read_messages
+from ddarm_sim.recording.bag import BagError, BagFile, read_messages
 from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
 from ddarm_sim.analysis.tape import TapeBuilder, Tape
 
@@ -20,7 +20,7 @@ NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 
 
 
-def bag_to_tape(bag: Path, end_ns: int | None = None) -> Tape:
+def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None) -> Tape:
     """A launched run's tape (with ``end_ns``: its ticks before that time only, read from
     the start of the bag and no further). A bag may hold several references (a user's
     trajectories on /ddarm/joint_trajectory): each tick of each joint is analysed against

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import re
 import struct
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
-from ddarm_description.errors import DDArmError
+from ddarm_description.errors import DDArmError, DDArmWarning
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
@@ -238,6 +239,13 @@ def damaged(path: Path, bag: Path, exc: Exception) -> BagError:
                     f"if a recorder was killed, try `ddarm bag recover {bag}`")
 
 
+def require_magic(path: Path, consequence: str = "") -> None:
+    """A BagError unless the file starts as every MCAP file does."""
+    with open(path, "rb") as f:
+        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise BagError(f"{path}: not an MCAP file (no MCAP magic at its start){consequence}")
+
+
 def summary_of(bag: Path):
     """The MCAP summary, or a BagError saying why there is none."""
     path = mcap_file(bag)
@@ -248,16 +256,142 @@ def summary_of(bag: Path):
         raise damaged(path, bag, exc) from exc
 
 
+class BagTruncatedWarning(DDArmWarning):
+    """A bag read without its summary (its writer was killed): what is missing is said."""
+
+
+def _readable_records(f, position: list[int]):
+    """The records of an MCAP stream up to its first damaged one (a killed writer's
+    truncated tail), in file order; ``position[0]``: the end of the last one read."""
+    records = StreamReader(f, skip_magic=False).records
+    while True:
+        try:
+            record = next(records)
+        except StopIteration:
+            return
+        except Exception:              # the truncated tail: keep what came before
+            return
+        position[0] = f.tell()
+        yield record
+
+
+@dataclass(frozen=True)
+class Truncation:
+    """What a truncated MCAP file still holds."""
+    path: Path
+    readable_bytes: int
+    file_bytes: int
+    messages: int
+    end_ns: int | None
+
+    def text(self) -> str:
+        upto = f", logged up to {self.end_ns * 1e-9:.3f} s" if self.end_ns is not None else ""
+        return (f"{self.path}: truncated (no summary: was its writer killed?): read {self.messages} messages"
+                f"{upto}, from the first {self.readable_bytes} of its {self.file_bytes} bytes; what was "
+                f"written after them is lost; `ddarm bag recover` rewrites it as a complete bag")
+
+
+class BagFile:
+    """One bag's MCAP file for reading: a complete file through its summary; a truncated
+    one (a killed writer's, no summary) through the records before its damaged tail, with a
+    :class:`BagTruncatedWarning` saying how much it holds. Its messages come in log-time
+    order when complete, in written order when truncated (a truncated file has no index)."""
+
+    def __init__(self, bag: Path) -> None:
+        self.bag = Path(bag)
+        self.path = mcap_file(bag)
+        self.truncation: Truncation | None = None
+        summary = None
+        try:
+            summary = summary_of(bag)
+        except BagError:
+            pass
+        if summary is not None:
+            self.schemas, self.channels = dict(summary.schemas), dict(summary.channels)
+            stats = summary.statistics
+            if stats is not None:
+                self.counts = {cid: stats.channel_message_counts.get(cid, 0) for cid in self.channels}
+                self.start_ns = stats.message_start_time if stats.message_count else None
+                self.end_ns = stats.message_end_time if stats.message_count else None
+            else:                       # a complete file without statistics (another writer's)
+                self._count(record for _, _, record in self.messages())
+            return
+        require_magic(self.path)
+        self.schemas, self.channels = {}, {}
+        position = [0]
+        with open(self.path, "rb") as f:
+            self._count(self._collect(_readable_records(f, position)))
+        self.truncation = Truncation(self.path, position[0], self.path.stat().st_size,
+                                     sum(self.counts.values()), self.end_ns)
+        warnings.warn(BagTruncatedWarning(self.truncation.text()), stacklevel=2)
+
+    def _collect(self, records):
+        """The schemas and channels of a stream of records kept; its messages passed on."""
+        for record in records:
+            if isinstance(record, Schema):
+                self.schemas.setdefault(record.id, record)
+            elif isinstance(record, Channel):
+                self.channels.setdefault(record.id, record)
+            elif isinstance(record, Message) and record.channel_id in self.channels:
+                yield record
+
+    def _count(self, messages) -> None:
+        """Message counts per channel and the first and last log time, by reading them."""
+        self.counts = dict.fromkeys(self.channels, 0)
+        self.start_ns = self.end_ns = None
+        for m in messages:
+            self.counts[m.channel_id] = self.counts.get(m.channel_id, 0) + 1
+            t = m.log_time
+            self.start_ns = t if self.start_ns is None else min(self.start_ns, t)
+            self.end_ns = t if self.end_ns is None else max(self.end_ns, t)
+
+    def __str__(self) -> str:
+        return str(self.bag)
+
+    @property
+    def length_s(self) -> float:
+        """From its first message's log time to its last one's."""
+        return 0.0 if self.start_ns is None else (self.end_ns - self.start_ns) * 1e-9
+
+    def topics(self) -> dict[str, tuple[str, int]]:
+        """name -> (type, message count)."""
+        return {ch.topic: (self.schemas[ch.schema_id].name if ch.schema_id in self.schemas else "",
+                           self.counts.get(cid, 0)) for cid, ch in self.channels.items()}
+
+    def messages(self, topics: set[str] | None = None, end_ns: int | None = None):
+        """(schema, channel, message) of the given topics logged before ``end_ns``."""
+        wanted = lambda ch: topics is None or ch.topic in topics     # noqa: E731
+        with open(self.path, "rb") as f:
+            if self.truncation is None:
+                try:
+                    yield from make_reader(f).iter_messages(topics=list(topics) if topics else None,
+                                                            ending_before=end_ns, log_time_order=True)
+                except READ_ERRORS as exc:
+                    raise damaged(self.path, self.bag, exc) from exc
+                return
+            for record in _readable_records(f, [0]):
+                if (isinstance(record, Message) and record.channel_id in self.channels
+                        and (end_ns is None or record.log_time < end_ns)):
+                    channel = self.channels[record.channel_id]
+                    if wanted(channel):
+                        yield self.schemas.get(channel.schema_id), channel, record
+
+    def decoded(self, topics: set[str] | None = None, end_ns: int | None = None):
+        """(topic, log_time_ns, decoded message) via mcap_ros2, no ROS needed."""
+        from mcap_ros2.decoder import DecoderFactory
+        factory, decoders = DecoderFactory(), {}
+        for schema, channel, message in self.messages(topics, end_ns):
+            decoder = decoders.get(channel.id)
+            if decoder is None:
+                decoder = decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
+            yield channel.topic, message.log_time, decoder(message.data)
+
+
 def info(bag: Path) -> BagSummary:
-    """Topics, types, counts and duration from the MCAP summary (statistics)."""
-    summary = summary_of(bag)
-    if summary is None or summary.statistics is None:
-        raise BagError(f"{bag}: no summary (was the writer killed? try `ddarm bag recover {bag}`)")
-    stats = summary.statistics
-    topics = {}
-    for cid, ch in summary.channels.items():
-        topics[ch.topic] = (summary.schemas[ch.schema_id].name, stats.channel_message_counts.get(cid, 0))
-    return BagSummary(Path(bag), topics, stats.message_start_time, stats.message_end_time)
+    """Topics, types, counts and duration: from the MCAP summary (statistics), or counted
+    in a truncated file (with a warning)."""
+    f = BagFile(bag)
+    return BagSummary(Path(bag), f.topics(), f.start_ns or 0, f.end_ns or 0)
 
 
 def recover(bag: Path) -> BagSummary:
@@ -266,9 +400,7 @@ def recover(bag: Path) -> BagSummary:
     if not bag.is_dir():
         raise BagError(f"{bag}: `bag recover` takes a bag directory (the one holding metadata.yaml and the .mcap)")
     src = mcap_file(bag)
-    with open(src, "rb") as f:
-        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise BagError(f"{src}: not an MCAP file (no MCAP magic at its start): nothing to recover")
+    require_magic(src, ": nothing to recover")
     tmp = src.with_suffix(".recovering")
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
@@ -279,26 +411,23 @@ def recover(bag: Path) -> BagSummary:
         writer.start(profile="ros2", library="ddarm-recover")
         new_schema: dict[int, int] = {}
         new_channel: dict[int, int] = {}
-        try:
-            for record in StreamReader(fin, skip_magic=False).records:
-                if isinstance(record, Schema) and record.id not in schemas:
-                    schemas[record.id] = record
-                    new_schema[record.id] = writer.register_schema(record.name, record.encoding, record.data)
-                elif isinstance(record, Channel) and record.id not in channels:
-                    channels[record.id] = record
-                    new_channel[record.id] = writer.register_channel(
-                        record.topic, record.message_encoding, new_schema[record.schema_id], record.metadata)
-                    infos[record.id] = TopicInfo(record.topic, schemas[record.schema_id].name,
-                                                 record.metadata.get("offered_qos_profiles", ""),
-                                                 record.metadata.get("topic_type_hash", ""))
-                elif isinstance(record, Message) and record.channel_id in new_channel:
-                    writer.add_message(new_channel[record.channel_id], record.log_time, record.data,
-                                       record.publish_time, record.sequence)
-                    infos[record.channel_id].count += 1
-                    start = record.log_time if start is None else min(start, record.log_time)
-                    end = max(end, record.log_time)
-        except Exception:          # the truncated tail of a killed file: keep what came before
-            pass
+        for record in _readable_records(fin, [0]):
+            if isinstance(record, Schema) and record.id not in schemas:
+                schemas[record.id] = record
+                new_schema[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+            elif isinstance(record, Channel) and record.id not in channels:
+                channels[record.id] = record
+                new_channel[record.id] = writer.register_channel(
+                    record.topic, record.message_encoding, new_schema[record.schema_id], record.metadata)
+                infos[record.id] = TopicInfo(record.topic, schemas[record.schema_id].name,
+                                             record.metadata.get("offered_qos_profiles", ""),
+                                             record.metadata.get("topic_type_hash", ""))
+            elif isinstance(record, Message) and record.channel_id in new_channel:
+                writer.add_message(new_channel[record.channel_id], record.log_time, record.data,
+                                   record.publish_time, record.sequence)
+                infos[record.channel_id].count += 1
+                start = record.log_time if start is None else min(start, record.log_time)
+                end = max(end, record.log_time)
         meta = bag_metadata(bag.name, infos.values(), start or 0, end)
         writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(meta)})
         writer.finish()
@@ -310,17 +439,9 @@ def recover(bag: Path) -> BagSummary:
     return info(bag)
 
 
-def read_messages(bag: Path, topics: set[str] | None = None, end_ns: int | None = None):
+def read_messages(bag: "Path | BagFile", topics: set[str] | None = None, end_ns: int | None = None):
     """Decoded messages (topic, log_time_ns, msg) via mcap_ros2, no ROS needed; with
-    ``end_ns``, only those logged before it (read from the start, no further)."""
-    from mcap_ros2.decoder import DecoderFactory
-    path = mcap_file(bag)
-    with open(path, "rb") as f:
-        try:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            for schema, channel, message, decoded in reader.iter_decoded_messages(
-                    topics=list(topics) if topics else None, end_time=end_ns, log_time_order=True):
-                yield channel.topic, message.log_time, decoded
-        except READ_ERRORS as exc:
-            raise damaged(path, bag, exc) from exc
-
+    ``end_ns``, only those logged before it (read from the start, no further). A truncated
+    bag is read up to its damaged tail, with a :class:`BagTruncatedWarning` (once per
+    BagFile: open one to read a bag several times)."""
+    yield from (bag if isinstance(bag, BagFile) else BagFile(bag)).decoded(topics, end_ns)

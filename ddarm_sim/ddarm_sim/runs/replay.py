@@ -3,7 +3,8 @@
 Messages go out in log-time order, spaced by their log times divided by ``rate``,
 as the raw CDR bytes recorded (so subscribers get exactly what was published), with
 /clock published from the log times so a graph with use_sim_time follows the bag.
-QoS per topic is taken from the bag's offered_qos_profiles. Before the first message it
+QoS per topic is taken from the bag's offered_qos_profiles. A truncated bag (a killed
+recorder's) is replayed up to its damaged tail, in the order written, with a warning. Before the first message it
 waits (``wait_for_subscribers_s``, at most) for discovery: until a subscriber has matched
 one of its topics, then ``SETTLE_S`` for the others to match too.
 """
@@ -13,10 +14,9 @@ import time
 from pathlib import Path
 
 import yaml
-from mcap.reader import make_reader
 
 from ddarm_description.errors import DDArmError
-from ddarm_sim.recording.bag import mcap_file, summary_of
+from ddarm_sim.recording.bag import BagFile
 
 
 #: after the first subscriber has matched, the time the others get to match before the
@@ -47,59 +47,50 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
     from ddarm_sim.nodes.recorder_node import get_message
     if rate <= 0:
         raise ReplayError(f"--rate must be > 0, got {rate}")
-    summary = summary_of(bag)
-    if summary is None:
-        raise ReplayError(f"{bag}: no summary (was the recorder killed? try `ddarm bag recover {bag}`)")
-    in_bag = sorted({ch.topic for ch in summary.channels.values()})
+    bag_file = BagFile(bag)
+    in_bag = sorted({ch.topic for ch in bag_file.channels.values()})
     unknown = sorted(set(topics or ()) - set(in_bag))
     if unknown:
         raise ReplayError(f"{bag}: no topic {', '.join(unknown)} in the bag (its topics: {', '.join(in_bag)})")
-    stats = summary.statistics
-    length_s = (stats.message_end_time - stats.message_start_time) * 1e-9 if stats and stats.message_count else 0.0
+    length_s = bag_file.length_s
     if start_offset_s > length_s or start_offset_s < 0:
         raise ReplayError(f"{bag}: --start-offset {start_offset_s:g} s is outside the bag's {length_s:.3f} s")
     rclpy.init()
     node = rclpy.create_node("replay")
     sent = 0
     try:
-        with open(mcap_file(bag), "rb") as f:
-            reader = make_reader(f)
-            summary = reader.get_summary()
-            pubs = {}
-            for cid, ch in summary.channels.items():
-                if ch.topic == "/clock" or (topics and ch.topic not in topics):
+        pubs = {}
+        for cid, ch in bag_file.channels.items():
+            if ch.topic == "/clock" or (topics and ch.topic not in topics):
+                continue
+            pubs[cid] = node.create_publisher(get_message(bag_file.schemas[ch.schema_id].name), ch.topic,
+                                              _qos(ch.metadata.get("offered_qos_profiles", "")))
+        clock_pub = node.create_publisher(Clock, "/clock", 10) if publish_clock else None
+        end = time.monotonic() + wait_for_subscribers_s
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if any(pub.get_subscription_count() for pub in pubs.values()):
+                end = min(end, time.monotonic() + SETTLE_S)
+        first = (bag_file.start_ns or 0) + int(start_offset_s * 1e9)
+        while True:
+            t_start = time.monotonic()
+            for schema, channel, message in bag_file.messages():
+                if message.log_time < first or message.channel_id not in pubs and channel.topic != "/clock":
                     continue
-                pubs[cid] = node.create_publisher(get_message(summary.schemas[ch.schema_id].name), ch.topic,
-                                                  _qos(ch.metadata.get("offered_qos_profiles", "")))
-            clock_pub = node.create_publisher(Clock, "/clock", 10) if publish_clock else None
-            end = time.monotonic() + wait_for_subscribers_s
-            while time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.05)
-                if any(pub.get_subscription_count() for pub in pubs.values()):
-                    end = min(end, time.monotonic() + SETTLE_S)
-            while True:
-                f.seek(0)
-                first = None
-                t_start = time.monotonic()
-                for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
-                    if first is None:
-                        first = message.log_time + int(start_offset_s * 1e9)
-                    if message.log_time < first or message.channel_id not in pubs and channel.topic != "/clock":
-                        continue
-                    due = t_start + (message.log_time - first) * 1e-9 / rate
-                    while rclpy.ok() and (delay := due - time.monotonic()) > 0:
-                        time.sleep(min(delay, 0.1))        # SIGINT/SIGTERM end the wait
-                    if not rclpy.ok():
-                        break
-                    if clock_pub is not None:
-                        c = Clock()
-                        c.clock.sec, c.clock.nanosec = divmod(message.log_time, 1_000_000_000)
-                        clock_pub.publish(c)
-                    if message.channel_id in pubs:
-                        pubs[message.channel_id].publish(message.data)     # raw CDR bytes
-                        sent += 1
-                if not loop or not rclpy.ok():
+                due = t_start + (message.log_time - first) * 1e-9 / rate
+                while rclpy.ok() and (delay := due - time.monotonic()) > 0:
+                    time.sleep(min(delay, 0.1))        # SIGINT/SIGTERM end the wait
+                if not rclpy.ok():
                     break
+                if clock_pub is not None:
+                    c = Clock()
+                    c.clock.sec, c.clock.nanosec = divmod(message.log_time, 1_000_000_000)
+                    clock_pub.publish(c)
+                if message.channel_id in pubs:
+                    pubs[message.channel_id].publish(message.data)     # raw CDR bytes
+                    sent += 1
+            if not loop or not rclpy.ok():
+                break
     except KeyboardInterrupt:
         pass
     finally:
