@@ -324,7 +324,13 @@ def test_a_long_bag_is_analysed_over_its_first_rows_and_says_so(launched, monkey
     monkeypatch.setattr(tapes, "HEAD_ROWS", 200)
     assert cli.main(["analyze", str(launched.bag), "--scenario", SHORT]) == 0
     report = (launched.bag.parent / "report.md").read_text()
-    assert "0.600 s recorded; metrics and figures over the first 0.199 s (200 ticks" in report, report
+    assert "0.600 s recorded; metrics and figures over 0.000-0.199 s (200 ticks: a run is analysed up to" in report
+    assert cli.main(["analyze", str(launched.bag), "--start", "0.25", "--end", "0.4"]) == 0
+    report = (launched.bag.parent / "report.md").read_text()
+    assert "0.600 s recorded; metrics and figures over 0.250-0.399 s (150 ticks, `--start` / `--end`)." in report
+    assert cli.main(["analyze", str(launched.bag), "--start", "0.3"]) == 0       # the next HEAD_ROWS ticks
+    assert "metrics and figures over 0.300-0.499 s (200 ticks: a run is analysed up to" in \
+        (launched.bag.parent / "report.md").read_text()
     head = bag_to_tape(launched.bag, 200 * 1_000_000)
     assert head.num_rows == 200
     for name in ("position", "velocity", "reference_position", "voltage"):   # the last row's voltage: tick 200's

@@ -4,8 +4,11 @@ servos and controller nodes hold the latest; the run gives ``ddarm simulate``'s 
 every window boundary (windows of 64 ticks here, 8192 by default)."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.analysis.tape import FIELDS
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario
@@ -37,6 +40,20 @@ def test_a_reference_in_windows_gives_the_simulate_bits(tmp_path, layout):
     assert {m.end_tick for m in windows} == {3000} and windows[-1].start_tick + windows[-1].num_samples == 3001
     feedforward = [(m.start_tick, m.num_samples) for _, _, m in read_messages(result.bag, {"/ddarm/feedforward"})]
     assert feedforward == [(m.start_tick, m.num_samples) for m in windows]
+    if layout == "container":
+        assert_a_part_is_the_whole_s_rows(result.bag)
+
+
+def assert_a_part_is_the_whole_s_rows(bag) -> None:
+    """``bag_to_tape`` of 1.0205-2.0 s (``ddarm analyze --start --end``): ticks 1021..1999,
+    each row the whole tape's (the last row's voltage, torque and saturation are tick
+    2000's drive state, after the end), reference windows kept only as those ticks need."""
+    whole = bag_to_tape(bag)
+    part = bag_to_tape(bag, 2_000_000_000, 1_020_500_000)
+    assert part.num_rows == 979 and part.time_s[0] == pytest.approx(1.021)
+    for name in FIELDS:
+        rows = 978 if name in ("voltage", "torque", "saturated") else 979
+        np.testing.assert_array_equal(getattr(part, name)[:rows], getattr(whole, name)[1021:1021 + rows], err_msg=name)
 
 
 def test_a_controller_node_follows_a_reference_in_windows(tmp_path):

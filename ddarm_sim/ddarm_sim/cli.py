@@ -71,21 +71,36 @@ def cmd_params(args) -> int:
     return 0
 
 
-def _analyze(bag: Path, scenario_path: Path | None) -> int:
+def _analyze(bag: Path, scenario_path: Path | None, start_s: float | None = None, end_s: float | None = None) -> int:
     from ddarm_sim.analysis.report import bag_to_tape, write_report
+    from ddarm_sim.analysis.tape import HEAD_ROWS
     from ddarm_sim.recording.bag import BagFile, read_messages
     from ddarm_sim.runs.scenario import load_scenario
+    if start_s is not None and end_s is not None and not end_s > start_s:
+        raise DDArmError(f"--end ({end_s:g} s) must be after --start ({start_s:g} s)")
+    if start_s is not None and start_s < 0:
+        raise DDArmError(f"--start must be >= 0 s, got {start_s:g}")
     scenario = load_scenario(scenario_path) if scenario_path else None
     bag_file = BagFile(bag)
     first = next((m for _, _, m in read_messages(bag_file, {"/ddarm/reference"})), None)   # its first window
     if scenario is not None and first is not None:
         _check_bag_is_of(bag, first, scenario)
-    head_ns = _analysed_part(bag_file, first)
-    tape = bag_to_tape(bag_file, head_ns)
+    start_ns = None if start_s is None else int(round(start_s * 1e9))
+    end_ns = None if end_s is None else int(round(end_s * 1e9))
+    if start_ns is not None and bag_file.end_ns is not None and start_ns > bag_file.end_ns:
+        raise DDArmError(f"{bag}: --start {start_s:g} s is past the bag's end ({bag_file.end_ns * 1e-9:.3f} s)")
+    head_ns = None                      # at most HEAD_ROWS ticks: their decoded messages fit in memory
+    if first is not None and first.period > 0:
+        head_ns = (start_ns or 0) + HEAD_ROWS * int(round(first.period * 1e9))
+        if (end_ns is not None and end_ns <= head_ns) or bag_file.end_ns is None or bag_file.end_ns < head_ns:
+            head_ns = None
+    tape = bag_to_tape(bag_file, head_ns or end_ns, start_ns)
     notes = []
-    if head_ns is not None:
-        notes.append(f"{bag_file.length_s:.3f} s recorded; metrics and figures over the first {tape.time_s[-1]:.3f} s "
-                     f"({tape.num_rows} ticks: a run is analysed up to HEAD_ROWS ticks, analysis/tape.py).")
+    if start_ns is not None or end_ns is not None or head_ns is not None:
+        notes.append(f"{bag_file.length_s:.3f} s recorded; metrics and figures over {tape.time_s[0]:.3f}-"
+                     f"{tape.time_s[-1]:.3f} s ({tape.num_rows} ticks"
+                     + (": a run is analysed up to HEAD_ROWS ticks at a time, analysis/tape.py)." if head_ns is not None
+                        else ", `--start` / `--end`)."))
     if bag_file.truncation is not None:
         planned = f" of the run's {first.end_tick + 1}" if first is not None else ""
         notes.append(f"The bag is truncated (its recorder was killed?): {tape.num_rows} ticks{planned} are in it; "
@@ -95,17 +110,6 @@ def _analyze(bag: Path, scenario_path: Path | None) -> int:
     print(f"[analyze] report {report}")
     print(f"[analyze] figures {report.parent / 'figures'}")
     return 0
-
-
-def _analysed_part(bag_file, first) -> int | None:
-    """The end of the part of a bag ``ddarm analyze`` reads (None: all of it): a run
-    longer than HEAD_ROWS ticks is analysed over its first HEAD_ROWS (its decoded messages
-    would not fit in memory whole). ``first``: the bag's first /ddarm/reference."""
-    from ddarm_sim.analysis.tape import HEAD_ROWS
-    if bag_file.end_ns is None or first is None or first.period <= 0:
-        return None
-    end_ns = HEAD_ROWS * int(round(first.period * 1e9))
-    return end_ns if bag_file.end_ns >= end_ns else None
 
 
 def _check_bag_is_of(bag: Path, first, scenario) -> None:
@@ -128,7 +132,7 @@ def _check_bag_is_of(bag: Path, first, scenario) -> None:
 
 def cmd_analyze(args) -> int:
     from ddarm_sim.runs.scenario import find_scenario
-    return _analyze(Path(args.bag), find_scenario(args.scenario) if args.scenario else None)
+    return _analyze(Path(args.bag), find_scenario(args.scenario) if args.scenario else None, args.start, args.end)
 
 
 def cmd_simulate(args) -> int:
@@ -368,6 +372,9 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("analyze", help="metrics, figures and a report from a bag")
     s.add_argument("bag")
     s.add_argument("--scenario", help="scenario of the run (for sinusoid metrics)")
+    s.add_argument("--start", type=float, help="analyse from this simulated time (s; default: the start)")
+    s.add_argument("--end", type=float, help="analyse up to this simulated time (s; default: the end, or HEAD_ROWS "
+                                             "ticks after the start, whichever is first)")
     s.set_defaults(func=cmd_analyze)
     s = sub.add_parser("reproduce", help="the paper's experiments and report/README.md")
     s.add_argument("--all", action="store_true", help="every experiment (default: steps and feedforward)")

@@ -6,13 +6,14 @@ figures go beside the bag (its parent directory).
 """
 from __future__ import annotations
 
+import bisect
 import math
 from pathlib import Path
 
 import numpy as np
 
 from ddarm_control.ticks import stamp_ns
-from ddarm_sim.recording.bag import BagError, BagFile, read_messages
+from ddarm_sim.recording.bag import BagError, BagFile
 from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
 from ddarm_sim.analysis.tape import TapeBuilder, Tape
 
@@ -20,45 +21,63 @@ NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 
 
 
-def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None) -> Tape:
-    """A launched run's tape (with ``end_ns``: its ticks before that time only, read from
-    the start of the bag and no further). A bag may hold several references (a user's
+def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int | None = None) -> Tape:
+    """A launched run's tape; with ``start_ns`` / ``end_ns``, of its ticks in that time
+    only (its first row: the first tick at or after ``start_ns``; the bag is read from its
+    start up to ``end_ns``, the per-tick topics from ``start_ns``; of the references, only
+    the windows those ticks use are kept). A bag may hold several references (a user's
     trajectories on /ddarm/joint_trajectory): each tick of each joint is analysed against
     the reference its servo followed there (the command's reference_id; ticks without a
     command: the last reference known before them)."""
+    bag = bag if isinstance(bag, BagFile) else BagFile(bag)
     rows: dict[str, dict[int, object]] = {}
     # id -> its windows in order (start tick, position, velocity): a reference comes in windows
     references: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
     first_reference = None
     period_ns = None
     servo: dict[tuple[int, int], object] = {}
-    for topic, _, msg in read_messages(bag, end_ns=end_ns):
-        if topic == "/ddarm/reference":
-            references.setdefault(int(msg.reference_id), []).append(
-                (int(msg.start_tick), np.asarray(msg.position, dtype=float).reshape(-1, 6),
-                 np.asarray(msg.velocity, dtype=float).reshape(-1, 6)))
-            first_reference = first_reference if first_reference is not None else int(msg.reference_id)
-            period_ns = int(round(msg.period * 1e9))
-        elif topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state"):
-            rows.setdefault(topic, {})[stamp_ns(msg.header.stamp)] = msg
-        elif topic.endswith("/command"):
-            servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
+    per_tick = ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state")
+    if start_ns is None:
+        streams = [bag.decoded(end_ns=end_ns)]
+    else:                           # references begun before start_ns; then the per-tick topics
+        streams = [bag.decoded({"/ddarm/reference"}, end_ns=end_ns),
+                   bag.decoded(set(bag.topics()) - {"/ddarm/reference"}, end_ns=end_ns, start_ns=start_ns)]
+    first_tick = None
+    for stream in streams:
+        for topic, _, msg in stream:
+            if topic == "/ddarm/reference":
+                period_ns = int(round(msg.period * 1e9))
+                first_tick = 0 if start_ns is None else -(-start_ns // period_ns)
+                windows = references.setdefault(int(msg.reference_id), [])
+                if windows and windows[-1][0] <= first_tick and int(msg.start_tick) <= first_tick:
+                    windows.pop()           # begun before the first tick analysed, superseded
+                windows.append((int(msg.start_tick), np.asarray(msg.position, dtype=float).reshape(-1, 6),
+                                np.asarray(msg.velocity, dtype=float).reshape(-1, 6)))
+                first_reference = first_reference if first_reference is not None else int(msg.reference_id)
+            elif topic in per_tick:
+                rows.setdefault(topic, {})[stamp_ns(msg.header.stamp)] = msg
+            elif topic.endswith("/command"):
+                servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
     if not references or "/joint_states" not in rows:
         raise BagError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape "
-                       f"(a bag recorded by `ddarm launch`)")
-    ticks = sorted(t // period_ns for t in rows["/joint_states"])
-    n = ticks[-1] + 1
+                       f"(a bag recorded by `ddarm launch`)" + ("" if start_ns is None else
+                       f", with /joint_states from {start_ns * 1e-9:g} s on"))
+    ticks = sorted(t // period_ns for t in rows["/joint_states"] if t // period_ns >= first_tick)
+    if not ticks:
+        raise BagError(f"{bag}: no /joint_states from {start_ns * 1e-9:g} s on")
+    n = ticks[-1] + 1 - first_tick
     tb = TapeBuilder(n)
     following = [first_reference] * 6            # per joint: the reference its servo follows
+    starts = {rid: [w[0] for w in windows] for rid, windows in references.items()}
 
     def reference_at(k: int, j: int) -> tuple[float, float]:
         """The latest window of the followed reference begun by tick k (its first before)."""
         windows = references[following[j]]
-        start, pos, vel = next((w for w in reversed(windows) if w[0] <= k), windows[0])
+        start, pos, vel = windows[max(bisect.bisect_right(starts[following[j]], k) - 1, 0)]
         row = min(max(k - start, 0), pos.shape[0] - 1)
         return pos[row, j], vel[row, j]
 
-    for k in range(n):
+    for k in range(first_tick, first_tick + n):
         t_ns = k * period_ns
         for j in range(6):
             st = servo.get((j, k))
@@ -85,7 +104,7 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None) -> Tape:
         if nxt is not None:
             sat = np.array(nxt.saturated, dtype=float)
         values.update(feedforward=ff, brake=brake, saturated=sat)
-        tb.row(k, **values)
+        tb.row(k - first_tick, **values)
     tape = tb.build()
     for name in ("true_position", "true_velocity"):        # without ground truth: the encoders
         arr = getattr(tape, name)

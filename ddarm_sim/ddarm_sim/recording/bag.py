@@ -358,29 +358,32 @@ class BagFile:
         return {ch.topic: (self.schemas[ch.schema_id].name if ch.schema_id in self.schemas else "",
                            self.counts.get(cid, 0)) for cid, ch in self.channels.items()}
 
-    def messages(self, topics: set[str] | None = None, end_ns: int | None = None):
-        """(schema, channel, message) of the given topics logged before ``end_ns``."""
+    def messages(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
+        """(schema, channel, message) of the given topics logged at or after ``start_ns``
+        and before ``end_ns``."""
         wanted = lambda ch: topics is None or ch.topic in topics     # noqa: E731
         with open(self.path, "rb") as f:
             if self.truncation is None:
                 try:
-                    yield from make_reader(f).iter_messages(topics=list(topics) if topics else None,
-                                                            ending_before=end_ns, log_time_order=True)
+                    yield from make_reader(f).iter_messages(topics=list(topics) if topics is not None else None,
+                                                            starting_at=start_ns, ending_before=end_ns,
+                                                            log_time_order=True)
                 except READ_ERRORS as exc:
                     raise damaged(self.path, self.bag, exc) from exc
                 return
             for record in _readable_records(f, [0]):
                 if (isinstance(record, Message) and record.channel_id in self.channels
-                        and (end_ns is None or record.log_time < end_ns)):
+                        and (end_ns is None or record.log_time < end_ns)
+                        and (start_ns is None or record.log_time >= start_ns)):
                     channel = self.channels[record.channel_id]
                     if wanted(channel):
                         yield self.schemas.get(channel.schema_id), channel, record
 
-    def decoded(self, topics: set[str] | None = None, end_ns: int | None = None):
+    def decoded(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
         """(topic, log_time_ns, decoded message) via mcap_ros2, no ROS needed."""
         from mcap_ros2.decoder import DecoderFactory
         factory, decoders = DecoderFactory(), {}
-        for schema, channel, message in self.messages(topics, end_ns):
+        for schema, channel, message in self.messages(topics, end_ns, start_ns):
             decoder = decoders.get(channel.id)
             if decoder is None:
                 decoder = decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
