@@ -198,6 +198,30 @@ def _profile(qos: QoSProfile | int) -> QoSProfile:
     return QoSProfile(depth=qos) if isinstance(qos, int) else qos
 
 
+class PolledSubscription:
+    """A subscription taken from a timer rather than delivered by the executor: for a
+    high-rate topic a node needs only now and then (the trajectory node's /clock, 1000
+    messages per simulated second, of which it needs one a window; with a depth-1 QoS a
+    poll finds the latest message only), or a raw one where the executor cannot take raw
+    messages (rclpy 7.1.6's EventsExecutor). It belongs to a hidden node
+    (``_<node>_poll``, in the same context) that no executor spins, so no message wakes
+    the process; ``poll`` takes every message DDS holds for it, in order, and calls
+    ``callback`` with each (message, info), as the executor would."""
+
+    def __init__(self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile,
+                 raw: bool = False) -> None:
+        self.subscription = hidden.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
+        self.msg_type, self.raw, self.callback = msg_type, raw, callback
+
+    def poll(self) -> None:
+        while True:
+            with self.subscription.handle:
+                taken = self.subscription.handle.take_message(self.msg_type, self.raw)
+            if taken is None:
+                return
+            self.callback(*taken)
+
+
 class GraphNode(Node):
     """A DDArm node: plain rclpy, or delivered in the process when an IntraProcess is
     installed (the container layout)."""
@@ -207,6 +231,33 @@ class GraphNode(Node):
     def __init__(self, node_name: str, **kwargs) -> None:
         super().__init__(node_name, **kwargs)
         self.intra_process = _INSTALLED
+        self._poll_node: Node | None = None
+        self._poll_timers: dict[float, list[PolledSubscription]] = {}
+
+    def create_polled_subscription(self, msg_type, topic, callback, qos_profile, period_s: float, raw: bool = False):
+        """A topic this node takes every ``period_s`` of wall time (PolledSubscription;
+        those of one period in one timer, in the order created); in a container, where a
+        message costs no wake-up, an ordinary subscription."""
+        if self.intra_process is not None:
+            return self.create_subscription(msg_type, topic, callback, qos_profile, raw=raw)
+        if self._poll_node is None:
+            # global arguments off: a `-r __node:=...` of the process must not rename it too
+            self._poll_node = Node(f"_{self.get_name()}_poll", namespace=self.get_namespace(), context=self.context,
+                                   use_global_arguments=False, enable_rosout=False, start_parameter_services=False)
+        polled = PolledSubscription(self._poll_node, msg_type, self.resolve_topic_name(topic), callback,
+                                    _profile(qos_profile), raw)
+        group = self._poll_timers.get(period_s)
+        if group is None:
+            group = self._poll_timers[period_s] = []
+            self.create_timer(period_s, lambda: [sub.poll() for sub in group])
+        group.append(polled)
+        return polled
+
+    def destroy_node(self) -> None:
+        if self._poll_node is not None:
+            self._poll_node.destroy_node()
+            self._poll_node = None
+        super().destroy_node()
 
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
         if self.intra_process is None:

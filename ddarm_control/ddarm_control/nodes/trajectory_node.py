@@ -10,10 +10,13 @@ Subscribes: /ddarm/joint_trajectory trajectory_msgs/JointTrajectory: validated b
             ddarm_control.validation (bad ones are refused with the reasons, logged
             and on the status topic; the node keeps running); a good one becomes a
             new reference starting ``lead_ticks`` after the current tick.
-            /clock                  rosgraph_msgs/Clock: the current tick (the stamp read from
-                                    the serialized message, no message object built), which
-                                    sends the windows as they fall due; an unstamped
-                                    trajectory starts from it
+            /clock                  rosgraph_msgs/Clock: the current tick, its latest message
+                                    taken every ``clock_poll_period_s`` of wall time (not each
+                                    of its 1000 a simulated second; in a container, each: there
+                                    it costs no wake-up) and its stamp read from the bytes;
+                                    it sends the windows as they fall due (in lockstep a late
+                                    window makes the servos wait, never changes a bit); an
+                                    unstamped trajectory starts from it
 Parameters: scenario (path of the scenario YAML whose reference to publish).
 """
 from __future__ import annotations
@@ -51,6 +54,13 @@ PARAMETERS = [
     Param("hold_s", 10.0, "length of a hold reference without a scenario", "s", 0.001, 1e6, read_only=True),
     Param("window_ticks", WINDOW_TICKS, "the reference goes out in windows of this many ticks (and "
           f"{WINDOW_OVERLAP:.0%} more of overlap), each when /clock reaches it", "", 1, 10 ** 7, read_only=True),
+    # a window goes out at most this long after /clock reaches it, and the servos need it
+    # only the overlap later (2048 ticks at the default window: 2 s simulated); a user's
+    # unstamped trajectory starts lead_ticks after a tick at most this old (20 ticks at
+    # 1x real time, inside the 100 of lead_ticks up to 5x). 50 polls a second cost ~1 % of a core
+    Param("clock_poll_period_s", 0.02, "wall time between two looks at /clock (the latest tick) and "
+          "/ddarm/joint_trajectory: how late a window may go out after its first tick", "s", 0.001, 1.0,
+          read_only=True),
 ]
 
 
@@ -77,9 +87,10 @@ class TrajectoryNode(GraphNode):
         self.tick = 0
         self.reference_id = 0
         self.pub = self.create_publisher(conv.SampledTrajectory, REFERENCE, latched_qos())
-        # raw: the size is checked before rclpy builds a Python object per point
-        self.create_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory_bytes,
-                                 event_qos(), raw=True)
+        # raw: the size is checked before rclpy builds a Python object per point (polled:
+        # the EventsExecutor takes no raw message)
+        self.create_polled_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory_bytes,
+                                        event_qos(), p["clock_poll_period_s"], raw=True)
         self.pending: list[JointTrajectory] = []
         self.fallback = None          # a timer while a trajectory waits for /clock
         self.feedforward = Feedforward(self.arm, "full")     # the torques a reference needs
@@ -91,7 +102,11 @@ class TrajectoryNode(GraphNode):
             last = int(round(p["hold_s"] / self.period_s))
         self.source: Source | None = None
         self.start(0, last, lambda a, n: dataclasses.replace(reference.sample(n, self.period_s, a), end_tick=last))
-        self.create_subscription(Clock, CLOCK, self.on_clock_bytes, clock_qos(), raw=True)
+        # /clock polled (each window goes out on the first poll at or past its first tick;
+        # after the trajectories' poll, so a trajectory taken waits for the tick polled next):
+        # taking its every message cost this node more CPU than the servos
+        self.create_polled_subscription(Clock, CLOCK, self.on_clock_bytes, clock_qos(), p["clock_poll_period_s"],
+                                        raw=True)
         self.get_logger().info(f"trajectory ready: reference of {last + 1} samples, in windows of "
                                f"{p['window_ticks']} ticks")
 
@@ -173,8 +188,9 @@ class TrajectoryNode(GraphNode):
 
 
 def main(args=None) -> int:
-    # single-threaded: the EventsExecutor of rclpy 7.1.6 fails on raw subscriptions
-    return run_node(TrajectoryNode, args=args, executor_kind="single")
+    # its two subscriptions are polled: the EventsExecutor (which takes no raw message)
+    # runs its timers at a quarter of the SingleThreadedExecutor's CPU
+    return run_node(TrajectoryNode, args=args)
 
 
 if __name__ == "__main__":
