@@ -107,3 +107,24 @@ def test_the_bytes_a_tape_row_takes_are_what_a_simulated_tape_holds():
     check_room(s, "x", BYTES_PER_ROW, "the tape", available=10 ** 9)          # 0.6 s fits in 1 GB
     with pytest.raises(ConfigError, match=r"the tape: 536 bytes a tick .* of disk available: at most about"):
         check_room(s, "x", BYTES_PER_ROW, "the tape", available=held, resource="disk")   # > 80 % of it
+
+
+def test_the_reference_check_of_a_long_run_shows_its_progress(tmp_path, capsys):
+    """``ddarm simulate`` and ``ddarm launch`` show the check of a run of more than
+    CHECK_PROGRESS_TICKS ticks (it takes seconds to minutes) a tenth at a time, up to all
+    of its ticks; a shorter run's check says nothing."""
+    from ddarm_sim.cli import CHECK_PROGRESS_TICKS, _check_progress
+    calls = []
+    load_scenario(scenario_dir() / "two_joints_4_6_full.yaml", progress=lambda k, n: calls.append((k, n)))
+    assert calls and calls[-1] == (3001, 3001) and [k for k, _ in calls] == sorted(k for k, _ in calls)
+    show = _check_progress("simulate", tty=False)
+    for k, n in calls:
+        show(k, n)
+    assert capsys.readouterr().out == ""
+    n = CHECK_PROGRESS_TICKS + 1
+    for k in range(0, n, 8192):
+        show(k, n)
+    show(n, n)
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 11 and lines[0].startswith("[simulate] checking the reference's limits:  0.0%")
+    assert lines[-1] == "[simulate] checking the reference's limits: 100.0%"

@@ -36,7 +36,8 @@ def cmd_launch(args) -> int:
                       domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet,
                       external=_joint_list(getattr(args, "external", None)),
                       startup_timeout_s=getattr(args, "startup_timeout", None),
-                      realtime=getattr(args, "realtime", False)).run()
+                      realtime=getattr(args, "realtime", False),
+                      check_progress=None if args.quiet else _check_progress("launch", sys.stdout.isatty())).run()
     if result.exit_code == 0 and result.bag is not None and args.analyze:
         return _analyze(result.bag, path)
     return result.exit_code
@@ -149,15 +150,10 @@ def cmd_simulate(args) -> int:
             check_room(s, source, BYTES_PER_ROW, f"its tape, written to {where} as it runs,",
                        available=free_disk_bytes(where), resource="disk")
 
-    scenario = load_scenario(find_scenario(args.scenario), room=room)
-    t0 = time.monotonic()
     tty = sys.stdout.isatty()
-
-    def progress(k: int, n: int) -> None:
-        if tty:                                      # in place on a terminal
-            print(f"\r[simulate] {k / max(n, 1):5.1%}", end="", flush=True)
-        elif k % max(n // 10, 1000) == 0:            # a line each tenth when piped
-            print(f"[simulate] {k / max(n, 1):5.1%}", flush=True)
+    scenario = load_scenario(find_scenario(args.scenario), room=room, progress=_check_progress("simulate", tty))
+    t0 = time.monotonic()
+    progress = _progress("[simulate]", tty)
 
     out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
     title = f"DDArm simulate: {scenario.name}"
@@ -188,6 +184,32 @@ def cmd_simulate(args) -> int:
                                f"(one .npy per field, memory-mapped).")
     print(f"[simulate] tape {out / 'tape'} ({result.num_rows} rows, one .npy per field); report {report}")
     return 0
+
+
+def _progress(label: str, tty: bool):
+    """``progress(k, n)``: k of n done, shown in place on a terminal, a line each tenth
+    when piped."""
+    shown = [-1]
+
+    def show(k: int, n: int) -> None:
+        if tty:
+            if k == n or k % 1000 == 0:
+                print(f"\r{label} {k / max(n, 1):5.1%}", end="\n" if k == n else "", flush=True)
+        elif (tenth := 10 * k // max(n, 1)) > shown[0]:
+            shown[0] = tenth
+            print(f"{label} {k / max(n, 1):5.1%}", flush=True)
+    return show
+
+
+#: a run with more ticks than this shows the progress of its reference's check (about 5 s
+#: of it at 5 us a tick: check_reference_limits)
+CHECK_PROGRESS_TICKS = 1_000_000
+
+
+def _check_progress(command: str, tty: bool):
+    """The progress of the reference's check, for a run long enough to make it felt."""
+    show = _progress(f"[{command}] checking the reference's limits:", tty)
+    return lambda k, n: show(k, n) if n > CHECK_PROGRESS_TICKS else None
 
 
 def _done(scenario, t0: float, tty: bool) -> None:

@@ -26,7 +26,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, get_args
+from typing import Callable, Literal, get_args
 
 import yaml
 
@@ -224,7 +224,8 @@ class Launcher:
                  out=sys.stdout, command_prefix: dict[str, list[str]] | None = None,
                  stall_timeout_s: float = STALL_TIMEOUT_S, external: tuple[str, ...] = (),
                  startup_timeout_s: float | None = None, realtime: bool = False,
-                 node_params: dict[str, dict] | None = None) -> None:
+                 node_params: dict[str, dict] | None = None,
+                 check_progress: Callable[[int, int], None] | None = None) -> None:
         """``layout``: one of LAYOUTS (node_parameters). ``node_params``: node -> parameters
         set over the scenario's (e.g. ``{"plant": {"qos": "reliable"}}``; checked against the
         nodes' declarations like every parameter). ``command_prefix``: per process name
@@ -236,7 +237,8 @@ class Launcher:
         until it answers, for ``startup_timeout_s`` (the plant's default when None).
         ``realtime``: the plant steps on the wall clock with each joint's latest command
         (for controllers that are not lockstep-aware); the run ends with the commands'
-        freshness (fresh, stale, missing; age p50/p99)."""
+        freshness (fresh, stale, missing; age p50/p99). ``check_progress``: that of the
+        reference's check (load_scenario)."""
         self.scenario_path = Path(scenario_path)
         self.run_dir = Path(run_dir)
         self.bag = self.run_dir / "bag" if record else None
@@ -244,7 +246,7 @@ class Launcher:
             raise RunExists(f"{self.bag} exists: a run directory holds one run's bag "
                             "(choose another --run-dir, or remove it)")
         # errors before any process starts; the bag's room before the reference is checked
-        self.scenario = load_scenario(self.scenario_path, room=self._bag_room)
+        self.scenario = load_scenario(self.scenario_path, room=self._bag_room, progress=check_progress)
         if layout not in LAYOUTS:
             raise ValueError(f"layout {layout!r}: one of {LAYOUTS}")
         if layout == "container" and command_prefix:

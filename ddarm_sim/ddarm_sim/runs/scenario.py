@@ -142,14 +142,19 @@ def _run_size(scenario: Scenario) -> str:
     return (f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} ticks")
 
 
-def check_reference_limits(scenario: Scenario, params: ArmParams, source: str) -> None:
+def check_reference_limits(scenario: Scenario, params: ArmParams, source: str,
+                           progress: Callable[[int, int], None] | None = None) -> None:
     """The sampled reference within the arm's ranges, speed limits and peak torques, at
-    every tick of the run, window by window (its cost grows with the run's length: the
-    runners check the run fits the machine first)."""
-    check = ReferenceCheck(params, Feedforward(params, "full").torques, scenario.num_ticks + 1)
+    every tick of the run, window by window (its cost grows with the run's length, about
+    5 ms per simulated second: the runners check the run fits the machine first).
+    ``progress(ticks checked, ticks)`` after each window."""
+    rows = scenario.num_ticks + 1
+    check = ReferenceCheck(params, Feedforward(params, "full").torques, rows)
     for window in scenario.sampled_windows(params):
         ticks = np.arange(window.start_tick, window.start_tick + window.num_samples)
         check.add(ticks * window.period_s, window.position, window.velocity, window.acceleration)
+        if progress is not None:
+            progress(min(window.start_tick + window.num_samples, rows), rows)
     reasons = check.reasons()
     if reasons:
         raise ConfigError(source, "scenario.reference", "; ".join(reasons))
@@ -223,10 +228,12 @@ def check_controllers(scenario: Scenario, params: ArmParams, source: str) -> Non
 
 
 def load_scenario(path: Path | str, params: ArmParams | None = None,
-                  room: Callable[[Scenario, str], None] | None = None) -> Scenario:
+                  room: Callable[[Scenario, str], None] | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> Scenario:
     """A scenario file, strictly typed and checked (``ConfigError`` names the key).
     ``room(scenario, source)``: a runner's check that the run fits the machine (memory,
-    disk), made before the reference's limits, which take time in proportion to the run."""
+    disk), made before the reference's limits, which take time in proportion to the run
+    (``progress``: check_reference_limits's)."""
     params = params or load_arm_params()
     path = Path(path)
     scenario = load_dataclass(Scenario, read_yaml(path), str(path), "scenario")
@@ -234,7 +241,7 @@ def load_scenario(path: Path | str, params: ArmParams | None = None,
     check_physical(scenario, arm, str(path))
     if room is not None:
         room(scenario, str(path))
-    check_reference_limits(scenario, arm, str(path))
+    check_reference_limits(scenario, arm, str(path), progress)
     return scenario
 
 
