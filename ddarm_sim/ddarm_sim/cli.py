@@ -151,7 +151,9 @@ def cmd_simulate(args) -> int:
                        available=free_disk_bytes(where), resource="disk")
 
     tty = sys.stdout.isatty()
-    scenario = load_scenario(find_scenario(args.scenario), room=room, progress=_check_progress("simulate", tty))
+    params = load_arm_params()                     # the arm's data, read once
+    scenario = load_scenario(find_scenario(args.scenario), params, room=room,
+                             progress=_check_progress("simulate", tty))
     t0 = time.monotonic()
     progress = _progress("[simulate]", tty)
 
@@ -159,7 +161,7 @@ def cmd_simulate(args) -> int:
     title = f"DDArm simulate: {scenario.name}"
     rows = scenario.num_ticks + 1
     if rows <= HEAD_ROWS:                                   # the whole tape in memory: tape.npz
-        tape = simulate(scenario, progress=progress)
+        tape = simulate(scenario, params, progress=progress)
         _done(scenario, t0, tty)
         out.mkdir(parents=True, exist_ok=True)
         _remove_streamed(out / "tape")
@@ -168,9 +170,9 @@ def cmd_simulate(args) -> int:
         return 0
     _remove_streamed(out / "tape")
     (out / "tape.npz").unlink(missing_ok=True)
-    stream = TapeStream(out / "tape", rows, select_arm(scenario.arm, load_arm_params()).joint_names)
+    stream = TapeStream(out / "tape", rows, select_arm(scenario.arm, params).joint_names)
     try:
-        result = simulate(scenario, progress=progress, tape=stream)
+        result = simulate(scenario, params, progress=progress, tape=stream)
     except KeyboardInterrupt:
         stream.close()
         print(f"\n[simulate] interrupted: {stream.written} of {rows} rows in {out / 'tape'}", file=sys.stderr)

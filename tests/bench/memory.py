@@ -25,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from soak import soak_scenario      # the soak's motion (this directory)
@@ -60,13 +61,23 @@ def _rss_mb(pid: int) -> float:
     return float("nan")
 
 
-def watch(path: Path, out: Path, wall_s: float, sample_s: float, period_s: float) -> int:
+def _last_time_s(time_file: Path) -> float:
+    """The simulated time of the last row a streamed tape has written (its time_s.npy's
+    last float64: the .npy header is 128 bytes); 0 before the first."""
+    if not time_file.exists() or time_file.stat().st_size < 136:
+        return 0.0
+    with open(time_file, "rb") as f:
+        f.seek(-8, os.SEEK_END)
+        return float(np.frombuffer(f.read(8), dtype="<f8")[0])
+
+
+def watch(path: Path, out: Path, wall_s: float, sample_s: float) -> int:
     """One run's RSS against its simulated time, sampled; SIGINT after ``wall_s``."""
     import signal
     proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "simulate", str(path), "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     t0 = time.monotonic()
-    time_file = out / "tape" / "time_s.npy"           # rows written so far: (size - header) / 8
+    time_file = out / "tape" / "time_s.npy"
     print("| wall (s) | simulated (s) | RSS (MB) |")
     print("|---|---|---|")
     stopped = False
@@ -74,8 +85,8 @@ def watch(path: Path, out: Path, wall_s: float, sample_s: float, period_s: float
         pid, _, usage = os.wait4(proc.pid, os.WNOHANG)
         if pid:
             break
-        rows = max(time_file.stat().st_size - 128, 0) // 8 if time_file.exists() else 0
-        print(f"| {time.monotonic() - t0:.0f} | {rows * period_s:.0f} | {_rss_mb(proc.pid):.0f} |", flush=True)
+        print(f"| {time.monotonic() - t0:.0f} | {_last_time_s(time_file):.0f} | {_rss_mb(proc.pid):.0f} |",
+              flush=True)
         if time.monotonic() - t0 > wall_s and not stopped:
             proc.send_signal(signal.SIGINT)
             stopped = True
@@ -94,11 +105,10 @@ def main() -> int:
     ap.add_argument("--out", help="with --watch: where the tape goes (default: a temporary directory)")
     args = ap.parse_args()
     if args.watch is not None:
-        from ddarm_sim.runs.scenario import load_scenario
         with tempfile.TemporaryDirectory(prefix="ddarm-memory-") as tmp:
             path = scenario_file(Path(tmp), args.seconds[0], args.scenario)
             out = Path(args.out) if args.out else Path(tmp) / "out"
-            return watch(path, out, args.watch, args.sample_s, load_scenario(path).period_s)
+            return watch(path, out, args.watch, args.sample_s)
     print("| simulated (s) | peak RSS (MB) | wall (s) | written |")
     print("|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="ddarm-memory-") as tmp:

@@ -99,7 +99,7 @@ class TrajectoryNode(GraphNode):
             reference, last = spec.reference_object(self.arm), spec.num_ticks
         else:
             reference = Reference(tuple(float(x) for x in p["initial_position"]))
-            last = int(round(p["hold_s"] / self.period_s))
+            last = self.clock.ticks_in(p["hold_s"])
         self.source: Source | None = None
         self.start(0, last, lambda a, n: dataclasses.replace(reference.sample(n, self.period_s, a), end_tick=last))
         # /clock polled (each window goes out on the first poll at or past its first tick;
@@ -150,7 +150,7 @@ class TrajectoryNode(GraphNode):
 
     def on_user_trajectory(self, msg: JointTrajectory) -> None:
         if msg.header.stamp.sec or msg.header.stamp.nanosec:        # stamped: that is "now"
-            self.tick = int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / self.period_s))
+            self.tick = self.clock.ticks_in(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)   # the nearest
             self.accept(msg)
             return
         self.pending.append(msg)          # taken at the next /clock (without one: after 0.5 s)

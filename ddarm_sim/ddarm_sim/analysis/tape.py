@@ -95,6 +95,12 @@ class TapeBuilder:
             else:
                 self.cols[name][k] = value
 
+    def clear(self) -> None:
+        """Every row unset again (NaN), the arrays kept."""
+        self.time_s.fill(np.nan)
+        for col in self.cols.values():
+            col.fill(np.nan)
+
     def build(self) -> Tape:
         return Tape(self.time_s, **self.cols)
 
@@ -165,7 +171,7 @@ class TapeStream:
                     target.cols[name][at[keep]] = chunk[name][keep]
         self.written = self.chunk_start + rows
         self.chunk_start += rows
-        self.chunk = TapeBuilder(self.chunk_rows)
+        self.chunk.clear()
 
     def close(self) -> None:
         """Write what is left (up to the last row begun); every file's header then states
