@@ -33,6 +33,17 @@ def launched(tmp_path_factory):
     return result
 
 
+def test_a_bag_takes_less_disk_a_tick_than_the_launcher_s_room_check_assumes(launched):
+    """``ddarm launch`` refuses a run whose bag would not fit the disk at
+    BAG_BYTES_PER_TICK a tick (from a one-hour soak's bag, runs/launch.py): a short run's
+    bag, its one-off messages (robot description, the whole reference in one window)
+    included, takes less; a new per-tick topic or a larger message would show here."""
+    from ddarm_sim.runs.launch import BAG_BYTES_PER_TICK
+    ticks = load_scenario(find_scenario(SHORT)).num_ticks + 1
+    size = sum(f.stat().st_size for f in launched.bag.iterdir())
+    assert size / ticks < BAG_BYTES_PER_TICK, (size, ticks)
+
+
 def test_the_plant_s_closing_status_is_read_back(launched):
     """The closing line the launcher and the benchmark read (runs/announce.py)."""
     values = announce.finished_values(launched.plant_summary)
