@@ -3,6 +3,7 @@ messages handed over without DDS, DDS only for subscribers in other processes.""
 from __future__ import annotations
 
 import sys
+import time
 
 import pytest
 from sensor_msgs.msg import JointState
@@ -100,6 +101,66 @@ def test_intra_process_delivery_rules(ros_domain):
         assert not bus.drain(1.0)
         assert got == ["kept", "one", "two"]
         assert raw == [serialize_message(String(data="one")), serialize_message(String(data="two"))]
+    finally:
+        install(None)
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_polled_subscription_takes_what_dds_holds_at_each_poll_and_no_more(ros_domain):
+    """``GraphNode.create_polled_subscription`` (the trajectory node's /clock): no message
+    is taken until the node's timer polls; a poll takes what DDS holds, in order (with a
+    depth-1 QoS: the latest message only); the hidden node it uses is not renamed by a
+    process-wide ``__node`` remap; in a container it is an ordinary subscription."""
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+    from ddarm_control.nodes.common import clock_qos
+    from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, LocalSubscription, install
+    context = rclpy.Context()
+    rclpy.init(args=["--ros-args", "-r", "__node:=renamed"], context=context, domain_id=ros_domain.domain_id)
+    try:
+        node = GraphNode("polling", context=context)
+        assert node.get_name() == "renamed"
+        clocks, texts = [], []
+        reliable = QoSProfile(depth=10)
+        node.create_polled_subscription(String, "/texts", lambda d, info: texts.append(d), reliable, 3600.0, raw=True)
+        polled = node.create_polled_subscription(Clock, "/clock", lambda m, info: clocks.append(m.clock.sec),
+                                                 clock_qos(), 3600.0)
+        assert node._poll_node.get_name() == "_renamed_poll"
+        talker = rclpy.create_node("talker", context=context)
+        clock_pub = talker.create_publisher(Clock, "/clock", clock_qos())
+        text_pub = talker.create_publisher(String, "/texts", reliable)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + 60
+        while not (clock_pub.get_subscription_count() and text_pub.get_subscription_count()):
+            assert time.monotonic() < deadline, "no match"
+            time.sleep(0.05)
+        for sec in range(1, 6):
+            clock_pub.publish(Clock(clock=Time(sec=sec)))
+            text_pub.publish(String(data=f"t{sec}"))
+        executor.spin_once(timeout_sec=0.5)                       # its timer is an hour away
+        assert clocks == [] and texts == []
+        per_poll = []
+        while 5 not in clocks or len(texts) < 5:                  # DDS delivers asynchronously
+            assert time.monotonic() < deadline, (clocks, texts)
+            before = len(clocks)
+            for sub in node._poll_timers[3600.0]:                 # what the timer does
+                sub.poll()
+            per_poll.append(len(clocks) - before)
+            time.sleep(0.02)
+        assert max(per_poll) == 1 and clocks == sorted(set(clocks))   # depth 1: the latest at each poll
+        assert [deserialize_message(d, String).data for d in texts] == [f"t{k}" for k in range(1, 6)]
+        assert polled.subscription.handle.take_message(Clock, False) is None     # nothing left behind
+        node.destroy_node()
+        install(IntraProcess())
+        inside = GraphNode("inside", context=context).create_polled_subscription(
+            Clock, "/clock", lambda m, info=None: None, clock_qos(), 0.02)
+        assert isinstance(inside, LocalSubscription)
     finally:
         install(None)
         rclpy.try_shutdown(context=context)
