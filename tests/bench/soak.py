@@ -95,7 +95,8 @@ def main() -> None:
     threading.Thread(target=sample, daemon=True).start()
     result = launcher.run()
     done.set()
-    print(f"\nsoak: {args.seconds:g} s simulated in {time.monotonic() - t0:.0f} s wall, exit {result.exit_code}")
+    ended = "stopped early" if result.exit_code == 130 else f"{args.seconds:g} s simulated"
+    print(f"\nsoak: {ended} after {time.monotonic() - t0:.0f} s wall, exit {result.exit_code}")
     print(f"{'process':14s} {'first MB':>9s} {'last MB':>8s} {'peak MB':>8s} {'growth MB':>9s} samples")
     for name, kbs in sorted(samples.items()):
         print(f"{name:14s} {kbs[0] / 1024:9.1f} {kbs[-1] / 1024:8.1f} {max(kbs) / 1024:8.1f} "
