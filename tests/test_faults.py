@@ -37,7 +37,7 @@ def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str],
     assert pids, f"no {victim} process found:\n{log}"
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
-    out, _ = proc.communicate(timeout=180)
+    out, _ = proc.communicate(timeout=900)     # a guard against a hang: a 15 s run took 200 s at 0.07x
     assert not processes_with(marker, exclude=("ddarm_sim.cli",)), "processes left behind"
     return proc.returncode, log + out, run_dir / "bag"
 
