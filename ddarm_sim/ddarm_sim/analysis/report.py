@@ -46,8 +46,9 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int 
     for stream in streams:
         for topic, _, msg in stream:
             if topic == "/ddarm/reference":
-                period_ns = int(round(msg.period * 1e9))
-                first_tick = 0 if start_ns is None else -(-start_ns // period_ns)
+                if period_ns is None:                   # the plant's period, from its first reference
+                    period_ns = int(round(msg.period * 1e9))
+                    first_tick = 0 if start_ns is None else -(-start_ns // period_ns)
                 windows = references.setdefault(int(msg.reference_id), [])
                 if windows and windows[-1][0] <= first_tick and int(msg.start_tick) <= first_tick:
                     windows.pop()           # begun before the first tick analysed, superseded
