@@ -4,8 +4,10 @@ counts what is missing, repeated and late."""
 from __future__ import annotations
 
 import struct
+import warnings
 
 import pytest
+from mcap.writer import IndexType, Writer
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
@@ -70,6 +72,31 @@ def test_a_truncated_bag_is_read_up_to_its_damaged_tail_with_a_warning(tmp_path)
     got = [log for _, log, _ in read_messages(f)]
     assert got == [k * 1_000_000 for k in range(30)]
     assert [log for _, log, _ in read_messages(f, end_ns=5_000_000)] == [k * 1_000_000 for k in range(5)]
+
+
+def test_a_whole_file_without_a_summary_is_read_without_a_warning(tmp_path):
+    """Another writer's MCAP (no index, no statistics, no summary section, but its footer
+    and closing magic): every message read, in written order, and not called truncated."""
+    path = tmp_path / "other.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f, index_types=IndexType.NONE, repeat_channels=False, repeat_schemas=False,
+                        use_statistics=False, use_summary_offsets=False)
+        writer.start("ros2", "another writer")
+        schema = writer.register_schema("rosgraph_msgs/msg/Clock", "ros2msg",
+                                        b"builtin_interfaces/Time clock\n" + b"=" * 80
+                                        + b"\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n")
+        channel = writer.register_channel("/clock", "cdr", schema)
+        written = [3, 1, 2, 5, 4]                       # log times (ms), not in order
+        for ms in written:
+            writer.add_message(channel, ms * 1_000_000, clock_cdr(ms * 1_000_000), ms * 1_000_000)
+        writer.finish()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                  # no warning of any kind
+        f = BagFile(path)
+        assert f.truncation is None and f.topics() == {"/clock": ("rosgraph_msgs/msg/Clock", 5)}
+        assert (f.start_ns, f.end_ns) == (1_000_000, 5_000_000)
+        assert [m.clock.nanosec // 1_000_000 for _, _, m in read_messages(f)] == written
+        assert [log // 1_000_000 for _, log, _ in read_messages(f, end_ns=3_500_000)] == [3, 1, 2]
 
 
 def test_a_file_that_is_not_mcap_is_refused_naming_it(tmp_path):

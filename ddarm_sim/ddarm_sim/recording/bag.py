@@ -23,7 +23,7 @@ from ddarm_description.errors import DDArmError, DDArmWarning
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Footer, Message, Schema
 from mcap.writer import CompressionType, Writer
 
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -260,19 +260,28 @@ class BagTruncatedWarning(DDArmWarning):
     """A bag read without its summary (its writer was killed): what is missing is said."""
 
 
-def _readable_records(f, position: list[int]):
-    """The records of an MCAP stream up to its first damaged one (a killed writer's
-    truncated tail), in file order; ``position[0]``: the end of the last one read."""
-    records = StreamReader(f, skip_magic=False).records
-    while True:
-        try:
-            record = next(records)
-        except StopIteration:
-            return
-        except Exception:              # the truncated tail: keep what came before
-            return
-        position[0] = f.tell()
-        yield record
+class _Records:
+    """The records of an MCAP stream in file order, up to its first damaged one (a killed
+    writer's truncated tail). Once read: ``end``, the end of the last record read;
+    ``complete``, whether the stream reached its footer (a whole file, summary or not)."""
+
+    def __init__(self, f) -> None:
+        self.f = f
+        self.end = 0
+        self.complete = False
+
+    def __iter__(self):
+        records = StreamReader(self.f, skip_magic=False).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except Exception:              # the truncated tail: keep what came before
+                return
+            self.end = self.f.tell()
+            self.complete = self.complete or isinstance(record, Footer)
+            yield record
 
 
 @dataclass(frozen=True)
@@ -294,13 +303,15 @@ class Truncation:
 class BagFile:
     """One bag's MCAP file for reading: a complete file through its summary; a truncated
     one (a killed writer's, no summary) through the records before its damaged tail, with a
-    :class:`BagTruncatedWarning` saying how much it holds. Its messages come in log-time
-    order when complete, in written order when truncated (a truncated file has no index)."""
+    :class:`BagTruncatedWarning` saying how much it holds; a whole file without a summary
+    (another writer's) record by record, without a warning. Its messages come in log-time
+    order through a summary, else in written order (such a file has no index)."""
 
     def __init__(self, bag: Path) -> None:
         self.bag = Path(bag)
         self.path = mcap_file(bag)
         self.truncation: Truncation | None = None
+        self.indexed = True             # read through its summary and index
         summary = None
         try:
             summary = summary_of(bag)
@@ -318,10 +329,13 @@ class BagFile:
             return
         require_magic(self.path)
         self.schemas, self.channels = {}, {}
-        position = [0]
+        self.indexed = False
         with open(self.path, "rb") as f:
-            self._count(self._collect(_readable_records(f, position)))
-        self.truncation = Truncation(self.path, position[0], self.path.stat().st_size,
+            stream = _Records(f)
+            self._count(self._collect(stream))
+        if stream.complete:             # whole, only without a summary (another writer's)
+            return
+        self.truncation = Truncation(self.path, stream.end, self.path.stat().st_size,
                                      sum(self.counts.values()), self.end_ns)
         warnings.warn(BagTruncatedWarning(self.truncation.text()), stacklevel=2)
 
@@ -363,7 +377,7 @@ class BagFile:
         and before ``end_ns``."""
         wanted = lambda ch: topics is None or ch.topic in topics     # noqa: E731
         with open(self.path, "rb") as f:
-            if self.truncation is None:
+            if self.indexed:
                 try:
                     yield from make_reader(f).iter_messages(topics=list(topics) if topics is not None else None,
                                                             starting_at=start_ns, ending_before=end_ns,
@@ -371,7 +385,7 @@ class BagFile:
                 except READ_ERRORS as exc:
                     raise damaged(self.path, self.bag, exc) from exc
                 return
-            for record in _readable_records(f, [0]):
+            for record in _Records(f):
                 if (isinstance(record, Message) and record.channel_id in self.channels
                         and (end_ns is None or record.log_time < end_ns)
                         and (start_ns is None or record.log_time >= start_ns)):
@@ -414,7 +428,7 @@ def recover(bag: Path) -> BagSummary:
         writer.start(profile="ros2", library="ddarm-recover")
         new_schema: dict[int, int] = {}
         new_channel: dict[int, int] = {}
-        for record in _readable_records(fin, [0]):
+        for record in _Records(fin):
             if isinstance(record, Schema) and record.id not in schemas:
                 schemas[record.id] = record
                 new_schema[record.id] = writer.register_schema(record.name, record.encoding, record.data)
