@@ -220,6 +220,9 @@ def test_analyze_writes_report_and_figures(launched):
     out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag),
                           "--scenario", SHORT], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
+    # the bag's reading shows its progress (a line each tenth when piped), to the end
+    shown = [line.rsplit(" ", 1)[1] for line in out.stdout.splitlines() if line.startswith("[analyze] reading the bag:")]
+    assert shown[-1] == "100.0%" and shown == sorted(shown, key=lambda p: float(p[:-1])) and len(shown) >= 5, out.stdout
     report = launched.bag.parent / "report.md"
     png = launched.bag.parent / "figures" / "run.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -73,62 +73,13 @@ def cmd_params(args) -> int:
 
 
 def _analyze(bag: Path, scenario_path: Path | None, start_s: float | None = None, end_s: float | None = None) -> int:
-    from ddarm_sim.analysis.report import bag_to_tape, write_report
-    from ddarm_sim.analysis.tape import HEAD_ROWS
-    from ddarm_sim.recording.bag import BagFile, read_messages
+    from ddarm_sim.analysis.report import analyze_bag
     from ddarm_sim.runs.scenario import load_scenario
-    if start_s is not None and end_s is not None and not end_s > start_s:
-        raise DDArmError(f"--end ({end_s:g} s) must be after --start ({start_s:g} s)")
-    if start_s is not None and start_s < 0:
-        raise DDArmError(f"--start must be >= 0 s, got {start_s:g}")
-    scenario = load_scenario(scenario_path) if scenario_path else None
-    bag_file = BagFile(bag)
-    first = next((m for _, _, m in read_messages(bag_file, {"/ddarm/reference"})), None)   # its first window
-    if scenario is not None and first is not None:
-        _check_bag_is_of(bag, first, scenario)
-    start_ns = None if start_s is None else int(round(start_s * 1e9))
-    end_ns = None if end_s is None else int(round(end_s * 1e9))
-    if start_ns is not None and bag_file.end_ns is not None and start_ns > bag_file.end_ns:
-        raise DDArmError(f"{bag}: --start {start_s:g} s is past the bag's end ({bag_file.end_ns * 1e-9:.3f} s)")
-    head_ns = None                      # at most HEAD_ROWS ticks: their decoded messages fit in memory
-    if first is not None and first.period > 0:
-        head_ns = (start_ns or 0) + HEAD_ROWS * int(round(first.period * 1e9))
-        if (end_ns is not None and end_ns <= head_ns) or bag_file.end_ns is None or bag_file.end_ns < head_ns:
-            head_ns = None
-    tape = bag_to_tape(bag_file, head_ns or end_ns, start_ns)
-    notes = []
-    if start_ns is not None or end_ns is not None or head_ns is not None:
-        notes.append(f"{bag_file.length_s:.3f} s recorded; metrics and figures over {tape.time_s[0]:.3f}-"
-                     f"{tape.time_s[-1]:.3f} s ({tape.num_rows} ticks"
-                     + (": a run is analysed up to HEAD_ROWS ticks at a time, analysis/tape.py)." if head_ns is not None
-                        else ", `--start` / `--end`)."))
-    if bag_file.truncation is not None:
-        planned = f" of the run's {first.end_tick + 1}" if first is not None else ""
-        notes.append(f"The bag is truncated (its recorder was killed?): {tape.num_rows} ticks{planned} are in it; "
-                     f"the rest is lost.")
-    report = write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
-                          scenario, note=" ".join(notes))
+    report = analyze_bag(bag, load_scenario(scenario_path) if scenario_path else None, start_s, end_s,
+                         progress=_progress("[analyze] reading the bag:", sys.stdout.isatty()))
     print(f"[analyze] report {report}")
     print(f"[analyze] figures {report.parent / 'figures'}")
     return 0
-
-
-def _check_bag_is_of(bag: Path, first, scenario) -> None:
-    """Refuse to analyse a bag as a scenario it was not recorded from: the bag's first
-    /ddarm/reference (``first``) must be the scenario's reference."""
-    import numpy as np
-    from ddarm_description.indirect_drive import select_arm
-    from ddarm_description.params import load_arm_params
-    reference = scenario.reference_object(select_arm(scenario.arm, load_arm_params()))
-    expected = reference.sample(max(first.num_samples, 1), scenario.period_s, first.start_tick).position
-    got = np.asarray(first.position, dtype=float).reshape(-1, 6)       # its first window
-    if (first.end_tick != scenario.num_ticks or got.shape != expected.shape
-            or not np.allclose(got, expected, rtol=0.0, atol=1e-9)):
-        moving = lambda a: [f"joint_{j + 1}" for j in range(6) if np.ptp(a[:, j]) > 1e-9] or ["none"]  # noqa: E731
-        raise DDArmError(f"{bag} was not recorded from scenario {scenario.name!r}: its reference differs "
-                         f"({first.end_tick + 1} samples, the first {got.shape[0]} moving {', '.join(moving(got))}; "
-                         f"the scenario's: {scenario.num_ticks + 1} samples, the first {expected.shape[0]} moving "
-                         f"{', '.join(moving(expected))})")
 
 
 def cmd_analyze(args) -> int:

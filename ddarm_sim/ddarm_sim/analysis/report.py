@@ -9,26 +9,32 @@ from __future__ import annotations
 import bisect
 import math
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from ddarm_control.ticks import stamp_ns
+from ddarm_description.errors import DDArmError
 from ddarm_sim.recording.bag import BagError, BagFile
 from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
+from ddarm_sim.analysis import tape as tapes
 from ddarm_sim.analysis.tape import TapeBuilder, Tape
 
 NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 
 
 
-def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int | None = None) -> Tape:
+def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int | None = None,
+                progress: Callable[[int, int], None] | None = None) -> Tape:
     """A launched run's tape; with ``start_ns`` / ``end_ns``, of its ticks in that time
     only (its first row: the first tick at or after ``start_ns``; the bag is read from its
     start up to ``end_ns``, the per-tick topics from ``start_ns``; of the references, only
     the windows those ticks use are kept). A bag may hold several references (a user's
     trajectories on /ddarm/joint_trajectory): each tick of each joint is analysed against
     the reference its servo followed there (the command's reference_id; ticks without a
-    command: the last reference known before them)."""
+    command: the last reference known before them). Only the topics a tape is made of are
+    decoded. ``progress(ms, total_ms)``: how much of the span to read has been read, in
+    milliseconds of log time."""
     bag = bag if isinstance(bag, BagFile) else BagFile(bag)
     rows: dict[str, dict[int, object]] = {}
     # id -> its windows in order (start tick, position, velocity): a reference comes in windows
@@ -37,14 +43,22 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int 
     period_ns = None
     servo: dict[tuple[int, int], object] = {}
     per_tick = ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state")
+    # what a tape is made of: the references, the per-tick topics, the servos' commands
+    used = {t for t in bag.topics() if t in per_tick or t.endswith("/command")}
     if start_ns is None:
-        streams = [bag.decoded(end_ns=end_ns)]
+        streams = [bag.decoded(used | {"/ddarm/reference"}, end_ns=end_ns)]
     else:                           # references begun before start_ns; then the per-tick topics
         streams = [bag.decoded({"/ddarm/reference"}, end_ns=end_ns),
-                   bag.decoded(set(bag.topics()) - {"/ddarm/reference"}, end_ns=end_ns, start_ns=start_ns)]
+                   bag.decoded(used, end_ns=end_ns, start_ns=start_ns)]
+    span = _span_ms(bag, start_ns, end_ns)
+    shown = -1
     first_tick = None
     for stream in streams:
-        for topic, _, msg in stream:
+        for topic, log_ns, msg in stream:
+            if progress is not None and stream is streams[-1] and (ms := min(
+                    (log_ns - span[0]) // 1_000_000, span[1])) > shown:
+                shown = ms
+                progress(ms, span[1])
             if topic == "/ddarm/reference":
                 if period_ns is None:                   # the plant's period, from its first reference
                     period_ns = int(round(msg.period * 1e9))
@@ -59,6 +73,8 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int 
                 rows.setdefault(topic, {})[stamp_ns(msg.header.stamp)] = msg
             elif topic.endswith("/command"):
                 servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
+    if progress is not None:
+        progress(span[1], span[1])
     if not references or "/joint_states" not in rows:
         raise BagError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape "
                        f"(a bag recorded by `ddarm launch`)" + ("" if start_ns is None else
@@ -112,6 +128,15 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int 
         src = tape.position if name == "true_position" else tape.velocity
         arr[np.isnan(arr)] = src[np.isnan(arr)]
     return tape
+
+
+def _span_ms(bag: BagFile, start_ns: int | None, end_ns: int | None) -> tuple[int, int]:
+    """(first log time to read in ns, how many ms of log time from it to the last)."""
+    first = start_ns if start_ns is not None else (bag.start_ns or 0)
+    last = bag.end_ns if bag.end_ns is not None else first
+    if end_ns is not None:
+        last = min(last, end_ns)
+    return first, max((last - first) // 1_000_000, 1)
 
 
 def report_rows(tape: Tape, scenario=None) -> list[tuple[str, dict]]:
@@ -174,3 +199,58 @@ def write_report(tape: Tape, out_dir: Path, title: str, scenario=None, figures_t
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def analyze_bag(bag: "Path | str", scenario=None, start_s: float | None = None, end_s: float | None = None,
+                progress: Callable[[int, int], None] | None = None) -> Path:
+    """``ddarm analyze``: the report (and figures) of a recorded run beside its bag, over
+    ``start_s``..``end_s`` of it (seconds of log time; default the whole run, at most
+    HEAD_ROWS ticks from the start), checked against ``scenario`` when one is given.
+    ``progress``: that of reading the bag (``bag_to_tape``). Returns the report's path."""
+    if start_s is not None and end_s is not None and not end_s > start_s:
+        raise DDArmError(f"--end ({end_s:g} s) must be after --start ({start_s:g} s)")
+    if start_s is not None and start_s < 0:
+        raise DDArmError(f"--start must be >= 0 s, got {start_s:g}")
+    bag_file = BagFile(bag)
+    first = next((m for _, _, m in bag_file.decoded({"/ddarm/reference"})), None)   # its first window
+    if scenario is not None and first is not None:
+        check_bag_is_of(bag, first, scenario)
+    start_ns = None if start_s is None else int(round(start_s * 1e9))
+    end_ns = None if end_s is None else int(round(end_s * 1e9))
+    if start_ns is not None and bag_file.end_ns is not None and start_ns > bag_file.end_ns:
+        raise DDArmError(f"{bag}: --start {start_s:g} s is past the bag's end ({bag_file.end_ns * 1e-9:.3f} s)")
+    head_ns = None                      # at most HEAD_ROWS ticks: their decoded messages fit in memory
+    if first is not None and first.period > 0:
+        head_ns = (start_ns or 0) + tapes.HEAD_ROWS * int(round(first.period * 1e9))
+        if (end_ns is not None and end_ns <= head_ns) or bag_file.end_ns is None or bag_file.end_ns < head_ns:
+            head_ns = None
+    tape = bag_to_tape(bag_file, head_ns or end_ns, start_ns, progress)
+    notes = []
+    if start_ns is not None or end_ns is not None or head_ns is not None:
+        notes.append(f"{bag_file.length_s:.3f} s recorded; metrics and figures over {tape.time_s[0]:.3f}-"
+                     f"{tape.time_s[-1]:.3f} s ({tape.num_rows} ticks"
+                     + (": a run is analysed up to HEAD_ROWS ticks at a time, analysis/tape.py)." if head_ns is not None
+                        else ", `--start` / `--end`)."))
+    if bag_file.truncation is not None:
+        planned = f" of the run's {first.end_tick + 1}" if first is not None else ""
+        notes.append(f"The bag is truncated (its recorder was killed?): {tape.num_rows} ticks{planned} are in it; "
+                     f"the rest is lost.")
+    return write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
+                        scenario, note=" ".join(notes))
+
+
+def check_bag_is_of(bag: "Path | str", first, scenario) -> None:
+    """Refuse to analyse a bag as a scenario it was not recorded from: the bag's first
+    /ddarm/reference (``first``) must be the scenario's reference."""
+    from ddarm_description.indirect_drive import select_arm
+    from ddarm_description.params import load_arm_params
+    reference = scenario.reference_object(select_arm(scenario.arm, load_arm_params()))
+    expected = reference.sample(max(first.num_samples, 1), scenario.period_s, first.start_tick).position
+    got = np.asarray(first.position, dtype=float).reshape(-1, 6)       # its first window
+    if (first.end_tick != scenario.num_ticks or got.shape != expected.shape
+            or not np.allclose(got, expected, rtol=0.0, atol=1e-9)):
+        moving = lambda a: [f"joint_{j + 1}" for j in range(6) if np.ptp(a[:, j]) > 1e-9] or ["none"]  # noqa: E731
+        raise DDArmError(f"{bag} was not recorded from scenario {scenario.name!r}: its reference differs "
+                         f"({first.end_tick + 1} samples, the first {got.shape[0]} moving {', '.join(moving(got))}; "
+                         f"the scenario's: {scenario.num_ticks + 1} samples, the first {expected.shape[0]} moving "
+                         f"{', '.join(moving(expected))})")
