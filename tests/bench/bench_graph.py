@@ -33,7 +33,8 @@ from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import load_scenario
-from ddarm_sim.runs.simulate import simulate
+from ddarm_sim.plant.plant import Plant
+from ddarm_sim.runs.simulate import plant_config, simulate
 
 
 def scenario_file(seconds: float, directory: Path) -> Path:
@@ -77,6 +78,21 @@ def in_process(path: Path) -> float:
     t0 = time.perf_counter()
     simulate(s)
     return s.duration_s / (time.perf_counter() - t0)
+
+
+def core_split(path: Path) -> tuple[float, float]:
+    """(wall us per tick of ``simulate``, of which ``Plant.step`` alone): the plant stepped
+    again through the voltages the run commanded, without the servos and the tape."""
+    s = load_scenario(path)
+    t0 = time.perf_counter()
+    tape = simulate(s)
+    whole = time.perf_counter() - t0
+    plant = Plant(load_arm_params(), plant_config(s), s.q0)
+    volts = np.asarray(tape.voltage[:-1])
+    t0 = time.perf_counter()
+    for u in volts:
+        plant.step(u)
+    return whole / len(volts) * 1e6, (time.perf_counter() - t0) / len(volts) * 1e6
 
 
 def realtime(path: Path) -> dict:
@@ -149,12 +165,19 @@ def main() -> None:
         floor_rk4 = statistics.median(bare_pinocchio(args.seconds, "rk4") for _ in range(args.runs))
         core = statistics.median(in_process(path) for _ in range(args.runs))
         rows["floor_euler"], rows["floor_rk4"] = {"rtf": floor}, {"rtf": floor_rk4}
-        rows["simulate"] = {"rtf": core, "of_floor_euler": core / floor, "of_floor_rk4": core / floor_rk4}
+        tick_us, step_us = (statistics.median(x) for x in zip(*(core_split(path) for _ in range(args.runs))))
+        rows["simulate"] = {"rtf": core, "of_floor_euler": core / floor, "of_floor_rk4": core / floor_rk4,
+                            "tick_us": tick_us, "plant_step_us": step_us}
         print(f"{'bare Pinocchio loop (aba + PD, Euler), floor':48s} {floor:8.2f} x real time", flush=True)
         print(f"{'same loop with the plant RK4 (4 aba per tick)':48s} {floor_rk4:8.2f} x real time", flush=True)
         print(f"{'ddarm simulate (the core in-process)':48s} {core:8.2f} x real time   "
               f"{core / floor:.3f} of the floor, {core / floor_rk4:.3f} of the RK4 floor (target >= 0.5)",
               flush=True)
+        # the target's budget: a tick of simulate in 2 RK4-floor ticks, of which the rest takes its share
+        budget = 2e3 / floor_rk4                      # us: the RK4 floor ticks in 1e3 / rtf us
+        print(f"    a tick {tick_us:.0f} us: Plant.step {step_us:.0f} us, the rest (servos, reference, tape) "
+              f"{tick_us - step_us:.0f} us; 0.5 of the RK4 floor is {budget:.0f} us a tick, which leaves "
+              f"Plant.step {budget - (tick_us - step_us):.0f} us", flush=True)
         for label, layout, target in (("graph, every node in one process (container)", "container", 3.0),
                                       ("graph, servos composed, recorder on", "composed", 1.5),
                                       ("graph, one process per node, recorder on", "separate", 1.0)):
