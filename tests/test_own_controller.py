@@ -131,7 +131,9 @@ def test_an_external_joint_that_never_answers_fails_the_start_naming_it(tmp_path
     code = run.join()
     text = run.text()
     assert code == 1 and "node plant died" in text, text
-    assert "cannot start" in text and "no command yet from joint_6 (external" in text, text
+    # joint_6 named as the external one; on a loaded machine the launch's own servos may not
+    # have answered within the 3 s either, and are named before it
+    assert "cannot start" in text and re.search(r"no command yet from (joint_\d, )*joint_6 \(external", text), text
 
 
 def test_a_second_publisher_on_a_joint_s_command_topic_is_named(ros_domain):
