@@ -73,7 +73,7 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int 
                 rows.setdefault(topic, {})[stamp_ns(msg.header.stamp)] = msg
             elif topic.endswith("/command"):
                 servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
-    if progress is not None:
+    if progress is not None and shown < span[1]:       # the end shown once
         progress(span[1], span[1])
     if not references or "/joint_states" not in rows:
         raise BagError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape "
