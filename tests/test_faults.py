@@ -18,8 +18,12 @@ from ddarm_sim.testing import RosDomain, pick_domain_id, processes_with
 pytestmark = pytest.mark.ros
 
 
-def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str],
-                     scenario: str = "default", env: dict[str, str] | None = None) -> tuple[int, str, Path]:
+def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str], scenario: str = "default",
+                     env: dict[str, str] | None = None, stop_when: tuple[str, str] | None = None
+                     ) -> tuple[int, str, Path]:
+    """``ddarm launch`` with ``victim`` killed at 1 s simulated; the run goes to its end, or
+    with ``stop_when`` (a node's log file of the run, a text) is stopped by a SIGINT to the
+    launcher once that node has logged the text (an event, not a duration)."""
     run_dir = tmp_path / "killed-run"
     proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", scenario, "--run-dir", str(run_dir),
                              "--quiet", "--domain-id", str(pick_domain_id()), *extra],
@@ -37,6 +41,13 @@ def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str],
     assert pids, f"no {victim} process found:\n{log}"
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
+    if stop_when is not None:
+        node_log, text = run_dir / "logs" / stop_when[0], stop_when[1]
+        deadline = time.monotonic() + 300
+        while (proc.poll() is None and time.monotonic() < deadline
+               and text not in (node_log.read_text(errors="replace") if node_log.exists() else "")):
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=900)     # a guard against a hang: a 15 s run took 200 s at 0.07x
     assert not processes_with(marker, exclude=("ddarm_sim.cli",)), "processes left behind"
     return proc.returncode, log + out, run_dir / "bag"
@@ -138,9 +149,10 @@ SHORT_LEASE = """  <participant profile_name="short_lease" is_default_profile="t
 def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
     """The servos keep the feedforward already received (its window's), go on
     commanding every tick, and report the node gone once DDS notices (its lease: 5 s
-    here, SHORT_LEASE)."""
+    here, SHORT_LEASE); the run is stopped once they have (a run long enough for any
+    machine's speed)."""
     scenario = tmp_path / "long.yaml"
-    scenario.write_text("name: long\ndescription: ff killed\nduration_s: 15.0\n"
+    scenario.write_text("name: long\ndescription: ff killed\nduration_s: 300.0\n"
                         "initial_position_deg: [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]\n"
                         "reference:\n  - {type: sinusoid, joint: joint_4, amplitude_deg: 10.0, frequency_hz: 0.5}\n"
                         "feedforward: {components: full}\n")
@@ -149,20 +161,24 @@ def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
     profile.write_text(own.replace("</profiles>", SHORT_LEASE + "</profiles>"))
     code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_control/feedforward", [], scenario=str(scenario),
                                       env={"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile),
-                                           "RMW_FASTRTPS_USE_QOS_FROM_XML": "1"})
-    assert code == 1 and "node feedforward died" in log, log
+                                           "RMW_FASTRTPS_USE_QOS_FROM_XML": "1"},
+                                      stop_when=("servos.log", "feedforward node gone"))
+    assert code == 128 + signal.SIGINT and "node feedforward died" in log, log
     with AnyReader([bag]) as reader:
-        reports, plant, ticks4 = [], [], set()
-        for conn, _, raw in reader.messages():
+        gone_at, plant, ticks4 = None, [], {}
+        for conn, log_ns, raw in reader.messages():
             if conn.topic == "/ddarm/servo_joint_4/status":
-                reports += [s.message for s in reader.deserialize(raw, conn.msgtype).status]
+                if any("feedforward node gone" in s.message for s in reader.deserialize(raw, conn.msgtype).status):
+                    gone_at = log_ns if gone_at is None else gone_at
             elif conn.topic == "/ddarm/plant/status":
                 plant += [s.message for s in reader.deserialize(raw, conn.msgtype).status]
             elif conn.topic == "/ddarm/joint_4/command":
-                ticks4.add(reader.deserialize(raw, conn.msgtype).tick)
-    assert any("feedforward node gone" in m for m in reports), reports
+                ticks4[reader.deserialize(raw, conn.msgtype).tick] = log_ns
+    assert gone_at is not None, "no report of the feedforward node gone"
     assert not any("no command" in m for m in plant), plant          # no joint was faulted
-    assert len(ticks4) >= 15_000                                     # every tick answered
+    last = max(ticks4)
+    assert last > 1000 and set(ticks4) == set(range(last + 1))      # every tick answered, past the kill
+    assert ticks4[last] > gone_at                                    # and on after the report
 
 
 def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):
