@@ -47,6 +47,7 @@ def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str], scenario: st
         while (proc.poll() is None and time.monotonic() < deadline
                and text not in (node_log.read_text(errors="replace") if node_log.exists() else "")):
             time.sleep(0.2)
+        time.sleep(1.0)                        # its status goes out just after the log line
         proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=900)     # a guard against a hang: a 15 s run took 200 s at 0.07x
     assert not processes_with(marker, exclude=("ddarm_sim.cli",)), "processes left behind"
@@ -149,8 +150,8 @@ SHORT_LEASE = """  <participant profile_name="short_lease" is_default_profile="t
 def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
     """The servos keep the feedforward already received (its window's), go on
     commanding every tick, and report the node gone once DDS notices (its lease: 5 s
-    here, SHORT_LEASE); the run is stopped once they have (a run long enough for any
-    machine's speed)."""
+    here, SHORT_LEASE); the run is stopped once joint 4's servo has (each of the six
+    notices on its own watchdog tick), so it is long enough whatever the machine's speed."""
     scenario = tmp_path / "long.yaml"
     scenario.write_text("name: long\ndescription: ff killed\nduration_s: 300.0\n"
                         "initial_position_deg: [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]\n"
@@ -162,7 +163,7 @@ def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
     code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_control/feedforward", [], scenario=str(scenario),
                                       env={"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile),
                                            "RMW_FASTRTPS_USE_QOS_FROM_XML": "1"},
-                                      stop_when=("servos.log", "feedforward node gone"))
+                                      stop_when=("servos.log", "[servo_joint_4]: feedforward node gone"))
     assert code == 128 + signal.SIGINT and "node feedforward died" in log, log
     with AnyReader([bag]) as reader:
         gone_at, plant, ticks4 = None, [], {}
