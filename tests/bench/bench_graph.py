@@ -73,16 +73,9 @@ def bare_pinocchio(seconds: float, scheme: str = "semi_implicit_euler") -> float
     return seconds / (time.perf_counter() - t0)
 
 
-def in_process(path: Path) -> float:
-    s = load_scenario(path)
-    t0 = time.perf_counter()
-    simulate(s)
-    return s.duration_s / (time.perf_counter() - t0)
-
-
-def core_split(path: Path) -> tuple[float, float]:
-    """(wall us per tick of ``simulate``, of which ``Plant.step`` alone): the plant stepped
-    again through the voltages the run commanded, without the servos and the tape."""
+def in_process(path: Path) -> tuple[float, float, float]:
+    """``simulate``: (real-time factor, wall us per tick, of which ``Plant.step`` alone: the
+    plant stepped again through the voltages the run commanded, without servos or tape)."""
     s = load_scenario(path)
     t0 = time.perf_counter()
     tape = simulate(s)
@@ -92,7 +85,7 @@ def core_split(path: Path) -> tuple[float, float]:
     t0 = time.perf_counter()
     for u in volts:
         plant.step(u)
-    return whole / len(volts) * 1e6, (time.perf_counter() - t0) / len(volts) * 1e6
+    return s.duration_s / whole, whole / len(volts) * 1e6, (time.perf_counter() - t0) / len(volts) * 1e6
 
 
 def realtime(path: Path) -> dict:
@@ -163,9 +156,8 @@ def main() -> None:
         path = scenario_file(args.seconds, Path(d))
         floor = statistics.median(bare_pinocchio(args.seconds) for _ in range(args.runs))
         floor_rk4 = statistics.median(bare_pinocchio(args.seconds, "rk4") for _ in range(args.runs))
-        core = statistics.median(in_process(path) for _ in range(args.runs))
+        core, tick_us, step_us = (statistics.median(x) for x in zip(*(in_process(path) for _ in range(args.runs))))
         rows["floor_euler"], rows["floor_rk4"] = {"rtf": floor}, {"rtf": floor_rk4}
-        tick_us, step_us = (statistics.median(x) for x in zip(*(core_split(path) for _ in range(args.runs))))
         rows["simulate"] = {"rtf": core, "of_floor_euler": core / floor, "of_floor_rk4": core / floor_rk4,
                             "tick_us": tick_us, "plant_step_us": step_us}
         print(f"{'bare Pinocchio loop (aba + PD, Euler), floor':48s} {floor:8.2f} x real time", flush=True)
