@@ -119,6 +119,24 @@ def test_missing_commands_are_re_sent_then_faulted_to_u_0():
     assert kinds(d.on_timer(62.1, READY))[0] is Fault   # after a step: fault_s (1 s)
 
 
+def test_a_tick_that_waits_is_re_sent_ever_less_often_and_a_new_tick_starts_again_at_resend_s():
+    """Re-sends of one tick after 10, 20, 40, 80, 160 ms, then every 250 ms (a quarter of
+    fault_s): 10 in the 1.8 s a tick waits, not the 180 of a fixed 10 ms; the next tick's
+    first re-send comes 10 ms after it again."""
+    d = started()
+    t, times = 0.0, []
+    while t < 1.8:                                  # a 1 ms timer, nothing answered
+        t = round(t + 0.001, 6)
+        if d.barrier.ready() or d.finished:
+            break
+        if kinds(d.on_timer(t, READY)) == [Resend]:
+            times.append(t)
+    gaps = np.diff([0.0, *times])
+    assert np.allclose(gaps, [0.011, 0.021, 0.041, 0.081, 0.161] + [0.251] * 5, atol=1.1e-3), gaps
+    assert kinds(tick_all(d, t)) == [Publish] and d.tick_resends == 0
+    assert kinds(d.on_timer(t + 0.009, READY)) == [] and kinds(d.on_timer(t + 0.011, READY)) == [Resend]
+
+
 def tick_all(d: LockstepDriver, now: float) -> list:
     """Every joint's command for the current tick; the actions of the last one."""
     tick = d.barrier.tick

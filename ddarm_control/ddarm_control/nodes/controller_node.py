@@ -81,6 +81,7 @@ class ControllerNode(GraphNode):
         self.reference_id = 0
         self.feedforward: tuple[int, int, int, np.ndarray] | None = None   # (id, start, end, torques)
         self.answered: tuple[int, list[JointCommand]] | None = None
+        self.waiting_state: JointState | None = None     # the latest state, waiting for a window
         self.get_logger().info(f"controller {type(self.controller).__name__} ({p['class_path']}) ready "
                                f"for {', '.join(self.joints)}")
 
@@ -91,6 +92,7 @@ class ControllerNode(GraphNode):
             self.status.refuse("reference", str(exc))
             return
         self.reference_id = msg.reference_id
+        self._answer_waiting_state()
 
     def on_feedforward(self, msg: FeedforwardTorque) -> None:
         try:
@@ -98,8 +100,17 @@ class ControllerNode(GraphNode):
                                 conv.msg_to_feedforward(msg, self.names))
         except ValueError as exc:
             self.status.refuse("feedforward", str(exc))
+            return
+        self._answer_waiting_state()
+
+    def _answer_waiting_state(self) -> None:
+        """The state that waited for this window is answered now, not at its re-send."""
+        msg, self.waiting_state = self.waiting_state, None
+        if msg is not None:
+            self.on_state(msg)
 
     def on_state(self, msg: JointState) -> None:
+        self.waiting_state = None
         tick = self.clock.tick_of(msg.header.stamp)
         if tick is None:
             self.status.refuse("joint_state", "stamp is not a tick's time")
@@ -116,6 +127,7 @@ class ControllerNode(GraphNode):
             ff_row = window_row(ff[1], ff[3].shape[0], ff[2], tick)
         if row is None or (self.require_feedforward and ff_row is None):
             self.status.count("waiting_reference" if row is None else "waiting_feedforward")
+            self.waiting_state = msg              # answered when the window comes
             return
         if list(msg.name) != self.names or len(msg.position) != 6 or len(msg.velocity) != 6:
             self.status.refuse("joint_state", f"expected position and velocity of {self.names}, got {list(msg.name)}")

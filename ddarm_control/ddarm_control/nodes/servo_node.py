@@ -92,6 +92,7 @@ class ServoNode(GraphNode):
         self.law = ServoLaw(servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"]))
         self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
         self.answered_msg: JointCommand | None = None
+        self.waiting_state: JointState | None = None     # the latest state, waiting for a window
         self.wait_for_recorder = p["wait_for_recorder"]
         self.publish_servo_state = p["publish_servo_state"]
         self.status = StatusReporter(self, self.get_name())
@@ -122,6 +123,7 @@ class ServoNode(GraphNode):
         self.core.set_reference(ref.joint(self.index), msg.reference_id)
         del ref, msg
         release_memory()
+        self._answer_waiting_state()
 
     def on_feedforward(self, msg: FeedforwardTorque) -> None:
         try:
@@ -133,6 +135,14 @@ class ServoNode(GraphNode):
                                   msg.start_tick, msg.end_tick)
         del torque, msg
         release_memory()
+        self._answer_waiting_state()
+
+    def _answer_waiting_state(self) -> None:
+        """The state that waited for this window is answered now, not at its re-send
+        (which the plant sends ever less often while a tick waits)."""
+        msg, self.waiting_state = self.waiting_state, None
+        if msg is not None:
+            self._answer(msg)
 
     def watchdog(self) -> None:
         """Report a plant or feedforward node that has gone (the servo only ever answers
@@ -153,11 +163,14 @@ class ServoNode(GraphNode):
                                                     "already received (feedback alone for new references)")
 
     def on_state(self, msg: JointState) -> None:
-
         self.last_state_at = time.monotonic()
         if "plant" in self.reported_missing:
             self.reported_missing.discard("plant")
             self.status.report(StatusReporter.OK, "state from the plant again")
+        self._answer(msg)
+
+    def _answer(self, msg: JointState) -> None:
+        self.waiting_state = None
         tick = self.clock.tick_of(msg.header.stamp)
         if tick is None:
             self.status.refuse("joint_state", f"stamp {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} s "
@@ -181,6 +194,8 @@ class ServoNode(GraphNode):
         out = self.core.answer(tick, position, velocity)
         if isinstance(out, Waiting):
             self.status.count(out.value)
+            if out in (Waiting.REFERENCE, Waiting.FEEDFORWARD):
+                self.waiting_state = msg          # answered when the window comes
             return
         if out.repeat:
             self.pub_cmd.publish(self.answered_msg)      # a re-sent state: the same answer

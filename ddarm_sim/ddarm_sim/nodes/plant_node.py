@@ -16,7 +16,7 @@ The rules of time (start-up, lockstep, re-sends, faults, realtime) are the pure 
 of ddarm_sim.runs.lockstep; this node hands them the wall-clock time and what arrived,
 and carries out what they return. Lockstep (default): the plant integrates one period
 only when all six commands stamped k have arrived; missing commands: the state is
-re-sent after ``resend_timeout_s``; after ``fault_timeout_s`` the missing joints get
+re-sent after ``resend_timeout_s``, then after twice the last gap (lockstep.resend_gap); after ``fault_timeout_s`` the missing joints get
 u = 0 (back-EMF braking only, eq. 8), the fault is reported, and the run goes on.
 Realtime: a wall-clock timer advances with each joint's latest command, faulting
 commands older than ``command_max_age_s``. An exception in the physics ends the run:
@@ -73,8 +73,8 @@ PARAMETERS = [
     Param("torque_noise_sd", [0.0] * 6, "torque disturbance noise sd, per tick", "N m", read_only=True),
     Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s",
           0.0, 1.0e7, read_only=True),
-    Param("resend_timeout_s", 0.01, "re-send the state when commands are missing this long", "s",
-          0.001, 10.0),
+    Param("resend_timeout_s", 0.01, "re-send the state when commands are missing this long (then after "
+          "twice the last gap, up to fault_timeout_s / 4)", "s", 0.001, 10.0),
     Param("fault_timeout_s", 1.0, "declare missing commands a fault after this long", "s", 0.01, 60.0),
     Param("startup_timeout_s", 60.0, "wait this long for the first complete tick", "s", 0.1, 600.0),
     Param("command_max_age_s", 0.01, "realtime mode: a command older than this is a fault", "s",

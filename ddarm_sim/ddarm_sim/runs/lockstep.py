@@ -15,7 +15,11 @@ never came).
 Lockstep: at tick k the plant has published the state for t_k; it advances to t_k+1 when
 every joint that is not faulted has a valid command stamped k (``LockstepBarrier``).
 Commands for other ticks are ignored and counted. The state is re-sent after
-``resend_s`` without progress; a joint whose command is missing for ``fault_s`` is
+``resend_s`` without progress, and again after twice the last gap (``resend_gap``, up to
+a quarter of ``fault_s``): a lost message is re-sent at once, while a graph that waits
+for something else (a servo waiting for its next reference window answers as soon as the
+window comes) is not flooded with re-sent states and repeated answers, which would
+overflow the recorder's transport queue. A joint whose command is missing for ``fault_s`` is
 faulted and gets the safe input u = 0 until a valid command for the current tick comes
 again. The barrier moves only once the step has been computed: a step that raises leaves
 the barrier on its tick (the node then stops the run).
@@ -240,6 +244,7 @@ class LockstepDriver(_Driver):
         self.barrier = LockstepBarrier(tick=plant.state.tick)
         self.started = False          # a tick has been stepped
         self.resends = 0
+        self.tick_resends = 0         # re-sends of the current tick (their gaps double)
         if recorder_window is not None and recorder_window < 1:
             raise ValueError(f"recorder_window must be >= 1 tick (or None: no flow control), got {recorder_window}")
         self.recorder_window = recorder_window
@@ -310,8 +315,9 @@ class LockstepDriver(_Driver):
             if self.barrier.ready():
                 actions += self._advance_unless_held(now)
             return actions
-        if now - (self.sent_at or 0.0) > self.timing.resend_s:
+        if now - (self.sent_at or 0.0) > resend_gap(self.timing, self.tick_resends):
             self.resends += 1
+            self.tick_resends += 1
             self.sent_at = now
             return [Resend()]
         return []
@@ -320,8 +326,16 @@ class LockstepDriver(_Driver):
         u, faulted = self.barrier.pending()
         actions = self._step(now, u, faulted)       # raises: the barrier stays on its tick
         self.barrier.commit()
+        self.tick_resends = 0
         self.started = True
         return actions
+
+
+def resend_gap(timing: Timing, resent: int) -> float:
+    """How long the plant waits before re-sending a tick already re-sent ``resent`` times:
+    ``resend_s`` doubled each time, at most a quarter of ``fault_s`` (so a joint is faulted
+    only after several re-sends), never less than ``resend_s``."""
+    return max(timing.resend_s, min(timing.resend_s * 2.0 ** min(resent, 30), timing.fault_s / 4.0))
 
 
 def histogram_bin(seconds: float) -> int:
