@@ -4,6 +4,7 @@ why; a failing plant step ends the run naming the plant."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -160,6 +161,11 @@ def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path):
     assert stopped, out.getvalue()
     assert result.exit_code == 1 and "no progress for 3 s" in out.getvalue(), out.getvalue()
     assert time.monotonic() - t0 < 100                      # not the scenario's 600 s
+    # where each process was: its threads' stacks in its log (the stopped plant's written
+    # once it was continued), and the process went on to its clean stop
+    for name in ("plant", "servos", "recorder"):
+        log = (run / "logs" / f"{name}.log").read_text()
+        assert re.search(r"(Current thread|Thread) 0x[0-9a-f]+ \(most recent call first\)", log), (name, log[-2000:])
     # the stopped plant was continued with its SIGINT (stop_all): it ended on it, not on SIGKILL
     plant = next(p for p in launcher.procs if p.name == "plant")
     assert plant.returncode != -signal.SIGKILL, plant.returncode

@@ -316,6 +316,19 @@ ExecutorKind = Literal["events", "single"]
 #: set by SIGINT or SIGTERM in a process run by ``run_node``: its loops end cleanly
 _SIGNALLED: list[int] = []
 
+#: a graph process given this signal writes the Python stack of each of its threads to
+#: stderr (its run log) and goes on: how ``ddarm launch`` shows where a stalled run's
+#: processes are (blocked in a DDS write, waiting in a callback) before it stops them
+STACK_DUMP_SIGNAL = signal.SIGUSR1
+
+
+def dump_stacks_on_signal() -> None:
+    """Install the stack dump of STACK_DUMP_SIGNAL (faulthandler: it runs in C, so a
+    thread blocked in native code, holding the GIL or not, is shown too)."""
+    import faulthandler
+    import sys
+    faulthandler.register(STACK_DUMP_SIGNAL, file=sys.stderr, all_threads=True)
+
 
 def stop_signalled() -> bool:
     """Whether SIGINT or SIGTERM has asked this process (``run_node``) to stop."""
@@ -341,6 +354,7 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
     from rclpy.signals import SignalHandlerOptions
 
     previous = {sig: signal.signal(sig, lambda n, f: _SIGNALLED.append(n)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    dump_stacks_on_signal()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     executor = None

@@ -28,7 +28,8 @@ from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ddarm_control.nodes.common import (CLOCK, JOINT_STATES, RECORDER_PROGRESS, Param, StatusReporter,
-                                        declare_parameters, latched_qos, progress_qos, publisher_qos)
+                                        declare_parameters, dump_stacks_on_signal, latched_qos, progress_qos,
+                                        publisher_qos)
 from ddarm_control.nodes.intra_process import GraphNode
 
 from ddarm_sim.runs import announce
@@ -298,6 +299,7 @@ def main(args=None) -> int:
             raise KeyboardInterrupt
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, stop)
+    dump_stacks_on_signal()
     try:
         node = RecorderNode()
         os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))      # this thread only

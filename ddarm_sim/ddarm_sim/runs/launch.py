@@ -363,7 +363,9 @@ class Launcher:
                     started, self._progress_at = True, time.monotonic()
                 if started and time.monotonic() - self._progress_at > self.stall_timeout_s:
                     self._say(f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
-                              f"simulated time has not moved): stopping the run")
+                              f"simulated time has not moved): stopping the run; where each process "
+                              f"was is in its log ({self.run_dir / 'logs'})")
+                    self._dump_stacks()
                     stalled, code = True, 1
                     break
                 for proc in self.procs:
@@ -430,6 +432,15 @@ class Launcher:
             self._say(f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
                       f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
                       + ", ".join(f"/ddarm/{j}/command" for j in self.external))
+
+    def _dump_stacks(self) -> None:
+        """Every live process writes its threads' Python stacks to its log (a stopped one
+        when it is continued, at the shutdown)."""
+        from ddarm_control.nodes.common import STACK_DUMP_SIGNAL      # the nodes' side of it (rclpy)
+        for proc in self.procs:
+            if proc.alive():
+                proc.signal(STACK_DUMP_SIGNAL)
+        time.sleep(1.0)
 
     def _shutdown(self) -> None:
         """Stop every node: the plant and controllers first, the recorder last (it closes
