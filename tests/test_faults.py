@@ -54,6 +54,36 @@ def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str], scenario: st
     return proc.returncode, log + out, run_dir / "bag"
 
 
+def test_a_localhost_graph_shares_no_memory_with_other_processes(tmp_path):
+    """No process of a launched localhost graph maps a Fast DDS shared-memory segment or
+    port: a node that shares one with the plant and dies holding its port's lock (SIGKILL,
+    a crash) blocks the plant's next write for ever (reproduced by
+    tests/bench/shm_kill.py; ddarm_sim/config/fastdds_localhost.xml says why)."""
+    domain = pick_domain_id()
+    run_dir = tmp_path / "run"
+    launch = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "hold", "--run-dir", str(run_dir),
+                               "--quiet", "--domain-id", str(domain)],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = ""
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and "simulated" not in log:
+            line = launch.stdout.readline()
+            log += line
+            if not line:
+                break
+        pids = processes_with(str(run_dir / "params.yaml"), exclude=("ddarm_sim.cli",))
+        assert len(pids) >= 6, log                  # plant, servos, ff, trajectory, tf, recorder
+        for pid in pids:
+            shared = {line.split()[-1] for line in Path(f"/proc/{pid}/maps").read_text().splitlines()
+                      if "/dev/shm/fast" in line}
+            assert not shared, (pid, Path(f"/proc/{pid}/cmdline").read_text(), shared)
+    finally:
+        launch.send_signal(signal.SIGINT)
+        out, _ = launch.communicate(timeout=120)
+    assert launch.returncode == 130, log + out
+
+
 def test_servo_killed_mid_run_gets_the_safe_input_and_the_rest_goes_on(tmp_path):
     code, log, bag = _launch_and_kill(tmp_path, "__node:=servo_joint_4", ["--separate-servos"])
     assert code == 1 and "node servo_joint_4 died" in log, log

@@ -95,10 +95,24 @@ def test_localhost_only_discovery_is_the_default_of_every_entry_point(tmp_path):
     from ddarm_sim.runs.launch import Launcher
     from ddarm_sim.runs.scenario import find_scenario
     from ddarm_sim.testing import graph_env
-    assert Launcher(find_scenario("default"), tmp_path / "a").env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    from ddarm_sim.runs.processes import localhost_profile
+    # Fast DDS: the loopback-only profile (UDP on 127.0.0.1, no shared memory), which
+    # rmw_fastrtps applies as is in its SYSTEM_DEFAULT range; another RMW: ROS's LOCALHOST
+    for env in (Launcher(find_scenario("default"), tmp_path / "a").env, graph_env(5)):
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+        assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(localhost_profile())
+        profile = localhost_profile().read_text()
+        assert "<address>127.0.0.1</address>" in profile and "<useBuiltinTransports>false" in profile
+    os.environ["RMW_IMPLEMENTATION"], saved = "rmw_cyclonedds_cpp", os.environ.get("RMW_IMPLEMENTATION")
+    try:
+        assert graph_env(5)["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    finally:
+        if saved is None:
+            del os.environ["RMW_IMPLEMENTATION"]
+        else:
+            os.environ["RMW_IMPLEMENTATION"] = saved
     assert Launcher(find_scenario("default"), tmp_path / "b",
                     localhost_only=False).env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
-    assert graph_env(5)["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     root = Path(__file__).resolve().parents[1]
     env = {k: v for k, v in os.environ.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
     out = subprocess.run(["bash", "-c", "source ros2_ws/env.sh >/dev/null && echo $ROS_AUTOMATIC_DISCOVERY_RANGE"],

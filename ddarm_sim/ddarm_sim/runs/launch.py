@@ -258,6 +258,7 @@ class Launcher:
         self.node_params = node_params or {}
         self.lease = claim_domain() if domain_id is None else None     # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
+        self.localhost_only = localhost_only
         self.env = graph_env(self.domain_id, localhost_only)
         # the nodes' own log files (rcl's) go with the run, not to ~/.ros/log
         self.env["ROS_LOG_DIR"] = str(self.run_dir / "logs" / "ros")
@@ -334,7 +335,7 @@ class Launcher:
         pfile = self.run_dir / "params.yaml"
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
         self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
-                  f"discovery {'localhost only' if self.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST' else 'NETWORK (open)'}, "
+                  f"discovery {'localhost only' if self.localhost_only else 'NETWORK (open)'}, "
                   f"{LAYOUT_WORDS[self.layout]}")
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
         interrupted: list[int] = []

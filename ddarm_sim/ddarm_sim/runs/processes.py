@@ -72,11 +72,29 @@ def pick_domain_id() -> int:
     return claim_domain().id
 
 
+def localhost_profile() -> Path:
+    """The Fast DDS profile of a localhost-only graph (its comment says why): the source
+    tree's, or share/ddarm_sim/config's."""
+    source = Path(__file__).resolve().parents[2] / "config" / "fastdds_localhost.xml"
+    if source.is_file():
+        return source
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory("ddarm_sim")) / "config" / "fastdds_localhost.xml"
+
+
 def graph_env(domain_id: int, localhost_only: bool = True) -> dict[str, str]:
+    """The environment of a graph's processes. Localhost only, with Fast DDS (the
+    default RMW): discovery and data over UDP on the loopback and no shared memory
+    (config/fastdds_localhost.xml); otherwise ROS's LOCALHOST range. ``localhost_only``
+    False: ROS's SUBNET range, with the shell's Fast DDS profile."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if localhost_only else "SUBNET"
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if localhost_only else "SUBNET"
+    if localhost_only and env["RMW_IMPLEMENTATION"] == "rmw_fastrtps_cpp":
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"     # the profile decides
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(localhost_profile())
+        env["RMW_FASTRTPS_USE_QOS_FROM_XML"] = "1"
     env["PYTHONUNBUFFERED"] = "1"
     return env
 

@@ -1,0 +1,53 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Fast DDS profile of a localhost-only DDArm graph (ddarm launch; the launcher sets it
+     with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, so rmw_fastrtps applies it as is).
+
+     UDP on the loopback interface only, no shared memory. Fast DDS 2.14's shared-memory
+     transport guards each receiving port with a process-shared mutex that is not robust:
+     a subscriber killed (SIGKILL, a crash, the OOM killer) while its listener holds it
+     leaves every publisher that writes to it blocked in that mutex for ever (a writer's
+     stack: SharedMemManager::Port::try_push -> interprocess_mutex::lock; seen here in 1
+     of 4 kills of a 2 kHz /joint_states subscriber). rmw_fastrtps's LOCALHOST range always
+     adds shared memory, so this profile does what LOCALHOST does (discovery by unicast to
+     127.0.0.1, up to 32 participants) without it: a graph node or a user's node that dies
+     cannot stop the plant. A node on LOCALHOST or SUBNET (ros2 topic echo, your
+     controller) still discovers the graph and talks to it over the loopback.
+
+     Data sharing off (what rmw_fastrtps sets when it does not take the QoS from XML):
+     Fast DDS shares a writer's pool of a plain type (rosgraph_msgs/Clock) with the readers
+     on the host, and notifies each through a process-shared mutex of its own, the same
+     hazard. Dynamic history memory: a reader frees a sample once it is taken, so a whole
+     reference is not kept by every subscriber (measured: a 1 h run's six servos held 4 GB
+     with the default preallocated pools). The ROS QoS of every topic still applies. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>ddarm_loopback_udp</transport_id>
+      <type>UDPv4</type>
+      <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+      <maxInitialPeersRange>32</maxInitialPeersRange>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="ddarm_localhost" is_default_profile="true">
+    <rtps>
+      <userTransports><transport_id>ddarm_loopback_udp</transport_id></userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+      <builtin>
+        <metatrafficUnicastLocatorList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </metatrafficUnicastLocatorList>
+        <initialPeersList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </initialPeersList>
+      </builtin>
+    </rtps>
+  </participant>
+  <data_writer profile_name="ddarm_writer" is_default_profile="true">
+    <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+    <qos><data_sharing><kind>OFF</kind></data_sharing></qos>
+  </data_writer>
+  <data_reader profile_name="ddarm_reader" is_default_profile="true">
+    <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+    <qos><data_sharing><kind>OFF</kind></data_sharing></qos>
+  </data_reader>
+</profiles>
