@@ -26,6 +26,12 @@
       <type>UDPv4</type>
       <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
       <maxInitialPeersRange>32</maxInitialPeersRange>
+      <!-- the OS default (net.core.rmem_default, 208 KiB here) dropped datagrams in the
+           suite's bursts (discovery as a graph starts; a reference window of ~1 MB in
+           64 KiB fragments, whose reliable topic recovers a lost fragment only at the
+           writer's next heartbeat). 4 MiB: what net.core.rmem_max allows here; where it
+           allows less, the kernel gives what it allows. -->
+      <receiveBufferSize>4194304</receiveBufferSize>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="ddarm_localhost" is_default_profile="true">
