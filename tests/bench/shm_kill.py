@@ -10,7 +10,7 @@ it (SIGKILL) 0-0.3 s after its 50th message, and checks that the publisher still
 the run ends with exit status 1; `py-spy dump --native --pid PID` shows the C++ side:
 ``SharedMemManager::Port::try_push`` waiting in ``interprocess_mutex::lock`` (the dead
 subscriber's port lock, which is not robust). Measured on this machine kind with the
-LOCALHOST range: stuck after the 4th kill (and after the 1st in another run); with
+LOCALHOST range: stuck after the 4th kill, the 1st and the 10th in three runs; with
 ``--ddarm``: 25 kills, never stuck. Not a test: it runs as long as it takes and its figure
 is a count.
 """
@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import os
 import random
-import signal
 import subprocess
 import sys
 import tempfile
@@ -27,11 +26,12 @@ import time
 from pathlib import Path
 
 PUBLISHER = """
-import faulthandler, signal, sys, time
+import sys, time
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
-faulthandler.register(signal.SIGUSR1, all_threads=True)
+from ddarm_control.nodes.common import dump_stacks_on_signal
+dump_stacks_on_signal()
 rclpy.init()
 node = rclpy.create_node("publisher")
 pub = node.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
@@ -68,9 +68,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--kills", type=int, default=40)
     ap.add_argument("--ddarm", action="store_true", help="the launcher's localhost profile (no shared memory)")
-    ap.add_argument("--domain-id", type=int, default=201)
+    ap.add_argument("--domain-id", type=int, help="default: a free one (claimed as a run claims it)")
     args = ap.parse_args()
-    from ddarm_sim.runs.processes import graph_env
+    from ddarm_control.nodes.common import STACK_DUMP_SIGNAL
+    from ddarm_sim.runs.processes import claim_domain, graph_env
+    if args.domain_id is None:
+        args.domain_id = claim_domain().id
     env = graph_env(args.domain_id) if args.ddarm else {
         **os.environ, "ROS_DOMAIN_ID": str(args.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     work = Path(tempfile.mkdtemp(prefix="shm_kill-"))
@@ -94,7 +97,7 @@ def main() -> int:
             time.sleep(1.5)
             if beats() == before:
                 print(f"kill {kill}: the publisher is STUCK (pid {publisher.pid}); its stack:", flush=True)
-                publisher.send_signal(signal.SIGUSR1)
+                publisher.send_signal(STACK_DUMP_SIGNAL)
                 time.sleep(1.0)
                 print(err.read_text())
                 return 1
