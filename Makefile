@@ -15,7 +15,7 @@ PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-figures
+.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-bench-table doc-figures
 
 all: build
 
@@ -74,6 +74,12 @@ doc-paper-table: $(STAMP_BUILD)
 	$(ENV)
 	ddarm reproduce --all --out report
 	DDARM_REPORT=report/README.md python ros2_ws/tools/doc_tables.py --write paper
+
+# The speed table of tests/bench/README.md: every row of the benchmark, on an idle machine.
+doc-bench-table: $(STAMP_BUILD)
+	$(ENV)
+	python tests/bench/bench_graph.py --seconds 10 --runs 3 --json tests/bench/bench.json
+	python ros2_ws/tools/doc_tables.py --write bench
 
 # The README's two pictures: the main job's figures, copied beside the docs.
 doc-figures: $(STAMP_BUILD)

@@ -78,9 +78,10 @@ def test_the_core_imports_no_ros():
                 assert n.split(".")[0] not in ROS, f"{f.relative_to(ROOT)} imports {n}"
 
 
-@pytest.mark.parametrize("name", ["parameters", "gains", "steps"])
+@pytest.mark.parametrize("name", ["parameters", "gains", "steps", "bench"])
 def test_documented_tables_are_generated_from_the_code(name):
-    """Each table of ros2_ws/tools/doc_tables.py is the one in its doc (make doc-tables)."""
+    """Each table of ros2_ws/tools/doc_tables.py is the one in its doc (make doc-tables;
+    bench: from the rows in tests/bench/bench.json, make doc-bench-table)."""
     import importlib.util
     spec = importlib.util.spec_from_file_location("doc_tables", ROOT / "ros2_ws/tools/doc_tables.py")
     tool = importlib.util.module_from_spec(spec)

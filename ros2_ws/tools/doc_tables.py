@@ -11,8 +11,11 @@ Each table lives in a doc between the markers ``<!-- NAME:begin -->`` and
   paper       ddarm_sim/ddarm_sim/experiments/README.md   every row of ``ddarm reproduce --all``
               (read from the report it wrote: DDARM_REPORT, default report/README.md;
               ``make doc-paper-table`` runs it, about 14 min)
+  bench       tests/bench/README.md     the speed of every row of tests/bench/bench_graph.py
+              (read from the rows it wrote: DDARM_BENCH, default tests/bench/bench.json;
+              ``make doc-bench-table`` runs it, about 20 min on an idle machine)
 tests/test_foundation.py checks that each documented table but ``paper`` (too slow to
-make in a test) is the generated one.
+make in a test) is the generated one; ``bench`` against the rows committed beside it.
 """
 from __future__ import annotations
 
@@ -135,12 +138,60 @@ def paper() -> str:
     return "\n".join(rows)
 
 
+def _cpu(cpu: dict[str, float]) -> str:
+    """CPU s per simulated s of each process; one process per servo as a range."""
+    servos = [v for k, v in cpu.items() if k.startswith("servo_joint_")]
+    parts = [f"{k} {v:.2f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])
+             if not k.startswith("servo_joint_")]
+    if servos:
+        parts.append(f"each of {len(servos)} servos {min(servos):.2f}-{max(servos):.2f}")
+    return ", ".join(parts)
+
+
+def bench() -> str:
+    """The speed table from the rows ``tests/bench/bench_graph.py --json`` wrote."""
+    import json
+    import os
+    path = Path(os.environ.get("DDARM_BENCH", ROOT / "tests" / "bench" / "bench.json"))
+    rows = json.loads(path.read_text())
+    sim, rt = rows["simulate"], rows["graph_realtime"]
+    out = ["| row | x real time | target | per-tick wall p50 / p99 | CPU s per simulated s |",
+           "|---|---|---|---|---|",
+           f"| bare Pinocchio loop (aba + PD, semi-implicit Euler): the floor | {rows['floor_euler']['rtf']:.3g} "
+           "| - | - | - |",
+           f"| the same loop with the plant's integrator (RK4: 4 aba per tick) | {rows['floor_rk4']['rtf']:.3g} "
+           "| - | - | - |",
+           f"| `ddarm simulate` (the core in-process) | {sim['rtf']:.3g} ({sim['of_floor_rk4']:.2f} of the RK4 "
+           f"floor) | 0.5 of the RK4 floor | a tick {sim['tick_us']:.0f} us, of which `Plant.step` "
+           f"{sim['plant_step_us']:.0f} us | - |"]
+    layouts = (("container", "every node in one process"), ("composed", "six servos composed, the default"),
+               ("separate", "one process per node"))
+    for layout, what in layouts:
+        r = rows[f"graph_{layout}"]
+        out.append(f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} | {r['target_rtf']:g} | "
+                   f"{r['p50_ms']:.2f} / {r['p99_ms']:.2f} ms | {_cpu(r['cpu_per_sim_s'])} |")
+    out.append(f"| graph on the wall clock (`--realtime`, composed) | - | period 1 ms | "
+               f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms | commands fresh {rt['fresh']}, stale {rt['stale']}, "
+               f"missing {rt['missing']} (joint-ticks); age p50 {rt['age_p50_ms']:.2f} ms, "
+               f"p99 {rt['age_p99_ms']:.2f} ms |")
+    graphs = [rows[f"graph_{layout}"] for layout, _ in layouts]
+    per_tick = [r["messages_per_tick"] for r in graphs]
+    resends = [r["resends"] for r in graphs]
+    complete = all(r["bag_complete"] for r in graphs)
+    out += ["", f"Measured with `--seconds {rows['seconds']:g} --runs {rows['runs']}` on {rows['machine']}. "
+            f"Graph rows: {min(per_tick):.1f}-{max(per_tick):.1f} recorded messages per tick, "
+            f"{min(resends)}-{max(resends)} re-sends, "
+            + ("every tick in the bag." if complete else "NOT every tick in the bag.")]
+    return "\n".join(out)
+
+
 TABLES: dict[str, tuple[Path, Callable[[], str]]] = {
     "parameters": (ROOT / "ddarm_sim" / "README.md", parameters),
     "gains": (ROOT / "ddarm_control" / "README.md", gains),
     "steps": (ROOT / "ddarm_control" / "README.md", steps),
     "speed": (ROOT / "ddarm_control" / "README.md", speed),
     "paper": (ROOT / "ddarm_sim" / "ddarm_sim" / "experiments" / "README.md", paper),
+    "bench": (ROOT / "tests" / "bench" / "README.md", bench),
 }
 
 

@@ -11,7 +11,8 @@ process per node). Median of --runs. Prints real-time factors (simulated s / wal
 per-tick wall time, CPU per simulated second per process, messages per tick, re-sends
 and whether every tick is in the bag; ``--json FILE`` writes the same rows
 (``floor_euler``, ``floor_rk4``, ``simulate``, ``graph_container``, ``graph_composed``,
-``graph_separate``, ``graph_realtime``) to compare runs. The last row runs the plant on the
+``graph_separate``, ``graph_realtime``) to compare runs; the table of tests/bench/README.md
+is made from them (``make doc-bench-table``). The last row runs the plant on the
 wall clock (``--realtime``): its tick period and how fresh the servos' commands are.
 """
 from __future__ import annotations
