@@ -138,6 +138,22 @@ def test_launched_graph_equals_simulate_bit_for_bit(launched):
         np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
 
 
+def test_a_recording_split_into_files_gives_the_simulate_bits_with_every_tick_in_it(tmp_path):
+    """The recorder's ``max_file_duration_s`` (rosbag2's --max-bag-duration) at 0.2 s for a
+    0.6 s run: four files, every tick of every per-tick topic in one of them, read back as
+    one bag with ``ddarm simulate``'s bits; rosbags reads the same messages."""
+    from ddarm_sim.testing import assert_same_bits
+    params = {**SAME_BITS, "recorder": {"max_file_duration_s": 0.2}}
+    result = Launcher(find_scenario(SHORT), tmp_path / "run", quiet=True, node_params=params).run()
+    assert result.exit_code == 0 and result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    files = sorted(p.name for p in result.bag.glob("*.mcap"))
+    assert files == [f"bag_{i}.mcap" for i in range(4)]
+    assert_same_bits(result.bag, find_scenario(SHORT))
+    counts = bagmod.info(result.bag).topics
+    with AnyReader([result.bag]) as reader:
+        assert sum(1 for _ in reader.messages()) == sum(n for _, n in counts.values())
+
+
 def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched):
     """/robot_description and /tf_static once, /tf at 50 Hz stamped with the state's
     stamp; the tip frame chained from the bag's /tf_static and /tf equals Table 1's DH

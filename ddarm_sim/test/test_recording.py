@@ -7,6 +7,7 @@ import struct
 import warnings
 
 import pytest
+import yaml
 from mcap.writer import IndexType, Writer
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -123,3 +124,94 @@ def test_tick_coverage_counts_missing_repeated_and_late_ticks():
         complete.add("/clock", clock_cdr(k * 1_000_000))
     assert complete.summary() == "every tick 0..9 of 1 per-tick topics recorded (0 repeats)"
     assert stamp_ns(b"\x00\x00\x00\x00" + struct.pack(">iI", 3, 5)) == 3_000_000_005    # big endian too
+
+
+def write_clock_bag(path, seconds: float, split_s: float = 0.0, *, close: bool = True) -> BagWriter:
+    """/clock and /tick at 100 Hz of log time for ``seconds``."""
+    bag = BagWriter(path, split_s=split_s)
+    bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", QOS, "")
+    for k in range(int(seconds * 100)):
+        t = k * 10_000_000
+        if k == 50:                                     # a topic that appears late
+            bag.add_topic("/late", "rosgraph_msgs/msg/Clock", QOS, "")
+        bag.write("/clock", clock_cdr(t), t, t)
+        if k >= 50:
+            bag.write("/late", clock_cdr(t + 1), t, t)
+    if close:
+        bag.close()
+    return bag
+
+
+def test_a_split_bag_reads_back_as_the_same_bag_in_one_file_and_rosbags_agrees(tmp_path):
+    """10 s of log time in files of 2 s: five files, each its own 2 s, metadata.yaml listing
+    them (rosbag2's split layout); read back message for message as the unsplit bag."""
+    write_clock_bag(tmp_path / "one", 10.0)
+    write_clock_bag(tmp_path / "split", 10.0, split_s=2.0)
+    files = sorted(p.name for p in (tmp_path / "split").glob("*.mcap"))
+    assert files == [f"split_{i}.mcap" for i in range(5)]
+    meta = yaml.safe_load((tmp_path / "split" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == files and meta["message_count"] == 1950
+    assert [f["message_count"] for f in meta["files"]] == [350, 400, 400, 400, 400]
+    assert [f["starting_time"]["nanoseconds_since_epoch"] for f in meta["files"]] == [i * 2 * 10**9 for i in range(5)]
+    one, split = BagFile(tmp_path / "one"), BagFile(tmp_path / "split")
+    assert split.topics() == one.topics() == {"/clock": ("rosgraph_msgs/msg/Clock", 1000),
+                                              "/late": ("rosgraph_msgs/msg/Clock", 950)}
+    assert (split.start_ns, split.end_ns) == (one.start_ns, one.end_ns)
+    rows = lambda b: [(ch.topic, m.log_time, m.data) for _, ch, m in b.messages()]      # noqa: E731
+    assert rows(split) == rows(one)
+    window = lambda b: [(ch.topic, m.log_time) for _, ch, m in b.messages({"/late"}, 5_000_000_000, 3_000_000_000)]  # noqa: E731
+    assert window(split) == window(one) and len(window(split)) == 200
+    with AnyReader([tmp_path / "split"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert sum(1 for _ in reader.messages()) == 1950
+
+
+def test_a_split_bag_frees_each_file_s_writer_and_its_chunk_indexes(tmp_path):
+    """What bounds a long recording's memory: a closed file's writer is gone."""
+    import gc
+    import weakref
+    bag = write_clock_bag(tmp_path / "bag", 1.0, split_s=0.5, close=False)
+    first = weakref.ref(bag.writer)
+    for k in range(100, 160):                                       # into the third file
+        bag.write("/clock", clock_cdr(k * 10_000_000), k * 10_000_000, k * 10_000_000)
+    gc.collect()
+    assert len(bag.files) == 4 and first() is None
+    bag.close()
+
+
+def test_a_split_bag_killed_in_its_last_file_is_read_with_a_warning_and_recovered(tmp_path):
+    bag = write_clock_bag(tmp_path / "bag", 5.0, split_s=2.0, close=False)
+    bag.flush()
+    bag._stream.close()                     # killed in its third file: no summary, no metadata.yaml
+    with pytest.warns(BagTruncatedWarning, match="bag_2.mcap: truncated"):
+        f = BagFile(tmp_path / "bag")
+    assert f.topics() == {"/clock": ("rosgraph_msgs/msg/Clock", 500), "/late": ("rosgraph_msgs/msg/Clock", 450)}
+    assert recover(tmp_path / "bag").topics == f.topics()
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert [x["message_count"] for x in meta["files"]] == [350, 400, 200]
+    with AnyReader([tmp_path / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert sum(1 for _ in reader.messages()) == 950
+
+
+def test_a_split_bag_whose_files_number_their_channels_differently_is_read_by_topic(tmp_path):
+    """Another writer's split bag (rosbag2 may register topics in another order in each
+    file): each topic is one channel of the bag, its messages mapped onto it."""
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    for i, order in enumerate((["/a", "/b"], ["/b", "/a"])):
+        with open(bag / f"bag_{i}.mcap", "wb") as f:
+            w = Writer(f)
+            w.start(profile="ros2", library="test")
+            sid = w.register_schema("rosgraph_msgs/msg/Clock", "ros2msg", b"builtin_interfaces/Time clock\n")
+            ids = {topic: w.register_channel(topic, "cdr", sid, {}) for topic in order}
+            for k in range(10):
+                t = (i * 10 + k) * 1_000_000
+                w.add_message(ids["/a"], t, clock_cdr(t), t)
+                if k < 3:
+                    w.add_message(ids["/b"], t, clock_cdr(t + 1), t)
+            w.finish()
+    f = BagFile(bag)
+    assert f.topics() == {"/a": ("rosgraph_msgs/msg/Clock", 20), "/b": ("rosgraph_msgs/msg/Clock", 6)}
+    got = [(topic, log, m.clock.nanosec) for topic, log, m in f.decoded()]
+    assert [g for g in got if g[0] == "/b"] == [("/b", t, t + 1) for t in (0, 1_000_000, 2_000_000, 10_000_000,
+                                                                          11_000_000, 12_000_000)]
+    assert [g[1] for g in got if g[0] == "/a"] == [k * 1_000_000 for k in range(20)]

@@ -12,7 +12,8 @@ With ``sim_time``, after each batch it publishes on /ddarm/recorder/progress the
 the latest /joint_states written (the lockstep plant's flow control: the plant does not
 run more than its ``recorder_window_ticks`` ahead, so no per-tick message is dropped from
 a full queue when this low-priority process falls behind).
-Flushes every ``flush_period_s`` (a killed recorder loses at most that). On SIGINT or
+Flushes every ``flush_period_s`` (a killed recorder loses at most that); a long recording
+is split into files of ``max_file_duration_s`` of log time each. On SIGINT or
 SIGTERM it takes every message still pending, then closes the bag. The topic specs are
 checked before the bag is created: a bad one leaves no bag directory behind.
 """
@@ -41,6 +42,12 @@ PARAMETERS = [
     Param("topics", [], "topics to record, as name:pkg/msg/Type", read_only=True, type="string_array"),
     Param("all_topics", True, "also record every topic discovered", read_only=True),
     Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
+    # ASSUMPTION: 300 s of log time a file. The MCAP writer holds ~1 KB per chunk until
+    # its file closes and the recorder ends a chunk at each flush and each MiB: at 0.07x
+    # real time (the slowest composed graph measured) a file's indexes stay under ~6 MB
+    Param("max_file_duration_s", 300.0, "start the bag's next file (bag_1.mcap, ..) after this much "
+          "log time, as rosbag2's --max-bag-duration: memory does not grow with the recording "
+          "(0: one file)", "s", 0.0, 1.0e9, read_only=True),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
     Param("ready_topics", [], "announce 'recording' on /ddarm/recorder/status once each of these "
           "has delivered a message (the lockstep plant waits for it)", read_only=True, type="string_array"),
@@ -128,7 +135,7 @@ class RecorderNode(GraphNode):
                 get_message(type_name)
             except (ValueError, ImportError, AttributeError) as exc:
                 raise ValueError(f"topic spec {name}:{type_name}: not a message type ({exc!r})") from exc
-        self.bag = BagWriter(Path(p["output"]))
+        self.bag = BagWriter(Path(p["output"]), split_s=p["max_file_duration_s"])
         self.subscribed: dict[str, str] = {}
         self.stamped: dict[str, bool] = {}              # topic -> its type starts with a stamp
         self.raw_subscriptions: list = []              # (topic, Subscription), taken by spin_recorder
