@@ -149,7 +149,9 @@ def test_a_recording_split_into_files_gives_the_simulate_bits_with_every_tick_in
     files = sorted(p.name for p in result.bag.glob("*.mcap"))
     assert files == [f"bag_{i}.mcap" for i in range(4)]
     assert_same_bits(result.bag, find_scenario(SHORT))
-    counts = bagmod.info(result.bag).topics
+    summary = bagmod.info(result.bag)
+    assert "files: 4 (bag_0.mcap .. bag_3.mcap)" in summary.text().splitlines()
+    counts = summary.topics
     with AnyReader([result.bag]) as reader:
         assert sum(1 for _ in reader.messages()) == sum(n for _, n in counts.values())
 

@@ -271,6 +271,7 @@ class BagSummary:
     topics: dict[str, tuple[str, int]]      # name -> (type, count)
     start_ns: int
     end_ns: int
+    files: tuple[str, ...] = ()             # its MCAP files, in order
 
     @property
     def duration_s(self) -> float:
@@ -279,6 +280,8 @@ class BagSummary:
     def text(self) -> str:
         lines = [f"bag: {self.path}", f"duration: {self.duration_s:.3f} s",
                  f"messages: {sum(c for _, c in self.topics.values())}", "topics:"]
+        if len(self.files) > 1:
+            lines.insert(1, f"files: {len(self.files)} ({self.files[0]} .. {self.files[-1]})")
         for name, (type_name, count) in sorted(self.topics.items()):
             lines.append(f"  {name:40s} {type_name:36s} {count}")
         return "\n".join(lines)
@@ -525,7 +528,7 @@ def info(bag: Path) -> BagSummary:
     """Topics, types, counts and duration: from the MCAP summary (statistics), or counted
     in a truncated file (with a warning)."""
     f = BagFile(bag)
-    return BagSummary(Path(bag), f.topics(), f.start_ns or 0, f.end_ns or 0)
+    return BagSummary(Path(bag), f.topics(), f.start_ns or 0, f.end_ns or 0, tuple(x.path.name for x in f.files))
 
 
 def recover(bag: Path) -> BagSummary:
