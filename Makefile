@@ -14,6 +14,12 @@ STAMP_BUILD := ros2_ws/install/.ddarm-built
 PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs ros2_ws/compat -type f \
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
+# `make test` runs the tests in parallel processes (pytest-xdist), one per core, at most
+# TEST_WORKERS_MAX: a graph test waits on its nodes' messages more than it computes, so a
+# second test fills the cores (measured on 2 cores: 908 s with two, 1281 s with one);
+# TEST_WORKERS=1 runs them one after the other in this process
+TEST_WORKERS ?= auto
+TEST_WORKERS_MAX ?= 4
 
 .PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-bench-table doc-figures
 
@@ -47,7 +53,8 @@ urdf: $(STAMP_VENV)
 
 test: $(STAMP_BUILD)
 	$(ENV)
-	python -m pytest $(PYTEST_ARGS)
+	if [ "$(TEST_WORKERS)" = 1 ]; then python -m pytest $(PYTEST_ARGS); else
+	  python -m pytest --numprocesses $(TEST_WORKERS) --maxprocesses $(TEST_WORKERS_MAX) --dist worksteal $(PYTEST_ARGS); fi
 
 run: $(STAMP_BUILD)
 	$(ENV)

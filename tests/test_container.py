@@ -34,8 +34,9 @@ def test_a_container_run_is_one_process_bit_identical_to_simulate_with_every_tic
 def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain, tmp_path):
     """The test process is the other process: it hears /joint_states (best effort, per
     tick) and the latched reference through DDS, with the values the bag holds."""
-    # long enough to outlast discovery: the plant does not wait for subscribers it does not know
-    path = scenario_variant(tmp_path, "step_joint_4", "longer", duration_s=10.0)
+    # long enough to outlast discovery (this process announces itself every 3 s, env.sh's
+    # profile): the plant does not wait for subscribers it does not know
+    path = scenario_variant(tmp_path, "step_joint_4", "longer", duration_s=5.0)
     states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())
     references = ros_domain.probe.subscribe(SampledTrajectory, "/ddarm/reference", latched_qos())
     run_dir = tmp_path / "run"
@@ -45,7 +46,7 @@ def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain,
     assert ros_domain.probe.spin_until(lambda: not launch.alive(), 240), launch.log()
     ros_domain.probe.spin_for(0.5)
     assert launch.returncode == 0, launch.log()
-    assert len(references) == 1 and references[0].num_samples == 10001
+    assert len(references) == 1 and references[0].num_samples == 5001
     bag = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position)
            for _, _, m in read_messages(run_dir / "bag", {"/joint_states"})}
     heard = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position) for m in states}

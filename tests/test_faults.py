@@ -165,34 +165,32 @@ def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
         b.close()
 
 
-#: a Fast DDS participant that announces itself every second and is declared gone 5 s
-#: after its last announcement (Fast DDS's defaults: 3 s and 20 s), so that DDS notices a
-#: killed node within a short run; added to the project's own profile (env.sh's)
-SHORT_LEASE = """  <participant profile_name="short_lease" is_default_profile="true">
-    <rtps><builtin><discovery_config>
-      <leaseDuration><sec>5</sec></leaseDuration>
-      <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
-    </discovery_config></builtin></rtps>
-  </participant>
-"""
+def short_lease_profile(directory: Path) -> Path:
+    """The localhost graph's profile with a participant declared gone 5 s after its last
+    announcement (Fast DDS's default: 20 s; the profile announces every 0.5 s), so that DDS
+    notices a killed node within a short run (``ddarm launch`` takes it from
+    $DDARM_LOCALHOST_PROFILE)."""
+    from ddarm_sim.runs.processes import localhost_profile
+    own = localhost_profile().read_text()
+    lease = "<leaseDuration><sec>5</sec></leaseDuration>"
+    assert own.count("<discovery_config>") == 1
+    path = directory / "short_lease.xml"
+    path.write_text(own.replace("<discovery_config>", "<discovery_config>" + lease))
+    return path
 
 
 def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
     """The servos keep the feedforward already received (its window's), go on
     commanding every tick, and report the node gone once DDS notices (its lease: 5 s
-    here, SHORT_LEASE); the run is stopped once joint 4's servo has (each of the six
+    here, short_lease_profile); the run is stopped once joint 4's servo has (each of the six
     notices on its own watchdog tick), so it is long enough whatever the machine's speed."""
     scenario = tmp_path / "long.yaml"
     scenario.write_text("name: long\ndescription: ff killed\nduration_s: 300.0\n"
                         "initial_position_deg: [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]\n"
                         "reference:\n  - {type: sinusoid, joint: joint_4, amplitude_deg: 10.0, frequency_hz: 0.5}\n"
                         "feedforward: {components: full}\n")
-    profile = tmp_path / "short_lease.xml"
-    own = Path(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]).read_text()
-    profile.write_text(own.replace("</profiles>", SHORT_LEASE + "</profiles>"))
     code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_control/feedforward", [], scenario=str(scenario),
-                                      env={"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile),
-                                           "RMW_FASTRTPS_USE_QOS_FROM_XML": "1"},
+                                      env={"DDARM_LOCALHOST_PROFILE": str(short_lease_profile(tmp_path))},
                                       stop_when=("servos.log", "[servo_joint_4]: feedforward node gone"))
     assert code == 128 + signal.SIGINT and "node feedforward died" in log, log
     with AnyReader([bag]) as reader:

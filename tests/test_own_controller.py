@@ -167,7 +167,7 @@ def test_a_controller_that_dies_mid_run_is_faulted_and_the_run_completes(tmp_pat
     """Handled as a dead servo is: its joint gets u = 0 after the fault timeout, the
     plant says so, the scenario completes and the launcher (which does not own the
     controller) exits 0."""
-    path = scenario_variant(tmp_path, "step_joint_4", "long_step", name="long_step", duration_s=4.0)
+    path = scenario_variant(tmp_path, "step_joint_4", "long_step", name="long_step", duration_s=2.0)
     run = Run(tmp_path, str(path), "--external", "joint_4").start()
     ctl = run.controller(["joint_4"], [60.0], [4.0])
     try:
@@ -181,4 +181,4 @@ def test_a_controller_that_dies_mid_run_is_faulted_and_the_run_completes(tmp_pat
     # joint_4 is named among the silent joints (the others answer once the plant runs again)
     assert re.search(r"no command from [^\n]*\bjoint_4\b[^\n]*applying u = 0", plant_log), plant_log
     _, drive = commands_and_drive(run.bag, "joint_4")
-    assert drive[4000].faulted[3] and not drive[500].faulted[3]
+    assert drive[2000].faulted[3] and not drive[500].faulted[3]      # killed at 1 s, faulted at the end

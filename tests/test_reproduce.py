@@ -23,7 +23,7 @@ PARAMS = load_arm_params()
     (6, 60.0, 0.10),      # conclusion: "less than 60 ms" (5.2's 82 ms disagrees): within 60 ms + 10 %
 ])
 def test_step_delay_time_through_the_graph(tmp_path, joint, paper_ms, tolerance):
-    tape = run_graph(f"step_joint_{joint}", tmp_path)
+    tape = run_graph(f"step_joint_{joint}", tmp_path, report=False)
     m = step_metrics(tape, joint - 1, start_s=0.05)
     if joint == 4:
         assert m.delay_time_s * 1e3 == pytest.approx(paper_ms, rel=tolerance)
@@ -36,7 +36,7 @@ def test_step_delay_time_through_the_graph(tmp_path, joint, paper_ms, tolerance)
 def test_feedforward_cases_of_fig_12_through_the_graph(tmp_path):
     """(a) offset, lag, smaller amplitude; (b) offset gone; (c) lag largely gone;
     (d) coincides (paper: qualitative only; DDArm's thresholds stated here)."""
-    m = {c: tracking_metrics(run_graph(f"feedforward_joint_4_{c}", tmp_path), 3, from_s=1.0, frequency_hz=1.0)
+    m = {c: tracking_metrics(run_graph(f"feedforward_joint_4_{c}", tmp_path, report=False), 3, from_s=1.0, frequency_hz=1.0)
          for c in ("none", "gravity", "gravity_damping_coulomb", "full")}
     assert math.degrees(m["none"].phase_lag_rad) > 10.0
     assert abs(m["gravity"].offset_rad) < 0.1 * abs(m["none"].offset_rad)          # offset gone

@@ -42,6 +42,17 @@
         <metatrafficUnicastLocatorList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </metatrafficUnicastLocatorList>
+        <!-- a participant's announcement to the others every 0.5 s (Fast DDS: 3 s). Each
+             one sends five at 100 ms when it is created, then one a period: a node created
+             after another's first five learns of it only at that one's next announcement
+             (a launched graph's nodes start over a few seconds), so the plant held tick 0 for
+             up to 3 s waiting for the graph to match (measured: 0.01-2.7 s between the last
+             node ready and tick 0 with the default, 0.01-0.11 s with this). ASSUMPTION: the
+             cost, a ~300 B datagram to 32 ports each 0.5 s per participant on the
+             loopback, is negligible against a graph's 10^4 messages a second. -->
+        <discovery_config>
+          <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+        </discovery_config>
         <initialPeersList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </initialPeersList>

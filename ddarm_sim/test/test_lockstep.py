@@ -220,7 +220,30 @@ def test_the_run_finishes_after_n_ticks():
         for i in range(6):
             _, actions = d.on_command(0.0, i, k, 0.0)
     assert kinds(actions) == [Publish, Finished] and actions[1].tick == 2 and d.finished
-    assert d.on_command(0.0, 0, 2, 0.0) == (None, [])
+
+
+def test_after_the_last_tick_its_answers_are_taken_never_stepped_and_the_plant_knows_when_all_are_in():
+    """The plant stops once every servo has answered the last tick (their commands are
+    out, so the recorder gets them), not after a fixed wait; a faulted joint does not hold
+    it back; nothing is stepped or re-sent after the end."""
+    d = started(n_ticks=1)
+    tick_all(d, 0.0)
+    assert d.finished and d.barrier.tick == 1 and not d.last_tick_answered
+    for i in range(5):
+        assert d.on_command(0.1, i, 1, U[i]) == (Offer.ACCEPTED, [])
+        assert not d.last_tick_answered
+    assert d.on_command(0.1, 5, 0, U[5]) == (Offer.STALE, [])      # an answer to a re-send of tick 0
+    assert d.on_timer(5.0, READY) == [] and d.plant.state.tick == 1   # no fault, no re-send, no step
+    assert d.on_command(5.0, 5, 1, U[5]) == (Offer.ACCEPTED, []) and d.last_tick_answered
+    assert d.plant.state.tick == 1
+    faulted = started(n_ticks=2)
+    tick_all(faulted, 0.0)
+    for i in range(5):
+        faulted.on_command(0.0, i, 1, U[i])
+    assert kinds(faulted.on_timer(1.5, READY)) == [Fault, Publish, Finished]       # joint 6 faulted
+    for i in range(5):
+        faulted.on_command(1.6, i, 2, U[i])
+    assert faulted.last_tick_answered
 
 
 def test_realtime_applies_fresh_commands_and_faults_stale_ones():

@@ -347,7 +347,9 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
     down under a half-built EventsExecutor, whose destructor aborted the process
     ("Destroying callback manager with callbacks remaining"; 1 start in 30 by hand).
     ``between`` runs between executor passes (the container's intra-process delivery);
-    it returns whether it has more to do (then the executor does not wait).
+    it returns whether it has more to do (then the executor does not wait). A node's
+    ``stop_requested`` ends the loop once ``between`` has nothing left to deliver (the
+    container's recorder gets the messages of the last tick).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -370,10 +372,11 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
         for node in nodes:
             executor.add_node(node)
         # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
-        while (rclpy.ok() and not _SIGNALLED
-               and not any(getattr(n, "stop_requested", False) for n in nodes)):
+        while rclpy.ok() and not _SIGNALLED:
             try:
                 busy = between() if between is not None else False
+                if not busy and any(getattr(n, "stop_requested", False) for n in nodes):
+                    break            # a node asked to stop, and nothing is left to deliver
                 executor.spin_once(timeout_sec=0.0 if busy else (0.01 if between is not None else 0.1))
             except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
                 raise

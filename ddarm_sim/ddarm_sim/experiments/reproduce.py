@@ -63,8 +63,9 @@ class Progress:
               f"({time.monotonic() - self.t0:.0f} s)", file=self.out, flush=True)
 
 
-def run_graph(name: str, out: Path) -> Tape:
-    """Launch a shipped scenario through the graph, record, analyse; the recorded tape."""
+def run_graph(name: str, out: Path, report: bool = True) -> Tape:
+    """Launch a shipped scenario through the graph, record, analyse (``report``: the run's
+    own report and figures beside its bag); the recorded tape."""
     path = find_scenario(name)
     run_dir = out / "runs" / name
     if run_dir.exists():                  # a previous reproduce's run: replaced (a bag is never overwritten)
@@ -76,7 +77,8 @@ def run_graph(name: str, out: Path) -> Tape:
     if result.recorder_coverage.startswith(MISSING):          # a result from a bag with holes is not one
         raise RuntimeError(f"scenario {name}: {result.recorder_coverage}; logs in {out / 'runs' / name}")
     tape = bag_to_tape(result.bag)
-    write_report(tape, result.bag.parent, f"DDArm run: {name}", load_scenario(path))
+    if report:
+        write_report(tape, result.bag.parent, f"DDArm run: {name}", load_scenario(path))
     return tape
 
 

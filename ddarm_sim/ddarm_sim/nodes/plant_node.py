@@ -114,6 +114,10 @@ WAIT_LOG_PERIOD_S = 5.0
 #: when a subscriber is SIGKILLed) -- and that time is excused, not counted as the servos'
 #: silence; the wake then decides nothing, so the commands queued meanwhile are taken first
 STALL_S = 0.2
+#: after the last tick, the longest the plant waits for the servos' last answers before it
+#: stops (s, wall; realtime: always this long, it has no barrier): the subscribers take the
+#: last messages meanwhile
+FINISH_GRACE_S = 0.5
 #: parameters that act while the node runs (the others are read-only): name -> Timing field
 LIVE_TIMING = {"resend_timeout_s": "resend_s", "fault_timeout_s": "fault_s",
                "startup_timeout_s": "startup_s", "command_max_age_s": "command_max_age_s",
@@ -291,7 +295,7 @@ class PlantNode(GraphNode):
     # -- input -------------------------------------------------------------------------
     def on_command(self, index: int, msg: JointCommand) -> None:
         self.driver.hear(index)
-        if self.driver.finished or not self.driver.graph_ready:
+        if not self.driver.graph_ready:
             return
         name = self.names[index]
         if msg.joint_name != name:
@@ -383,11 +387,16 @@ class PlantNode(GraphNode):
                                                   self._gap_percentile(50), self._gap_percentile(99),
                                                   time.process_time()),
                            resends=resends)
-        # let subscribers (the recorder) take the last messages, then stop
-        self.create_timer(0.5, self._request_stop)
+        # stop once the servos have answered the last tick (lockstep: their commands are
+        # out, so the recorder gets them); realtime, or a joint that never answers: after
+        # FINISH_GRACE_S
+        self.finished_at = time.monotonic()
+        self.create_timer(0.005, self._stop_when_answered)
 
-    def _request_stop(self) -> None:
-        self.stop_requested = True
+    def _stop_when_answered(self) -> None:
+        if (getattr(self.driver, "last_tick_answered", False)
+                or time.monotonic() - self.finished_at >= FINISH_GRACE_S):
+            self.stop_requested = True
 
     def _gap_percentile(self, q: float) -> float:
         """Percentile (ms) of the wall time between ticks."""

@@ -256,10 +256,18 @@ class LockstepDriver(_Driver):
     def on_command(self, now: float, joint: int, tick: int, voltage: float) -> tuple[Offer | None, list[Action]]:
         """A servo's command. None: not taken (the run is not running)."""
         self.hear(joint)
-        if self.finished or not self.graph_ready:
+        if not self.graph_ready:
             return None, []
         outcome = self.barrier.offer(joint, tick, voltage)
+        if self.finished:                        # the last tick's answers: taken, never stepped
+            return outcome, []
         return outcome, (self._advance_unless_held(now) if self.barrier.ready() else [])
+
+    @property
+    def last_tick_answered(self) -> bool:
+        """The run has finished and every joint not faulted has answered its last tick: the
+        run's last command is out (the recorder has it, or takes it before it closes)."""
+        return self.finished and self.graph_ready and self.barrier.ready()
 
     def excuse(self, seconds: float) -> None:
         """The plant did not run for ``seconds``: that time counts toward no timeout."""

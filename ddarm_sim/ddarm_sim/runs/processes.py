@@ -72,9 +72,16 @@ def pick_domain_id() -> int:
     return claim_domain().id
 
 
+#: names a Fast DDS profile to use instead of config/fastdds_localhost.xml for a localhost
+#: graph (one of yours must keep shared memory and data sharing off: that file says why)
+LOCALHOST_PROFILE_ENV = "DDARM_LOCALHOST_PROFILE"
+
+
 def localhost_profile() -> Path:
-    """The Fast DDS profile of a localhost-only graph (its comment says why): the source
-    tree's, or share/ddarm_sim/config's."""
+    """The Fast DDS profile of a localhost-only graph (its comment says why): the one
+    ``$DDARM_LOCALHOST_PROFILE`` names, else the source tree's, or share/ddarm_sim/config's."""
+    if os.environ.get(LOCALHOST_PROFILE_ENV):
+        return Path(os.environ[LOCALHOST_PROFILE_ENV])
     source = Path(__file__).resolve().parents[2] / "config" / "fastdds_localhost.xml"
     if source.is_file():
         return source
