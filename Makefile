@@ -16,7 +16,7 @@ PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs
 PYTEST_ARGS ?=
 # `make test` runs the tests in parallel processes (pytest-xdist), one per core, at most
 # TEST_WORKERS_MAX: a graph test waits on its nodes' messages more than it computes, so a
-# second test fills the cores (measured on 2 cores: 908 s with two, 1281 s with one);
+# second test fills the cores (on 2 cores two workers took about half the time of one);
 # TEST_WORKERS=1 runs them one after the other in this process
 TEST_WORKERS ?= auto
 TEST_WORKERS_MAX ?= 4

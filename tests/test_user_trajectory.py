@@ -39,8 +39,11 @@ def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refuse
                                         "duration_s": 5.0, "initial_position_deg": Q0_DEG,
                                         "feedforward": {"components": "full"}}))
     run = tmp_path / "run"
+    # the container layout: the fastest, and a user's trajectory reaches its trajectory node
+    # through DDS as in any layout (no node of the graph publishes that topic)
     launch = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "launch", str(scenario), "--run-dir",
-                                    str(run), "--domain-id", str(ros_domain.domain_id), "--quiet"], "launch")
+                                    str(run), "--layout", "container", "--domain-id", str(ros_domain.domain_id),
+                                    "--quiet"], "launch")
     probe = ros_domain.probe
     clock = probe.subscribe(Clock, "/clock")
     status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")

@@ -11,7 +11,6 @@ from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.analysis.tape import FIELDS
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.launch import Launcher
-from ddarm_sim.runs.scenario import find_scenario
 from ddarm_sim.testing import SAME_BITS, TAPE_FIELDS, assert_same_bits, scenario_variant
 
 pytestmark = pytest.mark.ros
@@ -26,18 +25,23 @@ def reference_windows(bag) -> list:
     return [m for _, _, m in read_messages(bag, {"/ddarm/reference"})]
 
 
-@pytest.mark.parametrize("layout", ["container", "composed"])
-def test_a_reference_in_windows_gives_the_simulate_bits(tmp_path, layout):
-    """Fig. 13's two joints with full feedforward, 3001 ticks: 47 windows of 64 (+16)."""
-    path = find_scenario("two_joints_4_6_full")
+@pytest.mark.parametrize("layout,duration_s,windows_sent", [
+    ("container", 3.0, 47),          # the whole of Fig. 13's run, 3001 ticks
+    ("composed", 1.5, 24),           # 1501 ticks: the slower layout, fewer boundaries
+])
+def test_a_reference_in_windows_gives_the_simulate_bits(tmp_path, layout, duration_s, windows_sent):
+    """Fig. 13's two joints with full feedforward, in windows of 64 ticks (+16 overlap):
+    the last window ends at the last tick."""
+    path = scenario_variant(tmp_path, "two_joints_4_6_full", duration_s=duration_s)
+    ticks = round(duration_s * 1000)
     result = Launcher(path, tmp_path / "run", layout=layout, quiet=True, node_params=windowed()).run()
     assert result.exit_code == 0
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     assert_same_bits(result.bag, path, (*TAPE_FIELDS, "feedforward", "reference_position"))
     windows = reference_windows(result.bag)
     assert [(m.start_tick, m.num_samples) for m in windows[:2]] == [(0, 80), (64, 80)]
-    assert len(windows) == 47 and {m.reference_id for m in windows} == {1}
-    assert {m.end_tick for m in windows} == {3000} and windows[-1].start_tick + windows[-1].num_samples == 3001
+    assert len(windows) == windows_sent and {m.reference_id for m in windows} == {1}
+    assert {m.end_tick for m in windows} == {ticks} and windows[-1].start_tick + windows[-1].num_samples == ticks + 1
     feedforward = [(m.start_tick, m.num_samples) for _, _, m in read_messages(result.bag, {"/ddarm/feedforward"})]
     assert feedforward == [(m.start_tick, m.num_samples) for m in windows]
     if layout == "container":
