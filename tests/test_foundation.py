@@ -122,3 +122,18 @@ def test_localhost_only_discovery_is_the_default_of_every_entry_point(tmp_path):
     from ddarm_sim.cli import parser
     assert not parser().parse_args(["launch", "default"]).network          # opening it is explicit
     assert parser().parse_args(["launch", "default", "--network"]).network
+
+
+def test_a_localhost_profile_of_your_own_replaces_the_project_s(tmp_path, monkeypatch):
+    """$DDARM_LOCALHOST_PROFILE names the Fast DDS profile a launched localhost graph and
+    the test fixture's processes get (tests/test_faults.py's short lease depends on it)."""
+    from ddarm_sim.runs.launch import Launcher
+    from ddarm_sim.runs.processes import LOCALHOST_PROFILE_ENV, localhost_profile
+    from ddarm_sim.runs.scenario import find_scenario
+    from ddarm_sim.testing import graph_env
+    own = tmp_path / "mine.xml"
+    own.write_text(localhost_profile().read_text())
+    monkeypatch.setenv(LOCALHOST_PROFILE_ENV, str(own))
+    for env in (Launcher(find_scenario("default"), tmp_path / "a").env, graph_env(5)):
+        assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(own)
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
