@@ -37,7 +37,9 @@ NODE_PARAMS = {
 def test_a_feature_switched_on_keeps_the_graph_equal_to_simulate(tmp_path, name):
     base, changes = VARIANTS[name]
     path = scenario_variant(tmp_path, base, **changes)
-    result = Launcher(path, tmp_path / "run", quiet=True, node_params=SAME_BITS).run()
+    # the container layout (the fastest): a feature acts in a node's code, the same in
+    # every layout; messages between processes: the node-parameter case below, composed
+    result = Launcher(path, tmp_path / "run", layout="container", quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     assert_same_bits(result.bag, path, FIELDS)

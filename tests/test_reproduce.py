@@ -1,6 +1,8 @@
-"""The paper's numbers, CI-sized: step responses and Fig. 12 through the graph,
-identification and stiffness in-process. Each tolerance is written beside the
-paper's value; where DDArm differs from the paper by design the test says why."""
+"""The paper's numbers, CI-sized: step responses through the graph, identification and
+stiffness in-process (Fig. 12's four cases are in ddarm_sim/test/test_closed_loop.py,
+in-process: a launched run gives simulate's bits, tests/test_graph_features.py and
+test_windows.py). Each tolerance is written beside the paper's value; where DDArm
+differs from the paper by design the test says why."""
 from __future__ import annotations
 
 import math
@@ -12,7 +14,7 @@ from ddarm_description.params import load_arm_params
 from ddarm_sim.experiments.identification import fit_first_order, measure_response
 from ddarm_sim.experiments.reproduce import run_graph
 from ddarm_sim.experiments.stiffness import measure_stiffness
-from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
+from ddarm_sim.analysis.metrics import step_metrics
 
 PARAMS = load_arm_params()
 
@@ -30,19 +32,6 @@ def test_step_delay_time_through_the_graph(tmp_path, joint, paper_ms, tolerance)
     else:
         assert m.delay_time_s * 1e3 <= paper_ms * (1 + tolerance)
     assert m.overshoot_fraction < 0.02          # damping factor 0.95: no overshoot to speak of
-
-
-@pytest.mark.ros
-def test_feedforward_cases_of_fig_12_through_the_graph(tmp_path):
-    """(a) offset, lag, smaller amplitude; (b) offset gone; (c) lag largely gone;
-    (d) coincides (paper: qualitative only; DDArm's thresholds stated here)."""
-    m = {c: tracking_metrics(run_graph(f"feedforward_joint_4_{c}", tmp_path, report=False), 3, from_s=1.0, frequency_hz=1.0)
-         for c in ("none", "gravity", "gravity_damping_coulomb", "full")}
-    assert math.degrees(m["none"].phase_lag_rad) > 10.0
-    assert abs(m["gravity"].offset_rad) < 0.1 * abs(m["none"].offset_rad)          # offset gone
-    assert m["gravity_damping_coulomb"].phase_lag_rad < 0.2 * m["gravity"].phase_lag_rad
-    assert math.degrees(m["full"].rms_error_rad) < 0.5 and abs(m["full"].amplitude_ratio - 1) < 0.02
-    assert m["none"].rms_error_rad / m["full"].rms_error_rad >= 10.0
 
 
 def test_identification_recovers_t_and_k_to_2_percent():

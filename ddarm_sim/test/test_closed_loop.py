@@ -81,9 +81,15 @@ def test_feedforward_improves_at_each_step_and_full_is_ten_times_better():
     """Fig. 12's order (the paper's claim), and DDArm's own RMS errors pinned as regression
     values (deg, +-5 %) of `ddarm simulate feedforward_joint_4_<components>` (the speed
     table of ddarm_control/README.md, `make doc-tables`): a change that moves them shows."""
-    rms = [math.degrees(tracking_metrics(run(f"feedforward_joint_4_{c}"), 3, from_s=1.0,
-                                         frequency_hz=1.0).rms_error_rad)
-           for c in ("none", "gravity", "gravity_damping_coulomb", "full")]
+    m = {c: tracking_metrics(run(f"feedforward_joint_4_{c}"), 3, from_s=1.0, frequency_hz=1.0)
+         for c in ("none", "gravity", "gravity_damping_coulomb", "full")}
+    rms = [math.degrees(x.rms_error_rad) for x in m.values()]
     assert rms[0] > rms[1] > rms[2] > rms[3]
     assert rms[0] / rms[3] >= 10.0
     assert rms == pytest.approx([7.728, 7.616, 0.835, 0.063], rel=0.05)
+    # Fig. 12's panels (the paper: qualitative only; DDArm's thresholds): (a) offset, lag,
+    # smaller amplitude; (b) the offset gone; (c) the lag largely gone; (d) coincides
+    assert math.degrees(m["none"].phase_lag_rad) > 10.0
+    assert abs(m["gravity"].offset_rad) < 0.1 * abs(m["none"].offset_rad)
+    assert m["gravity_damping_coulomb"].phase_lag_rad < 0.2 * m["gravity"].phase_lag_rad
+    assert math.degrees(m["full"].rms_error_rad) < 0.5 and abs(m["full"].amplitude_ratio - 1) < 0.02
