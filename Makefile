@@ -27,9 +27,11 @@ all: build
 
 setup: $(STAMP_VENV)
 
+# --no-compile: pip would byte-compile every file of the ~1 GB it installs (about 30 of its
+# ~100 s here); Python compiles the modules a run imports, once, on first import instead
 $(STAMP_VENV): requirements.lock ros2_ws/tools/repair_ros_wheels.py
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(VENV)/bin/python -m pip install --quiet --no-compile --disable-pip-version-check -r requirements.lock
 	$(VENV)/bin/python ros2_ws/tools/repair_ros_wheels.py
 	touch $@
 

@@ -26,6 +26,9 @@ def test_an_updated_start_up_timeout_takes_effect(ros_domain):
     plant = ros_domain.start("ddarm_sim", "plant", params={"duration_s": 10.0})
     assert plant.wait_for_output("graph ready", 60), plant.log()
     status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status")
+    # matched before the plant can give up: its status topic keeps no history (a loaded
+    # machine once matched later than the 1 s spun here, and the test missed "cannot start")
+    assert ros_domain.probe.wait_for_publishers("/ddarm/plant/status")
     ros_domain.probe.spin_for(1.0)
     assert not any("no command" in s.message for m in status for s in m.status)
     set_parameter(ros_domain.probe, "plant", "startup_timeout_s", 0.5)

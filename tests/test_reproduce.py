@@ -78,10 +78,12 @@ def test_stiffness_ratio_with_compensation_is_10(joint, length):
 def test_compensated_joint_1_settles_inside_the_velocity_dead_band():
     """With the zero a decade below the crossover the deflection under the lag stays put
     after it has settled (velocity quantization on): no creep."""
+    from ddarm_sim.experiments.stiffness import settle_time_s
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
-    settled = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True)
+    designed = settle_time_s(PARAMS, "joint_1", q, compensated=True)       # 27 s: 8 time constants
     later = measure_stiffness(PARAMS, "joint_1", 0.510, q, compensated=True, settle_s=60.0)
-    assert later.deflection_rad == pytest.approx(settled.deflection_rad, rel=0.01)
+    assert 20.0 < designed < 40.0, designed
+    assert later.deflection_rad == pytest.approx(later.deflection_at(designed), rel=0.01)
 
 
 @pytest.mark.parametrize("joint", ["joint_1", "joint_4", "joint_6"])

@@ -36,7 +36,7 @@ def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
 def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
     scenario = tmp_path / "hold.yaml"
     scenario.write_text(yaml.safe_dump({"name": "hold", "description": "hold, for user trajectories",
-                                        "duration_s": 5.0, "initial_position_deg": Q0_DEG,
+                                        "duration_s": 3.6, "initial_position_deg": Q0_DEG,
                                         "feedforward": {"components": "full"}}))
     run = tmp_path / "run"
     # the container layout: the fastest, and a user's trajectory reaches its trajectory node
@@ -60,9 +60,11 @@ def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refuse
         return next(s.message for m in status[n:] for s in m.status if expect in s.message)
 
     assert probe.wait_for_subscribers(pub, 1, 60)
+    # each move ends before the next is sent; the last ends (by ~2.6 s) at least 0.9 s before
+    # the run does: joint 4 settles in a few of its step delay times (57 ms, 5.2)
     send(positions_only(20.0, 1.0), 0.2, "as reference 2")          # 0 -> 20 deg in 1 s
-    send(positions_only(5.0, 1.0), 2.0, "as reference 3")           # 20 -> 5 deg in 1 s
-    refused = send(positions_only(65.0, 0.05), 3.5, "refused trajectory")   # 60 deg in 50 ms
+    send(positions_only(5.0, 1.0), 1.5, "as reference 3")           # 20 -> 5 deg in 1 s
+    refused = send(positions_only(65.0, 0.05), 2.7, "refused trajectory")   # 60 deg in 50 ms
     assert "joint_4 speed peaks at" in refused and "beyond its 180 deg/s limit" in refused, refused
     assert launch.wait(120) and launch.returncode == 0, launch.log()[-3000:]
 

@@ -86,6 +86,7 @@ class Probe:
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node("ddarm_test_probe", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
+        self.subscriptions: dict[str, object] = {}          # subscribe's, by topic
         self.executor.add_node(self.node)
 
     def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
@@ -104,8 +105,15 @@ class Probe:
         graph's publisher of that topic (ddarm_control.nodes.common.subscriber_qos)."""
         from ddarm_control.nodes.common import subscriber_qos
         received: list = []
-        self.node.create_subscription(msg_type, topic, received.append, qos or subscriber_qos(topic))
+        self.subscriptions[topic] = self.node.create_subscription(msg_type, topic, received.append,
+                                                                  qos or subscriber_qos(topic))
         return received
+
+    def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 30.0) -> bool:
+        """Until ``subscribe``'s subscription of ``topic`` is matched with ``count``
+        publishers: what they publish from then on reaches it (a volatile topic's earlier
+        messages never do)."""
+        return self.spin_until(lambda: self.subscriptions[topic].get_publisher_count() >= count, timeout)
 
     def collect(self, msg_type, topic: str, count: int, timeout: float, qos=None) -> list:
         """``count`` messages of ``topic``; raises TimeoutError saying what is missing

@@ -16,7 +16,7 @@ slowest time constant (the pole the lag leaves near its zero: 3.4 s for joint 1)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -33,15 +33,46 @@ from ddarm_sim.plant.plant import Plant, PlantConfig
 #: (e^-8: the rest of the tail is 0.03 % of it)
 SETTLE_TIME_CONSTANTS = 8.0
 
+#: the deflection is the mean over this much time before it is read (encoder and velocity
+#: quantization make the true angle ripple by a fraction of a count)
+READ_WINDOW_S = 0.2
+
 
 @dataclass(frozen=True)
 class StiffnessResult:
     joint: str
     link_length_m: float
     force_n: float
-    deflection_rad: float
+    deflection_rad: float         # after settle_s under the load
     ks_n_per_mm: float
     ks_eq21_n_per_mm: float       # Kp* / l^2, eq. (21)-(23)
+    settle_s: float
+    control_period_s: float
+    unloaded_rad: float           # the true angle before the load (READ_WINDOW_S mean)
+    #: the true angle at each tick after the load was applied
+    trace_rad: np.ndarray = field(repr=False, compare=False)
+
+    def deflection_at(self, t_s: float) -> float:
+        """The deflection read ``t_s`` after the load was applied (READ_WINDOW_S mean)."""
+        end = int(round(t_s / self.control_period_s))
+        if not 0 < end <= len(self.trace_rad):
+            raise ValueError(f"{t_s} s is outside the {self.settle_s} s measured")
+        window = self.trace_rad[max(end - _ticks(READ_WINDOW_S, self.control_period_s), 0):end]
+        return float(abs(window.mean() - self.unloaded_rad))
+
+
+def _ticks(seconds: float, dt: float) -> int:
+    return max(int(seconds / dt), 1)
+
+
+def settle_time_s(params: ArmParams, joint: str, q0: np.ndarray, compensated: bool) -> float:
+    """SETTLE_TIME_CONSTANTS of the closed loop's slowest time constant: when the
+    deflection is read unless another time is asked for."""
+    i = params.index(joint)
+    spec = ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)})
+    cfg = servo_config(params, spec, joint, q0)
+    return SETTLE_TIME_CONSTANTS * slowest_time_constant(
+        _inertia(params, q0, i), cfg.back_emf_damping, cfg.kv_star, cfg.kp_star, cfg.lag)
 
 
 def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: np.ndarray,
@@ -53,8 +84,7 @@ def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: n
     tau_g = Feedforward(params, "gravity").torque(q0, np.zeros(6), np.zeros(6))
     force = params.stiffness.load_fraction_of_peak_torque * params.peak_torque[i] / link_length_m
     if settle_s is None:
-        settle_s = SETTLE_TIME_CONSTANTS * slowest_time_constant(
-            _inertia(params, q0, i), cfg.back_emf_damping, cfg.kv_star, cfg.kp_star, cfg.lag)
+        settle_s = settle_time_s(params, joint, q0, compensated)
     plant = Plant(params, PlantConfig(friction=params.stiffness.friction), q0)
     dt = plant.config.control_period_s
     states = [ServoState() for _ in range(6)]
@@ -78,13 +108,13 @@ def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: n
     torque = np.zeros(6)
     torque[i] = force * link_length_m
     plant.set_disturbance(Disturbance(joint_torque_nm=tuple(torque)))
+    unloaded = float(before[-_ticks(READ_WINDOW_S, dt):].mean())
     after = run(settle_s)
-    tail = max(int(0.2 / dt), 1)
-    deflection = abs(after[-tail:].mean() - before[-tail:].mean())
+    deflection = float(abs(after[-_ticks(READ_WINDOW_S, dt):].mean() - unloaded))
     d_mm = deflection * link_length_m * 1e3
     return StiffnessResult(joint, link_length_m, force, deflection, force / d_mm,
                            cfg.kp_star * (params.results.lag_compensator_low_frequency_gain if compensated else 1.0)
-                           / link_length_m ** 2 * 1e-3)
+                           / link_length_m ** 2 * 1e-3, settle_s, dt, unloaded, after)
 
 
 def _inertia(params: ArmParams, q0: np.ndarray, i: int) -> float:
