@@ -166,9 +166,11 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
     arm = load_arm_params()
     counts = bagmod.info(launched.bag).topics
     assert counts["/robot_description"][1] == 1 and counts["/tf_static"][1] == 1
-    # ticks 0, 20, ..., 600: from tick 0 (the recorder waits for it), the last may be lost
-    # with a best-effort /joint_states at the end
-    assert counts["/tf"][1] in (30, 31)
+    # ticks 0, 20, ..., 600: from tick 0 (the recorder waits for it: tick 0's /tf goes out
+    # again with each re-sent state until the recorder is recording, the same stamp and
+    # data), the last may be lost with a best-effort /joint_states at the end
+    stamps = [bagmod_stamp(m.transforms[0]) for _, _, m in bagmod.read_messages(launched.bag, {"/tf"})]
+    assert len(set(stamps)) in (30, 31) and {s for s in stamps if stamps.count(s) > 1} <= {0}, stamps
     states = {bagmod_stamp(m): m for _, _, m in bagmod.read_messages(launched.bag, {"/joint_states"})}
     parent: dict[str, tuple[str, np.ndarray]] = {}
 

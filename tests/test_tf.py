@@ -110,3 +110,56 @@ def test_bad_states_give_no_tf_and_a_status_naming_them(ros_domain):
             break
     assert any(m.transforms[0].header.stamp.sec == 4 for m in tf)
     assert {m.transforms[0].header.stamp.sec for m in tf} == {4}
+
+
+def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscriber(ros_domain):
+    """With wait_for_recorder, a re-sent state's /tf goes out again until the recorder's
+    latched status says it is recording: a viewer on /tf before the recorder (RViz2, ``ros2
+    topic echo``) must not make the state publisher drop tick 0's /tf for a recorder that
+    matches later (the plant holds tick 0, re-sending it, until the recorder has every
+    topic); once the recorder is recording, a re-send gives no /tf, the next tick does."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from tf2_msgs.msg import TFMessage
+    from ddarm_control.nodes.common import latched_qos, status_topic
+    from ddarm_sim.runs import announce
+    ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 20, "wait_for_recorder": True})
+    probe = ros_domain.probe
+    viewer = probe.subscribe(TFMessage, "/tf")
+    pub = probe.node.create_publisher(JointState, "/joint_states", 10)
+    assert probe.wait_for_subscribers(pub, 1, 60)
+
+    def state(nanosec: int) -> JointState:
+        msg = JointState(name=list(ARM.joint_names), position=[0.1] * 6)
+        msg.header.stamp.nanosec = nanosec
+        return msg
+
+    def at(received: list, nanosec: int) -> int:
+        return sum(m.transforms[0].header.stamp.nanosec == nanosec for m in received)
+
+    def send_until(msg: JointState, done) -> bool:
+        for _ in range(100):                     # best effort: again until it is through
+            pub.publish(msg)
+            if probe.spin_until(done, 0.3):
+                return True
+        return False
+    assert send_until(state(0), lambda: at(viewer, 0) > 0)          # tick 0: the viewer has it
+    late: list = []                                                  # the recorder, matched after
+    sub = probe.node.create_subscription(TFMessage, "/tf", late.append, subscriber_qos("/tf"))
+    assert probe.spin_until(lambda: sub.get_publisher_count() >= 1, 60)
+    assert send_until(state(0), lambda: at(late, 0) > 0), "a re-sent tick 0 gave the late recorder no /tf"
+    recording = probe.node.create_publisher(DiagnosticArray, status_topic("recorder"), latched_qos())
+    recording.publish(DiagnosticArray(status=[DiagnosticStatus(message=f"{announce.RECORDING}: every ready "
+                                                                       "topic delivers")]))
+    # the status reaches the node some time after it matches; until then a re-send still
+    # gives /tf. Then three re-sends in a row give none (a lost one would be one), and
+    # tick 20 does
+    silent = 0
+    for _ in range(200):
+        before = at(late, 0)
+        pub.publish(state(0))
+        probe.spin_for(0.3)
+        silent = silent + 1 if at(late, 0) == before else 0
+        if silent == 3:
+            break
+    assert silent == 3, "re-sends of tick 0 still give /tf after the recorder's status"
+    assert send_until(state(20_000_000), lambda: at(late, 20_000_000) > 0)

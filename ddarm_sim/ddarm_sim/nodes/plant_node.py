@@ -335,7 +335,7 @@ class PlantNode(GraphNode):
         self._carry_out(self._stepping(self.driver.on_recorded, time.monotonic(), tick))
 
     def on_recorder_status(self, msg) -> None:
-        if any(st.message.startswith("recording") for st in msg.status):
+        if any(st.message.startswith(announce.RECORDING) for st in msg.status):
             self.recorder_ready = True
 
     # -- time --------------------------------------------------------------------------

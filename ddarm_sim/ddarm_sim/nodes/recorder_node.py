@@ -234,7 +234,7 @@ class RecorderNode(GraphNode):
         if self.waiting_for and name in self.waiting_for:
             self.waiting_for.discard(name)
             if not self.waiting_for:
-                self.status.report(StatusReporter.OK, "recording: every ready topic delivers")
+                self.status.report(StatusReporter.OK, f"{announce.RECORDING}: every ready topic delivers")
 
     def destroy_node(self) -> None:
         self.bag.close()

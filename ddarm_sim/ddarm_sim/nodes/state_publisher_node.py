@@ -7,16 +7,19 @@ Publishes:
                                                 transform, every ``period_ticks``-th tick
   /ddarm/state_publisher/status                 refused states
 Subscribes /joint_states (best effort: it is off the lockstep's critical path; the plant
-never waits for it). Frames are the URDF's link names; each /tf carries the state's
-stamp. The transforms are ddarm_description.kinematics.urdf_tree's (the URDF read directly). A state
-with a non-finite value, a missing joint or arrays of the wrong length gives no /tf and a
-status naming the problem; the node keeps running.
+never waits for it) and, in a recorded run, the recorder's latched status (a re-sent
+state's /tf goes out again until the recorder says it is recording). Frames are the
+URDF's link names; each /tf carries the state's stamp. The transforms are
+ddarm_description.kinematics.urdf_tree's (the URDF read directly). A state with a
+non-finite value, a missing joint or arrays of the wrong length gives no /tf and a status
+naming the problem; the node keeps running.
 """
 from __future__ import annotations
 
 import math
 import sys
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState
 from builtin_interfaces.msg import Time
@@ -24,18 +27,21 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from ddarm_control.nodes.common import (JOINT_STATES, ROBOT_DESCRIPTION, TF, TF_STATIC, Param,
-                                        StatusReporter, declare_parameters, latched_qos, run_node, tf_qos, tick_qos)
+                                        StatusReporter, declare_parameters, latched_qos, run_node, status_topic,
+                                        tf_qos, tick_qos)
 from ddarm_control.nodes.intra_process import GraphNode
 from ddarm_control.ticks import TickClock
 from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
+from ddarm_sim.runs import announce
 
 PARAMETERS = [
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("period_ticks", 20, "publish /tf for every this many ticks (20 at 1 kHz: 50 Hz)", "", 1, 100000,
           read_only=True),
     Param("urdf", "", "URDF file (empty: the package's ddarm.urdf)", read_only=True),
-    Param("wait_for_recorder", False, "publish a tick's /tf only once /tf has a subscriber, and again for "
-          "a re-sent state until then (so a recorded run has /tf from tick 0)", read_only=True),
+    Param("wait_for_recorder", False, "publish /tf again for each re-sent state until the recorder's latched "
+          "status says it is recording (so a recorded run has /tf from tick 0, whoever else subscribes /tf)",
+          read_only=True),
 ]
 
 
@@ -67,17 +73,28 @@ class StatePublisherNode(GraphNode):
                                                       for j in self.tree.fixed]))
         self.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos())
         self.last_tick: int | None = None
-        self.wait_for_recorder = p["wait_for_recorder"]
+        # a re-sent state (the plant holds tick 0 until the recorder has every topic) gets its
+        # /tf again until the recorder's latched status says it is recording: a count of /tf's
+        # subscribers would be satisfied by any other (RViz2, ros2 topic echo) before the
+        # recorder matched, and the recorder would never get tick 0's /tf
+        self.recording = not p["wait_for_recorder"]
+        if p["wait_for_recorder"]:
+            self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status,
+                                     latched_qos())
         self.get_logger().info(f"state publisher ready: {len(self.tree.moving)} joints on /tf every "
                                f"{self.period_ticks} ticks, {len(self.tree.fixed)} fixed on /tf_static")
+
+    def on_recorder_status(self, msg: DiagnosticArray) -> None:
+        if any(st.message.startswith(announce.RECORDING) for st in msg.status):
+            self.recording = True
 
     def _refuse(self, text: str) -> None:
         self.status.refuse("joint_state", f"{text}; no /tf for it")
 
     def on_state(self, msg: JointState) -> None:
         tick = self.clock.tick_of(msg.header.stamp)
-        if tick is None or tick % self.period_ticks or tick == self.last_tick:   # off-rate, or a re-send
-            return
+        if tick is None or tick % self.period_ticks or (tick == self.last_tick and self.recording):
+            return                    # off-rate, or a re-send the recorder has had
         names = list(msg.name)
         if len(msg.position) != len(names):
             self._refuse(f"{len(names)} names but {len(msg.position)} positions")
@@ -91,9 +108,7 @@ class StatePublisherNode(GraphNode):
         if bad:
             self._refuse(f"non-finite position of {bad}")
             return
-        if self.wait_for_recorder and self.pub_tf.get_subscription_count() == 0:
-            return                    # not matched yet: the plant re-sends tick 0 until the recorder has it
-        self.last_tick = tick         # reliable and matched: delivered
+        self.last_tick = tick
         self.pub_tf.publish(TFMessage(transforms=[transform_msg(j, q[j.name], msg.header.stamp)
                                                   for j in self.tree.moving]))
 

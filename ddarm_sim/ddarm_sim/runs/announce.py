@@ -13,6 +13,9 @@ import re
 
 RECORDER_READY = "recorder ready"          # the recorder's subscriptions exist: start the others
 RECORDER_CLOSED = "recorder closed"        # the bag is closed; the rest of the line: tick coverage
+#: how the recorder's latched status on /ddarm/recorder/status begins once it has had a
+#: message of every ``ready_topics`` topic: the plant and the state publisher wait for it
+RECORDING = "recording"
 GRAPH_READY = "graph ready"                # the plant runs from tick 0
 HOLDING = "holding tick 0"                 # the plant waits for the graph (what for follows)
 CANNOT_START = "cannot start"              # the plant gave up waiting
