@@ -169,7 +169,8 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
     # ticks 0, 20, ..., 600: from tick 0 (the recorder waits for it: tick 0's /tf goes out
     # again with each re-sent state until the recorder is recording, the same stamp and
     # data), the last may be lost with a best-effort /joint_states at the end
-    stamps = [bagmod_stamp(m.transforms[0]) for _, _, m in bagmod.read_messages(launched.bag, {"/tf"})]
+    tfs = [m for _, _, m in bagmod.read_messages(launched.bag, {"/tf"})]
+    stamps = [bagmod_stamp(m.transforms[0]) for m in tfs]
     assert len(set(stamps)) in (30, 31) and {s for s in stamps if stamps.count(s) > 1} <= {0}, stamps
     states = {bagmod_stamp(m): m for _, _, m in bagmod.read_messages(launched.bag, {"/joint_states"})}
     parent: dict[str, tuple[str, np.ndarray]] = {}
@@ -184,7 +185,7 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
     for _, _, m in bagmod.read_messages(launched.bag, {"/tf_static"}):
         take(m.transforms)
     checked = 0
-    for _, _, m in bagmod.read_messages(launched.bag, {"/tf"}):
+    for m in tfs:
         take(m.transforms)
         stamp = bagmod_stamp(m.transforms[0])
         assert stamp % 20_000_000 == 0 and (checked > 0 or stamp == 0)

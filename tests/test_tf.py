@@ -143,9 +143,8 @@ def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscri
                 return True
         return False
     assert send_until(state(0), lambda: at(viewer, 0) > 0)          # tick 0: the viewer has it
-    late: list = []                                                  # the recorder, matched after
-    sub = probe.node.create_subscription(TFMessage, "/tf", late.append, subscriber_qos("/tf"))
-    assert probe.spin_until(lambda: sub.get_publisher_count() >= 1, 60)
+    late = probe.subscribe(TFMessage, "/tf")                         # the recorder, matched after
+    assert probe.wait_for_publishers("/tf", 1, 60)
     assert send_until(state(0), lambda: at(late, 0) > 0), "a re-sent tick 0 gave the late recorder no /tf"
     recording = probe.node.create_publisher(DiagnosticArray, status_topic("recorder"), latched_qos())
     recording.publish(DiagnosticArray(status=[DiagnosticStatus(message=f"{announce.RECORDING}: every ready "

@@ -57,12 +57,16 @@ class StiffnessResult:
         end = int(round(t_s / self.control_period_s))
         if not 0 < end <= len(self.trace_rad):
             raise ValueError(f"{t_s} s is outside the {self.settle_s} s measured")
-        window = self.trace_rad[max(end - _ticks(READ_WINDOW_S, self.control_period_s), 0):end]
-        return float(abs(window.mean() - self.unloaded_rad))
+        return _deflection(self.trace_rad, end, self.control_period_s, self.unloaded_rad)
 
 
 def _ticks(seconds: float, dt: float) -> int:
     return max(int(seconds / dt), 1)
+
+
+def _deflection(trace: np.ndarray, end: int, dt: float, unloaded: float) -> float:
+    """|mean of the true angle over the READ_WINDOW_S before tick ``end`` - unloaded|."""
+    return float(abs(trace[max(end - _ticks(READ_WINDOW_S, dt), 0):end].mean() - unloaded))
 
 
 def settle_time_s(params: ArmParams, joint: str, q0: np.ndarray, compensated: bool) -> float:
@@ -110,7 +114,7 @@ def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: n
     plant.set_disturbance(Disturbance(joint_torque_nm=tuple(torque)))
     unloaded = float(before[-_ticks(READ_WINDOW_S, dt):].mean())
     after = run(settle_s)
-    deflection = float(abs(after[-_ticks(READ_WINDOW_S, dt):].mean() - unloaded))
+    deflection = _deflection(after, len(after), dt, unloaded)
     d_mm = deflection * link_length_m * 1e3
     return StiffnessResult(joint, link_length_m, force, deflection, force / d_mm,
                            cfg.kp_star * (params.results.lag_compensator_low_frequency_gain if compensated else 1.0)

@@ -335,7 +335,7 @@ class PlantNode(GraphNode):
         self._carry_out(self._stepping(self.driver.on_recorded, time.monotonic(), tick))
 
     def on_recorder_status(self, msg) -> None:
-        if any(st.message.startswith(announce.RECORDING) for st in msg.status):
+        if announce.says_recording(msg):
             self.recorder_ready = True
 
     # -- time --------------------------------------------------------------------------
@@ -394,7 +394,7 @@ class PlantNode(GraphNode):
         self.create_timer(0.005, self._stop_when_answered)
 
     def _stop_when_answered(self) -> None:
-        if (getattr(self.driver, "last_tick_answered", False)
+        if (self.driver.last_tick_answered
                 or time.monotonic() - self.finished_at >= FINISH_GRACE_S):
             self.stop_requested = True
 

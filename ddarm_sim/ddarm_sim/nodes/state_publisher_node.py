@@ -85,7 +85,7 @@ class StatePublisherNode(GraphNode):
                                f"{self.period_ticks} ticks, {len(self.tree.fixed)} fixed on /tf_static")
 
     def on_recorder_status(self, msg: DiagnosticArray) -> None:
-        if any(st.message.startswith(announce.RECORDING) for st in msg.status):
+        if announce.says_recording(msg):
             self.recording = True
 
     def _refuse(self, text: str) -> None:

@@ -23,6 +23,11 @@ FINISHED = "finished at tick"              # the plant's closing status
 PROGRESS = "progress: t ="                 # each progress_period_s of simulated time
 
 
+def says_recording(status) -> bool:
+    """Whether a diagnostic_msgs/DiagnosticArray from the recorder says ``RECORDING``."""
+    return any(st.message.startswith(RECORDING) for st in status.status)
+
+
 def finished_line(tick: int, time_s: float, resends: int, holds: int, stalls: int, extra: str,
                   p50_ms: float, p99_ms: float, cpu_s: float) -> str:
     """The plant's closing status (read back by ``finished_values``)."""

@@ -198,6 +198,12 @@ class _Driver:
         self.published_at = created_at          # last time a new tick was published
         self.heard = np.zeros(6, bool)          # joints that have sent any command
 
+    @property
+    def last_tick_answered(self) -> bool:
+        """Whether every servo has answered the last tick: never known without a barrier
+        (realtime; the plant then stops after its grace time)."""
+        return False
+
     def hear(self, joint: int) -> None:
         """A command came from ``joint`` (taken or not): it is there."""
         if 0 <= joint < 6:
