@@ -394,7 +394,14 @@ def truncated_copy(bag, target):
             break
     writer._stream.close()
     path = target / f"{target.name}_0.mcap"
-    path.write_bytes(path.read_bytes()[: (ends[-2][0] + ends[-1][0]) // 2])
+    data = path.read_bytes()
+    # the last flush wrote a chunk record, then its message indexes: cut in the middle of
+    # the chunk itself (halfway between two flushes may fall in the indexes, leaving the
+    # chunk whole when it compresses well)
+    start = ends[-2][0]
+    assert data[start] == 0x06, "a chunk record (MCAP opcode 0x06) follows a flush"
+    length = int.from_bytes(data[start + 1:start + 9], "little")
+    path.write_bytes(data[:start + 9 + length // 2])
     return ends[-2][1]
 
 
