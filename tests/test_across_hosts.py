@@ -7,6 +7,7 @@ with the reason. How to run the graph on two real machines: README, "Two machine
 """
 from __future__ import annotations
 
+import io
 import os
 import shutil
 import subprocess
@@ -86,10 +87,16 @@ def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, m
     # (10 datagrams a tick) can overflow it while the low-priority recorder waits for a core
     # (seen: 3-4 ticks lost on every topic); 5 ticks stays well inside it. Shared memory
     # (every other run, and a recorder beside its plant on a real host) has no such limit.
-    result = Launcher(find_scenario(SCENARIO), tmp_path / "run", localhost_only=False, quiet=True,
-                      command_prefix=prefix, node_params={"plant": {"recorder_window_ticks": 5}}).run()
+    out = io.StringIO()
+    result = Launcher(find_scenario(SCENARIO), tmp_path / "run", localhost_only=False, quiet=True, out=out,
+                      command_prefix=prefix,
+                      node_params={"plant": {"recorder_window_ticks": 5, "progress_period_s": 0.2}}).run()
     logs = {p.name: p.read_text()[-2000:] for p in (tmp_path / "run" / "logs").glob("*.log")}
     assert result.exit_code == 0, logs
+    # the launcher has no view of the namespaces' DDS: it followed the run on the nodes' lines
+    text = out.getvalue()
+    assert "has not said it is ready" not in text, text
+    assert [line.split()[2] for line in text.splitlines() if "simulated" in line] == ["0.200", "0.400", "0.600"], text
     crossed = _rx_bytes(host_b, link_b) - before
     ticks = load_scenario(find_scenario(SCENARIO)).num_ticks
     assert crossed > ticks * 100, f"only {crossed} bytes reached host_b: the state did not cross the link"

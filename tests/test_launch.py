@@ -1,6 +1,7 @@
 """``ddarm launch`` and ``ddarm record`` as processes: no process outlives them, however
 they end (SIGINT, SIGTERM, SIGHUP, SIGKILL), the bag is closed, the exit status says
-why; a failing plant step ends the run naming the plant."""
+why; a failing plant step ends the run naming the plant; the launcher follows a run on
+the nodes' latched statuses, whatever their logs print."""
 from __future__ import annotations
 
 import os
@@ -133,11 +134,35 @@ def test_a_failing_plant_step_ends_the_run_naming_the_plant(tmp_path):
     assert none_left(str(run), timeout=5) == []
 
 
-def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path):
+#: a console format without the message (rcutils): the nodes' log lines carry no words
+NO_WORDS = "[{severity}] [{name}]"
+
+
+def test_the_launcher_starts_and_follows_a_run_on_the_nodes_statuses_not_their_log_lines(tmp_path, monkeypatch):
+    """Nodes whose log lines carry no words: the launcher still starts the graph once the
+    recorder's latched status says it is ready and shows the plant's progress from its
+    status (before: it read both from the lines; it waited a minute for the recorder and
+    showed no progress)."""
+    import io
+    monkeypatch.setenv("RCUTILS_CONSOLE_OUTPUT_FORMAT", NO_WORDS)
+    out = io.StringIO()
+    run = tmp_path / "run"
+    result = Launcher(scenario(tmp_path, duration_s=0.6), run, quiet=True, out=out,
+                      node_params={"plant": {"progress_period_s": 0.2}}).run()
+    text = out.getvalue()
+    assert result.exit_code == 0, text
+    assert "has not said it is ready" not in text
+    assert [line.split()[2] for line in text.splitlines() if "simulated" in line] == ["0.200", "0.400", "0.600"], text
+    assert "graph ready" not in (run / "logs" / "plant.log").read_text()        # no words in the logs
+
+
+def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path, monkeypatch):
     """A plant that stops advancing (SIGSTOP: it holds its tick, alive) is a run without
-    progress: after stall_timeout_s the launcher says so, stops every node and exits 1."""
+    progress: after stall_timeout_s the launcher says so, stops every node and exits 1. The
+    nodes' log lines carry no words: the launcher follows the progress on the plant's status."""
     import threading
     import io
+    monkeypatch.setenv("RCUTILS_CONSOLE_OUTPUT_FORMAT", NO_WORDS)
     run = tmp_path / "run"
     out = io.StringIO()
     # progress every 0.05 s simulated: the 3 s without progress the launcher waits for holds
@@ -150,7 +175,7 @@ def test_a_run_whose_simulated_time_stops_is_stopped_by_the_launcher(tmp_path):
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             plant = next((p for p in launcher.procs if p.name == "plant"), None)
-            if plant is not None and "progress: t =" in plant.log():
+            if plant is not None and "[launch] simulated" in out.getvalue():
                 os.kill(plant.pid, signal.SIGSTOP)
                 stopped.append(plant.pid)
                 return

@@ -81,6 +81,21 @@ def event_qos() -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+#: statuses a node's status topic keeps for a subscriber that joins late: a start-up's
+#: worth (the plant's "graph ready" behind its first faults or refusals, each reported at
+#: most MAX_REPORTED times before it is counted only); /rosout keeps 1000 the same way
+STATUS_HISTORY = 50
+
+
+def status_qos() -> QoSProfile:
+    """Every node's /ddarm/<node>/status: reliable and transient local (latched), the last
+    STATUS_HISTORY kept, so a late subscriber (the launcher, ``ros2 topic echo``) gets
+    what the node said last: the recorder's "recording", the plant's "graph ready"."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STATUS_HISTORY,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def progress_qos() -> QoSProfile:
     """The recorder's progress: reliable, so the latest value always arrives (a plant held
     for it would otherwise wait for the next one)."""
@@ -112,7 +127,9 @@ def publisher_qos(topic: str) -> QoSProfile | None:
     if topic in (JOINT_STATES, GROUND_TRUTH, DRIVE_STATE) or (
             topic.startswith("/ddarm/joint_") and topic.endswith(("/command", "/servo_state"))):
         return tick_qos()
-    if topic in (USER_TRAJECTORY, DISTURBANCE) or (topic.startswith("/ddarm/") and topic.endswith("/status")):
+    if topic.startswith("/ddarm/") and topic.endswith("/status"):
+        return status_qos()
+    if topic in (USER_TRAJECTORY, DISTURBANCE):
         return event_qos()
     return None
 
@@ -271,7 +288,7 @@ class StatusReporter:
     def __init__(self, node: Node, name: str, qos: QoSProfile | None = None) -> None:
         self.node = node
         self.name = name
-        self.pub = node.create_publisher(DiagnosticArray, status_topic(name), qos or event_qos())
+        self.pub = node.create_publisher(DiagnosticArray, status_topic(name), qos or status_qos())
         self.counters: dict[str, int] = {}
 
     def count(self, key: str, n: int = 1) -> int:

@@ -44,8 +44,6 @@ PARAMETERS = [
     Param("design_configuration", [0.0] * 6, "configuration gains are designed at", "rad", read_only=True),
     Param("require_feedforward", True, "answer a tick only with the feedforward of its reference",
           read_only=True),
-    Param("wait_for_recorder", False, "answer ticks only once a recorder subscribes to the command "
-          "topics (so a recorded run is complete)", read_only=True),
     Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
           read_only=True),
 ]
@@ -70,7 +68,6 @@ class ControllerNode(GraphNode):
                                           np.array(p["design_configuration"], dtype=float), options)
         self.joints = list(p["joints"])
         self.require_feedforward = p["require_feedforward"]
-        self.wait_for_recorder = p["wait_for_recorder"]
         self.status = StatusReporter(self, self.get_name())
         qos = tick_qos(p["qos"])
         self.pubs = [self.create_publisher(JointCommand, command_topic(j), qos) for j in self.joints]
@@ -132,11 +129,6 @@ class ControllerNode(GraphNode):
         if list(msg.name) != self.names or len(msg.position) != 6 or len(msg.velocity) != 6:
             self.status.refuse("joint_state", f"expected position and velocity of {self.names}, got {list(msg.name)}")
             return
-        if self.wait_for_recorder:
-            if any(pub.get_subscription_count() < 2 for pub in self.pubs):
-                self.status.count("waiting_recorder")
-                return
-            self.wait_for_recorder = False
         inputs = tick_inputs(tick, self.clock.period_s, msg.position, msg.velocity,
                              (ref.position[row], ref.velocity[row], ref.acceleration[row]),
                              ff[3][ff_row] if ff_row is not None else np.zeros(6))

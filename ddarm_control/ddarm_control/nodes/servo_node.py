@@ -57,8 +57,6 @@ PARAMETERS = [
           read_only=True),
     Param("model_payload_kg", 0.0, "payload in the controller's model", "kg", 0.0, 6.0, read_only=True),
     Param("require_feedforward", True, "answer a tick only with its feedforward", read_only=True),
-    Param("wait_for_recorder", False, "answer ticks only once a recorder subscribes to this servo's "
-          "topics (so a recorded run is complete)", read_only=True),
     Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
           read_only=True),
     Param("publish_servo_state", False, "also publish /ddarm/<joint>/servo_state every tick "
@@ -91,9 +89,11 @@ class ServoNode(GraphNode):
         q_design = np.array(p["design_configuration"], dtype=float)
         self.law = ServoLaw(servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"]))
         self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
+        # the answer to the latest tick, sent again for each re-sent state (a recorder that
+        # matched late gets it: the plant re-sends tick 0 until the recorder is recording)
         self.answered_msg: JointCommand | None = None
+        self.answered_state: ServoStateMsg | None = None
         self.waiting_state: JointState | None = None     # the latest state, waiting for a window
-        self.wait_for_recorder = p["wait_for_recorder"]
         self.publish_servo_state = p["publish_servo_state"]
         self.status = StatusReporter(self, self.get_name())
         qos = tick_qos(p["qos"])
@@ -185,20 +185,16 @@ class ServoNode(GraphNode):
         if not (np.isfinite(position) and np.isfinite(velocity)):
             self.status.refuse("joint_state", f"{self.joint}: non-finite position {position} / velocity {velocity}")
             return
-        if self.wait_for_recorder:
-            if self.pub_cmd.get_subscription_count() < 2 or (
-                    self.publish_servo_state and self.pub_state.get_subscription_count() < 1):
-                self.status.count("waiting_recorder")
-                return
-            self.wait_for_recorder = False
         out = self.core.answer(tick, position, velocity)
         if isinstance(out, Waiting):
             self.status.count(out.value)
             if out in (Waiting.REFERENCE, Waiting.FEEDFORWARD):
                 self.waiting_state = msg          # answered when the window comes
             return
-        if out.repeat:
-            self.pub_cmd.publish(self.answered_msg)      # a re-sent state: the same answer
+        if out.repeat:                                   # a re-sent state: the same answer
+            self.pub_cmd.publish(self.answered_msg)
+            if self.answered_state is not None:
+                self.pub_state.publish(self.answered_state)
             return
         self._publish(out, msg.header.stamp, position, velocity)
 
@@ -216,6 +212,7 @@ class ServoNode(GraphNode):
                            lag_state=out.lag_state)
         st.header.stamp = stamp
         self.pub_state.publish(st)
+        self.answered_state = st
 
 
 def main(args=None) -> int:

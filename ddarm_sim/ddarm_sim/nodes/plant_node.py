@@ -103,7 +103,8 @@ PARAMETERS = [
     Param("external_joints", [], "joints commanded by a controller outside DDArm's launch (named in "
           "the start-up messages: the plant holds tick 0 until their commands come)", choices=JOINTS,
           read_only=True, type="string_array"),
-    Param("progress_period_s", 1.0, "log progress every this much simulated time (0: never)", "s",
+    Param("progress_period_s", 1.0, "report progress (status and log) every this much simulated time "
+          "(0: never)", "s",
           0.0, 1e6, read_only=True),
 ]
 
@@ -237,7 +238,7 @@ class PlantNode(GraphNode):
             elif isinstance(action, Fault):
                 self._report_fault(action)
             elif isinstance(action, GraphReady):
-                self.get_logger().info(f"{announce.GRAPH_READY}: running from tick 0")
+                self.status.report(StatusReporter.OK, f"{announce.GRAPH_READY}: running from tick 0")
             elif isinstance(action, Finished):
                 self._finish(action.tick)
             elif isinstance(action, RecorderLost):
@@ -267,7 +268,7 @@ class PlantNode(GraphNode):
                 self.tick_gap_counts[histogram_bin(now - self.last_advance)] += 1
             self.last_advance = now
             if self.progress_ticks and m.tick % self.progress_ticks == 0:
-                self.get_logger().info(announce.progress_line(m.time_s))
+                self.status.report(StatusReporter.OK, announce.progress_line(m.time_s))
 
     def _report_fault(self, fault: Fault) -> None:
         names = [self.names[i] for i in fault.joints]

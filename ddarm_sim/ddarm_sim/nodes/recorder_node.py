@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ddarm_control.nodes.common import (CLOCK, JOINT_STATES, RECORDER_PROGRESS, Param, StatusReporter,
-                                        declare_parameters, dump_stacks_on_signal, latched_qos, progress_qos,
+                                        declare_parameters, dump_stacks_on_signal, progress_qos,
                                         publisher_qos)
 from ddarm_control.nodes.intra_process import GraphNode
 
@@ -50,7 +50,7 @@ PARAMETERS = [
           "(0: one file)", "s", 0.0, 1.0e9, read_only=True),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
     Param("ready_topics", [], "announce 'recording' on /ddarm/recorder/status once each of these "
-          "has delivered a message (the lockstep plant waits for it)", read_only=True, type="string_array"),
+          "has delivered a message (none: at once; the lockstep plant waits for it)", read_only=True, type="string_array"),
     Param("tick_topics", [], "the per-tick topics (stamped with their tick's time, one message a tick)",
           read_only=True, type="string_array"),
     Param("tick_period_s", 0.0, "the control period: check that every tick of the tick_topics is "
@@ -148,13 +148,15 @@ class RecorderNode(GraphNode):
         self.per_tick = set(p["tick_topics"])
         self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
                          if p["tick_period_s"] > 0 and self.per_tick else None)
-        self.status = StatusReporter(self, "recorder", qos=latched_qos()) if self.waiting_for else None
+        self.status = StatusReporter(self, "recorder")
         self.written_ns = -1                          # stamp of the latest /joint_states written
         self.progress = (self.create_publisher(Clock, RECORDER_PROGRESS, progress_qos())
                          if self.sim_ns is not None else None)
         self.progress_sent: tuple[int, float] = (-1, 0.0)       # (stamp, monotonic time)
         self.next_flush = self.next_discovery = time.monotonic()
-        self.get_logger().info(f"{announce.RECORDER_READY}: {self.bag.path}")
+        self.status.report(StatusReporter.OK, f"{announce.RECORDER_READY}: {self.bag.path}")
+        if not self.waiting_for:
+            self.status.report(StatusReporter.OK, f"{announce.RECORDING}: no ready topics to wait for")
 
     def _qos_for(self, name: str) -> QoSProfile:
         graph = publisher_qos(name)          # the graph's own topics: as their nodes publish them

@@ -1,15 +1,22 @@
-"""What the nodes say in their logs that the launcher acts on: one definition for both.
+"""What the nodes say that the launcher and the other nodes act on: one definition for all.
 
-The launcher supervises processes (it may run them in other network namespaces or on
-other hosts through a command prefix, where it has no view of DDS), so, like ros2
-launch's process-output event handlers, it reads the lines each node writes. The
-nodes' own readiness between themselves is on topics (the recorder's latched status,
-the lockstep's tick 0); these lines only start processes in order, show progress and
-detect a stalled run.
+The recorder and the plant say it on their latched status topics
+(/ddarm/recorder/status, /ddarm/plant/status: reliable, transient local) and in their
+logs, in the same words. The nodes wait for each other on the topics (the plant and the
+state publisher for the recorder's "recording"); so does the launcher where it shares
+the graph's network (``RunEvents`` fed by runs/status_watch.py). A run whose processes a
+command prefix starts elsewhere (other network namespaces or hosts, where the launcher
+has no view of DDS) feeds ``RunEvents`` from the lines of their logs instead, as ros2
+launch's process-output event handlers do. What the launcher acts on: start the other
+nodes once the recorder is ready, start the stall clock once the plant runs, show and
+watch the simulated time's progress.
 """
 from __future__ import annotations
 
 import re
+import threading
+import time
+from typing import Callable
 
 RECORDER_READY = "recorder ready"          # the recorder's subscriptions exist: start the others
 RECORDER_CLOSED = "recorder closed"        # the bag is closed; the rest of the line: tick coverage
@@ -64,3 +71,30 @@ def last_line(log: str, marker: str) -> str:
     contains ``marker``; empty when none does."""
     lines = [line for line in log.splitlines() if marker in line]
     return lines[-1].split("]: ", 1)[-1] if lines else ""
+
+
+class RunEvents:
+    """What the launcher knows of a run from the recorder's and the plant's words (status
+    messages, or log lines: ``hear``): the recorder is ready, the plant runs from tick 0,
+    the wall time of the latest progress of its simulated time."""
+
+    def __init__(self, on_progress: Callable[[str], None] = lambda t: None) -> None:
+        """``on_progress``: called with the simulated time (text, s) of each progress report."""
+        self.recorder_ready = threading.Event()
+        self.graph_ready = threading.Event()
+        self.progress_at = time.monotonic()
+        self.on_progress = on_progress
+
+    def hear(self, source: str, message: str) -> None:
+        """One status message, or log line, of ``source`` ("recorder" or "plant")."""
+        message = message.split("]: ", 1)[-1]          # a log line: its message
+        if source == "recorder" and message.startswith((RECORDER_READY, RECORDING)):
+            self.recorder_ready.set()
+        elif source == "plant":
+            t = progress_of(message) if message.startswith(PROGRESS) else None
+            if t is not None or message.startswith((GRAPH_READY, FINISHED)):
+                if not self.graph_ready.is_set() or t is not None:
+                    self.progress_at = time.monotonic()
+                self.graph_ready.set()
+            if t is not None:
+                self.on_progress(t)

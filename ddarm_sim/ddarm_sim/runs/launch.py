@@ -6,7 +6,9 @@ default; or one each, "separate"), and the plant (last; it holds tick 0 until ev
 servo and the recorder are subscribed); or all of these nodes in one process
 ("container"), which hands messages between them without DDS. All get the run's own
 ROS_DOMAIN_ID and localhost-only discovery unless ``localhost_only=False``. Each
-node's output is prefixed with its name; progress is shown in simulated seconds.
+node's output is prefixed with its name; progress is shown in simulated seconds. The
+launcher follows the run on the recorder's and the plant's latched statuses (its own node,
+runs/status_watch.py), or on their log lines where a command prefix runs them elsewhere.
 The run ends when the plant finishes the scenario (or on Ctrl-C / SIGTERM): the
 other nodes are stopped, the recorder last so it closes the bag. If a node other
 than the plant dies, the launcher names it at once and the run goes on (the plant
@@ -124,8 +126,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
         params["servos"] = {"joints": own}
     for name, c in controller_nodes(s):
         params[name] = {"class_path": c.class_path, "joints": list(c.joints), "options": json.dumps(c.options),
-                        "arm": s.arm, "control_rate_hz": rate, "design_configuration": s.q_design.tolist(),
-                        "wait_for_recorder": bag is not None}
+                        "arm": s.arm, "control_rate_hz": rate, "design_configuration": s.q_design.tolist()}
     for joint in own:
         c = s.controller.joints.get(joint)
         params[f"servo_{joint}"] = {
@@ -135,7 +136,7 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
             "brake": True if c is None else c.brake,
             "lag_compensator": False if c is None else c.lag_compensator,
             "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
-            "wait_for_recorder": bag is not None, "arm": s.arm}
+            "arm": s.arm}
     if layout == "container":
         params["container"] = {"nodes": [*(["recorder"] if bag is not None else []), "trajectory",
                                          "state_publisher", "feedforward", *(["servos"] if own else []),
@@ -154,6 +155,22 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
               for node, values in params.items()}
     check_against_declarations(params)
     return params
+
+
+def record_servo_states(params: dict[str, dict]) -> None:
+    """A servo node that publishes its signals (``publish_servo_state``): the recorder
+    subscribes to its /ddarm/<joint>/servo_state from the start, counts it as a per-tick
+    topic and waits for it before it says recording (the plant holds tick 0 until then),
+    so the bag has it from tick 0."""
+    from ddarm_control.nodes.common import servo_state_topic      # rclpy's types: imported on use
+    recorder = params.get("recorder")
+    topics = [servo_state_topic(node.removeprefix("servo_")) for node, values in params.items()
+              if node.startswith("servo_joint_") and values.get("publish_servo_state")]
+    if recorder is None or not topics:
+        return
+    recorder["topics"] = [*recorder["topics"], *(f"{t}:ddarm_msgs/msg/ServoState" for t in topics)]
+    recorder["tick_topics"] = [*recorder["tick_topics"], *topics]
+    recorder["ready_topics"] = [*recorder["ready_topics"], *topics]
 
 
 def own_servo_joints(s: Scenario, external: tuple[str, ...]) -> list[str]:
@@ -194,6 +211,15 @@ def check_against_declarations(params: dict[str, dict]) -> None:
 #: ``progress_period_s``) for this long is stopped: at u = 0 after every fault timeout a
 #: zombie run would otherwise creep on for ever
 STALL_TIMEOUT_S = 120.0
+
+
+#: how long the launcher waits for the recorder's "recorder ready" before it starts the
+#: other nodes: its subscriptions take a few seconds on a loaded machine; a minute is a
+#: recorder that will not come (its log says why)
+RECORDER_READY_TIMEOUT_S = 60.0
+
+#: which of the run's words each process says (the container holds both nodes)
+SPEAKERS = {"recorder": ("recorder",), "plant": ("plant",), "container": ("recorder", "plant")}
 
 
 #: bytes a recorded run's bag takes per tick: the soak's bag (tests/bench/README.md: 41.7 MB
@@ -269,7 +295,11 @@ class Launcher:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.stall_timeout_s = stall_timeout_s
-        self._progress_at = time.monotonic()      # wall time of the plant's last progress line
+        # what the run's recorder and plant say: from their latched statuses, or (a command
+        # prefix runs them where the launcher has no view of DDS) from their logs' lines
+        self.events = announce.RunEvents(
+            on_progress=lambda t: self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s"))
+        self.events_from_logs = bool(self.command_prefix)
 
     def _say(self, text: str) -> None:
         with self._lock:
@@ -303,11 +333,12 @@ class Launcher:
             if not proc.alive() and not chunk:
                 complete, partial = data, b""
             for line in complete.decode(errors="replace").splitlines():
-                t = announce.progress_of(line)
-                if t is not None:
-                    self._progress_at = time.monotonic()
-                    self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
-                elif announce.HOLDING in line or announce.CANNOT_START in line:   # what the start waits for
+                if self.events_from_logs:
+                    for source in SPEAKERS.get(proc.name, ()):
+                        self.events.hear(source, line)
+                if announce.PROGRESS in line:
+                    continue                        # shown as the events have it
+                if announce.HOLDING in line or announce.CANNOT_START in line:   # what the start waits for
                     self._say(f"[{proc.name}] " + line.split("]: ", 1)[-1])
                 elif not self.quiet:
                     self._say(f"[{proc.name}] {line}")
@@ -327,6 +358,7 @@ class Launcher:
         for node, values in self.node_params.items():
             params.setdefault(node, {}).update(values)
         check_against_declarations(params)
+        record_servo_states(params)
         if self.startup_timeout_s is not None:
             params["plant"]["startup_timeout_s"] = float(self.startup_timeout_s)
         if self.realtime:
@@ -344,25 +376,27 @@ class Launcher:
         failed = None
         stalled = False
         code = 0
+        watch = None
         try:
+            if not self.events_from_logs:          # subscribed before any node starts
+                from ddarm_sim.runs.status_watch import StatusWatch
+                watch = StatusWatch(self.events, self.domain_id, self.localhost_only)
             if self.layout == "container":
                 self._start_container(pfile)
             else:
                 if self.bag is not None:
                     self._start("ddarm_sim", "recorder", "recorder", [], pfile)
-                    self.procs[-1].wait_for_output(announce.RECORDER_READY, timeout=60)
+                    self._wait_for_recorder(self.procs[-1])
                 self._start_nodes(pfile)
             plant = self.procs[-1]                   # the plant's process (the container's)
             reported: set[str] = set()
-            started = False
             while not self._stop.is_set():
                 if not plant.alive():
                     if plant.returncode != 0:
                         failed, code = plant.name, 1
                     break
-                if not started and announce.GRAPH_READY in plant.log():
-                    started, self._progress_at = True, time.monotonic()
-                if started and time.monotonic() - self._progress_at > self.stall_timeout_s:
+                started = self.events.graph_ready.is_set()
+                if started and time.monotonic() - self.events.progress_at > self.stall_timeout_s:
                     self._say(f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
                               f"simulated time has not moved): stopping the run; where each process "
                               f"was is in its log ({self.run_dir / 'logs'})")
@@ -386,6 +420,8 @@ class Launcher:
                 code = 128 + interrupted[0]          # 130 SIGINT, 143 SIGTERM, 129 SIGHUP
         finally:
             self._shutdown()
+            if watch is not None:
+                watch.close()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         cpu = {p.name: p.cpu_s for p in self.procs}
@@ -406,6 +442,19 @@ class Launcher:
             self._say(f"[launch] plant: {summary}")             # the commands' freshness
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
         return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage, summary)
+
+    def _wait_for_recorder(self, recorder: GraphProcess) -> None:
+        """Until the recorder says it is ready (its subscriptions exist), it ends, or
+        RECORDER_READY_TIMEOUT_S (then the others start anyway: the plant holds tick 0
+        until the recorder is recording)."""
+        deadline = time.monotonic() + RECORDER_READY_TIMEOUT_S
+        while not self.events.recorder_ready.wait(0.05):
+            if not recorder.alive() or self._stop.is_set():
+                return
+            if time.monotonic() > deadline:
+                self._say(f"[launch] the recorder has not said it is ready within {RECORDER_READY_TIMEOUT_S:g} s: "
+                          "starting the other nodes")
+                return
 
     def _start_nodes(self, pfile: Path) -> None:
         """Every node but the recorder, one process each (the servos composed or not);
