@@ -61,10 +61,10 @@ def tick_qos(reliability: str = "best_effort") -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
-def latched_qos() -> QoSProfile:
+def latched_qos(depth: int = 1) -> QoSProfile:
     """References and their torques, window by window: reliable, and transient local so a late
-    joiner gets the latest."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+    joiner gets the latest (``depth``: the last so many)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -91,9 +91,7 @@ def status_qos() -> QoSProfile:
     """Every node's /ddarm/<node>/status: reliable and transient local (latched), the last
     STATUS_HISTORY kept, so a late subscriber (the launcher, ``ros2 topic echo``) gets
     what the node said last: the recorder's "recording", the plant's "graph ready"."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STATUS_HISTORY,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return latched_qos(STATUS_HISTORY)
 
 
 def progress_qos() -> QoSProfile:
