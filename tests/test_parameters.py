@@ -7,6 +7,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 
+from ddarm_control.nodes.common import status_qos
 from ddarm_sim.runs.launch import check_against_declarations
 
 pytestmark = pytest.mark.ros
@@ -25,10 +26,9 @@ def test_an_updated_start_up_timeout_takes_effect(ros_domain):
     set to 0.5 s while it waits, it gives up at once, naming the joints that never answered."""
     plant = ros_domain.start("ddarm_sim", "plant", params={"duration_s": 10.0})
     assert plant.wait_for_output("graph ready", 60), plant.log()
-    status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status")
-    # matched before the plant can give up: its status topic keeps no history (a loaded
-    # machine once matched later than the 1 s spun here, and the test missed "cannot start")
-    assert ros_domain.probe.wait_for_publishers("/ddarm/plant/status")
+    # transient local, as the plant publishes it: what the plant said before this
+    # subscription matched arrives too (a loaded machine may match it after "cannot start")
+    status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status", status_qos())
     ros_domain.probe.spin_for(1.0)
     assert not any("no command" in s.message for m in status for s in m.status)
     set_parameter(ros_domain.probe, "plant", "startup_timeout_s", 0.5)
