@@ -9,7 +9,9 @@ Publishes (every tick, stamped with simulated time t_k = k / control_rate_hz):
   /ddarm/ground_truth        ddarm_msgs/ArmState       true q, qd, qdd, torque
   /ddarm/drive_state         ddarm_msgs/DriveState     u, torque, current, EMF, flags
   /clock                     rosgraph_msgs/Clock       the plant owns simulated time
-  /ddarm/plant/status        diagnostic_msgs/DiagnosticArray   faults, refused input
+  /ddarm/plant/status        diagnostic_msgs/DiagnosticArray   faults, refused input, "graph
+                                                       ready", progress, the closing line
+                                                       (latched: transient local)
 Parameters: see PARAMETERS below (type, unit, bounds; bad updates refused).
 
 The rules of time (start-up, lockstep, re-sends, faults, realtime) are the pure drivers

@@ -11,7 +11,9 @@ Without ``sim_time`` (``ddarm record``): the receive time, for every message.
 With ``sim_time``, after each batch it publishes on /ddarm/recorder/progress the stamp of
 the latest /joint_states written (the lockstep plant's flow control: the plant does not
 run more than its ``recorder_window_ticks`` ahead, so no per-tick message is dropped from
-a full queue when this low-priority process falls behind).
+a full queue when this low-priority process falls behind). Its latched status
+(/ddarm/recorder/status) says "recorder ready" once its subscriptions exist and
+"recording" once each ``ready_topics`` topic has delivered a message.
 Flushes every ``flush_period_s`` (a killed recorder loses at most that); a long recording
 is split into files of ``max_file_duration_s`` of log time each. On SIGINT or
 SIGTERM it takes every message still pending, then closes the bag. The topic specs are
