@@ -55,10 +55,11 @@ def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str], scenario: st
 
 
 def test_a_localhost_graph_shares_no_memory_with_other_processes(tmp_path):
-    """No process of a launched localhost graph maps a Fast DDS shared-memory segment or
-    port: a node that shares one with the plant and dies holding its port's lock (SIGKILL,
-    a crash) blocks the plant's next write for ever (reproduced by
-    tests/bench/shm_kill.py; ddarm_sim/config/fastdds_localhost.xml says why)."""
+    """No process of a launched localhost graph, the launcher's own (its node on the
+    run's statuses) included, maps a Fast DDS shared-memory segment or port: a node that
+    shares one with the plant and dies holding its port's lock (SIGKILL, a crash) blocks
+    the plant's next write for ever (reproduced by tests/bench/shm_kill.py;
+    ddarm_sim/config/fastdds_localhost.xml says why)."""
     domain = pick_domain_id()
     run_dir = tmp_path / "run"
     launch = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "hold", "--run-dir", str(run_dir),
@@ -72,8 +73,8 @@ def test_a_localhost_graph_shares_no_memory_with_other_processes(tmp_path):
             log += line
             if not line:
                 break
-        pids = processes_with(str(run_dir / "params.yaml"), exclude=("ddarm_sim.cli",))
-        assert len(pids) >= 6, log                  # plant, servos, ff, trajectory, tf, recorder
+        pids = processes_with(str(run_dir))
+        assert launch.pid in pids and len(pids) >= 7, log   # launcher, plant, servos, ff, trajectory, tf, recorder
         for pid in pids:
             shared = {line.split()[-1] for line in Path(f"/proc/{pid}/maps").read_text().splitlines()
                       if "/dev/shm/fast" in line}

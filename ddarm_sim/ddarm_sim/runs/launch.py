@@ -380,7 +380,7 @@ class Launcher:
         try:
             if not self.events_from_logs:          # subscribed before any node starts
                 from ddarm_sim.runs.status_watch import StatusWatch
-                watch = StatusWatch(self.events, self.domain_id, self.localhost_only)
+                watch = StatusWatch(self.events, self.domain_id, self.env)
             if self.layout == "container":
                 self._start_container(pfile)
             else:

@@ -8,8 +8,9 @@ import signal
 import subprocess
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator, Mapping
 
 import yaml
 
@@ -104,6 +105,34 @@ def graph_env(domain_id: int, localhost_only: bool = True) -> dict[str, str]:
         env["RMW_FASTRTPS_USE_QOS_FROM_XML"] = "1"
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+#: what rcl and rmw_fastrtps read from the environment as a participant is made (of graph_env's)
+PARTICIPANT_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE",
+                         "RMW_FASTRTPS_USE_QOS_FROM_XML")
+
+
+@contextmanager
+def graph_participant(env: Mapping[str, str]) -> Iterator[None]:
+    """While the block runs, this process's environment has ``env``'s (graph_env's)
+    discovery range and Fast DDS profile: an rclpy context started and its node made in
+    it join the graph as the graph's processes do (a localhost graph: UDP on the loopback,
+    no shared memory). Fast DDS reads the profile file once a process, at its first
+    participant: the launcher's node and the test probe are made this way."""
+    previous = {k: os.environ.get(k) for k in PARTICIPANT_VARIABLES}
+    for k in PARTICIPANT_VARIABLES:
+        if k in env:
+            os.environ[k] = env[k]
+        else:
+            os.environ.pop(k, None)
+    try:
+        yield
+    finally:
+        for k, v in previous.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def params_file(node_params: dict[str, dict[str, Any]], directory: Path) -> Path:

@@ -2,36 +2,30 @@
 statuses, handed to ``announce.RunEvents`` as they arrive (a thread spins it)."""
 from __future__ import annotations
 
-import os
 import threading
+from typing import Mapping
 
 from ddarm_sim.runs.announce import RunEvents
+from ddarm_sim.runs.processes import graph_participant
 
 #: the node's name on the run's domain (``ros2 node list`` shows it beside the graph's)
 NODE_NAME = "ddarm_launch"
 
 
 class StatusWatch:
-    def __init__(self, events: RunEvents, domain_id: int, localhost_only: bool = True) -> None:
-        """Subscribes before any node of the run starts; transient local, so a status
-        sent before the subscription matched still arrives."""
+    def __init__(self, events: RunEvents, domain_id: int, env: Mapping[str, str]) -> None:
+        """``env``: the run's (processes.graph_env), whose discovery and transport it takes.
+        Subscribes before any node of the run starts; transient local, so a status sent
+        before the subscription matched still arrives."""
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
         from ddarm_control.nodes.common import status_qos, status_topic
         self.context = rclpy.Context()
-        # the run's discovery range (rcl reads it when the context starts), as the test probe
-        previous = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if localhost_only else "SUBNET"
-        try:
+        with graph_participant(env):
             rclpy.init(args=[NODE_NAME], context=self.context, domain_id=domain_id)
             self.node = rclpy.create_node(NODE_NAME, context=self.context, enable_rosout=False,
                                           start_parameter_services=False)
-        finally:
-            if previous is None:
-                os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-            else:
-                os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = previous
         for source in ("recorder", "plant"):
             self.node.create_subscription(
                 DiagnosticArray, status_topic(source),
