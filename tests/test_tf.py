@@ -162,3 +162,40 @@ def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscri
             break
     assert silent == 3, "re-sends of tick 0 still give /tf after the recorder's status"
     assert send_until(state(20_000_000), lambda: at(late, 20_000_000) > 0)
+
+
+@pytest.mark.ros
+def test_a_state_publisher_held_up_still_gives_every_period_s_tf(ros_domain):
+    """The state publisher is not in the lockstep: the graph runs on while the scheduler
+    holds it up, and a state that leaves its queue untaken is a /tf that never goes out.
+    Stopped (SIGSTOP) while 800 ticks' states arrive and then continued, it gives the /tf
+    of every 20th of them."""
+    import os
+    import signal
+    from tf2_msgs.msg import TFMessage
+    from ddarm_control.nodes.common import tf_qos, tick_qos
+    node = ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 20})
+    probe = ros_domain.probe
+    tf = probe.subscribe(TFMessage, "/tf", tf_qos())
+    pub = probe.node.create_publisher(JointState, "/joint_states", tick_qos())
+    assert probe.wait_for_subscribers(pub, 1, 60) and probe.wait_for_publishers("/tf", 1, 60)
+    ticks = lambda: {m.transforms[0].header.stamp.nanosec // 1_000_000 for m in tf}  # noqa: E731
+
+    def state(tick: int) -> JointState:                  # 1 kHz: tick k at k ms
+        msg = JointState(name=list(ARM.joint_names), position=[0.1] * 6)
+        msg.header.stamp.nanosec = tick * 1_000_000
+        return msg
+    for _ in range(100):               # tick 0 until its /tf comes: both ends have matched
+        pub.publish(state(0))
+        if probe.spin_until(lambda: 0 in ticks(), 0.3):
+            break
+    assert ticks() == {0}
+    os.kill(node.pid, signal.SIGSTOP)
+    try:
+        for tick in range(1, 801):
+            pub.publish(state(tick))
+    finally:
+        os.kill(node.pid, signal.SIGCONT)
+    expected = set(range(0, 801, 20))
+    probe.spin_until(lambda: ticks() >= expected, 30)
+    assert ticks() == expected, sorted(expected - ticks())

@@ -52,10 +52,10 @@ def status_topic(node_name: str) -> str:
 
 
 # -- QoS ------------------------------------------------------------------------------
-def tick_qos(reliability: str = "best_effort") -> QoSProfile:
-    """Per-tick traffic (state, commands): keep the last few, best effort by default;
-    the lockstep plant re-sends a tick's state when a command does not come."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+def tick_qos(reliability: str = "best_effort", depth: int = 10) -> QoSProfile:
+    """Per-tick traffic (state, commands): keep the last few (``depth``), best effort by
+    default; the lockstep plant re-sends a tick's state when a command does not come."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort"
                                    else ReliabilityPolicy.RELIABLE),
                       durability=DurabilityPolicy.VOLATILE)

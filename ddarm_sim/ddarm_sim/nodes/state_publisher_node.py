@@ -57,6 +57,16 @@ def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:
     return msg
 
 
+#: states the node's /joint_states queue holds untaken. It is not in the lockstep: the
+#: graph runs on while the scheduler holds this process up, and a state pushed out of a
+#: full queue is a /tf that never goes out (held up for 800 ticks, a queue of 10 kept the
+#: last 10 states: tests/test_tf.py). ASSUMPTION: 1000, a second of ticks at 1 kHz (the
+#: recorder's flow control keeps the plant within RECORDER_WINDOW_TICKS of the bag, not
+#: of this node); the memory is only that of states pending (the profile's dynamic
+#: history).
+STATE_BACKLOG = 1000
+
+
 class StatePublisherNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("state_publisher")
@@ -71,7 +81,7 @@ class StatePublisherNode(GraphNode):
         self.pub_description.publish(String(data=self.tree.text))
         self.pub_static.publish(TFMessage(transforms=[transform_msg(j, 0.0, Time())
                                                       for j in self.tree.fixed]))
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos())
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos(depth=STATE_BACKLOG))
         self.last_tick: int | None = None
         # a re-sent state (the plant holds tick 0 until the recorder has every topic) gets its
         # /tf again until the recorder's latched status says it is recording: a count of /tf's
