@@ -25,10 +25,12 @@ def test_an_updated_start_up_timeout_takes_effect(ros_domain):
     """A plant without servos waits startup_timeout_s (60 s) for the first commands;
     set to 0.5 s while it waits, it gives up at once, naming the joints that never answered."""
     plant = ros_domain.start("ddarm_sim", "plant", params={"duration_s": 10.0})
-    assert plant.wait_for_output("graph ready", 60), plant.log()
-    # transient local, as the plant publishes it: what the plant said before this
-    # subscription matched arrives too (a loaded machine may match it after "cannot start")
+    # transient local, as the plant publishes it: its "graph ready" reaches this
+    # subscription once the plant's writer has matched it, so what the plant says next
+    # (its "cannot start", just before it exits) is sent to it
     status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status", status_qos())
+    assert ros_domain.probe.spin_until(
+        lambda: any(s.message.startswith("graph ready") for m in status for s in m.status), 60), plant.log()
     ros_domain.probe.spin_for(1.0)
     assert not any("no command" in s.message for m in status for s in m.status)
     set_parameter(ros_domain.probe, "plant", "startup_timeout_s", 0.5)

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from ddarm_sim.runs.processes import (GraphProcess, claim_domain, executable_path,  # noqa: F401 (re-exported)
-                                      graph_env, graph_participant, params_file, pick_domain_id)
+                                      graph_env, params_file, pick_domain_id)
 
 #: what a launched run and ``ddarm simulate`` of the same scenario share bit for bit
 TAPE_FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque")
@@ -79,12 +79,10 @@ class Probe:
     """An in-test rclpy node on the graph's domain, with waiting helpers."""
 
     def __init__(self, domain_id: int) -> None:
-        import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        self.context = rclpy.Context()
-        with graph_participant(graph_env(domain_id)):       # as the graph's processes talk
-            rclpy.init(context=self.context, domain_id=domain_id)
-            self.node = rclpy.create_node("ddarm_test_probe", context=self.context)
+        from ddarm_sim.runs.status_watch import graph_node
+        self.node = graph_node("ddarm_test_probe", domain_id, graph_env(domain_id))   # as the graph talks
+        self.context = self.node.context
         self.executor = SingleThreadedExecutor(context=self.context)
         self.subscriptions: dict[str, object] = {}          # subscribe's, by topic
         self.executor.add_node(self.node)

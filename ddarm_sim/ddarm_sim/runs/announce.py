@@ -78,6 +78,9 @@ class RunEvents:
     messages, or log lines: ``hear``): the recorder is ready, the plant runs from tick 0,
     the wall time of the latest progress of its simulated time."""
 
+    #: the nodes whose words it takes
+    SOURCES = ("recorder", "plant")
+
     def __init__(self, on_progress: Callable[[str], None] = lambda t: None) -> None:
         """``on_progress``: called with the simulated time (text, s) of each progress report."""
         self.recorder_ready = threading.Event()
@@ -91,7 +94,7 @@ class RunEvents:
         if source == "recorder" and message.startswith((RECORDER_READY, RECORDING)):
             self.recorder_ready.set()
         elif source == "plant":
-            t = progress_of(message) if message.startswith(PROGRESS) else None
+            t = progress_of(message)
             if t is not None or message.startswith((GRAPH_READY, FINISHED)):
                 if not self.graph_ready.is_set() or t is not None:
                     self.progress_at = time.monotonic()

@@ -219,7 +219,7 @@ STALL_TIMEOUT_S = 120.0
 RECORDER_READY_TIMEOUT_S = 60.0
 
 #: which of the run's words each process says (the container holds both nodes)
-SPEAKERS = {"recorder": ("recorder",), "plant": ("plant",), "container": ("recorder", "plant")}
+SPEAKERS = {"recorder": ("recorder",), "plant": ("plant",), "container": announce.RunEvents.SOURCES}
 
 
 #: bytes a recorded run's bag takes per tick: the soak's bag (tests/bench/README.md: 41.7 MB

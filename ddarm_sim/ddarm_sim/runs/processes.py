@@ -113,12 +113,9 @@ PARTICIPANT_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROF
 
 
 @contextmanager
-def graph_participant(env: Mapping[str, str]) -> Iterator[None]:
-    """While the block runs, this process's environment has ``env``'s (graph_env's)
-    discovery range and Fast DDS profile: an rclpy context started and its node made in
-    it join the graph as the graph's processes do (a localhost graph: UDP on the loopback,
-    no shared memory). Fast DDS reads the profile file once a process, at its first
-    participant: the launcher's node and the test probe are made this way."""
+def participant_env(env: Mapping[str, str]) -> Iterator[None]:
+    """While the block runs, this process's environment has ``env``'s PARTICIPANT_VARIABLES
+    (status_watch.graph_node makes its participant in it)."""
     previous = {k: os.environ.get(k) for k in PARTICIPANT_VARIABLES}
     for k in PARTICIPANT_VARIABLES:
         if k in env:

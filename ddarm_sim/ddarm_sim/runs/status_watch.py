@@ -1,15 +1,29 @@
 """The launcher's own node on the run's domain: the recorder's and the plant's latched
-statuses, handed to ``announce.RunEvents`` as they arrive (a thread spins it)."""
+statuses, handed to ``announce.RunEvents`` as they arrive (a thread spins it); and how
+a node in this process joins a graph (``graph_node``: the test probe's too)."""
 from __future__ import annotations
 
 import threading
-from typing import Mapping
+from typing import Any, Mapping
 
 from ddarm_sim.runs.announce import RunEvents
-from ddarm_sim.runs.processes import graph_participant
+from ddarm_sim.runs.processes import participant_env
 
 #: the node's name on the run's domain (``ros2 node list`` shows it beside the graph's)
 NODE_NAME = "ddarm_launch"
+
+
+def graph_node(name: str, domain_id: int, env: Mapping[str, str], **node_options: Any):
+    """An rclpy node in a context of its own on ``domain_id`` that talks to the graph as the
+    graph's processes do: made while this process's environment has ``env``'s (graph_env's)
+    discovery range and Fast DDS profile (a localhost graph: UDP on the loopback, no shared
+    memory). Fast DDS reads the profile file once a process, at its first participant: the
+    launcher's node and the test probe are made this way. ``node.context`` is its context."""
+    import rclpy
+    context = rclpy.Context()
+    with participant_env(env):
+        rclpy.init(args=[name], context=context, domain_id=domain_id)
+        return rclpy.create_node(name, context=context, **node_options)
 
 
 class StatusWatch:
@@ -17,16 +31,12 @@ class StatusWatch:
         """``env``: the run's (processes.graph_env), whose discovery and transport it takes.
         Subscribes before any node of the run starts; transient local, so a status sent
         before the subscription matched still arrives."""
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
         from ddarm_control.nodes.common import status_qos, status_topic
-        self.context = rclpy.Context()
-        with graph_participant(env):
-            rclpy.init(args=[NODE_NAME], context=self.context, domain_id=domain_id)
-            self.node = rclpy.create_node(NODE_NAME, context=self.context, enable_rosout=False,
-                                          start_parameter_services=False)
-        for source in ("recorder", "plant"):
+        self.node = graph_node(NODE_NAME, domain_id, env, enable_rosout=False, start_parameter_services=False)
+        self.context = self.node.context
+        for source in RunEvents.SOURCES:
             self.node.create_subscription(
                 DiagnosticArray, status_topic(source),
                 lambda msg, source=source: [events.hear(source, st.message) for st in msg.status], status_qos())
