@@ -278,6 +278,13 @@ def _parameter_problem(spec: Param, value: Any) -> str:
 MAX_REPORTED = 10
 
 
+#: how long a node ending on an error waits for its statuses to be acknowledged before it
+#: exits (``run_node``): the plant's "cannot start" was lost on a loaded machine when it
+#: exited at once, and was acknowledged in 1.98-1.99 s when it waited (Fast DDS acknowledges
+#: at the writer's heartbeat); 3 s leaves a margin; a normal stop does not wait
+FINAL_STATUS_TIMEOUT_S = 3.0
+
+
 class StatusReporter:
     """Publishes diagnostic_msgs/DiagnosticArray on /ddarm/<node>/status and logs once."""
 
@@ -301,6 +308,14 @@ class StatusReporter:
         if n <= MAX_REPORTED or n % 1000 == 0:
             what = f"{subject} ({kind}, #{n})" if subject else f"{kind} (#{n})"
             self.report(level, f"refused {what}: {text}", stamp=stamp)
+
+    def flush(self, timeout_s: float) -> bool:
+        """Wait, at most ``timeout_s``, until every subscriber has acknowledged what was
+        reported (False: not within it). A reliable writer's sample that did not get
+        through is repaired only after its next heartbeat: a node that sent its last
+        status and exited at once could leave it undelivered."""
+        from rclpy.duration import Duration
+        return self.pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
     def report(self, level: bytes | int, message: str, stamp=None, log: bool = True,
                **values: Any) -> None:
@@ -410,6 +425,11 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
     except SystemExit as exc:
         code = int(exc.code or 0)
     finally:
+        if rclpy.ok() and (code or any(getattr(n, "exit_code", 0) for n in nodes)):
+            for node in nodes:          # ending on an error: its last status reaches its subscribers
+                status = getattr(node, "status", None)
+                if isinstance(status, StatusReporter):
+                    status.flush(FINAL_STATUS_TIMEOUT_S)
         # the executor lets go of every node before the nodes are destroyed: destroying a
         # node's entities under a live EventsExecutor can crash the process (rclpy#1644)
         if executor is not None:
