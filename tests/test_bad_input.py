@@ -103,7 +103,10 @@ CASES = [
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(1.0, 1.0)), "not strictly increasing"),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0, far, 0, 0, 0, 0]]), "outside"),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(velocities=[[0.0] * 6, [0, 0, 0, 4.0, 0, 0]]), "beyond the 180 deg/s limit"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(accelerations=[[0.0] * 6, [0, 0, 0, 0, 0, 5000.0]]), "peak torque"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(
+        velocities=[[0.0] * 6] * 2, accelerations=[[0.0] * 6, [0, 0, 0, 0, 0, 5000.0]]), "peak torque"),
+    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(accelerations=[[0.0] * 6] * 2),
+     "accelerations without velocities"),
     # positions only, 60 deg in 0.05 s: checked after interpolation, the peak named with its time
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(0.05,), positions=[[0, 0, 0, math.radians(60), 0, 0]]), "joint_4 speed peaks at"),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(), positions=[]), "empty trajectory"),

@@ -55,3 +55,23 @@ def test_example_runs_as_written(doc, k, code, tmp_path):
         if graph is not None:
             graph.stop()
     assert out.returncode == 0, f"{doc} example {k}:\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
+
+
+def test_own_controller_s_options_argument_reaches_the_node_as_written(tmp_path):
+    """ddarm_control/OWN_CONTROLLER.md's `-p options:=...` for the controller node, as
+    written there: rcl parses it into the JSON string the node reads (a bare JSON object
+    is a YAML map to rcl, which it refuses before the node exists). The options are then
+    the class's: computed_torque takes damping_factor, so the node starts; an option the
+    class lacks would be named."""
+    import shlex
+    from ddarm_sim.runs.processes import GraphProcess, executable_path, graph_env, pick_domain_id
+    text = (ROOT / "ddarm_control" / "OWN_CONTROLLER.md").read_text()
+    command = re.search(r"`(ros2 run ddarm_control controller --ros-args .*?)`", text.replace("\n", " "), re.S).group(1)
+    documented = next(a for a in shlex.split(command) if a.startswith("options:="))
+    argv = [str(executable_path("ddarm_control", "controller")), "--ros-args", "-p", "class_path:=computed_torque",
+            "-p", "joints:=[joint_4]", "-p", documented.replace('"kp": 50.0', '"damping_factor": 0.9')]
+    proc = GraphProcess(argv, graph_env(pick_domain_id()), tmp_path / "controller.log", "controller")
+    try:
+        assert proc.wait_for_output("ready for joint_4", timeout=60), proc.log()
+    finally:
+        proc.stop()

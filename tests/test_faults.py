@@ -86,7 +86,7 @@ def test_a_localhost_graph_shares_no_memory_with_other_processes(tmp_path):
 
 
 def test_servo_killed_mid_run_gets_the_safe_input_and_the_rest_goes_on(tmp_path):
-    code, log, bag = _launch_and_kill(tmp_path, "__node:=servo_joint_4", ["--separate-servos"])
+    code, log, bag = _launch_and_kill(tmp_path, "__node:=servo_joint_4", ["--layout", "separate"])
     assert code == 1 and "node servo_joint_4 died" in log, log
     with AnyReader([bag]) as reader:               # the recorder kept recording and closed the bag
         drive, faults, cmds6 = [], [], set()

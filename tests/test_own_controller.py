@@ -110,7 +110,7 @@ def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_app
 
 
 def test_a_multi_joint_controller_started_first_runs_with_one_process_per_servo(tmp_path):
-    run = Run(tmp_path, "step_joint_4", "--external", "joint_4,joint_6", "--separate-servos")
+    run = Run(tmp_path, "step_joint_4", "--external", "joint_4,joint_6", "--layout", "separate")
     ctl = run.controller(["joint_4", "joint_6"], [60.0, 6.0], [4.0, 0.3])
     try:
         assert ctl.wait_for_output("PD controller of", 60), ctl.log()

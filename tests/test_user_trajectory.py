@@ -86,3 +86,53 @@ def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refuse
     err = np.array([commands[k].error for k in ks])
     np.testing.assert_allclose(tape.reference_position[ks, 3] - tape.position[ks, 3], err, atol=1e-12)
     assert {int(commands[k].reference_id) for k in ks} == {1, 2, 3}
+
+
+def test_the_first_trajectory_under_load_is_followed_from_its_announced_start_tick(ros_domain, tmp_path):
+    """The first trajectory of a run, sent to a composed graph while two busy loops take
+    the cores: the servos follow it from the start tick the trajectory node announced,
+    never part-way. From the bag: the reference the joint_4 servo followed at each tick
+    (its command's error plus the measured position it was given) is, from the announced
+    tick on, the accepted reference's sample of that tick, and up to it the hold's."""
+    import re
+    import subprocess
+    scenario = tmp_path / "hold.yaml"
+    scenario.write_text(yaml.safe_dump({"name": "hold", "description": "hold, for one user trajectory",
+                                        "duration_s": 2.5, "initial_position_deg": Q0_DEG,
+                                        "feedforward": {"components": "full"}}))
+    run = tmp_path / "run"
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        launch = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "launch", str(scenario), "--run-dir",
+                                        str(run), "--domain-id", str(ros_domain.domain_id), "--quiet"], "launch")
+        probe = ros_domain.probe
+        clock = probe.subscribe(Clock, "/clock")
+        status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
+        pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
+        assert probe.wait_for_subscribers(pub, 1, 60)
+        assert probe.spin_until(lambda: clock and clock[-1].clock.nanosec >= 300_000_000, 180), launch.log()[-3000:]
+        pub.publish(positions_only(10.0, 0.5))
+        assert probe.spin_until(lambda: any("as reference 2" in s.message for m in status for s in m.status), 120)
+        assert launch.wait(300) and launch.returncode == 0, launch.log()[-3000:]
+    finally:
+        for p in busy:
+            p.kill()
+            p.wait()
+    messages = [s.message for m in status for s in m.status]
+    accepted = next(m for m in messages if "as reference 2" in m)
+    start = int(re.search(r"from tick (\d+)", accepted).group(1))
+    assert not any("part-way" in m for m in messages), messages
+    new = [m for _, _, m in read_messages(run / "bag", {"/ddarm/reference"}) if m.reference_id == 2]
+    first = int(new[0].start_tick)
+    target = np.asarray(new[0].position).reshape(-1, 6)[:, 3]
+    states = {int(m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000): m
+              for _, _, m in read_messages(run / "bag", {"/joint_states"})}
+    commands = {int(m.tick): m for _, _, m in read_messages(run / "bag", {"/ddarm/joint_4/command"})}
+    followed = {k: c.error + states[k].position[3] for k, c in commands.items() if k in states}
+    after = [k for k in sorted(followed) if start <= k < first + target.size]
+    assert after and after[0] == start
+    np.testing.assert_allclose([followed[k] for k in after], target[np.array(after) - first], atol=1e-9)
+    assert all(int(commands[k].reference_id) == 2 for k in after)
+    hold = math.radians(Q0_DEG[3])
+    assert all(abs(followed[k] - hold) < 1e-9 for k in sorted(followed) if k < start)    # no step before it
+    assert target[start + 50 - first] > hold                                           # and it moves after it

@@ -8,7 +8,7 @@ One place decodes times into ticks, for every node and tool:
   ``at_or_before(ns)``     the last tick that has begun at time ns (a user's "now");
   ``tick_of(stamp)``       ``exact`` of a builtin_interfaces/Time (a message's header stamp).
 ``stamp_ns(stamp)`` is a stamp's time in integer nanoseconds, ``cdr_stamp_ns(bytes)`` a
-serialized message's leading stamp.
+serialized message's leading stamp (None where the bytes hold none).
 """
 from __future__ import annotations
 
@@ -20,12 +20,17 @@ _LE = struct.Struct("<iI")
 _BE = struct.Struct(">iI")
 
 
-def cdr_stamp_ns(cdr: bytes) -> int:
+def cdr_stamp_ns(cdr: bytes) -> int | None:
     """The leading stamp of a serialized message (CDR, either byte order): every
     per-tick message of the graph starts with one (std_msgs/Header.stamp or
     rosgraph_msgs/Clock.clock): after the 4-byte encapsulation header, an int32 sec and a
-    uint32 nanosec."""
+    uint32 nanosec. None when the bytes hold no valid time: too short, a negative second
+    or nanosec beyond a second (what a malformed message, or another type's, gives)."""
+    if len(cdr) < 12:
+        return None
     sec, nanosec = (_LE if cdr[1] & 1 else _BE).unpack_from(cdr, 4)
+    if sec < 0 or nanosec >= 1_000_000_000:
+        return None
     return sec * 1_000_000_000 + nanosec
 
 

@@ -102,6 +102,9 @@ def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -
             reasons.append(f"{label}: NaN or infinite values")
     if reasons:
         return reasons
+    if traj.accelerations is not None and traj.velocities is None:
+        reasons.append("accelerations without velocities: a point gives positions, positions and velocities, "
+                       "or all three")
     if traj.times_s.size and np.any(np.diff(traj.times_s) <= 0):
         k = int(np.argmax(np.diff(traj.times_s) <= 0)) + 1
         reasons.append(f"time_from_start not strictly increasing at point {k}")

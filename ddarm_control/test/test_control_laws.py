@@ -175,12 +175,48 @@ def test_positions_only_waypoints_end_at_rest_on_the_last_point():
     assert q[1000, 3] == pytest.approx(np.radians(20.0), abs=1e-12) and q[400, 3] == pytest.approx(np.radians(12.0))
     assert qd[0, 3] == pytest.approx(0.0, abs=1e-12) and qd[1000, 3] == 0.0
     assert np.all(qd[1000:] == 0.0) and np.all(qdd[1000:] == 0.0) and np.all(q[1000:, 3] == q[1000, 3])
-    # velocity is the derivative of position, and the acceleration has no jump (a C2 spline)
-    np.testing.assert_allclose(np.gradient(q[:1000, 3], 1e-3)[2:-2], qd[2:998, 3], atol=1e-4)
-    assert np.abs(np.diff(qdd[1:999, 3])).max() < 0.01 * np.abs(qdd[:, 3]).max()
+    # velocity is the derivative of position (to the central difference's error at the
+    # waypoint, where the acceleration steps), and continuous (no step at a waypoint)
+    np.testing.assert_allclose(np.gradient(q[:1000, 3], 1e-3)[2:-2], qd[2:998, 3], atol=2e-3)
+    assert np.abs(np.diff(qd[:1001, 3])).max() < 0.01 * np.abs(qd[:, 3]).max()
     # a start velocity is matched (a trajectory that takes over a moving reference)
     _, qd2, _ = interpolate_waypoints(times, pos, None, t, start_velocity=np.full(6, 0.2))
     assert qd2[0, 3] == pytest.approx(0.2) and qd2[1000, 3] == 0.0
+
+
+def test_positions_only_waypoints_never_leave_the_range_of_their_neighbours():
+    """Between two waypoints the reference stays between them (a global cubic spline
+    through 0, 30, 0, 30 deg went to 34 deg): checked on a zigzag, a plateau and random
+    waypoints, sample by sample against the two waypoints of each interval."""
+    rng = np.random.default_rng(7)
+    cases = [np.radians([0.0, 30.0, 0.0, 30.0, 0.0]), np.radians([0.0, 10.0, 10.0, 10.0, -5.0]),
+             *(np.radians(rng.uniform(-90, 90, 6)) for _ in range(20))]
+    for waypoints in cases:
+        times = np.cumsum(np.r_[0.0, rng.uniform(0.05, 0.5, waypoints.size - 1)])
+        pos = np.zeros((waypoints.size, 6))
+        pos[:, 1] = waypoints
+        t = np.arange(0.0, times[-1], 1e-3)
+        q, _, _ = interpolate_waypoints(times, pos, None, t)
+        k = np.searchsorted(times, t, side="right") - 1
+        lo = np.minimum(waypoints[k], waypoints[k + 1])
+        hi = np.maximum(waypoints[k], waypoints[k + 1])
+        assert np.all(q[:, 1] >= lo - 1e-12) and np.all(q[:, 1] <= hi + 1e-12), np.degrees(waypoints)
+
+
+def test_waypoints_with_accelerations_pass_through_all_three():
+    """Positions, velocities and accelerations given: the quintic through all three at
+    each waypoint, its derivatives consistent (finite differences of the position)."""
+    times = np.array([0.0, 0.5, 1.2])
+    pos, vel, acc = (np.zeros((3, 6)) for _ in range(3))
+    pos[:, 2], vel[:, 2], acc[:, 2] = [0.0, 0.4, 0.1], [0.0, 0.5, 0.0], [0.0, -2.0, 0.0]
+    t = np.arange(0, 1201) * 1e-3
+    q, qd, qdd = interpolate_waypoints(times, pos, vel, t, accelerations=acc)
+    for k, tick in enumerate((0, 500, 1200)):
+        assert (q[tick, 2], qd[tick, 2]) == (pytest.approx(pos[k, 2], abs=1e-12), pytest.approx(vel[k, 2], abs=1e-9))
+        if tick < 1200:                      # after the last point the reference holds: qdd 0
+            assert qdd[tick, 2] == pytest.approx(acc[k, 2], abs=1e-9)
+    away = np.abs(np.arange(2, 1198) - 500) > 3          # the jerk steps at a waypoint
+    np.testing.assert_allclose(np.gradient(qd[:1200, 2], 1e-3)[2:-2][away], qdd[2:1198, 2][away], atol=1e-3)
 
 
 def test_check_reference_names_each_limit_at_its_peak():
@@ -284,5 +320,8 @@ def test_validator_reorders_known_names_and_refuses_infeasible_accelerations():
     assert not reasons and traj.positions[1, 5] == pytest.approx(0.2) and traj.positions[0, 1] == 0.1
     ff = Feedforward(PARAMS, "full")
     points = [{"positions": [0.0] * 6, "accelerations": [0, 0, 0, 0, 0, 5000.0]}] * 2
+    traj, reasons = validate_points(list(PARAMS.joint_names), [0.0, 1.0], points, PARAMS, ff.torque)
+    assert traj is None and any("accelerations without velocities" in r for r in reasons)
+    points = [{"positions": [0.0] * 6, "velocities": [0.0] * 6, "accelerations": [0, 0, 0, 0, 0, 5000.0]}] * 2
     traj, reasons = validate_points(list(PARAMS.joint_names), [0.0, 1.0], points, PARAMS, ff.torque)
     assert traj is None and any("peak torque" in r for r in reasons)

@@ -120,3 +120,43 @@ def test_the_window_schedule_sends_each_window_when_the_clock_reaches_it():
     assert all(a + n - 1 >= b + 9 for (a, n), (b, _) in zip(windows, windows[1:]))
     late = WindowSchedule(100, 120, 50, 10)        # a user's reference from tick 100: one window
     assert late.due(90) == [(100, 21)] and late.due(200) == []
+
+
+def test_a_fenced_reference_holds_the_servo_at_the_start_tick_and_the_take_over_has_no_jump():
+    """The trajectory node's take-over (trajectory.fence, resumed, joined): a servo
+    holding the fence answers up to the tick before the start and waits at the start;
+    lifted (``resumed``), it answers on; the new reference, joined to the old one's
+    samples up to the start, gives the servo the old reference there (no jump) and the
+    new one from the start tick."""
+    from ddarm_control.trajectory import Reference, Sinusoid, WindowSchedule, fence, joined, resumed
+    period = 0.001
+    old = Reference((0.0,) * 6, (Sinusoid(3, 0.2, 1.0),))           # a moving reference
+    schedule = WindowSchedule(0, 2000, 8192, 2048)
+    schedule.due(0)
+    sample = lambda a, n: old.sample(n, period, a)                # noqa: E731
+    now, start = 300, 400
+    s = servo(require_feedforward=False)
+    s.set_reference(fence(sample, schedule, now, start).joint(3), 1)
+    for k in range(now, start):
+        assert s.answer(k, 0.0, 0.0).reference_position == pytest.approx(old.sample(1, period, k).position[0, 3])
+    assert s.answer(start, 0.0, 0.0) is Waiting.REFERENCE
+    lifted = servo(require_feedforward=False)
+    lifted.set_reference(resumed(sample, schedule, now).joint(3), 1)
+    assert all(not isinstance(lifted.answer(k, 0.0, 0.0), Waiting) for k in range(now, 2100))   # on, and held
+    new_part = Sampled(start, period, np.full((50, 6), 0.5), np.zeros((50, 6)), np.zeros((50, 6)))
+    guard = fence(sample, schedule, now, start)
+    taken = servo(require_feedforward=False)
+    taken.set_reference(joined(Sampled(now, period, guard.position, guard.velocity, guard.acceleration),
+                               new_part).joint(3), 2)
+    assert taken.answer(now + 20, 0.0, 0.0).reference_position == pytest.approx(
+        old.sample(1, period, now + 20).position[0, 3])                          # before the start: the old one's
+    assert taken.answer(start, 0.0, 0.0).reference_position == 0.5             # from it: the new one's
+    # after the old reference's end a fence still holds the servo at the start tick
+    late = fence(sample, schedule, 2500, 2600)
+    assert late.row(2599) == 99 and late.row(2600) is None
+    lifted_late = resumed(sample, schedule, 2500)
+    assert lifted_late.row(2600) == 0                                          # lifted there: it holds
+    # a window never says its reference ends before its own last row (a message that did
+    # was refused by every servo, which then waited at the fence for ever)
+    for window in (late, lifted_late, resumed(sample, schedule, now)):
+        assert window.end_tick >= window.start_tick + window.num_samples - 1

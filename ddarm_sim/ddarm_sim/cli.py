@@ -20,6 +20,21 @@ def _runs_dir() -> Path:
     return Path.cwd() / "runs"
 
 
+def _mark_latest(run_dir: Path) -> None:
+    """``runs/latest``: a link to the newest run directory made in runs/ (a run given its
+    own --run-dir or --out elsewhere leaves it alone)."""
+    run_dir = Path(run_dir)
+    if run_dir.parent != _runs_dir():
+        return
+    run_dir.mkdir(parents=True, exist_ok=True)
+    latest = run_dir.parent / "latest"
+    if latest.is_symlink() or not latest.exists():
+        tmp = run_dir.parent / f".latest-{run_dir.name}"
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(run_dir.name)
+        tmp.replace(latest)                  # atomic: a reader never finds no link
+
+
 def _positive(text: str) -> float:
     value = float(text)
     if not value > 0:
@@ -27,14 +42,42 @@ def _positive(text: str) -> float:
     return value
 
 
+def _domain_id(text: str) -> int:
+    """A ROS_DOMAIN_ID: an integer 0..232 (DDS maps each to UDP ports; above 232 the
+    ports of Fast DDS's default mapping leave the 16-bit range)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer 0..{MAX_DOMAIN_ID}, got {text!r}") from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise argparse.ArgumentTypeError(f"must be 0..{MAX_DOMAIN_ID}, got {value}")
+    return value
+
+
+#: the largest ROS_DOMAIN_ID (ROS 2's documented range, 0..232)
+MAX_DOMAIN_ID = 232
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a mistake in one line (exit 2) and points to --help."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def cmd_launch(args) -> int:
     from ddarm_sim.runs.launch import Launcher
     from ddarm_sim.runs.scenario import find_scenario
     path = find_scenario(args.scenario)
+    external = _joint_list(getattr(args, "external", None))
     run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
-    result = Launcher(path, run_dir, layout=_layout(args), record=not args.no_record,
+    _check_writable(run_dir, "--run-dir")
+    if args.no_record and args.analyze:
+        raise DDArmError("--analyze reads the run's bag: it cannot go with --no-record")
+    _mark_latest(run_dir)
+    result = Launcher(path, run_dir, layout=args.layout, record=not args.no_record,
                       domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet,
-                      external=_joint_list(getattr(args, "external", None)),
+                      external=external,
                       startup_timeout_s=getattr(args, "startup_timeout", None),
                       realtime=getattr(args, "realtime", False),
                       check_progress=None if args.quiet else _check_progress("launch", sys.stdout.isatty())).run()
@@ -43,16 +86,32 @@ def cmd_launch(args) -> int:
     return result.exit_code
 
 
-def _layout(args) -> str:
-    """--layout, or "separate" for --separate-servos (the same as --layout separate)."""
-    if args.separate_servos and args.layout not in (None, "separate"):
-        raise SystemExit(f"ddarm: error: --separate-servos and --layout {args.layout} contradict each other")
-    return "separate" if args.separate_servos else (args.layout or "composed")
-
-
 def _joint_list(text: str | None) -> tuple[str, ...]:
-    """``joint_4,joint_6`` -> ("joint_4", "joint_6"); the names are checked by the launcher."""
-    return tuple(j.strip() for j in (text or "").split(",") if j.strip())
+    """``joint_4,joint_6`` -> ("joint_4", "joint_6"), each a joint of the arm, once."""
+    from ddarm_description.params import load_arm_params
+    joints_of_arm = load_arm_params().joint_names
+    joints = tuple(j.strip() for j in (text or "").split(",") if j.strip())
+    unknown = [j for j in joints if j not in joints_of_arm]
+    if unknown:
+        raise DDArmError(f"--external {text}: {', '.join(unknown)} not a joint of the arm "
+                         f"(the joints: {', '.join(joints_of_arm)})")
+    if len(set(joints)) != len(joints):
+        raise DDArmError(f"--external {text}: a joint named twice")
+    return joints
+
+
+def _check_writable(directory: Path, option: str) -> None:
+    """A directory a run can create and write in, checked before anything starts (by
+    making and removing a directory in its nearest existing parent)."""
+    import shutil
+    import tempfile
+    parent = Path(directory).resolve()
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    try:
+        shutil.rmtree(tempfile.mkdtemp(prefix=".ddarm-check-", dir=parent))
+    except OSError as exc:
+        raise DDArmError(f"{option} {directory}: cannot write there ({exc.strerror or exc})") from None
 
 
 def cmd_params(args) -> int:
@@ -62,8 +121,10 @@ def cmd_params(args) -> int:
     from ddarm_sim.runs.launch import node_parameters
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     path = find_scenario(args.scenario)
+    if args.out:
+        _check_writable(Path(args.out).parent, "--out")
     params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None,
-                             layout=_layout(args), external=_joint_list(args.external))
+                             layout=args.layout, external=_joint_list(args.external))
     text = yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()})
     if args.out:
         Path(args.out).write_text(text)
@@ -102,6 +163,8 @@ def cmd_simulate(args) -> int:
                        available=free_disk_bytes(where), resource="disk")
 
     tty = sys.stdout.isatty()
+    if args.out:
+        _check_writable(Path(args.out), "--out")
     params = load_arm_params()                     # the arm's data, read once
     scenario = load_scenario(find_scenario(args.scenario), params, room=room,
                              progress=_check_progress("simulate", tty))
@@ -109,6 +172,7 @@ def cmd_simulate(args) -> int:
     progress = _progress("[simulate]", tty)
 
     out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
+    _mark_latest(out)
     title = f"DDArm simulate: {scenario.name}"
     rows = scenario.num_ticks + 1
     if rows <= HEAD_ROWS:                                   # the whole tape in memory: tape.npz
@@ -190,6 +254,7 @@ def cmd_animate(args) -> int:
         raise SystemExit(f"ddarm animate: --view needs AZIMUTH,ELEVATION in degrees, got {args.view!r}")
     if not args.fps > 0:
         raise SystemExit("ddarm animate: --fps must be > 0")
+    _check_writable(Path(args.out).parent, "--out")
     frames = frames_from_bag(Path(args.bag), fps=args.fps, start_s=args.start, end_s=args.end)
     out = animate(frames, Path(args.out), fps=args.fps, view=(azim, elev), title=Path(args.bag).resolve().parent.name,
                   progress=progress_bar)
@@ -206,6 +271,7 @@ def cmd_compare(args) -> int:
     if len(names) < 1:
         raise SystemExit("ddarm compare: --controllers needs at least one name")
     out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-compare"
+    _check_writable(out, "--out")
     print(f"[compare] report {compare(scenario, names, out)}")
     return 0
 
@@ -216,6 +282,7 @@ def cmd_record(args) -> int:
     import os
     import signal
     from ddarm_sim.runs.processes import GraphProcess, executable_path, stop_all
+    _check_writable(Path(args.output).parent, "--output")
     argv = [str(executable_path("ddarm_sim", "recorder")), "--ros-args", "-p", f"output:={args.output}"]
     if args.topics:
         argv += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in args.topics) + "]", "-p", "all_topics:=false"]
@@ -248,7 +315,7 @@ def cmd_replay(args) -> int:
     scope = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").lower().replace("localhost", "localhost only")
     print(f"[replay] publishing on ROS_DOMAIN_ID={domain} (discovery: {scope})", flush=True)
     n = replay(Path(args.bag), rate=args.rate, start_offset_s=args.start_offset, topics=args.topics or None,
-               loop=args.loop)
+               loop=args.loop, say=lambda line: print(line, flush=True))
     print(f"[replay] {n} messages published")
     if n == 0:
         print("ddarm: warning: nothing was published", file=sys.stderr)
@@ -264,26 +331,27 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+RUN_MAIN = ["launch", "default", "--quiet", "--analyze"]
+
+
 def cmd_run_main(args) -> int:
-    """One default run: the default scenario through the graph, recorded and analysed."""
-    args.scenario, args.run_dir, args.separate_servos, args.no_record = "default", None, False, False
-    args.domain_id, args.network, args.quiet, args.analyze = None, False, True, True
-    return cmd_launch(args)
+    """One default run: ``ddarm launch default --quiet --analyze`` (RUN_MAIN)."""
+    return cmd_launch(parser().parse_args(RUN_MAIN))
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ddarm", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="ddarm", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     s = sub.add_parser("launch", help="run a scenario's node graph (recorded)")
     s.add_argument("scenario", help="scenario file or shipped scenario name")
     s.add_argument("--run-dir", help="output directory (default: runs/<scenario>-<time> in the current directory)")
-    s.add_argument("--layout", choices=("container", "composed", "separate"),
+    s.add_argument("--layout", choices=("container", "composed", "separate"), default="composed",
                    help="processes: every node in one process (container, the fastest), the servos in one "
                         "process (composed, the default), or one process per node (separate); "
                         "ddarm_sim/README.md, Layouts")
-    s.add_argument("--separate-servos", action="store_true", help="the same as --layout separate")
     s.add_argument("--no-record", action="store_true", help="do not record a bag")
-    s.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: picked per run and printed)")
+    s.add_argument("--domain-id", type=_domain_id,
+                   help=f"ROS_DOMAIN_ID, 0..{MAX_DOMAIN_ID} (default: a free one, picked per run and printed)")
     s.add_argument("--network", action="store_true",
                    help="open discovery to the network (default: localhost only); anyone on the subnet "
                         "with the domain ID can then read and command the arm")
@@ -300,22 +368,21 @@ def parser() -> argparse.ArgumentParser:
                    help="how long the plant holds tick 0 for every joint's first command (default 60 s)")
     s.set_defaults(func=cmd_launch)
     s = sub.add_parser("params", help="the nodes' parameters file for a scenario (start nodes by hand)")
-    s.add_argument("scenario")
+    s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
     s.add_argument("--bag", help="the recorder's output bag (default: no recorder)")
     s.add_argument("--out", help="file to write (default: stdout)")
-    s.add_argument("--layout", choices=("container", "composed", "separate"),
+    s.add_argument("--layout", choices=("container", "composed", "separate"), default="composed",
                    help="as for launch: the file then has a `container` entry (container), or the "
                         "servos as six `servo` processes (separate); default composed")
-    s.add_argument("--separate-servos", action="store_true", help="the same as --layout separate")
     s.add_argument("--external", metavar="JOINTS", help="no servo for these joints (as for launch)")
     s.set_defaults(func=cmd_params)
     s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")
-    s.add_argument("scenario")
+    s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
     s.add_argument("--out", help="output directory: tape.npz (or, for a run longer than 65 536 ticks, "
                                  "tape/, one .npy per field, written as it runs) and the report")
     s.set_defaults(func=cmd_simulate)
     s = sub.add_parser("animate", help="a 3-D animation of the arm from a bag (GIF; MP4 with ffmpeg)")
-    s.add_argument("bag")
+    s.add_argument("bag", help="bag directory (or one of its .mcap files)")
     s.add_argument("--out", required=True, help="file to write: .gif, or .mp4 where ffmpeg is installed")
     s.add_argument("--start", type=float, default=0.0, help="from this simulated time (s)")
     s.add_argument("--end", type=float, help="to this simulated time (s; default: the end)")
@@ -323,7 +390,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--view", default="45,25", help="AZIMUTH,ELEVATION of the camera in degrees (default 45,25)")
     s.set_defaults(func=cmd_animate)
     s = sub.add_parser("compare", help="one scenario under several controllers: one report, overlaid figures")
-    s.add_argument("scenario")
+    s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
     s.add_argument("--controllers", default="paper,computed_torque",
                    help="comma-separated: paper (the scenario as written), computed_torque, or "
                         "package.module:Class (default: paper,computed_torque)")
@@ -335,17 +402,17 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_record)
     s = sub.add_parser("bag", help="bag info | bag recover")
     s.add_argument("action", choices=("info", "recover"))
-    s.add_argument("bag")
+    s.add_argument("bag", help="bag directory (or one of its .mcap files)")
     s.set_defaults(func=cmd_bag)
     s = sub.add_parser("replay", help="re-publish a bag with its timing and /clock")
-    s.add_argument("bag")
+    s.add_argument("bag", help="bag directory (or one of its .mcap files)")
     s.add_argument("--rate", type=_positive, default=1.0, help="playback speed (> 0; 2: twice as fast)")
     s.add_argument("--start-offset", type=float, default=0.0, help="seconds into the bag")
     s.add_argument("--topics", nargs="*", help="only these topics (default: all)")
     s.add_argument("--loop", action="store_true")
     s.set_defaults(func=cmd_replay)
     s = sub.add_parser("analyze", help="metrics, figures and a report from a bag")
-    s.add_argument("bag")
+    s.add_argument("bag", help="bag directory (or one of its .mcap files)")
     s.add_argument("--scenario", help="scenario of the run (for sinusoid metrics)")
     s.add_argument("--start", type=float, help="analyse from this simulated time (s; default: the start)")
     s.add_argument("--end", type=float, help="analyse up to this simulated time (s; default: the end, or HEAD_ROWS "
@@ -355,7 +422,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--all", action="store_true", help="every experiment (default: steps and feedforward)")
     s.add_argument("--out", help="report directory (default report/)")
     s.set_defaults(func=cmd_reproduce)
-    s = sub.add_parser("run-main", help="the main job: default scenario launched, recorded, analysed")
+    s = sub.add_parser("run-main", help="the main job: default scenario launched, recorded, analysed",
+                       description=f"The default scenario through the graph, recorded and analysed: "
+                                   f"`ddarm {' '.join(RUN_MAIN)}`.")
     s.set_defaults(func=cmd_run_main)
     return p
 

@@ -56,6 +56,16 @@ def assert_same_bits(bag: Path, scenario: str | Path, fields: tuple[str, ...] = 
         np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
 
 
+def run_cli(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None,
+            timeout: float = 600.0) -> "subprocess.CompletedProcess[str]":
+    """``ddarm ARGS...`` as a user runs it (this Python, ``python -m ddarm_sim.cli``),
+    its output captured as text."""
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-m", "ddarm_sim.cli", *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
 def processes_with(*texts: str, exclude: tuple[str, ...] = ()) -> list[int]:
     """PIDs of the running processes whose command line contains every one of ``texts``
     and none of ``exclude`` (Linux /proc), e.g. a run directory: every node of a launched

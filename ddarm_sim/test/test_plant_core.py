@@ -201,26 +201,6 @@ def test_faulted_joint_gets_zero_input():
     assert m.voltage[3] == 0.0 and m.faulted[3] and m.voltage[0] == 1.0
 
 
-def test_tick_coverage_finds_missing_and_repeated_ticks():
-    from builtin_interfaces.msg import Time  # noqa: F401  (message classes come with the ROS env)
-    import struct
-    from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
-
-    def cdr(ns: int, little: bool = True) -> bytes:
-        head = b"\x00\x01\x00\x00" if little else b"\x00\x00\x00\x00"
-        return head + struct.pack("<iI" if little else ">iI", ns // 1_000_000_000, ns % 1_000_000_000) + b"rest"
-
-    assert stamp_ns(cdr(3_000_001_000)) == 3_000_001_000 == stamp_ns(cdr(3_000_001_000, little=False))
-    cov = TickCoverage(1_000_000)
-    for k in (0, 0, 1, 2, 4, 5):             # tick 0 re-sent, tick 3 lost
-        cov.add("/joint_states", cdr(k * 1_000_000))
-    for k in range(6):
-        cov.add("/clock", cdr(k * 1_000_000))
-    assert cov.topics["/joint_states"].missing == 1 and cov.topics["/joint_states"].repeats == 1
-    assert cov.topics["/clock"].missing == 0
-    assert "MISSING" in cov.summary() and "'/joint_states': 1" in cov.summary()
-
-
 def test_one_arm_object_per_configuration_and_process(monkeypatch):
     """The plant, the gain design, the feedforward and the computed-torque law of one
     configuration share one Arm: its model is built once, each user has its own data,

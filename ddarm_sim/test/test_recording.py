@@ -115,15 +115,22 @@ def test_a_bag_directory_is_never_overwritten(tmp_path):
 def test_tick_coverage_counts_missing_repeated_and_late_ticks():
     cov = TickCoverage(1_000_000)
     for k in (0, 0, 1, 2, 5, 3, 6):         # 0 re-sent, 3 and 4 missing, then 3 late
-        cov.add("/joint_states", clock_cdr(k * 1_000_000))
+        cov.add("/joint_states", k * 1_000_000)
     t = cov.topics["/joint_states"]
     assert (t.first, t.last, t.missing, t.repeats, t.late) == (0, 6, 2, 1, 1)
     assert cov.summary().startswith("ticks MISSING in the bag: {'/joint_states': 2}")
     complete = TickCoverage(1_000_000)
     for k in range(10):
-        complete.add("/clock", clock_cdr(k * 1_000_000))
+        complete.add("/clock", k * 1_000_000)
     assert complete.summary() == "every tick 0..9 of 1 per-tick topics recorded (0 repeats)"
+
+
+def test_a_stamp_is_read_from_either_byte_order_and_none_from_bytes_that_hold_none():
+    assert stamp_ns(clock_cdr(3_000_001_000)) == 3_000_001_000
     assert stamp_ns(b"\x00\x00\x00\x00" + struct.pack(">iI", 3, 5)) == 3_000_000_005    # big endian too
+    assert stamp_ns(b"") is None and stamp_ns(b"\x00\x01\x00\x00\x01") is None          # too short
+    assert stamp_ns(b"\x00\x01\x00\x00" + struct.pack("<iI", -1, 0)) is None             # before 1970
+    assert stamp_ns(b"\x00\x01\x00\x00" + struct.pack("<iI", 1, 10**9)) is None          # nanosec > 1 s
 
 
 def write_clock_bag(path, seconds: float, split_s: float = 0.0, *, close: bool = True) -> BagWriter:

@@ -36,8 +36,8 @@ from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
 from ..ticks import TickClock, cdr_stamp_ns
-from ..trajectory import (WINDOW_OVERLAP, WINDOW_TICKS, Reference, Sampled, WindowSchedule, follow_on,
-                          load_reference_spec, window_overlap)
+from ..trajectory import (WINDOW_OVERLAP, WINDOW_TICKS, Reference, Sampled, WindowSchedule, fence, follow_on,
+                          held, joined, load_reference_spec, resumed, warm_up, window_overlap)
 from ..validation import check_reference, oversized_trajectory, validate_points
 from . import conversions as conv
 from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
@@ -94,6 +94,8 @@ class TrajectoryNode(GraphNode):
         self.pending: list[JointTrajectory] = []
         self.fallback = None          # a timer while a trajectory waits for /clock
         self.feedforward = Feedforward(self.arm, "full")     # the torques a reference needs
+        warm_up()                     # a user's first trajectory then takes no longer than the next
+        self.accepting = False        # a trajectory is being made: a /clock taken meanwhile moves the tick only
         if p["scenario"]:
             spec = load_reference_spec(p["scenario"])
             reference, last = spec.reference_object(self.arm), spec.num_ticks
@@ -105,8 +107,8 @@ class TrajectoryNode(GraphNode):
         # /clock polled (each window goes out on the first poll at or past its first tick;
         # after the trajectories' poll, so a trajectory taken waits for the tick polled next):
         # taking its every message cost this node more CPU than the servos
-        self.create_polled_subscription(Clock, CLOCK, self.on_clock_bytes, clock_qos(), p["clock_poll_period_s"],
-                                        raw=True)
+        self.clock_subscription = self.create_polled_subscription(
+            Clock, CLOCK, self.on_clock_bytes, clock_qos(), p["clock_poll_period_s"], raw=True)
         self.get_logger().info(f"trajectory ready: reference of {last + 1} samples, in windows of "
                                f"{p['window_ticks']} ticks")
 
@@ -126,7 +128,13 @@ class TrajectoryNode(GraphNode):
 
     def on_clock_bytes(self, data: bytes, info: dict | None = None) -> None:
         """The current tick: the windows due, then the trajectories that waited for it."""
-        self.tick = self.clock.at_or_before(cdr_stamp_ns(data))
+        ns = cdr_stamp_ns(data)
+        if ns is None:
+            self.status.refuse("clock", f"a /clock message of {len(data)} bytes holds no valid time")
+            return
+        self.tick = self.clock.at_or_before(ns)
+        if self.accepting:
+            return
         self.send_due()
         if self.pending:
             self._take_pending()
@@ -146,7 +154,12 @@ class TrajectoryNode(GraphNode):
             self._refuse([reason])
             return
         from rclpy.serialization import deserialize_message
-        self.on_user_trajectory(deserialize_message(data, JointTrajectory))
+        try:
+            msg = deserialize_message(data, JointTrajectory)
+        except Exception as exc:          # rclpy raises its RMW error for bytes that are not CDR of the type
+            self._refuse([f"{len(data)} bytes that are not a trajectory_msgs/JointTrajectory ({exc})"])
+            return
+        self.on_user_trajectory(msg)
 
     def on_user_trajectory(self, msg: JointTrajectory) -> None:
         if msg.header.stamp.sec or msg.header.stamp.nanosec:        # stamped: that is "now"
@@ -162,24 +175,62 @@ class TrajectoryNode(GraphNode):
         self._take_pending()
 
     def accept(self, msg: JointTrajectory) -> None:
+        """A user's trajectory as the reference from ``lead_ticks`` after the current tick.
+
+        The arm must never join it part-way: first a fence goes out (the current
+        reference from now to the start tick only, saying it goes on), so a servo that
+        reaches the start tick before the new reference has arrived waits there (in
+        lockstep) instead of running on. The new reference then begins now with the same
+        samples as the current one up to the start tick (a servo that takes it early sees
+        no jump) and departs from it at the start tick. Refused after the fence, the
+        current reference goes out again from now on."""
         names, times, points = conv.joint_trajectory_points(msg)
         traj, reasons = validate_points(names, times, points, self.arm, self.feedforward.torque)
         if traj is None:
             self._refuse(reasons)
             return
-        start = self.tick + self.p["lead_ticks"]
+        now = self.tick
+        start = now + self.p["lead_ticks"]
         src = self.source
-        there = src.sample(min(max(start, src.schedule.first), src.schedule.end), 1)   # the reference at the start
-        ref = follow_on(there, start, traj.times_s, traj.positions, traj.velocities)
-        t = np.arange(ref.num_samples) * ref.period_s
-        reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm,
-                                  self.feedforward.torques)
+        guard = fence(src.sample, src.schedule, now, start)           # the current reference, now .. start - 1
+        self.pub.publish(conv.sampled_to_msg(guard, self.names, src.reference_id))
+        self.accepting = True
+        try:
+            there = held(src.sample, src.schedule.first, src.schedule.end, start, 1)
+            ref = follow_on(there, start, traj.times_s, traj.positions, traj.velocities, traj.accelerations)
+            t = np.arange(ref.num_samples) * ref.period_s
+            reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm,
+                                      self.feedforward.torques)
+        finally:
+            self.accepting = False
         if reasons:
+            self.pub.publish(conv.sampled_to_msg(resumed(src.sample, src.schedule, now), self.names,
+                                                 src.reference_id))
             self._refuse(reasons)
             return
-        self.start(start, start + ref.num_samples - 1, ref.window)
+        whole = joined(dataclasses.replace(guard, end_tick=None), ref)
+        self.start(now, start + ref.num_samples - 1, whole.window)
         self.status.report(StatusReporter.OK, f"accepted trajectory of {len(traj.times_s)} points "
                                               f"from tick {start} as reference {self.reference_id}")
+        self._check_joined_in_time(start)
+
+    def _check_joined_in_time(self, start: int) -> None:
+        """Say so when the graph had already passed the start tick (its /clock, taken now):
+        the servos then answered that tick on the reference before this one."""
+        poll = getattr(self.clock_subscription, "poll", None)
+        if poll is None:          # in a container: the graph waits while this node works
+            return
+        self.accepting = True
+        try:
+            poll()
+        finally:
+            self.accepting = False
+        if self.tick > start:
+            self.status.count("joined_late")
+            self.status.report(StatusReporter.WARN, f"reference {self.reference_id} went out at tick {self.tick}, "
+                                                    f"after its start tick {start}: the arm joined it part-way "
+                                                    f"(raise lead_ticks)")
+        self.send_due()
 
     def _refuse(self, reasons: list[str]) -> None:
         self.status.count("refused_trajectories")

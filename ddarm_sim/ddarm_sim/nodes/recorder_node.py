@@ -76,6 +76,12 @@ BATCH_S = 0.01
 NICENESS = 10
 #: the progress is published after every batch it changed in, and at least this often (s)
 PROGRESS_PERIOD_S = 0.5
+#: ASSUMPTION: a per-tick message's stamp (or /clock's) is its log time only within this
+#: much simulated time of the last /clock. The graph's own are within a few ticks of it
+#: (the plant publishes /clock with each tick, and a queue of 1000 holds 1 s at 1 kHz);
+#: a stamp further off is a malformed or foreign message's, which would otherwise give
+#: the bag a bogus span (and a split file, or "ticks missing", per wild stamp)
+STAMP_TRUST_NS = 10_000_000_000
 #: topics not the graph's own that are published reliable (ROS's)
 RELIABLE = {"/rosout", "/parameter_events"}
 
@@ -221,20 +227,47 @@ class RecorderNode(GraphNode):
         self.bag.add_topic(name, self.subscribed[name], qos_yaml, type_hash)
 
     def on_message(self, name: str, data: bytes, info: dict) -> None:
+        """One message into the bag. Nothing a publisher sends can end the recording: a
+        message whose bytes hold no trusted stamp is kept at the last /clock's time, and
+        anything else that goes wrong with one message is counted and reported on the
+        status (that message not recorded), and the recorder goes on."""
+        try:
+            self._record(name, data, info)
+        except Exception as exc:             # one message must never cost the run its bag
+            self.status.refuse("message", f"{len(data)} bytes not recorded: {exc!r}", subject=name)
+
+    def _trusted_stamp(self, name: str, data: bytes) -> int | None:
+        """The stamp a per-tick message (or /clock) carries, if it can be the log time:
+        a valid time within STAMP_TRUST_S of the last /clock; None otherwise (and said)."""
+        ns = stamp_ns(data)
+        if ns is not None and abs(ns - self.sim_ns) <= STAMP_TRUST_NS:
+            return ns
+        why = "holds no valid stamp" if ns is None else (
+            f"is stamped {ns * 1e-9:.9g} s, more than {STAMP_TRUST_NS * 1e-9:g} s from the last /clock "
+            f"({self.sim_ns * 1e-9:.9g} s)")
+        self.status.refuse("stamp", f"a message that {why}: kept at the last /clock's time", subject=name)
+        return None
+
+    def _record(self, name: str, data: bytes, info: dict) -> None:
         if name not in self.bag.topics:
             self._register(name)
         received = info.get("received_timestamp", time.time_ns())
+        stamp = None
         if self.sim_ns is None:
             log_ns = received
+            if self.coverage is not None and name in self.per_tick:
+                stamp = stamp_ns(data)
         else:
-            if name == CLOCK:
-                self.sim_ns = stamp_ns(data)
-            log_ns = stamp_ns(data) if name in self.per_tick and self.stamped[name] else self.sim_ns
+            if name in self.per_tick and self.stamped[name] or name == CLOCK:
+                stamp = self._trusted_stamp(name, data)
+            if name == CLOCK and stamp is not None:
+                self.sim_ns = stamp
+            log_ns = stamp if stamp is not None and name in self.per_tick else self.sim_ns
         self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
-        if name == JOINT_STATES and self.sim_ns is not None:
-            self.written_ns = max(self.written_ns, log_ns)
-        if self.coverage is not None and name in self.per_tick:
-            self.coverage.add(name, data)
+        if name == JOINT_STATES and stamp is not None:     # the plant's flow control: its own states only
+            self.written_ns = max(self.written_ns, stamp)
+        if self.coverage is not None and name in self.per_tick and stamp is not None:
+            self.coverage.add(name, stamp)
         if self.waiting_for and name in self.waiting_for:
             self.waiting_for.discard(name)
             if not self.waiting_for:

@@ -514,14 +514,27 @@ class BagFile:
                 yield self.schemas.get(bag_channel.schema_id), bag_channel, message
 
     def decoded(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
-        """(topic, log_time_ns, decoded message) via mcap_ros2, no ROS needed."""
+        """(topic, log_time_ns, decoded message) via mcap_ros2, no ROS needed. A message
+        whose bytes do not decode as its topic's type (malformed CDR, recorded as a
+        publisher sent it) is skipped; one :class:`MalformedMessagesWarning` at the end
+        counts them by topic."""
         from mcap_ros2.decoder import DecoderFactory
         factory, decoders = DecoderFactory(), {}
+        skipped: dict[str, int] = {}
         for schema, channel, message in self.messages(topics, end_ns, start_ns):
             decoder = decoders.get(channel.id)
             if decoder is None:
                 decoder = decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
-            yield channel.topic, message.log_time, decoder(message.data)
+            try:
+                msg = decoder(message.data)
+            except Exception:                 # mcap_ros2 raises what its parser meets: struct, Unicode, Index errors
+                skipped[channel.topic] = skipped.get(channel.topic, 0) + 1
+                continue
+            yield channel.topic, message.log_time, msg
+        if skipped:
+            warnings.warn(MalformedMessagesWarning(
+                f"{self.path}: skipped messages that do not decode as their topic's type: "
+                + ", ".join(f"{n} on {t}" for t, n in sorted(skipped.items()))), stacklevel=2)
 
 
 def info(bag: Path) -> BagSummary:
@@ -582,6 +595,11 @@ def _rewrite(src: Path, target: Path) -> None:
                 writer.add_metadata(record.name, record.metadata)
         writer.finish()
     tmp.replace(target)
+
+
+class MalformedMessagesWarning(DDArmWarning):
+    """A bag holds messages whose bytes are not their topic's type (a foreign or broken
+    publisher's, recorded as sent): readers skip them."""
 
 
 def read_messages(bag: "Path | BagFile", topics: set[str] | None = None, end_ns: int | None = None):

@@ -35,8 +35,10 @@ class TickCoverage:
         self.period_ns = period_ns
         self.topics: dict[str, TopicTicks] = {}
 
-    def add(self, topic: str, cdr: bytes) -> None:
-        tick = stamp_ns(cdr) // self.period_ns
+    def add(self, topic: str, stamp: int) -> None:
+        """A message of ``topic`` stamped ``stamp`` (ns; the recorder's ``stamp_ns`` of its
+        bytes, when they hold one)."""
+        tick = stamp // self.period_ns
         t = self.topics.get(topic)
         if t is None:
             self.topics[topic] = TopicTicks(tick, tick)

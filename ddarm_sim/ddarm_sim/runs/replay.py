@@ -40,7 +40,8 @@ def _qos(profile_yaml: str):
 
 
 def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics: list[str] | None = None,
-           loop: bool = False, publish_clock: bool = True, wait_for_subscribers_s: float = 10.0) -> int:
+           loop: bool = False, publish_clock: bool = True, wait_for_subscribers_s: float = 10.0,
+           say=print) -> int:
     import rclpy
     from rosgraph_msgs.msg import Clock
 
@@ -66,11 +67,16 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
             pubs[cid] = node.create_publisher(get_message(bag_file.schemas[ch.schema_id].name), ch.topic,
                                               _qos(ch.metadata.get("offered_qos_profiles", "")))
         clock_pub = node.create_publisher(Clock, "/clock", 10) if publish_clock else None
+        say(f"[replay] waiting up to {wait_for_subscribers_s:g} s for a subscriber of the bag's topics")
         end = time.monotonic() + wait_for_subscribers_s
+        matched = False
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
-            if any(pub.get_subscription_count() for pub in pubs.values()):
+            if not matched and any(pub.get_subscription_count() for pub in pubs.values()):
+                matched = True
                 end = min(end, time.monotonic() + SETTLE_S)
+        say("[replay] publishing" if matched else
+            f"[replay] no subscriber matched in {wait_for_subscribers_s:g} s: publishing anyway")
         first = (bag_file.start_ns or 0) + int(start_offset_s * 1e9)
         while True:
             t_start = time.monotonic()

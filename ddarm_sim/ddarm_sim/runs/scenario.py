@@ -119,6 +119,16 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
                               f"unknown joint {seg.joint!r} (known: {list(params.joint_names)})")
         if seg.type == "sinusoid" and not seg.frequency_hz > 0:
             raise ConfigError(source, f"scenario.reference[{i}].frequency_hz", "must be > 0")
+        if not 0.0 <= seg.start_s < scenario.duration_s:
+            raise ConfigError(source, f"scenario.reference[{i}].start_s",
+                              f"{seg.start_s:g} s is outside the run's [0, {scenario.duration_s:g}) s: the "
+                              f"segment would never be seen")
+        if seg.type == "ramp" and seg.stop_s is not None and not seg.stop_s > seg.start_s:
+            raise ConfigError(source, f"scenario.reference[{i}].stop_s",
+                              f"{seg.stop_s:g} s is not after its start_s {seg.start_s:g} s")
+    if scenario.disturbance is not None and not 0.0 <= scenario.disturbance.start_s < scenario.duration_s:
+        raise ConfigError(source, "scenario.disturbance.start_s",
+                          f"{scenario.disturbance.start_s:g} s is outside the run's [0, {scenario.duration_s:g}) s")
     noisy = any(x and max(x) > 0 for x in (scenario.plant.velocity_noise_sd_deg_s, scenario.plant.torque_noise_sd_nm))
     if noisy and scenario.plant.seed is None:
         raise ConfigError(source, "scenario.plant.seed", "noise needs a seed (the runs are reproducible)")
