@@ -21,7 +21,7 @@ PYTEST_ARGS ?=
 TEST_WORKERS ?= auto
 TEST_WORKERS_MAX ?= 4
 
-.PHONY: all setup build test run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-bench-table doc-figures
+.PHONY: all setup build test test-unit lint lint-types format run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-bench-table doc-figures
 
 all: build
 
@@ -57,6 +57,26 @@ test: $(STAMP_BUILD)
 	$(ENV)
 	if [ "$(TEST_WORKERS)" = 1 ]; then python -m pytest $(PYTEST_ARGS); else
 	  python -m pytest --numprocesses $(TEST_WORKERS) --maxprocesses $(TEST_WORKERS_MAX) --dist worksteal $(PYTEST_ARGS); fi
+
+# The ROS-free tests alone (no process started, no DDS): the cores, in about a minute.
+test-unit: $(STAMP_BUILD)
+	$(ENV)
+	python -m pytest -m "not ros" $(PYTEST_ARGS)
+
+# The checks before the tests (CI runs them first): ruff's lint and format, mypy over the
+# packages (pyproject.toml configures all three). `make format` applies ruff's format.
+LINTED := ddarm_description ddarm_control ddarm_sim tests ros2_ws/tools conftest.py
+lint: $(STAMP_VENV) lint-types
+	$(VENV)/bin/ruff check $(LINTED)
+	$(VENV)/bin/ruff format --check $(LINTED)
+
+lint-types: $(STAMP_BUILD)
+	$(ENV)
+	mypy ddarm_description/ddarm_description ddarm_control/ddarm_control ddarm_sim/ddarm_sim
+
+format: $(STAMP_VENV)
+	$(VENV)/bin/ruff check --fix $(LINTED)
+	$(VENV)/bin/ruff format $(LINTED)
 
 run: $(STAMP_BUILD)
 	$(ENV)

@@ -20,12 +20,14 @@ setup(
     maintainer_email="ddarm-dev@example.com",
     description="The DDArm controllers: per-joint servo law, gain design, speed-limit brake, phase-lag compensator, feedforward, trajectories (sections 5-7).",
     license="Apache-2.0",
-    entry_points={"console_scripts": [
-        "servo = ddarm_control.nodes.servo_node:main",
-        "servos = ddarm_control.nodes.servo_node:main_composed",
-        "feedforward = ddarm_control.nodes.feedforward_node:main",
-        "trajectory = ddarm_control.nodes.trajectory_node:main",
-        "example_controller = ddarm_control.examples.pd_controller:main",
-        "controller = ddarm_control.nodes.controller_node:main",
-    ]},
+    entry_points={
+        "console_scripts": [
+            "servo = ddarm_control.nodes.servo_node:main",
+            "servos = ddarm_control.nodes.servo_node:main_composed",
+            "feedforward = ddarm_control.nodes.feedforward_node:main",
+            "trajectory = ddarm_control.nodes.trajectory_node:main",
+            "example_controller = ddarm_control.examples.pd_controller:main",
+            "controller = ddarm_control.nodes.controller_node:main",
+        ]
+    },
 )

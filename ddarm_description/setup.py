@@ -21,7 +21,9 @@ setup(
     maintainer_email="ddarm-dev@example.com",
     description="The CMU Direct-Drive Arm's data, URDF and ROS-free loaders.",
     license="Apache-2.0",
-    entry_points={"console_scripts": [
-        "generate_urdf = ddarm_description.urdf_generator:main",
-    ]},
+    entry_points={
+        "console_scripts": [
+            "generate_urdf = ddarm_description.urdf_generator:main",
+        ]
+    },
 )

@@ -21,11 +21,13 @@ setup(
     maintainer_email="ddarm-dev@example.com",
     description="The DDArm plant (rigid-body dynamics, drives, encoders) as a lockstep ROS 2 node, and the tools that run, record, replay and analyse the graph.",
     license="Apache-2.0",
-    entry_points={"console_scripts": [
-        "plant = ddarm_sim.nodes.plant_node:main",
-        "recorder = ddarm_sim.nodes.recorder_node:main",
-        "state_publisher = ddarm_sim.nodes.state_publisher_node:main",
-        "container = ddarm_sim.nodes.container_node:main",
-        "ddarm = ddarm_sim.cli:main",
-    ]},
+    entry_points={
+        "console_scripts": [
+            "plant = ddarm_sim.nodes.plant_node:main",
+            "recorder = ddarm_sim.nodes.recorder_node:main",
+            "state_publisher = ddarm_sim.nodes.state_publisher_node:main",
+            "container = ddarm_sim.nodes.container_node:main",
+            "ddarm = ddarm_sim.cli:main",
+        ]
+    },
 )

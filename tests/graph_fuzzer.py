@@ -2,6 +2,7 @@
 random byte strings (malformed CDR, published serialized) on the topics the graph's nodes
 subscribe to, and well-formed messages whose stamps no tick has, for ``--seconds`` of
 wall time. Seeded: the same bytes every run. Prints how many it published."""
+
 from __future__ import annotations
 
 import argparse
@@ -10,16 +11,26 @@ import time
 
 #: (topic, type) of what it sends raw bytes on: the per-tick commands, the state, the
 #: clock, the recorder's progress, the reference, the feedforward and user trajectories
-RAW_TOPICS = ("/ddarm/joint_4/command", "/joint_states", "/clock", "/ddarm/recorder/progress",
-              "/ddarm/joint_trajectory", "/ddarm/reference", "/ddarm/feedforward", "/ddarm/disturbance")
+RAW_TOPICS = (
+    "/ddarm/joint_4/command",
+    "/joint_states",
+    "/clock",
+    "/ddarm/recorder/progress",
+    "/ddarm/joint_trajectory",
+    "/ddarm/reference",
+    "/ddarm/feedforward",
+    "/ddarm/disturbance",
+)
 
 
 def main() -> int:
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
     from ddarm_control.nodes.common import publisher_qos
     from ddarm_msgs.msg import JointCommand
     from ddarm_sim.nodes.recorder_node import get_message
+
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--seed", type=int, default=1)
@@ -27,18 +38,28 @@ def main() -> int:
     args = ap.parse_args()
     rclpy.init()
     node = rclpy.create_node("graph_fuzzer")
-    types = {"/ddarm/joint_4/command": "ddarm_msgs/msg/JointCommand", "/joint_states": "sensor_msgs/msg/JointState",
-             "/clock": "rosgraph_msgs/msg/Clock", "/ddarm/recorder/progress": "rosgraph_msgs/msg/Clock",
-             "/ddarm/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
-             "/ddarm/reference": "ddarm_msgs/msg/SampledTrajectory",
-             "/ddarm/feedforward": "ddarm_msgs/msg/FeedforwardTorque", "/ddarm/disturbance": "ddarm_msgs/msg/Disturbance"}
+    types = {
+        "/ddarm/joint_4/command": "ddarm_msgs/msg/JointCommand",
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/clock": "rosgraph_msgs/msg/Clock",
+        "/ddarm/recorder/progress": "rosgraph_msgs/msg/Clock",
+        "/ddarm/joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
+        "/ddarm/reference": "ddarm_msgs/msg/SampledTrajectory",
+        "/ddarm/feedforward": "ddarm_msgs/msg/FeedforwardTorque",
+        "/ddarm/disturbance": "ddarm_msgs/msg/Disturbance",
+    }
     pubs = []
     for topic in args.topics:
         graph = publisher_qos(topic)
         durability = graph.durability if graph is not None else DurabilityPolicy.VOLATILE
         for reliability in (ReliabilityPolicy.BEST_EFFORT, ReliabilityPolicy.RELIABLE):
-            pubs.append(node.create_publisher(get_message(types[topic]), topic,
-                                              QoSProfile(depth=10, reliability=reliability, durability=durability)))
+            pubs.append(
+                node.create_publisher(
+                    get_message(types[topic]),
+                    topic,
+                    QoSProfile(depth=10, reliability=reliability, durability=durability),
+                )
+            )
     command = node.create_publisher(JointCommand, "/ddarm/joint_4/command", QoSProfile(depth=10))
     rng = random.Random(args.seed)
     print("graph_fuzzer: publishing", flush=True)
@@ -49,9 +70,9 @@ def main() -> int:
             data = bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 96)))
             pub.publish(b"\x00\x01\x00\x00" + data if rng.random() < 0.5 else data)
             sent += 1
-        bad = JointCommand(joint_name="joint_4", tick=rng.randint(0, 2 ** 40), voltage=rng.uniform(-1e6, 1e6))
-        bad.header.stamp.sec = rng.randint(0, 2 ** 31 - 1)
-        bad.header.stamp.nanosec = rng.randint(0, 10 ** 9 - 1)
+        bad = JointCommand(joint_name="joint_4", tick=rng.randint(0, 2**40), voltage=rng.uniform(-1e6, 1e6))
+        bad.header.stamp.sec = rng.randint(0, 2**31 - 1)
+        bad.header.stamp.nanosec = rng.randint(0, 10**9 - 1)
         command.publish(bad)
         sent += 1
         time.sleep(0.002)

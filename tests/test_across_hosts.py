@@ -5,6 +5,7 @@ shared memory), and the same bits as the single-host run (issue 7, "Across hosts
 Needs root for ``ip netns`` (CI on this machine kind runs as root); skipped otherwise,
 with the reason. How to run the graph on two real machines: README, "Two machines".
 """
+
 from __future__ import annotations
 
 import io
@@ -51,33 +52,40 @@ def two_hosts():
     net = f"10.{200 + pid % 50}.{pid % 250}"
     va, vb = f"dda{pid % 100000}", f"ddb{pid % 100000}"
     try:
-        for cmd in (["netns", "add", a], ["netns", "add", b],
-                    ["link", "add", va, "type", "veth", "peer", "name", vb],
-                    ["link", "set", va, "netns", a], ["link", "set", vb, "netns", b],
-                    ["-n", a, "addr", "add", f"{net}.1/24", "dev", va],
-                    ["-n", b, "addr", "add", f"{net}.2/24", "dev", vb],
-                    ["-n", a, "link", "set", va, "up"], ["-n", b, "link", "set", vb, "up"],
-                    ["-n", a, "link", "set", "lo", "up"], ["-n", b, "link", "set", "lo", "up"],
-                    # DDS discovery is multicast: route it over the link
-                    ["-n", a, "route", "add", "224.0.0.0/4", "dev", va],
-                    ["-n", b, "route", "add", "224.0.0.0/4", "dev", vb]):
+        for cmd in (
+            ["netns", "add", a],
+            ["netns", "add", b],
+            ["link", "add", va, "type", "veth", "peer", "name", vb],
+            ["link", "set", va, "netns", a],
+            ["link", "set", vb, "netns", b],
+            ["-n", a, "addr", "add", f"{net}.1/24", "dev", va],
+            ["-n", b, "addr", "add", f"{net}.2/24", "dev", vb],
+            ["-n", a, "link", "set", va, "up"],
+            ["-n", b, "link", "set", vb, "up"],
+            ["-n", a, "link", "set", "lo", "up"],
+            ["-n", b, "link", "set", "lo", "up"],
+            # DDS discovery is multicast: route it over the link
+            ["-n", a, "route", "add", "224.0.0.0/4", "dev", va],
+            ["-n", b, "route", "add", "224.0.0.0/4", "dev", vb],
+        ):
             done = _ip(*cmd)
             assert done.returncode == 0, f"ip {' '.join(cmd)}: {done.stderr}"
         yield a, b, vb
     finally:
-        _ip("netns", "del", a)          # deleting a namespace deletes its end of the veth
+        _ip("netns", "del", a)  # deleting a namespace deletes its end of the veth
         _ip("netns", "del", b)
 
 
 def _rx_bytes(ns: str, dev: str) -> int:
     out = _ip("-n", ns, "-s", "-j", "link", "show", dev)
     import json
+
     return int(json.loads(out.stdout)[0]["stats64"]["rx"]["bytes"])
 
 
 def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, monkeypatch):
     host_a, host_b, link_b = two_hosts
-    monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")     # no shared memory across "hosts"
+    monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")  # no shared memory across "hosts"
     on_a = ["ip", "netns", "exec", host_a]
     prefix = {name: on_a for name in ("recorder", "trajectory", "feedforward", "state_publisher", "plant")}
     prefix["servos"] = ["ip", "netns", "exec", host_b]
@@ -88,9 +96,15 @@ def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, m
     # (seen: 3-4 ticks lost on every topic); 5 ticks stays well inside it. Shared memory
     # (every other run, and a recorder beside its plant on a real host) has no such limit.
     out = io.StringIO()
-    result = Launcher(find_scenario(SCENARIO), tmp_path / "run", localhost_only=False, quiet=True, out=out,
-                      command_prefix=prefix,
-                      node_params={"plant": {"recorder_window_ticks": 5, "progress_period_s": 0.2}}).run()
+    result = Launcher(
+        find_scenario(SCENARIO),
+        tmp_path / "run",
+        localhost_only=False,
+        quiet=True,
+        out=out,
+        command_prefix=prefix,
+        node_params={"plant": {"recorder_window_ticks": 5, "progress_period_s": 0.2}},
+    ).run()
     logs = {p.name: p.read_text()[-2000:] for p in (tmp_path / "run" / "logs").glob("*.log")}
     assert result.exit_code == 0, logs
     # the launcher has no view of the namespaces' DDS: it followed the run on the nodes' lines
@@ -101,13 +115,18 @@ def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, m
     ticks = load_scenario(find_scenario(SCENARIO)).num_ticks
     assert crossed > ticks * 100, f"only {crossed} bytes reached host_b: the state did not cross the link"
     from ddarm_sim.recording.bag import info
+
     counts = {name: c for name, (_, c) in info(result.bag).topics.items()}
-    short = {n: counts.get(n, 0) for n in ("/joint_states", "/ddarm/ground_truth", "/ddarm/joint_6/command")
-             if counts.get(n, 0) < ticks + 1}
+    short = {
+        n: counts.get(n, 0)
+        for n in ("/joint_states", "/ddarm/ground_truth", "/ddarm/joint_6/command")
+        if counts.get(n, 0) < ticks + 1
+    }
     assert not short, f"the bag misses ticks ({ticks + 1} expected): {short}"
     recorded = bag_to_tape(result.bag)
     expected = simulate(load_scenario(find_scenario(SCENARIO)))
     plant_log = [line for line in logs.get("plant.log", "").splitlines() if "no command" in line or "finished" in line]
     for name in ("true_position", "true_velocity", "position", "velocity"):
-        np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name),
-                                      err_msg=f"{name}; plant: {plant_log}")
+        np.testing.assert_array_equal(
+            getattr(recorded, name), getattr(expected, name), err_msg=f"{name}; plant: {plant_log}"
+        )

@@ -4,6 +4,7 @@ log line), does not apply it, and goes on working with the next good message.
 
 To add a case, add one line to CASES: (node, topic, message factory, reason text).
 """
+
 from __future__ import annotations
 
 import functools
@@ -17,8 +18,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ddarm_control.nodes.common import (command_topic, event_qos, latched_qos, status_topic, tick_qos)
 from ddarm_control.nodes import conversions as cconv
+from ddarm_control.nodes.common import command_topic, event_qos, latched_qos, status_topic, tick_qos
 from ddarm_control.trajectory import Sampled
 from ddarm_msgs.msg import Disturbance, FeedforwardTorque, JointCommand, SampledTrajectory
 from ddarm_sim.nodes.conversions import stamp
@@ -29,16 +30,21 @@ NAMES = [f"joint_{i}" for i in range(1, 7)]
 
 
 def command(joint="joint_1", tick=0, voltage=0.0, stamp_tick=None):
-    return JointCommand(header=Header(stamp=stamp(tick if stamp_tick is None else stamp_tick, 1_000_000)),
-                        joint_name=joint, tick=tick, voltage=voltage)
+    return JointCommand(
+        header=Header(stamp=stamp(tick if stamp_tick is None else stamp_tick, 1_000_000)),
+        joint_name=joint,
+        tick=tick,
+        voltage=voltage,
+    )
 
 
 def joint_trajectory(names=NAMES, times=(0.5, 1.0), positions=None, velocities=None, accelerations=None):
     msg = JointTrajectory(joint_names=list(names))
     positions = positions if positions is not None else [[0.0] * len(names), [0.05] * len(names)]
     for k, t in enumerate(times):
-        p = JointTrajectoryPoint(positions=list(positions[k]),
-                                 time_from_start=Duration(sec=int(t), nanosec=int((t % 1) * 1e9)))
+        p = JointTrajectoryPoint(
+            positions=list(positions[k]), time_from_start=Duration(sec=int(t), nanosec=int((t % 1) * 1e9))
+        )
         if velocities is not None:
             p.velocities = list(velocities[k])
         if accelerations is not None:
@@ -48,9 +54,13 @@ def joint_trajectory(names=NAMES, times=(0.5, 1.0), positions=None, velocities=N
 
 
 def joint_state(names=NAMES, position=None, tick=0):
-    return JointState(header=Header(stamp=stamp(tick, 1_000_000)), name=list(names),
-                      position=list(position if position is not None else [0.0] * len(names)),
-                      velocity=[0.0] * len(names), effort=[0.0] * len(names))
+    return JointState(
+        header=Header(stamp=stamp(tick, 1_000_000)),
+        name=list(names),
+        position=list(position if position is not None else [0.0] * len(names)),
+        velocity=[0.0] * len(names),
+        effort=[0.0] * len(names),
+    )
 
 
 def sampled(n=10, bad=None):
@@ -61,7 +71,7 @@ def sampled(n=10, bad=None):
     elif bad == "length":
         msg.num_samples = n + 1
     elif bad == "end":
-        msg.end_tick = n - 2            # the reference would end inside this window
+        msg.end_tick = n - 2  # the reference would end inside this window
     return msg
 
 
@@ -73,7 +83,7 @@ def feedforward_msg(bad="nan"):
 
 
 @functools.lru_cache(maxsize=1)
-def huge_trajectory(n: int = 10 ** 6) -> JointTrajectory:
+def huge_trajectory(n: int = 10**6) -> JointTrajectory:
     """n points 1 ms apart (the same point object n times: built in a second)."""
     msg = JointTrajectory(joint_names=list(NAMES))
     point = JointTrajectoryPoint(positions=[0.0] * 6, time_from_start=Duration(sec=1))
@@ -99,26 +109,78 @@ CASES = [
     ("servo", "/ddarm/reference", lambda: sampled(bad="length"), "expected num_samples"),
     ("servo", "/ddarm/reference", lambda: sampled(bad="end"), "end_tick 8 before the window's last tick 9"),
     ("servo", "/ddarm/feedforward", feedforward_msg, "NaN or infinite"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0, math.nan, 0, 0, 0, 0]]), "NaN or infinite"),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(positions=[[0.0] * 6, [0, math.nan, 0, 0, 0, 0]]),
+        "NaN or infinite",
+    ),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(1.0, 1.0)), "not strictly increasing"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0, far, 0, 0, 0, 0]]), "outside"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(velocities=[[0.0] * 6, [0, 0, 0, 4.0, 0, 0]]), "beyond the 180 deg/s limit"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(
-        velocities=[[0.0] * 6] * 2, accelerations=[[0.0] * 6, [0, 0, 0, 0, 0, 5000.0]]), "peak torque"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(accelerations=[[0.0] * 6] * 2),
-     "accelerations without velocities"),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(positions=[[0.0] * 6, [0, far, 0, 0, 0, 0]]),
+        "outside",
+    ),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(velocities=[[0.0] * 6, [0, 0, 0, 4.0, 0, 0]]),
+        "beyond the 180 deg/s limit",
+    ),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(velocities=[[0.0] * 6] * 2, accelerations=[[0.0] * 6, [0, 0, 0, 0, 0, 5000.0]]),
+        "peak torque",
+    ),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(accelerations=[[0.0] * 6] * 2),
+        "accelerations without velocities",
+    ),
     # positions only, 60 deg in 0.05 s: checked after interpolation, the peak named with its time
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(0.05,), positions=[[0, 0, 0, math.radians(60), 0, 0]]), "joint_4 speed peaks at"),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(times=(0.05,), positions=[[0, 0, 0, math.radians(60), 0, 0]]),
+        "joint_4 speed peaks at",
+    ),
     ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(times=(), positions=[]), "empty trajectory"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5], positions=[[0.0] * 5, [0.0] * 5]), "missing joints"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5] + ["elbow"]), "unknown joint names"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(names=NAMES[:5] + ["joint_5"]), "duplicated joint names"),
-    ("trajectory", "/ddarm/joint_trajectory", lambda: joint_trajectory(positions=[[0.0] * 6, [0.0] * 5]), "every point needs 6 values"),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(names=NAMES[:5], positions=[[0.0] * 5, [0.0] * 5]),
+        "missing joints",
+    ),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(names=NAMES[:5] + ["elbow"]),
+        "unknown joint names",
+    ),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(names=NAMES[:5] + ["joint_5"]),
+        "duplicated joint names",
+    ),
+    (
+        "trajectory",
+        "/ddarm/joint_trajectory",
+        lambda: joint_trajectory(positions=[[0.0] * 6, [0.0] * 5]),
+        "every point needs 6 values",
+    ),
     ("trajectory", "/ddarm/joint_trajectory", huge_trajectory, "more than the 100000 accepted"),
 ]
-TYPES = {"/ddarm/disturbance": (Disturbance, event_qos), "/joint_states": (JointState, tick_qos),
-         "/ddarm/reference": (SampledTrajectory, latched_qos), "/ddarm/feedforward": (FeedforwardTorque, latched_qos),
-         "/ddarm/joint_trajectory": (JointTrajectory, event_qos)}
+TYPES = {
+    "/ddarm/disturbance": (Disturbance, event_qos),
+    "/joint_states": (JointState, tick_qos),
+    "/ddarm/reference": (SampledTrajectory, latched_qos),
+    "/ddarm/feedforward": (FeedforwardTorque, latched_qos),
+    "/ddarm/joint_trajectory": (JointTrajectory, event_qos),
+}
 STATUS = {"plant": "plant", "servo": "servo_joint_4", "trajectory": "trajectory"}
 
 
@@ -129,14 +191,20 @@ def graph(tmp_path_factory):
     domain = RosDomain(tmp_path_factory.mktemp("bad_input"))
     # no servo for joints 1-3, 5, 6: the start-up timeout must outlast the module's tests
     plant = domain.start("ddarm_sim", "plant", params={"fault_timeout_s": 60.0, "startup_timeout_s": 600.0})
-    servo = domain.start("ddarm_control", "servo", node_name="servo_joint_4",
-                         params={"joint": "joint_4", "require_feedforward": False},
-                         args=["--ros-args", "-r", "__node:=servo_joint_4"], name="servo")
+    servo = domain.start(
+        "ddarm_control",
+        "servo",
+        node_name="servo_joint_4",
+        params={"joint": "joint_4", "require_feedforward": False},
+        args=["--ros-args", "-r", "__node:=servo_joint_4"],
+        name="servo",
+    )
     traj = domain.start("ddarm_control", "trajectory")
     for proc, text in ((plant, "plant ready"), (servo, "ready"), (traj, "trajectory ready")):
         assert proc.wait_for_output(text, timeout=120), proc.log()
-    status = {node: domain.probe.subscribe(DiagnosticArray, status_topic(name), event_qos())
-              for node, name in STATUS.items()}
+    status = {
+        node: domain.probe.subscribe(DiagnosticArray, status_topic(name), event_qos()) for node, name in STATUS.items()
+    }
     pubs = {}
     try:
         yield domain, status, pubs, {"plant": plant, "servo": servo, "trajectory": traj}
@@ -152,17 +220,17 @@ def _publisher(domain, pubs, topic):
     return pubs[topic]
 
 
-@pytest.mark.parametrize("node,topic,factory,reason", CASES,
-                         ids=[f"{c[0]}:{c[3]}" for c in CASES])
+@pytest.mark.parametrize("node,topic,factory,reason", CASES, ids=[f"{c[0]}:{c[3]}" for c in CASES])
 def test_bad_message_is_refused_with_a_reason(graph, node, topic, factory, reason):
     domain, status, pubs, procs = graph
     pub = _publisher(domain, pubs, topic)
     before = len(status[node])
     seen = False
-    for _ in range(20):      # re-send: a new writer may be seen by the node a moment after it sees us
+    for _ in range(20):  # re-send: a new writer may be seen by the node a moment after it sees us
         pub.publish(factory())
         seen = domain.probe.spin_until(
-            lambda: any(reason in st.message for arr in status[node][before:] for st in arr.status), 1.5)
+            lambda: any(reason in st.message for arr in status[node][before:] for st in arr.status), 1.5
+        )
         if seen:
             break
     assert seen, f"no status naming {reason!r}: {[s.message for a in status[node][before:] for s in a.status]}"
@@ -193,13 +261,14 @@ def test_nodes_go_on_working_after_bad_input(graph):
     from ddarm_description.params import load_arm_params
     from ddarm_msgs.msg import ArmState, DriveState
     from ddarm_sim.plant.plant import Plant, PlantConfig
+
     domain, status, pubs, procs = graph
     states = domain.probe.subscribe(JointState, "/joint_states", tick_qos())
     truth = domain.probe.subscribe(ArmState, "/ddarm/ground_truth", tick_qos())
     drive = domain.probe.subscribe(DriveState, "/ddarm/drive_state", tick_qos())
     at_tick_1 = lambda msgs: [m for m in msgs if m.header.stamp.nanosec == 1_000_000]  # noqa: E731
     advanced = False
-    for _ in range(20):                               # good commands for tick 0 advance the plant
+    for _ in range(20):  # good commands for tick 0 advance the plant
         for j in NAMES:
             _publisher(domain, pubs, command_topic(j)).publish(command(joint=j, tick=0))
         advanced = domain.probe.spin_until(lambda: at_tick_1(states) and at_tick_1(truth) and at_tick_1(drive), 1.5)
@@ -208,7 +277,7 @@ def test_nodes_go_on_working_after_bad_input(graph):
     assert advanced, "plant did not advance"
     applied = np.array(at_tick_1(drive)[0].voltage)
     assert np.all(np.isfinite(applied)) and not np.any(applied == 7.0), applied
-    assert np.array_equal(np.delete(applied, 3), np.zeros(5))      # joint 4: its servo's answer
+    assert np.array_equal(np.delete(applied, 3), np.zeros(5))  # joint 4: its servo's answer
     twin = Plant(load_arm_params(), PlantConfig(), np.zeros(6)).step(applied)
     state = at_tick_1(truth)[0]
     assert np.array_equal(np.array(state.position), twin.true_position)
@@ -216,16 +285,23 @@ def test_nodes_go_on_working_after_bad_input(graph):
     before = len(status["trajectory"])
     _publisher(domain, pubs, "/ddarm/joint_trajectory").publish(joint_trajectory())
     assert domain.probe.spin_until(
-        lambda: any("accepted trajectory" in st.message for a in status["trajectory"][before:] for st in a.status), 30)
+        lambda: any("accepted trajectory" in st.message for a in status["trajectory"][before:] for st in a.status), 30
+    )
     assert all(p.alive() for p in procs.values())
 
 
-@pytest.mark.parametrize("name,value,reason", [("resend_timeout_s", -1.0, "out of range"),
-                                               ("fault_timeout_s", "soon", ""),
-                                               ("control_rate_hz", 500.0, "read-only")])
+@pytest.mark.parametrize(
+    "name,value,reason",
+    [
+        ("resend_timeout_s", -1.0, "out of range"),
+        ("fault_timeout_s", "soon", ""),
+        ("control_rate_hz", 500.0, "read-only"),
+    ],
+)
 def test_bad_parameter_update_is_refused_with_a_reason(graph, name, value, reason):
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
+
     domain = graph[0]
     client = domain.probe.node.create_client(SetParameters, "/plant/set_parameters")
     assert domain.probe.spin_until(lambda: client.service_is_ready(), 30)
@@ -243,6 +319,7 @@ def test_a_refused_reference_leaves_the_servo_on_the_previous_one(ros_domain):
     from ddarm_control.joint_servo import JointServo
     from ddarm_control.servo import ServoLaw
     from ddarm_description.params import load_arm_params
+
     servo = ros_domain.start("ddarm_control", "servo", params={"joint": "joint_4", "require_feedforward": False})
     assert servo.wait_for_output("ready", 120), servo.log()
     probe = ros_domain.probe
@@ -252,8 +329,11 @@ def test_a_refused_reference_leaves_the_servo_on_the_previous_one(ros_domain):
     states = probe.node.create_publisher(JointState, "/joint_states", tick_qos())
     assert probe.wait_for_subscribers(refs, 1, 30) and probe.wait_for_subscribers(states, 1, 30)
     good = Sampled(0, 1e-3, np.full((10, 6), 0.1), np.zeros((10, 6)), np.zeros((10, 6)))
-    law = JointServo(ServoLaw(servo_config(load_arm_params(), ControllerSpec(), "joint_4", np.zeros(6))), 1e-3,
-                     require_feedforward=False)
+    law = JointServo(
+        ServoLaw(servo_config(load_arm_params(), ControllerSpec(), "joint_4", np.zeros(6))),
+        1e-3,
+        require_feedforward=False,
+    )
     law.set_reference(good.joint(3), 1)
     readings = [(0.0, 0.0), (0.001, 0.02), (0.003, 0.05), (0.006, 0.04)]
 
@@ -261,11 +341,12 @@ def test_a_refused_reference_leaves_the_servo_on_the_previous_one(ros_domain):
         q, v = readings[k]
         msg = joint_state(position=[0, 0, 0, q, 0, 0], tick=k)
         msg.velocity = [0, 0, 0, v, 0, 0]
-        for _ in range(50):                       # best effort: again until this tick is answered
+        for _ in range(50):  # best effort: again until this tick is answered
             states.publish(msg)
             if probe.spin_until(lambda: any(c.tick == k for c in commands), 0.2):
                 break
         return next(c for c in commands if c.tick == k)
+
     refs.publish(cconv.sampled_to_msg(good, NAMES, 1))
     # the latched topic keeps one message: the good one must have arrived before the bad one
     first = answered(0)

@@ -2,6 +2,7 @@
 (the README's First run, twice in a row in one directory; ``run-main``; ``params``), and
 each mistake in an option answered in one line with exit status 2, no traceback, nothing
 started."""
+
 from __future__ import annotations
 
 import os
@@ -45,7 +46,7 @@ def test_the_readme_first_run_works_twice_in_a_row(tmp_path):
             assert (tmp_path / "runs" / "latest").resolve().name == "step_joint_6-simulate"
     finally:
         lease.release()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]                 # nothing beside runs/
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]  # nothing beside runs/
     launched = sorted(p for p in (tmp_path / "runs").glob("step_joint_6-2*") if p.is_dir())
     assert len(launched) == 2 and all((p / "arm.gif").is_file() and (p / "report.md").is_file() for p in launched)
 
@@ -68,8 +69,14 @@ def test_params_writes_the_nodes_parameters_file(tmp_path):
 
 
 def late_step(directory: Path) -> str:
-    return str(scenario_variant(directory, "step_joint_4", "late", reference=[
-        {"type": "step", "joint": "joint_4", "amplitude_deg": 10.0, "start_s": 5.0}]))
+    return str(
+        scenario_variant(
+            directory,
+            "step_joint_4",
+            "late",
+            reference=[{"type": "step", "joint": "joint_4", "amplitude_deg": 10.0, "start_s": 5.0}],
+        )
+    )
 
 
 MISTAKES = [

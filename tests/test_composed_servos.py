@@ -1,5 +1,6 @@
 """The composed servos process (``servos``) between real processes: it subscribes to
 the shared inputs once and every one of its six nodes answers each state."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,19 +33,23 @@ def test_composed_servos_take_the_state_once_and_all_six_answer(ros_domain):
     ref_pub.publish(sampled_to_msg(ref, NAMES, 1))
     # one subscription for the six nodes: the process takes each state once
     assert probe.wait_for_subscribers(js_pub, 1, timeout=30)
-    probe.spin_for(1.0)                             # discovery settles; no second subscription
+    probe.spin_for(1.0)  # discovery settles; no second subscription
     assert js_pub.get_subscription_count() == 1
-    answered = lambda k: all(any(c.tick == k for c in commands[j]) for j in NAMES)
+
+    def answered(k):
+        return all(any(c.tick == k for c in commands[j]) for j in NAMES)
+
     for k in range(3):
         state = JointState(name=NAMES, position=(q + 0.01).tolist(), velocity=[0.0] * 6)
         state.header.stamp = stamp(k, 1_000_000)
-        assert probe.spin_until(lambda: (js_pub.publish(state), answered(k))[1], timeout=30), \
-            {j: [c.tick for c in commands[j]] for j in NAMES}
+        assert probe.spin_until(lambda: (js_pub.publish(state), answered(k))[1], timeout=30), {
+            j: [c.tick for c in commands[j]] for j in NAMES
+        }
     # each node answered with its own joint's law: the error is the reference minus the
     # reading, and at zero speed and no feedforward the voltage is that joint's own Kp e
     # (Kp of each joint from its own design, clipped to the position-signal range)
-    kps = {j: servo_config(PARAMS, ControllerSpec(), j, np.zeros(6)) for j in NAMES}   # the default design configuration
-    assert len({round(c.kp, 9) for c in kps.values()}) == 6            # six different laws
+    kps = {j: servo_config(PARAMS, ControllerSpec(), j, np.zeros(6)) for j in NAMES}  # the default design configuration
+    assert len({round(c.kp, 9) for c in kps.values()}) == 6  # six different laws
     for j in NAMES:
         c = next(c for c in commands[j] if c.tick == 2)
         assert c.joint_name == j

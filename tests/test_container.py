@@ -1,5 +1,6 @@
 """The container layout (``ddarm launch --layout container``): every node in one process,
 messages handed over without DDS, DDS only for subscribers in other processes."""
+
 from __future__ import annotations
 
 import sys
@@ -24,7 +25,7 @@ def test_a_container_run_is_one_process_bit_identical_to_simulate_with_every_tic
     path = find_scenario("two_joints_4_6_full")
     result = Launcher(path, tmp_path / "run", layout="container", quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
-    assert set(result.cpu_s) == {"container"}                             # one process
+    assert set(result.cpu_s) == {"container"}  # one process
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     assert_same_bits(result.bag, path, (*TAPE_FIELDS, "feedforward"))
     log = (tmp_path / "run" / "logs" / "container.log").read_text()
@@ -40,15 +41,31 @@ def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain,
     states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())
     references = ros_domain.probe.subscribe(SampledTrajectory, "/ddarm/reference", latched_qos())
     run_dir = tmp_path / "run"
-    launch = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "launch", str(path), "--layout",
-                                    "container", "--run-dir", str(run_dir), "--domain-id",
-                                    str(ros_domain.domain_id), "--quiet"], "launch")
+    launch = ros_domain.start_argv(
+        [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "launch",
+            str(path),
+            "--layout",
+            "container",
+            "--run-dir",
+            str(run_dir),
+            "--domain-id",
+            str(ros_domain.domain_id),
+            "--quiet",
+        ],
+        "launch",
+    )
     assert ros_domain.probe.spin_until(lambda: not launch.alive(), 240), launch.log()
     ros_domain.probe.spin_for(0.5)
     assert launch.returncode == 0, launch.log()
     assert len(references) == 1 and references[0].num_samples == 5001
-    bag = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position)
-           for _, _, m in read_messages(run_dir / "bag", {"/joint_states"})}
+    bag = {
+        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position)
+        for _, _, m in read_messages(run_dir / "bag", {"/joint_states"})
+    }
     heard = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position) for m in states}
     assert heard, "no /joint_states heard outside the container"
     assert all(bag[stamp] == position for stamp, position in heard.items())
@@ -61,6 +78,7 @@ def test_a_container_stopped_while_it_builds_its_nodes_closes_its_bag(ros_domain
     """SIGTERM as soon as the servos exist (before the plant): the nodes built so far are
     destroyed, the recorder's bag is closed (metadata.yaml), exit status 0."""
     import signal
+
     proc = ros_domain.start("ddarm_sim", "container", params={"output": str(tmp_path / "bag")})
     assert proc.wait_for_output("composed in one process", timeout=120), proc.log()
     proc.signal(signal.SIGTERM)
@@ -77,7 +95,9 @@ def test_intra_process_delivery_rules(ros_domain):
     import rclpy
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
+
     from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, LocalSubscription, install
+
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain.domain_id)
     bus = IntraProcess()
@@ -87,18 +107,18 @@ def test_intra_process_delivery_rules(ros_domain):
         got, raw = [], []
         pub = a.create_publisher(String, "/t", tick_qos())
         latched = a.create_publisher(String, "/latched", latched_qos())
-        latched.publish(String(data="kept"))                     # before anyone subscribes
+        latched.publish(String(data="kept"))  # before anyone subscribes
         b.create_subscription(String, "/t", lambda m: got.append(m.data), tick_qos())
         b.create_subscription(String, "/t", lambda d, info: raw.append(d), tick_qos(), raw=True)
         outside = b.create_subscription(String, "/elsewhere", lambda m: None, tick_qos())
         bus.connect()
         late = b.create_subscription(String, "/latched", lambda m: got.append(m.data), latched_qos())
         assert isinstance(late, LocalSubscription) and late.local
-        assert outside.dds is not None and not outside.local            # nobody here publishes it
-        assert pub.get_subscription_count() == 2                        # the two local ones
+        assert outside.dds is not None and not outside.local  # nobody here publishes it
+        assert pub.get_subscription_count() == 2  # the two local ones
         for text in ("one", "two"):
             pub.publish(String(data=text))
-        assert got == [] and raw == []                                  # not inside publish
+        assert got == [] and raw == []  # not inside publish
         assert not bus.drain(1.0)
         assert got == ["kept", "one", "two"]
         assert raw == [serialize_message(String(data="one")), serialize_message(String(data="two"))]
@@ -119,8 +139,10 @@ def test_a_polled_subscription_takes_what_dds_holds_at_each_poll_and_no_more(ros
     from rclpy.serialization import deserialize_message
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
+
     from ddarm_control.nodes.common import clock_qos
     from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, LocalSubscription, install
+
     context = rclpy.Context()
     rclpy.init(args=["--ros-args", "-r", "__node:=renamed"], context=context, domain_id=ros_domain.domain_id)
     try:
@@ -129,8 +151,9 @@ def test_a_polled_subscription_takes_what_dds_holds_at_each_poll_and_no_more(ros
         clocks, texts = [], []
         reliable = QoSProfile(depth=10)
         node.create_polled_subscription(String, "/texts", lambda d, info: texts.append(d), reliable, 3600.0, raw=True)
-        polled = node.create_polled_subscription(Clock, "/clock", lambda m, info: clocks.append(m.clock.sec),
-                                                 clock_qos(), 3600.0)
+        polled = node.create_polled_subscription(
+            Clock, "/clock", lambda m, info: clocks.append(m.clock.sec), clock_qos(), 3600.0
+        )
         assert node._poll_node.get_name() == "_renamed_poll"
         talker = rclpy.create_node("talker", context=context)
         clock_pub = talker.create_publisher(Clock, "/clock", clock_qos())
@@ -144,23 +167,24 @@ def test_a_polled_subscription_takes_what_dds_holds_at_each_poll_and_no_more(ros
         for sec in range(1, 6):
             clock_pub.publish(Clock(clock=Time(sec=sec)))
             text_pub.publish(String(data=f"t{sec}"))
-        executor.spin_once(timeout_sec=0.5)                       # its timer is an hour away
+        executor.spin_once(timeout_sec=0.5)  # its timer is an hour away
         assert clocks == [] and texts == []
         per_poll = []
-        while 5 not in clocks or len(texts) < 5:                  # DDS delivers asynchronously
+        while 5 not in clocks or len(texts) < 5:  # DDS delivers asynchronously
             assert time.monotonic() < deadline, (clocks, texts)
             before = len(clocks)
-            for sub in node._poll_timers[3600.0]:                 # what the timer does
+            for sub in node._poll_timers[3600.0]:  # what the timer does
                 sub.poll()
             per_poll.append(len(clocks) - before)
             time.sleep(0.02)
-        assert max(per_poll) == 1 and clocks == sorted(set(clocks))   # depth 1: the latest at each poll
+        assert max(per_poll) == 1 and clocks == sorted(set(clocks))  # depth 1: the latest at each poll
         assert [deserialize_message(d, String).data for d in texts] == [f"t{k}" for k in range(1, 6)]
-        assert polled.subscription.handle.take_message(Clock, False) is None     # nothing left behind
+        assert polled.subscription.handle.take_message(Clock, False) is None  # nothing left behind
         node.destroy_node()
         install(IntraProcess())
         inside = GraphNode("inside", context=context).create_polled_subscription(
-            Clock, "/clock", lambda m, info=None: None, clock_qos(), 0.02)
+            Clock, "/clock", lambda m, info=None: None, clock_qos(), 0.02
+        )
         assert isinstance(inside, LocalSubscription)
     finally:
         install(None)

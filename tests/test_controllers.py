@@ -3,6 +3,7 @@ joints in ``ddarm simulate`` and, through the ``controller`` node, in the graph,
 same bits; the paper's servo is one implementation of it; the computed-torque law
 decouples the arm; a class that cannot be imported, raises, returns NaN or the wrong
 shape is refused naming it and never applied."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -44,14 +45,18 @@ def test_computed_torque_tracks_the_sinusoid_and_decouples_the_other_joints(tmp_
     feedforward track it within 0.1 deg RMS once started (the paper servo slightly
     better: 0.063 against 0.070 deg); through the start, where the reference jumps into
     motion, computed torque holds the other joints at least twice as close."""
-    ct = simulate(load_scenario(scenario_with(tmp_path, "feedforward_joint_4_full",
-                                              [{"class_path": "computed_torque", "joints": ALL}])))
+    ct = simulate(
+        load_scenario(
+            scenario_with(tmp_path, "feedforward_joint_4_full", [{"class_path": "computed_torque", "joints": ALL}])
+        )
+    )
     paper = simulate(load_scenario(find_scenario("feedforward_joint_4_full")))
 
     def errors(t):
         e = np.degrees(t.reference_position - t.true_position)
         started = t.time_s >= 1.0
         return np.sqrt((e[started, 3] ** 2).mean()), np.abs(np.delete(e, 3, axis=1)).max()
+
     (ct_rms, ct_others), (paper_rms, paper_others) = errors(ct), errors(paper)
     assert ct_rms < 0.1 and paper_rms < 0.1, (ct_rms, paper_rms)
     assert ct_others < paper_others / 2, (ct_others, paper_others)
@@ -82,8 +87,9 @@ class Broken(Controller):
         return np.zeros(len(self.joints) + 1)
 
 
-@pytest.mark.parametrize("mode,expect", [(1, "failed at tick 0: RuntimeError"), (2, "not finite"),
-                                         (3, "returned shape")])
+@pytest.mark.parametrize(
+    "mode,expect", [(1, "failed at tick 0: RuntimeError"), (2, "not finite"), (3, "returned shape")]
+)
 def test_a_bad_answer_is_refused_naming_the_class(mode, expect):
     c = Broken(ARM, ("joint_4",), 0.001, Q0, mode=mode)
     inputs = tick_inputs(0, 0.001, Q0, np.zeros(6), (Q0, np.zeros(6), np.zeros(6)), np.zeros(6))
@@ -91,12 +97,15 @@ def test_a_bad_answer_is_refused_naming_the_class(mode, expect):
         command_of(c, inputs)
 
 
-@pytest.mark.parametrize("entry,expect", [
-    ({"class_path": "no_such_module:Law", "joints": ["joint_4"]}, "cannot be imported"),
-    ({"class_path": "numpy:ndarray", "joints": ["joint_4"]}, "not a subclass"),
-    ({"class_path": "paper", "joints": ["joint_9"]}, "needs joints of the arm"),
-    ({"class_path": "paper", "joints": ["joint_4"], "options": {"gain": 2.0}}, "could not be built"),
-])
+@pytest.mark.parametrize(
+    "entry,expect",
+    [
+        ({"class_path": "no_such_module:Law", "joints": ["joint_4"]}, "cannot be imported"),
+        ({"class_path": "numpy:ndarray", "joints": ["joint_4"]}, "not a subclass"),
+        ({"class_path": "paper", "joints": ["joint_9"]}, "needs joints of the arm"),
+        ({"class_path": "paper", "joints": ["joint_4"], "options": {"gain": 2.0}}, "could not be built"),
+    ],
+)
 def test_a_scenario_with_a_bad_controller_is_refused_naming_it(tmp_path, entry, expect):
     with pytest.raises(ConfigError, match=expect):
         load_scenario(scenario_with(tmp_path, "step_joint_4", [entry]))
@@ -104,9 +113,16 @@ def test_a_scenario_with_a_bad_controller_is_refused_naming_it(tmp_path, entry, 
 
 def test_two_controllers_cannot_drive_one_joint(tmp_path):
     with pytest.raises(ConfigError, match="taken twice"):
-        load_scenario(scenario_with(tmp_path, "step_joint_4", [{"class_path": "paper", "joints": ["joint_4"]},
-                                                               {"class_path": "computed_torque",
-                                                                "joints": ["joint_4", "joint_6"]}]))
+        load_scenario(
+            scenario_with(
+                tmp_path,
+                "step_joint_4",
+                [
+                    {"class_path": "paper", "joints": ["joint_4"]},
+                    {"class_path": "computed_torque", "joints": ["joint_4", "joint_6"]},
+                ],
+            )
+        )
 
 
 @pytest.mark.ros
@@ -125,6 +141,7 @@ def test_computed_torque_in_the_graph_gives_the_simulate_bits(tmp_path, layout):
 
 def test_compare_writes_one_report_with_a_column_per_controller_and_a_figure(tmp_path):
     from ddarm_sim.cli import main
+
     assert main(["compare", "step_joint_4", "--controllers", "paper,computed_torque", "--out", str(tmp_path)]) == 0
     report = (tmp_path / "report.md").read_text()
     assert "| metric | paper | computed_torque |" in report and "| delay_time_ms |" in report
@@ -165,8 +182,10 @@ def test_a_user_class_s_bad_answer_is_never_applied_in_the_graph(tmp_path, monke
     assert result.exit_code == 0
     ticks = {int(m.tick) for _, _, m in read_messages(result.bag, {"/ddarm/joint_4/command"})}
     assert set(range(100)) <= ticks and not any(t >= 100 for t in ticks)
-    drive = {round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e6): m
-             for _, _, m in read_messages(result.bag, {"/ddarm/drive_state"})}
+    drive = {
+        round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e6): m
+        for _, _, m in read_messages(result.bag, {"/ddarm/drive_state"})
+    }
     assert not drive[100].faulted[3] and drive[101].faulted[3] and drive[600].faulted[3]
     assert all(drive[k].voltage[3] == 0.0 for k in range(101, 601))
     log = (tmp_path / "run" / "logs" / "controller_1.log").read_text()
@@ -175,7 +194,8 @@ def test_a_user_class_s_bad_answer_is_never_applied_in_the_graph(tmp_path, monke
 
 @pytest.mark.ros
 def test_a_controller_node_whose_class_cannot_be_imported_never_starts(ros_domain):
-    node = ros_domain.start("ddarm_control", "controller",
-                            params={"class_path": "no_such_package.laws:Law", "joints": ["joint_4"]})
+    node = ros_domain.start(
+        "ddarm_control", "controller", params={"class_path": "no_such_package.laws:Law", "joints": ["joint_4"]}
+    )
     assert node.wait(60) and node.returncode != 0
     assert "cannot be imported" in node.log()

@@ -1,6 +1,7 @@
 """The docs' examples run as written: every ```python block of README.md and of
 ddarm_sim/README.md is taken verbatim from the file and run (a test module among them
 runs under pytest in a directory of its own, as a user's would)."""
+
 from __future__ import annotations
 
 import os
@@ -35,17 +36,42 @@ def test_the_docs_have_examples():
 def test_example_runs_as_written(doc, k, code, tmp_path):
     env = dict(os.environ)
     graph = None
-    if "needs a running graph" in code:    # e.g. the trajectory sender: beside `ddarm launch hold`
+    if "needs a running graph" in code:  # e.g. the trajectory sender: beside `ddarm launch hold`
         from ddarm_sim.runs.processes import GraphProcess, graph_env, pick_domain_id
+
         env = graph_env(pick_domain_id())
-        graph = GraphProcess([sys.executable, "-m", "ddarm_sim.cli", "launch", "hold", "--run-dir",
-                              str(tmp_path / "run"), "--domain-id", env["ROS_DOMAIN_ID"]], env,
-                             tmp_path / "launch.log", "launch")
+        graph = GraphProcess(
+            [
+                sys.executable,
+                "-m",
+                "ddarm_sim.cli",
+                "launch",
+                "hold",
+                "--run-dir",
+                str(tmp_path / "run"),
+                "--domain-id",
+                env["ROS_DOMAIN_ID"],
+            ],
+            env,
+            tmp_path / "launch.log",
+            "launch",
+        )
         assert graph.wait_for_output("[launch] simulated", timeout=180), graph.log()[-3000:]
-    if "def test_" in code:          # a user's test module: run it with pytest, from its own directory
+    if "def test_" in code:  # a user's test module: run it with pytest, from its own directory
         (tmp_path / "test_example.py").write_text(code)
-        argv = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--rootdir", str(tmp_path),
-                "-c", os.devnull, str(tmp_path / "test_example.py")]
+        argv = [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "--rootdir",
+            str(tmp_path),
+            "-c",
+            os.devnull,
+            str(tmp_path / "test_example.py"),
+        ]
     else:
         (tmp_path / "example.py").write_text(code)
         argv = [sys.executable, str(tmp_path / "example.py")]
@@ -64,12 +90,22 @@ def test_own_controller_s_options_argument_reaches_the_node_as_written(tmp_path)
     the class's: computed_torque takes damping_factor, so the node starts; an option the
     class lacks would be named."""
     import shlex
+
     from ddarm_sim.runs.processes import GraphProcess, executable_path, graph_env, pick_domain_id
+
     text = (ROOT / "ddarm_control" / "OWN_CONTROLLER.md").read_text()
     command = re.search(r"`(ros2 run ddarm_control controller --ros-args .*?)`", text.replace("\n", " "), re.S).group(1)
     documented = next(a for a in shlex.split(command) if a.startswith("options:="))
-    argv = [str(executable_path("ddarm_control", "controller")), "--ros-args", "-p", "class_path:=computed_torque",
-            "-p", "joints:=[joint_4]", "-p", documented.replace('"kp": 50.0', '"damping_factor": 0.9')]
+    argv = [
+        str(executable_path("ddarm_control", "controller")),
+        "--ros-args",
+        "-p",
+        "class_path:=computed_torque",
+        "-p",
+        "joints:=[joint_4]",
+        "-p",
+        documented.replace('"kp": 50.0', '"damping_factor": 0.9'),
+    ]
     proc = GraphProcess(argv, graph_env(pick_domain_id()), tmp_path / "controller.log", "controller")
     try:
         assert proc.wait_for_output("ready for joint_4", timeout=60), proc.log()

@@ -1,5 +1,6 @@
 """Faults survived: a node killed mid-run, clean exits on SIGINT/SIGTERM, and two
 graphs on different domains that do not see each other."""
+
 from __future__ import annotations
 
 import os
@@ -18,17 +19,37 @@ from ddarm_sim.testing import RosDomain, pick_domain_id, processes_with
 pytestmark = pytest.mark.ros
 
 
-def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str], scenario: str = "default",
-                     env: dict[str, str] | None = None, stop_when: tuple[str, str] | None = None
-                     ) -> tuple[int, str, Path]:
+def _launch_and_kill(
+    tmp_path: Path,
+    victim: str,
+    extra: list[str],
+    scenario: str = "default",
+    env: dict[str, str] | None = None,
+    stop_when: tuple[str, str] | None = None,
+) -> tuple[int, str, Path]:
     """``ddarm launch`` with ``victim`` killed at 1 s simulated; the run goes to its end, or
     with ``stop_when`` (a node's log file of the run, a text) is stopped by a SIGINT to the
     launcher once that node has logged the text (an event, not a duration)."""
     run_dir = tmp_path / "killed-run"
-    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", scenario, "--run-dir", str(run_dir),
-                             "--quiet", "--domain-id", str(pick_domain_id()), *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, **(env or {})})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "launch",
+            scenario,
+            "--run-dir",
+            str(run_dir),
+            "--quiet",
+            "--domain-id",
+            str(pick_domain_id()),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
     log = ""
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline:
@@ -37,19 +58,22 @@ def _launch_and_kill(tmp_path: Path, victim: str, extra: list[str], scenario: st
         if "simulated 1.000" in line or not line:
             break
     marker = str(run_dir / "params.yaml")
-    pids = processes_with(marker, victim, exclude=("ddarm_sim.cli",))     # the node, not its launcher
+    pids = processes_with(marker, victim, exclude=("ddarm_sim.cli",))  # the node, not its launcher
     assert pids, f"no {victim} process found:\n{log}"
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
     if stop_when is not None:
         node_log, text = run_dir / "logs" / stop_when[0], stop_when[1]
         deadline = time.monotonic() + 300
-        while (proc.poll() is None and time.monotonic() < deadline
-               and text not in (node_log.read_text(errors="replace") if node_log.exists() else "")):
+        while (
+            proc.poll() is None
+            and time.monotonic() < deadline
+            and text not in (node_log.read_text(errors="replace") if node_log.exists() else "")
+        ):
             time.sleep(0.2)
-        time.sleep(1.0)                        # its status goes out just after the log line
+        time.sleep(1.0)  # its status goes out just after the log line
         proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=900)     # a guard against a hang: a 15 s run took 200 s at 0.07x
+    out, _ = proc.communicate(timeout=900)  # a guard against a hang: a 15 s run took 200 s at 0.07x
     assert not processes_with(marker, exclude=("ddarm_sim.cli",)), "processes left behind"
     return proc.returncode, log + out, run_dir / "bag"
 
@@ -62,9 +86,23 @@ def test_a_localhost_graph_shares_no_memory_with_other_processes(tmp_path):
     ddarm_sim/config/fastdds_localhost.xml says why)."""
     domain = pick_domain_id()
     run_dir = tmp_path / "run"
-    launch = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "hold", "--run-dir", str(run_dir),
-                               "--quiet", "--domain-id", str(domain)],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    launch = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "launch",
+            "hold",
+            "--run-dir",
+            str(run_dir),
+            "--quiet",
+            "--domain-id",
+            str(domain),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     log = ""
     try:
         deadline = time.monotonic() + 180
@@ -74,10 +112,13 @@ def test_a_localhost_graph_shares_no_memory_with_other_processes(tmp_path):
             if not line:
                 break
         pids = processes_with(str(run_dir))
-        assert launch.pid in pids and len(pids) >= 7, log   # launcher, plant, servos, ff, trajectory, tf, recorder
+        assert launch.pid in pids and len(pids) >= 7, log  # launcher, plant, servos, ff, trajectory, tf, recorder
         for pid in pids:
-            shared = {line.split()[-1] for line in Path(f"/proc/{pid}/maps").read_text().splitlines()
-                      if "/dev/shm/fast" in line}
+            shared = {
+                line.split()[-1]
+                for line in Path(f"/proc/{pid}/maps").read_text().splitlines()
+                if "/dev/shm/fast" in line
+            }
             assert not shared, (pid, Path(f"/proc/{pid}/cmdline").read_text(), shared)
     finally:
         launch.send_signal(signal.SIGINT)
@@ -88,7 +129,7 @@ def test_a_localhost_graph_shares_no_memory_with_other_processes(tmp_path):
 def test_servo_killed_mid_run_gets_the_safe_input_and_the_rest_goes_on(tmp_path):
     code, log, bag = _launch_and_kill(tmp_path, "__node:=servo_joint_4", ["--layout", "separate"])
     assert code == 1 and "node servo_joint_4 died" in log, log
-    with AnyReader([bag]) as reader:               # the recorder kept recording and closed the bag
+    with AnyReader([bag]) as reader:  # the recorder kept recording and closed the bag
         drive, faults, cmds6 = [], [], set()
         for conn, _, raw in reader.messages():
             if conn.topic == "/ddarm/drive_state":
@@ -98,10 +139,10 @@ def test_servo_killed_mid_run_gets_the_safe_input_and_the_rest_goes_on(tmp_path)
             elif conn.topic == "/ddarm/joint_6/command":
                 cmds6.add(reader.deserialize(raw, conn.msgtype).tick)
     faulted = [d for d in drive if d.faulted[3]]
-    assert faulted and all(d.voltage[3] == 0.0 for d in faulted)           # u = 0 on joint 4
-    assert not any(d.faulted[5] for d in drive)                            # joint 6 kept its control
+    assert faulted and all(d.voltage[3] == 0.0 for d in faulted)  # u = 0 on joint 4
+    assert not any(d.faulted[5] for d in drive)  # joint 6 kept its control
     assert any("joint_4" in m and "u = 0" in m for m in faults)
-    assert max(cmds6) >= 1999                                               # to the end of the run
+    assert max(cmds6) >= 1999  # to the end of the run
 
 
 def test_plant_killed_stops_the_run_non_zero_without_hanging(tmp_path):
@@ -121,10 +162,18 @@ def test_recorder_killed_the_graph_runs_on_and_the_bag_is_recoverable(tmp_path):
     assert n == summary.topics["/joint_states"][1] and n > 200
 
 
-@pytest.mark.parametrize("package,name", [("ddarm_sim", "plant"), ("ddarm_sim", "recorder"),
-                                          ("ddarm_control", "servo"), ("ddarm_control", "servos"),
-                                          ("ddarm_control", "feedforward"), ("ddarm_control", "trajectory"),
-                                          ("ddarm_sim", "container")])
+@pytest.mark.parametrize(
+    "package,name",
+    [
+        ("ddarm_sim", "plant"),
+        ("ddarm_sim", "recorder"),
+        ("ddarm_control", "servo"),
+        ("ddarm_control", "servos"),
+        ("ddarm_control", "feedforward"),
+        ("ddarm_control", "trajectory"),
+        ("ddarm_sim", "container"),
+    ],
+)
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_every_node_exits_cleanly_and_promptly(ros_domain, tmp_path, package, name, sig):
     params = {"output": str(tmp_path / "bag")} if name in ("recorder", "container") else None
@@ -146,8 +195,10 @@ def test_every_node_exits_cleanly_and_promptly(ros_domain, tmp_path, package, na
 
 def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
     from sensor_msgs.msg import JointState
+
     from ddarm_control.nodes.common import tick_qos
-    a, b = RosDomain(tmp_path / "a"), RosDomain(tmp_path / "b")      # two free domains, held
+
+    a, b = RosDomain(tmp_path / "a"), RosDomain(tmp_path / "b")  # two free domains, held
     assert a.domain_id != b.domain_id
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
     try:
@@ -156,9 +207,9 @@ def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
         got_a = a.probe.subscribe(JointState, "/joint_states", tick_qos())
         got_b = b.probe.subscribe(JointState, "/joint_states", tick_qos())
         assert a.probe.spin_until(lambda: len(got_a) >= 3, 60)
-        assert b.probe.spin_until(lambda: len(got_b) >= 3, 60)               # the second plant ran
+        assert b.probe.spin_until(lambda: len(got_b) >= 3, 60)  # the second plant ran
         a.probe.spin_for(1.0)
-        assert all(abs(m.position[0] - 0.1) < 1e-3 for m in got_a)        # only its own plant
+        assert all(abs(m.position[0] - 0.1) < 1e-3 for m in got_a)  # only its own plant
         assert all(abs(m.position[0] + 0.1) < 1e-3 for m in got_b)
         assert len([n for n in a.probe.node.get_node_names() if n == "plant"]) == 1
     finally:
@@ -172,6 +223,7 @@ def short_lease_profile(directory: Path) -> Path:
     notices a killed node within a short run (``ddarm launch`` takes it from
     $DDARM_LOCALHOST_PROFILE)."""
     from ddarm_sim.runs.processes import localhost_profile
+
     own = localhost_profile().read_text()
     lease = "<leaseDuration><sec>5</sec></leaseDuration>"
     assert own.count("<discovery_config>") == 1
@@ -186,13 +238,20 @@ def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
     here, short_lease_profile); the run is stopped once joint 4's servo has (each of the six
     notices on its own watchdog tick), so it is long enough whatever the machine's speed."""
     scenario = tmp_path / "long.yaml"
-    scenario.write_text("name: long\ndescription: ff killed\nduration_s: 300.0\n"
-                        "initial_position_deg: [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]\n"
-                        "reference:\n  - {type: sinusoid, joint: joint_4, amplitude_deg: 10.0, frequency_hz: 0.5}\n"
-                        "feedforward: {components: full}\n")
-    code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_control/feedforward", [], scenario=str(scenario),
-                                      env={"DDARM_LOCALHOST_PROFILE": str(short_lease_profile(tmp_path))},
-                                      stop_when=("servos.log", "[servo_joint_4]: feedforward node gone"))
+    scenario.write_text(
+        "name: long\ndescription: ff killed\nduration_s: 300.0\n"
+        "initial_position_deg: [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]\n"
+        "reference:\n  - {type: sinusoid, joint: joint_4, amplitude_deg: 10.0, frequency_hz: 0.5}\n"
+        "feedforward: {components: full}\n"
+    )
+    code, log, bag = _launch_and_kill(
+        tmp_path,
+        "lib/ddarm_control/feedforward",
+        [],
+        scenario=str(scenario),
+        env={"DDARM_LOCALHOST_PROFILE": str(short_lease_profile(tmp_path))},
+        stop_when=("servos.log", "[servo_joint_4]: feedforward node gone"),
+    )
     assert code == 128 + signal.SIGINT and "node feedforward died" in log, log
     with AnyReader([bag]) as reader:
         gone_at, plant, ticks4 = None, [], {}
@@ -205,21 +264,28 @@ def test_feedforward_killed_the_servos_go_on_and_report_it(tmp_path):
             elif conn.topic == "/ddarm/joint_4/command":
                 ticks4[reader.deserialize(raw, conn.msgtype).tick] = log_ns
     assert gone_at is not None, "no report of the feedforward node gone"
-    assert not any("no command" in m for m in plant), plant          # no joint was faulted
+    assert not any("no command" in m for m in plant), plant  # no joint was faulted
     last = max(ticks4)
-    assert last > 1000 and set(ticks4) == set(range(last + 1))      # every tick answered, past the kill
-    assert ticks4[last] > gone_at                                    # and on after the report
+    assert last > 1000 and set(ticks4) == set(range(last + 1))  # every tick answered, past the kill
+    assert ticks4[last] > gone_at  # and on after the report
 
 
 def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):
     from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
     from ddarm_control.nodes.common import event_qos, tick_qos
     from ddarm_msgs.msg import JointCommand
-    from sensor_msgs.msg import JointState
-    servo = ros_domain.start("ddarm_control", "servo", node_name="servo_joint_4",
-                             params={"joint": "joint_4", "require_feedforward": False, "state_timeout_s": 0.5},
-                             args=["--ros-args", "-r", "__node:=servo_joint_4"], name="servo")
-    traj = ros_domain.start("ddarm_control", "trajectory")       # a hold reference to answer
+
+    servo = ros_domain.start(
+        "ddarm_control",
+        "servo",
+        node_name="servo_joint_4",
+        params={"joint": "joint_4", "require_feedforward": False, "state_timeout_s": 0.5},
+        args=["--ros-args", "-r", "__node:=servo_joint_4"],
+        name="servo",
+    )
+    traj = ros_domain.start("ddarm_control", "trajectory")  # a hold reference to answer
     assert servo.wait_for_output("ready", timeout=120), servo.log()
     assert traj.wait_for_output("trajectory ready", timeout=120), traj.log()
     probe = ros_domain.probe
@@ -228,17 +294,20 @@ def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):
     pub = probe.node.create_publisher(JointState, "/joint_states", tick_qos())
     assert probe.wait_for_subscribers(pub, 1, timeout=30)
     k, seen, waited = 0, False, None
-    missing = lambda: any("no state from the plant" in s.message for a in status for s in a.status)
-    for _ in range(3):       # a report sent before our reader matched is lost: the plant "returns", dies again
+
+    def missing():
+        return any("no state from the plant" in s.message for a in status for s in a.status)
+
+    for _ in range(3):  # a report sent before our reader matched is lost: the plant "returns", dies again
         answered = len(commands)
-        while len(commands) == answered and k < 900:   # a plant that sends states until answered, then dies
+        while len(commands) == answered and k < 900:  # a plant that sends states until answered, then dies
             msg = JointState(name=[f"joint_{i}" for i in range(1, 7)], position=[0.0] * 6, velocity=[0.0] * 6)
             msg.header.stamp.nanosec = k * 1_000_000
             pub.publish(msg)
             probe.spin_for(0.01)
             k += 1
         assert len(commands) > answered, "the servo never answered a state"
-        t_gone = time.monotonic()             # the last state went out before this
+        t_gone = time.monotonic()  # the last state went out before this
         seen = probe.spin_until(missing, 10.0)
         waited = time.monotonic() - t_gone
         if seen:
@@ -249,7 +318,7 @@ def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):
     assert waited > 0.5 - 0.1, waited
     n = len(commands)
     probe.spin_for(1.0)
-    assert len(commands) == n and servo.alive()          # it stopped commanding and keeps running
+    assert len(commands) == n and servo.alive()  # it stopped commanding and keeps running
 
 
 def test_an_exception_in_a_callback_is_logged_and_the_node_keeps_running(ros_domain, tmp_path):
@@ -257,7 +326,7 @@ def test_an_exception_in_a_callback_is_logged_and_the_node_keeps_running(ros_dom
     traceback, the node's other callbacks go on, and the process ends normally; in the
     container's intra-process delivery too (its loop logs and goes on)."""
     script = tmp_path / "raising.py"
-    script.write_text('''
+    script.write_text("""
 import sys
 from ddarm_control.nodes.common import run_node
 from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, install
@@ -288,12 +357,12 @@ def factory():
     return node
 
 sys.exit(run_node(factory, between=(lambda: bus.drain(0.01)) if bus else None))
-''')
+""")
     for mode in ("plain", "container"):
         proc = ros_domain.start_argv([sys.executable, str(script), mode], f"raising-{mode}")
         assert proc.proc.wait(timeout=60) == 0, proc.log()
         log = proc.log()
         assert "callback failed, node keeps running" in log and "deliberate failure in a timer" in log, log
-        assert "ten ticks" in log, log                                 # it went on after the failure
+        assert "ten ticks" in log, log  # it went on after the failure
         if mode == "container":
             assert "callback on /x failed, node keeps running" in log, log

@@ -2,6 +2,7 @@
 equals ``ddarm simulate`` of the same file, field by field (np.array_equal), with a
 disturbance, a payload (plant and feedforward), the lag compensator, a joint's own
 damping, two joints with full feedforward, and section 4's geared arm."""
+
 from __future__ import annotations
 
 import pytest
@@ -15,8 +16,10 @@ FIELDS = (*TAPE_FIELDS, "reference_position")
 
 
 VARIANTS = {
-    "disturbance": ("step_joint_4", {"disturbance": {"joint_torque_nm": [0.0, 0.0, 0.0, 2.0, 0.0, 0.0],
-                                                     "start_s": 0.2}}),
+    "disturbance": (
+        "step_joint_4",
+        {"disturbance": {"joint_torque_nm": [0.0, 0.0, 0.0, 2.0, 0.0, 0.0], "start_s": 0.2}},
+    ),
     "payload": ("step_joint_4", {"plant": {"payload_kg": 2.0}, "feedforward": {"payload_kg": 2.0}}),
     "lag_compensator": ("step_joint_4", {"controller": {"joints": {"joint_4": {"lag_compensator": True}}}}),
     "own_damping": ("fig9_joint_1_overdamped", {"duration_s": 0.8}),
@@ -27,9 +30,13 @@ VARIANTS = {
 
 #: node parameters that are not scenario keys, set over a launched run's
 NODE_PARAMS = {
-    "reliable_qos_and_servo_state": ("step_joint_4", {
-        "plant": {"qos": "reliable"},
-        **{f"servo_joint_{i}": {"qos": "reliable", "publish_servo_state": True} for i in range(1, 7)}}),
+    "reliable_qos_and_servo_state": (
+        "step_joint_4",
+        {
+            "plant": {"qos": "reliable"},
+            **{f"servo_joint_{i}": {"qos": "reliable", "publish_servo_state": True} for i in range(1, 7)},
+        },
+    ),
 }
 
 
@@ -58,11 +65,15 @@ def test_node_parameters_keep_the_graph_equal_to_simulate(tmp_path, name):
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     assert_same_bits(result.bag, path, FIELDS)
     from ddarm_sim.recording.bag import read_messages
+
     n = load_scenario(path).num_ticks
     for joint in ("joint_1", "joint_4", "joint_6"):
         states = {int(m.tick): m for _, _, m in read_messages(result.bag, {f"/ddarm/{joint}/servo_state"})}
         commands = {int(m.tick): m for _, _, m in read_messages(result.bag, {f"/ddarm/{joint}/command"})}
         assert set(range(n)) <= set(states), f"{joint}: servo states missing"
         for k in range(n):
-            assert (states[k].voltage, states[k].error, states[k].feedforward) == \
-                (commands[k].voltage, commands[k].error, commands[k].feedforward), (joint, k)
+            assert (states[k].voltage, states[k].error, states[k].feedforward) == (
+                commands[k].voltage,
+                commands[k].error,
+                commands[k].feedforward,
+            ), (joint, k)

@@ -1,6 +1,7 @@
 """The layout shows the architecture: no import cycle between the project's modules,
 dependencies one way (nodes -> cores, ddarm_control never -> ddarm_sim, analysis never
 -> runs), no crowded folder, and each package.xml names what its code imports."""
+
 from __future__ import annotations
 
 import ast
@@ -89,8 +90,7 @@ def test_no_import_cycle_between_modules():
 
 
 #: modules outside nodes/ that talk ROS themselves (may use the nodes' ROS helpers)
-ROS_ADAPTERS = {"ddarm_sim.testing", "ddarm_sim.runs.replay", "ddarm_sim.runs.launch",
-                "ddarm_sim.runs.status_watch"}
+ROS_ADAPTERS = {"ddarm_sim.testing", "ddarm_sim.runs.replay", "ddarm_sim.runs.launch", "ddarm_sim.runs.status_watch"}
 
 
 def test_dependencies_point_one_way():
@@ -103,7 +103,7 @@ def test_dependencies_point_one_way():
             if m.startswith("ddarm_control") and d.startswith("ddarm_sim"):
                 bad.append((m, d))
             if m not in ROS_ADAPTERS and ".nodes" not in m and ".nodes." in d + ".":
-                bad.append((m, d))                     # cores never import nodes
+                bad.append((m, d))  # cores never import nodes
             if m.startswith("ddarm_sim.analysis") and d.startswith("ddarm_sim.runs"):
                 bad.append((m, d))
             if m.startswith("ddarm_sim.plant") and not d.startswith(("ddarm_sim.plant", "ddarm_description")):
@@ -113,21 +113,35 @@ def test_dependencies_point_one_way():
 
 def test_no_crowded_folder():
     for pkg in PACKAGES:
-        for folder in [p for p in (ROOT / pkg / pkg).rglob("*") if p.is_dir() and p.name != "__pycache__"] + \
-                      [ROOT / pkg / pkg]:
+        for folder in [p for p in (ROOT / pkg / pkg).rglob("*") if p.is_dir() and p.name != "__pycache__"] + [
+            ROOT / pkg / pkg
+        ]:
             n = len([f for f in folder.glob("*.py") if f.name != "__init__.py"])
             assert n <= MAX_MODULES_PER_FOLDER, f"{folder.relative_to(ROOT)} holds {n} modules"
 
 
 #: import name -> package.xml key, for the third-party modules the code imports
-THIRD_PARTY = {"numpy": "python3-numpy", "pinocchio": "pinocchio", "yaml": "python3-yaml",
-               "mcap": "python3-mcap", "mcap_ros2": "python3-mcap", "scipy": "python3-scipy",
-               "matplotlib": "python3-matplotlib", "ament_index_python": "ament_index_python",
-               "rclpy": "rclpy", "sensor_msgs": "sensor_msgs", "std_msgs": "std_msgs",
-               "ddarm_msgs": "ddarm_msgs", "trajectory_msgs": "trajectory_msgs",
-               "diagnostic_msgs": "diagnostic_msgs", "rosgraph_msgs": "rosgraph_msgs",
-               "builtin_interfaces": "builtin_interfaces", "rcl_interfaces": "rcl_interfaces",
-               "ddarm_description": "ddarm_description", "ddarm_control": "ddarm_control"}
+THIRD_PARTY = {
+    "numpy": "python3-numpy",
+    "pinocchio": "pinocchio",
+    "yaml": "python3-yaml",
+    "mcap": "python3-mcap",
+    "mcap_ros2": "python3-mcap",
+    "scipy": "python3-scipy",
+    "matplotlib": "python3-matplotlib",
+    "ament_index_python": "ament_index_python",
+    "rclpy": "rclpy",
+    "sensor_msgs": "sensor_msgs",
+    "std_msgs": "std_msgs",
+    "ddarm_msgs": "ddarm_msgs",
+    "trajectory_msgs": "trajectory_msgs",
+    "diagnostic_msgs": "diagnostic_msgs",
+    "rosgraph_msgs": "rosgraph_msgs",
+    "builtin_interfaces": "builtin_interfaces",
+    "rcl_interfaces": "rcl_interfaces",
+    "ddarm_description": "ddarm_description",
+    "ddarm_control": "ddarm_control",
+}
 
 
 def test_each_package_xml_names_what_its_code_imports():
@@ -137,8 +151,13 @@ def test_each_package_xml_names_what_its_code_imports():
         used = set()
         for f in (ROOT / pkg / pkg).rglob("*.py"):
             for node in ast.walk(ast.parse(f.read_text())):
-                names = ([a.name for a in node.names] if isinstance(node, ast.Import)
-                         else [node.module] if isinstance(node, ast.ImportFrom) and not node.level else [])
+                names = (
+                    [a.name for a in node.names]
+                    if isinstance(node, ast.Import)
+                    else [node.module]
+                    if isinstance(node, ast.ImportFrom) and not node.level
+                    else []
+                )
                 used |= {n.split(".")[0] for n in names if n}
         needed = {THIRD_PARTY[m] for m in used if m in THIRD_PARTY and m != pkg}
         assert needed <= declared, f"{pkg}/package.xml lacks {sorted(needed - declared)}"

@@ -3,6 +3,7 @@ recorded run (tests/graph_fuzzer.py beside it: random byte strings published ser
 and commands stamped at no tick of the run): no node dies, the recorder keeps every tick
 and its bag stays complete and readable, and the run's bits are ``ddarm simulate``'s, as
 without the fuzzer (none of its messages is valid, so none may change a tick)."""
+
 from __future__ import annotations
 
 import contextlib
@@ -18,30 +19,41 @@ from ddarm_sim.testing import SAME_BITS, assert_same_bits, scenario_variant
 
 pytestmark = pytest.mark.ros
 FUZZER = Path(__file__).with_name("graph_fuzzer.py")
-TOPICS = ["/ddarm/joint_4/command", "/joint_states", "/clock", "/ddarm/recorder/progress", "/ddarm/joint_trajectory",
-          "/ddarm/disturbance"]
+TOPICS = [
+    "/ddarm/joint_4/command",
+    "/joint_states",
+    "/clock",
+    "/ddarm/recorder/progress",
+    "/ddarm/joint_trajectory",
+    "/ddarm/disturbance",
+]
 
 
 @pytest.mark.parametrize("layout", ["composed", "container"])
 def test_malformed_messages_on_every_input_change_nothing_and_kill_nothing(tmp_path, layout):
     path = scenario_variant(tmp_path, "step_joint_4", "fuzzed", duration_s=1.5)
     lease = claim_domain()
-    fuzzer = GraphProcess([sys.executable, str(FUZZER), "--seconds", "600", "--topics", *TOPICS],
-                          graph_env(lease.id), tmp_path / "fuzzer.log", "fuzzer")
+    fuzzer = GraphProcess(
+        [sys.executable, str(FUZZER), "--seconds", "600", "--topics", *TOPICS],
+        graph_env(lease.id),
+        tmp_path / "fuzzer.log",
+        "fuzzer",
+    )
     try:
         assert fuzzer.wait_for_output("graph_fuzzer: publishing", timeout=60), fuzzer.log()
-        result = Launcher(path, tmp_path / "run", layout=layout, quiet=True, domain_id=lease.id,
-                          node_params=SAME_BITS).run()
-        assert fuzzer.alive(), fuzzer.log()[-3000:]          # it published for the whole run
+        result = Launcher(
+            path, tmp_path / "run", layout=layout, quiet=True, domain_id=lease.id, node_params=SAME_BITS
+        ).run()
+        assert fuzzer.alive(), fuzzer.log()[-3000:]  # it published for the whole run
     finally:
         fuzzer.stop()
         lease.release()
     logs = "".join(p.read_text() for p in (tmp_path / "run" / "logs").glob("*.log"))
     assert result.exit_code == 0, logs[-5000:]
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
-    if layout == "composed":          # (a container's recorder takes the graph's topics in-process)
-        assert "(stamp, #" in logs                              # the recorder said what it could not trust
-    summary = info(result.bag)                                  # the bag closed, with its summary
+    if layout == "composed":  # (a container's recorder takes the graph's topics in-process)
+        assert "(stamp, #" in logs  # the recorder said what it could not trust
+    summary = info(result.bag)  # the bag closed, with its summary
     assert summary.topics["/joint_states"][1] >= 1501
     with pytest.warns(MalformedMessagesWarning) if layout == "composed" else contextlib.nullcontext():
-        assert_same_bits(result.bag, path)                      # the fuzzer's bytes skipped, said once
+        assert_same_bits(result.bag, path)  # the fuzzer's bytes skipped, said once

@@ -1,6 +1,7 @@
 """Seeded noise keeps "same bits": a noisy scenario gives identical tapes in-process and
 through the graph in every layout (one process, the servos composed, one process each); and the noise is real
 (the configured spread, different between seeds)."""
+
 from __future__ import annotations
 
 import math
@@ -14,11 +15,15 @@ from ddarm_sim.plant.plant import Plant, PlantConfig
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.testing import SAME_BITS, assert_same_bits
 
-NOISY = {"name": "noisy_step", "description": "a step of joint 4 with seeded noise", "duration_s": 0.6,
-         "initial_position_deg": [0.0, 45.0, 0.0, 0.0, 0.0, 0.0],
-         "reference": [{"type": "step", "joint": "joint_4", "amplitude_deg": 10.0, "start_s": 0.05}],
-         "feedforward": {"components": "gravity"},
-         "plant": {"seed": 7, "velocity_noise_sd_deg_s": [1.0] * 6, "torque_noise_sd_nm": [0.01] * 6}}
+NOISY = {
+    "name": "noisy_step",
+    "description": "a step of joint 4 with seeded noise",
+    "duration_s": 0.6,
+    "initial_position_deg": [0.0, 45.0, 0.0, 0.0, 0.0, 0.0],
+    "reference": [{"type": "step", "joint": "joint_4", "amplitude_deg": 10.0, "start_s": 0.05}],
+    "feedforward": {"components": "gravity"},
+    "plant": {"seed": 7, "velocity_noise_sd_deg_s": [1.0] * 6, "torque_noise_sd_nm": [0.01] * 6},
+}
 
 
 def write(tmp_path, **plant) -> str:
@@ -56,10 +61,16 @@ def test_velocity_noise_has_the_configured_spread_and_depends_on_the_seed():
     reading is the noise alone; its SD matches the configuration within sampling error
     (n = 6 x 2000: +-3 % at 3 sigma), and another seed gives other numbers."""
     sd = math.radians(2.0)
+
     def readings(seed: int) -> np.ndarray:
-        plant = Plant(load_arm_params(), PlantConfig(seed=seed, velocity_noise_sd_rad_s=(sd,) * 6, gravity=False,
-                                                     friction=False, velocity_quantization=False))
+        plant = Plant(
+            load_arm_params(),
+            PlantConfig(
+                seed=seed, velocity_noise_sd_rad_s=(sd,) * 6, gravity=False, friction=False, velocity_quantization=False
+            ),
+        )
         return np.array([plant.step(np.zeros(6)).velocity for _ in range(2000)])
+
     a, b = readings(1), readings(2)
     assert np.std(a) == pytest.approx(sd, rel=0.03) and abs(np.mean(a)) < 3 * sd / math.sqrt(a.size)
     assert not np.array_equal(a, b) and np.std(b) == pytest.approx(sd, rel=0.03)

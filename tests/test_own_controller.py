@@ -2,6 +2,7 @@
 --external`` leaves joints to a node the launcher does not start, the plant holds tick 0
 until it answers, every tick of its commands is applied and recorded; the shipped example
 controller (examples/pd_controller.py) is such a node."""
+
 from __future__ import annotations
 
 import re
@@ -34,17 +35,36 @@ class Run:
         self.dir = tmp_path / "run"
         self.bag = self.dir / "bag"
         self.out = tmp_path / "launch.log"
-        self.argv = [sys.executable, "-m", "ddarm_sim.cli", "launch", scenario, "--run-dir", str(self.dir),
-                     "--domain-id", str(self.lease.id), "--quiet", *args]
+        self.argv = [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "launch",
+            scenario,
+            "--run-dir",
+            str(self.dir),
+            "--domain-id",
+            str(self.lease.id),
+            "--quiet",
+            *args,
+        ]
         self.proc: subprocess.Popen | None = None
 
-    def start(self) -> "Run":
+    def start(self) -> Run:
         self.proc = subprocess.Popen(self.argv, stdout=open(self.out, "wb"), stderr=subprocess.STDOUT)
         return self
 
     def controller(self, joints: list[str], kp: list[float], kv: list[float], name: str = "controller") -> GraphProcess:
-        argv = [str(executable_path("ddarm_control", "example_controller")), "--ros-args",
-                "-p", f"joints:=[{','.join(joints)}]", "-p", f"kp:={kp}", "-p", f"kv:={kv}"]
+        argv = [
+            str(executable_path("ddarm_control", "example_controller")),
+            "--ros-args",
+            "-p",
+            f"joints:=[{','.join(joints)}]",
+            "-p",
+            f"kp:={kp}",
+            "-p",
+            f"kv:={kv}",
+        ]
         return GraphProcess(argv, graph_env(self.lease.id), self.out.parent / f"{name}.log", name)
 
     def text(self) -> str:
@@ -87,11 +107,10 @@ def assert_applied_every_tick(bag: Path, joint: str, n_ticks: int) -> None:
 
 
 @pytest.mark.parametrize("layout", ["composed", "container"])
-def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_applied_and_recorded(
-        tmp_path, layout):
+def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_applied_and_recorded(tmp_path, layout):
     run = Run(tmp_path, "step_joint_4", "--external", "joint_4", "--layout", layout).start()
     run.wait_for_output("waiting for your controller of joint_4")
-    run.wait_for_output("holding tick 0")            # the plant says what it waits for
+    run.wait_for_output("holding tick 0")  # the plant says what it waits for
     # DDArm's servos of the other joints run (in the container: beside the plant)
     assert processes_with(str(run.dir), "servos" if layout == "composed" else "container")
     ctl = run.controller(["joint_4"], [60.0], [4.0])
@@ -144,9 +163,10 @@ def test_a_second_publisher_on_a_joint_s_command_topic_is_named(ros_domain):
     assert ros_domain.probe.spin_until(lambda: one.get_subscription_count() > 0, 60)
     ros_domain.probe.spin_for(2.0)
     assert not any("publishers on" in s.message for m in status for s in m.status)
-    other = node.create_publisher(JointCommand, "/ddarm/joint_4/command", 10)   # noqa: F841 (kept alive)
+    other = node.create_publisher(JointCommand, "/ddarm/joint_4/command", 10)  # noqa: F841 (kept alive)
     assert ros_domain.probe.spin_until(
-        lambda: any("2 publishers on /ddarm/joint_4/command" in s.message for m in status for s in m.status), 30)
+        lambda: any("2 publishers on /ddarm/joint_4/command" in s.message for m in status for s in m.status), 30
+    )
 
 
 def test_realtime_from_the_launcher_reports_how_fresh_the_commands_were(tmp_path):
@@ -158,7 +178,7 @@ def test_realtime_from_the_launcher_reports_how_fresh_the_commands_were(tmp_path
     counts = re.search(r"fresh (\d+), stale (\d+), missing (\d+)", line)
     assert counts, line
     fresh, stale, missing = map(int, counts.groups())
-    assert fresh > 0 and fresh + stale + missing <= 6 * 600         # joint-ticks after the start
+    assert fresh > 0 and fresh + stale + missing <= 6 * 600  # joint-ticks after the start
     ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
     assert ages and 0 < float(ages.group(1)) <= float(ages.group(2)), line
 
@@ -181,4 +201,4 @@ def test_a_controller_that_dies_mid_run_is_faulted_and_the_run_completes(tmp_pat
     # joint_4 is named among the silent joints (the others answer once the plant runs again)
     assert re.search(r"no command from [^\n]*\bjoint_4\b[^\n]*applying u = 0", plant_log), plant_log
     _, drive = commands_and_drive(run.bag, "joint_4")
-    assert drive[2000].faulted[3] and not drive[500].faulted[3]      # killed at 1 s, faulted at the end
+    assert drive[2000].faulted[3] and not drive[500].faulted[3]  # killed at 1 s, faulted at the end

@@ -1,5 +1,6 @@
 """Parameters that are not read-only take effect when updated (``ros2 param set``); the
 parameter files DDArm writes name only declared parameters."""
+
 from __future__ import annotations
 
 import pytest
@@ -30,31 +31,41 @@ def test_an_updated_start_up_timeout_takes_effect(ros_domain):
     # (its "cannot start", just before it exits) is sent to it
     status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/plant/status", status_qos())
     assert ros_domain.probe.spin_until(
-        lambda: any(s.message.startswith("graph ready") for m in status for s in m.status), 60), plant.log()
+        lambda: any(s.message.startswith("graph ready") for m in status for s in m.status), 60
+    ), plant.log()
     ros_domain.probe.spin_for(1.0)
     assert not any("no command" in s.message for m in status for s in m.status)
     set_parameter(ros_domain.probe, "plant", "startup_timeout_s", 0.5)
     assert ros_domain.probe.spin_until(
-        lambda: any("cannot start" in s.message and "no command yet from joint_1, joint_2" in s.message
-                    for m in status for s in m.status), 20)
+        lambda: any(
+            "cannot start" in s.message and "no command yet from joint_1, joint_2" in s.message
+            for m in status
+            for s in m.status
+        ),
+        20,
+    )
     assert plant.wait(30) and plant.returncode == 1
 
 
 def test_an_updated_lead_takes_effect(ros_domain):
     from builtin_interfaces.msg import Duration, Time
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
     traj = ros_domain.start("ddarm_control", "trajectory")
     assert traj.wait_for_output("trajectory ready", 60), traj.log()
     status = ros_domain.probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
     set_parameter(ros_domain.probe, "trajectory", "lead_ticks", 500)
     pub = ros_domain.probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
     assert ros_domain.probe.wait_for_subscribers(pub, 1, 30)
-    msg = JointTrajectory(joint_names=[f"joint_{i}" for i in range(1, 7)], points=[
-        JointTrajectoryPoint(positions=[0.0, 0.0, 0.0, 0.05, 0.0, 0.0], time_from_start=Duration(sec=1))])
-    msg.header.stamp = Time(sec=2)                       # "now" = tick 2000
+    msg = JointTrajectory(
+        joint_names=[f"joint_{i}" for i in range(1, 7)],
+        points=[JointTrajectoryPoint(positions=[0.0, 0.0, 0.0, 0.05, 0.0, 0.0], time_from_start=Duration(sec=1))],
+    )
+    msg.header.stamp = Time(sec=2)  # "now" = tick 2000
     pub.publish(msg)
     assert ros_domain.probe.spin_until(
-        lambda: any("from tick 2500 " in s.message for m in status for s in m.status), 30)
+        lambda: any("from tick 2500 " in s.message for m in status for s in m.status), 30
+    )
 
 
 def test_a_misspelt_key_in_a_parameters_file_is_an_error():
@@ -66,7 +77,8 @@ def test_a_misspelt_key_in_a_parameters_file_is_an_error():
 def test_a_joint_s_own_damping_factor_reaches_its_servo_node(tmp_path):
     from ddarm_sim.runs.launch import node_parameters
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
+
     path = find_scenario("fig9_joint_1_overdamped")
     params = node_parameters(load_scenario(path), path, None)
     assert params["servo_joint_1"]["damping_factor"] == 1.1
-    assert params["servo_joint_4"]["damping_factor"] == 0.95          # the controller's default
+    assert params["servo_joint_4"]["damping_factor"] == 0.95  # the controller's default

@@ -1,4 +1,5 @@
 """The plant node between real processes: stamps, lockstep, fault, determinism."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,8 +24,9 @@ class Driver:
     def __init__(self, domain, joints=PARAMS.joint_names):
         self.probe = domain.probe
         self.states = self.probe.subscribe(JointState, "/joint_states", tick_qos())
-        self.pubs = {j: self.probe.node.create_publisher(JointCommand, command_topic(j), tick_qos())
-                     for j in PARAMS.joint_names}
+        self.pubs = {
+            j: self.probe.node.create_publisher(JointCommand, command_topic(j), tick_qos()) for j in PARAMS.joint_names
+        }
         self.joints = joints
 
     def latest_tick(self) -> int:
@@ -36,8 +38,7 @@ class Driver:
     def send(self, k: int, u: np.ndarray) -> None:
         for j in self.joints:
             i = PARAMS.index(j)
-            self.pubs[j].publish(JointCommand(joint_name=j, tick=k, voltage=float(u[i]),
-                                              header=_header(k)))
+            self.pubs[j].publish(JointCommand(joint_name=j, tick=k, voltage=float(u[i]), header=_header(k)))
 
     def advance(self, k: int, u: np.ndarray, timeout: float = 30.0) -> bool:
         """Send tick k's commands, re-sending (duplicates are ignored) until tick k+1 comes."""
@@ -54,6 +55,7 @@ class Driver:
 
 def _header(k):
     from std_msgs.msg import Header
+
     return Header(stamp=stamp(k, PERIOD_NS))
 
 
@@ -94,14 +96,14 @@ def test_lockstep_waits_for_every_joint_then_declares_the_fault(ros_domain):
     full = Driver.__new__(Driver)
     full.__dict__.update(drv.__dict__, joints=PARAMS.joint_names)
     assert drv.wait_tick(0)
-    assert full.advance(0, np.zeros(6))        # tick 0 complete: the run has started
-    drv.send(1, np.zeros(6))                   # joint_3 missing for tick 1
+    assert full.advance(0, np.zeros(6))  # tick 0 complete: the run has started
+    drv.send(1, np.zeros(6))  # joint_3 missing for tick 1
     ros_domain.probe.spin_for(1.0)
     assert drv.latest_tick() == 1, "the plant advanced without joint_3's command"
     assert drv.wait_tick(2, timeout=30.0), "the plant never declared the fault"
     faults = [st for arr in status for st in arr.status if st.level == b"\x02"]
     assert any("joint_3" in st.message and "u = 0" in st.message for st in faults)
-    assert drv.advance(2, np.zeros(6))         # the graph goes on: joint_3 stays faulted
+    assert drv.advance(2, np.zeros(6))  # the graph goes on: joint_3 stays faulted
 
 
 def test_a_recorded_run_holds_the_plant_until_the_recorder_reports_progress(ros_domain):
@@ -110,19 +112,20 @@ def test_a_recorded_run_holds_the_plant_until_the_recorder_reports_progress(ros_
     recorder), and goes on as soon as the progress comes."""
     from builtin_interfaces.msg import Time
     from rosgraph_msgs.msg import Clock
+
     ros_domain.start("ddarm_sim", "plant", params={"recorder_window_ticks": 5, "fault_timeout_s": 30.0})
     progress = ros_domain.probe.node.create_publisher(Clock, RECORDER_PROGRESS, progress_qos())
     drv = Driver(ros_domain)
     assert drv.wait_tick(0)
     for k in range(5):
-        assert drv.advance(k, np.zeros(6))     # ticks 1..5: within 5 of tick 0
-    drv.send(5, np.zeros(6))                  # tick 5 complete; tick 6 would be 6 ahead
+        assert drv.advance(k, np.zeros(6))  # ticks 1..5: within 5 of tick 0
+    drv.send(5, np.zeros(6))  # tick 5 complete; tick 6 would be 6 ahead
     ros_domain.probe.spin_for(2.0)
     assert drv.latest_tick() == 5, "the plant ran past its window ahead of the recorder"
     assert ros_domain.probe.wait_for_subscribers(progress)
-    progress.publish(Clock(clock=Time(sec=0, nanosec=3 * PERIOD_NS)))     # the recorder has tick 3
+    progress.publish(Clock(clock=Time(sec=0, nanosec=3 * PERIOD_NS)))  # the recorder has tick 3
     assert drv.wait_tick(6, timeout=30.0), "the progress did not release the plant"
-    assert drv.advance(6, np.zeros(6)) and drv.advance(7, np.zeros(6))   # up to 3 + 5
+    assert drv.advance(6, np.zeros(6)) and drv.advance(7, np.zeros(6))  # up to 3 + 5
     drv.send(8, np.zeros(6))
     ros_domain.probe.spin_for(1.0)
     assert drv.latest_tick() == 8
@@ -133,6 +136,7 @@ def test_same_commands_give_bit_identical_states_equal_to_in_process(ros_domain,
     first = run_through_node(ros_domain, u)
     ros_domain.close()
     from ddarm_sim.testing import RosDomain
+
     second_domain = RosDomain(tmp_path / "second") if (tmp_path / "second").mkdir() is None else None
     try:
         second = run_through_node(second_domain, u)
@@ -148,9 +152,10 @@ def test_realtime_mode_advances_on_the_wall_clock_and_faults_missing_commands(ro
     ros_domain.start("ddarm_sim", "plant", params={"mode": "realtime", "control_rate_hz": 100.0})
     states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())
     from ddarm_msgs.msg import DriveState
+
     drive = ros_domain.probe.subscribe(DriveState, "/ddarm/drive_state", tick_qos())
     assert ros_domain.probe.spin_until(lambda: len({stamp_to_ns(s.header.stamp) for s in states}) >= 10, 60)
     ticks = sorted({stamp_to_ns(s.header.stamp) // 10_000_000 for s in states})
-    assert ticks[-1] > ticks[0]                                # no command needed to advance
+    assert ticks[-1] > ticks[0]  # no command needed to advance
     assert ros_domain.probe.spin_until(lambda: any(all(d.faulted) for d in drive), 30)
-    assert all(v == 0.0 for d in drive if all(d.faulted) for v in d.voltage)   # safe input
+    assert all(v == 0.0 for d in drive if all(d.faulted) for v in d.voltage)  # safe input

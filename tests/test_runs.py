@@ -1,5 +1,6 @@
 """Runs: launch -> record -> analyse through real processes; bags read back by the
 independent rosbags library; replay; interruption; bit-identity with simulate."""
+
 from __future__ import annotations
 
 import re
@@ -12,8 +13,8 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from ddarm_sim.recording import bag as bagmod
 from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.recording import bag as bagmod
 from ddarm_sim.runs import announce
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
@@ -39,6 +40,7 @@ def test_a_bag_takes_less_disk_a_tick_than_the_launcher_s_room_check_assumes(lau
     bag, its one-off messages (robot description, the whole reference in one window)
     included, takes less; a new per-tick topic or a larger message would show here."""
     from ddarm_sim.runs.launch import BAG_BYTES_PER_TICK
+
     ticks = load_scenario(find_scenario(SHORT)).num_ticks + 1
     size = sum(f.stat().st_size for f in launched.bag.iterdir())
     assert size / ticks < BAG_BYTES_PER_TICK, (size, ticks)
@@ -56,9 +58,11 @@ def test_bag_layout_is_rosbag2(launched):
     bag = launched.bag
     assert (bag / "metadata.yaml").is_file() and (bag / f"{bag.name}_0.mcap").is_file()
     import yaml
+
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
     from mcap.reader import make_reader
+
     with open(bag / f"{bag.name}_0.mcap", "rb") as f:
         reader = make_reader(f)
         assert reader.get_header().profile == "ros2"
@@ -77,15 +81,19 @@ def test_a_channel_registered_after_its_publisher_left_is_described_as_while_it_
     left the graph: its channel gets the QoS the graph publishes it with and the installed
     type's hash, which must equal what the live publisher reports (rmw's own hash)."""
     import rclpy
-    from rclpy.node import Node
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
     from sensor_msgs.msg import JointState
+
     from ddarm_control.nodes.common import JOINT_STATES, REFERENCE, publisher_qos, status_topic
     from ddarm_msgs.msg import SampledTrajectory
     from ddarm_sim.nodes.recorder_node import channel_metadata
-    topics = {status_topic("servo_joint_1"): ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray),
-              JOINT_STATES: ("sensor_msgs/msg/JointState", JointState),
-              REFERENCE: ("ddarm_msgs/msg/SampledTrajectory", SampledTrajectory)}
+
+    topics = {
+        status_topic("servo_joint_1"): ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray),
+        JOINT_STATES: ("sensor_msgs/msg/JointState", JointState),
+        REFERENCE: ("ddarm_msgs/msg/SampledTrajectory", SampledTrajectory),
+    }
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain.domain_id)
     try:
@@ -93,7 +101,7 @@ def test_a_channel_registered_after_its_publisher_left_is_described_as_while_it_
         for name, (_, msg_type) in topics.items():
             node.create_publisher(msg_type, name, publisher_qos(name))
         for name, (type_name, _) in topics.items():
-            deadline = time.monotonic() + 30.0          # discovery within the process
+            deadline = time.monotonic() + 30.0  # discovery within the process
             while not (infos := node.get_publishers_info_by_topic(name)) and time.monotonic() < deadline:
                 time.sleep(0.05)
             live = channel_metadata(name, type_name, infos)
@@ -111,7 +119,7 @@ def test_rosbags_reads_every_message_with_the_mcap_counts(launched):
     with AnyReader([launched.bag]) as reader:
         counts: dict[str, int] = {}
         js = []
-        for conn, t, raw in reader.messages():
+        for conn, _t, raw in reader.messages():
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
             if conn.topic == "/joint_states":
                 js.append(reader.deserialize(raw, conn.msgtype))
@@ -143,6 +151,7 @@ def test_a_recording_split_into_files_gives_the_simulate_bits_with_every_tick_in
     0.6 s run: four files, every tick of every per-tick topic in one of them, read back as
     one bag with ``ddarm simulate``'s bits; rosbags reads the same messages."""
     from ddarm_sim.testing import assert_same_bits
+
     params = {**SAME_BITS, "recorder": {"max_file_duration_s": 0.2}}
     result = Launcher(find_scenario(SHORT), tmp_path / "run", quiet=True, node_params=params).run()
     assert result.exit_code == 0 and result.recorder_coverage.startswith("every tick"), result.recorder_coverage
@@ -161,8 +170,9 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
     stamp; the tip frame chained from the bag's /tf_static and /tf equals Table 1's DH
     chain at the recorded joint positions (1e-9 m); /tf's type hash is Jazzy's."""
     from ddarm_description.kinematics import dh_frames
-    from ddarm_description.params import load_arm_params
     from ddarm_description.kinematics.urdf_tree import quaternion_matrix
+    from ddarm_description.params import load_arm_params
+
     arm = load_arm_params()
     counts = bagmod.info(launched.bag).topics
     assert counts["/robot_description"][1] == 1 and counts["/tf_static"][1] == 1
@@ -182,6 +192,7 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
             m[:3, :3] = quaternion_matrix(r.x, r.y, r.z, r.w)
             m[:3, 3] = (p.x, p.y, p.z)
             parent[t.child_frame_id] = (t.header.frame_id, m)
+
     for _, _, m in bagmod.read_messages(launched.bag, {"/tf_static"}):
         take(m.transforms)
     checked = 0
@@ -201,9 +212,12 @@ def test_the_bag_has_the_arm_for_viewers_and_tf_chains_to_the_dh_frames(launched
         checked += 1
     assert checked == counts["/tf"][1]
     import yaml
+
     meta = yaml.safe_load((launched.bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    hashes = {t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
-              for t in meta["topics_with_message_count"]}
+    hashes = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
+        for t in meta["topics_with_message_count"]
+    }
     assert hashes["/tf"] == "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
 
 
@@ -211,9 +225,11 @@ def test_animate_writes_the_arm_from_the_bag_s_tf(launched, tmp_path):
     """The frames' arm is the DH chain at the recorded positions (from /tf), the ghost the
     reference's; --start/--end/--fps choose the frames; the GIF has one image per frame."""
     from PIL import Image
+
     from ddarm_description.kinematics import dh_frames
     from ddarm_description.params import load_arm_params
     from ddarm_sim.analysis.animation import frames_from_bag
+
     arm = load_arm_params()
     frames = frames_from_bag(launched.bag, fps=10.0, start_s=0.1, end_s=0.5)
     assert np.allclose(frames.time_s, [0.1, 0.2, 0.3, 0.4, 0.5])
@@ -223,13 +239,35 @@ def test_animate_writes_the_arm_from_the_bag_s_tf(launched, tmp_path):
         assert np.abs(frames.arm[k][-2] - dh_frames(arm, tape.position[row])[-1][:3, 3]).max() < 1e-9
         assert np.abs(frames.ghost[k][-2] - dh_frames(arm, tape.reference_position[row])[-1][:3, 3]).max() < 1e-9
     gif = tmp_path / "arm.gif"
-    out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "animate", str(launched.bag), "--out", str(gif),
-                          "--fps", "10", "--end", "0.3", "--view", "30,20"], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "animate",
+            str(launched.bag),
+            "--out",
+            str(gif),
+            "--fps",
+            "10",
+            "--end",
+            "0.3",
+            "--view",
+            "30,20",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
-    assert "4 frames" in out.stdout and "frame 4/4" in out.stderr          # the summary, the progress bar
+    assert "4 frames" in out.stdout and "frame 4/4" in out.stderr  # the summary, the progress bar
     assert Image.open(gif).n_frames == 4
-    bad = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "animate", str(launched.bag), "--out",
-                          str(tmp_path / "arm.avi")], capture_output=True, text=True, timeout=300)
+    bad = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", "animate", str(launched.bag), "--out", str(tmp_path / "arm.avi")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert bad.returncode == 2 and "the animation is a .gif" in bad.stderr
 
 
@@ -238,21 +276,31 @@ def bagmod_stamp(msg) -> int:
 
 
 def test_analyze_writes_report_and_figures(launched):
-    out = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag),
-                          "--scenario", SHORT], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag), "--scenario", SHORT],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
     # the bag's reading shows its progress (a line each tenth when piped), to the end
-    shown = [line.rsplit(" ", 1)[1] for line in out.stdout.splitlines() if line.startswith("[analyze] reading the bag:")]
+    shown = [
+        line.rsplit(" ", 1)[1] for line in out.stdout.splitlines() if line.startswith("[analyze] reading the bag:")
+    ]
     assert shown[-1] == "100.0%" and shown == sorted(shown, key=lambda p: float(p[:-1])) and len(shown) >= 5, out.stdout
     report = launched.bag.parent / "report.md"
     png = launched.bag.parent / "figures" / "run.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "![arm](figures/arm.png)" in report.read_text()          # the arm's key frames
+    assert "![arm](figures/arm.png)" in report.read_text()  # the arm's key frames
     assert (launched.bag.parent / "figures" / "arm.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the report's numbers are the metrics of the bag's tape (4 significant digits)
-    values = dict(line.strip("|").replace(" ", "").split("|") for line in report.read_text().splitlines()
-                  if line.startswith("| ") and not line.startswith("| metric"))
+    values = dict(
+        line.strip("|").replace(" ", "").split("|")
+        for line in report.read_text().splitlines()
+        if line.startswith("| ") and not line.startswith("| metric")
+    )
     from ddarm_sim.analysis.metrics import step_metrics
+
     m = step_metrics(bag_to_tape(launched.bag), 5, start_s=0.05)
     assert float(values["delay_time_ms"]) == pytest.approx(m.delay_time_s * 1e3, rel=1e-3)
     assert float(values["settling_time_ms"]) == pytest.approx(m.settling_time_s * 1e3, rel=1e-3)
@@ -270,19 +318,23 @@ def test_bag_info_and_cli_help():
 def test_replay_republishes_in_order_with_the_recorded_spacing(launched, ros_domain):
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
+
     from ddarm_control.nodes.common import tick_qos
+
     received = []
     ros_domain.probe.node.create_subscription(
-        JointState, "/joint_states", lambda m: received.append((time.monotonic(), m)), tick_qos())
+        JointState, "/joint_states", lambda m: received.append((time.monotonic(), m)), tick_qos()
+    )
     clocks = ros_domain.probe.subscribe(Clock, "/clock", tick_qos())
-    replay = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag),
-                                    "--rate", "0.5"], "replay")
+    replay = ros_domain.start_argv(
+        [sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag), "--rate", "0.5"], "replay"
+    )
     ros_domain.probe.spin_until(lambda: not replay.alive(), 120)
     ros_domain.probe.spin_for(0.5)
     assert replay.proc.returncode == 0, replay.log()
     assert len(received) > 100
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in received]
-    assert stamps == sorted(stamps)                                    # in order
+    assert stamps == sorted(stamps)  # in order
     # spacing: 1 ms of log time -> 2 ms of wall time at rate 0.5. Only the bound that holds
     # on a loaded machine: never faster than that pace (less 25 %: the first message heard
     # may come late, after discovery); a rate of 1 would give half the span and fail. How
@@ -298,25 +350,41 @@ def test_replay_sends_the_bag_s_own_messages_from_the_offset_only_and_loops(laun
     its stamp; --start-offset skips what comes before; --loop starts over (a stamp goes
     back), and --topics leaves the other topics out."""
     from sensor_msgs.msg import JointState
+
     from ddarm_msgs.msg import ArmState
+
     recorded = {}
-    for _, log_ns, m in bagmod.read_messages(launched.bag, {"/joint_states"}):
+    for _, _log_ns, m in bagmod.read_messages(launched.bag, {"/joint_states"}):
         recorded.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
     first_ns, last_ns = min(recorded), max(recorded)
-    offset_s = round((last_ns - first_ns) * 0.5e-9, 3)                # the second half
+    offset_s = round((last_ns - first_ns) * 0.5e-9, 3)  # the second half
     states = ros_domain.probe.subscribe(JointState, "/joint_states")
     truth = ros_domain.probe.subscribe(ArmState, "/ddarm/ground_truth")
-    replay = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag),
-                                    "--topics", "/joint_states", "--start-offset", str(offset_s),
-                                    "--rate", "4", "--loop"], "replay")
-    stamp = lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec         # noqa: E731
+    replay = ros_domain.start_argv(
+        [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "replay",
+            str(launched.bag),
+            "--topics",
+            "/joint_states",
+            "--start-offset",
+            str(offset_s),
+            "--rate",
+            "4",
+            "--loop",
+        ],
+        "replay",
+    )
+    stamp = lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec  # noqa: E731
     looped = lambda: any(stamp(b) < stamp(a) for a, b in zip(states, states[1:]))  # noqa: E731
     assert ros_domain.probe.spin_until(looped, 120), f"no second pass in {len(states)} messages"
     replay.stop()
-    assert len(states) > 100 and not truth                           # --topics: only /joint_states
+    assert len(states) > 100 and not truth  # --topics: only /joint_states
     for m in states:
         k = stamp(m)
-        assert k >= first_ns + int(offset_s * 1e9) - 1_000_000, k   # nothing before the offset
+        assert k >= first_ns + int(offset_s * 1e9) - 1_000_000, k  # nothing before the offset
         want = recorded[k]
         assert list(m.name) == list(want.name)
         assert np.array_equal(m.position, want.position) and np.array_equal(m.velocity, want.velocity)
@@ -327,26 +395,39 @@ def test_log_times_of_per_tick_messages_are_their_stamps(launched):
     """A replay re-publishes each tick at its own time relative to /clock only if each
     message's log time is its stamp (not the last /clock the recorder had seen)."""
     for topic in ("/joint_states", "/ddarm/ground_truth", "/ddarm/joint_4/command", "/clock"):
-        pairs = [(log_ns, (m.clock if topic == "/clock" else m.header.stamp))
-                 for _, log_ns, m in bagmod.read_messages(launched.bag, {topic})]
+        pairs = [
+            (log_ns, (m.clock if topic == "/clock" else m.header.stamp))
+            for _, log_ns, m in bagmod.read_messages(launched.bag, {topic})
+        ]
         assert len(pairs) > 500
         assert all(log_ns == s.sec * 10**9 + s.nanosec for log_ns, s in pairs), topic
 
 
-@pytest.mark.parametrize("args,expect", [
-    (["--topics", "/joint_state"], "no topic /joint_state in the bag"),
-    (["--start-offset", "5"], "outside the bag's"),
-    (["--rate", "0"], "must be > 0"),
-])
+@pytest.mark.parametrize(
+    "args,expect",
+    [
+        (["--topics", "/joint_state"], "no topic /joint_state in the bag"),
+        (["--start-offset", "5"], "outside the bag's"),
+        (["--rate", "0"], "must be > 0"),
+    ],
+)
 def test_replay_that_would_publish_nothing_is_refused(launched, args, expect):
-    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag), *args],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", "replay", str(launched.bag), *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and expect in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
 def test_analyze_refuses_a_bag_of_another_scenario(launched):
-    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag),
-                        "--scenario", "step_joint_1"], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", "analyze", str(launched.bag), "--scenario", "step_joint_1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "was not recorded from scenario 'step_joint_1'" in r.stderr, r.stderr
     assert "moving joint_6" in r.stderr and "moving joint_1" in r.stderr
 
@@ -356,6 +437,7 @@ def test_a_long_bag_is_analysed_over_its_first_rows_and_says_so(launched, monkey
     the report says what it covers, and its tape is the whole tape's first rows."""
     from ddarm_sim import cli
     from ddarm_sim.analysis import tape as tapes
+
     whole = bag_to_tape(launched.bag)
     monkeypatch.setattr(tapes, "HEAD_ROWS", 200)
     assert cli.main(["analyze", str(launched.bag), "--scenario", SHORT]) == 0
@@ -364,12 +446,14 @@ def test_a_long_bag_is_analysed_over_its_first_rows_and_says_so(launched, monkey
     assert cli.main(["analyze", str(launched.bag), "--start", "0.25", "--end", "0.4"]) == 0
     report = (launched.bag.parent / "report.md").read_text()
     assert "0.600 s recorded; metrics and figures over 0.250-0.399 s (150 ticks, `--start` / `--end`)." in report
-    assert cli.main(["analyze", str(launched.bag), "--start", "0.3"]) == 0       # the next HEAD_ROWS ticks
-    assert "metrics and figures over 0.300-0.499 s (200 ticks: a run is analysed up to" in \
-        (launched.bag.parent / "report.md").read_text()
+    assert cli.main(["analyze", str(launched.bag), "--start", "0.3"]) == 0  # the next HEAD_ROWS ticks
+    assert (
+        "metrics and figures over 0.300-0.499 s (200 ticks: a run is analysed up to"
+        in (launched.bag.parent / "report.md").read_text()
+    )
     head = bag_to_tape(launched.bag, 200 * 1_000_000)
     assert head.num_rows == 200
-    for name in ("position", "velocity", "reference_position", "voltage"):   # the last row's voltage: tick 200's
+    for name in ("position", "velocity", "reference_position", "voltage"):  # the last row's voltage: tick 200's
         np.testing.assert_array_equal(getattr(head, name)[:199], getattr(whole, name)[:199], err_msg=name)
 
 
@@ -381,8 +465,12 @@ def truncated_copy(bag, target):
     source = bagmod.BagFile(bag)
     writer = bagmod.BagWriter(target)
     for ch in source.channels.values():
-        writer.add_topic(ch.topic, source.schemas[ch.schema_id].name, ch.metadata["offered_qos_profiles"],
-                         ch.metadata["topic_type_hash"])
+        writer.add_topic(
+            ch.topic,
+            source.schemas[ch.schema_id].name,
+            ch.metadata["offered_qos_profiles"],
+            ch.metadata["topic_type_hash"],
+        )
     half = sum(source.counts.values()) // 2
     ends = []
     for i, (_, ch, m) in enumerate(source.messages()):
@@ -400,8 +488,8 @@ def truncated_copy(bag, target):
     # chunk whole when it compresses well)
     start = ends[-2][0]
     assert data[start] == 0x06, "a chunk record (MCAP opcode 0x06) follows a flush"
-    length = int.from_bytes(data[start + 1:start + 9], "little")
-    path.write_bytes(data[:start + 9 + length // 2])
+    length = int.from_bytes(data[start + 1 : start + 9], "little")
+    path.write_bytes(data[: start + 9 + length // 2])
     return ends[-2][1]
 
 
@@ -416,8 +504,12 @@ def test_a_bad_bag_file_gives_one_error_line_not_a_traceback(launched, tmp_path,
     else:
         target = tmp_path / "garbage.mcap"
         target.write_bytes(b"this is not an MCAP file" * 100)
-    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", *command.split(), str(target)],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", *command.split(), str(target)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert "Traceback" not in r.stderr and r.stderr.startswith("ddarm: error: ") and str(target) in r.stderr, r.stderr
 
@@ -431,8 +523,13 @@ def test_a_truncated_bag_is_read_up_to_its_tail_with_one_warning_line(launched, 
     with pytest.warns(bagmod.BagTruncatedWarning):
         readable = bagmod.BagFile(target)
     assert sum(readable.counts.values()) == kept
-    r = subprocess.run([sys.executable, "-m", "ddarm_sim.cli", *command.split(), str(target)],
-                       capture_output=True, text=True, timeout=180, env=ros_domain.env)
+    r = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", *command.split(), str(target)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env=ros_domain.env,
+    )
     assert r.returncode == 0, (r.stdout, r.stderr)
     warning = [line for line in r.stderr.splitlines() if line.startswith("ddarm: ")]
     assert warning == [f"ddarm: warning: {readable.truncation.text()}"], r.stderr
@@ -466,9 +563,23 @@ def test_a_replay_recorded_again_has_the_replay_duration(launched, ros_domain, t
 
 def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
     run_dir = tmp_path / "interrupted"
-    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "launch", "default", "--run-dir",
-                             str(run_dir), "--quiet", "--domain-id", str(pick_domain_id())],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "launch",
+            "default",
+            "--run-dir",
+            str(run_dir),
+            "--quiet",
+            "--domain-id",
+            str(pick_domain_id()),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     log = ""
     while time.monotonic() < deadline:
@@ -486,6 +597,7 @@ def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
 
 def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
     from sensor_msgs.msg import JointState
+
     bag = tmp_path / "killed"
     rec = ros_domain.start("ddarm_sim", "recorder", params={"output": str(bag), "flush_period_s": 1.0})
     assert rec.wait_for_output("recorder ready")
@@ -504,8 +616,7 @@ def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
     assert not (bag / "metadata.yaml").exists()
     summary = bagmod.recover(bag)
     with AnyReader([bag]) as reader:
-        got = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
-               if c.topic == "/joint_states"]
+        got = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == "/joint_states"]
     assert summary.topics["/joint_states"][1] == len(got)
     # at most the last second (plus the flush period's jitter) is lost
     rate = sent / 3.0
@@ -514,8 +625,9 @@ def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
 
 
 def test_one_process_per_servo_gives_the_same_bits(tmp_path):
-    result = Launcher(find_scenario(SHORT), tmp_path / "separate", layout="separate", quiet=True,
-                      node_params=SAME_BITS).run()
+    result = Launcher(
+        find_scenario(SHORT), tmp_path / "separate", layout="separate", quiet=True, node_params=SAME_BITS
+    ).run()
     assert result.exit_code == 0
     recorded = bag_to_tape(result.bag)
     expected = simulate(load_scenario(find_scenario(SHORT)))

@@ -1,6 +1,7 @@
 """The arm for viewers: tf2_msgs built with ROS's own definition (type name and RIHS01
 hash of Jazzy's package), the state publisher's transforms against Table 1's DH chain,
 and its refusal of bad states."""
+
 from __future__ import annotations
 
 import json
@@ -15,22 +16,25 @@ from std_msgs.msg import String
 
 from ddarm_control.nodes.common import subscriber_qos
 from ddarm_description.kinematics import dh_frames
-from ddarm_description.params import load_arm_params
 from ddarm_description.kinematics.urdf_tree import UrdfTree, quaternion_matrix, quaternion_xyzw
+from ddarm_description.params import load_arm_params
 
 ARM = load_arm_params()
 ROOT = Path(__file__).resolve().parents[1]
 #: The RIHS01 hashes a ROS 2 Jazzy install states in share/<package>/msg/<Name>.json (a
 #: public table of Jazzy's hashes; std_msgs/String, built by the same wheels as ours,
 #: cross-checks the table).
-JAZZY_HASHES = {"tf2_msgs/msg/TFMessage": "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
-                "std_msgs/msg/String": "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"}
+JAZZY_HASHES = {
+    "tf2_msgs/msg/TFMessage": "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+    "std_msgs/msg/String": "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+}
 #: ros2/geometry2, branch jazzy, tf2_msgs/msg/TFMessage.msg (read from its repository)
 JAZZY_TFMESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
 
 
 def share_json(package: str, name: str) -> dict:
     from ament_index_python.packages import get_package_share_directory
+
     return json.loads((Path(get_package_share_directory(package)) / "msg" / f"{name}.json").read_text())
 
 
@@ -45,10 +49,11 @@ def test_tf2_msgs_has_ros_definition_and_the_jazzy_type_hash():
 def test_tf2_msgs_is_built_only_where_it_is_missing():
     import subprocess
     import sys
+
     tool = ROOT / "ros2_ws/tools/missing_packages.py"
     out = subprocess.run([sys.executable, str(tool), "tf2_msgs", "geometry_msgs"], capture_output=True, text=True)
-    assert out.stdout.split() == ["tf2_msgs"]          # the wheels have geometry_msgs, not tf2_msgs
-    assert (ROOT / "ros2_ws/compat/COLCON_IGNORE").exists()   # a plain `colcon build` never finds it
+    assert out.stdout.split() == ["tf2_msgs"]  # the wheels have geometry_msgs, not tf2_msgs
+    assert (ROOT / "ros2_ws/compat/COLCON_IGNORE").exists()  # a plain `colcon build` never finds it
 
 
 def test_urdf_transforms_chain_to_table_1_dh_frames():
@@ -65,6 +70,7 @@ def test_urdf_transforms_chain_to_table_1_dh_frames():
 
 def test_quaternions_round_trip_for_every_branch():
     from scipy.spatial.transform import Rotation
+
     for r in Rotation.random(200, random_state=3):
         m = r.as_matrix()
         x, y, z, w = quaternion_xyzw(m)
@@ -77,6 +83,7 @@ def test_quaternions_round_trip_for_every_branch():
 @pytest.mark.ros
 def test_bad_states_give_no_tf_and_a_status_naming_them(ros_domain):
     from tf2_msgs.msg import TFMessage
+
     ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 1})
     probe = ros_domain.probe
     tf = probe.subscribe(TFMessage, "/tf")
@@ -93,18 +100,21 @@ def test_bad_states_give_no_tf_and_a_status_naming_them(ros_domain):
         msg = JointState(name=names, position=position if position is not None else [0.1] * len(names))
         msg.header.stamp.sec = sec
         return msg
-    bad = [(1, state(1, position=[0.1, float("nan"), 0, 0, 0, 0]), "non-finite position of ['joint_2']"),
-           (2, state(2, names=names[:5], position=[0.0] * 5), "no position for ['joint_6']"),
-           (3, state(3, position=[0.0] * 4), "6 names but 4 positions")]
+
+    bad = [
+        (1, state(1, position=[0.1, float("nan"), 0, 0, 0, 0]), "non-finite position of ['joint_2']"),
+        (2, state(2, names=names[:5], position=[0.0] * 5), "no position for ['joint_6']"),
+        (3, state(3, position=[0.0] * 4), "6 names but 4 positions"),
+    ]
     texts = lambda: [s.message for m in status for s in m.status]  # noqa: E731
     named = lambda: sum(any(r in t for t in texts()) for _, _, r in bad) == 3  # noqa: E731
-    for _ in range(3):                 # best effort: again if one was lost (the status names 10)
+    for _ in range(3):  # best effort: again if one was lost (the status names 10)
         for _, msg, _ in bad:
             pub.publish(msg)
         if probe.spin_until(named, 5):
             break
     assert named(), texts()
-    for _ in range(50):                                    # a good one after them: the node runs on
+    for _ in range(50):  # a good one after them: the node runs on
         pub.publish(state(4))
         if probe.spin_until(lambda: any(m.transforms[0].header.stamp.sec == 4 for m in tf), 0.5):
             break
@@ -120,8 +130,10 @@ def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscri
     topic); once the recorder is recording, a re-send gives no /tf, the next tick does."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from tf2_msgs.msg import TFMessage
+
     from ddarm_control.nodes.common import latched_qos, status_topic
     from ddarm_sim.runs import announce
+
     ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 20, "wait_for_recorder": True})
     probe = ros_domain.probe
     viewer = probe.subscribe(TFMessage, "/tf")
@@ -137,18 +149,20 @@ def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscri
         return sum(m.transforms[0].header.stamp.nanosec == nanosec for m in received)
 
     def send_until(msg: JointState, done) -> bool:
-        for _ in range(100):                     # best effort: again until it is through
+        for _ in range(100):  # best effort: again until it is through
             pub.publish(msg)
             if probe.spin_until(done, 0.3):
                 return True
         return False
-    assert send_until(state(0), lambda: at(viewer, 0) > 0)          # tick 0: the viewer has it
-    late = probe.subscribe(TFMessage, "/tf")                         # the recorder, matched after
+
+    assert send_until(state(0), lambda: at(viewer, 0) > 0)  # tick 0: the viewer has it
+    late = probe.subscribe(TFMessage, "/tf")  # the recorder, matched after
     assert probe.wait_for_publishers("/tf", 1, 60)
     assert send_until(state(0), lambda: at(late, 0) > 0), "a re-sent tick 0 gave the late recorder no /tf"
     recording = probe.node.create_publisher(DiagnosticArray, status_topic("recorder"), latched_qos())
-    recording.publish(DiagnosticArray(status=[DiagnosticStatus(message=f"{announce.RECORDING}: every ready "
-                                                                       "topic delivers")]))
+    recording.publish(
+        DiagnosticArray(status=[DiagnosticStatus(message=f"{announce.RECORDING}: every ready topic delivers")])
+    )
     # the status reaches the node some time after it matches; until then a re-send still
     # gives /tf. Then three re-sends in a row give none (a lost one would be one), and
     # tick 20 does
@@ -172,8 +186,11 @@ def test_a_state_publisher_held_up_still_gives_every_period_s_tf(ros_domain):
     of every 20th of them."""
     import os
     import signal
+
     from tf2_msgs.msg import TFMessage
+
     from ddarm_control.nodes.common import tf_qos, tick_qos
+
     node = ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 20})
     probe = ros_domain.probe
     tf = probe.subscribe(TFMessage, "/tf", tf_qos())
@@ -181,11 +198,12 @@ def test_a_state_publisher_held_up_still_gives_every_period_s_tf(ros_domain):
     assert probe.wait_for_subscribers(pub, 1, 60) and probe.wait_for_publishers("/tf", 1, 60)
     ticks = lambda: {m.transforms[0].header.stamp.nanosec // 1_000_000 for m in tf}  # noqa: E731
 
-    def state(tick: int) -> JointState:                  # 1 kHz: tick k at k ms
+    def state(tick: int) -> JointState:  # 1 kHz: tick k at k ms
         msg = JointState(name=list(ARM.joint_names), position=[0.1] * 6)
         msg.header.stamp.nanosec = tick * 1_000_000
         return msg
-    for _ in range(100):               # tick 0 until its /tf comes: both ends have matched
+
+    for _ in range(100):  # tick 0 until its /tf comes: both ends have matched
         pub.publish(state(0))
         if probe.spin_until(lambda: 0 in ticks(), 0.3):
             break

@@ -1,6 +1,7 @@
 """A user's trajectory on /ddarm/joint_trajectory through a launched, recorded graph:
 followed to rest on target, several in one run analysed each over its own ticks, one
 beyond the limits refused with its peak named and the arm left where it is."""
+
 from __future__ import annotations
 
 import math
@@ -29,21 +30,47 @@ def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
     q = [math.radians(x) for x in Q0_DEG]
     q[3] = math.radians(joint_4_deg)
     sec, frac = divmod(at_s, 1.0)
-    return JointTrajectory(joint_names=list(PARAMS.joint_names), points=[JointTrajectoryPoint(
-        positions=q, time_from_start=Duration(sec=int(sec), nanosec=int(round(frac * 1e9))))])
+    return JointTrajectory(
+        joint_names=list(PARAMS.joint_names),
+        points=[
+            JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=int(sec), nanosec=int(round(frac * 1e9))))
+        ],
+    )
 
 
 def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
     scenario = tmp_path / "hold.yaml"
-    scenario.write_text(yaml.safe_dump({"name": "hold", "description": "hold, for user trajectories",
-                                        "duration_s": 3.6, "initial_position_deg": Q0_DEG,
-                                        "feedforward": {"components": "full"}}))
+    scenario.write_text(
+        yaml.safe_dump(
+            {
+                "name": "hold",
+                "description": "hold, for user trajectories",
+                "duration_s": 3.6,
+                "initial_position_deg": Q0_DEG,
+                "feedforward": {"components": "full"},
+            }
+        )
+    )
     run = tmp_path / "run"
     # the container layout: the fastest, and a user's trajectory reaches its trajectory node
     # through DDS as in any layout (no node of the graph publishes that topic)
-    launch = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "launch", str(scenario), "--run-dir",
-                                    str(run), "--layout", "container", "--domain-id", str(ros_domain.domain_id),
-                                    "--quiet"], "launch")
+    launch = ros_domain.start_argv(
+        [
+            sys.executable,
+            "-m",
+            "ddarm_sim.cli",
+            "launch",
+            str(scenario),
+            "--run-dir",
+            str(run),
+            "--layout",
+            "container",
+            "--domain-id",
+            str(ros_domain.domain_id),
+            "--quiet",
+        ],
+        "launch",
+    )
     probe = ros_domain.probe
     clock = probe.subscribe(Clock, "/clock")
     status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
@@ -62,15 +89,15 @@ def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refuse
     assert probe.wait_for_subscribers(pub, 1, 60)
     # each move ends before the next is sent; the last ends (by ~2.6 s) at least 0.9 s before
     # the run does: joint 4 settles in a few of its step delay times (57 ms, 5.2)
-    send(positions_only(20.0, 1.0), 0.2, "as reference 2")          # 0 -> 20 deg in 1 s
-    send(positions_only(5.0, 1.0), 1.5, "as reference 3")           # 20 -> 5 deg in 1 s
-    refused = send(positions_only(65.0, 0.05), 2.7, "refused trajectory")   # 60 deg in 50 ms
+    send(positions_only(20.0, 1.0), 0.2, "as reference 2")  # 0 -> 20 deg in 1 s
+    send(positions_only(5.0, 1.0), 1.5, "as reference 3")  # 20 -> 5 deg in 1 s
+    refused = send(positions_only(65.0, 0.05), 2.7, "refused trajectory")  # 60 deg in 50 ms
     assert "joint_4 speed peaks at" in refused and "beyond its 180 deg/s limit" in refused, refused
     assert launch.wait(120) and launch.returncode == 0, launch.log()[-3000:]
 
     references = {m.reference_id: m for t, _, m in read_messages(run / "bag", {"/ddarm/reference"})}
-    assert sorted(references) == [1, 2, 3]                          # the refused one never went out
-    for rid in (2, 3):                                              # each ends at rest, exactly
+    assert sorted(references) == [1, 2, 3]  # the refused one never went out
+    for rid in (2, 3):  # each ends at rest, exactly
         vel = np.asarray(references[rid].velocity).reshape(-1, 6)
         assert np.all(vel[-1] == 0.0)
     tape = bag_to_tape(run / "bag")
@@ -96,15 +123,37 @@ def test_the_first_trajectory_under_load_is_followed_from_its_announced_start_ti
     tick on, the accepted reference's sample of that tick, and up to it the hold's."""
     import re
     import subprocess
+
     scenario = tmp_path / "hold.yaml"
-    scenario.write_text(yaml.safe_dump({"name": "hold", "description": "hold, for one user trajectory",
-                                        "duration_s": 2.5, "initial_position_deg": Q0_DEG,
-                                        "feedforward": {"components": "full"}}))
+    scenario.write_text(
+        yaml.safe_dump(
+            {
+                "name": "hold",
+                "description": "hold, for one user trajectory",
+                "duration_s": 2.5,
+                "initial_position_deg": Q0_DEG,
+                "feedforward": {"components": "full"},
+            }
+        )
+    )
     run = tmp_path / "run"
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
-        launch = ros_domain.start_argv([sys.executable, "-m", "ddarm_sim.cli", "launch", str(scenario), "--run-dir",
-                                        str(run), "--domain-id", str(ros_domain.domain_id), "--quiet"], "launch")
+        launch = ros_domain.start_argv(
+            [
+                sys.executable,
+                "-m",
+                "ddarm_sim.cli",
+                "launch",
+                str(scenario),
+                "--run-dir",
+                str(run),
+                "--domain-id",
+                str(ros_domain.domain_id),
+                "--quiet",
+            ],
+            "launch",
+        )
         probe = ros_domain.probe
         clock = probe.subscribe(Clock, "/clock")
         status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
@@ -125,8 +174,10 @@ def test_the_first_trajectory_under_load_is_followed_from_its_announced_start_ti
     new = [m for _, _, m in read_messages(run / "bag", {"/ddarm/reference"}) if m.reference_id == 2]
     first = int(new[0].start_tick)
     target = np.asarray(new[0].position).reshape(-1, 6)[:, 3]
-    states = {int(m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000): m
-              for _, _, m in read_messages(run / "bag", {"/joint_states"})}
+    states = {
+        int(m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000): m
+        for _, _, m in read_messages(run / "bag", {"/joint_states"})
+    }
     commands = {int(m.tick): m for _, _, m in read_messages(run / "bag", {"/ddarm/joint_4/command"})}
     followed = {k: c.error + states[k].position[3] for k, c in commands.items() if k in states}
     after = [k for k in sorted(followed) if start <= k < first + target.size]
@@ -134,5 +185,5 @@ def test_the_first_trajectory_under_load_is_followed_from_its_announced_start_ti
     np.testing.assert_allclose([followed[k] for k in after], target[np.array(after) - first], atol=1e-9)
     assert all(int(commands[k].reference_id) == 2 for k in after)
     hold = math.radians(Q0_DEG[3])
-    assert all(abs(followed[k] - hold) < 1e-9 for k in sorted(followed) if k < start)    # no step before it
-    assert target[start + 50 - first] > hold                                           # and it moves after it
+    assert all(abs(followed[k] - hold) < 1e-9 for k in sorted(followed) if k < start)  # no step before it
+    assert target[start + 50 - first] > hold  # and it moves after it

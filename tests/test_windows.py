@@ -2,6 +2,7 @@
 window at a time as /clock reaches it, the feedforward node answers each window, the
 servos and controller nodes hold the latest; the run gives ``ddarm simulate``'s bits across
 every window boundary (windows of 64 ticks here, 8192 by default)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,10 +26,13 @@ def reference_windows(bag) -> list:
     return [m for _, _, m in read_messages(bag, {"/ddarm/reference"})]
 
 
-@pytest.mark.parametrize("layout,duration_s,windows_sent", [
-    ("container", 3.0, 47),          # the whole of Fig. 13's run, 3001 ticks
-    ("composed", 1.5, 24),           # 1501 ticks: the slower layout, fewer boundaries
-])
+@pytest.mark.parametrize(
+    "layout,duration_s,windows_sent",
+    [
+        ("container", 3.0, 47),  # the whole of Fig. 13's run, 3001 ticks
+        ("composed", 1.5, 24),  # 1501 ticks: the slower layout, fewer boundaries
+    ],
+)
 def test_a_reference_in_windows_gives_the_simulate_bits(tmp_path, layout, duration_s, windows_sent):
     """Fig. 13's two joints with full feedforward, in windows of 64 ticks (+16 overlap):
     the last window ends at the last tick."""
@@ -57,13 +61,19 @@ def assert_a_part_is_the_whole_s_rows(bag) -> None:
     assert part.num_rows == 979 and part.time_s[0] == pytest.approx(1.021)
     for name in FIELDS:
         rows = 978 if name in ("voltage", "torque", "saturated") else 979
-        np.testing.assert_array_equal(getattr(part, name)[:rows], getattr(whole, name)[1021:1021 + rows], err_msg=name)
+        np.testing.assert_array_equal(
+            getattr(part, name)[:rows], getattr(whole, name)[1021 : 1021 + rows], err_msg=name
+        )
 
 
 def test_a_controller_node_follows_a_reference_in_windows(tmp_path):
     """The controller node (a user's class) holds the latest window as the servos do."""
-    path = scenario_variant(tmp_path, "step_joint_4", "ct", controllers=[
-        {"class_path": "computed_torque", "joints": ["joint_1", "joint_2", "joint_3", "joint_4"]}])
+    path = scenario_variant(
+        tmp_path,
+        "step_joint_4",
+        "ct",
+        controllers=[{"class_path": "computed_torque", "joints": ["joint_1", "joint_2", "joint_3", "joint_4"]}],
+    )
     result = Launcher(path, tmp_path / "run", layout="container", quiet=True, node_params=windowed()).run()
     assert result.exit_code == 0
     assert len(reference_windows(result.bag)) == 10

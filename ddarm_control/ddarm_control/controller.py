@@ -3,6 +3,7 @@
 The servo node and ``ddarm simulate`` both call ``servo_config`` with the same
 inputs, so the graph and the in-process run compute with the same numbers.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -15,7 +16,6 @@ from .gains import DEFAULT_DAMPING_FACTOR, design_gains
 from .lag_compensator import LagCompensator, position_loop_crossover
 from .servo import ServoConfig
 from .speed_limit import design_speed_limit, no_brake
-
 
 
 @dataclass(frozen=True)
@@ -51,26 +51,41 @@ class ControllerSpec:
         return self.damping_factor if own is None else own
 
 
-def servo_config(params: ArmParams, spec: ControllerSpec, joint: str, q_design: np.ndarray,
-                 payload_kg: float = 0.0) -> ServoConfig:
+def servo_config(
+    params: ArmParams, spec: ControllerSpec, joint: str, q_design: np.ndarray, payload_kg: float = 0.0
+) -> ServoConfig:
     i = params.index(joint)
     choice = spec.joints.get(joint, JointControl())
     gains = design_gains(params, q_design, spec.damping_for(joint), payload_kg)[i]
     kp = gains.kp_v_per_rad if choice.kp_v_per_rad is None else choice.kp_v_per_rad
     kv = gains.kv_v_s_per_rad if choice.kv_v_s_per_rad is None else choice.kv_v_s_per_rad
     u_max = float(params.input_limit[i])
-    servo = params.servo                     # the circuit's assumed ranges (data file)
+    servo = params.servo  # the circuit's assumed ranges (data file)
     u_pos = servo.position_signal_range_in_input_ranges * u_max
     # the brake is a velocity-feedback gain (5.3): none without velocity feedback
-    speed = (design_speed_limit(kv, float(params.speed_limit[i]), u_max, u_pos,
-                                servo.brake_knee_fraction_of_speed_limit, servo.brake_full_fraction_of_speed_limit,
-                                servo.brake_lookahead_periods, float(params.velocity_quantum[i]))
-             if choice.brake and kv > 0
-             else no_brake(kv))
-    config = ServoConfig(joint, float(kp), float(kv), float(params.kstar[i]),
-                         float(params.back_emf_damping[i]), u_max, u_pos, speed)
+    speed = (
+        design_speed_limit(
+            kv,
+            float(params.speed_limit[i]),
+            u_max,
+            u_pos,
+            servo.brake_knee_fraction_of_speed_limit,
+            servo.brake_full_fraction_of_speed_limit,
+            servo.brake_lookahead_periods,
+            float(params.velocity_quantum[i]),
+        )
+        if choice.brake and kv > 0
+        else no_brake(kv)
+    )
+    config = ServoConfig(
+        joint, float(kp), float(kv), float(params.kstar[i]), float(params.back_emf_damping[i]), u_max, u_pos, speed
+    )
     if not choice.lag_compensator:
         return config
     crossover = position_loop_crossover(gains.inertia_kg_m2, config.kv_star, config.kp_star)
-    return replace(config, lag=LagCompensator(servo.lag_zero_fraction_of_crossover * crossover,
-                                              params.results.lag_compensator_low_frequency_gain))
+    return replace(
+        config,
+        lag=LagCompensator(
+            servo.lag_zero_fraction_of_crossover * crossover, params.results.lag_compensator_low_frequency_gain
+        ),
+    )

@@ -9,6 +9,7 @@ bearings). Components, as in Fig. 12:
   full                      RNEA (all of eq. 18) + f_c, servo adds Kv* theta'_r (d)
 The model may differ from the plant's (``payload_kg``), to study model error.
 """
+
 from __future__ import annotations
 
 from typing import Literal, get_args
@@ -24,8 +25,7 @@ COMPONENTS: tuple[str, ...] = get_args(Components)
 
 
 class Feedforward:
-    def __init__(self, arm: Arm | ArmParams, components: Components = "full",
-                 payload_kg: float = 0.0) -> None:
+    def __init__(self, arm: Arm | ArmParams, components: Components = "full", payload_kg: float = 0.0) -> None:
         if components not in COMPONENTS:
             raise ValueError(f"components must be one of {COMPONENTS}, got {components!r}")
         self.components = components

@@ -30,6 +30,7 @@ targets tau and zeta are the direct-drive arm's, the gains are computed for the
 geared J and r^2 C. Where the gears alone already damp the joint below tau, the
 velocity gain is 0 (a negative Kv, positive velocity feedback, is not used).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -51,7 +52,7 @@ class JointGains:
 
     kp_v_per_rad: float
     kv_v_s_per_rad: float
-    inertia_kg_m2: float            # J_ii used for the design
+    inertia_kg_m2: float  # J_ii used for the design
     feedback_time_constant_s: float
     damping_factor: float
     kstar_nm_per_v: float
@@ -70,8 +71,10 @@ def inertia_at(arm: Arm | ArmParams, q: np.ndarray, payload_kg: float = 0.0) -> 
 def feedback_time_constants(params: ArmParams, inertia: np.ndarray) -> np.ndarray:
     """tau per joint: Table 4 for joints 1, 4, 6; the neighbour rule for 2, 3, 5."""
     ident = params.identification
-    listed = {params.index(n): (t_open, t_fb) for n, t_open, t_fb in
-              zip(ident.joints, ident.open_loop_time_constant_s, ident.feedback_time_constant_s)}
+    listed = {
+        params.index(n): (t_open, t_fb)
+        for n, t_open, t_fb in zip(ident.joints, ident.open_loop_time_constant_s, ident.feedback_time_constant_s)
+    }
     taus = np.empty(6)
     for i in range(6):
         if i in listed:
@@ -91,16 +94,17 @@ def position_gain(inertia: float, c_eff: float, kstar: float, zeta: float) -> fl
     """Kp = C'^2 / (4 zeta^2 J K*): damping factor zeta of J s^2 + C' s + K* Kp."""
     if not 0.0 < zeta:
         raise ValueError(f"damping factor must be > 0, got {zeta}")
-    return c_eff ** 2 / (4.0 * zeta ** 2 * inertia * kstar)
+    return c_eff**2 / (4.0 * zeta**2 * inertia * kstar)
 
 
-def design_gains(arm: Arm | ArmParams, q: np.ndarray, zeta: float = DEFAULT_DAMPING_FACTOR,
-                 payload_kg: float = 0.0) -> list[JointGains]:
+def design_gains(
+    arm: Arm | ArmParams, q: np.ndarray, zeta: float = DEFAULT_DAMPING_FACTOR, payload_kg: float = 0.0
+) -> list[JointGains]:
     """Kv and Kp of all six joints for the configuration q of the experiment."""
     arm = Arm.of(arm, payload_kg)
     params = arm.params
     inertia = arm.inertias(q)
-    direct = direct_drive_arm(params)            # the targets are the direct-drive arm's
+    direct = direct_drive_arm(params)  # the targets are the direct-drive arm's
     direct_inertia = inertia if direct == params else inertia_at(direct, q, payload_kg)
     taus = feedback_time_constants(direct, direct_inertia)
     out = []

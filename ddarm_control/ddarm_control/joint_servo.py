@@ -10,6 +10,7 @@ position, velocity)`` returns the command for that tick, or why it cannot answer
 same command (``repeat=True``) without advancing the law's state; an earlier tick is
 stale.
 """
+
 from __future__ import annotations
 
 from enum import Enum
@@ -22,29 +23,29 @@ from .trajectory import Sampled, window_row
 
 
 class Waiting(Enum):
-    STALE_STATE = "stale_state"                  # a state older than the last answered tick
-    REFERENCE = "waiting_reference"              # no reference (or window) for the tick yet
-    FEEDFORWARD = "waiting_feedforward"          # no feedforward for the tick of the current reference
+    STALE_STATE = "stale_state"  # a state older than the last answered tick
+    REFERENCE = "waiting_reference"  # no reference (or window) for the tick yet
+    FEEDFORWARD = "waiting_feedforward"  # no feedforward for the tick of the current reference
 
 
 class Command(NamedTuple):
     tick: int
     voltage: float
-    feedforward: float          # u_ff (V)
-    error: float                # theta_r - theta (rad)
+    feedforward: float  # u_ff (V)
+    error: float  # theta_r - theta (rad)
     brake_active: bool
     saturated: bool
     reference_position: float
     lag_state: float
-    reference_id: int           # the reference this command follows
-    repeat: bool = False        # the cached answer to a tick already answered
+    reference_id: int  # the reference this command follows
+    repeat: bool = False  # the cached answer to a tick already answered
 
 
 class _Feedforward(NamedTuple):
     reference_id: int
     start_tick: int
     end_tick: int
-    torque: np.ndarray            # tau_r of this joint, one per tick from start_tick
+    torque: np.ndarray  # tau_r of this joint, one per tick from start_tick
     add_velocity_term: bool
 
 
@@ -56,7 +57,7 @@ class JointServo:
         #: set when the feedforward node is known to be gone: answer on feedback alone
         self.feedforward_gone = False
         self.state = ServoState()
-        self.reference: Sampled | None = None        # this joint's columns (n x 1)
+        self.reference: Sampled | None = None  # this joint's columns (n x 1)
         self.reference_id: int | None = None
         self._ff: _Feedforward | None = None
         self.answered: Command | None = None
@@ -65,8 +66,14 @@ class JointServo:
         """This joint's columns of a reference or of its latest window (``Sampled.joint(i)``)."""
         self.reference, self.reference_id = reference, reference_id
 
-    def set_feedforward(self, reference_id: int, torque: np.ndarray, add_velocity_term: bool,
-                        start_tick: int | None = None, end_tick: int | None = None) -> None:
+    def set_feedforward(
+        self,
+        reference_id: int,
+        torque: np.ndarray,
+        add_velocity_term: bool,
+        start_tick: int | None = None,
+        end_tick: int | None = None,
+    ) -> None:
         """tau_r of this joint at ticks start_tick .. start_tick + len(torque) - 1 of the
         reference ``reference_id``, which ends at ``end_tick`` (defaults: the rows of the
         reference held, a whole reference)."""
@@ -97,9 +104,19 @@ class JointServo:
             return Waiting.FEEDFORWARD
         position_ref = float(ref.position[row, 0])
         tau_ff = float(ff.torque[ff_row]) if ff_row is not None else 0.0
-        u_ff = self.law.feedforward_voltage(tau_ff, float(ref.velocity[row, 0]),
-                                            ff.add_velocity_term if ff_row is not None else False)
+        u_ff = self.law.feedforward_voltage(
+            tau_ff, float(ref.velocity[row, 0]), ff.add_velocity_term if ff_row is not None else False
+        )
         self.state, out = self.law.step(self.state, position_ref, position, velocity, u_ff, self.dt)
-        self.answered = Command(tick, out.voltage, u_ff, out.error, out.brake_active, out.saturated,
-                                position_ref, self.state.lag_state, self.reference_id)
+        self.answered = Command(
+            tick,
+            out.voltage,
+            u_ff,
+            out.error,
+            out.brake_active,
+            out.saturated,
+            position_ref,
+            self.state.lag_state,
+            self.reference_id,
+        )
         return self.answered

@@ -17,6 +17,7 @@ discretised exactly for a sample-and-hold input (x+ = a x + b e). Anti-windup: w
 amplifier is saturated in the direction the compensator pushes, the state is frozen
 (conditional integration).
 """
+
 from __future__ import annotations
 
 import math
@@ -54,7 +55,7 @@ class LagCompensator:
 def position_loop_crossover(inertia: float, kv_star: float, kp_star: float) -> float:
     """w_c (rad/s) where |Kp* / (j w (J j w + Kv*))| = 1: J^2 w^4 + Kv*^2 w^2 = Kp*^2."""
     j2 = inertia * inertia
-    return math.sqrt((-kv_star ** 2 + math.sqrt(kv_star ** 4 + 4.0 * j2 * kp_star ** 2)) / (2.0 * j2))
+    return math.sqrt((-(kv_star**2) + math.sqrt(kv_star**4 + 4.0 * j2 * kp_star**2)) / (2.0 * j2))
 
 
 def compensated_loop(inertia: float, damping: float, kp_star: float, lag: LagCompensator) -> np.ndarray:
@@ -70,15 +71,17 @@ def stable_in_dead_band(inertia: float, back_emf_damping: float, kp_star: float,
     return bool(a2 * a1 > a3 * a0 and min(a3, a2, a1, a0) > 0)
 
 
-def slowest_time_constant(inertia: float, back_emf_damping: float, kv_star: float, kp_star: float,
-                          lag: LagCompensator | None) -> float:
+def slowest_time_constant(
+    inertia: float, back_emf_damping: float, kv_star: float, kp_star: float, lag: LagCompensator | None
+) -> float:
     """1 / the smallest decay rate of the closed loop (with the velocity loop, and
     inside its dead band: the slower of the two); without the lag, of J s^2 + Kv* s + Kp*."""
     if lag is None:
         rates = -np.roots([inertia, kv_star, kp_star]).real
     else:
-        rates = np.concatenate([-np.roots(compensated_loop(inertia, d, kp_star, lag)).real
-                                for d in (kv_star, back_emf_damping)])
+        rates = np.concatenate(
+            [-np.roots(compensated_loop(inertia, d, kp_star, lag)).real for d in (kv_star, back_emf_damping)]
+        )
     if not (rates > 0).all():
         raise ValueError("the closed loop is not stable")
     return float(1.0 / rates.min())

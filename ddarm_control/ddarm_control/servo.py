@@ -9,6 +9,7 @@ The position term is clipped to the position-signal range (speed_limit.py's
 assumption); f_brake is the velocity feedback with the speed-limit brake (5.3);
 C_lag the optional phase-lag compensator (7.1).
 """
+
 from __future__ import annotations
 
 import math
@@ -22,12 +23,12 @@ from .speed_limit import SpeedLimit
 @dataclass(frozen=True)
 class ServoConfig:
     joint_name: str
-    kp: float                 # V/rad
-    kv: float                 # V s/rad
-    kstar: float              # N m/V
-    back_emf_damping: float   # C, N m s/rad
-    input_limit: float        # V: amplifier input range
-    position_signal_limit: float   # V: range of the position term Kp e
+    kp: float  # V/rad
+    kv: float  # V s/rad
+    kstar: float  # N m/V
+    back_emf_damping: float  # C, N m s/rad
+    input_limit: float  # V: amplifier input range
+    position_signal_limit: float  # V: range of the position term Kp e
     speed_limit: SpeedLimit
     lag: LagCompensator | None = None
 
@@ -50,7 +51,7 @@ class ServoConfig:
 
 class ServoState(NamedTuple):
     lag_state: float = 0.0
-    last_velocity: float | None = None     # the previous period's velocity reading (the brake's)
+    last_velocity: float | None = None  # the previous period's velocity reading (the brake's)
 
 
 class ServoOutput(NamedTuple):
@@ -73,8 +74,9 @@ class ServoLaw:
         tau = tau_ff + (c.kv_star * velocity_ref if add_velocity_term else 0.0)
         return tau / c.kstar
 
-    def step(self, state: ServoState, position_ref: float, position: float, velocity: float,
-             u_ff: float, dt: float) -> tuple[ServoState, ServoOutput]:
+    def step(
+        self, state: ServoState, position_ref: float, position: float, velocity: float, u_ff: float, dt: float
+    ) -> tuple[ServoState, ServoOutput]:
         c = self.config
         error = position_ref - position
         shaped = c.lag.output(state.lag_state, error) if c.lag is not None else error
@@ -83,6 +85,6 @@ class ServoLaw:
         u = position_term - velocity_term + u_ff
         saturated = abs(u) > c.input_limit
         lag_state = state.lag_state
-        if c.lag is not None and not (saturated and u * error > 0):   # anti-windup
+        if c.lag is not None and not (saturated and u * error > 0):  # anti-windup
             lag_state = c.lag.next_state(state.lag_state, error, dt)
         return ServoState(lag_state, velocity), ServoOutput(u, u_ff, error, brake, saturated)

@@ -30,20 +30,20 @@ At a steady speed (v_p = |v|) this is exactly the curve above; a reference withi
 limit is never braked (tested up to the limit itself). Knee, v_full and h are ASSUMPTIONs
 of the data file (servo.*), each with its reason.
 """
+
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
 class SpeedLimit:
-    kv: float                     # V s/rad, normal velocity gain
-    brake_speed: float            # v_b (rad/s): the knee, start of the brake range
-    brake_factor: float           # F: gain multiplier beyond v_b
-    lookahead_periods: float = 0.0   # h: the brake looks at the speed this many periods ahead
-    quantum: float = 0.0             # q (rad/s): one step of the velocity reading
+    kv: float  # V s/rad, normal velocity gain
+    brake_speed: float  # v_b (rad/s): the knee, start of the brake range
+    brake_factor: float  # F: gain multiplier beyond v_b
+    lookahead_periods: float = 0.0  # h: the brake looks at the speed this many periods ahead
+    quantum: float = 0.0  # q (rad/s): one step of the velocity reading
 
     def predicted(self, v: float, v_prev: float) -> float:
         """v_p: the highest speed the joint may reach before a command acts (>= |v|)."""
@@ -58,9 +58,16 @@ class SpeedLimit:
         return self.kv * v + math.copysign(self.kv * (self.brake_factor - 1.0) * excess, v), True
 
 
-def design_speed_limit(kv: float, speed_limit: float, u_max: float, u_pos_max: float,
-                       knee_fraction: float, full_fraction: float, lookahead_periods: float,
-                       quantum: float = 0.0) -> SpeedLimit:
+def design_speed_limit(
+    kv: float,
+    speed_limit: float,
+    u_max: float,
+    u_pos_max: float,
+    knee_fraction: float,
+    full_fraction: float,
+    lookahead_periods: float,
+    quantum: float = 0.0,
+) -> SpeedLimit:
     """The brake with its knee at ``knee_fraction`` of the limit and f(v_full) =
     u_pos_max + u_max at v_full = ``full_fraction`` of the limit (F at least 1)."""
     if not full_fraction > knee_fraction:

@@ -10,11 +10,11 @@ One place decodes times into ticks, for every node and tool:
 ``stamp_ns(stamp)`` is a stamp's time in integer nanoseconds, ``cdr_stamp_ns(bytes)`` a
 serialized message's leading stamp (None where the bytes hold none).
 """
+
 from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-
 
 _LE = struct.Struct("<iI")
 _BE = struct.Struct(">iI")
@@ -55,7 +55,7 @@ class TickClock:
             raise ValueError(f"period_ns must be > 0, got {self.period_ns}")
 
     @classmethod
-    def from_rate(cls, rate_hz: float) -> "TickClock":
+    def from_rate(cls, rate_hz: float) -> TickClock:
         return cls(period_ns(rate_hz))
 
     @property

@@ -7,13 +7,15 @@ acceleration stay within the limits). ``sample(ticks, period)`` gives position,
 velocity and acceleration that are consistent (analytic derivatives), at exactly the
 tick times t_k = k * period, so every consumer sees the same numbers.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Literal, Union
+from typing import Literal
 
 import numpy as np
 
@@ -33,6 +35,7 @@ WINDOW_OVERLAP = 0.25
 
 def window_overlap(window_ticks: int) -> int:
     return int(window_ticks * WINDOW_OVERLAP)
+
 
 #: minimum-jerk s(x) = 10x^3 - 15x^4 + 6x^5: peak s' = 1.875, peak |s''| = 5.7735
 MIN_JERK_PEAK_SPEED = 1.875
@@ -93,8 +96,7 @@ class PointToPoint:
     duration_s: float
 
     @staticmethod
-    def fastest(joint: int, delta_rad: float, start_s: float, max_speed: float,
-                max_accel: float) -> "PointToPoint":
+    def fastest(joint: int, delta_rad: float, start_s: float, max_speed: float, max_accel: float) -> PointToPoint:
         """The shortest duration whose peak speed and acceleration are within limits."""
         d = abs(delta_rad)
         duration = max(MIN_JERK_PEAK_SPEED * d / max_speed, math.sqrt(MIN_JERK_PEAK_ACCEL * d / max_accel), 1e-3)
@@ -104,14 +106,14 @@ class PointToPoint:
         T = self.duration_s
         x = np.clip((t - self.start_s) / T, 0.0, 1.0)
         inside = (t > self.start_s) & (t < self.start_s + T)
-        s = x ** 3 * (10 - 15 * x + 6 * x * x)
-        sd = 30 * x ** 2 * (1 - x) ** 2 / T
-        sdd = 60 * x * (1 - x) * (1 - 2 * x) / T ** 2
+        s = x**3 * (10 - 15 * x + 6 * x * x)
+        sd = 30 * x**2 * (1 - x) ** 2 / T
+        sdd = 60 * x * (1 - x) * (1 - 2 * x) / T**2
         d = self.delta_rad
         return d * s, np.where(inside, d * sd, 0.0), np.where(inside, d * sdd, 0.0)
 
 
-Segment = Union[Step, Sinusoid, Ramp, PointToPoint]
+Segment = Step | Sinusoid | Ramp | PointToPoint
 
 
 def window_row(start_tick: int, num_samples: int, end_tick: int, tick: int) -> int | None:
@@ -138,7 +140,7 @@ class Sampled:
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
-    end_tick: int | None = None      # None: this window's own last tick (the whole reference)
+    end_tick: int | None = None  # None: this window's own last tick (the whole reference)
 
     @property
     def num_samples(self) -> int:
@@ -157,17 +159,24 @@ class Sampled:
         """Row for a tick, None when it lies in a later window of the reference (``window_row``)."""
         return window_row(self.start_tick, self.num_samples, self.last_tick, tick)
 
-    def joint(self, j: int) -> "Sampled":
+    def joint(self, j: int) -> Sampled:
         """One joint's columns (n x 1 copies): what a servo keeps of a long reference."""
-        return Sampled(self.start_tick, self.period_s, self.position[:, j:j + 1].copy(),
-                       self.velocity[:, j:j + 1].copy(), self.acceleration[:, j:j + 1].copy(), self.end_tick)
+        return Sampled(
+            self.start_tick,
+            self.period_s,
+            self.position[:, j : j + 1].copy(),
+            self.velocity[:, j : j + 1].copy(),
+            self.acceleration[:, j : j + 1].copy(),
+            self.end_tick,
+        )
 
-    def window(self, start_tick: int, num_samples: int) -> "Sampled":
+    def window(self, start_tick: int, num_samples: int) -> Sampled:
         """Ticks start_tick .. + num_samples - 1 of this reference, as a window of it."""
         a = start_tick - self.start_tick
         b = a + num_samples
-        return Sampled(start_tick, self.period_s, self.position[a:b], self.velocity[a:b],
-                       self.acceleration[a:b], self.last_tick)
+        return Sampled(
+            start_tick, self.period_s, self.position[a:b], self.velocity[a:b], self.acceleration[a:b], self.last_tick
+        )
 
 
 class WindowSchedule:
@@ -182,7 +191,7 @@ class WindowSchedule:
 
     def __init__(self, first_tick: int, end_tick: int, size: int, overlap: int) -> None:
         self.first, self.end, self.size, self.overlap = first_tick, end_tick, size, overlap
-        self.sent = -1                # the last window sent
+        self.sent = -1  # the last window sent
 
     def due(self, tick: int) -> list[tuple[int, int]]:
         """(start tick, samples) of the windows due by ``tick`` and not yet sent: the
@@ -236,14 +245,19 @@ def shape_preserving_slopes(times: np.ndarray, positions: np.ndarray) -> np.ndar
     or a flat step), otherwise the weighted harmonic mean of the neighbouring secants.
     With these slopes a Hermite cubic stays within its two waypoints on every interval."""
     from scipy.interpolate import PchipInterpolator
+
     return PchipInterpolator(times, positions, axis=0).derivative()(times)
 
 
-def interpolate_waypoints(times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None,
-                          t: np.ndarray, start_velocity: np.ndarray | None = None,
-                          accelerations: np.ndarray | None = None,
-                          start_acceleration: np.ndarray | None = None
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def interpolate_waypoints(
+    times: np.ndarray,
+    positions: np.ndarray,
+    velocities: np.ndarray | None,
+    t: np.ndarray,
+    start_velocity: np.ndarray | None = None,
+    accelerations: np.ndarray | None = None,
+    start_acceleration: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity and acceleration through waypoints at the times ``t``, by the
     fields the waypoints give (one row per waypoint):
 
@@ -263,6 +277,7 @@ def interpolate_waypoints(times: np.ndarray, positions: np.ndarray, velocities: 
     holds the last point).
     """
     from scipy.interpolate import BPoly, CubicHermiteSpline
+
     times = np.asarray(times, dtype=float)
     positions = np.asarray(positions, dtype=float)
     t = np.asarray(t, dtype=float)
@@ -278,8 +293,10 @@ def interpolate_waypoints(times: np.ndarray, positions: np.ndarray, velocities: 
     elif accelerations is None:
         spline = CubicHermiteSpline(times, positions, np.asarray(velocities, dtype=float), axis=0)
     else:
-        spline = BPoly.from_derivatives(times, np.stack([positions, np.asarray(velocities, dtype=float),
-                                                         np.asarray(accelerations, dtype=float)], axis=1))
+        spline = BPoly.from_derivatives(
+            times,
+            np.stack([positions, np.asarray(velocities, dtype=float), np.asarray(accelerations, dtype=float)], axis=1),
+        )
     inside = np.clip(t, times[0], times[-1])
     q, qd, qdd = spline(inside), spline.derivative(1)(inside), spline.derivative(2)(inside)
     after = t >= times[-1]
@@ -299,7 +316,7 @@ def held(sample, first_tick: int, end_tick: int, start_tick: int, num_samples: i
     return Sampled(start_tick, part.period_s, part.position[rows], part.velocity[rows], part.acceleration[rows])
 
 
-def fence(sample, schedule: "WindowSchedule", now: int, start_tick: int) -> Sampled:
+def fence(sample, schedule: WindowSchedule, now: int, start_tick: int) -> Sampled:
     """The reference of ``schedule`` (``sample(start, n)``) from ``now`` to the tick
     before ``start_tick`` only, as a window of a reference that goes on: a servo that
     holds it answers up to ``start_tick - 1`` and waits at ``start_tick`` for the next
@@ -308,7 +325,7 @@ def fence(sample, schedule: "WindowSchedule", now: int, start_tick: int) -> Samp
     return dataclasses.replace(before, end_tick=max(schedule.end, start_tick))
 
 
-def resumed(sample, schedule: "WindowSchedule", now: int) -> Sampled:
+def resumed(sample, schedule: WindowSchedule, now: int) -> Sampled:
     """The reference of ``schedule`` again from ``now`` to the end of the window it last
     sent (its last sample held after its end): what lifts a ``fence``."""
     w_start = schedule.first + max(schedule.sent, 0) * schedule.size
@@ -317,8 +334,14 @@ def resumed(sample, schedule: "WindowSchedule", now: int) -> Sampled:
     return dataclasses.replace(rows, end_tick=max(schedule.end, rows.last_tick))
 
 
-def follow_on(current: Sampled, start_tick: int, times_s: np.ndarray, positions: np.ndarray,
-              velocities: np.ndarray | None, accelerations: np.ndarray | None = None) -> Sampled:
+def follow_on(
+    current: Sampled,
+    start_tick: int,
+    times_s: np.ndarray,
+    positions: np.ndarray,
+    velocities: np.ndarray | None,
+    accelerations: np.ndarray | None = None,
+) -> Sampled:
     """A user's waypoints as the reference that takes over from ``current`` at
     ``start_tick``: it starts where (and as fast as) ``current`` is there, then goes
     through the waypoints (``interpolate_waypoints``), sampled at the ticks from the start.
@@ -338,8 +361,13 @@ def joined(before: Sampled, after: Sampled) -> Sampled:
     """``before`` and then ``after`` (which begins at the tick after ``before``'s last)."""
     if after.start_tick != before.start_tick + before.num_samples:
         raise ValueError(f"cannot join samples ending at tick {before.last_tick} to samples from {after.start_tick}")
-    return Sampled(before.start_tick, before.period_s, np.vstack([before.position, after.position]),
-                   np.vstack([before.velocity, after.velocity]), np.vstack([before.acceleration, after.acceleration]))
+    return Sampled(
+        before.start_tick,
+        before.period_s,
+        np.vstack([before.position, after.position]),
+        np.vstack([before.velocity, after.velocity]),
+        np.vstack([before.acceleration, after.acceleration]),
+    )
 
 
 @dataclass(frozen=True)
@@ -348,15 +376,15 @@ class SegmentSpec:
 
     type: Literal["step", "sinusoid", "ramp", "point_to_point"]
     joint: str
-    amplitude_deg: float = 0.0          # step size, sinusoid amplitude, p2p displacement
+    amplitude_deg: float = 0.0  # step size, sinusoid amplitude, p2p displacement
     frequency_hz: float = 0.0
     offset_deg: float = 0.0
     phase_deg: float = 0.0
-    speed_deg_s: float = 0.0            # ramp
+    speed_deg_s: float = 0.0  # ramp
     start_s: float = 0.0
-    stop_s: float | None = None         # ramp
-    duration_s: float | None = None     # point_to_point; None: fastest within limits
-    max_acceleration_deg_s2: float = 1000.0   # point_to_point sizing
+    stop_s: float | None = None  # ramp
+    duration_s: float | None = None  # point_to_point; None: fastest within limits
+    max_acceleration_deg_s2: float = 1000.0  # point_to_point sizing
 
     def segment(self, params: ArmParams) -> Segment:
         j = params.index(self.joint)
@@ -364,14 +392,16 @@ class SegmentSpec:
         if self.type == "step":
             return Step(j, r(self.amplitude_deg), self.start_s)
         if self.type == "sinusoid":
-            return Sinusoid(j, r(self.amplitude_deg), self.frequency_hz, r(self.offset_deg),
-                            r(self.phase_deg), self.start_s)
+            return Sinusoid(
+                j, r(self.amplitude_deg), self.frequency_hz, r(self.offset_deg), r(self.phase_deg), self.start_s
+            )
         if self.type == "ramp":
             return Ramp(j, r(self.speed_deg_s), self.start_s, math.inf if self.stop_s is None else self.stop_s)
         if self.duration_s is not None:
             return PointToPoint(j, r(self.amplitude_deg), self.start_s, self.duration_s)
-        return PointToPoint.fastest(j, r(self.amplitude_deg), self.start_s, float(params.speed_limit[j]),
-                                    r(self.max_acceleration_deg_s2))
+        return PointToPoint.fastest(
+            j, r(self.amplitude_deg), self.start_s, float(params.speed_limit[j]), r(self.max_acceleration_deg_s2)
+        )
 
 
 @dataclass(frozen=True, kw_only=True)

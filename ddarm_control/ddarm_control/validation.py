@@ -11,6 +11,7 @@ RNEA with friction) within the peak torques. Each limit is reported once per joi
 its peak, with the value and the time. A reference beyond a limit is REFUSED, not
 clipped: a clipped reference would silently differ from what the user asked for.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,17 +32,19 @@ def oversized_trajectory(size_bytes: int) -> str:
     """'' when a serialized trajectory of this size may hold MAX_POINTS points, else why not."""
     if size_bytes <= MAX_TRAJECTORY_BYTES:
         return ""
-    return (f"a message of {size_bytes / 1e6:.1f} MB: more than the {MAX_POINTS} accepted points "
-            f"can fill ({MAX_TRAJECTORY_BYTES / 1e6:.1f} MB); refused unread")
+    return (
+        f"a message of {size_bytes / 1e6:.1f} MB: more than the {MAX_POINTS} accepted points "
+        f"can fill ({MAX_TRAJECTORY_BYTES / 1e6:.1f} MB); refused unread"
+    )
 
 
 @dataclass(frozen=True)
 class TrajectoryArrays:
     """A trajectory as arrays in the arm's joint order (after ``reorder``)."""
 
-    times_s: np.ndarray                 # (n,)
-    positions: np.ndarray               # (n, 6)
-    velocities: np.ndarray | None       # (n, 6) or None
+    times_s: np.ndarray  # (n,)
+    positions: np.ndarray  # (n, 6)
+    velocities: np.ndarray | None  # (n, 6) or None
     accelerations: np.ndarray | None
 
 
@@ -63,8 +66,9 @@ def reorder(names: list[str], params: ArmParams) -> tuple[list[int] | None, list
     return [names.index(n) for n in known], []
 
 
-def validate_points(names: list[str], times: list[float], points: list[dict[str, list[float]]],
-                    params: ArmParams, torque_fn=None) -> tuple[TrajectoryArrays | None, list[str]]:
+def validate_points(
+    names: list[str], times: list[float], points: list[dict[str, list[float]]], params: ArmParams, torque_fn=None
+) -> tuple[TrajectoryArrays | None, list[str]]:
     """Validate raw waypoints (each a dict of positions/velocities/accelerations lists)."""
     if len(points) == 0:
         return None, ["empty trajectory: no points"]
@@ -87,8 +91,9 @@ def validate_points(names: list[str], times: list[float], points: list[dict[str,
             return None, [f"{field_name}: every point needs 0 or {n_cols} values, got lengths {sorted(lengths)}"]
         arrays[field_name] = np.array(rows, dtype=float)[:, order]
     t = np.asarray(times, dtype=float)
-    reasons = validate_arrays(TrajectoryArrays(t, arrays["positions"], arrays["velocities"],
-                                               arrays["accelerations"]), params, torque_fn)
+    reasons = validate_arrays(
+        TrajectoryArrays(t, arrays["positions"], arrays["velocities"], arrays["accelerations"]), params, torque_fn
+    )
     if reasons:
         return None, reasons
     return TrajectoryArrays(t, arrays["positions"], arrays["velocities"], arrays["accelerations"]), []
@@ -96,15 +101,20 @@ def validate_points(names: list[str], times: list[float], points: list[dict[str,
 
 def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -> list[str]:
     reasons: list[str] = []
-    for label, arr in (("time_from_start", traj.times_s), ("positions", traj.positions),
-                       ("velocities", traj.velocities), ("accelerations", traj.accelerations)):
+    for label, arr in (
+        ("time_from_start", traj.times_s),
+        ("positions", traj.positions),
+        ("velocities", traj.velocities),
+        ("accelerations", traj.accelerations),
+    ):
         if arr is not None and not np.all(np.isfinite(arr)):
             reasons.append(f"{label}: NaN or infinite values")
     if reasons:
         return reasons
     if traj.accelerations is not None and traj.velocities is None:
-        reasons.append("accelerations without velocities: a point gives positions, positions and velocities, "
-                       "or all three")
+        reasons.append(
+            "accelerations without velocities: a point gives positions, positions and velocities, or all three"
+        )
     if traj.times_s.size and np.any(np.diff(traj.times_s) <= 0):
         k = int(np.argmax(np.diff(traj.times_s) <= 0)) + 1
         reasons.append(f"time_from_start not strictly increasing at point {k}")
@@ -115,24 +125,30 @@ def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -
     bad = np.argwhere((traj.positions < low) | (traj.positions > high))
     if bad.size:
         k, j = bad[0]
-        reasons.append(f"point {k}: {names[j]} position {np.degrees(traj.positions[k, j]):.2f} deg "
-                       f"outside [{np.degrees(low[j]):.1f}, {np.degrees(high[j]):.1f}] deg")
+        reasons.append(
+            f"point {k}: {names[j]} position {np.degrees(traj.positions[k, j]):.2f} deg "
+            f"outside [{np.degrees(low[j]):.1f}, {np.degrees(high[j]):.1f}] deg"
+        )
     if traj.velocities is not None:
         bad = np.argwhere(np.abs(traj.velocities) > np.array(params.speed_limit))
         if bad.size:
             k, j = bad[0]
-            reasons.append(f"point {k}: {names[j]} speed {np.degrees(traj.velocities[k, j]):.1f} deg/s "
-                           f"beyond the {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)")
+            reasons.append(
+                f"point {k}: {names[j]} speed {np.degrees(traj.velocities[k, j]):.1f} deg/s "
+                f"beyond the {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)"
+            )
     if traj.accelerations is not None and torque_fn is not None and not reasons:
         vel = traj.velocities if traj.velocities is not None else np.zeros_like(traj.positions)
-        step = max(1, len(traj.times_s) // 2000)          # bound the cost on long trajectories
+        step = max(1, len(traj.times_s) // 2000)  # bound the cost on long trajectories
         for k in range(0, len(traj.times_s), step):
             tau = torque_fn(traj.positions[k], vel[k], traj.accelerations[k])
             over = np.flatnonzero(np.abs(tau) > np.array(params.peak_torque))
             if over.size:
                 j = over[0]
-                reasons.append(f"point {k}: {names[j]} needs {tau[j]:.1f} N m, beyond its "
-                               f"{params.peak_torque[j]:g} N m peak torque")
+                reasons.append(
+                    f"point {k}: {names[j]} needs {tau[j]:.1f} N m, beyond its "
+                    f"{params.peak_torque[j]:g} N m peak torque"
+                )
                 break
     return reasons
 
@@ -156,7 +172,7 @@ class ReferenceCheck:
         self.stride = total_rows // MAX_TORQUE_SAMPLES + 1 if total_rows > MAX_TORQUE_SAMPLES else 1
         self.rows_seen = 0
         self.not_finite: set[str] = set()
-        self.peaks: dict[str, list[tuple[float, float, float]]] = {}   # kind -> per joint (key, value, time)
+        self.peaks: dict[str, list[tuple[float, float, float]]] = {}  # kind -> per joint (key, value, time)
 
     def _keep(self, kind: str, key: np.ndarray, value: np.ndarray, times_s: np.ndarray) -> None:
         """Per joint, the largest ``key`` seen so far, with ``value`` and time there."""
@@ -166,12 +182,14 @@ class ReferenceCheck:
             if key[k, j] > best[j][0]:
                 best[j] = (float(key[k, j]), float(value[k, j]), float(times_s[k]))
 
-    def add(self, times_s: np.ndarray, position: np.ndarray, velocity: np.ndarray,
-            acceleration: np.ndarray | None) -> None:
+    def add(
+        self, times_s: np.ndarray, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray | None
+    ) -> None:
         first = self.rows_seen
         self.rows_seen += position.shape[0]
-        arrays = [("position", position), ("velocity", velocity)] + \
-            ([("acceleration", acceleration)] if acceleration is not None else [])
+        arrays = [("position", position), ("velocity", velocity)] + (
+            [("acceleration", acceleration)] if acceleration is not None else []
+        )
         bad = {label for label, a in arrays if not np.all(np.isfinite(a))}
         if bad or self.not_finite:
             self.not_finite |= bad
@@ -183,8 +201,15 @@ class ReferenceCheck:
         if self.torques is None or acceleration is None:
             return
         if self.stride > 1:
-            rows = np.unique(np.concatenate([np.arange(-first % self.stride, position.shape[0], self.stride),
-                                             np.argmax(speed, axis=0), np.argmax(np.abs(acceleration), axis=0)]))
+            rows = np.unique(
+                np.concatenate(
+                    [
+                        np.arange(-first % self.stride, position.shape[0], self.stride),
+                        np.argmax(speed, axis=0),
+                        np.argmax(np.abs(acceleration), axis=0),
+                    ]
+                )
+            )
         else:
             rows = np.arange(position.shape[0])
         tau = np.abs(np.asarray(self.torques(position[rows], velocity[rows], acceleration[rows])))
@@ -196,22 +221,37 @@ class ReferenceCheck:
             return [f"{', '.join(order)}: NaN or infinite values"]
         names, params = self.params.joint_names, self.params
         low, high = np.degrees(params.lower), np.degrees(params.upper)
-        reasons = [f"{names[j]} reaches {np.degrees(q):.2f} deg at t = {t:.3f} s, "
-                   f"outside its range [{low[j]:.1f}, {high[j]:.1f}] deg"
-                   for j, (excess, q, t) in enumerate(self.peaks.get("range", [])) if excess > 0]
+        reasons = [
+            f"{names[j]} reaches {np.degrees(q):.2f} deg at t = {t:.3f} s, "
+            f"outside its range [{low[j]:.1f}, {high[j]:.1f}] deg"
+            for j, (excess, q, t) in enumerate(self.peaks.get("range", []))
+            if excess > 0
+        ]
         limit = np.array(params.speed_limit)
-        reasons += [f"{names[j]} speed peaks at {np.degrees(v):.1f} deg/s at t = {t:.3f} s, "
-                    f"beyond its {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)"
-                    for j, (v, _, t) in enumerate(self.peaks.get("speed", [])) if v > limit[j] * (1 + 1e-9)]
+        reasons += [
+            f"{names[j]} speed peaks at {np.degrees(v):.1f} deg/s at t = {t:.3f} s, "
+            f"beyond its {params.joints[j].speed_limit_deg_s:g} deg/s limit (5.3)"
+            for j, (v, _, t) in enumerate(self.peaks.get("speed", []))
+            if v > limit[j] * (1 + 1e-9)
+        ]
         if reasons:
             return reasons
         peak = np.array(params.peak_torque)
-        return [f"{names[j]} needs {tau:.1f} N m at t = {t:.3f} s, beyond its {peak[j]:g} N m peak torque"
-                for j, (tau, _, t) in enumerate(self.peaks.get("torque", [])) if tau > peak[j]]
+        return [
+            f"{names[j]} needs {tau:.1f} N m at t = {t:.3f} s, beyond its {peak[j]:g} N m peak torque"
+            for j, (tau, _, t) in enumerate(self.peaks.get("torque", []))
+            if tau > peak[j]
+        ]
 
 
-def check_reference(times_s: np.ndarray, position: np.ndarray, velocity: np.ndarray,
-                    acceleration: np.ndarray | None, params: ArmParams, torques=None) -> list[str]:
+def check_reference(
+    times_s: np.ndarray,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray | None,
+    params: ArmParams,
+    torques=None,
+) -> list[str]:
     """Every limit on a sampled reference (n x 6 arrays at the times ``times_s``).
 
     ``torques(q, qd, qdd)`` gives the (m x 6) torques of m samples (``Feedforward.torques``

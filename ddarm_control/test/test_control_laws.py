@@ -1,4 +1,5 @@
 """Each control law against hand-computed values (sections 5-7)."""
+
 from __future__ import annotations
 
 import math
@@ -9,8 +10,15 @@ import pytest
 
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
 from ddarm_control.feedforward import Feedforward
-from ddarm_control.gains import (chatters, closed_loop_poles, design_gains, inertia_at,
-                                 position_gain, quantization_kv_limit, velocity_gain)
+from ddarm_control.gains import (
+    chatters,
+    closed_loop_poles,
+    design_gains,
+    inertia_at,
+    position_gain,
+    quantization_kv_limit,
+    velocity_gain,
+)
 from ddarm_control.lag_compensator import LagCompensator
 from ddarm_control.servo import ServoLaw, ServoState
 from ddarm_control.speed_limit import design_speed_limit, no_brake
@@ -24,10 +32,12 @@ Q_TABLE4 = np.radians([0.0, PARAMS.identification.table_4_theta_2_deg, 0, 0, 0, 
 
 
 def test_servo_law_matches_hand_computation():
-    cfg = servo_config(PARAMS, ControllerSpec(joints={"joint_4": JointControl(kp_v_per_rad=20.0,
-                                                                            kv_v_s_per_rad=3.0,
-                                                                            brake=False)}),
-                       "joint_4", Q_TABLE4)
+    cfg = servo_config(
+        PARAMS,
+        ControllerSpec(joints={"joint_4": JointControl(kp_v_per_rad=20.0, kv_v_s_per_rad=3.0, brake=False)}),
+        "joint_4",
+        Q_TABLE4,
+    )
     servo = ServoLaw(cfg)
     _, out = servo.step(ServoState(), 0.10, 0.08, 0.5, 0.25, 1e-3)
     assert out.voltage == pytest.approx(20.0 * 0.02 - 3.0 * 0.5 + 0.25)
@@ -48,8 +58,9 @@ def test_gain_design_reproduces_table_4_time_constants_on_the_single_link_model(
 
 def test_position_gain_gives_the_requested_damping_factor():
     for i, g in enumerate(design_gains(PARAMS, Q_TABLE4, zeta=0.95)):
-        poles = closed_loop_poles(g.inertia_kg_m2, PARAMS.back_emf_damping[i], PARAMS.kstar[i],
-                                  g.kp_v_per_rad, g.kv_v_s_per_rad)
+        poles = closed_loop_poles(
+            g.inertia_kg_m2, PARAMS.back_emf_damping[i], PARAMS.kstar[i], g.kp_v_per_rad, g.kv_v_s_per_rad
+        )
         wn = math.sqrt(np.prod(np.abs(poles)))
         zeta = -np.real(poles).sum() / (2 * wn)
         assert zeta == pytest.approx(0.95, rel=1e-6)
@@ -68,11 +79,19 @@ def test_quantization_limit_on_kv():
 def test_brake_is_fig_7_s_curve_at_a_steady_speed_and_cancels_the_largest_position_signal():
     """Knee at the limit (3 rad/s), full brake at 1.01 of it: f(v_full) = u_pos_max + u_max
     = 25 V; below the knee the plain Kv v; symmetric in v."""
-    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0,
-                               knee_fraction=1.0, full_fraction=1.01, lookahead_periods=3.0, quantum=0.02)
+    brake = design_speed_limit(
+        kv=2.0,
+        speed_limit=3.0,
+        u_max=5.0,
+        u_pos_max=20.0,
+        knee_fraction=1.0,
+        full_fraction=1.01,
+        lookahead_periods=3.0,
+        quantum=0.02,
+    )
     assert brake.feedback(3.03, 3.03) == (pytest.approx(25.0), True)
     assert brake.feedback(-3.03, -3.03) == (pytest.approx(-25.0), True)
-    assert brake.feedback(3.0, 3.0) == (6.0, False)            # at the limit: not braked
+    assert brake.feedback(3.0, 3.0) == (6.0, False)  # at the limit: not braked
     assert brake.feedback(0.5) == (1.0, False)
     # Fig. 7: straight lines of slope Kv, then F Kv, meeting at the knee
     v1, v2 = 3.01, 3.02
@@ -87,8 +106,16 @@ def test_the_brake_looks_ahead_by_the_reading_s_last_change_beyond_one_quantum()
     """h = 3 periods, quantum 0.02 rad/s: 2.9 rad/s after a change of 0.06 may be
     2.9 + 3 (0.06 - 0.02) = 3.02 before the command acts (braked, rising or falling);
     after a change of one quantum (the quantizer alone) or none, 2.9 is 2.9 (not braked)."""
-    brake = design_speed_limit(kv=2.0, speed_limit=3.0, u_max=5.0, u_pos_max=20.0, knee_fraction=1.0,
-                               full_fraction=1.01, lookahead_periods=3.0, quantum=0.02)
+    brake = design_speed_limit(
+        kv=2.0,
+        speed_limit=3.0,
+        u_max=5.0,
+        u_pos_max=20.0,
+        knee_fraction=1.0,
+        full_fraction=1.01,
+        lookahead_periods=3.0,
+        quantum=0.02,
+    )
     extra = 2.0 * (brake.brake_factor - 1.0) * 0.02
     for v_prev in (2.84, 2.96):
         u, braked = brake.feedback(2.9, v_prev)
@@ -96,26 +123,27 @@ def test_the_brake_looks_ahead_by_the_reading_s_last_change_beyond_one_quantum()
     assert brake.feedback(-2.9, -2.84) == (pytest.approx(-2.0 * 2.9 - extra), True)
     for v_prev in (2.9, 2.88, 2.92):
         assert brake.feedback(2.9, v_prev) == (pytest.approx(5.8), False)
-    assert brake.feedback(2.99, 2.97) == (pytest.approx(5.98), False)     # at the limit, steady
+    assert brake.feedback(2.99, 2.97) == (pytest.approx(5.98), False)  # at the limit, steady
 
 
 def test_lag_compensator_dc_gain_ratio_is_10_and_crossover_is_untouched():
     lag = LagCompensator(zero_rad_s=1.0, ratio=10.0)
     assert lag.dc_gain() == pytest.approx(10.0)
     x, e = 0.0, 1.0
-    for _ in range(200_000):                       # 200 s: far past the 10 s pole
+    for _ in range(200_000):  # 200 s: far past the 10 s pole
         x = lag.next_state(x, e, 1e-3)
     assert lag.output(x, e) == pytest.approx(10.0, rel=1e-6)
-    w = 10.0 * lag.zero_rad_s                      # a decade above the zero
+    w = 10.0 * lag.zero_rad_s  # a decade above the zero
     g = abs((1j * w + lag.zero_rad_s) / (1j * w + lag.pole_rad_s))
     assert g == pytest.approx(1.0, abs=0.01)
 
 
 def test_lag_state_is_frozen_while_saturated_in_the_pushing_direction():
-    cfg = servo_config(PARAMS, ControllerSpec(joints={"joint_6": JointControl(lag_compensator=True)}),
-                       "joint_6", Q_TABLE4)
+    cfg = servo_config(
+        PARAMS, ControllerSpec(joints={"joint_6": JointControl(lag_compensator=True)}), "joint_6", Q_TABLE4
+    )
     servo = ServoLaw(cfg)
-    state, out = servo.step(ServoState(), 1.0, 0.0, 0.0, 0.0, 1e-3)     # huge error: saturated
+    state, out = servo.step(ServoState(), 1.0, 0.0, 0.0, 0.0, 1e-3)  # huge error: saturated
     assert out.saturated and state.lag_state == 0.0
     state, out = servo.step(ServoState(), 1e-4, 0.0, 0.0, 0.0, 1e-3)
     assert not out.saturated and state.lag_state > 0.0
@@ -131,8 +159,9 @@ def test_feedforward_full_equals_rnea_plus_friction_of_the_plant_model():
         expected = pin.rnea(model, data, q, v, a) + PARAMS.coulomb_friction * np.sign(v) + PARAMS.viscous_friction * v
         np.testing.assert_allclose(ff.torque(q, v, a), expected, atol=1e-12)
     q = rng.uniform(-1, 1, 6)
-    np.testing.assert_allclose(Feedforward(PARAMS, "gravity").torque(q, np.ones(6), np.ones(6)),
-                               pin.computeGeneralizedGravity(model, data, q))
+    np.testing.assert_allclose(
+        Feedforward(PARAMS, "gravity").torque(q, np.ones(6), np.ones(6)), pin.computeGeneralizedGravity(model, data, q)
+    )
     assert not Feedforward(PARAMS, "gravity").add_velocity_term
     assert Feedforward(PARAMS, "gravity+damping+coulomb").add_velocity_term
     assert np.all(Feedforward(PARAMS, "none").torque(q, q, q) == 0)
@@ -141,17 +170,20 @@ def test_feedforward_full_equals_rnea_plus_friction_of_the_plant_model():
 
 
 def test_trajectory_samples_are_consistent():
-    ref = Reference((0.1,) * 6, (Sinusoid(3, 0.4, 1.5, 0.2), PointToPoint.fastest(5, 1.0, 0.1, 6.0, 50.0),
-                                 Step(0, 0.05, 0.2)))
+    ref = Reference(
+        (0.1,) * 6, (Sinusoid(3, 0.4, 1.5, 0.2), PointToPoint.fastest(5, 1.0, 0.1, 6.0, 50.0), Step(0, 0.05, 0.2))
+    )
     s = ref.sample(2001, 1e-3)
     dt = 1e-3
     for j in (3, 5):
         np.testing.assert_allclose(np.gradient(s.position[:, j], dt)[5:-5], s.velocity[5:-5, j], atol=2e-3)
-        np.testing.assert_allclose(np.gradient(s.velocity[:, j], dt)[5:-5], s.acceleration[5:-5, j], atol=0.5)  # 1 % of peak
+        np.testing.assert_allclose(
+            np.gradient(s.velocity[:, j], dt)[5:-5], s.acceleration[5:-5, j], atol=0.5
+        )  # 1 % of peak
     assert np.abs(s.velocity[:, 5]).max() <= 6.0 + 1e-9
     assert np.abs(s.acceleration[:, 5]).max() <= 50.0 + 1e-6
     assert s.position[150, 0] == pytest.approx(0.1) and s.position[250, 0] == pytest.approx(0.15)
-    assert s.index(-5) == 0 and s.index(10 ** 6) == s.num_samples - 1
+    assert s.index(-5) == 0 and s.index(10**6) == s.num_samples - 1
 
 
 def test_waypoints_with_velocities_pass_through_positions_and_velocities():
@@ -189,8 +221,11 @@ def test_positions_only_waypoints_never_leave_the_range_of_their_neighbours():
     through 0, 30, 0, 30 deg went to 34 deg): checked on a zigzag, a plateau and random
     waypoints, sample by sample against the two waypoints of each interval."""
     rng = np.random.default_rng(7)
-    cases = [np.radians([0.0, 30.0, 0.0, 30.0, 0.0]), np.radians([0.0, 10.0, 10.0, 10.0, -5.0]),
-             *(np.radians(rng.uniform(-90, 90, 6)) for _ in range(20))]
+    cases = [
+        np.radians([0.0, 30.0, 0.0, 30.0, 0.0]),
+        np.radians([0.0, 10.0, 10.0, 10.0, -5.0]),
+        *(np.radians(rng.uniform(-90, 90, 6)) for _ in range(20)),
+    ]
     for waypoints in cases:
         times = np.cumsum(np.r_[0.0, rng.uniform(0.05, 0.5, waypoints.size - 1)])
         pos = np.zeros((waypoints.size, 6))
@@ -213,9 +248,9 @@ def test_waypoints_with_accelerations_pass_through_all_three():
     q, qd, qdd = interpolate_waypoints(times, pos, vel, t, accelerations=acc)
     for k, tick in enumerate((0, 500, 1200)):
         assert (q[tick, 2], qd[tick, 2]) == (pytest.approx(pos[k, 2], abs=1e-12), pytest.approx(vel[k, 2], abs=1e-9))
-        if tick < 1200:                      # after the last point the reference holds: qdd 0
+        if tick < 1200:  # after the last point the reference holds: qdd 0
             assert qdd[tick, 2] == pytest.approx(acc[k, 2], abs=1e-9)
-    away = np.abs(np.arange(2, 1198) - 500) > 3          # the jerk steps at a waypoint
+    away = np.abs(np.arange(2, 1198) - 500) > 3  # the jerk steps at a waypoint
     np.testing.assert_allclose(np.gradient(qd[:1200, 2], 1e-3)[2:-2][away], qdd[2:1198, 2][away], atol=1e-3)
 
 
@@ -239,20 +274,21 @@ def test_check_reference_names_each_limit_at_its_peak():
     assert any(r.startswith("joint_6 needs 69.4 N m at t = 0.060 s, beyond its 6.8 N m") for r in reasons)
 
 
-@pytest.mark.parametrize("max_samples", [10 ** 9, 97])
+@pytest.mark.parametrize("max_samples", [10**9, 97])
 def test_a_reference_checked_window_by_window_gives_the_whole_reference_s_reasons(monkeypatch, max_samples):
     """A long run's reference is checked in windows (ReferenceCheck): any cut into windows
     gives the reasons the whole reference gives, at the same peaks and times; with the
     torque check subsampled (97 rows) it names the same joints, at torques at least as high
     (each window adds its own peak rows)."""
     import ddarm_control.validation as validation
+
     monkeypatch.setattr(validation, "MAX_TORQUE_SAMPLES", max_samples)
     rng = np.random.default_rng(4)
     n = 1000
     t = np.arange(n) * 1e-3
     q, qd, qdd = rng.normal(0, 0.5, (n, 6)), rng.normal(0, 2.0, (n, 6)), rng.normal(0, 300.0, (n, 6))
     ff = Feedforward(PARAMS, "full")
-    cases = [(q, qd, qdd), (q * 0.1, qd * 0.01, qdd)]      # range and speed; then torques alone
+    cases = [(q, qd, qdd), (q * 0.1, qd * 0.01, qdd)]  # range and speed; then torques alone
     for arrays in cases:
         whole = check_reference(t, *arrays, PARAMS, ff.torques)
         assert whole, "the case must break a limit"
@@ -260,9 +296,9 @@ def test_a_reference_checked_window_by_window_gives_the_whole_reference_s_reason
             check = validation.ReferenceCheck(PARAMS, ff.torques, n)
             for a, b in zip([0, *cuts], [*cuts, n]):
                 check.add(t[a:b], *(x[a:b] for x in arrays))
-            if max_samples > n or " needs " not in whole[0]:      # range and speed: every row
+            if max_samples > n or " needs " not in whole[0]:  # range and speed: every row
                 assert check.reasons() == whole, cuts
-            else:   # subsampled: each window's peak rows are a superset of the whole's, never fewer
+            else:  # subsampled: each window's peak rows are a superset of the whole's, never fewer
                 named = {r.split(" needs ")[0]: float(r.split(" needs ")[1].split()[0]) for r in whole}
                 found = {r.split(" needs ")[0]: float(r.split(" needs ")[1].split()[0]) for r in check.reasons()}
                 assert all(found.get(j, -1) >= tau for j, tau in named.items()), (cuts, named, found)
@@ -274,17 +310,20 @@ def test_a_reference_checked_window_by_window_gives_the_whole_reference_s_reason
     assert check.reasons() == ["velocity: NaN or infinite values"]
 
 
-@pytest.mark.parametrize("case,expect", [
-    ("nan", "NaN or infinite"),
-    ("times", "not strictly increasing"),
-    ("range", "outside"),
-    ("speed", "beyond the 180 deg/s limit"),
-    ("names_missing", "missing joints"),
-    ("names_unknown", "unknown joint names"),
-    ("names_dup", "duplicated joint names"),
-    ("length", "every point needs 6 values"),
-    ("empty", "empty trajectory"),
-])
+@pytest.mark.parametrize(
+    "case,expect",
+    [
+        ("nan", "NaN or infinite"),
+        ("times", "not strictly increasing"),
+        ("range", "outside"),
+        ("speed", "beyond the 180 deg/s limit"),
+        ("names_missing", "missing joints"),
+        ("names_unknown", "unknown joint names"),
+        ("names_dup", "duplicated joint names"),
+        ("length", "every point needs 6 values"),
+        ("empty", "empty trajectory"),
+    ],
+)
 def test_validator_gives_reasons(case, expect):
     names = list(PARAMS.joint_names)
     points = [{"positions": [0.0] * 6}, {"positions": [0.1] * 6}]

@@ -1,6 +1,7 @@
 """The computed-torque feedforward (eq. 18) against eq. (3) formed a second way: the
 Lagrangian from the DH frames and Table 2 (ddarm_description.lagrangian), not the URDF
 and Pinocchio; each component set of Fig. 12 by value."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,8 +13,7 @@ from ddarm_description.params import load_arm_params
 
 PARAMS = load_arm_params()
 RNG = np.random.default_rng(20261214)
-SAMPLES = [(RNG.uniform(PARAMS.lower, PARAMS.upper), RNG.normal(0, 1.5, 6), RNG.normal(0, 5.0, 6))
-           for _ in range(8)]
+SAMPLES = [(RNG.uniform(PARAMS.lower, PARAMS.upper), RNG.normal(0, 1.5, 6), RNG.normal(0, 5.0, 6)) for _ in range(8)]
 
 
 def friction(qd: np.ndarray) -> np.ndarray:

@@ -1,5 +1,6 @@
 """The servo core shared by the servo node and ``ddarm simulate`` (joint_servo.py), and
 the one tick clock (ticks.py)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,9 +30,9 @@ def test_waits_for_a_reference_and_its_feedforward():
     assert s.answer(0, 0.0, 0.0) is Waiting.REFERENCE
     s.set_reference(hold(0.1), 1)
     assert s.answer(0, 0.0, 0.0) is Waiting.FEEDFORWARD
-    s.set_feedforward(2, np.zeros(10), False)                    # for another reference
+    s.set_feedforward(2, np.zeros(10), False)  # for another reference
     assert s.answer(0, 0.0, 0.0) is Waiting.FEEDFORWARD
-    s.feedforward_gone = True                                    # the node is gone: feedback alone
+    s.feedforward_gone = True  # the node is gone: feedback alone
     assert s.answer(0, 0.0, 0.0).feedforward == 0.0
 
 
@@ -44,13 +45,28 @@ def test_at_rest_on_target_the_voltage_is_the_feedforward_torque_over_kstar():
 
 
 def test_a_tick_is_answered_once_and_repeated_without_advancing_the_state():
-    s = JointServo(ServoLaw(servo_config(PARAMS, ControllerSpec(joints={"joint_1": __import__(
-        "ddarm_control.controller", fromlist=["JointControl"]).JointControl(lag_compensator=True)}),
-        "joint_1", Q)), 0.001, require_feedforward=False)
+    s = JointServo(
+        ServoLaw(
+            servo_config(
+                PARAMS,
+                ControllerSpec(
+                    joints={
+                        "joint_1": __import__("ddarm_control.controller", fromlist=["JointControl"]).JointControl(
+                            lag_compensator=True
+                        )
+                    }
+                ),
+                "joint_1",
+                Q,
+            )
+        ),
+        0.001,
+        require_feedforward=False,
+    )
     s.set_reference(hold(0.1), 1)
     first = s.answer(0, 0.0, 0.0)
     lag = s.state.lag_state
-    again = s.answer(0, 0.05, 0.0)                               # a re-sent state
+    again = s.answer(0, 0.05, 0.0)  # a re-sent state
     assert again.repeat and again.voltage == first.voltage and s.state.lag_state == lag and lag != 0.0
     assert s.answer(1, 0.0, 0.0).tick == 1 and s.state.lag_state != lag
     assert s.answer(0, 0.0, 0.0) is Waiting.STALE_STATE
@@ -69,9 +85,11 @@ def test_a_joint_s_own_damping_factor_designs_its_gains():
     """controller.joints.<joint>.damping_factor overrides the controller's for that joint
     only (Fig. 9's panels): its Kp is the design for that zeta, the others keep 0.95."""
     import numpy as np
+
     from ddarm_control.controller import ControllerSpec, JointControl, servo_config
     from ddarm_control.gains import design_gains
     from ddarm_description.params import load_arm_params
+
     arm = load_arm_params()
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
     spec = ControllerSpec(0.95, None, {"joint_1": JointControl(damping_factor=1.1)})
@@ -94,15 +112,15 @@ def test_a_tick_past_the_window_waits_for_the_next_one_and_the_end_holds():
     s.set_reference(window(0, 10, 24), 1)
     s.set_feedforward(1, np.full(10, 1.0), False, 0, 24)
     assert s.answer(9, 0.0, 0.0).reference_position == pytest.approx(9e-3)
-    assert s.answer(10, 0.0, 0.0) is Waiting.REFERENCE                 # not 9 mrad again
-    s.set_reference(window(8, 10, 24), 1)                             # the next window (overlapping)
-    assert s.answer(10, 0.0, 0.0) is Waiting.FEEDFORWARD              # its torques not yet here
+    assert s.answer(10, 0.0, 0.0) is Waiting.REFERENCE  # not 9 mrad again
+    s.set_reference(window(8, 10, 24), 1)  # the next window (overlapping)
+    assert s.answer(10, 0.0, 0.0) is Waiting.FEEDFORWARD  # its torques not yet here
     s.set_feedforward(1, np.full(10, 2.0), False, 8, 24)
     out = s.answer(10, 0.0, 0.0)
     assert out.reference_position == pytest.approx(10e-3) and out.feedforward == pytest.approx(2.0 / PARAMS.kstar[3])
-    s.set_reference(window(16, 9, 24), 1)                             # the last window: 16..24
+    s.set_reference(window(16, 9, 24), 1)  # the last window: 16..24
     s.set_feedforward(1, np.full(9, 3.0), False, 16, 24)
-    assert s.answer(30, 0.0, 0.0).reference_position == pytest.approx(24e-3)    # after the end it holds
+    assert s.answer(30, 0.0, 0.0).reference_position == pytest.approx(24e-3)  # after the end it holds
 
 
 def test_the_window_schedule_sends_each_window_when_the_clock_reaches_it():
@@ -110,15 +128,16 @@ def test_the_window_schedule_sends_each_window_when_the_clock_reaches_it():
     over ticks 0..600, each sent once when the clock reaches its start; together they hold
     every tick, and each holds the next window's first 10 ticks."""
     from ddarm_control.trajectory import WindowSchedule
+
     plan = WindowSchedule(0, 600, 50, 10)
     sent = {tick: plan.due(tick) for tick in range(0, 700)}
     windows = [w for tick in sorted(sent) for w in sent[tick]]
     assert sent[0] == [(0, 60)] and sent[49] == [] and sent[50] == [(50, 60)]
-    assert windows[-1] == (550, 51) and len(windows) == 12                 # 550..600, the end
+    assert windows[-1] == (550, 51) and len(windows) == 12  # 550..600, the end
     covered = set().union(*(range(a, a + n) for a, n in windows))
     assert covered == set(range(601))
     assert all(a + n - 1 >= b + 9 for (a, n), (b, _) in zip(windows, windows[1:]))
-    late = WindowSchedule(100, 120, 50, 10)        # a user's reference from tick 100: one window
+    late = WindowSchedule(100, 120, 50, 10)  # a user's reference from tick 100: one window
     assert late.due(90) == [(100, 21)] and late.due(200) == []
 
 
@@ -129,11 +148,12 @@ def test_a_fenced_reference_holds_the_servo_at_the_start_tick_and_the_take_over_
     samples up to the start, gives the servo the old reference there (no jump) and the
     new one from the start tick."""
     from ddarm_control.trajectory import Reference, Sinusoid, WindowSchedule, fence, joined, resumed
+
     period = 0.001
-    old = Reference((0.0,) * 6, (Sinusoid(3, 0.2, 1.0),))           # a moving reference
+    old = Reference((0.0,) * 6, (Sinusoid(3, 0.2, 1.0),))  # a moving reference
     schedule = WindowSchedule(0, 2000, 8192, 2048)
     schedule.due(0)
-    sample = lambda a, n: old.sample(n, period, a)                # noqa: E731
+    sample = lambda a, n: old.sample(n, period, a)  # noqa: E731
     now, start = 300, 400
     s = servo(require_feedforward=False)
     s.set_reference(fence(sample, schedule, now, start).joint(3), 1)
@@ -142,20 +162,22 @@ def test_a_fenced_reference_holds_the_servo_at_the_start_tick_and_the_take_over_
     assert s.answer(start, 0.0, 0.0) is Waiting.REFERENCE
     lifted = servo(require_feedforward=False)
     lifted.set_reference(resumed(sample, schedule, now).joint(3), 1)
-    assert all(not isinstance(lifted.answer(k, 0.0, 0.0), Waiting) for k in range(now, 2100))   # on, and held
+    assert all(not isinstance(lifted.answer(k, 0.0, 0.0), Waiting) for k in range(now, 2100))  # on, and held
     new_part = Sampled(start, period, np.full((50, 6), 0.5), np.zeros((50, 6)), np.zeros((50, 6)))
     guard = fence(sample, schedule, now, start)
     taken = servo(require_feedforward=False)
-    taken.set_reference(joined(Sampled(now, period, guard.position, guard.velocity, guard.acceleration),
-                               new_part).joint(3), 2)
+    taken.set_reference(
+        joined(Sampled(now, period, guard.position, guard.velocity, guard.acceleration), new_part).joint(3), 2
+    )
     assert taken.answer(now + 20, 0.0, 0.0).reference_position == pytest.approx(
-        old.sample(1, period, now + 20).position[0, 3])                          # before the start: the old one's
-    assert taken.answer(start, 0.0, 0.0).reference_position == 0.5             # from it: the new one's
+        old.sample(1, period, now + 20).position[0, 3]
+    )  # before the start: the old one's
+    assert taken.answer(start, 0.0, 0.0).reference_position == 0.5  # from it: the new one's
     # after the old reference's end a fence still holds the servo at the start tick
     late = fence(sample, schedule, 2500, 2600)
     assert late.row(2599) == 99 and late.row(2600) is None
     lifted_late = resumed(sample, schedule, 2500)
-    assert lifted_late.row(2600) == 0                                          # lifted there: it holds
+    assert lifted_late.row(2600) == 0  # lifted there: it holds
     # a window never says its reference ends before its own last row (a message that did
     # was refused by every servo, which then waited at the fence for ever)
     for window in (late, lifted_late, resumed(sample, schedule, now)):

@@ -1,4 +1,5 @@
 """One exception root for DDArm (and one warning root); subclasses carry the data that explain them."""
+
 from __future__ import annotations
 
 

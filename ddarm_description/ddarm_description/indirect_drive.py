@@ -8,6 +8,7 @@ transmission friction f_T. Everything downstream (Plant, gain design, feedforwar
 reads the returned ArmParams as it reads the direct-drive one, so both arms run
 "under the same control design".
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -25,10 +26,15 @@ def link_inertia(params: ArmParams, q: np.ndarray) -> np.ndarray:
 
 def direct_drive_arm(params: ArmParams) -> ArmParams:
     """The arm with every transmission removed (r = 1): the data file's arm."""
-    return _with_actuators(params, [dataclasses.replace(j.actuator, gear_ratio=1.0,
-                                                        transmission_inertia_kg_m2=0.0,
-                                                        transmission_friction_nm=0.0)
-                                    for j in params.joints])
+    return _with_actuators(
+        params,
+        [
+            dataclasses.replace(
+                j.actuator, gear_ratio=1.0, transmission_inertia_kg_m2=0.0, transmission_friction_nm=0.0
+            )
+            for j in params.joints
+        ],
+    )
 
 
 def indirect_drive_arm(params: ArmParams, gear_ratio: float | None = None) -> ArmParams:
@@ -41,10 +47,14 @@ def indirect_drive_arm(params: ArmParams, gear_ratio: float | None = None) -> Ar
     actuators = []
     for i, joint in enumerate(params.joints):
         act = joint.actuator
-        actuators.append(dataclasses.replace(
-            act, gear_ratio=r,
-            transmission_inertia_kg_m2=float(j_l[i]) / r ** 2,                      # eq. (17)
-            transmission_friction_nm=spec.transmission_friction_fraction_of_peak * r * act.peak_torque_nm))
+        actuators.append(
+            dataclasses.replace(
+                act,
+                gear_ratio=r,
+                transmission_inertia_kg_m2=float(j_l[i]) / r**2,  # eq. (17)
+                transmission_friction_nm=spec.transmission_friction_fraction_of_peak * r * act.peak_torque_nm,
+            )
+        )
     return _with_actuators(params, actuators)
 
 

@@ -10,6 +10,7 @@ The derivatives are central finite differences (step 1e-6 rad): slow and approxi
 (~1e-6 relative), and independent of the model the simulator uses, which is what the
 tests that check the Pinocchio model and the feedforward against it need.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,15 +40,18 @@ def mass_matrix(params: ArmParams, q: np.ndarray) -> np.ndarray:
 
 def potential(params: ArmParams, q: np.ndarray) -> float:
     frames = dh_frames(params, q)
-    return float(sum(j.link.mass_kg * params.gravity_m_s2 * (f[:3, 3] + f[:3, :3] @ np.array(j.link.com_m))[2]
-                     for j, f in zip(params.joints, frames[1:])))
+    return float(
+        sum(
+            j.link.mass_kg * params.gravity_m_s2 * (f[:3, 3] + f[:3, :3] @ np.array(j.link.com_m))[2]
+            for j, f in zip(params.joints, frames[1:])
+        )
+    )
 
 
 def gravity(params: ArmParams, q: np.ndarray) -> np.ndarray:
     """dU/dq."""
     q = np.asarray(q, dtype=float)
-    return np.array([(potential(params, q + EPS * e) - potential(params, q - EPS * e)) / (2 * EPS)
-                     for e in np.eye(6)])
+    return np.array([(potential(params, q + EPS * e) - potential(params, q - EPS * e)) / (2 * EPS) for e in np.eye(6)])
 
 
 def coriolis(params: ArmParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

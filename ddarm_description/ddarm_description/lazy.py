@@ -1,9 +1,11 @@
 """Lazy package exports (PEP 562): ``import ddarm_sim`` loads nothing heavy; the first
 use of ``ddarm_sim.simulate`` imports the module that defines it."""
+
 from __future__ import annotations
 
 import importlib
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 
 def lazy_exports(package: str, exports: dict[str, str]) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
@@ -11,6 +13,7 @@ def lazy_exports(package: str, exports: dict[str, str]) -> tuple[Callable[[str],
 
     ``exports`` maps each public name to the module that defines it.
     """
+
     def __getattr__(name: str) -> Any:
         module = exports.get(name)
         if module is None:

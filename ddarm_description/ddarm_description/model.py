@@ -16,6 +16,7 @@ along -z0 (eq. 2); an optional payload (section 2: at most 6 kg including the gr
 is a point mass on the z6 axis at the data file's ``payload.tip_offset_m`` from the tip
 frame ``dh_frame_6``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -32,25 +33,24 @@ from .paths import urdf_path
 TIP_FRAME = "dh_frame_6"
 
 
-def build_model(params: ArmParams | None = None, payload_kg: float = 0.0,
-                urdf: Path | str | None = None) -> pin.Model:
+def build_model(params: ArmParams | None = None, payload_kg: float = 0.0, urdf: Path | str | None = None) -> pin.Model:
     """A fresh Pinocchio model of the arm, with an optional tip payload."""
     params = params or load_arm_params()
     if not 0.0 <= payload_kg <= params.payload.max_kg:
-        raise ConfigError("build_model", "payload_kg",
-                          f"{payload_kg} kg outside [0, {params.payload.max_kg}] kg (section 2)")
+        raise ConfigError(
+            "build_model", "payload_kg", f"{payload_kg} kg outside [0, {params.payload.max_kg}] kg (section 2)"
+        )
     model = pin.Model(_urdf_model(str(urdf or urdf_path())))
     model.gravity.linear = np.array([0.0, 0.0, -params.gravity_m_s2])
     if model.nq != 6 or tuple(model.names[1:]) != params.joint_names:
-        raise ConfigError(str(urdf or urdf_path()), "joints",
-                          f"URDF joints {tuple(model.names[1:])} differ from the data file's")
-    model.armature = np.array(params.reflected_inertia)     # r^2 J_T (eq. 13): zero for direct drive
+        raise ConfigError(
+            str(urdf or urdf_path()), "joints", f"URDF joints {tuple(model.names[1:])} differ from the data file's"
+        )
+    model.armature = np.array(params.reflected_inertia)  # r^2 J_T (eq. 13): zero for direct drive
     if payload_kg > 0.0:
         frame = model.frames[model.getFrameId(TIP_FRAME)]
         point = frame.placement.act(np.array([0.0, 0.0, params.payload.tip_offset_m]))
-        model.appendBodyToJoint(frame.parentJoint,
-                                pin.Inertia(payload_kg, point, np.zeros((3, 3))),
-                                pin.SE3.Identity())
+        model.appendBodyToJoint(frame.parentJoint, pin.Inertia(payload_kg, point, np.zeros((3, 3))), pin.SE3.Identity())
     return model
 
 
@@ -70,13 +70,13 @@ class Arm:
     _inertias: dict = field(default_factory=dict, repr=False)
 
     @staticmethod
-    def of(arm: "Arm | ArmParams", payload_kg: float = 0.0) -> "Arm":
+    def of(arm: Arm | ArmParams, payload_kg: float = 0.0) -> Arm:
         """The process's Arm of these parameters (or of this arm's) with this payload."""
         if isinstance(arm, Arm):
             return arm if arm.payload_kg == payload_kg else _arm(arm.params, float(payload_kg))
         return _arm(arm, float(payload_kg))
 
-    def with_payload(self, payload_kg: float) -> "Arm":
+    def with_payload(self, payload_kg: float) -> Arm:
         return Arm.of(self.params, payload_kg)
 
     @property
@@ -122,6 +122,6 @@ def _arm(params: ArmParams, payload_kg: float) -> Arm:
     return Arm(params, payload_kg, build_model(params, payload_kg=payload_kg))
 
 
-def joint_inertias(params: "ArmParams | Arm", q: np.ndarray, payload_kg: float = 0.0) -> np.ndarray:
+def joint_inertias(params: ArmParams | Arm, q: np.ndarray, payload_kg: float = 0.0) -> np.ndarray:
     """Diagonal of M(q) of the arm with this payload (``Arm.inertias``)."""
     return Arm.of(params, payload_kg).inertias(q)

@@ -6,6 +6,7 @@ motors (joints 2 and 4 have two, section 3.3) against Table 3's printed K* and C
 Derived figures (limits in rad, encoder steps, velocity quanta) are properties, so
 no number is typed twice.
 """
+
 from __future__ import annotations
 
 import math
@@ -44,8 +45,7 @@ class LinkInertial:
 
     mass_kg: float
     com_m: tuple[float, float, float]
-    inertia_kg_m2: tuple[tuple[float, float, float], tuple[float, float, float],
-                         tuple[float, float, float]]
+    inertia_kg_m2: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
 
     def __post_init__(self) -> None:
         if self.mass_kg <= 0:
@@ -64,7 +64,7 @@ class Motor:
     kt_nm_per_a: float
     ka: float
     r_ohm: float
-    inductance_h: float = 0.0   # eq. (5)'s L; negligible (3.3), kept as an option
+    inductance_h: float = 0.0  # eq. (5)'s L; negligible (3.3), kept as an option
 
     @property
     def kstar_nm_per_v(self) -> float:
@@ -74,7 +74,7 @@ class Motor:
     @property
     def c_nms_per_rad(self) -> float:
         """Eq. (9): back-EMF damping Kt^2/R."""
-        return self.kt_nm_per_a ** 2 / self.r_ohm
+        return self.kt_nm_per_a**2 / self.r_ohm
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ class Actuator:
     motors: tuple[Motor, ...]
     printed_c_nms_per_rad: float
     printed_kstar_nm_per_v: float
-    peak_torque_nm: float             # of the motors (section 2)
+    peak_torque_nm: float  # of the motors (section 2)
     gear_ratio: float = 1.0
     transmission_inertia_kg_m2: float = 0.0
     transmission_friction_nm: float = 0.0
@@ -113,7 +113,7 @@ class Actuator:
     @property
     def c_nms_per_rad(self) -> float:
         """Back-EMF damping at the joint: r^2 Kt^2/R (eq. 15)."""
-        return self.gear_ratio ** 2 * self.motor_c_nms_per_rad
+        return self.gear_ratio**2 * self.motor_c_nms_per_rad
 
     @property
     def joint_peak_torque_nm(self) -> float:
@@ -122,7 +122,7 @@ class Actuator:
     @property
     def reflected_inertia_kg_m2(self) -> float:
         """r^2 J_T: the transmission's inertia seen at the joint (eq. 13)."""
-        return self.gear_ratio ** 2 * self.transmission_inertia_kg_m2
+        return self.gear_ratio**2 * self.transmission_inertia_kg_m2
 
     @property
     def input_limit_v(self) -> float:
@@ -153,7 +153,7 @@ class Joint:
     @property
     def encoder_step_rad(self) -> float:
         """One encoder count: 2 pi / 2^bits (section 2)."""
-        return 2.0 * math.pi / 2 ** self.encoder_bits
+        return 2.0 * math.pi / 2**self.encoder_bits
 
     @property
     def velocity_full_scale_rad_s(self) -> float:
@@ -223,7 +223,7 @@ class Payload:
 class RepeatabilitySources:
     torque_noise_fraction_of_peak: float
     external_encoder_bits: int
-    feedforward_components: str          # the trials' feedforward (ASSUMPTION, data file)
+    feedforward_components: str  # the trials' feedforward (ASSUMPTION, data file)
 
 
 @dataclass(frozen=True)
@@ -377,8 +377,12 @@ class ArmParams:
     @cached_property
     def coulomb_friction(self) -> np.ndarray:
         """Bearing and brush friction (of the motors' peak torque) plus any f_T."""
-        return self._vector(lambda j: j.actuator.peak_torque_nm * self.friction.coulomb_fraction_of_peak_torque
-                            + j.actuator.transmission_friction_nm)
+        return self._vector(
+            lambda j: (
+                j.actuator.peak_torque_nm * self.friction.coulomb_fraction_of_peak_torque
+                + j.actuator.transmission_friction_nm
+            )
+        )
 
     @cached_property
     def viscous_friction(self) -> np.ndarray:
@@ -396,9 +400,11 @@ def check_identities(params: ArmParams, source: str) -> None:
         ):
             if not math.isclose(computed, printed, rel_tol=IDENTITY_RTOL):
                 raise InvariantError(
-                    source, f"joints[{i}].actuator.{label}",
+                    source,
+                    f"joints[{i}].actuator.{label}",
                     f"{joint.name}: eq. (9) gives {computed:.4g} from Kt, Ka, R but the "
-                    f"table prints {printed:.4g} (tolerance {IDENTITY_RTOL:.1%})")
+                    f"table prints {printed:.4g} (tolerance {IDENTITY_RTOL:.1%})",
+                )
 
 
 def load_arm_params(path: Path | str | None = None) -> ArmParams:
@@ -427,7 +433,7 @@ def assumptions(path: Path | str | None = None) -> list[tuple[str, str]]:
     (a block at the end of a section: the key above it)."""
     lines = Path(path or arm_data_path()).read_text().splitlines()
     out: list[tuple[str, str]] = []
-    stack: list[tuple[int, str]] = []           # (indent, key) of the enclosing keys
+    stack: list[tuple[int, str]] = []  # (indent, key) of the enclosing keys
     block: list[str] = []
     for line in [*lines, "end:"]:
         text = line.strip()
@@ -440,11 +446,11 @@ def assumptions(path: Path | str | None = None) -> list[tuple[str, str]]:
         body = text[2:] if text.startswith("- ") else text
         key, _, value = body.partition(":")
         if text.startswith("- ") and key == "name":
-            key = value.split("#")[0].strip()            # a list item: its name
+            key = value.split("#")[0].strip()  # a list item: its name
         inline = line.split(" # ", 1)[1].strip() if " # " in line else ""
         pending = " ".join(" ".join(block).split())
         if "ASSUMPTION" in pending and stack and (indent == 0 or indent < stack[-1][0]):
-            out.append((".".join(k for _, k in stack), pending))       # closes the section above
+            out.append((".".join(k for _, k in stack), pending))  # closes the section above
             pending = ""
         while stack and stack[-1][0] >= indent:
             stack.pop()

@@ -3,6 +3,7 @@
 The ament index (share/ddarm_description/) is what a colcon install provides; the
 source-tree fallback lets the ROS-free core run from a checkout.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,6 +17,7 @@ def share_dir() -> Path:
     if (_SOURCE_ROOT / "config" / "ddarm_arm.yaml").is_file():
         return _SOURCE_ROOT
     from ament_index_python.packages import get_package_share_directory
+
     return Path(get_package_share_directory(PACKAGE))
 
 

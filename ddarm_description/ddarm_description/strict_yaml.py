@@ -4,14 +4,15 @@ An unknown key, a missing key or a value of the wrong type is a ``ConfigError``
 naming the file and the dotted key path. YAML is read with a ``yaml.SafeLoader`` (so a
 file can never construct Python objects) that also reads YAML 1.2's floats (``1e9``).
 """
+
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from pathlib import Path
-import re
 from typing import Any, TypeVar
 
 import yaml
@@ -30,7 +31,8 @@ class _Loader(yaml.SafeLoader):
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."))
+    list("-+0123456789."),
+)
 
 
 def read_yaml(path: Path | str) -> Any:
@@ -41,7 +43,7 @@ def read_yaml(path: Path | str) -> Any:
     except OSError as exc:
         raise ConfigError(str(path), "<file>", f"cannot read: {exc}") from exc
     try:
-        return yaml.load(text, Loader=_Loader)       # noqa: S506 (a SafeLoader subclass)
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as exc:
         raise ConfigError(str(path), "<file>", f"malformed YAML: {exc}") from exc
 
@@ -114,8 +116,7 @@ def _convert_dataclass(cls: Any, value: Any, source: str, key: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(map(str, value)) - set(fields))
     if unknown:
-        raise ConfigError(source, f"{key}.{unknown[0]}",
-                          f"unknown key (allowed: {', '.join(sorted(fields))})")
+        raise ConfigError(source, f"{key}.{unknown[0]}", f"unknown key (allowed: {', '.join(sorted(fields))})")
     kwargs = {}
     for name, field in fields.items():
         sub = f"{key}.{name}"

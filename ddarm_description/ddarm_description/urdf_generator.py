@@ -10,6 +10,7 @@ Fixed child frames ``dh_frame_i`` are DH frame i exactly (``dh_frame_6`` is the 
 Run ``generate-urdf`` (installed in lib/ddarm_description) or
 ``python -m ddarm_description.urdf_generator OUT`` to rewrite the file.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,16 +42,22 @@ def _origin(xyz, rpy=(0.0, 0.0, 0.0)) -> str:
 def _visuals(offset_xyz: np.ndarray, mass_kg: float) -> list[str]:
     """Simple geometry: a disc for the motor on the joint axis, rods along the offset."""
     radius = 0.02 + 0.015 * mass_kg ** (1.0 / 3.0)
-    out = [f'    <visual>{_origin((0, 0, 0))}<geometry><cylinder radius="{_f(radius * 1.5)}" '
-           f'length="{_f(radius)}"/></geometry><material name="motor"/></visual>']
+    out = [
+        f'    <visual>{_origin((0, 0, 0))}<geometry><cylinder radius="{_f(radius * 1.5)}" '
+        f'length="{_f(radius)}"/></geometry><material name="motor"/></visual>'
+    ]
     s, a = float(offset_xyz[2]), float(offset_xyz[0])
     if abs(s) > 1e-9:
-        out.append(f'    <visual>{_origin((0, 0, s / 2))}<geometry><cylinder radius="{_f(radius * 0.6)}" '
-                   f'length="{_f(abs(s))}"/></geometry><material name="link"/></visual>')
+        out.append(
+            f'    <visual>{_origin((0, 0, s / 2))}<geometry><cylinder radius="{_f(radius * 0.6)}" '
+            f'length="{_f(abs(s))}"/></geometry><material name="link"/></visual>'
+        )
     if abs(a) > 1e-9:
-        out.append(f'    <visual>{_origin((a / 2, 0, s), (0, np.pi / 2, 0))}<geometry><cylinder '
-                   f'radius="{_f(radius * 0.6)}" length="{_f(abs(a))}"/></geometry>'
-                   f'<material name="link"/></visual>')
+        out.append(
+            f"    <visual>{_origin((a / 2, 0, s), (0, np.pi / 2, 0))}<geometry><cylinder "
+            f'radius="{_f(radius * 0.6)}" length="{_f(abs(a))}"/></geometry>'
+            f'<material name="link"/></visual>'
+        )
     return out
 
 
@@ -107,8 +114,9 @@ def _rpy_x(offset: np.ndarray) -> tuple[float, float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Write the DDArm URDF generated from the data file.")
-    parser.add_argument("output", nargs="?", type=Path, default=None,
-                        help="output file (default: the package's urdf/ddarm.urdf)")
+    parser.add_argument(
+        "output", nargs="?", type=Path, default=None, help="output file (default: the package's urdf/ddarm.urdf)"
+    )
     args = parser.parse_args(argv)
     out = args.output or urdf_path()
     out.write_text(generate_urdf(load_arm_params()))

@@ -1,4 +1,5 @@
 """The URDF (through Pinocchio) against Tables 1 and 2 computed directly from DH."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -35,8 +36,7 @@ def model() -> pin.Model:
 
 
 def test_committed_urdf_equals_fresh_generation():
-    assert urdf_path().read_text() == generate_urdf(PARAMS), \
-        "urdf/ddarm.urdf is stale: run `make urdf`"
+    assert urdf_path().read_text() == generate_urdf(PARAMS), "urdf/ddarm.urdf is stale: run `make urdf`"
 
 
 def test_forward_kinematics_matches_dh_chain(model):
@@ -80,8 +80,7 @@ def test_gravity_torque_matches_potential_gradient(model):
     data = model.createData()
     for q in [np.zeros(6), *random_configurations(5)]:
         eps = 1e-6
-        grad = np.array([(dh_potential(q + eps * e) - dh_potential(q - eps * e)) / (2 * eps)
-                         for e in np.eye(6)])
+        grad = np.array([(dh_potential(q + eps * e) - dh_potential(q - eps * e)) / (2 * eps) for e in np.eye(6)])
         np.testing.assert_allclose(pin.computeGeneralizedGravity(model, data, q), grad, atol=1e-5)
     # by hand at q = 0: joint 2 carries links 2-6; joints 1, 3, 5 turn about vertical axes
     g0 = pin.computeGeneralizedGravity(model, data, np.zeros(6))
@@ -114,7 +113,10 @@ def test_identified_inertias_regression(model):
 def test_payload_adds_mass_at_the_tip():
     light = build_model(PARAMS)
     heavy = build_model(PARAMS, payload_kg=6.0)
-    total = lambda m: sum(inertia.mass for inertia in m.inertias)
+
+    def total(m):
+        return sum(inertia.mass for inertia in m.inertias)
+
     assert total(heavy) - total(light) == pytest.approx(6.0)
     with pytest.raises(ValueError):
         build_model(PARAMS, payload_kg=7.0)

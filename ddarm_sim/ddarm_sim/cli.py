@@ -5,6 +5,7 @@ Every subcommand has --help. Localhost-only discovery and a fresh ROS domain are
 defaults; --network opens discovery to the network (risk: anyone on the subnet with
 the same domain ID can read and command the simulated arm).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -14,6 +15,7 @@ import warnings
 from pathlib import Path
 
 from ddarm_description.errors import DDArmError, DDArmWarning
+
 
 def _runs_dir() -> Path:
     """Where runs go by default: runs/ in the current directory."""
@@ -32,7 +34,7 @@ def _mark_latest(run_dir: Path) -> None:
         tmp = run_dir.parent / f".latest-{run_dir.name}"
         tmp.unlink(missing_ok=True)
         tmp.symlink_to(run_dir.name)
-        tmp.replace(latest)                  # atomic: a reader never finds no link
+        tmp.replace(latest)  # atomic: a reader never finds no link
 
 
 def _positive(text: str) -> float:
@@ -68,6 +70,7 @@ class _Parser(argparse.ArgumentParser):
 def cmd_launch(args) -> int:
     from ddarm_sim.runs.launch import Launcher
     from ddarm_sim.runs.scenario import find_scenario
+
     path = find_scenario(args.scenario)
     external = _joint_list(getattr(args, "external", None))
     run_dir = Path(args.run_dir) if args.run_dir else _runs_dir() / f"{path.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -75,12 +78,19 @@ def cmd_launch(args) -> int:
     if args.no_record and args.analyze:
         raise DDArmError("--analyze reads the run's bag: it cannot go with --no-record")
     _mark_latest(run_dir)
-    result = Launcher(path, run_dir, layout=args.layout, record=not args.no_record,
-                      domain_id=args.domain_id, localhost_only=not args.network, quiet=args.quiet,
-                      external=external,
-                      startup_timeout_s=getattr(args, "startup_timeout", None),
-                      realtime=getattr(args, "realtime", False),
-                      check_progress=None if args.quiet else _check_progress("launch", sys.stdout.isatty())).run()
+    result = Launcher(
+        path,
+        run_dir,
+        layout=args.layout,
+        record=not args.no_record,
+        domain_id=args.domain_id,
+        localhost_only=not args.network,
+        quiet=args.quiet,
+        external=external,
+        startup_timeout_s=getattr(args, "startup_timeout", None),
+        realtime=getattr(args, "realtime", False),
+        check_progress=None if args.quiet else _check_progress("launch", sys.stdout.isatty()),
+    ).run()
     if result.exit_code == 0 and result.bag is not None and args.analyze:
         return _analyze(result.bag, path)
     return result.exit_code
@@ -89,12 +99,14 @@ def cmd_launch(args) -> int:
 def _joint_list(text: str | None) -> tuple[str, ...]:
     """``joint_4,joint_6`` -> ("joint_4", "joint_6"), each a joint of the arm, once."""
     from ddarm_description.params import load_arm_params
+
     joints_of_arm = load_arm_params().joint_names
     joints = tuple(j.strip() for j in (text or "").split(",") if j.strip())
     unknown = [j for j in joints if j not in joints_of_arm]
     if unknown:
-        raise DDArmError(f"--external {text}: {', '.join(unknown)} not a joint of the arm "
-                         f"(the joints: {', '.join(joints_of_arm)})")
+        raise DDArmError(
+            f"--external {text}: {', '.join(unknown)} not a joint of the arm (the joints: {', '.join(joints_of_arm)})"
+        )
     if len(set(joints)) != len(joints):
         raise DDArmError(f"--external {text}: a joint named twice")
     return joints
@@ -105,6 +117,7 @@ def _check_writable(directory: Path, option: str) -> None:
     making and removing a directory in its nearest existing parent)."""
     import shutil
     import tempfile
+
     parent = Path(directory).resolve()
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
@@ -118,13 +131,20 @@ def cmd_params(args) -> int:
     """The nodes' ROS 2 parameters file for a scenario (to start nodes by hand, or on
     two machines: README, "Two machines")."""
     import yaml
+
     from ddarm_sim.runs.launch import node_parameters
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
+
     path = find_scenario(args.scenario)
     if args.out:
         _check_writable(Path(args.out).parent, "--out")
-    params = node_parameters(load_scenario(path), path, Path(args.bag) if args.bag else None,
-                             layout=args.layout, external=_joint_list(args.external))
+    params = node_parameters(
+        load_scenario(path),
+        path,
+        Path(args.bag) if args.bag else None,
+        layout=args.layout,
+        external=_joint_list(args.external),
+    )
     text = yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()})
     if args.out:
         Path(args.out).write_text(text)
@@ -136,8 +156,14 @@ def cmd_params(args) -> int:
 def _analyze(bag: Path, scenario_path: Path | None, start_s: float | None = None, end_s: float | None = None) -> int:
     from ddarm_sim.analysis.report import analyze_bag
     from ddarm_sim.runs.scenario import load_scenario
-    report = analyze_bag(bag, load_scenario(scenario_path) if scenario_path else None, start_s, end_s,
-                         progress=_progress("[analyze] reading the bag:", sys.stdout.isatty()))
+
+    report = analyze_bag(
+        bag,
+        load_scenario(scenario_path) if scenario_path else None,
+        start_s,
+        end_s,
+        progress=_progress("[analyze] reading the bag:", sys.stdout.isatty()),
+    )
     print(f"[analyze] report {report}")
     print(f"[analyze] figures {report.parent / 'figures'}")
     return 0
@@ -145,29 +171,35 @@ def _analyze(bag: Path, scenario_path: Path | None, start_s: float | None = None
 
 def cmd_analyze(args) -> int:
     from ddarm_sim.runs.scenario import find_scenario
+
     return _analyze(Path(args.bag), find_scenario(args.scenario) if args.scenario else None, args.start, args.end)
 
 
 def cmd_simulate(args) -> int:
-    from ddarm_sim.analysis.report import write_report
     from ddarm_description.indirect_drive import select_arm
     from ddarm_description.params import load_arm_params
+    from ddarm_sim.analysis.report import write_report
     from ddarm_sim.analysis.tape import BYTES_PER_ROW, HEAD_ROWS, TapeStream
     from ddarm_sim.runs.scenario import check_room, find_scenario, free_disk_bytes, load_scenario
     from ddarm_sim.runs.simulate import simulate
 
-    def room(s, source: str) -> None:          # a long run's tape goes to disk as it runs
+    def room(s, source: str) -> None:  # a long run's tape goes to disk as it runs
         if s.num_ticks + 1 > HEAD_ROWS:
             where = Path(args.out) if args.out else _runs_dir()
-            check_room(s, source, BYTES_PER_ROW, f"its tape, written to {where} as it runs,",
-                       available=free_disk_bytes(where), resource="disk")
+            check_room(
+                s,
+                source,
+                BYTES_PER_ROW,
+                f"its tape, written to {where} as it runs,",
+                available=free_disk_bytes(where),
+                resource="disk",
+            )
 
     tty = sys.stdout.isatty()
     if args.out:
         _check_writable(Path(args.out), "--out")
-    params = load_arm_params()                     # the arm's data, read once
-    scenario = load_scenario(find_scenario(args.scenario), params, room=room,
-                             progress=_check_progress("simulate", tty))
+    params = load_arm_params()  # the arm's data, read once
+    scenario = load_scenario(find_scenario(args.scenario), params, room=room, progress=_check_progress("simulate", tty))
     t0 = time.monotonic()
     progress = _progress("[simulate]", tty)
 
@@ -175,7 +207,7 @@ def cmd_simulate(args) -> int:
     _mark_latest(out)
     title = f"DDArm simulate: {scenario.name}"
     rows = scenario.num_ticks + 1
-    if rows <= HEAD_ROWS:                                   # the whole tape in memory: tape.npz
+    if rows <= HEAD_ROWS:  # the whole tape in memory: tape.npz
         tape = simulate(scenario, params, progress=progress)
         _done(scenario, t0, tty)
         out.mkdir(parents=True, exist_ok=True)
@@ -194,11 +226,17 @@ def cmd_simulate(args) -> int:
         return 130
     _done(scenario, t0, tty)
     head_s = float(result.head.time_s[-1])
-    report = write_report(result.head, out, title, scenario, figures_tape=result.decimated,
-                          note=f"{result.num_rows} ticks, {scenario.duration_s:g} s simulated. "
-                               f"Metrics over the first {head_s:g} s ({result.head.num_rows} ticks); figures of "
-                               f"the whole run, every {result.stride}th tick; the whole tape: `Tape.open('tape')` "
-                               f"(one .npy per field, memory-mapped).")
+    report = write_report(
+        result.head,
+        out,
+        title,
+        scenario,
+        figures_tape=result.decimated,
+        note=f"{result.num_rows} ticks, {scenario.duration_s:g} s simulated. "
+        f"Metrics over the first {head_s:g} s ({result.head.num_rows} ticks); figures of "
+        f"the whole run, every {result.stride}th tick; the whole tape: `Tape.open('tape')` "
+        f"(one .npy per field, memory-mapped).",
+    )
     print(f"[simulate] tape {out / 'tape'} ({result.num_rows} rows, one .npy per field); report {report}")
     return 0
 
@@ -215,6 +253,7 @@ def _progress(label: str, tty: bool):
         elif (tenth := 10 * k // max(n, 1)) > shown[0]:
             shown[0] = tenth
             print(f"{label} {k / max(n, 1):5.1%}", flush=True)
+
     return show
 
 
@@ -230,46 +269,60 @@ def _check_progress(command: str, tty: bool):
 
 
 def _done(scenario, t0: float, tty: bool) -> None:
-    print(f"{chr(13) if tty else ''}[simulate] {scenario.name}: {scenario.duration_s:g} s simulated in "
-          f"{time.monotonic() - t0:.1f} s wall")
+    print(
+        f"{chr(13) if tty else ''}[simulate] {scenario.name}: {scenario.duration_s:g} s simulated in "
+        f"{time.monotonic() - t0:.1f} s wall"
+    )
 
 
 def _remove_streamed(directory: Path) -> None:
     """An earlier run's streamed tape in the output directory (only a tape: it has
     joint_names.txt and .npy files alone)."""
     import shutil
+
     if directory.is_dir():
         files = list(directory.iterdir())
         if not all(f.name == "joint_names.txt" or f.suffix == ".npy" for f in files):
-            raise DDArmError(f"{directory}: exists and is not a tape written by `ddarm simulate`; remove it or "
-                             f"choose another --out")
+            raise DDArmError(
+                f"{directory}: exists and is not a tape written by `ddarm simulate`; remove it or choose another --out"
+            )
         shutil.rmtree(directory)
 
 
 def cmd_animate(args) -> int:
     from ddarm_sim.analysis.animation import animate, frames_from_bag, progress_bar
+
     try:
         azim, elev = (float(x) for x in args.view.split(","))
     except ValueError:
-        raise SystemExit(f"ddarm animate: --view needs AZIMUTH,ELEVATION in degrees, got {args.view!r}")
+        raise DDArmError(f"--view needs AZIMUTH,ELEVATION in degrees, got {args.view!r}") from None
     if not args.fps > 0:
-        raise SystemExit("ddarm animate: --fps must be > 0")
+        raise DDArmError("--fps must be > 0")
     _check_writable(Path(args.out).parent, "--out")
     frames = frames_from_bag(Path(args.bag), fps=args.fps, start_s=args.start, end_s=args.end)
-    out = animate(frames, Path(args.out), fps=args.fps, view=(azim, elev), title=Path(args.bag).resolve().parent.name,
-                  progress=progress_bar)
-    print(f"[animate] {len(frames.arm)} frames, {frames.time_s[0]:.3f}-{frames.time_s[-1]:.3f} s simulated"
-          f"{', reference as a ghost' if frames.ghost is not None else ''}: {out}")
+    out = animate(
+        frames,
+        Path(args.out),
+        fps=args.fps,
+        view=(azim, elev),
+        title=Path(args.bag).resolve().parent.name,
+        progress=progress_bar,
+    )
+    print(
+        f"[animate] {len(frames.arm)} frames, {frames.time_s[0]:.3f}-{frames.time_s[-1]:.3f} s simulated"
+        f"{', reference as a ghost' if frames.ghost is not None else ''}: {out}"
+    )
     return 0
 
 
 def cmd_compare(args) -> int:
     from ddarm_sim.experiments.compare import compare
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
+
     scenario = load_scenario(find_scenario(args.scenario))
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     if len(names) < 1:
-        raise SystemExit("ddarm compare: --controllers needs at least one name")
+        raise DDArmError("--controllers needs at least one name")
     out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-compare"
     _check_writable(out, "--out")
     print(f"[compare] report {compare(scenario, names, out)}")
@@ -281,13 +334,17 @@ def cmd_record(args) -> int:
     it also ends by itself if this command is killed."""
     import os
     import signal
+
     from ddarm_sim.runs.processes import GraphProcess, executable_path, stop_all
+
     _check_writable(Path(args.output).parent, "--output")
     argv = [str(executable_path("ddarm_sim", "recorder")), "--ros-args", "-p", f"output:={args.output}"]
     if args.topics:
         argv += ["-p", "topics:=[" + ",".join(f"'{t}'" for t in args.topics) + "]", "-p", "all_topics:=false"]
     stop: list[int] = []
-    previous = {s: signal.signal(s, lambda n, f: stop.append(n)) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    previous = {
+        s: signal.signal(s, lambda n, f: stop.append(n)) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    }
     proc = GraphProcess(argv, dict(os.environ), None, "recorder")
     try:
         while proc.alive() and not stop:
@@ -303,19 +360,28 @@ def cmd_record(args) -> int:
 
 def cmd_bag(args) -> int:
     from ddarm_sim.recording import bag
+
     summary = bag.recover(Path(args.bag)) if args.action == "recover" else bag.info(Path(args.bag))
     print(summary.text())
     return 0
 
 
 def cmd_replay(args) -> int:
-    from ddarm_sim.runs.replay import replay
     import os
+
+    from ddarm_sim.runs.replay import replay
+
     domain = os.environ.get("ROS_DOMAIN_ID", "0")
     scope = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").lower().replace("localhost", "localhost only")
     print(f"[replay] publishing on ROS_DOMAIN_ID={domain} (discovery: {scope})", flush=True)
-    n = replay(Path(args.bag), rate=args.rate, start_offset_s=args.start_offset, topics=args.topics or None,
-               loop=args.loop, say=lambda line: print(line, flush=True))
+    n = replay(
+        Path(args.bag),
+        rate=args.rate,
+        start_offset_s=args.start_offset,
+        topics=args.topics or None,
+        loop=args.loop,
+        say=lambda line: print(line, flush=True),
+    )
     print(f"[replay] {n} messages published")
     if n == 0:
         print("ddarm: warning: nothing was published", file=sys.stderr)
@@ -325,6 +391,7 @@ def cmd_replay(args) -> int:
 
 def cmd_reproduce(args) -> int:
     from ddarm_sim.experiments.reproduce import reproduce
+
     report = reproduce(Path(args.out) if args.out else Path.cwd() / "report", everything=args.all)
     print(f"[reproduce] report {report}")
     print(f"[reproduce] figures {report.parent}/*.png; runs (bags, per-run reports) {report.parent / 'runs'}")
@@ -345,41 +412,68 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("launch", help="run a scenario's node graph (recorded)")
     s.add_argument("scenario", help="scenario file or shipped scenario name")
     s.add_argument("--run-dir", help="output directory (default: runs/<scenario>-<time> in the current directory)")
-    s.add_argument("--layout", choices=("container", "composed", "separate"), default="composed",
-                   help="processes: every node in one process (container, the fastest), the servos in one "
-                        "process (composed, the default), or one process per node (separate); "
-                        "ddarm_sim/README.md, Layouts")
+    s.add_argument(
+        "--layout",
+        choices=("container", "composed", "separate"),
+        default="composed",
+        help="processes: every node in one process (container, the fastest), the servos in one "
+        "process (composed, the default), or one process per node (separate); "
+        "ddarm_sim/README.md, Layouts",
+    )
     s.add_argument("--no-record", action="store_true", help="do not record a bag")
-    s.add_argument("--domain-id", type=_domain_id,
-                   help=f"ROS_DOMAIN_ID, 0..{MAX_DOMAIN_ID} (default: a free one, picked per run and printed)")
-    s.add_argument("--network", action="store_true",
-                   help="open discovery to the network (default: localhost only); anyone on the subnet "
-                        "with the domain ID can then read and command the arm")
+    s.add_argument(
+        "--domain-id",
+        type=_domain_id,
+        help=f"ROS_DOMAIN_ID, 0..{MAX_DOMAIN_ID} (default: a free one, picked per run and printed)",
+    )
+    s.add_argument(
+        "--network",
+        action="store_true",
+        help="open discovery to the network (default: localhost only); anyone on the subnet "
+        "with the domain ID can then read and command the arm",
+    )
     s.add_argument("--quiet", action="store_true", help="show progress only, not node logs")
     s.add_argument("--analyze", action="store_true", help="analyse the bag afterwards")
-    s.add_argument("--external", metavar="JOINTS",
-                   help="joints your own controller commands, e.g. joint_4 or joint_4,joint_6: no DDArm "
-                        "servo for them; start your node before or after (ddarm_control/OWN_CONTROLLER.md)")
-    s.add_argument("--realtime", action="store_true",
-                   help="the plant steps on the wall clock with each joint's latest command (not lockstep: "
-                        "for controllers that are not lockstep-aware; not bit-identical); the run ends "
-                        "with how fresh the commands were")
-    s.add_argument("--startup-timeout", type=float, metavar="S",
-                   help="how long the plant holds tick 0 for every joint's first command (default 60 s)")
+    s.add_argument(
+        "--external",
+        metavar="JOINTS",
+        help="joints your own controller commands, e.g. joint_4 or joint_4,joint_6: no DDArm "
+        "servo for them; start your node before or after (ddarm_control/OWN_CONTROLLER.md)",
+    )
+    s.add_argument(
+        "--realtime",
+        action="store_true",
+        help="the plant steps on the wall clock with each joint's latest command (not lockstep: "
+        "for controllers that are not lockstep-aware; not bit-identical); the run ends "
+        "with how fresh the commands were",
+    )
+    s.add_argument(
+        "--startup-timeout",
+        type=float,
+        metavar="S",
+        help="how long the plant holds tick 0 for every joint's first command (default 60 s)",
+    )
     s.set_defaults(func=cmd_launch)
     s = sub.add_parser("params", help="the nodes' parameters file for a scenario (start nodes by hand)")
     s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
     s.add_argument("--bag", help="the recorder's output bag (default: no recorder)")
     s.add_argument("--out", help="file to write (default: stdout)")
-    s.add_argument("--layout", choices=("container", "composed", "separate"), default="composed",
-                   help="as for launch: the file then has a `container` entry (container), or the "
-                        "servos as six `servo` processes (separate); default composed")
+    s.add_argument(
+        "--layout",
+        choices=("container", "composed", "separate"),
+        default="composed",
+        help="as for launch: the file then has a `container` entry (container), or the "
+        "servos as six `servo` processes (separate); default composed",
+    )
     s.add_argument("--external", metavar="JOINTS", help="no servo for these joints (as for launch)")
     s.set_defaults(func=cmd_params)
     s = sub.add_parser("simulate", help="run a scenario in-process (no ROS), bit-identical to the graph")
     s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
-    s.add_argument("--out", help="output directory: tape.npz (or, for a run longer than 65 536 ticks, "
-                                 "tape/, one .npy per field, written as it runs) and the report")
+    s.add_argument(
+        "--out",
+        help="output directory: tape.npz (or, for a run longer than 65 536 ticks, "
+        "tape/, one .npy per field, written as it runs) and the report",
+    )
     s.set_defaults(func=cmd_simulate)
     s = sub.add_parser("animate", help="a 3-D animation of the arm from a bag (GIF; MP4 with ffmpeg)")
     s.add_argument("bag", help="bag directory (or one of its .mcap files)")
@@ -391,9 +485,12 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_animate)
     s = sub.add_parser("compare", help="one scenario under several controllers: one report, overlaid figures")
     s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
-    s.add_argument("--controllers", default="paper,computed_torque",
-                   help="comma-separated: paper (the scenario as written), computed_torque, or "
-                        "package.module:Class (default: paper,computed_torque)")
+    s.add_argument(
+        "--controllers",
+        default="paper,computed_torque",
+        help="comma-separated: paper (the scenario as written), computed_torque, or "
+        "package.module:Class (default: paper,computed_torque)",
+    )
     s.add_argument("--out", help="output directory (default: runs/<scenario>-compare)")
     s.set_defaults(func=cmd_compare)
     s = sub.add_parser("record", help="record topics into a rosbag2-compatible MCAP bag")
@@ -415,16 +512,22 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("bag", help="bag directory (or one of its .mcap files)")
     s.add_argument("--scenario", help="scenario of the run (for sinusoid metrics)")
     s.add_argument("--start", type=float, help="analyse from this simulated time (s; default: the start)")
-    s.add_argument("--end", type=float, help="analyse up to this simulated time (s; default: the end, or HEAD_ROWS "
-                                             "ticks after the start, whichever is first)")
+    s.add_argument(
+        "--end",
+        type=float,
+        help="analyse up to this simulated time (s; default: the end, or HEAD_ROWS "
+        "ticks after the start, whichever is first)",
+    )
     s.set_defaults(func=cmd_analyze)
     s = sub.add_parser("reproduce", help="the paper's experiments and report/README.md")
     s.add_argument("--all", action="store_true", help="every experiment (default: steps and feedforward)")
     s.add_argument("--out", help="report directory (default report/)")
     s.set_defaults(func=cmd_reproduce)
-    s = sub.add_parser("run-main", help="the main job: default scenario launched, recorded, analysed",
-                       description=f"The default scenario through the graph, recorded and analysed: "
-                                   f"`ddarm {' '.join(RUN_MAIN)}`.")
+    s = sub.add_parser(
+        "run-main",
+        help="the main job: default scenario launched, recorded, analysed",
+        description=f"The default scenario through the graph, recorded and analysed: `ddarm {' '.join(RUN_MAIN)}`.",
+    )
     s.set_defaults(func=cmd_run_main)
     return p
 

@@ -11,15 +11,17 @@ fixture stops every process it started (SIGINT, then SIGKILL) even when a test f
 Executables are found the way ``ros2 run`` finds them: the package prefix from the
 ament index, then ``lib/<package>/<executable>``.
 """
+
 from __future__ import annotations
 
 import os
+import subprocess
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
-from ddarm_sim.runs.processes import (GraphProcess, claim_domain, executable_path,  # noqa: F401 (re-exported)
-                                      graph_env, params_file, pick_domain_id)
+from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env, params_file, pick_domain_id  # noqa: F401 (re-exported)
 
 #: what a launched run and ``ddarm simulate`` of the same scenario share bit for bit
 TAPE_FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque")
@@ -35,7 +37,9 @@ def scenario_variant(directory: Path, base: str | Path, stem: str = "variant", *
     ``directory/<stem>.yaml``: a dict value is merged into that key's dict (``plant={"seed":
     7}`` keeps the other plant keys), any other value replaces the key's."""
     import yaml
+
     from ddarm_sim.runs.scenario import find_scenario
+
     data = yaml.safe_load(find_scenario(str(base)).read_text())
     for key, value in changes.items():
         data[key] = {**(data.get(key) or {}), **value} if isinstance(value, dict) else value
@@ -48,22 +52,31 @@ def assert_same_bits(bag: Path, scenario: str | Path, fields: tuple[str, ...] = 
     """The run recorded in ``bag`` equals ``ddarm simulate`` of ``scenario``, field by field
     (np.array_equal; the tape's NaN rows at the same places)."""
     import numpy as np
+
     from ddarm_sim.analysis.report import bag_to_tape
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     from ddarm_sim.runs.simulate import simulate
+
     recorded, expected = bag_to_tape(bag), simulate(load_scenario(find_scenario(str(scenario))))
     for name in fields:
         np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
 
 
-def run_cli(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None,
-            timeout: float = 600.0) -> "subprocess.CompletedProcess[str]":
+def run_cli(
+    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None, timeout: float = 600.0
+) -> subprocess.CompletedProcess[str]:
     """``ddarm ARGS...`` as a user runs it (this Python, ``python -m ddarm_sim.cli``),
     its output captured as text."""
-    import subprocess
     import sys
-    return subprocess.run([sys.executable, "-m", "ddarm_sim.cli", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+
+    return subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def processes_with(*texts: str, exclude: tuple[str, ...] = ()) -> list[int]:
@@ -79,8 +92,9 @@ def processes_with(*texts: str, exclude: tuple[str, ...] = ()) -> list[int]:
             state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
-        if (all(t in cmdline for t in texts) and not any(x in cmdline for x in exclude)
-                and state != "Z"):                       # a zombie has ended (its parent will reap it)
+        if (
+            all(t in cmdline for t in texts) and not any(x in cmdline for x in exclude) and state != "Z"
+        ):  # a zombie has ended (its parent will reap it)
             found.append(int(d.name))
     return found
 
@@ -90,11 +104,13 @@ class Probe:
 
     def __init__(self, domain_id: int) -> None:
         from rclpy.executors import SingleThreadedExecutor
+
         from ddarm_sim.runs.status_watch import graph_node
-        self.node = graph_node("ddarm_test_probe", domain_id, graph_env(domain_id))   # as the graph talks
+
+        self.node = graph_node("ddarm_test_probe", domain_id, graph_env(domain_id))  # as the graph talks
         self.context = self.node.context
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.subscriptions: dict[str, object] = {}          # subscribe's, by topic
+        self.subscriptions: dict[str, object] = {}  # subscribe's, by topic
         self.executor.add_node(self.node)
 
     def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
@@ -112,9 +128,11 @@ class Probe:
         """Messages of ``topic`` as they arrive. ``qos``: default, one that matches the
         graph's publisher of that topic (ddarm_control.nodes.common.subscriber_qos)."""
         from ddarm_control.nodes.common import subscriber_qos
+
         received: list = []
-        self.subscriptions[topic] = self.node.create_subscription(msg_type, topic, received.append,
-                                                                  qos or subscriber_qos(topic))
+        self.subscriptions[topic] = self.node.create_subscription(
+            msg_type, topic, received.append, qos or subscriber_qos(topic)
+        )
         return received
 
     def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = 30.0) -> bool:
@@ -136,20 +154,28 @@ class Probe:
         text = f"{got} of {count} messages on {topic} within {timeout:g} s; "
         if not pubs:
             return text + "no publisher of that topic on this domain (is the node running, on this ROS_DOMAIN_ID?)"
-        qos = ", ".join(f"{p.node_name}: {p.qos_profile.reliability.name.lower()}/"
-                        f"{p.qos_profile.durability.name.lower()}" for p in pubs)
+        qos = ", ".join(
+            f"{p.node_name}: {p.qos_profile.reliability.name.lower()}/{p.qos_profile.durability.name.lower()}"
+            for p in pubs
+        )
         subs = [s for s in self.node.get_subscriptions_info_by_topic(topic) if s.node_name == self.node.get_name()]
-        mine = (f"{subs[-1].qos_profile.reliability.name.lower()}/{subs[-1].qos_profile.durability.name.lower()}"
-                if subs else "?")
-        return text + (f"publishers ({qos}) and this subscription ({mine}): a reliable or transient-local "
-                       f"subscription gets nothing from a best-effort or volatile publisher; or the "
-                       f"publisher sent nothing in that time")
+        mine = (
+            f"{subs[-1].qos_profile.reliability.name.lower()}/{subs[-1].qos_profile.durability.name.lower()}"
+            if subs
+            else "?"
+        )
+        return text + (
+            f"publishers ({qos}) and this subscription ({mine}): a reliable or transient-local "
+            f"subscription gets nothing from a best-effort or volatile publisher; or the "
+            f"publisher sent nothing in that time"
+        )
 
     def wait_for_subscribers(self, publisher, count: int = 1, timeout: float = 30.0) -> bool:
         return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout)
 
     def close(self) -> None:
         import rclpy
+
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -172,13 +198,19 @@ class RosDomain:
             self._probe = Probe(self.domain_id)
         return self._probe
 
-    def start(self, package: str, executable: str, *, params: dict[str, Any] | None = None,
-              node_name: str | None = None, args: list[str] | None = None,
-              name: str | None = None) -> GraphProcess:
+    def start(
+        self,
+        package: str,
+        executable: str,
+        *,
+        params: dict[str, Any] | None = None,
+        node_name: str | None = None,
+        args: list[str] | None = None,
+        name: str | None = None,
+    ) -> GraphProcess:
         argv = [str(executable_path(package, executable)), *(args or [])]
         if params:
-            argv += ["--ros-args", "--params-file",
-                     str(params_file({node_name or "/**": params}, self.workdir))]
+            argv += ["--ros-args", "--params-file", str(params_file({node_name or "/**": params}, self.workdir))]
         label = name or executable
         proc = GraphProcess(argv, self.env, self.workdir / f"{label}-{len(self.processes)}.log", label)
         self.processes.append(proc)
@@ -212,5 +244,5 @@ try:
             for proc in domain.processes:
                 if proc.proc.returncode not in (0, None, -2, -15):
                     print(f"--- {proc.name} exited {proc.proc.returncode}; log:\n{proc.log()[-3000:]}")
-except ImportError:        # pytest is only needed for the fixture
+except ImportError:  # pytest is only needed for the fixture
     pass

@@ -1,5 +1,6 @@
 """What the launcher makes of the recorder's and the plant's words, heard as status
 messages or as the lines of their logs (rcutils' default console format)."""
+
 from __future__ import annotations
 
 import time
@@ -32,8 +33,8 @@ def test_status_messages_and_log_lines_give_the_same_events():
 
 def test_each_word_counts_only_from_its_own_node():
     events = RunEvents()
-    events.hear("plant", "recording: every ready topic delivers")       # not the plant's word
-    events.hear("recorder", "graph ready: running from tick 0")         # nor the recorder's
+    events.hear("plant", "recording: every ready topic delivers")  # not the plant's word
+    events.hear("recorder", "graph ready: running from tick 0")  # nor the recorder's
     events.hear("plant", "holding tick 0 (3 s of 60 s): the recorder has not yet received every per-tick topic")
     assert not events.recorder_ready.is_set() and not events.graph_ready.is_set()
 
@@ -48,6 +49,9 @@ def test_a_late_listener_takes_recording_or_progress_for_readiness():
     events.hear("plant", "progress: t = 3.000 s simulated")
     assert events.graph_ready.is_set()
     finished = RunEvents()
-    finished.hear("plant", "finished at tick 600 (0.6 s simulated), 3 re-sends, 0 holds for the recorder, "
-                           "0 plant stalls excused, tick wall p50 0.100 ms p99 0.300 ms, cpu 1.00 s")
+    finished.hear(
+        "plant",
+        "finished at tick 600 (0.6 s simulated), 3 re-sends, 0 holds for the recorder, "
+        "0 plant stalls excused, tick wall p50 0.100 ms p99 0.300 ms, cpu 1.00 s",
+    )
     assert finished.graph_ready.is_set()

@@ -6,6 +6,7 @@ conclusion says joint 6 "less than 60 ms" and joint 1 "about 350 ms". The assert
 values are DDArm's own: regression values of `ddarm simulate step_joint_<i>` (+-5 %);
 ddarm_control/README.md sets them beside the paper's (`make doc-tables`).
 """
+
 from __future__ import annotations
 
 import math
@@ -42,7 +43,7 @@ def test_large_step_brake_keeps_the_speed_limit_and_does_not_overshoot(joint):
     braked = step_metrics(run(f"large_step_joint_{joint}_brake"), i, start_s=0.05)
     free = step_metrics(run(f"large_step_joint_{joint}_no_brake"), i, start_s=0.05)
     assert braked.peak_speed_rad_s <= 1.02 * limit
-    assert braked.peak_speed_rad_s > 0.9 * limit                 # the step does reach the limit
+    assert braked.peak_speed_rad_s > 0.9 * limit  # the step does reach the limit
     assert braked.overshoot_fraction <= 0.02
     assert free.peak_speed_rad_s > 1.1 * limit
     assert free.overshoot_fraction > 0.03
@@ -81,8 +82,10 @@ def test_feedforward_improves_at_each_step_and_full_is_ten_times_better():
     """Fig. 12's order (the paper's claim), and DDArm's own RMS errors pinned as regression
     values (deg, +-5 %) of `ddarm simulate feedforward_joint_4_<components>` (the speed
     table of ddarm_control/README.md, `make doc-tables`): a change that moves them shows."""
-    m = {c: tracking_metrics(run(f"feedforward_joint_4_{c}"), 3, from_s=1.0, frequency_hz=1.0)
-         for c in ("none", "gravity", "gravity_damping_coulomb", "full")}
+    m = {
+        c: tracking_metrics(run(f"feedforward_joint_4_{c}"), 3, from_s=1.0, frequency_hz=1.0)
+        for c in ("none", "gravity", "gravity_damping_coulomb", "full")
+    }
     rms = [math.degrees(x.rms_error_rad) for x in m.values()]
     assert rms[0] > rms[1] > rms[2] > rms[3]
     assert rms[0] / rms[3] >= 10.0

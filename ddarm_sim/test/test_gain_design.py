@@ -1,6 +1,7 @@
 """The gains, measured on the simulated arm the way 3.4 / 5.1-5.2 describe, not restated:
 the time constant under velocity feedback against Table 4's, and the damping factor read
 off a step response's overshoot against the one designed for."""
+
 from __future__ import annotations
 
 import math
@@ -14,15 +15,18 @@ from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.plant import Plant, PlantConfig
 
 PARAMS = load_arm_params()
-Q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])       # Table 4's configuration (data file)
+Q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])  # Table 4's configuration (data file)
 TABLE_4 = dict(zip(PARAMS.identification.joints, PARAMS.identification.feedback_time_constant_s))
 
 
 def single_link(joint: str) -> Plant:
     """One joint free (3.4's single-link tests), no gravity or friction, true speed."""
     locked = tuple(n for n in PARAMS.joint_names if n != joint)
-    return Plant(PARAMS, PlantConfig(gravity=False, friction=False, end_stops=False, locked_joints=locked,
-                                     velocity_quantization=False), Q)
+    return Plant(
+        PARAMS,
+        PlantConfig(gravity=False, friction=False, end_stops=False, locked_joints=locked, velocity_quantization=False),
+        Q,
+    )
 
 
 @pytest.mark.parametrize("joint", ["joint_1", "joint_4", "joint_6"])
@@ -61,5 +65,5 @@ def test_position_gain_gives_the_designed_damping(joint):
         pos.append(m.true_position[i] - Q[i])
     pos = np.array(pos)
     overshoot = (pos.max() - pos[-1]) / pos[-1]
-    zeta = -math.log(overshoot) / math.sqrt(math.pi ** 2 + math.log(overshoot) ** 2)
+    zeta = -math.log(overshoot) / math.sqrt(math.pi**2 + math.log(overshoot) ** 2)
     assert zeta == pytest.approx(0.5, abs=0.05)

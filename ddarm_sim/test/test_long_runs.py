@@ -1,5 +1,6 @@
 """Long runs in bounded memory: the reference in windows and the tape streamed to files
 give the bits of the whole-in-memory run (the guard rail of ``ddarm simulate``)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -57,7 +58,7 @@ def test_a_streamed_tape_reads_back_as_the_one_in_memory(tmp_path, whole):
     assert result.num_rows == rows and result.stride == 39
     back = result.open()
     assert same(back, whole) and back.joint_names == whole.joint_names
-    assert isinstance(back.position, np.memmap)                   # read from disk, not loaded
+    assert isinstance(back.position, np.memmap)  # read from disk, not loaded
     assert same(result.head, whole.rows(0, 150))
     assert same(result.decimated, whole.rows(0, rows, 39))
     assert same(Tape.load(tmp_path / "tape"), whole)
@@ -80,6 +81,7 @@ def test_ddarm_simulate_streams_a_long_run_and_reports_from_its_first_rows(tmp_p
     a short one is tape.npz, as users' scripts read it. Either equals ``simulate``'s."""
     from ddarm_sim import cli
     from ddarm_sim.analysis import tape as tapes
+
     expected = simulate(load_scenario(find_scenario("step_joint_6")))
     monkeypatch.setattr(tapes, "HEAD_ROWS", 200)
     assert cli.main(["simulate", "step_joint_6", "--out", str(tmp_path / "long")]) == 0
@@ -88,8 +90,8 @@ def test_ddarm_simulate_streams_a_long_run_and_reports_from_its_first_rows(tmp_p
     report = (tmp_path / "long" / "report.md").read_text()
     assert "601 ticks, 0.6 s simulated. Metrics over the first 0.199 s (200 ticks)" in report, report
     assert (tmp_path / "long" / "figures" / "arm.png").stat().st_size > 0
-    monkeypatch.setattr(tapes, "HEAD_ROWS", 10 ** 6)
-    assert cli.main(["simulate", "step_joint_6", "--out", str(tmp_path / "long")]) == 0    # the same directory
-    assert not (tmp_path / "long" / "tape").exists()            # the earlier run's streamed tape is gone
+    monkeypatch.setattr(tapes, "HEAD_ROWS", 10**6)
+    assert cli.main(["simulate", "step_joint_6", "--out", str(tmp_path / "long")]) == 0  # the same directory
+    assert not (tmp_path / "long" / "tape").exists()  # the earlier run's streamed tape is gone
     assert same(Tape.load(tmp_path / "long" / "tape.npz"), expected)
     assert "601 ticks, 0.600 s simulated." in (tmp_path / "long" / "report.md").read_text()

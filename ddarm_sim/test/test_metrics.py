@@ -1,4 +1,5 @@
 """The metrics on signals whose metrics are known in closed form."""
+
 from __future__ import annotations
 
 import math
@@ -14,9 +15,22 @@ DT = 1e-4
 
 def tape(t: np.ndarray, y: np.ndarray, r: np.ndarray) -> Tape:
     n = t.size
-    cols = {name: np.zeros((n, 6)) for name in ("position", "velocity", "true_position", "true_velocity",
-                                                 "reference_position", "reference_velocity", "voltage", "torque",
-                                                 "feedforward", "brake", "saturated")}
+    cols = {
+        name: np.zeros((n, 6))
+        for name in (
+            "position",
+            "velocity",
+            "true_position",
+            "true_velocity",
+            "reference_position",
+            "reference_velocity",
+            "voltage",
+            "torque",
+            "feedforward",
+            "brake",
+            "saturated",
+        )
+    }
     cols["true_position"][:, 0] = cols["position"][:, 0] = y
     cols["true_velocity"][:, 0] = np.gradient(y, t)
     cols["reference_position"][:, 0] = r
@@ -43,13 +57,13 @@ def test_second_order_overshoot_and_peak():
     """Underdamped zeta: overshoot exp(-pi zeta / sqrt(1 - zeta^2)), peak speed at the
     inflection t = atan(sqrt(1-z^2)/z)/w_d of the response."""
     zeta, wn, start = 0.5, 40.0, 0.0
-    wd = wn * math.sqrt(1 - zeta ** 2)
+    wd = wn * math.sqrt(1 - zeta**2)
     t = np.arange(0, 1.5, DT)
-    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2) * np.sin(wd * t))
+    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t))
     m = step_metrics(tape(t, y, np.ones_like(t)), 0, start_s=start)
-    assert m.overshoot_fraction == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2)), rel=1e-3)
-    t_peak_speed = math.atan(math.sqrt(1 - zeta ** 2) / zeta) / wd
-    v_peak = wn / math.sqrt(1 - zeta ** 2) * math.exp(-zeta * wn * t_peak_speed) * math.sin(wd * t_peak_speed)
+    assert m.overshoot_fraction == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=1e-3)
+    t_peak_speed = math.atan(math.sqrt(1 - zeta**2) / zeta) / wd
+    v_peak = wn / math.sqrt(1 - zeta**2) * math.exp(-zeta * wn * t_peak_speed) * math.sin(wd * t_peak_speed)
     assert m.peak_speed_rad_s == pytest.approx(v_peak, rel=1e-3)
 
 
@@ -68,13 +82,14 @@ def test_tracking_of_a_sinusoid_of_known_lag_and_gain():
 def test_the_arm_s_picture_of_a_tape_with_holes_uses_the_nearest_complete_rows(tmp_path):
     """A bag that misses ticks gives NaN rows: the keyframes are the nearest whole rows."""
     from ddarm_sim.analysis.animation import frames_from_tape, keyframe_strip
+
     t = np.arange(100) * 0.01
     y = np.linspace(0.0, 1.0, 100)
     holed = tape(t, y, y)
-    holed.true_position[40:60] = np.nan               # 20 ticks lost
+    holed.true_position[40:60] = np.nan  # 20 ticks lost
     holed.time_s[40:60] = np.nan
     frames = frames_from_tape(holed, np.array([0.0, 0.45, 0.99]))
     assert all(np.isfinite(p).all() for p in frames.arm)
     whole = frames_from_tape(tape(t, y, y), np.array([0.39]))
-    assert np.array_equal(frames.arm[1], whole.arm[0])            # 0.45 s -> the row at 0.39 s
+    assert np.array_equal(frames.arm[1], whole.arm[0])  # 0.45 s -> the row at 0.39 s
     assert keyframe_strip(holed, tmp_path / "arm.png", "holes", count=3).exists()

@@ -1,4 +1,5 @@
 """The plant core against the paper's single-link model and physical invariants."""
+
 from __future__ import annotations
 
 import math
@@ -17,12 +18,14 @@ ALL = PARAMS.joint_names
 
 def single_joint_config(joint: str, **kw) -> PlantConfig:
     """Section 3.4: the other joints immobilised; gravity and friction neglected."""
-    return PlantConfig(locked_joints=tuple(n for n in ALL if n != joint), gravity=False,
-                       friction=False, end_stops=False, **kw)
+    return PlantConfig(
+        locked_joints=tuple(n for n in ALL if n != joint), gravity=False, friction=False, end_stops=False, **kw
+    )
 
 
-@pytest.mark.parametrize("joint,theta2_deg", [("joint_1", 0.0), ("joint_1", 45.0),
-                                              ("joint_1", 90.0), ("joint_4", 0.0), ("joint_6", 0.0)])
+@pytest.mark.parametrize(
+    "joint,theta2_deg", [("joint_1", 0.0), ("joint_1", 45.0), ("joint_1", 90.0), ("joint_4", 0.0), ("joint_6", 0.0)]
+)
 def test_voltage_step_matches_first_order_model(joint, theta2_deg):
     """Eqs. (11)-(12): qdot(t) = K u (1 - exp(-t/T)), T = J_ii / C, K = K*/C."""
     i = PARAMS.index(joint)
@@ -52,7 +55,7 @@ def test_energy_is_conserved_without_damping_friction_or_input():
     plant = Plant(PARAMS, PlantConfig(back_emf=False, friction=False, end_stops=False), q0, v0)
     e0 = plant.energy()
     drift = 0.0
-    for _ in range(10_000):                                       # 10 s at 1 kHz
+    for _ in range(10_000):  # 10 s at 1 kHz
         plant.step(np.zeros(6))
         drift = max(drift, abs(plant.energy() - e0))
     # RK4 at 1 ms over 10 s keeps the energy to 7e-10 of itself here (its error is of
@@ -63,8 +66,9 @@ def test_energy_is_conserved_without_damping_friction_or_input():
 
 def test_energy_never_increases_with_back_emf_damping():
     rng = np.random.default_rng(8)
-    plant = Plant(PARAMS, PlantConfig(friction=False, end_stops=False),
-                  rng.uniform(-0.5, 0.5, 6), rng.uniform(-1.0, 1.0, 6))
+    plant = Plant(
+        PARAMS, PlantConfig(friction=False, end_stops=False), rng.uniform(-0.5, 0.5, 6), rng.uniform(-1.0, 1.0, 6)
+    )
     energy = [plant.energy()]
     for _ in range(3000):
         plant.step(np.zeros(6))
@@ -81,8 +85,13 @@ def test_gravity_holding_voltage_keeps_the_arm_still():
         plant = Plant(PARAMS, PlantConfig(friction=False), q0)
         g = plant.dynamics.inverse(q0, np.zeros(6), np.zeros(6))
         eps = 1e-6
-        grad = np.array([(plant.dynamics.potential_energy(q0 + eps * e)
-                          - plant.dynamics.potential_energy(q0 - eps * e)) / (2 * eps) for e in np.eye(6)])
+        grad = np.array(
+            [
+                (plant.dynamics.potential_energy(q0 + eps * e) - plant.dynamics.potential_energy(q0 - eps * e))
+                / (2 * eps)
+                for e in np.eye(6)
+            ]
+        )
         np.testing.assert_allclose(g, grad, atol=1e-5)
         if np.any(np.abs(g) > PARAMS.peak_torque):
             continue
@@ -98,7 +107,7 @@ def test_encoder_position_steps_are_one_count():
     for i, bits in enumerate([16, 16, 16, 16, 15, 15]):
         readings = np.unique(enc.position(np.full((6, q.size), q).T)[:, i])
         steps = np.diff(readings)
-        assert steps == pytest.approx(2 * math.pi / 2 ** bits, rel=1e-9)
+        assert steps == pytest.approx(2 * math.pi / 2**bits, rel=1e-9)
     assert np.all(enc.position(np.zeros(6)) == 0.0)
 
 
@@ -109,9 +118,9 @@ def test_velocity_reading_is_quantized_with_dead_band_and_saturation():
     readings = np.array([enc.velocity(np.full(6, x)) for x in v])
     for i in range(6):
         levels = readings[:, i] / quantum[i]
-        np.testing.assert_allclose(levels, np.round(levels), atol=1e-9)    # multiples of 1/128 FS
+        np.testing.assert_allclose(levels, np.round(levels), atol=1e-9)  # multiples of 1/128 FS
         assert np.abs(readings[:, i]).max() == pytest.approx(PARAMS.velocity_full_scale[i])
-    assert np.all(enc.velocity(0.99 * quantum) == 0.0)                     # below 2 / 4 deg/s
+    assert np.all(enc.velocity(0.99 * quantum) == 0.0)  # below 2 / 4 deg/s
     assert np.all(enc.velocity(-0.99 * quantum) == 0.0)
     np.testing.assert_allclose(enc.velocity(1.01 * quantum), quantum)
     assert math.degrees(quantum[0]) == pytest.approx(2.0) and math.degrees(quantum[5]) == pytest.approx(4.0)
@@ -119,18 +128,26 @@ def test_velocity_reading_is_quantized_with_dead_band_and_saturation():
 
 def test_encoder_noise_needs_and_uses_a_seeded_generator():
     with pytest.raises(ValueError):
-        Encoders(PARAMS.encoder_step, PARAMS.velocity_quantum, PARAMS.velocity_full_scale,
-                 velocity_noise_sd=np.full(6, 0.01))
-    a = [Encoders(PARAMS.encoder_step, PARAMS.velocity_quantum, PARAMS.velocity_full_scale,
-                  velocity_noise_sd=np.full(6, 0.05), rng=np.random.default_rng(3)).velocity(np.full(6, 0.3))
-         for _ in range(2)]
+        Encoders(
+            PARAMS.encoder_step, PARAMS.velocity_quantum, PARAMS.velocity_full_scale, velocity_noise_sd=np.full(6, 0.01)
+        )
+    a = [
+        Encoders(
+            PARAMS.encoder_step,
+            PARAMS.velocity_quantum,
+            PARAMS.velocity_full_scale,
+            velocity_noise_sd=np.full(6, 0.05),
+            rng=np.random.default_rng(3),
+        ).velocity(np.full(6, 0.3))
+        for _ in range(2)
+    ]
     np.testing.assert_array_equal(a[0], a[1])
 
 
 def test_joint_driven_into_its_stop_stops_there_and_is_reported():
     plant = Plant(PARAMS, PlantConfig(gravity=False))
     u = np.zeros(6)
-    u[3] = PARAMS.input_limit[3]            # full input on joint 4
+    u[3] = PARAMS.input_limit[3]  # full input on joint 4
     hit = False
     for _ in range(3000):
         m = plant.step(u)
@@ -144,8 +161,9 @@ def test_joint_driven_into_its_stop_stops_there_and_is_reported():
 
 def test_coulomb_friction_sticks_without_chatter():
     """Below the Coulomb level a joint does not move; a moving joint stops and stays."""
-    plant = Plant(PARAMS, PlantConfig(gravity=False, locked_joints=("joint_1", "joint_2", "joint_3",
-                                                                     "joint_5", "joint_6")))
+    plant = Plant(
+        PARAMS, PlantConfig(gravity=False, locked_joints=("joint_1", "joint_2", "joint_3", "joint_5", "joint_6"))
+    )
     fc = PARAMS.coulomb_friction[3]
     u = np.zeros(6)
     u[3] = 0.9 * fc / PARAMS.kstar[3]
@@ -157,7 +175,7 @@ def test_coulomb_friction_sticks_without_chatter():
     for _ in range(5000):
         signs.append(np.sign(plant.step(np.zeros(6)).true_velocity[3]))
     assert signs[-1] == 0.0
-    assert np.count_nonzero(np.diff(signs)) <= 2      # one stop, no sign flipping
+    assert np.count_nonzero(np.diff(signs)) <= 2  # one stop, no sign flipping
 
 
 def test_disturbance_force_at_link_tip_gives_jacobian_torque():
@@ -169,9 +187,11 @@ def test_disturbance_force_at_link_tip_gives_jacobian_torque():
     assert tau.shape == (6,)
     # virtual work: tau_i = F . dp/dq_i (finite differences of the point position)
     from ddarm_description.kinematics import dh_frames
+
     def point(q):
         f = dh_frames(PARAMS, q)[6]
         return f[:3, 3] + f[:3, :3] @ np.array([0.0, 0.0, 0.1])
+
     fd = np.array([(point(eps * e) - point(-eps * e)) / (2 * eps) for e in np.eye(6)]) @ np.array([10.0, 0, 0])
     np.testing.assert_allclose(tau, fd, atol=1e-6)
     assert np.all(np.isfinite(p0))

@@ -17,36 +17,44 @@ Each table lives in a doc between the markers ``<!-- NAME:begin -->`` and
 tests/test_foundation.py checks that each documented table but ``paper`` (too slow to
 make in a test) is the generated one; ``bench`` against the rows committed beside it.
 """
+
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 #: the executables that run each node (the table's first column)
-EXECUTABLES = {"plant": "ddarm_sim plant", "servo_joint_i": "ddarm_control servo / servos",
-               "servos": "ddarm_control servos",
-               "controller_i": "ddarm_control controller",
-               "feedforward": "ddarm_control feedforward", "trajectory": "ddarm_control trajectory",
-               "recorder": "ddarm_sim recorder", "state_publisher": "ddarm_sim state_publisher",
-               "container": "ddarm_sim container"}
+EXECUTABLES = {
+    "plant": "ddarm_sim plant",
+    "servo_joint_i": "ddarm_control servo / servos",
+    "servos": "ddarm_control servos",
+    "controller_i": "ddarm_control controller",
+    "feedforward": "ddarm_control feedforward",
+    "trajectory": "ddarm_control trajectory",
+    "recorder": "ddarm_sim recorder",
+    "state_publisher": "ddarm_sim state_publisher",
+    "container": "ddarm_sim container",
+}
 
 
 def nodes() -> list[tuple[str, list]]:
     from ddarm_sim.runs.launch import node_declarations
+
     return [(f"{node} ({EXECUTABLES[node]})", params) for node, params in node_declarations().items()]
 
 
 def parameters() -> str:
-    rows = ["| node (executable) | parameter | default | unit | bounds / choices | description |",
-            "|---|---|---|---|---|---|"]
+    rows = [
+        "| node (executable) | parameter | default | unit | bounds / choices | description |",
+        "|---|---|---|---|---|---|",
+    ]
     for node, params in nodes():
         for p in params:
-            bounds = (", ".join(p.choices) if p.choices else
-                      f"[{p.low:g}, {p.high:g}]" if p.low is not None else "")
+            bounds = ", ".join(p.choices) if p.choices else f"[{p.low:g}, {p.high:g}]" if p.low is not None else ""
             default = "(not set)" if p.default is None else p.default
             text = p.description + (" (read-only)" if p.read_only else "")
             rows.append(f"| {node} | `{p.name}` | {default} | {p.unit} | {bounds} | {text} |")
@@ -55,23 +63,30 @@ def parameters() -> str:
 
 def _design_configuration():
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
+
     return load_scenario(find_scenario("step_joint_1"))
 
 
 def gains() -> str:
     from ddarm_control.gains import design_gains
     from ddarm_description.params import load_arm_params
+
     arm = load_arm_params()
     s = _design_configuration()
     listed = set(arm.identification.joints)
-    rows = [f"At the experiments' configuration (theta_2 = {s.initial_position_deg[1]:g} deg), damping "
-            f"factor {s.controller.damping_factor:g}:", "",
-            "| joint | J_ii (kg m^2) | tau under feedback (ms) | Kv (V s/rad) | Kp (V/rad) | omega_n (rad/s) |",
-            "|---|---|---|---|---|---|"]
+    rows = [
+        f"At the experiments' configuration (theta_2 = {s.initial_position_deg[1]:g} deg), damping "
+        f"factor {s.controller.damping_factor:g}:",
+        "",
+        "| joint | J_ii (kg m^2) | tau under feedback (ms) | Kv (V s/rad) | Kp (V/rad) | omega_n (rad/s) |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, g in zip(arm.joint_names, design_gains(arm, s.q_design, s.controller.damping_factor)):
         source = "Table 4" if name in listed else "rule"
-        rows.append(f"| {name} | {g.inertia_kg_m2:.4g} | {g.feedback_time_constant_s * 1e3:.1f} ({source}) | "
-                    f"{g.kv_v_s_per_rad:.4g} | {g.kp_v_per_rad:.4g} | {g.natural_frequency_rad_s:.3g} |")
+        rows.append(
+            f"| {name} | {g.inertia_kg_m2:.4g} | {g.feedback_time_constant_s * 1e3:.1f} ({source}) | "
+            f"{g.kv_v_s_per_rad:.4g} | {g.kp_v_per_rad:.4g} | {g.natural_frequency_rad_s:.3g} |"
+        )
     return "\n".join(rows)
 
 
@@ -81,18 +96,23 @@ def steps() -> str:
     from ddarm_sim.experiments.reproduce import PANELS
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     from ddarm_sim.runs.simulate import simulate
+
     arm = load_arm_params()
     paper = dict(zip(arm.results.step_delay_time_s.joints, arm.results.step_delay_time_s.values))
-    rows = ["| joint | scenario | damping factor | delay time DDArm | paper (5.2) | settling (5 %) | overshoot |",
-            "|---|---|---|---|---|---|---|"]
+    rows = [
+        "| joint | scenario | damping factor | delay time DDArm | paper (5.2) | settling (5 %) | overshoot |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name in paper:
         j = arm.index(name) + 1
         for scenario in (PANELS[j][0], f"step_{name}"):
             s = load_scenario(find_scenario(scenario))
             m = step_metrics(simulate(s), j - 1, start_s=s.reference[0].start_s)
-            rows.append(f"| {name} | `{scenario}` | {s.controller.damping_for(name):g} | {m.delay_time_s * 1e3:.1f} ms | "
-                        f"{paper[name] * 1e3:.0f} ms | {m.settling_time_s * 1e3:.0f} ms | "
-                        f"{max(m.overshoot_fraction, 0.0) * 100:.1f} % |")
+            rows.append(
+                f"| {name} | `{scenario}` | {s.controller.damping_for(name):g} | {m.delay_time_s * 1e3:.1f} ms | "
+                f"{paper[name] * 1e3:.0f} ms | {m.settling_time_s * 1e3:.0f} ms | "
+                f"{max(m.overshoot_fraction, 0.0) * 100:.1f} % |"
+            )
     return "\n".join(rows)
 
 
@@ -105,35 +125,46 @@ def speed() -> str:
     from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     from ddarm_sim.runs.simulate import simulate
+
     arm = load_arm_params()
-    rows = ["| scenario | joint | peak speed (true) | of the limit | overshoot | ticks braked |",
-            "|---|---|---|---|---|---|"]
+    rows = [
+        "| scenario | joint | peak speed (true) | of the limit | overshoot | ticks braked |",
+        "|---|---|---|---|---|---|",
+    ]
     for j in (4, 6):
         for mode in ("brake", "no_brake"):
             name = f"large_step_joint_{j}_{mode}"
             tape = simulate(load_scenario(find_scenario(name)))
             m = step_metrics(tape, j - 1, start_s=0.05)
-            rows.append(f"| `{name}` | joint_{j} | {math.degrees(m.peak_speed_rad_s):.1f} deg/s | "
-                        f"{m.peak_speed_rad_s / arm.speed_limit[j - 1] * 100:.1f} % | "
-                        f"{max(m.overshoot_fraction, 0.0) * 100:.1f} % | {int(tape.brake[:, j - 1].sum())} |")
-    rows += ["", "| scenario | joint 4 RMS error | phase lag | peak reference speed | ticks braked |",
-             "|---|---|---|---|---|"]
+            rows.append(
+                f"| `{name}` | joint_{j} | {math.degrees(m.peak_speed_rad_s):.1f} deg/s | "
+                f"{m.peak_speed_rad_s / arm.speed_limit[j - 1] * 100:.1f} % | "
+                f"{max(m.overshoot_fraction, 0.0) * 100:.1f} % | {int(tape.brake[:, j - 1].sum())} |"
+            )
+    rows += [
+        "",
+        "| scenario | joint 4 RMS error | phase lag | peak reference speed | ticks braked |",
+        "|---|---|---|---|---|",
+    ]
     for case in ("none", "gravity", "gravity_damping_coulomb", "full"):
         name = f"feedforward_joint_4_{case}"
         tape = simulate(load_scenario(find_scenario(name)))
         m = tracking_metrics(tape, 3, from_s=1.0, frequency_hz=1.0)
-        rows.append(f"| `{name}` | {math.degrees(m.rms_error_rad):.3f} deg | {math.degrees(m.phase_lag_rad):.2f} deg | "
-                    f"{math.degrees(abs(tape.reference_velocity[:, 3]).max()):.0f} deg/s | "
-                    f"{int(tape.brake[:, 3].sum())} |")
+        rows.append(
+            f"| `{name}` | {math.degrees(m.rms_error_rad):.3f} deg | {math.degrees(m.phase_lag_rad):.2f} deg | "
+            f"{math.degrees(abs(tape.reference_velocity[:, 3]).max()):.0f} deg/s | "
+            f"{int(tape.brake[:, 3].sum())} |"
+        )
     return "\n".join(rows)
 
 
 def paper() -> str:
     import os
+
     report = Path(os.environ.get("DDARM_REPORT", ROOT / "report" / "README.md"))
     if "Generated by `ddarm reproduce --all`" not in report.read_text():
         raise SystemExit(f"{report} is not a report of `ddarm reproduce --all`")
-    text = report.read_text().split("\n## ", 1)[0]          # the table of results, not the sections after it
+    text = report.read_text().split("\n## ", 1)[0]  # the table of results, not the sections after it
     rows = [line for line in text.splitlines() if line.startswith("|")]
     return "\n".join(rows)
 
@@ -141,8 +172,7 @@ def paper() -> str:
 def _cpu(cpu: dict[str, float]) -> str:
     """CPU s per simulated s of each process; one process per servo as a range."""
     servos = [v for k, v in cpu.items() if k.startswith("servo_joint_")]
-    parts = [f"{k} {v:.2f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1])
-             if not k.startswith("servo_joint_")]
+    parts = [f"{k} {v:.2f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1]) if not k.startswith("servo_joint_")]
     if servos:
         parts.append(f"each of {len(servos)} servos {min(servos):.2f}-{max(servos):.2f}")
     return ", ".join(parts)
@@ -152,36 +182,49 @@ def bench() -> str:
     """The speed table from the rows ``tests/bench/bench_graph.py --json`` wrote."""
     import json
     import os
+
     path = Path(os.environ.get("DDARM_BENCH", ROOT / "tests" / "bench" / "bench.json"))
     rows = json.loads(path.read_text())
     sim, rt = rows["simulate"], rows["graph_realtime"]
-    out = ["| row | x real time | target | per-tick wall p50 / p99 | CPU s per simulated s |",
-           "|---|---|---|---|---|",
-           f"| bare Pinocchio loop (aba + PD, semi-implicit Euler): the floor | {rows['floor_euler']['rtf']:.3g} "
-           "| - | - | - |",
-           f"| the same loop with the plant's integrator (RK4: 4 aba per tick) | {rows['floor_rk4']['rtf']:.3g} "
-           "| - | - | - |",
-           f"| `ddarm simulate` (the core in-process) | {sim['rtf']:.3g} ({sim['of_floor_rk4']:.2f} of the RK4 "
-           f"floor) | 0.5 of the RK4 floor | a tick {sim['tick_us']:.0f} us, of which `Plant.step` "
-           f"{sim['plant_step_us']:.0f} us | - |"]
-    layouts = (("container", "every node in one process"), ("composed", "six servos composed, the default"),
-               ("separate", "one process per node"))
+    out = [
+        "| row | x real time | target | per-tick wall p50 / p99 | CPU s per simulated s |",
+        "|---|---|---|---|---|",
+        f"| bare Pinocchio loop (aba + PD, semi-implicit Euler): the floor | {rows['floor_euler']['rtf']:.3g} "
+        "| - | - | - |",
+        f"| the same loop with the plant's integrator (RK4: 4 aba per tick) | {rows['floor_rk4']['rtf']:.3g} "
+        "| - | - | - |",
+        f"| `ddarm simulate` (the core in-process) | {sim['rtf']:.3g} ({sim['of_floor_rk4']:.2f} of the RK4 "
+        f"floor) | 0.5 of the RK4 floor | a tick {sim['tick_us']:.0f} us, of which `Plant.step` "
+        f"{sim['plant_step_us']:.0f} us | - |",
+    ]
+    layouts = (
+        ("container", "every node in one process"),
+        ("composed", "six servos composed, the default"),
+        ("separate", "one process per node"),
+    )
     for layout, what in layouts:
         r = rows[f"graph_{layout}"]
-        out.append(f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} | {r['target_rtf']:g} | "
-                   f"{r['p50_ms']:.2f} / {r['p99_ms']:.2f} ms | {_cpu(r['cpu_per_sim_s'])} |")
-    out.append(f"| graph on the wall clock (`--realtime`, composed) | - | period 1 ms | "
-               f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms | commands fresh {rt['fresh']}, stale {rt['stale']}, "
-               f"missing {rt['missing']} (joint-ticks); age p50 {rt['age_p50_ms']:.2f} ms, "
-               f"p99 {rt['age_p99_ms']:.2f} ms |")
+        out.append(
+            f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} | {r['target_rtf']:g} | "
+            f"{r['p50_ms']:.2f} / {r['p99_ms']:.2f} ms | {_cpu(r['cpu_per_sim_s'])} |"
+        )
+    out.append(
+        f"| graph on the wall clock (`--realtime`, composed) | - | period 1 ms | "
+        f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms | commands fresh {rt['fresh']}, stale {rt['stale']}, "
+        f"missing {rt['missing']} (joint-ticks); age p50 {rt['age_p50_ms']:.2f} ms, "
+        f"p99 {rt['age_p99_ms']:.2f} ms |"
+    )
     graphs = [rows[f"graph_{layout}"] for layout, _ in layouts]
     per_tick = [r["messages_per_tick"] for r in graphs]
     resends = [r["resends"] for r in graphs]
     complete = all(r["bag_complete"] for r in graphs)
-    out += ["", f"Measured with `--seconds {rows['seconds']:g} --runs {rows['runs']}` on {rows['machine']}. "
-            f"Graph rows: {min(per_tick):.1f}-{max(per_tick):.1f} recorded messages per tick, "
-            f"{min(resends)}-{max(resends)} re-sends, "
-            + ("every tick in the bag." if complete else "NOT every tick in the bag.")]
+    out += [
+        "",
+        f"Measured with `--seconds {rows['seconds']:g} --runs {rows['runs']}` on {rows['machine']}. "
+        f"Graph rows: {min(per_tick):.1f}-{max(per_tick):.1f} recorded messages per tick, "
+        f"{min(resends)}-{max(resends)} re-sends, "
+        + ("every tick in the bag." if complete else "NOT every tick in the bag."),
+    ]
     return "\n".join(out)
 
 

@@ -1,6 +1,7 @@
 """Print each named ROS package that no prefix on AMENT_PREFIX_PATH provides, except this
 workspace's own install/ (which may hold DDArm's build of it): the Makefile builds
 ros2_ws/compat/<package> for those only."""
+
 from __future__ import annotations
 
 import os

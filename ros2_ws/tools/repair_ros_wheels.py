@@ -8,6 +8,7 @@ rewrites those paths to the running venv's ``sysconfig`` include dir and
 It writes only below ``sys.prefix`` (the venv), needs no root, and is idempotent:
 a second run finds nothing to change.
 """
+
 from __future__ import annotations
 
 import sys
@@ -37,8 +38,10 @@ def main() -> int:
     if prefix == Path(sys.base_prefix):
         print("repair_ros_wheels: not inside a venv; refusing to touch a system Python", file=sys.stderr)
         return 2
-    cmake_repl = [(BUILDER_PYTHON_INCLUDE, sysconfig.get_paths()["include"]),
-                  (BUILDER_NUMPY_INCLUDE, numpy.get_include())]
+    cmake_repl = [
+        (BUILDER_PYTHON_INCLUDE, sysconfig.get_paths()["include"]),
+        (BUILDER_NUMPY_INCLUDE, numpy.get_include()),
+    ]
     changed = 0
     for path in sorted((prefix / "share").glob("*/cmake/*.cmake")):
         changed += _rewrite(path, cmake_repl)
@@ -46,8 +49,7 @@ def main() -> int:
     for path in sorted(index.glob("*")) if index.is_dir() else []:
         changed += _rewrite(path, [(BUILDER, str(prefix))])
     left = [p for p in (prefix / "share").glob("*/cmake/*.cmake") if BUILDER in p.read_text()]
-    print(f"repair_ros_wheels: {changed} file(s) rewritten in {prefix}; "
-          f"{len(left)} still name {BUILDER}")
+    print(f"repair_ros_wheels: {changed} file(s) rewritten in {prefix}; {len(left)} still name {BUILDER}")
     return 1 if left else 0
 
 

@@ -11,6 +11,7 @@ chunks that run made per simulated second: the recorder closes a chunk at each f
 ``BagWriter`` holds after each 2000 chunks, in one file and split into a file per 2000
 chunks (the recorder's ``max_file_duration_s``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,8 +25,8 @@ from mcap.writer import CompressionType, Writer
 
 def bytes_per_chunk(channels: int = 10, chunks: int = 5000) -> float:
     """Python heap the writer keeps per written chunk (its chunk index)."""
-    out = tempfile.TemporaryFile()                     # on disk: only the writer's own memory counts
-    writer = Writer(out, compression=CompressionType.NONE, chunk_size=1 << 20)   # only the flushes end chunks
+    out = tempfile.TemporaryFile()  # on disk: only the writer's own memory counts
+    writer = Writer(out, compression=CompressionType.NONE, chunk_size=1 << 20)  # only the flushes end chunks
     writer.start(profile="ros2", library="bench")
     schema = writer.register_schema("s", "ros2msg", b"")
     ids = [writer.register_channel(f"/t{i}", "cdr", schema, {}) for i in range(channels)]
@@ -35,7 +36,7 @@ def bytes_per_chunk(channels: int = 10, chunks: int = 5000) -> float:
     for k in range(chunks):
         for c in ids:
             writer.add_message(c, k * 1_000_000, payload, k * 1_000_000, 0)
-        writer.flush()                                 # one chunk a tick
+        writer.flush()  # one chunk a tick
     grown = tracemalloc.get_traced_memory()[0] - before
     tracemalloc.stop()
     out.close()
@@ -46,6 +47,7 @@ def split_memory(split_s: float, files: int, chunks_per_file: int = 2000) -> lis
     """Python heap (MB) a ``BagWriter`` holds after each of ``files`` files, one chunk a
     tick (a flush each), ten topics, files of ``split_s`` of log time."""
     from ddarm_sim.recording.bag import BagWriter
+
     period_ns = int(split_s * 1e9) // chunks_per_file
     held = []
     with tempfile.TemporaryDirectory() as d:
@@ -69,8 +71,9 @@ def chunks_of(bag: Path) -> tuple[int, int]:
     """(chunks, /joint_states messages) of a bag's summary."""
     with open(next(bag.glob("*.mcap")), "rb") as f:
         summary = make_reader(f).get_summary()
-    ticks = next(summary.statistics.channel_message_counts[c.id]
-                 for c in summary.channels.values() if c.topic == "/joint_states")
+    ticks = next(
+        summary.statistics.channel_message_counts[c.id] for c in summary.channels.values() if c.topic == "/joint_states"
+    )
     return len(summary.chunk_indexes), ticks
 
 
@@ -86,8 +89,10 @@ def main() -> None:
     if args.bag:
         n, ticks = chunks_of(args.bag)
         per_hour = n / ticks * 3.6e6
-        print(f"{args.bag}: {n} chunks for {ticks} ticks, {n / ticks * 1000:.2f} per simulated s: "
-              f"{per_hour:.0f} chunks, {per_hour * per_chunk / 1e6:.1f} MB of chunk indexes, per simulated hour")
+        print(
+            f"{args.bag}: {n} chunks for {ticks} ticks, {n / ticks * 1000:.2f} per simulated s: "
+            f"{per_hour:.0f} chunks, {per_hour * per_chunk / 1e6:.1f} MB of chunk indexes, per simulated hour"
+        )
 
 
 if __name__ == "__main__":

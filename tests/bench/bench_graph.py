@@ -15,6 +15,7 @@ and whether every tick is in the bag; ``--json FILE`` writes the same rows
 is made from them (``make doc-bench-table``). The last row runs the plant on the
 wall clock (``--realtime``): its tick period and how fresh the servos' commands are.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,20 +33,26 @@ import yaml
 
 from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
+from ddarm_sim.plant.plant import Plant
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import load_scenario
-from ddarm_sim.plant.plant import Plant
 from ddarm_sim.runs.simulate import plant_config, simulate
 
 
 def scenario_file(seconds: float, directory: Path) -> Path:
     amplitudes = [10.0, 10.0, 10.0, 20.0, 20.0, 20.0]
     freqs = [0.5, 0.5, 1.0, 1.0, 1.5, 1.5]
-    data = {"name": "bench", "description": "issue 8 benchmark", "duration_s": seconds,
-            "initial_position_deg": [0.0, 45.0, 0.0, -45.0, 0.0, 0.0],
-            "reference": [{"type": "sinusoid", "joint": f"joint_{i + 1}", "amplitude_deg": a, "frequency_hz": f}
-                          for i, (a, f) in enumerate(zip(amplitudes, freqs))],
-            "feedforward": {"components": "full"}}
+    data = {
+        "name": "bench",
+        "description": "issue 8 benchmark",
+        "duration_s": seconds,
+        "initial_position_deg": [0.0, 45.0, 0.0, -45.0, 0.0, 0.0],
+        "reference": [
+            {"type": "sinusoid", "joint": f"joint_{i + 1}", "amplitude_deg": a, "frequency_hz": f}
+            for i, (a, f) in enumerate(zip(amplitudes, freqs))
+        ],
+        "feedforward": {"components": "full"},
+    }
     path = directory / "bench.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
@@ -54,6 +61,7 @@ def scenario_file(seconds: float, directory: Path) -> Path:
 def bare_pinocchio(seconds: float, scheme: str = "semi_implicit_euler") -> float:
     """A bare loop: gravity + PD torque, aba, one integration step per 1 ms tick."""
     from ddarm_sim.plant.integrator import SCHEMES
+
     integrate = None if scheme == "semi_implicit_euler" else SCHEMES[scheme]
     params = load_arm_params()
     model = build_model(params)
@@ -65,7 +73,7 @@ def bare_pinocchio(seconds: float, scheme: str = "semi_implicit_euler") -> float
     t0 = time.perf_counter()
     for _ in range(n):
         tau = pin.computeGeneralizedGravity(model, data, q) + kp * (q_ref - q) - kd * v
-        if integrate is None:                     # inline: nothing but the physics
+        if integrate is None:  # inline: nothing but the physics
             a = pin.aba(model, data, q, v, tau)
             v = v + dt * a
             q = q + dt * v
@@ -93,7 +101,9 @@ def realtime(path: Path) -> dict:
     """The plant on the wall clock (``ddarm launch --realtime``, servos composed): how
     close to its 1 ms period it steps and how fresh the servos' commands are."""
     import re
+
     from ddarm_sim.runs import announce
+
     with tempfile.TemporaryDirectory() as d:
         with open(os.devnull, "w") as null:
             result = Launcher(path, Path(d) / "run", realtime=True, quiet=True, out=null).run()
@@ -103,11 +113,15 @@ def realtime(path: Path) -> dict:
     done = announce.finished_values(line) or {}
     fresh = re.search(r"fresh (\d+), stale (\d+), missing (\d+)", line)
     ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
-    return {"p50_ms": done.get("p50_ms"),
-            "p99_ms": done.get("p99_ms"),
-            "fresh": int(fresh.group(1)) if fresh else None, "stale": int(fresh.group(2)) if fresh else None,
-            "missing": int(fresh.group(3)) if fresh else None,
-            "age_p50_ms": float(ages.group(1)) if ages else None, "age_p99_ms": float(ages.group(2)) if ages else None}
+    return {
+        "p50_ms": done.get("p50_ms"),
+        "p99_ms": done.get("p99_ms"),
+        "fresh": int(fresh.group(1)) if fresh else None,
+        "stale": int(fresh.group(2)) if fresh else None,
+        "missing": int(fresh.group(3)) if fresh else None,
+        "age_p50_ms": float(ages.group(1)) if ages else None,
+        "age_p99_ms": float(ages.group(2)) if ages else None,
+    }
 
 
 def graph(path: Path, layout: str) -> dict:
@@ -115,6 +129,7 @@ def graph(path: Path, layout: str) -> dict:
     simulated second per process, messages per tick (from the bag)."""
     from ddarm_sim.recording.bag import info
     from ddarm_sim.runs import announce
+
     sim = load_scenario(path).duration_s
     with tempfile.TemporaryDirectory() as d:
         with open(os.devnull, "w") as null:
@@ -129,16 +144,23 @@ def graph(path: Path, layout: str) -> dict:
     if done is None:
         raise RuntimeError(f"no closing status in the plant's log: {log[-500:]}")
     cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_s or {}).items()}
-    if layout != "container":                    # the container's process is the plant's too
+    if layout != "container":  # the container's process is the plant's too
         cpu["plant"] = done["cpu_s"] / sim
     ticks = round(sim * 1000) + 1
-    per_tick = {n: c for n, (_, c) in summary.topics.items()
-                if n in ("/joint_states", "/clock", "/ddarm/ground_truth", "/ddarm/drive_state")
-                or n.endswith("/command")}
-    return {"rtf": rtf, "p50_ms": done["p50_ms"], "p99_ms": done["p99_ms"], "resends": int(done["resends"]),
-            "cpu_per_sim_s": cpu,
-            "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks,
-            "fewest_per_tick_topic": (min(per_tick.values()) if len(per_tick) == 10 else 0, ticks)}
+    per_tick = {
+        n: c
+        for n, (_, c) in summary.topics.items()
+        if n in ("/joint_states", "/clock", "/ddarm/ground_truth", "/ddarm/drive_state") or n.endswith("/command")
+    }
+    return {
+        "rtf": rtf,
+        "p50_ms": done["p50_ms"],
+        "p99_ms": done["p99_ms"],
+        "resends": int(done["resends"]),
+        "cpu_per_sim_s": cpu,
+        "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks,
+        "fewest_per_tick_topic": (min(per_tick.values()) if len(per_tick) == 10 else 0, ticks),
+    }
 
 
 def main() -> None:
@@ -148,9 +170,12 @@ def main() -> None:
     ap.add_argument("--json", metavar="FILE", help="write every row to FILE as JSON")
     args = ap.parse_args()
     import rclpy
-    machine = (f"{os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
-               f"Python {platform.python_version()}, pinocchio {pin.__version__}, "
-               f"rclpy (Jazzy) {getattr(rclpy, '__version__', '7.1.6')}")
+
+    machine = (
+        f"{os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}, pinocchio {pin.__version__}, "
+        f"rclpy (Jazzy) {getattr(rclpy, '__version__', '7.1.6')}"
+    )
     print(f"machine: {machine}")
     rows: dict = {"machine": machine, "seconds": args.seconds, "runs": args.runs}
     with tempfile.TemporaryDirectory() as d:
@@ -159,40 +184,63 @@ def main() -> None:
         floor_rk4 = statistics.median(bare_pinocchio(args.seconds, "rk4") for _ in range(args.runs))
         core, tick_us, step_us = (statistics.median(x) for x in zip(*(in_process(path) for _ in range(args.runs))))
         rows["floor_euler"], rows["floor_rk4"] = {"rtf": floor}, {"rtf": floor_rk4}
-        rows["simulate"] = {"rtf": core, "of_floor_euler": core / floor, "of_floor_rk4": core / floor_rk4,
-                            "tick_us": tick_us, "plant_step_us": step_us}
+        rows["simulate"] = {
+            "rtf": core,
+            "of_floor_euler": core / floor,
+            "of_floor_rk4": core / floor_rk4,
+            "tick_us": tick_us,
+            "plant_step_us": step_us,
+        }
         print(f"{'bare Pinocchio loop (aba + PD, Euler), floor':48s} {floor:8.2f} x real time", flush=True)
         print(f"{'same loop with the plant RK4 (4 aba per tick)':48s} {floor_rk4:8.2f} x real time", flush=True)
-        print(f"{'ddarm simulate (the core in-process)':48s} {core:8.2f} x real time   "
-              f"{core / floor:.3f} of the floor, {core / floor_rk4:.3f} of the RK4 floor (target >= 0.5)",
-              flush=True)
+        print(
+            f"{'ddarm simulate (the core in-process)':48s} {core:8.2f} x real time   "
+            f"{core / floor:.3f} of the floor, {core / floor_rk4:.3f} of the RK4 floor (target >= 0.5)",
+            flush=True,
+        )
         # the target's budget: a tick of simulate in 2 RK4-floor ticks, of which the rest takes its share
-        budget = 2e3 / floor_rk4                      # us: the RK4 floor ticks in 1e3 / rtf us
-        print(f"    a tick {tick_us:.0f} us: Plant.step {step_us:.0f} us, the rest (servos, reference, tape) "
-              f"{tick_us - step_us:.0f} us; 0.5 of the RK4 floor is {budget:.0f} us a tick, which leaves "
-              f"Plant.step {budget - (tick_us - step_us):.0f} us", flush=True)
-        for label, layout, target in (("graph, every node in one process (container)", "container", 3.0),
-                                      ("graph, servos composed, recorder on", "composed", 1.5),
-                                      ("graph, one process per node, recorder on", "separate", 1.0)):
+        budget = 2e3 / floor_rk4  # us: the RK4 floor ticks in 1e3 / rtf us
+        print(
+            f"    a tick {tick_us:.0f} us: Plant.step {step_us:.0f} us, the rest (servos, reference, tape) "
+            f"{tick_us - step_us:.0f} us; 0.5 of the RK4 floor is {budget:.0f} us a tick, which leaves "
+            f"Plant.step {budget - (tick_us - step_us):.0f} us",
+            flush=True,
+        )
+        for label, layout, target in (
+            ("graph, every node in one process (container)", "container", 3.0),
+            ("graph, servos composed, recorder on", "composed", 1.5),
+            ("graph, one process per node, recorder on", "separate", 1.0),
+        ):
             runs = sorted((graph(path, layout) for _ in range(args.runs)), key=lambda r: r["rtf"])
-            r = runs[len(runs) // 2]                                  # the median run
+            r = runs[len(runs) // 2]  # the median run
             complete = r["fewest_per_tick_topic"][0] >= r["fewest_per_tick_topic"][1]
-            rows[f"graph_{layout}"] = {**{k: v for k, v in r.items() if k != "fewest_per_tick_topic"},
-                                       "of_simulate": r["rtf"] / core, "target_rtf": target,
-                                       "bag_complete": complete}
-            print(f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / core:.3f} of simulate "
-                  f"(target >= {target:g}x)", flush=True)
-            print(f"    tick wall p50 {r['p50_ms']:.3f} ms, p99 {r['p99_ms']:.3f} ms; "
-                  f"{r['messages_per_tick']:.1f} recorded messages per tick; {r['resends']} re-sends; "
-                  f"bag {'complete' if complete else 'INCOMPLETE'} "
-                  f"(fewest messages on a per-tick topic: {r['fewest_per_tick_topic'][0]} of {r['fewest_per_tick_topic'][1]} ticks)")
-            print("    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items())))
+            rows[f"graph_{layout}"] = {
+                **{k: v for k, v in r.items() if k != "fewest_per_tick_topic"},
+                "of_simulate": r["rtf"] / core,
+                "target_rtf": target,
+                "bag_complete": complete,
+            }
+            print(
+                f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / core:.3f} of simulate (target >= {target:g}x)",
+                flush=True,
+            )
+            print(
+                f"    tick wall p50 {r['p50_ms']:.3f} ms, p99 {r['p99_ms']:.3f} ms; "
+                f"{r['messages_per_tick']:.1f} recorded messages per tick; {r['resends']} re-sends; "
+                f"bag {'complete' if complete else 'INCOMPLETE'} "
+                f"(fewest messages on a per-tick topic: {r['fewest_per_tick_topic'][0]} of {r['fewest_per_tick_topic'][1]} ticks)"
+            )
+            print(
+                "    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items()))
+            )
         r = realtime(path)
         rows["graph_realtime"] = r
-        print(f"{'graph, realtime (wall clock), servos composed':48s} tick wall p50 {r['p50_ms']:.3f} ms, "
-              f"p99 {r['p99_ms']:.3f} ms (period 1 ms); commands fresh {r['fresh']}, stale {r['stale']}, "
-              f"missing {r['missing']} (joint-ticks), age p50 {r['age_p50_ms']} ms, p99 {r['age_p99_ms']} ms",
-              flush=True)
+        print(
+            f"{'graph, realtime (wall clock), servos composed':48s} tick wall p50 {r['p50_ms']:.3f} ms, "
+            f"p99 {r['p99_ms']:.3f} ms (period 1 ms); commands fresh {r['fresh']}, stale {r['stale']}, "
+            f"missing {r['missing']} (joint-ticks), age p50 {r['age_p50_ms']} ms, p99 {r['age_p99_ms']} ms",
+            flush=True,
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
         print(f"rows written to {args.json}")

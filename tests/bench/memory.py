@@ -15,6 +15,7 @@ time it has reached (the rows of its streamed tape) every ``--sample-s``, stoppe
 SIGINT after WALL_S of wall time if it has not ended: the memory of a run too long to
 finish on the machine's day, against how far it got.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,12 +28,13 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from soak import soak_scenario  # the soak's motion (this directory)
 
-from soak import soak_scenario      # the soak's motion (this directory)
 
 def scenario_file(work: Path, seconds: float, base: str | None) -> Path:
     if base:
         from ddarm_sim.runs.scenario import find_scenario
+
         data = yaml.safe_load(find_scenario(base).read_text())
         data.update(duration_s=seconds)
     else:
@@ -45,8 +47,12 @@ def scenario_file(work: Path, seconds: float, base: str | None) -> Path:
 def run(path: Path, out: Path) -> tuple[float, float]:
     """(peak RSS in MB, wall s) of one ``ddarm simulate``."""
     t0 = time.monotonic()
-    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "simulate", str(path), "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ddarm_sim.cli", "simulate", str(path), "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
@@ -74,25 +80,31 @@ def _last_time_s(time_file: Path) -> float:
 def watch(path: Path, out: Path, wall_s: float, sample_s: float) -> int:
     """One run's RSS against its simulated time, sampled; SIGINT after ``wall_s``."""
     import signal
-    proc = subprocess.Popen([sys.executable, "-m", "ddarm_sim.cli", "simulate", str(path), "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ddarm_sim.cli", "simulate", str(path), "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     t0 = time.monotonic()
     time_file = out / "tape" / "time_s.npy"
     print("| wall (s) | simulated (s) | RSS (MB) |")
     print("|---|---|---|")
     stopped = False
-    while True:                     # wait4 without waiting: reaped here, its rusage kept
+    while True:  # wait4 without waiting: reaped here, its rusage kept
         pid, _, usage = os.wait4(proc.pid, os.WNOHANG)
         if pid:
             break
-        print(f"| {time.monotonic() - t0:.0f} | {_last_time_s(time_file):.0f} | {_rss_mb(proc.pid):.0f} |",
-              flush=True)
+        print(f"| {time.monotonic() - t0:.0f} | {_last_time_s(time_file):.0f} | {_rss_mb(proc.pid):.0f} |", flush=True)
         if time.monotonic() - t0 > wall_s and not stopped:
             proc.send_signal(signal.SIGINT)
             stopped = True
         time.sleep(sample_s)
-    print(f"peak RSS {usage.ru_maxrss / 1024:.0f} MB; {'stopped by SIGINT' if stopped else 'ended'} after "
-          f"{time.monotonic() - t0:.0f} s wall")
+    print(
+        f"peak RSS {usage.ru_maxrss / 1024:.0f} MB; {'stopped by SIGINT' if stopped else 'ended'} after "
+        f"{time.monotonic() - t0:.0f} s wall"
+    )
     return 0
 
 

@@ -12,6 +12,7 @@ Every field of each tape is compared, NaN rows included. The graph-against-simul
 tests of ``make test`` guard that the graph gives the same bits as ``simulate``; this
 guards that a change gives the same bits as before it.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,8 +36,14 @@ VARIANTS = {
     "noisy": {"plant": {"seed": 7, "velocity_noise_sd_deg_s": [1.0] * 6, "torque_noise_sd_nm": [0.01] * 6}},
     "payload": {"plant": {"payload_kg": 2.0}},
     "locked": {"plant": {"locked_joints": ["joint_1", "joint_2", "joint_3", "joint_5"]}},
-    "disturbance": {"disturbance": {"frame": "link_6", "force_n": [0.0, 0.0, -20.0],
-                                    "joint_torque_nm": [1.0, 0.0, 0.0, 0.5, 0.0, 0.0], "start_s": 0.5}},
+    "disturbance": {
+        "disturbance": {
+            "frame": "link_6",
+            "force_n": [0.0, 0.0, -20.0],
+            "joint_torque_nm": [1.0, 0.0, 0.0, 0.5, 0.0, 0.0],
+            "start_s": 0.5,
+        }
+    },
     "computed_torque": {"controllers": [{"class_path": "computed_torque", "joints": ALL}]},
     "own_paper_joint_4": {"controllers": [{"class_path": "paper", "joints": ["joint_4"]}]},
 }

@@ -14,6 +14,7 @@ LOCALHOST range: stuck after the 4th kill, the 1st and the 10th in three runs; w
 ``--ddarm``: 25 kills, never stuck. Not a test: it runs as long as it takes and its figure
 is a count.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -72,10 +73,14 @@ def main() -> int:
     args = ap.parse_args()
     from ddarm_control.nodes.common import STACK_DUMP_SIGNAL
     from ddarm_sim.runs.processes import claim_domain, graph_env
+
     if args.domain_id is None:
         args.domain_id = claim_domain().id
-    env = graph_env(args.domain_id) if args.ddarm else {
-        **os.environ, "ROS_DOMAIN_ID": str(args.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = (
+        graph_env(args.domain_id)
+        if args.ddarm
+        else {**os.environ, "ROS_DOMAIN_ID": str(args.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    )
     work = Path(tempfile.mkdtemp(prefix="shm_kill-"))
     beat, err = work / "beat", work / "publisher.err"
     beat.write_text("0")
@@ -83,12 +88,18 @@ def main() -> int:
 
     def beats() -> int:
         return int(beat.read_text() or 0)
+
     try:
         time.sleep(3.0)
         rng = random.Random(1)
         for kill in range(1, args.kills + 1):
-            sub = subprocess.Popen([sys.executable, "-c", SUBSCRIBER], env=env, stdout=subprocess.PIPE,
-                                   stderr=subprocess.DEVNULL, text=True)
+            sub = subprocess.Popen(
+                [sys.executable, "-c", SUBSCRIBER],
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
             sub.stdout.readline()
             time.sleep(rng.uniform(0.0, 0.3))
             sub.kill()

@@ -9,6 +9,7 @@ peak RSS and the growth, the plant's re-sends and tick wall p50/p99, and whether
 bag reads back (rosbags, counts equal to the MCAP statistics). Every sample is kept in
 ``<out>/rss.csv`` (wall s, process, MB) and plotted in ``<out>/rss.png``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,11 +23,17 @@ import yaml
 
 def soak_scenario(seconds: float) -> dict:
     """All six joints on slow sinusoids with full feedforward, for ``seconds``."""
-    return {"name": "soak", "description": "long lockstep run", "duration_s": seconds,
-            "initial_position_deg": [0.0, 45.0, 0.0, -45.0, 0.0, 0.0],
-            "reference": [{"type": "sinusoid", "joint": f"joint_{i}", "amplitude_deg": 10.0,
-                           "frequency_hz": 0.2 + 0.1 * i} for i in range(1, 7)],
-            "feedforward": {"components": "full"}}
+    return {
+        "name": "soak",
+        "description": "long lockstep run",
+        "duration_s": seconds,
+        "initial_position_deg": [0.0, 45.0, 0.0, -45.0, 0.0, 0.0],
+        "reference": [
+            {"type": "sinusoid", "joint": f"joint_{i}", "amplitude_deg": 10.0, "frequency_hz": 0.2 + 0.1 * i}
+            for i in range(1, 7)
+        ],
+        "feedforward": {"components": "full"},
+    }
 
 
 def rss_kb(pid: int) -> int | None:
@@ -42,8 +49,10 @@ def rss_kb(pid: int) -> int | None:
 def write_samples(work: Path, samples: dict[str, list[int]], at: dict[str, list[float]]) -> None:
     """rss.csv (every sample) and rss.png (RSS against wall time, one line per process)."""
     from ddarm_sim.analysis.figures import pyplot
-    rows = ["wall_s,process,rss_mb"] + [f"{t:.1f},{name},{kb / 1024:.1f}"
-                                         for name in sorted(samples) for t, kb in zip(at[name], samples[name])]
+
+    rows = ["wall_s,process,rss_mb"] + [
+        f"{t:.1f},{name},{kb / 1024:.1f}" for name in sorted(samples) for t, kb in zip(at[name], samples[name])
+    ]
     (work / "rss.csv").write_text("\n".join(rows) + "\n")
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -99,14 +108,18 @@ def main() -> None:
     print(f"\nsoak: {ended} after {time.monotonic() - t0:.0f} s wall, exit {result.exit_code}")
     print(f"{'process':14s} {'first MB':>9s} {'last MB':>8s} {'peak MB':>8s} {'growth MB':>9s} samples")
     for name, kbs in sorted(samples.items()):
-        print(f"{name:14s} {kbs[0] / 1024:9.1f} {kbs[-1] / 1024:8.1f} {max(kbs) / 1024:8.1f} "
-              f"{(kbs[-1] - kbs[0]) / 1024:9.1f} {len(kbs)}")
+        print(
+            f"{name:14s} {kbs[0] / 1024:9.1f} {kbs[-1] / 1024:8.1f} {max(kbs) / 1024:8.1f} "
+            f"{(kbs[-1] - kbs[0]) / 1024:9.1f} {len(kbs)}"
+        )
     write_samples(work, samples, sampled_at)
     log = (work / "run" / "logs" / ("container.log" if args.layout == "container" else "plant.log")).read_text()
     done_values = announce.finished_values(announce.last_line(log, announce.FINISHED))
     if done_values:
-        print(f"plant: {done_values['tick']:.0f} ticks, {done_values['resends']:.0f} re-sends, tick wall "
-              f"p50 {done_values['p50_ms']} ms, p99 {done_values['p99_ms']} ms")
+        print(
+            f"plant: {done_values['tick']:.0f} ticks, {done_values['resends']:.0f} re-sends, tick wall "
+            f"p50 {done_values['p50_ms']} ms, p99 {done_values['p99_ms']} ms"
+        )
     stats = info(result.bag)
     with AnyReader([result.bag]) as reader:
         counts: dict[str, int] = {}

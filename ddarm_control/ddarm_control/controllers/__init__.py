@@ -5,5 +5,14 @@ the ``controller`` node in the graph, with the same float64 inputs, so a class g
 same bits in both. Shipped: ``paper`` (the paper's servo, Fig. 3, per joint) and
 ``computed_torque`` (section 6's model as a centralised law).
 """
-from .interface import (SHIPPED, Controller, ControllerError, TickInputs, command_of,  # noqa: F401
-                        load_controller, make_controller, tick_inputs)
+
+from .interface import (  # noqa: F401
+    SHIPPED,
+    Controller,
+    ControllerError,
+    TickInputs,
+    command_of,
+    load_controller,
+    make_controller,
+    tick_inputs,
+)

@@ -23,6 +23,7 @@ bandwidth and equal noise; what differs is that the model, not the gain, handles
 coupling, gravity and the change of inertia with the configuration. Options:
 ``damping_factor`` (zeta, default the paper servo's), ``payload_kg`` (the model's).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -35,12 +36,13 @@ from .interface import Controller, TickInputs
 
 
 class ComputedTorque(Controller):
-    def __init__(self, arm, joints, period_s, q_design, damping_factor: float = DEFAULT_DAMPING_FACTOR,
-                 payload_kg: float = 0.0) -> None:
+    def __init__(
+        self, arm, joints, period_s, q_design, damping_factor: float = DEFAULT_DAMPING_FACTOR, payload_kg: float = 0.0
+    ) -> None:
         super().__init__(arm, joints, period_s, q_design)
         tau = np.array([g.feedback_time_constant_s for g in design_gains(arm, self.q_design, damping_factor)])
         self.kd = 1.0 / tau
-        self.kp = self.kd ** 2 / (4.0 * damping_factor ** 2)
+        self.kp = self.kd**2 / (4.0 * damping_factor**2)
         self.model = Arm.of(arm, payload_kg).model
         self.data = self.model.createData()
         self.kstar = np.array(arm.kstar)
@@ -50,8 +52,11 @@ class ComputedTorque(Controller):
 
     def update(self, inputs: TickInputs) -> np.ndarray:
         q, qd = inputs.position, inputs.velocity
-        a = (inputs.reference_acceleration + self.kd * (inputs.reference_velocity - qd)
-             + self.kp * (inputs.reference_position - q))
+        a = (
+            inputs.reference_acceleration
+            + self.kd * (inputs.reference_velocity - qd)
+            + self.kp * (inputs.reference_position - q)
+        )
         vr = inputs.reference_velocity
         tau = pin.rnea(self.model, self.data, q, qd, a) + self.fc * np.sign(vr) + self.bv * vr
         u = (tau + self.c * qd) / self.kstar

@@ -22,6 +22,7 @@ answers a re-sent state with the answer it already has.
 A class path is ``package.module:Class`` or a shipped name (SHIPPED). It is read at start
 only (from the scenario or a read-only parameter): nothing at run time imports code.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -48,27 +49,33 @@ class TickInputs(NamedTuple):
     """What a controller sees at tick k (every joint, the arm's joint order)."""
 
     tick: int
-    time_s: float                      # t_k = k x period
-    position: np.ndarray               # (6,) measured theta (rad): the encoders
-    velocity: np.ndarray               # (6,) measured theta' (rad/s)
-    reference_position: np.ndarray     # (6,) theta_r
-    reference_velocity: np.ndarray     # (6,) theta'_r
+    time_s: float  # t_k = k x period
+    position: np.ndarray  # (6,) measured theta (rad): the encoders
+    velocity: np.ndarray  # (6,) measured theta' (rad/s)
+    reference_position: np.ndarray  # (6,) theta_r
+    reference_velocity: np.ndarray  # (6,) theta'_r
     reference_acceleration: np.ndarray  # (6,) theta''_r
-    feedforward_torque: np.ndarray     # (6,) tau_r of eq. (18) for this reference (the scenario's components)
+    feedforward_torque: np.ndarray  # (6,) tau_r of eq. (18) for this reference (the scenario's components)
 
 
-def tick_inputs(tick: int, period_s: float, position, velocity, reference_row: tuple,
-                feedforward_row) -> TickInputs:
+def tick_inputs(tick: int, period_s: float, position, velocity, reference_row: tuple, feedforward_row) -> TickInputs:
     """The one way both runners build the inputs (same values, same bits)."""
-    return TickInputs(tick, tick * period_s, np.asarray(position, dtype=float), np.asarray(velocity, dtype=float),
-                      *(np.asarray(x, dtype=float) for x in reference_row), np.asarray(feedforward_row, dtype=float))
+    return TickInputs(
+        tick,
+        tick * period_s,
+        np.asarray(position, dtype=float),
+        np.asarray(velocity, dtype=float),
+        *(np.asarray(x, dtype=float) for x in reference_row),
+        np.asarray(feedforward_row, dtype=float),
+    )
 
 
 class Controller(ABC):
     """Subclass it; see the module docstring."""
 
-    def __init__(self, arm: ArmParams, joints: tuple[str, ...], period_s: float, q_design: np.ndarray,
-                 **options: float) -> None:
+    def __init__(
+        self, arm: ArmParams, joints: tuple[str, ...], period_s: float, q_design: np.ndarray, **options: float
+    ) -> None:
         self.arm = arm
         self.joints = tuple(joints)
         self.indices = [arm.index(j) for j in self.joints]
@@ -91,20 +98,24 @@ def load_controller(class_path: str) -> type[Controller]:
     path = resolve(class_path)
     module_name, sep, name = path.partition(":")
     if not sep or not module_name or not name:
-        raise ControllerError(f"controller {class_path!r}: expected package.module:Class "
-                              f"or one of {sorted(SHIPPED)}")
+        raise ControllerError(f"controller {class_path!r}: expected package.module:Class or one of {sorted(SHIPPED)}")
     try:
         cls = getattr(importlib.import_module(module_name), name)
     except (ImportError, AttributeError) as exc:
         raise ControllerError(f"controller {class_path!r} cannot be imported: {exc}") from exc
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise ControllerError(f"controller {class_path!r} is not a subclass of "
-                              f"ddarm_control.controllers.Controller")
+        raise ControllerError(f"controller {class_path!r} is not a subclass of ddarm_control.controllers.Controller")
     return cls
 
 
-def make_controller(class_path: str, arm: ArmParams, joints: tuple[str, ...], period_s: float,
-                    q_design: np.ndarray, options: dict[str, float] | None = None) -> Controller:
+def make_controller(
+    class_path: str,
+    arm: ArmParams,
+    joints: tuple[str, ...],
+    period_s: float,
+    q_design: np.ndarray,
+    options: dict[str, float] | None = None,
+) -> Controller:
     cls = load_controller(class_path)
     unknown = [j for j in joints if j not in arm.joint_names]
     if not joints or unknown:
@@ -124,8 +135,10 @@ def command_of(controller: Controller, inputs: TickInputs) -> np.ndarray:
     except Exception as exc:
         raise ControllerError(f"controller {name} failed at tick {inputs.tick}: {exc!r}") from exc
     if out.shape != (len(controller.joints),):
-        raise ControllerError(f"controller {name} returned shape {out.shape} at tick {inputs.tick}; "
-                              f"expected ({len(controller.joints)},) for {list(controller.joints)}")
+        raise ControllerError(
+            f"controller {name} returned shape {out.shape} at tick {inputs.tick}; "
+            f"expected ({len(controller.joints)},) for {list(controller.joints)}"
+        )
     if not np.all(np.isfinite(out)):
         raise ControllerError(f"controller {name} returned {out.tolist()} at tick {inputs.tick}: not finite")
     return out

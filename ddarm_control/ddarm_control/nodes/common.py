@@ -3,18 +3,20 @@
 The one place topic names and QoS profiles are defined (the README's table lists
 them). ROS-facing only; the laws live in the ROS-free modules.
 """
+
 from __future__ import annotations
 
 import math
 import signal
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Literal
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ddarm_description.params import load_arm_params
 
@@ -55,30 +57,42 @@ def status_topic(node_name: str) -> str:
 def tick_qos(reliability: str = "best_effort", depth: int = 10) -> QoSProfile:
     """Per-tick traffic (state, commands): keep the last few (``depth``), best effort by
     default; the lockstep plant re-sends a tick's state when a command does not come."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort"
-                                   else ReliabilityPolicy.RELIABLE),
-                      durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=(ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort" else ReliabilityPolicy.RELIABLE),
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 def latched_qos(depth: int = 1) -> QoSProfile:
     """References and their torques, window by window: reliable, and transient local so a late
     joiner gets the latest (``depth``: the last so many)."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
 
 
 def tf_qos() -> QoSProfile:
     """/tf as tf2's broadcasters publish it: reliable, volatile, depth 100."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=100,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 def event_qos() -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=50,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 #: statuses a node's status topic keeps for a subscriber that joins late: a start-up's
@@ -97,14 +111,21 @@ def status_qos() -> QoSProfile:
 def progress_qos() -> QoSProfile:
     """The recorder's progress: reliable, so the latest value always arrives (a plant held
     for it would otherwise wait for the next one)."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 def clock_qos() -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                      reliability=ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 #: the topics whose publishers are transient local (a late subscriber gets the last message)
@@ -123,7 +144,8 @@ def publisher_qos(topic: str) -> QoSProfile | None:
     if topic == RECORDER_PROGRESS:
         return progress_qos()
     if topic in (JOINT_STATES, GROUND_TRUTH, DRIVE_STATE) or (
-            topic.startswith("/ddarm/joint_") and topic.endswith(("/command", "/servo_state"))):
+        topic.startswith("/ddarm/joint_") and topic.endswith(("/command", "/servo_state"))
+    ):
         return tick_qos()
     if topic.startswith("/ddarm/") and topic.endswith("/status"):
         return status_qos()
@@ -139,15 +161,22 @@ def subscriber_qos(topic: str) -> QoSProfile:
     would get nothing from the best-effort per-tick topics)."""
     if topic in LATCHED_TOPICS:
         return latched_qos()
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                      reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1000,
+        reliability=ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.VOLATILE,
+    )
 
 
 # -- parameters -----------------------------------------------------------------------
 #: the types a parameter without a default value (``Param.default`` None or ``[]``) is
 #: declared with: rclpy then knows its type although no value is set
-OPTIONAL_TYPES = {"double": Parameter.Type.DOUBLE, "integer": Parameter.Type.INTEGER,
-                  "string_array": Parameter.Type.STRING_ARRAY}
+OPTIONAL_TYPES = {
+    "double": Parameter.Type.DOUBLE,
+    "integer": Parameter.Type.INTEGER,
+    "string_array": Parameter.Type.STRING_ARRAY,
+}
 
 
 @dataclass(frozen=True)
@@ -172,8 +201,7 @@ class Param:
 
     def __post_init__(self) -> None:
         if (self.default is None or self.default == []) and self.type not in OPTIONAL_TYPES:
-            raise ValueError(f"parameter {self.name}: no default value needs a type "
-                             f"(one of {sorted(OPTIONAL_TYPES)})")
+            raise ValueError(f"parameter {self.name}: no default value needs a type (one of {sorted(OPTIONAL_TYPES)})")
 
     @property
     def optional(self) -> bool:
@@ -191,8 +219,9 @@ class FatalError(Exception):
     ``run_node`` ends the process with exit status 1 instead of logging and spinning on."""
 
 
-def declare_parameters(node: Node, params: Sequence[Param],
-                       on_update: Callable[[str, Any], None] | None = None) -> dict[str, Any]:
+def declare_parameters(
+    node: Node, params: Sequence[Param], on_update: Callable[[str, Any], None] | None = None
+) -> dict[str, Any]:
     """Declare with type, unit, description and bounds; refuse bad updates with a reason.
 
     Returns the values as a live dict: an accepted update of a parameter that is not
@@ -206,8 +235,7 @@ def declare_parameters(node: Node, params: Sequence[Param],
         if p.choices:
             desc.additional_constraints = "one of: " + ", ".join(p.choices)
         if p.low is not None and (isinstance(p.default, float) or p.type == "double"):
-            desc.floating_point_range = [FloatingPointRange(from_value=float(p.low),
-                                                            to_value=float(p.high), step=0.0)]
+            desc.floating_point_range = [FloatingPointRange(from_value=float(p.low), to_value=float(p.high), step=0.0)]
         elif p.low is not None and p.is_number:
             desc.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=1)]
         node.declare_parameter(p.name, OPTIONAL_TYPES[p.type] if p.optional else p.default, desc)
@@ -300,8 +328,9 @@ class StatusReporter:
         self.counters[key] = self.counters.get(key, 0) + n
         return self.counters[key]
 
-    def refuse(self, kind: str, text: str, level: bytes | int = DiagnosticStatus.WARN, subject: str = "",
-               stamp=None) -> None:
+    def refuse(
+        self, kind: str, text: str, level: bytes | int = DiagnosticStatus.WARN, subject: str = "", stamp=None
+    ) -> None:
         """A refused input of ``kind``, counted; reported (status and log) the first
         MAX_REPORTED times, then every 1000th, so a flood of bad input cannot flood the log."""
         n = self.count(f"refused_{kind}")
@@ -315,11 +344,11 @@ class StatusReporter:
         through is repaired only after its next heartbeat: a node that sent its last
         status and exited at once could leave it undelivered."""
         from rclpy.duration import Duration
+
         return self.pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
-    def report(self, level: bytes | int, message: str, stamp=None, log: bool = True,
-               **values: Any) -> None:
-        if log:      # one call site per severity: rclpy refuses to change it at a call site
+    def report(self, level: bytes | int, message: str, stamp=None, log: bool = True, **values: Any) -> None:
+        if log:  # one call site per severity: rclpy refuses to change it at a call site
             logger = self.node.get_logger()
             if level == self.OK:
                 logger.info(message)
@@ -327,9 +356,12 @@ class StatusReporter:
                 logger.warning(message)
             else:
                 logger.error(message)
-        status = DiagnosticStatus(level=level if isinstance(level, bytes) else bytes([level]),
-                                  name=f"ddarm/{self.name}", message=message,
-                                  hardware_id="ddarm")
+        status = DiagnosticStatus(
+            level=level if isinstance(level, bytes) else bytes([level]),
+            name=f"ddarm/{self.name}",
+            message=message,
+            hardware_id="ddarm",
+        )
         items = {**{k: v for k, v in self.counters.items()}, **values}
         status.values = [KeyValue(key=str(k), value=str(v)) for k, v in items.items()]
         msg = DiagnosticArray(status=[status])
@@ -357,6 +389,7 @@ def dump_stacks_on_signal() -> None:
     thread blocked in native code, holding the GIL or not, is shown too)."""
     import faulthandler
     import sys
+
     faulthandler.register(STACK_DUMP_SIGNAL, file=sys.stderr, all_threads=True)
 
 
@@ -365,8 +398,9 @@ def stop_signalled() -> bool:
     return bool(_SIGNALLED)
 
 
-def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
-             between: Callable[[], bool] | None = None) -> int:
+def run_node(
+    factory, args=None, executor_kind: ExecutorKind = "events", between: Callable[[], bool] | None = None
+) -> int:
     """The Jazzy entry idiom (STYLE.md #15): init, spin in try, clean shutdown.
 
     ``factory`` returns one node or a list of nodes (composed in one process, one
@@ -396,6 +430,7 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
         nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
         if executor_kind == "events":
             from rclpy.experimental import EventsExecutor
+
             executor = EventsExecutor()
         else:
             executor = SingleThreadedExecutor()
@@ -406,7 +441,7 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
             try:
                 busy = between() if between is not None else False
                 if not busy and any(getattr(n, "stop_requested", False) for n in nodes):
-                    break            # a node asked to stop, and nothing is left to deliver
+                    break  # a node asked to stop, and nothing is left to deliver
                 executor.spin_once(timeout_sec=0.0 if busy else (0.01 if between is not None else 0.1))
             except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
                 raise
@@ -414,19 +449,21 @@ def run_node(factory, args=None, executor_kind: ExecutorKind = "events",
                 nodes[0].get_logger().fatal(f"{exc}: {exc.__cause__!r}; exiting")
                 code = 1
                 break
-            except Exception as exc:        # a failing callback must not take the node down
+            except Exception as exc:  # a failing callback must not take the node down
                 if not rclpy.ok():
                     break
                 import traceback
-                nodes[0].get_logger().error(f"callback failed, node keeps running: {exc!r}\n"
-                                            + traceback.format_exc(limit=3))
+
+                nodes[0].get_logger().error(
+                    f"callback failed, node keeps running: {exc!r}\n" + traceback.format_exc(limit=3)
+                )
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:
         code = int(exc.code or 0)
     finally:
         if rclpy.ok() and (code or any(getattr(n, "exit_code", 0) for n in nodes)):
-            for node in nodes:          # ending on an error: its last status reaches its subscribers
+            for node in nodes:  # ending on an error: its last status reaches its subscribers
                 status = getattr(node, "status", None)
                 if isinstance(status, StatusReporter):
                     status.flush(FINAL_STATUS_TIMEOUT_S)
@@ -456,11 +493,11 @@ def release_memory() -> None:
     """
     import ctypes
     import ctypes.util
+
     name = ctypes.util.find_library("c")
     try:
         libc = ctypes.CDLL(name) if name else None
         if libc is not None and hasattr(libc, "malloc_trim"):
             libc.malloc_trim(0)
-    except OSError:          # not glibc: nothing to do
+    except OSError:  # not glibc: nothing to do
         pass
-

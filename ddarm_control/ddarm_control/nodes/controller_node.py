@@ -13,39 +13,58 @@ already given. An answer that raises, has the wrong shape or is not finite is re
 (status ERROR naming the class and the tick) and nothing is published: the plant faults
 those joints (u = 0) until a valid command comes; the node keeps running.
 """
+
 from __future__ import annotations
 
 import json
 import sys
 
 import numpy as np
-from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
-from .intra_process import GraphNode
 from sensor_msgs.msg import JointState
 
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
+from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
 
 from ..controllers import ControllerError, command_of, make_controller, tick_inputs
 from ..ticks import TickClock
 from ..trajectory import window_row
 from . import conversions as conv
-from .common import (FEEDFORWARD, JOINT_STATES, JOINTS, REFERENCE, Param, StatusReporter, command_topic,
-                     declare_parameters, latched_qos, run_node, tick_qos)
+from .common import (
+    FEEDFORWARD,
+    JOINT_STATES,
+    JOINTS,
+    REFERENCE,
+    Param,
+    StatusReporter,
+    command_topic,
+    declare_parameters,
+    latched_qos,
+    run_node,
+    tick_qos,
+)
+from .intra_process import GraphNode
 
 PARAMETERS = [
-    Param("class_path", "", "the Controller class: package.module:Class or a shipped name (paper, "
-          "computed_torque); imported once at start", read_only=True),
+    Param(
+        "class_path",
+        "",
+        "the Controller class: package.module:Class or a shipped name (paper, computed_torque); imported once at start",
+        read_only=True,
+    ),
     Param("joints", [], "the joints it commands", choices=JOINTS, read_only=True, type="string_array"),
     Param("options", "{}", "the class's options as a JSON object of numbers", read_only=True),
-    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
-          "comparison arm", choices=ARMS, read_only=True),
+    Param(
+        "arm",
+        "direct_drive",
+        "the arm: the data file's direct drive, or section 4's geared comparison arm",
+        choices=ARMS,
+        read_only=True,
+    ),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("design_configuration", [0.0] * 6, "configuration gains are designed at", "rad", read_only=True),
-    Param("require_feedforward", True, "answer a tick only with the feedforward of its reference",
-          read_only=True),
-    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
-          read_only=True),
+    Param("require_feedforward", True, "answer a tick only with the feedforward of its reference", read_only=True),
+    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"), read_only=True),
 ]
 
 
@@ -64,8 +83,14 @@ class ControllerNode(GraphNode):
             raise ValueError(f"parameter options {p['options']!r}: {exc}") from exc
         if not p["class_path"] or not p["joints"]:
             raise ValueError("parameters class_path and joints are required")
-        self.controller = make_controller(p["class_path"], self.arm, tuple(p["joints"]), self.clock.period_s,
-                                          np.array(p["design_configuration"], dtype=float), options)
+        self.controller = make_controller(
+            p["class_path"],
+            self.arm,
+            tuple(p["joints"]),
+            self.clock.period_s,
+            np.array(p["design_configuration"], dtype=float),
+            options,
+        )
         self.joints = list(p["joints"])
         self.require_feedforward = p["require_feedforward"]
         self.status = StatusReporter(self, self.get_name())
@@ -76,11 +101,12 @@ class ControllerNode(GraphNode):
         self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
         self.reference = None
         self.reference_id = 0
-        self.feedforward: tuple[int, int, int, np.ndarray] | None = None   # (id, start, end, torques)
+        self.feedforward: tuple[int, int, int, np.ndarray] | None = None  # (id, start, end, torques)
         self.answered: tuple[int, list[JointCommand]] | None = None
-        self.waiting_state: JointState | None = None     # the latest state, waiting for a window
-        self.get_logger().info(f"controller {type(self.controller).__name__} ({p['class_path']}) ready "
-                               f"for {', '.join(self.joints)}")
+        self.waiting_state: JointState | None = None  # the latest state, waiting for a window
+        self.get_logger().info(
+            f"controller {type(self.controller).__name__} ({p['class_path']}) ready for {', '.join(self.joints)}"
+        )
 
     def on_reference(self, msg: SampledTrajectory) -> None:
         try:
@@ -93,8 +119,12 @@ class ControllerNode(GraphNode):
 
     def on_feedforward(self, msg: FeedforwardTorque) -> None:
         try:
-            self.feedforward = (msg.reference_id, msg.start_tick, msg.end_tick,
-                                conv.msg_to_feedforward(msg, self.names))
+            self.feedforward = (
+                msg.reference_id,
+                msg.start_tick,
+                msg.end_tick,
+                conv.msg_to_feedforward(msg, self.names),
+            )
         except ValueError as exc:
             self.status.refuse("feedforward", str(exc))
             return
@@ -114,36 +144,48 @@ class ControllerNode(GraphNode):
             return
         if self.answered is not None and tick <= self.answered[0]:
             if tick == self.answered[0]:
-                for pub, cmd in zip(self.pubs, self.answered[1]):     # a re-sent state: the same answer
+                for pub, cmd in zip(self.pubs, self.answered[1]):  # a re-sent state: the same answer
                     pub.publish(cmd)
             return
-        ref = self.reference              # the latest window of each (trajectory.WindowSchedule)
+        ref = self.reference  # the latest window of each (trajectory.WindowSchedule)
         row = ref.row(tick) if ref is not None else None
         ff, ff_row = self.feedforward, None
         if ff is not None and ff[0] == self.reference_id:
             ff_row = window_row(ff[1], ff[3].shape[0], ff[2], tick)
         if row is None or (self.require_feedforward and ff_row is None):
             self.status.count("waiting_reference" if row is None else "waiting_feedforward")
-            self.waiting_state = msg              # answered when the window comes
+            self.waiting_state = msg  # answered when the window comes
             return
         if list(msg.name) != self.names or len(msg.position) != 6 or len(msg.velocity) != 6:
             self.status.refuse("joint_state", f"expected position and velocity of {self.names}, got {list(msg.name)}")
             return
-        inputs = tick_inputs(tick, self.clock.period_s, msg.position, msg.velocity,
-                             (ref.position[row], ref.velocity[row], ref.acceleration[row]),
-                             ff[3][ff_row] if ff_row is not None else np.zeros(6))
+        inputs = tick_inputs(
+            tick,
+            self.clock.period_s,
+            msg.position,
+            msg.velocity,
+            (ref.position[row], ref.velocity[row], ref.acceleration[row]),
+            ff[3][ff_row] if ff_row is not None else np.zeros(6),
+        )
         try:
             volts = command_of(self.controller, inputs).tolist()
         except ControllerError as exc:
-            self.status.refuse("command", f"{exc}; nothing published (the plant applies u = 0 after its fault "
-                                    f"timeout)", StatusReporter.ERROR)
+            self.status.refuse(
+                "command",
+                f"{exc}; nothing published (the plant applies u = 0 after its fault timeout)",
+                StatusReporter.ERROR,
+            )
             return
         commands = []
         for pub, joint, u in zip(self.pubs, self.joints, volts):
             i = self.names.index(joint)
-            cmd = JointCommand(joint_name=joint, tick=tick, voltage=u,
-                               error=float(inputs.reference_position[i] - inputs.position[i]),
-                               reference_id=self.reference_id)
+            cmd = JointCommand(
+                joint_name=joint,
+                tick=tick,
+                voltage=u,
+                error=float(inputs.reference_position[i] - inputs.position[i]),
+                reference_id=self.reference_id,
+            )
             cmd.header.stamp = msg.header.stamp
             pub.publish(cmd)
             commands.append(cmd)

@@ -1,11 +1,13 @@
 """The one place the control messages' fields are named: arrays <-> messages."""
+
 from __future__ import annotations
 
 from array import array
 
 import numpy as np
-from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 from trajectory_msgs.msg import JointTrajectory
+
+from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 
 from ..trajectory import Sampled
 
@@ -51,12 +53,15 @@ def msg_to_sampled(msg: SampledTrajectory, names: list[str]) -> Sampled:
 
 def _check_end(msg) -> None:
     if msg.end_tick < msg.start_tick + msg.num_samples - 1:
-        raise ValueError(f"end_tick {msg.end_tick} before the window's last tick "
-                         f"{msg.start_tick + msg.num_samples - 1} (start_tick + num_samples - 1)")
+        raise ValueError(
+            f"end_tick {msg.end_tick} before the window's last tick "
+            f"{msg.start_tick + msg.num_samples - 1} (start_tick + num_samples - 1)"
+        )
 
 
-def feedforward_to_msg(torque: np.ndarray, s: Sampled, names: list[str], reference_id: int,
-                       components: str, add_velocity_term: bool) -> FeedforwardTorque:
+def feedforward_to_msg(
+    torque: np.ndarray, s: Sampled, names: list[str], reference_id: int, components: str, add_velocity_term: bool
+) -> FeedforwardTorque:
     msg = FeedforwardTorque()
     msg.reference_id = reference_id
     msg.joint_names = names
@@ -80,6 +85,8 @@ def msg_to_feedforward(msg: FeedforwardTorque, names: list[str]) -> np.ndarray:
 def joint_trajectory_points(msg: JointTrajectory) -> tuple[list[str], list[float], list[dict]]:
     """(names, times, points) of a trajectory_msgs/JointTrajectory, unvalidated."""
     times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
-    points = [{"positions": list(p.positions), "velocities": list(p.velocities),
-               "accelerations": list(p.accelerations)} for p in msg.points]
+    points = [
+        {"positions": list(p.positions), "velocities": list(p.velocities), "accelerations": list(p.accelerations)}
+        for p in msg.points
+    ]
     return list(msg.joint_names), times, points

@@ -7,24 +7,37 @@ Publishes:   /ddarm/feedforward  ddarm_msgs/FeedforwardTorque (latched): tau_r f
              /ddarm/feedforward/status  diagnostic_msgs/DiagnosticArray
 Parameters:  components (none | gravity | gravity+damping+coulomb | full), payload_kg.
 """
+
 from __future__ import annotations
 
 import sys
 
-from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
-from .intra_process import GraphNode
-
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
+from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 
 from ..feedforward import COMPONENTS, Feedforward
 from . import conversions as conv
-from .common import (FEEDFORWARD, REFERENCE, Param, StatusReporter, declare_parameters, latched_qos,
-                     release_memory, run_node)
+from .common import (
+    FEEDFORWARD,
+    REFERENCE,
+    Param,
+    StatusReporter,
+    declare_parameters,
+    latched_qos,
+    release_memory,
+    run_node,
+)
+from .intra_process import GraphNode
 
 PARAMETERS = [
-    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
-          "comparison arm", choices=ARMS, read_only=True),
+    Param(
+        "arm",
+        "direct_drive",
+        "the arm: the data file's direct drive, or section 4's geared comparison arm",
+        choices=ARMS,
+        read_only=True,
+    ),
     Param("components", "full", "feedforward components (Fig. 12)", choices=COMPONENTS, read_only=True),
     Param("payload_kg", 0.0, "payload in the feedforward's model", "kg", 0.0, 6.0, read_only=True),
 ]
@@ -49,10 +62,14 @@ class FeedforwardNode(GraphNode):
             self.status.report(StatusReporter.WARN, f"refused reference: {exc}")
             return
         torque = self.model.torques(ref.position, ref.velocity, ref.acceleration)
-        self.pub.publish(conv.feedforward_to_msg(torque, ref, self.names, msg.reference_id,
-                                                 self.model.components, self.model.add_velocity_term))
-        self.status.report(StatusReporter.OK, f"feedforward for reference {msg.reference_id}: "
-                                              f"{ref.num_samples} samples", log=False)
+        self.pub.publish(
+            conv.feedforward_to_msg(
+                torque, ref, self.names, msg.reference_id, self.model.components, self.model.add_velocity_term
+            )
+        )
+        self.status.report(
+            StatusReporter.OK, f"feedforward for reference {msg.reference_id}: {ref.num_samples} samples", log=False
+        )
         del ref, torque, msg
         release_memory()
 

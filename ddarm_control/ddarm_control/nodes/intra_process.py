@@ -23,11 +23,13 @@ The rules:
 Which subscriptions are local is decided once every node of the process exists
 (``connect``); a subscription created later is decided when it is created.
 """
+
 from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -40,10 +42,10 @@ from .common import FatalError
 OUTSIDE_COUNT_PERIOD_S = 0.1
 
 #: the process's intra-process delivery, when the process has one (``install``)
-_INSTALLED: "IntraProcess | None" = None
+_INSTALLED: IntraProcess | None = None
 
 
-def install(bus: "IntraProcess | None") -> None:
+def install(bus: IntraProcess | None) -> None:
     """Route every GraphNode created from now on through ``bus`` (None: plain DDS)."""
     global _INSTALLED
     _INSTALLED = bus
@@ -52,11 +54,12 @@ def install(bus: "IntraProcess | None") -> None:
 class LocalSubscription:
     """A subscription served by the process's IntraProcess, or through DDS (``dds``)."""
 
-    def __init__(self, node: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile,
-                 raw: bool, kwargs: dict) -> None:
+    def __init__(
+        self, node: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile, raw: bool, kwargs: dict
+    ) -> None:
         self.node, self.msg_type, self.topic_name = node, msg_type, topic
         self.callback, self.qos, self.raw, self.kwargs = callback, qos, raw, kwargs
-        self.dds = None                     # the rclpy Subscription, when served by DDS
+        self.dds = None  # the rclpy Subscription, when served by DDS
         self.local = False
 
     def deliver(self, msg: Any, serialized: list) -> None:
@@ -72,11 +75,11 @@ class LocalSubscription:
 class LocalPublisher:
     """A publisher whose messages reach the process's subscribers directly."""
 
-    def __init__(self, bus: "IntraProcess", dds, topic: str, qos: QoSProfile) -> None:
+    def __init__(self, bus: IntraProcess, dds, topic: str, qos: QoSProfile) -> None:
         self.bus, self.dds, self.topic_name = bus, dds, topic
         self.latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
         self.history: deque | None = deque(maxlen=max(1, qos.depth)) if self.latched else None
-        self._outside = (0, -1.0)            # (subscribers outside the process, when counted)
+        self._outside = (0, -1.0)  # (subscribers outside the process, when counted)
 
     def publish(self, msg: Any) -> None:
         subscribers = self.bus.local.get(self.topic_name)
@@ -101,7 +104,7 @@ class LocalPublisher:
         """Subscribers in the process and outside it."""
         return len(self.bus.local.get(self.topic_name, ())) + self.dds.get_subscription_count()
 
-    def __getattr__(self, name: str) -> Any:           # handle, destroy, wait_for_all_acked, ...
+    def __getattr__(self, name: str) -> Any:  # handle, destroy, wait_for_all_acked, ...
         return getattr(self.dds, name)
 
 
@@ -118,18 +121,24 @@ class IntraProcess:
         self.queue: deque = deque()
 
     # -- building ----------------------------------------------------------------------
-    def publisher(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile | int,
-                  **kwargs) -> LocalPublisher:
+    def publisher(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile | int, **kwargs) -> LocalPublisher:
         qos = _profile(qos)
         dds = Node.create_publisher(node, msg_type, topic, qos, **kwargs)
         pub = LocalPublisher(self, dds, dds.topic_name, qos)
         self.publishers.setdefault(pub.topic_name, []).append(pub)
         return pub
 
-    def subscription(self, node: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile | int,
-                     raw: bool = False, **kwargs) -> LocalSubscription:
-        sub = LocalSubscription(node, msg_type, node.resolve_topic_name(topic), callback, _profile(qos), raw,
-                                kwargs)
+    def subscription(
+        self,
+        node: Node,
+        msg_type: Any,
+        topic: str,
+        callback: Callable,
+        qos: QoSProfile | int,
+        raw: bool = False,
+        **kwargs,
+    ) -> LocalSubscription:
+        sub = LocalSubscription(node, msg_type, node.resolve_topic_name(topic), callback, _profile(qos), raw, kwargs)
         if self.connected:
             self._decide(sub)
         else:
@@ -146,12 +155,13 @@ class IntraProcess:
     def _decide(self, sub: LocalSubscription) -> None:
         pubs = self.publishers.get(sub.topic_name)
         if not pubs:
-            sub.dds = Node.create_subscription(sub.node, sub.msg_type, sub.topic_name, sub.callback, sub.qos,
-                                               raw=sub.raw, **sub.kwargs)
+            sub.dds = Node.create_subscription(
+                sub.node, sub.msg_type, sub.topic_name, sub.callback, sub.qos, raw=sub.raw, **sub.kwargs
+            )
             return
         sub.local = True
         self.local.setdefault(sub.topic_name, []).append(sub)
-        for pub in pubs:                     # what a transient-local publisher has kept
+        for pub in pubs:  # what a transient-local publisher has kept
             if pub.history and sub.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
                 self.queue.extend(((sub,), msg) for msg in pub.history)
 
@@ -174,20 +184,19 @@ class IntraProcess:
         n = 0
         while queue:
             n += 1
-            if n % 32 == 0 and not self.running():      # asking costs ~2 us: now and then
+            if n % 32 == 0 and not self.running():  # asking costs ~2 us: now and then
                 break
             subscribers, msg = queue.popleft()
             serialized: list = []
             for sub in subscribers:
                 if not sub.local:
-                    continue                                  # removed since
+                    continue  # removed since
                 try:
                     sub.deliver(msg, serialized)
                 except FatalError:
                     raise
-                except Exception as exc:                      # as the executor's loop does
-                    sub.node.get_logger().error(f"callback on {sub.topic_name} failed, node keeps "
-                                                f"running: {exc!r}")
+                except Exception as exc:  # as the executor's loop does
+                    sub.node.get_logger().error(f"callback on {sub.topic_name} failed, node keeps running: {exc!r}")
             if time.perf_counter() > end:
                 break
         return bool(queue)
@@ -208,8 +217,9 @@ class PolledSubscription:
     the process; ``poll`` takes every message DDS holds for it, in order, and calls
     ``callback`` with each (message, info), as the executor would."""
 
-    def __init__(self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile,
-                 raw: bool = False) -> None:
+    def __init__(
+        self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile, raw: bool = False
+    ) -> None:
         self.subscription = hidden.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
         self.msg_type, self.raw, self.callback = msg_type, raw, callback
 
@@ -226,7 +236,7 @@ class GraphNode(Node):
     """A DDArm node: plain rclpy, or delivered in the process when an IntraProcess is
     installed (the container layout)."""
 
-    intra_process: IntraProcess | None = None      # rclpy's own publishers (parameter events): DDS
+    intra_process: IntraProcess | None = None  # rclpy's own publishers (parameter events): DDS
 
     def __init__(self, node_name: str, **kwargs) -> None:
         super().__init__(node_name, **kwargs)
@@ -242,10 +252,17 @@ class GraphNode(Node):
             return self.create_subscription(msg_type, topic, callback, qos_profile, raw=raw)
         if self._poll_node is None:
             # global arguments off: a `-r __node:=...` of the process must not rename it too
-            self._poll_node = Node(f"_{self.get_name()}_poll", namespace=self.get_namespace(), context=self.context,
-                                   use_global_arguments=False, enable_rosout=False, start_parameter_services=False)
-        polled = PolledSubscription(self._poll_node, msg_type, self.resolve_topic_name(topic), callback,
-                                    _profile(qos_profile), raw)
+            self._poll_node = Node(
+                f"_{self.get_name()}_poll",
+                namespace=self.get_namespace(),
+                context=self.context,
+                use_global_arguments=False,
+                enable_rosout=False,
+                start_parameter_services=False,
+            )
+        polled = PolledSubscription(
+            self._poll_node, msg_type, self.resolve_topic_name(topic), callback, _profile(qos_profile), raw
+        )
         group = self._poll_timers.get(period_s)
         if group is None:
             group = self._poll_timers[period_s] = []

@@ -17,66 +17,98 @@ process subscribes to each shared input once and hands every message to the six 
 (what rclcpp's intra-process communication does for C++ components): one delivery per
 tick instead of six, the same messages, the same answers.
 """
+
 from __future__ import annotations
 
 import sys
 import time
 
 import numpy as np
-from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory, ServoState as ServoStateMsg
 from rclpy.node import Node
-from .intra_process import GraphNode
 from sensor_msgs.msg import JointState
 
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
+from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
+from ddarm_msgs.msg import ServoState as ServoStateMsg
 
 from ..controller import ControllerSpec, JointControl, servo_config
 from ..joint_servo import Command, JointServo, Waiting
 from ..servo import ServoLaw
 from ..ticks import TickClock
 from . import conversions as conv
-from .common import (FEEDFORWARD, JOINT_STATES, JOINTS, REFERENCE, Param, StatusReporter, command_topic,
-                     declare_parameters, latched_qos, release_memory, run_node, servo_state_topic,
-                     tick_qos)
+from .common import (
+    FEEDFORWARD,
+    JOINT_STATES,
+    JOINTS,
+    REFERENCE,
+    Param,
+    StatusReporter,
+    command_topic,
+    declare_parameters,
+    latched_qos,
+    release_memory,
+    run_node,
+    servo_state_topic,
+    tick_qos,
+)
+from .intra_process import GraphNode
 
 PARAMETERS = [
-    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
-          "comparison arm", choices=ARMS, read_only=True),
-    Param("joint", "joint_1", "the joint this servo drives",
-          choices=JOINTS, read_only=True),
+    Param(
+        "arm",
+        "direct_drive",
+        "the arm: the data file's direct drive, or section 4's geared comparison arm",
+        choices=ARMS,
+        read_only=True,
+    ),
+    Param("joint", "joint_1", "the joint this servo drives", choices=JOINTS, read_only=True),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("damping_factor", 0.95, "zeta for the position gain (5.2)", "", 0.1, 10.0, read_only=True),
-    Param("kp", None, "position gain (not set: designed from zeta)", "V/rad", 0.0, 1.0e5,
-          read_only=True, type="double"),
-    Param("kv", None, "velocity gain (not set: designed from Table 4)", "V s/rad", 0.0, 1.0e4,
-          read_only=True, type="double"),
+    Param(
+        "kp", None, "position gain (not set: designed from zeta)", "V/rad", 0.0, 1.0e5, read_only=True, type="double"
+    ),
+    Param(
+        "kv",
+        None,
+        "velocity gain (not set: designed from Table 4)",
+        "V s/rad",
+        0.0,
+        1.0e4,
+        read_only=True,
+        type="double",
+    ),
     Param("brake", True, "speed-limit brake (5.3)", read_only=True),
     Param("lag_compensator", False, "phase-lag compensator (7.1)", read_only=True),
-    Param("design_configuration", [0.0] * 6, "configuration the gains are designed at", "rad",
-          read_only=True),
+    Param("design_configuration", [0.0] * 6, "configuration the gains are designed at", "rad", read_only=True),
     Param("model_payload_kg", 0.0, "payload in the controller's model", "kg", 0.0, 6.0, read_only=True),
     Param("require_feedforward", True, "answer a tick only with its feedforward", read_only=True),
-    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
-          read_only=True),
-    Param("publish_servo_state", False, "also publish /ddarm/<joint>/servo_state every tick "
-          "(the command already carries u_ff, error and brake)", read_only=True),
-    Param("state_timeout_s", 2.0, "report the plant missing after this long without a state", "s",
-          0.01, 600.0),
+    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"), read_only=True),
+    Param(
+        "publish_servo_state",
+        False,
+        "also publish /ddarm/<joint>/servo_state every tick (the command already carries u_ff, error and brake)",
+        read_only=True,
+    ),
+    Param("state_timeout_s", 2.0, "report the plant missing after this long without a state", "s", 0.01, 600.0),
 ]
 
 #: the composed process's own node (``servos``): which servo nodes it runs
 COMPOSED_PARAMETERS = [
-    Param("joints", list(JOINTS), "the joints whose servo nodes (servo_<joint>) this process runs; "
-          "the others are left to other processes (e.g. a user's controller)", choices=JOINTS,
-          read_only=True, type="string_array"),
+    Param(
+        "joints",
+        list(JOINTS),
+        "the joints whose servo nodes (servo_<joint>) this process runs; "
+        "the others are left to other processes (e.g. a user's controller)",
+        choices=JOINTS,
+        read_only=True,
+        type="string_array",
+    ),
 ]
 
 
-
 class ServoNode(GraphNode):
-    def __init__(self, node_name: str = "servo", joint: str | None = None,
-                 subscribe_inputs: bool = True) -> None:
+    def __init__(self, node_name: str = "servo", joint: str | None = None, subscribe_inputs: bool = True) -> None:
         super().__init__(node_name)
         p = declare_parameters(self, PARAMETERS)
         self.arm = select_arm(p["arm"], load_arm_params())
@@ -84,8 +116,9 @@ class ServoNode(GraphNode):
         self.joint = joint or p["joint"]
         self.index = self.arm.index(self.joint)
         self.clock = TickClock.from_rate(p["control_rate_hz"])
-        spec = ControllerSpec(p["damping_factor"], None, {self.joint: JointControl(
-            p["kp"], p["kv"], p["brake"], p["lag_compensator"])})
+        spec = ControllerSpec(
+            p["damping_factor"], None, {self.joint: JointControl(p["kp"], p["kv"], p["brake"], p["lag_compensator"])}
+        )
         q_design = np.array(p["design_configuration"], dtype=float)
         self.law = ServoLaw(servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"]))
         self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
@@ -93,14 +126,14 @@ class ServoNode(GraphNode):
         # matched late gets it: the plant re-sends tick 0 until the recorder is recording)
         self.answered_msg: JointCommand | None = None
         self.answered_state: ServoStateMsg | None = None
-        self.waiting_state: JointState | None = None     # the latest state, waiting for a window
+        self.waiting_state: JointState | None = None  # the latest state, waiting for a window
         self.publish_servo_state = p["publish_servo_state"]
         self.status = StatusReporter(self, self.get_name())
         qos = tick_qos(p["qos"])
         self.pub_cmd = self.create_publisher(JointCommand, command_topic(self.joint), qos)
         self.pub_state = self.create_publisher(ServoStateMsg, servo_state_topic(self.joint), qos)
         self.qos = qos
-        if subscribe_inputs:         # composed: composed_servos' fan-out subscribes for all six
+        if subscribe_inputs:  # composed: composed_servos' fan-out subscribes for all six
             self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
             self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
             self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
@@ -109,9 +142,11 @@ class ServoNode(GraphNode):
         self.p = p
         self.create_timer(0.25, self.watchdog)
         c = self.law.config
-        self.get_logger().info(f"servo {self.joint} ready: Kp {c.kp:.4g} V/rad, Kv {c.kv:.4g} V s/rad, "
-                               f"brake {'on' if c.speed_limit.brake_factor > 1 else 'off'}, "
-                               f"lag {'on' if c.lag else 'off'}")
+        self.get_logger().info(
+            f"servo {self.joint} ready: Kp {c.kp:.4g} V/rad, Kv {c.kv:.4g} V s/rad, "
+            f"brake {'on' if c.speed_limit.brake_factor > 1 else 'off'}, "
+            f"lag {'on' if c.lag else 'off'}"
+        )
 
     def on_reference(self, msg: SampledTrajectory) -> None:
         try:
@@ -131,8 +166,9 @@ class ServoNode(GraphNode):
         except ValueError as exc:
             self.status.refuse("feedforward", str(exc))
             return
-        self.core.set_feedforward(msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term,
-                                  msg.start_tick, msg.end_tick)
+        self.core.set_feedforward(
+            msg.reference_id, torque[:, self.index].copy(), msg.add_velocity_term, msg.start_tick, msg.end_tick
+        )
         del torque, msg
         release_memory()
         self._answer_waiting_state()
@@ -149,18 +185,28 @@ class ServoNode(GraphNode):
         states, so without the plant it stops commanding by construction)."""
 
         timeout = self.p["state_timeout_s"]
-        if (self.last_state_at is not None and time.monotonic() - self.last_state_at > timeout
-                and "plant" not in self.reported_missing):
+        if (
+            self.last_state_at is not None
+            and time.monotonic() - self.last_state_at > timeout
+            and "plant" not in self.reported_missing
+        ):
             self.reported_missing.add("plant")
-            self.status.report(StatusReporter.ERROR, f"no state from the plant for {timeout:g} s: "
-                                                     f"not commanding {self.joint}")
-        if (self.core.has_feedforward and self.count_publishers(FEEDFORWARD) == 0
-                and "feedforward" not in self.reported_missing):
+            self.status.report(
+                StatusReporter.ERROR, f"no state from the plant for {timeout:g} s: not commanding {self.joint}"
+            )
+        if (
+            self.core.has_feedforward
+            and self.count_publishers(FEEDFORWARD) == 0
+            and "feedforward" not in self.reported_missing
+        ):
             # DDS notices a killed node when its lease runs out (Fast DDS: about 20 s)
             self.reported_missing.add("feedforward")
             self.core.feedforward_gone = True
-            self.status.report(StatusReporter.WARN, "feedforward node gone: continuing with the torques "
-                                                    "already received (feedback alone for new references)")
+            self.status.report(
+                StatusReporter.WARN,
+                "feedforward node gone: continuing with the torques "
+                "already received (feedback alone for new references)",
+            )
 
     def on_state(self, msg: JointState) -> None:
         self.last_state_at = time.monotonic()
@@ -173,8 +219,9 @@ class ServoNode(GraphNode):
         self.waiting_state = None
         tick = self.clock.tick_of(msg.header.stamp)
         if tick is None:
-            self.status.refuse("joint_state", f"stamp {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} s "
-                                        f"is not a tick's time")
+            self.status.refuse(
+                "joint_state", f"stamp {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} s is not a tick's time"
+            )
             return
         try:
             i = list(msg.name).index(self.joint)
@@ -189,9 +236,9 @@ class ServoNode(GraphNode):
         if isinstance(out, Waiting):
             self.status.count(out.value)
             if out in (Waiting.REFERENCE, Waiting.FEEDFORWARD):
-                self.waiting_state = msg          # answered when the window comes
+                self.waiting_state = msg  # answered when the window comes
             return
-        if out.repeat:                                   # a re-sent state: the same answer
+        if out.repeat:  # a re-sent state: the same answer
             self.pub_cmd.publish(self.answered_msg)
             if self.answered_state is not None:
                 self.pub_state.publish(self.answered_state)
@@ -199,17 +246,32 @@ class ServoNode(GraphNode):
         self._publish(out, msg.header.stamp, position, velocity)
 
     def _publish(self, out: Command, stamp, position: float, velocity: float) -> None:
-        cmd = JointCommand(joint_name=self.joint, tick=out.tick, voltage=out.voltage, feedforward=out.feedforward,
-                           error=out.error, brake_active=out.brake_active, reference_id=out.reference_id)
+        cmd = JointCommand(
+            joint_name=self.joint,
+            tick=out.tick,
+            voltage=out.voltage,
+            feedforward=out.feedforward,
+            error=out.error,
+            brake_active=out.brake_active,
+            reference_id=out.reference_id,
+        )
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.answered_msg = cmd
         if not self.publish_servo_state:
             return
-        st = ServoStateMsg(joint_name=self.joint, tick=out.tick, reference=out.reference_position,
-                           measured_position=position, measured_velocity=velocity, error=out.error,
-                           feedforward=out.feedforward, voltage=out.voltage, brake_active=out.brake_active,
-                           lag_state=out.lag_state)
+        st = ServoStateMsg(
+            joint_name=self.joint,
+            tick=out.tick,
+            reference=out.reference_position,
+            measured_position=position,
+            measured_velocity=velocity,
+            error=out.error,
+            feedforward=out.feedforward,
+            voltage=out.voltage,
+            brake_active=out.brake_active,
+            lag_state=out.lag_state,
+        )
         st.header.stamp = stamp
         self.pub_state.publish(st)
         self.answered_state = st
@@ -235,8 +297,9 @@ def composed_servos() -> list[Node]:
             for node in nodes:
                 try:
                     getattr(node, handler)(msg)
-                except Exception as exc:        # one node's failure must not starve the others
+                except Exception as exc:  # one node's failure must not starve the others
                     node.get_logger().error(f"{handler} failed, node keeps running: {exc!r}")
+
         return deliver
 
     owner.create_subscription(JointState, JOINT_STATES, fan_out("on_state"), nodes[0].qos)

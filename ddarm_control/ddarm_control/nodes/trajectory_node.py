@@ -19,15 +19,15 @@ Subscribes: /ddarm/joint_trajectory trajectory_msgs/JointTrajectory: validated b
                                     unstamped trajectory starts from it
 Parameters: scenario (path of the scenario YAML whose reference to publish).
 """
+
 from __future__ import annotations
 
 import dataclasses
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
-from .intra_process import GraphNode
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
@@ -36,31 +36,80 @@ from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
 from ..ticks import TickClock, cdr_stamp_ns
-from ..trajectory import (WINDOW_OVERLAP, WINDOW_TICKS, Reference, Sampled, WindowSchedule, fence, follow_on,
-                          held, joined, load_reference_spec, resumed, warm_up, window_overlap)
+from ..trajectory import (
+    WINDOW_OVERLAP,
+    WINDOW_TICKS,
+    Reference,
+    Sampled,
+    WindowSchedule,
+    fence,
+    follow_on,
+    held,
+    joined,
+    load_reference_spec,
+    resumed,
+    warm_up,
+    window_overlap,
+)
 from ..validation import check_reference, oversized_trajectory, validate_points
 from . import conversions as conv
-from .common import (CLOCK, REFERENCE, USER_TRAJECTORY, Param, StatusReporter, clock_qos,
-                     declare_parameters, event_qos, latched_qos, release_memory, run_node)
+from .common import (
+    CLOCK,
+    REFERENCE,
+    USER_TRAJECTORY,
+    Param,
+    StatusReporter,
+    clock_qos,
+    declare_parameters,
+    event_qos,
+    latched_qos,
+    release_memory,
+    run_node,
+)
+from .intra_process import GraphNode
 
 PARAMETERS = [
-    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
-          "comparison arm", choices=ARMS, read_only=True),
-    Param("scenario", "", "scenario YAML whose reference is published (empty: hold the initial "
-                          "configuration)", read_only=True),
+    Param(
+        "arm",
+        "direct_drive",
+        "the arm: the data file's direct drive, or section 4's geared comparison arm",
+        choices=ARMS,
+        read_only=True,
+    ),
+    Param(
+        "scenario",
+        "",
+        "scenario YAML whose reference is published (empty: hold the initial configuration)",
+        read_only=True,
+    ),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("initial_position", [0.0] * 6, "hold position without a scenario", "rad", read_only=True),
     Param("lead_ticks", 100, "a user trajectory starts this many ticks after now", "", 1, 100000),
     Param("hold_s", 10.0, "length of a hold reference without a scenario", "s", 0.001, 1e6, read_only=True),
-    Param("window_ticks", WINDOW_TICKS, "the reference goes out in windows of this many ticks (and "
-          f"{WINDOW_OVERLAP:.0%} more of overlap), each when /clock reaches it", "", 1, 10 ** 7, read_only=True),
+    Param(
+        "window_ticks",
+        WINDOW_TICKS,
+        "the reference goes out in windows of this many ticks (and "
+        f"{WINDOW_OVERLAP:.0%} more of overlap), each when /clock reaches it",
+        "",
+        1,
+        10**7,
+        read_only=True,
+    ),
     # a window goes out at most this long after /clock reaches it, and the servos need it
     # only the overlap later (2048 ticks at the default window: 2 s simulated); a user's
     # unstamped trajectory starts lead_ticks after a tick at most this old (20 ticks at
     # 1x real time, inside the 100 of lead_ticks up to 5x). 50 polls a second cost ~1 % of a core
-    Param("clock_poll_period_s", 0.02, "wall time between two looks at /clock (the latest tick) and "
-          "/ddarm/joint_trajectory: how late a window may go out after its first tick", "s", 0.001, 1.0,
-          read_only=True),
+    Param(
+        "clock_poll_period_s",
+        0.02,
+        "wall time between two looks at /clock (the latest tick) and "
+        "/ddarm/joint_trajectory: how late a window may go out after its first tick",
+        "s",
+        0.001,
+        1.0,
+        read_only=True,
+    ),
 ]
 
 
@@ -89,13 +138,19 @@ class TrajectoryNode(GraphNode):
         self.pub = self.create_publisher(conv.SampledTrajectory, REFERENCE, latched_qos())
         # raw: the size is checked before rclpy builds a Python object per point (polled:
         # the EventsExecutor takes no raw message)
-        self.create_polled_subscription(JointTrajectory, USER_TRAJECTORY, self.on_user_trajectory_bytes,
-                                        event_qos(), p["clock_poll_period_s"], raw=True)
+        self.create_polled_subscription(
+            JointTrajectory,
+            USER_TRAJECTORY,
+            self.on_user_trajectory_bytes,
+            event_qos(),
+            p["clock_poll_period_s"],
+            raw=True,
+        )
         self.pending: list[JointTrajectory] = []
-        self.fallback = None          # a timer while a trajectory waits for /clock
-        self.feedforward = Feedforward(self.arm, "full")     # the torques a reference needs
-        warm_up()                     # a user's first trajectory then takes no longer than the next
-        self.accepting = False        # a trajectory is being made: a /clock taken meanwhile moves the tick only
+        self.fallback = None  # a timer while a trajectory waits for /clock
+        self.feedforward = Feedforward(self.arm, "full")  # the torques a reference needs
+        warm_up()  # a user's first trajectory then takes no longer than the next
+        self.accepting = False  # a trajectory is being made: a /clock taken meanwhile moves the tick only
         if p["scenario"]:
             spec = load_reference_spec(p["scenario"])
             reference, last = spec.reference_object(self.arm), spec.num_ticks
@@ -108,16 +163,20 @@ class TrajectoryNode(GraphNode):
         # after the trajectories' poll, so a trajectory taken waits for the tick polled next):
         # taking its every message cost this node more CPU than the servos
         self.clock_subscription = self.create_polled_subscription(
-            Clock, CLOCK, self.on_clock_bytes, clock_qos(), p["clock_poll_period_s"], raw=True)
-        self.get_logger().info(f"trajectory ready: reference of {last + 1} samples, in windows of "
-                               f"{p['window_ticks']} ticks")
+            Clock, CLOCK, self.on_clock_bytes, clock_qos(), p["clock_poll_period_s"], raw=True
+        )
+        self.get_logger().info(
+            f"trajectory ready: reference of {last + 1} samples, in windows of {p['window_ticks']} ticks"
+        )
 
     def start(self, first: int, end: int, sample: Callable[[int, int], Sampled]) -> None:
         """A new reference, ticks first..end: its first window goes out now."""
         self.reference_id += 1
-        self.source = Source(self.reference_id, sample,
-                             WindowSchedule(first, end, self.p["window_ticks"],
-                                            window_overlap(self.p["window_ticks"])))
+        self.source = Source(
+            self.reference_id,
+            sample,
+            WindowSchedule(first, end, self.p["window_ticks"], window_overlap(self.p["window_ticks"])),
+        )
         self.send_due()
 
     def send_due(self) -> None:
@@ -154,19 +213,20 @@ class TrajectoryNode(GraphNode):
             self._refuse([reason])
             return
         from rclpy.serialization import deserialize_message
+
         try:
             msg = deserialize_message(data, JointTrajectory)
-        except Exception as exc:          # rclpy raises its RMW error for bytes that are not CDR of the type
+        except Exception as exc:  # rclpy raises its RMW error for bytes that are not CDR of the type
             self._refuse([f"{len(data)} bytes that are not a trajectory_msgs/JointTrajectory ({exc})"])
             return
         self.on_user_trajectory(msg)
 
     def on_user_trajectory(self, msg: JointTrajectory) -> None:
-        if msg.header.stamp.sec or msg.header.stamp.nanosec:        # stamped: that is "now"
-            self.tick = self.clock.ticks_in(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)   # the nearest
+        if msg.header.stamp.sec or msg.header.stamp.nanosec:  # stamped: that is "now"
+            self.tick = self.clock.ticks_in(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)  # the nearest
             self.accept(msg)
             return
-        self.pending.append(msg)          # taken at the next /clock (without one: after 0.5 s)
+        self.pending.append(msg)  # taken at the next /clock (without one: after 0.5 s)
         if self.fallback is None:
             self.fallback = self.create_timer(0.5, self._no_clock_fallback)
 
@@ -192,33 +252,35 @@ class TrajectoryNode(GraphNode):
         now = self.tick
         start = now + self.p["lead_ticks"]
         src = self.source
-        guard = fence(src.sample, src.schedule, now, start)           # the current reference, now .. start - 1
+        guard = fence(src.sample, src.schedule, now, start)  # the current reference, now .. start - 1
         self.pub.publish(conv.sampled_to_msg(guard, self.names, src.reference_id))
         self.accepting = True
         try:
             there = held(src.sample, src.schedule.first, src.schedule.end, start, 1)
             ref = follow_on(there, start, traj.times_s, traj.positions, traj.velocities, traj.accelerations)
             t = np.arange(ref.num_samples) * ref.period_s
-            reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm,
-                                      self.feedforward.torques)
+            reasons = check_reference(
+                t, ref.position, ref.velocity, ref.acceleration, self.arm, self.feedforward.torques
+            )
         finally:
             self.accepting = False
         if reasons:
-            self.pub.publish(conv.sampled_to_msg(resumed(src.sample, src.schedule, now), self.names,
-                                                 src.reference_id))
+            self.pub.publish(conv.sampled_to_msg(resumed(src.sample, src.schedule, now), self.names, src.reference_id))
             self._refuse(reasons)
             return
         whole = joined(dataclasses.replace(guard, end_tick=None), ref)
         self.start(now, start + ref.num_samples - 1, whole.window)
-        self.status.report(StatusReporter.OK, f"accepted trajectory of {len(traj.times_s)} points "
-                                              f"from tick {start} as reference {self.reference_id}")
+        self.status.report(
+            StatusReporter.OK,
+            f"accepted trajectory of {len(traj.times_s)} points from tick {start} as reference {self.reference_id}",
+        )
         self._check_joined_in_time(start)
 
     def _check_joined_in_time(self, start: int) -> None:
         """Say so when the graph had already passed the start tick (its /clock, taken now):
         the servos then answered that tick on the reference before this one."""
         poll = getattr(self.clock_subscription, "poll", None)
-        if poll is None:          # in a container: the graph waits while this node works
+        if poll is None:  # in a container: the graph waits while this node works
             return
         self.accepting = True
         try:
@@ -227,15 +289,19 @@ class TrajectoryNode(GraphNode):
             self.accepting = False
         if self.tick > start:
             self.status.count("joined_late")
-            self.status.report(StatusReporter.WARN, f"reference {self.reference_id} went out at tick {self.tick}, "
-                                                    f"after its start tick {start}: the arm joined it part-way "
-                                                    f"(raise lead_ticks)")
+            self.status.report(
+                StatusReporter.WARN,
+                f"reference {self.reference_id} went out at tick {self.tick}, "
+                f"after its start tick {start}: the arm joined it part-way "
+                f"(raise lead_ticks)",
+            )
         self.send_due()
 
     def _refuse(self, reasons: list[str]) -> None:
         self.status.count("refused_trajectories")
-        self.status.report(StatusReporter.WARN, "refused trajectory: " + "; ".join(reasons),
-                           reasons=" | ".join(reasons))
+        self.status.report(
+            StatusReporter.WARN, "refused trajectory: " + "; ".join(reasons), reasons=" | ".join(reasons)
+        )
 
 
 def main(args=None) -> int:

@@ -4,6 +4,7 @@ Standard DH (3.1): the transform from frame i-1 to frame i is
 ``Rz(theta_i) Tz(s_i) Tx(a_i) Rx(alpha_i)``. Used to generate the URDF and, in the
 tests, as the independent reference the URDF model is checked against.
 """
+
 from __future__ import annotations
 
 import numpy as np

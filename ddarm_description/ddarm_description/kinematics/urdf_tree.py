@@ -7,6 +7,7 @@ are constant (/tf_static); the revolute ones change with q (/tf). Read from the 
 XML directly, so the chain is a second formulation beside Table 1's DH chain
 (kinematics.py) and Pinocchio's model: the tests check all three agree.
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -22,11 +23,11 @@ from ..paths import urdf_path
 @dataclass(frozen=True)
 class UrdfJoint:
     name: str
-    type: str                   # revolute, continuous, prismatic or fixed
+    type: str  # revolute, continuous, prismatic or fixed
     parent: str
     child: str
-    origin: np.ndarray          # 4x4 parent link -> joint frame at q = 0
-    axis: np.ndarray            # unit axis in the joint frame
+    origin: np.ndarray  # 4x4 parent link -> joint frame at q = 0
+    axis: np.ndarray  # unit axis in the joint frame
 
     def transform(self, q: float = 0.0) -> np.ndarray:
         """Parent link -> child link at joint value q (ignored for a fixed joint)."""
@@ -50,9 +51,13 @@ def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll)."""
     cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def quaternion_xyzw(rotation: np.ndarray) -> tuple[float, float, float, float]:
@@ -77,9 +82,13 @@ def quaternion_xyzw(rotation: np.ndarray) -> tuple[float, float, float, float]:
 
 def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     """Rotation matrix of a unit quaternion (x, y, z, w)."""
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def _floats(text: str | None, n: int, where: str) -> np.ndarray:
@@ -92,16 +101,16 @@ def _floats(text: str | None, n: int, where: str) -> np.ndarray:
 @dataclass(frozen=True)
 class UrdfTree:
     root: str
-    joints: tuple[UrdfJoint, ...]       # parents before children
-    text: str                           # the URDF itself (/robot_description)
+    joints: tuple[UrdfJoint, ...]  # parents before children
+    text: str  # the URDF itself (/robot_description)
 
     @classmethod
-    def from_file(cls, path: Path | str | None = None) -> "UrdfTree":
+    def from_file(cls, path: Path | str | None = None) -> UrdfTree:
         path = Path(path or urdf_path())
         return cls.from_text(path.read_text(), str(path))
 
     @classmethod
-    def from_text(cls, text: str, where: str = "<urdf>") -> "UrdfTree":
+    def from_text(cls, text: str, where: str = "<urdf>") -> UrdfTree:
         robot = ET.fromstring(text)
         joints = []
         for j in robot.findall("joint"):
@@ -113,14 +122,22 @@ class UrdfTree:
             placement[:3, 3] = xyz
             axis_el = j.find("axis")
             axis = _floats(axis_el.get("xyz") if axis_el is not None else "1 0 0", 3, where)
-            joints.append(UrdfJoint(j.get("name"), j.get("type"), j.find("parent").get("link"),
-                                    j.find("child").get("link"), placement, axis / np.linalg.norm(axis)))
+            joints.append(
+                UrdfJoint(
+                    j.get("name"),
+                    j.get("type"),
+                    j.find("parent").get("link"),
+                    j.find("child").get("link"),
+                    placement,
+                    axis / np.linalg.norm(axis),
+                )
+            )
         children = {j.child for j in joints}
         roots = [link.get("name") for link in robot.findall("link") if link.get("name") not in children]
         if len(roots) != 1:
             raise ConfigError(where, "links", f"expected one root link, found {roots}")
         ordered, frontier = [], [roots[0]]
-        while frontier:                              # breadth first: parents before children
+        while frontier:  # breadth first: parents before children
             parent = frontier.pop(0)
             for j in joints:
                 if j.parent == parent:

@@ -7,6 +7,7 @@ bag's /tf and /tf_static when it has them, otherwise from /joint_states through 
 when the bag (or tape) has a reference, is a faint ghost. Each frame shows the simulated
 time.
 """
+
 from __future__ import annotations
 
 import shutil
@@ -16,9 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ddarm_description.kinematics.urdf_tree import UrdfTree, quaternion_matrix
 from ddarm_control.ticks import stamp_ns
-
+from ddarm_description.kinematics.urdf_tree import UrdfTree, quaternion_matrix
 from ddarm_sim.analysis.figures import pyplot
 from ddarm_sim.analysis.tape import Tape
 from ddarm_sim.recording.bag import BagError, read_messages
@@ -47,7 +47,6 @@ def chain_points(tree: UrdfTree, q: np.ndarray, names: tuple[str, ...]) -> np.nd
 def _with_marker(poses: list[np.ndarray]) -> np.ndarray:
     tip = poses[-1]
     return np.array([p[:3, 3] for p in poses] + [tip[:3, 3] + TIP_MARKER_M * tip[:3, 0]])
-
 
 
 def _matrix(t) -> np.ndarray:
@@ -83,8 +82,12 @@ def frames_from_bag(bag: Path, fps: float = 25.0, start_s: float = 0.0, end_s: f
         if topic == "/tf_static":
             static.update({t.child_frame_id: (t.header.frame_id, _matrix(t)) for t in msg.transforms})
         elif topic == "/tf" and msg.transforms:
-            tf.append((stamp_ns(msg.transforms[0].header.stamp),
-                       {t.child_frame_id: (t.header.frame_id, _matrix(t)) for t in msg.transforms}))
+            tf.append(
+                (
+                    stamp_ns(msg.transforms[0].header.stamp),
+                    {t.child_frame_id: (t.header.frame_id, _matrix(t)) for t in msg.transforms},
+                )
+            )
         elif topic == "/joint_states":
             states.append((stamp_ns(msg.header.stamp), tuple(msg.name), np.array(msg.position)))
         else:
@@ -101,7 +104,7 @@ def frames_from_bag(bag: Path, fps: float = 25.0, start_s: float = 0.0, end_s: f
         raise BagError(f"{bag}: nothing between --start {start_s:g} s and --end {end_s} s")
     arm, ghost = [], []
     for t in times:
-        i = order[max(int(np.searchsorted(stamps, t, side="right")) - 1, 0)]   # the last pose at or before t
+        i = order[max(int(np.searchsorted(stamps, t, side="right")) - 1, 0)]  # the last pose at or before t
         if use_tf:
             arm.append(_tf_points({**static, **tf[i][1]}))
         else:
@@ -117,7 +120,7 @@ def _reference_at(references: list, t_ns: int):
     """(joint names, theta_r) at simulated time t_ns of the latest reference started by
     then (the first one before any has started), or None without a reference."""
     chosen = None
-    for msg in references:                          # in log order
+    for msg in references:  # in log order
         period_ns = int(round(msg.period * 1e9))
         if period_ns > 0 and msg.num_samples and (chosen is None or msg.start_tick * period_ns <= t_ns):
             chosen = msg
@@ -126,21 +129,26 @@ def _reference_at(references: list, t_ns: int):
     period_ns = int(round(chosen.period * 1e9))
     width = len(chosen.joint_names)
     row = min(max(t_ns // period_ns - chosen.start_tick, 0), chosen.num_samples - 1)
-    return tuple(chosen.joint_names), np.asarray(chosen.position[row * width:(row + 1) * width])
+    return tuple(chosen.joint_names), np.asarray(chosen.position[row * width : (row + 1) * width])
 
 
 def frames_from_tape(tape: Tape, times_s: np.ndarray) -> ArmFrames:
     tree = UrdfTree.from_file()
     # the nearest complete row (a bag that misses ticks leaves NaN rows in its tape)
-    whole = np.isfinite(tape.time_s) & np.isfinite(tape.true_position).all(axis=1) & \
-        np.isfinite(tape.reference_position).all(axis=1)
+    whole = (
+        np.isfinite(tape.time_s)
+        & np.isfinite(tape.true_position).all(axis=1)
+        & np.isfinite(tape.reference_position).all(axis=1)
+    )
     if not whole.any():
         raise ValueError("the tape has no row with the whole state and reference")
     complete = np.flatnonzero(whole)
     rows = [int(complete[np.argmin(np.abs(tape.time_s[complete] - t))]) for t in times_s]
-    return ArmFrames(np.asarray(times_s, dtype=float),
-                     [chain_points(tree, tape.true_position[k], tape.joint_names) for k in rows],
-                     [chain_points(tree, tape.reference_position[k], tape.joint_names) for k in rows])
+    return ArmFrames(
+        np.asarray(times_s, dtype=float),
+        [chain_points(tree, tape.true_position[k], tape.joint_names) for k in rows],
+        [chain_points(tree, tape.reference_position[k], tape.joint_names) for k in rows],
+    )
 
 
 def _limits(frames: ArmFrames) -> tuple[np.ndarray, float]:
@@ -170,10 +178,17 @@ def _draw(ax, frames: ArmFrames, k: int, center: np.ndarray, half: float, view: 
         ax.legend(loc="upper left", fontsize=8)
 
 
-def animate(frames: ArmFrames, out: Path, fps: float = 25.0, view: tuple[float, float] = (45.0, 25.0),
-            title: str = "DDArm", progress=None) -> Path:
+def animate(
+    frames: ArmFrames,
+    out: Path,
+    fps: float = 25.0,
+    view: tuple[float, float] = (45.0, 25.0),
+    title: str = "DDArm",
+    progress=None,
+) -> Path:
     """Write the frames as a GIF (Pillow) or an MP4 (ffmpeg), with a progress bar."""
     from matplotlib.animation import FFMpegWriter, PillowWriter
+
     plt = pyplot()
     out = Path(out)
     if out.suffix.lower() == ".mp4":
@@ -207,8 +222,9 @@ def progress_bar(k: int, n: int, stream=sys.stderr) -> None:
     print(f"\r[animate] [{'#' * done}{'.' * (width - done)}] frame {k}/{n}", end=end, file=stream, flush=True)
 
 
-def keyframe_strip(tape: Tape, path: Path, title: str, count: int = 6,
-                   view: tuple[float, float] = (45.0, 25.0)) -> Path:
+def keyframe_strip(
+    tape: Tape, path: Path, title: str, count: int = 6, view: tuple[float, float] = (45.0, 25.0)
+) -> Path:
     """``count`` poses of the arm evenly over the run, side by side (the report's picture)."""
     plt = pyplot()
     frames = frames_from_tape(tape, np.linspace(tape.time_s[0], tape.time_s[-1], count))

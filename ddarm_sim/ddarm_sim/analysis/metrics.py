@@ -8,6 +8,7 @@ Tracking (6.2): RMS and maximum error, and for a sinusoidal reference the offset
 amplitude ratio and phase lag of the response's fundamental (least squares on
 sin/cos at the reference frequency).
 """
+
 from __future__ import annotations
 
 import math
@@ -27,9 +28,9 @@ def moving_joints(tape: Tape) -> list[int]:
 @dataclass(frozen=True)
 class StepMetrics:
     step_rad: float
-    delay_time_s: float          # to 50 % (5.2)
-    rise_time_s: float           # 10 % -> 90 %
-    settling_time_s: float       # last exit from the +-5 % band (5.2)
+    delay_time_s: float  # to 50 % (5.2)
+    rise_time_s: float  # 10 % -> 90 %
+    settling_time_s: float  # last exit from the +-5 % band (5.2)
     overshoot_fraction: float
     steady_state_error_rad: float
     peak_speed_rad_s: float
@@ -42,7 +43,7 @@ def step_metrics(tape: Tape, joint: int, start_s: float, use_truth: bool = True)
     k0 = int(np.searchsorted(t, start_s - 1e-12))
     y0, target = y[max(k0 - 1, 0)], r[-1]
     step = target - y0
-    x = (y - y0) / (y[-1] - y0)               # normalised to the final value: x_f = 1
+    x = (y - y0) / (y[-1] - y0)  # normalised to the final value: x_f = 1
     after = t >= start_s
     ts, xs = t[after] - start_s, x[after]
 
@@ -56,23 +57,27 @@ def step_metrics(tape: Tape, joint: int, start_s: float, use_truth: bool = True)
         return ts[i - 1] + (level - xs[i - 1]) / (xs[i] - xs[i - 1]) * (ts[i] - ts[i - 1])
 
     outside = np.flatnonzero(np.abs(xs - 1.0) > 0.05)
-    settling = ts[outside[-1] + 1] if outside.size and outside[-1] + 1 < ts.size else (
-        math.nan if outside.size else 0.0)
+    settling = (
+        ts[outside[-1] + 1] if outside.size and outside[-1] + 1 < ts.size else (math.nan if outside.size else 0.0)
+    )
     return StepMetrics(
-        step_rad=float(step), delay_time_s=first_cross(0.5),
-        rise_time_s=first_cross(0.9) - first_cross(0.1), settling_time_s=float(settling),
+        step_rad=float(step),
+        delay_time_s=first_cross(0.5),
+        rise_time_s=first_cross(0.9) - first_cross(0.1),
+        settling_time_s=float(settling),
         overshoot_fraction=float(max(xs.max() - 1.0, 0.0)),
         steady_state_error_rad=float(target - y[-1]),
-        peak_speed_rad_s=float(np.abs(tape.true_velocity[after, joint]).max()))
+        peak_speed_rad_s=float(np.abs(tape.true_velocity[after, joint]).max()),
+    )
 
 
 @dataclass(frozen=True)
 class TrackingMetrics:
     rms_error_rad: float
     max_error_rad: float
-    offset_rad: float | None = None          # mean response - mean reference
+    offset_rad: float | None = None  # mean response - mean reference
     amplitude_ratio: float | None = None
-    phase_lag_rad: float | None = None       # positive: the response lags
+    phase_lag_rad: float | None = None  # positive: the response lags
 
 
 def _fundamental(t: np.ndarray, y: np.ndarray, w: float) -> tuple[float, float, float]:
@@ -81,14 +86,13 @@ def _fundamental(t: np.ndarray, y: np.ndarray, w: float) -> tuple[float, float, 
     return float(c), float(math.hypot(s, co)), float(math.atan2(co, s))
 
 
-def tracking_metrics(tape: Tape, joint: int, from_s: float = 0.0,
-                     frequency_hz: float | None = None) -> TrackingMetrics:
+def tracking_metrics(tape: Tape, joint: int, from_s: float = 0.0, frequency_hz: float | None = None) -> TrackingMetrics:
     sel = tape.time_s >= from_s
     t = tape.time_s[sel]
     y = tape.true_position[sel, joint]
     r = tape.reference_position[sel, joint]
     err = r - y
-    rms, mx = float(np.sqrt(np.mean(err ** 2))), float(np.abs(err).max())
+    rms, mx = float(np.sqrt(np.mean(err**2))), float(np.abs(err).max())
     if frequency_hz is None:
         return TrackingMetrics(rms, mx)
     w = 2 * math.pi * frequency_hz

@@ -4,28 +4,32 @@ The bag is decoded with the mcap + mcap_ros2 readers only (no rclpy), rows index
 by the header stamps (tick k = stamp / period). The Markdown report and the PNG
 figures go beside the bag (its parent directory).
 """
+
 from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from ddarm_control.ticks import stamp_ns
 from ddarm_description.errors import DDArmError
-from ddarm_sim.recording.bag import BagError, BagFile
-from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
 from ddarm_sim.analysis import tape as tapes
-from ddarm_sim.analysis.tape import TapeBuilder, Tape
+from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
+from ddarm_sim.analysis.tape import Tape, TapeBuilder
+from ddarm_sim.recording.bag import BagError, BagFile
 
 NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 
 
-
-def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int | None = None,
-                progress: Callable[[int, int], None] | None = None) -> Tape:
+def bag_to_tape(
+    bag: Path | BagFile,
+    end_ns: int | None = None,
+    start_ns: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Tape:
     """A launched run's tape; with ``start_ns`` / ``end_ns``, of its ticks in that time
     only (its first row: the first tick at or after ``start_ns``; the bag is read from its
     start up to ``end_ns``, the per-tick topics from ``start_ns``; of the references, only
@@ -47,44 +51,56 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int 
     used = {t for t in bag.topics() if t in per_tick or t.endswith("/command")}
     if start_ns is None:
         streams = [bag.decoded(used | {"/ddarm/reference"}, end_ns=end_ns)]
-    else:                           # references begun before start_ns; then the per-tick topics
-        streams = [bag.decoded({"/ddarm/reference"}, end_ns=end_ns),
-                   bag.decoded(used, end_ns=end_ns, start_ns=start_ns)]
+    else:  # references begun before start_ns; then the per-tick topics
+        streams = [
+            bag.decoded({"/ddarm/reference"}, end_ns=end_ns),
+            bag.decoded(used, end_ns=end_ns, start_ns=start_ns),
+        ]
     span = _span_ms(bag, start_ns, end_ns)
     shown = -1
     first_tick = None
     for stream in streams:
         for topic, log_ns, msg in stream:
-            if progress is not None and stream is streams[-1] and (ms := min(
-                    (log_ns - span[0]) // 1_000_000, span[1])) > shown:
+            if (
+                progress is not None
+                and stream is streams[-1]
+                and (ms := min((log_ns - span[0]) // 1_000_000, span[1])) > shown
+            ):
                 shown = ms
                 progress(ms, span[1])
             if topic == "/ddarm/reference":
-                if period_ns is None:                   # the plant's period, from its first reference
+                if period_ns is None:  # the plant's period, from its first reference
                     period_ns = int(round(msg.period * 1e9))
                     first_tick = 0 if start_ns is None else -(-start_ns // period_ns)
                 windows = references.setdefault(int(msg.reference_id), [])
                 if windows and windows[-1][0] <= first_tick and int(msg.start_tick) <= first_tick:
-                    windows.pop()           # begun before the first tick analysed, superseded
-                windows.append((int(msg.start_tick), np.asarray(msg.position, dtype=float).reshape(-1, 6),
-                                np.asarray(msg.velocity, dtype=float).reshape(-1, 6)))
+                    windows.pop()  # begun before the first tick analysed, superseded
+                windows.append(
+                    (
+                        int(msg.start_tick),
+                        np.asarray(msg.position, dtype=float).reshape(-1, 6),
+                        np.asarray(msg.velocity, dtype=float).reshape(-1, 6),
+                    )
+                )
                 first_reference = first_reference if first_reference is not None else int(msg.reference_id)
             elif topic in per_tick:
                 rows.setdefault(topic, {})[stamp_ns(msg.header.stamp)] = msg
             elif topic.endswith("/command"):
                 servo[(NAMES.index(msg.joint_name), int(msg.tick))] = msg
-    if progress is not None and shown < span[1]:       # the end shown once
+    if progress is not None and shown < span[1]:  # the end shown once
         progress(span[1], span[1])
     if not references or "/joint_states" not in rows:
-        raise BagError(f"{bag}: needs /ddarm/reference and /joint_states to make a tape "
-                       f"(a bag recorded by `ddarm launch`)" + ("" if start_ns is None else
-                       f", with /joint_states from {start_ns * 1e-9:g} s on"))
+        raise BagError(
+            f"{bag}: needs /ddarm/reference and /joint_states to make a tape "
+            f"(a bag recorded by `ddarm launch`)"
+            + ("" if start_ns is None else f", with /joint_states from {start_ns * 1e-9:g} s on")
+        )
     ticks = sorted(t // period_ns for t in rows["/joint_states"] if t // period_ns >= first_tick)
     if not ticks:
         raise BagError(f"{bag}: no /joint_states from {start_ns * 1e-9:g} s on")
     n = ticks[-1] + 1 - first_tick
     tb = TapeBuilder(n)
-    following = [first_reference] * 6            # per joint: the reference its servo follows
+    following = [first_reference] * 6  # per joint: the reference its servo follows
     starts = {rid: [w[0] for w in windows] for rid, windows in references.items()}
 
     def reference_at(k: int, j: int) -> tuple[float, float]:
@@ -123,7 +139,7 @@ def bag_to_tape(bag: "Path | BagFile", end_ns: int | None = None, start_ns: int 
         values.update(feedforward=ff, brake=brake, saturated=sat)
         tb.row(k - first_tick, **values)
     tape = tb.build()
-    for name in ("true_position", "true_velocity"):        # without ground truth: the encoders
+    for name in ("true_position", "true_velocity"):  # without ground truth: the encoders
         arr = getattr(tape, name)
         src = tape.position if name == "true_position" else tape.velocity
         arr[np.isnan(arr)] = src[np.isnan(arr)]
@@ -149,17 +165,26 @@ def report_rows(tape: Tape, scenario=None) -> list[tuple[str, dict]]:
         m: dict[str, float] = {}
         if not smooth and jumps.size:
             sm = step_metrics(tape, j, start_s=float(tape.time_s[jumps[0] + 1]))
-            m.update(delay_time_ms=sm.delay_time_s * 1e3, rise_time_ms=sm.rise_time_s * 1e3,
-                     settling_time_ms=sm.settling_time_s * 1e3, overshoot_pct=sm.overshoot_fraction * 100,
-                     steady_state_error_deg=math.degrees(sm.steady_state_error_rad))
+            m.update(
+                delay_time_ms=sm.delay_time_s * 1e3,
+                rise_time_ms=sm.rise_time_s * 1e3,
+                settling_time_ms=sm.settling_time_s * 1e3,
+                overshoot_pct=sm.overshoot_fraction * 100,
+                steady_state_error_deg=math.degrees(sm.steady_state_error_rad),
+            )
         freq = _sinusoid_frequency(scenario, j)
         tm = tracking_metrics(tape, j, from_s=float(tape.time_s[-1]) / 3 if freq else 0.0, frequency_hz=freq)
         m.update(rms_error_deg=math.degrees(tm.rms_error_rad), max_error_deg=math.degrees(tm.max_error_rad))
         if freq:
-            m.update(offset_deg=math.degrees(tm.offset_rad), amplitude_ratio=tm.amplitude_ratio,
-                     phase_lag_deg=math.degrees(tm.phase_lag_rad))
-        m.update(peak_speed_deg_s=math.degrees(float(np.nanmax(np.abs(tape.true_velocity[:, j])))),
-                 saturation_time_ms=saturation_time_s(tape, j) * 1e3)
+            m.update(
+                offset_deg=math.degrees(tm.offset_rad),
+                amplitude_ratio=tm.amplitude_ratio,
+                phase_lag_deg=math.degrees(tm.phase_lag_rad),
+            )
+        m.update(
+            peak_speed_deg_s=math.degrees(float(np.nanmax(np.abs(tape.true_velocity[:, j])))),
+            saturation_time_ms=saturation_time_s(tape, j) * 1e3,
+        )
         out.append((tape.joint_names[j], m))
     return out
 
@@ -173,12 +198,14 @@ def _sinusoid_frequency(scenario, j: int) -> float | None:
     return None
 
 
-def write_report(tape: Tape, out_dir: Path, title: str, scenario=None, figures_tape: Tape | None = None,
-                 note: str = "") -> Path:
+def write_report(
+    tape: Tape, out_dir: Path, title: str, scenario=None, figures_tape: Tape | None = None, note: str = ""
+) -> Path:
     """report.md and its figures: metrics over ``tape``, figures of ``figures_tape`` (by
     default the same; a long run's decimated copy), ``note`` said under the title."""
     from ddarm_sim.analysis.animation import keyframe_strip
     from ddarm_sim.analysis.figures import run_figures
+
     out_dir.mkdir(parents=True, exist_ok=True)
     shown = tape if figures_tape is None else figures_tape
     figures = run_figures(shown, out_dir / "figures", title)
@@ -201,8 +228,13 @@ def write_report(tape: Tape, out_dir: Path, title: str, scenario=None, figures_t
     return path
 
 
-def analyze_bag(bag: "Path | str", scenario=None, start_s: float | None = None, end_s: float | None = None,
-                progress: Callable[[int, int], None] | None = None) -> Path:
+def analyze_bag(
+    bag: Path | str,
+    scenario=None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
     """``ddarm analyze``: the report (and figures) of a recorded run beside its bag, over
     ``start_s``..``end_s`` of it (seconds of log time; default the whole run, at most
     HEAD_ROWS ticks from the start), checked against ``scenario`` when one is given.
@@ -212,14 +244,14 @@ def analyze_bag(bag: "Path | str", scenario=None, start_s: float | None = None, 
     if start_s is not None and start_s < 0:
         raise DDArmError(f"--start must be >= 0 s, got {start_s:g}")
     bag_file = BagFile(bag)
-    first = next((m for _, _, m in bag_file.decoded({"/ddarm/reference"})), None)   # its first window
+    first = next((m for _, _, m in bag_file.decoded({"/ddarm/reference"})), None)  # its first window
     if scenario is not None and first is not None:
         check_bag_is_of(bag, first, scenario)
     start_ns = None if start_s is None else int(round(start_s * 1e9))
     end_ns = None if end_s is None else int(round(end_s * 1e9))
     if start_ns is not None and bag_file.end_ns is not None and start_ns > bag_file.end_ns:
         raise DDArmError(f"{bag}: --start {start_s:g} s is past the bag's end ({bag_file.end_ns * 1e-9:.3f} s)")
-    head_ns = None                      # at most HEAD_ROWS ticks: their decoded messages fit in memory
+    head_ns = None  # at most HEAD_ROWS ticks: their decoded messages fit in memory
     if first is not None and first.period > 0:
         head_ns = (start_ns or 0) + tapes.HEAD_ROWS * int(round(first.period * 1e9))
         if (end_ns is not None and end_ns <= head_ns) or bag_file.end_ns is None or bag_file.end_ns < head_ns:
@@ -227,30 +259,48 @@ def analyze_bag(bag: "Path | str", scenario=None, start_s: float | None = None, 
     tape = bag_to_tape(bag_file, head_ns or end_ns, start_ns, progress)
     notes = []
     if start_ns is not None or end_ns is not None or head_ns is not None:
-        notes.append(f"{bag_file.length_s:.3f} s recorded; metrics and figures over {tape.time_s[0]:.3f}-"
-                     f"{tape.time_s[-1]:.3f} s ({tape.num_rows} ticks"
-                     + (": a run is analysed up to HEAD_ROWS ticks at a time, analysis/tape.py)." if head_ns is not None
-                        else ", `--start` / `--end`)."))
+        notes.append(
+            f"{bag_file.length_s:.3f} s recorded; metrics and figures over {tape.time_s[0]:.3f}-"
+            f"{tape.time_s[-1]:.3f} s ({tape.num_rows} ticks"
+            + (
+                ": a run is analysed up to HEAD_ROWS ticks at a time, analysis/tape.py)."
+                if head_ns is not None
+                else ", `--start` / `--end`)."
+            )
+        )
     if bag_file.truncation is not None:
         planned = f" of the run's {first.end_tick + 1}" if first is not None else ""
-        notes.append(f"The bag is truncated (its recorder was killed?): {tape.num_rows} ticks{planned} are in it; "
-                     f"the rest is lost.")
-    return write_report(tape, Path(bag).parent, f"DDArm run: {scenario.name if scenario else Path(bag).name}",
-                        scenario, note=" ".join(notes))
+        notes.append(
+            f"The bag is truncated (its recorder was killed?): {tape.num_rows} ticks{planned} are in it; "
+            f"the rest is lost."
+        )
+    return write_report(
+        tape,
+        Path(bag).parent,
+        f"DDArm run: {scenario.name if scenario else Path(bag).name}",
+        scenario,
+        note=" ".join(notes),
+    )
 
 
-def check_bag_is_of(bag: "Path | str", first, scenario) -> None:
+def check_bag_is_of(bag: Path | str, first, scenario) -> None:
     """Refuse to analyse a bag as a scenario it was not recorded from: the bag's first
     /ddarm/reference (``first``) must be the scenario's reference."""
     from ddarm_description.indirect_drive import select_arm
     from ddarm_description.params import load_arm_params
+
     reference = scenario.reference_object(select_arm(scenario.arm, load_arm_params()))
     expected = reference.sample(max(first.num_samples, 1), scenario.period_s, first.start_tick).position
-    got = np.asarray(first.position, dtype=float).reshape(-1, 6)       # its first window
-    if (first.end_tick != scenario.num_ticks or got.shape != expected.shape
-            or not np.allclose(got, expected, rtol=0.0, atol=1e-9)):
+    got = np.asarray(first.position, dtype=float).reshape(-1, 6)  # its first window
+    if (
+        first.end_tick != scenario.num_ticks
+        or got.shape != expected.shape
+        or not np.allclose(got, expected, rtol=0.0, atol=1e-9)
+    ):
         moving = lambda a: [f"joint_{j + 1}" for j in range(6) if np.ptp(a[:, j]) > 1e-9] or ["none"]  # noqa: E731
-        raise DDArmError(f"{bag} was not recorded from scenario {scenario.name!r}: its reference differs "
-                         f"({first.end_tick + 1} samples, the first {got.shape[0]} moving {', '.join(moving(got))}; "
-                         f"the scenario's: {scenario.num_ticks + 1} samples, the first {expected.shape[0]} moving "
-                         f"{', '.join(moving(expected))})")
+        raise DDArmError(
+            f"{bag} was not recorded from scenario {scenario.name!r}: its reference differs "
+            f"({first.end_tick + 1} samples, the first {got.shape[0]} moving {', '.join(moving(got))}; "
+            f"the scenario's: {scenario.num_ticks + 1} samples, the first {expected.shape[0]} moving "
+            f"{', '.join(moving(expected))})"
+        )

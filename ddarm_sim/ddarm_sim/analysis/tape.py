@@ -13,6 +13,7 @@ field in a directory, each filled chunk by chunk, which ``Tape.open`` maps back 
 reading it into memory; the stream also keeps the first rows and a decimated copy of
 the whole run in memory, for the report's metrics and figures.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,8 +22,19 @@ from pathlib import Path
 
 import numpy as np
 
-JOINT_FIELDS = ("position", "velocity", "true_position", "true_velocity", "reference_position",
-                "reference_velocity", "voltage", "torque", "feedforward", "brake", "saturated")
+JOINT_FIELDS = (
+    "position",
+    "velocity",
+    "true_position",
+    "true_velocity",
+    "reference_position",
+    "reference_velocity",
+    "voltage",
+    "torque",
+    "feedforward",
+    "brake",
+    "saturated",
+)
 
 
 @dataclass(frozen=True)
@@ -53,25 +65,28 @@ class Tape:
         return self.time_s.shape[0]
 
     def save(self, path: Path | str) -> None:
-        np.savez_compressed(path, joint_names=np.array(self.joint_names),
-                            **{f.name: getattr(self, f.name) for f in fields(self) if f.name != "joint_names"})
+        np.savez_compressed(
+            path,
+            joint_names=np.array(self.joint_names),
+            **{f.name: getattr(self, f.name) for f in fields(self) if f.name != "joint_names"},
+        )
 
     @staticmethod
-    def open(directory: Path | str) -> "Tape":
+    def open(directory: Path | str) -> Tape:
         """A streamed tape (``TapeStream``'s directory), its arrays mapped read-only from
         the files: rows are read from disk when used."""
         directory = Path(directory)
         names = tuple((directory / "joint_names.txt").read_text().split())
-        return Tape(**{name: np.load(directory / f"{name}.npy", mmap_mode="r") for name in FIELDS},
-                    joint_names=names)
+        return Tape(**{name: np.load(directory / f"{name}.npy", mmap_mode="r") for name in FIELDS}, joint_names=names)
 
-    def rows(self, start: int, stop: int, step: int = 1) -> "Tape":
+    def rows(self, start: int, stop: int, step: int = 1) -> Tape:
         """Rows start..stop-1 (every ``step``-th) as a tape in memory."""
-        return Tape(**{name: np.array(getattr(self, name)[start:stop:step]) for name in FIELDS},
-                    joint_names=self.joint_names)
+        return Tape(
+            **{name: np.array(getattr(self, name)[start:stop:step]) for name in FIELDS}, joint_names=self.joint_names
+        )
 
     @staticmethod
-    def load(path: Path | str) -> "Tape":
+    def load(path: Path | str) -> Tape:
         if Path(path).is_dir():
             return Tape.open(path)
         with np.load(path) as z:
@@ -125,8 +140,15 @@ class TapeStream:
     rewrites it with the rows actually written, so a run stopped early is a shorter,
     readable tape). Rows must come in order (row k complete before row k + 1 starts)."""
 
-    def __init__(self, directory: Path | str, num_rows: int, joint_names: tuple[str, ...],
-                 chunk_rows: int | None = None, head_rows: int | None = None, figure_rows: int | None = None) -> None:
+    def __init__(
+        self,
+        directory: Path | str,
+        num_rows: int,
+        joint_names: tuple[str, ...],
+        chunk_rows: int | None = None,
+        head_rows: int | None = None,
+        figure_rows: int | None = None,
+    ) -> None:
         chunk_rows, head_rows = chunk_rows or CHUNK_ROWS, head_rows or HEAD_ROWS
         figure_rows = figure_rows or FIGURE_ROWS
         self.directory = Path(directory)
@@ -139,7 +161,7 @@ class TapeStream:
         self.chunk = TapeBuilder(chunk_rows)
         self.chunk_start = 0
         self.written = 0
-        self.last = -1                # the last row begun
+        self.last = -1  # the last row begun
         self.files = {name: open(self.directory / f"{name}.npy", "wb") for name in FIELDS}
         for name, f in self.files.items():
             self._header(name, f, num_rows)
@@ -163,8 +185,10 @@ class TapeStream:
         chunk = {"time_s": self.chunk.time_s[:rows], **{name: col[:rows] for name, col in self.chunk.cols.items()}}
         for name, f in self.files.items():
             f.write(np.ascontiguousarray(chunk[name]).tobytes())
-        for target, keep, at in ((self.head, k < self.head.n, k),
-                                 (self.decimated, k % self.stride == 0, k // self.stride)):
+        for target, keep, at in (
+            (self.head, k < self.head.n, k),
+            (self.decimated, k % self.stride == 0, k // self.stride),
+        ):
             if keep.any():
                 target.time_s[at[keep]] = chunk["time_s"][keep]
                 for name in JOINT_FIELDS:
@@ -187,7 +211,7 @@ class TapeStream:
             f.close()
         self.files = {}
 
-    def build(self) -> "StreamedTape":
+    def build(self) -> StreamedTape:
         self.close()
         return StreamedTape(self.directory, self.written, self.head.build(), self.decimated.build(), self.stride)
 

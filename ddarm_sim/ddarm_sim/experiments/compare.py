@@ -6,6 +6,7 @@ controller interface) in ``simulate``, which is bit-identical to the graph. One 
 the metrics of each moving joint with a column per controller, and figures overlaying
 the responses (position against the reference, tracking error, voltage).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -28,6 +29,7 @@ def with_controller(scenario: Scenario, class_path: str) -> Scenario:
     if class_path == PAPER:
         return scenario
     from ddarm_description.params import load_arm_params
+
     joints = tuple(load_arm_params().joint_names)
     changed = dataclasses.replace(scenario, controllers=(ControllerChoice(class_path, joints),))
     check_controllers(changed, load_arm_params(), f"--controllers {class_path}")
@@ -35,7 +37,7 @@ def with_controller(scenario: Scenario, class_path: str) -> Scenario:
 
 
 def compare(scenario: Scenario, controllers: list[str], out_dir: Path, progress=print) -> Path:
-    runs = {name: with_controller(scenario, name) for name in controllers}     # every name checked first
+    runs = {name: with_controller(scenario, name) for name in controllers}  # every name checked first
     tapes: dict[str, Tape] = {}
     for name, run in runs.items():
         progress(f"[compare] {scenario.name} with {name}")
@@ -44,12 +46,22 @@ def compare(scenario: Scenario, controllers: list[str], out_dir: Path, progress=
     figure = overlay_figure(tapes, out_dir / "figures" / "compare.png", scenario.name)
     rows = {name: dict(report_rows(tape, scenario)) for name, tape in tapes.items()}
     first = rows[controllers[0]]
-    lines = [f"# DDArm compare: {scenario.name}", "", scenario.description.strip(), "",
-             f"Controllers: {', '.join(controllers)} (each drives every joint; `ddarm compare`, "
-             f"in-process, the same bits as the graph).", ""]
+    lines = [
+        f"# DDArm compare: {scenario.name}",
+        "",
+        scenario.description.strip(),
+        "",
+        f"Controllers: {', '.join(controllers)} (each drives every joint; `ddarm compare`, "
+        f"in-process, the same bits as the graph).",
+        "",
+    ]
     for joint in first:
-        lines += [f"## {joint}", "", "| metric | " + " | ".join(controllers) + " |",
-                  "|---|" + "---|" * len(controllers)]
+        lines += [
+            f"## {joint}",
+            "",
+            "| metric | " + " | ".join(controllers) + " |",
+            "|---|" + "---|" * len(controllers),
+        ]
         for metric in first[joint]:
             values = [rows[c].get(joint, {}).get(metric, float("nan")) for c in controllers]
             lines.append(f"| {metric} | " + " | ".join(f"{v:.4g}" for v in values) + " |")
@@ -64,16 +76,24 @@ def overlay_figure(tapes: dict[str, Tape], path: Path, title: str) -> Path:
     plt = pyplot()
     any_tape = next(iter(tapes.values()))
     joints = moving_joints(any_tape) or [0]
-    rows = [("position (deg)", lambda t, j: np.degrees(t.true_position[:, j])),
-            ("error (deg)", lambda t, j: np.degrees(t.reference_position[:, j] - t.true_position[:, j])),
-            ("voltage u (V)", lambda t, j: t.voltage[:, j])]
+    rows = [
+        ("position (deg)", lambda t, j: np.degrees(t.true_position[:, j])),
+        ("error (deg)", lambda t, j: np.degrees(t.reference_position[:, j] - t.true_position[:, j])),
+        ("voltage u (V)", lambda t, j: t.voltage[:, j]),
+    ]
     fig, axes = plt.subplots(len(rows), len(joints), figsize=(5 * len(joints), 8), sharex=True, squeeze=False)
     for c, j in enumerate(joints):
         for r, (label, f) in enumerate(rows):
             ax = axes[r, c]
             if r == 0:
-                ax.plot(any_tape.time_s, np.degrees(any_tape.reference_position[:, j]), "--", color="k",
-                        lw=1.0, label="reference")
+                ax.plot(
+                    any_tape.time_s,
+                    np.degrees(any_tape.reference_position[:, j]),
+                    "--",
+                    color="k",
+                    lw=1.0,
+                    label="reference",
+                )
             for name, tape in tapes.items():
                 ax.plot(tape.time_s, f(tape, j), lw=1.1, label=name)
             ax.grid(alpha=0.3)

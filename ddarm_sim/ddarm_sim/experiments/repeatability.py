@@ -8,6 +8,7 @@ After settling (SETTLE_TIME_CONSTANTS of the closed loop's slowest time constant
 lag, the pole it leaves near its zero, 3.4 s for joint 1) the joint angle is read by a higher-resolution "external" encoder
 (``repeatability.external_encoder_bits``), as in the paper.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,7 +21,6 @@ import yaml
 
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
 from ddarm_description.params import ArmParams
-
 from ddarm_sim.runs.scenario import load_scenario
 from ddarm_sim.runs.simulate import simulate
 
@@ -39,7 +39,7 @@ MIN_SETTLE_S = 0.25
 class RepeatabilityResult:
     joint: str
     compensated: bool
-    errors_deg: np.ndarray        # final error per trial, external encoder
+    errors_deg: np.ndarray  # final error per trial, external encoder
 
     @property
     def mean_deg(self) -> float:
@@ -51,59 +51,92 @@ class RepeatabilityResult:
 
 
 def trial_duration_s(params: ArmParams, joint: str, compensated: bool) -> float:
-    cfg = servo_config(params, ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)}),
-                       joint, np.radians(Q0_DEG))
+    cfg = servo_config(
+        params, ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)}), joint, np.radians(Q0_DEG)
+    )
     from ddarm_control.gains import inertia_at
     from ddarm_control.lag_compensator import slowest_time_constant
+
     inertia = float(inertia_at(params, np.radians(Q0_DEG))[params.index(joint)])
     slowest = slowest_time_constant(inertia, cfg.back_emf_damping, cfg.kv_star, cfg.kp_star, cfg.lag)
     return 0.05 + max(SETTLE_TIME_CONSTANTS * slowest, MIN_SETTLE_S)
 
 
-def run_trials(params: ArmParams, joint: str, compensated: bool, trials: int, seed: int = 1983,
-               progress=None, workers: int = 1, arm: str = "direct_drive") -> RepeatabilityResult:
+def run_trials(
+    params: ArmParams,
+    joint: str,
+    compensated: bool,
+    trials: int,
+    seed: int = 1983,
+    progress=None,
+    workers: int = 1,
+    arm: str = "direct_drive",
+) -> RepeatabilityResult:
     """``trials`` seeded trials (seed, seed+1, ...); ``workers`` processes share them
     (each trial is independent, so the result does not depend on ``workers``).
     ``arm`` "indirect_drive" runs section 4's geared arm (experiments/indirect_drive.py)."""
     if workers > 1 and trials > 1:
         import concurrent.futures as cf
+
         chunks = [list(range(w, trials, workers)) for w in range(workers)]
         with cf.ProcessPoolExecutor(workers) as pool:
-            parts = list(pool.map(_trial_errors, [joint] * workers, [compensated] * workers,
-                                  [[seed + k for k in c] for c in chunks], [params] * workers,
-                                  [None] * workers, [arm] * workers))
+            parts = list(
+                pool.map(
+                    _trial_errors,
+                    [joint] * workers,
+                    [compensated] * workers,
+                    [[seed + k for k in c] for c in chunks],
+                    [params] * workers,
+                    [None] * workers,
+                    [arm] * workers,
+                )
+            )
         errors = np.empty(trials)
         for c, part in zip(chunks, parts):
             errors[c] = part
         if progress is not None:
             progress(trials, trials)
         return RepeatabilityResult(joint, compensated, errors)
-    return RepeatabilityResult(joint, compensated,
-                               np.array(_trial_errors(joint, compensated, [seed + k for k in range(trials)],
-                                                      params, progress, arm)))
+    return RepeatabilityResult(
+        joint,
+        compensated,
+        np.array(_trial_errors(joint, compensated, [seed + k for k in range(trials)], params, progress, arm)),
+    )
 
 
-def _trial_errors(joint: str, compensated: bool, seeds: list[int], params: ArmParams | None = None,
-                  progress=None, arm: str = "direct_drive") -> list[float]:
+def _trial_errors(
+    joint: str,
+    compensated: bool,
+    seeds: list[int],
+    params: ArmParams | None = None,
+    progress=None,
+    arm: str = "direct_drive",
+) -> list[float]:
     from ddarm_description.indirect_drive import select_arm
     from ddarm_description.params import load_arm_params
+
     params = params or load_arm_params()
     driven = select_arm(arm, params)
     trials = len(seeds)
     i = params.index(joint)
     duration = trial_duration_s(driven, joint, compensated)
     noise = [params.repeatability.torque_noise_fraction_of_peak * float(t) for t in driven.peak_torque]
-    step = 2 * math.pi / 2 ** params.repeatability.external_encoder_bits
+    step = 2 * math.pi / 2**params.repeatability.external_encoder_bits
     goal = math.radians(Q0_DEG[i] + STEP_DEG)
     errors = []
     with tempfile.TemporaryDirectory() as d:
         for k in range(trials):
-            data = {"name": "repeatability", "description": "Fig. 14 trial", "duration_s": round(duration, 3),
-                    "initial_position_deg": Q0_DEG, "arm": arm,
-                    "reference": [{"type": "step", "joint": joint, "amplitude_deg": STEP_DEG, "start_s": 0.05}],
-                    "controller": {"joints": {joint: {"lag_compensator": compensated}}},
-                    "feedforward": {"components": params.repeatability.feedforward_components},
-                    "plant": {"seed": seeds[k], "torque_noise_sd_nm": noise}}
+            data = {
+                "name": "repeatability",
+                "description": "Fig. 14 trial",
+                "duration_s": round(duration, 3),
+                "initial_position_deg": Q0_DEG,
+                "arm": arm,
+                "reference": [{"type": "step", "joint": joint, "amplitude_deg": STEP_DEG, "start_s": 0.05}],
+                "controller": {"joints": {joint: {"lag_compensator": compensated}}},
+                "feedforward": {"components": params.repeatability.feedforward_components},
+                "plant": {"seed": seeds[k], "torque_noise_sd_nm": noise},
+            }
             path = Path(d) / "trial.yaml"
             path.write_text(yaml.safe_dump(data))
             tape = simulate(load_scenario(path, params), params)

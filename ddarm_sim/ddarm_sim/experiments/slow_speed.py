@@ -6,6 +6,7 @@ velocity reading alternates between 0 and one quantum in every case; the joint's
 true speed ripples with an amplitude that grows with Kv, and past the limit it
 swings by more than one quantum: the vibration of Fig. 8.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,22 +18,26 @@ import yaml
 
 from ddarm_control.gains import inertia_at, quantization_kv_limit
 from ddarm_description.params import ArmParams
-
+from ddarm_sim.analysis.tape import Tape
 from ddarm_sim.runs.scenario import load_scenario
 from ddarm_sim.runs.simulate import simulate
-from ddarm_sim.analysis.tape import Tape
 
 Q0_DEG = [0.0, 45.0, 0.0, -45.0, 0.0, 0.0]
 
 
 def ramp_run(params: ArmParams, kv: float, joint: int = 5, seconds: float = 2.0) -> Tape:
     quantum_deg_s = math.degrees(params.velocity_quantum[joint])
-    data = {"name": "slow_speed", "description": "Fig. 8 ramp at one velocity quantum",
-            "duration_s": seconds, "initial_position_deg": Q0_DEG,
-            "reference": [{"type": "ramp", "joint": params.joint_names[joint], "speed_deg_s": quantum_deg_s,
-                           "start_s": 0.2}],
-            "controller": {"joints": {params.joint_names[joint]: {"kv_v_s_per_rad": float(kv)}}},
-            "feedforward": {"components": "gravity"}}
+    data = {
+        "name": "slow_speed",
+        "description": "Fig. 8 ramp at one velocity quantum",
+        "duration_s": seconds,
+        "initial_position_deg": Q0_DEG,
+        "reference": [
+            {"type": "ramp", "joint": params.joint_names[joint], "speed_deg_s": quantum_deg_s, "start_s": 0.2}
+        ],
+        "controller": {"joints": {params.joint_names[joint]: {"kv_v_s_per_rad": float(kv)}}},
+        "feedforward": {"components": "gravity"},
+    }
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "slow_speed.yaml"
         path.write_text(yaml.safe_dump(data))

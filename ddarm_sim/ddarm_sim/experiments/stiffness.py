@@ -14,6 +14,7 @@ inside the velocity dead band, where the velocity loop is open. The load is appl
 after 0.5 s and the deflection read after SETTLE_TIME_CONSTANTS of the closed loop's
 slowest time constant (the pole the lag leaves near its zero: 3.4 s for joint 1).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -25,7 +26,6 @@ from ddarm_control.feedforward import Feedforward
 from ddarm_control.lag_compensator import slowest_time_constant
 from ddarm_control.servo import ServoLaw, ServoState
 from ddarm_description.params import ArmParams
-
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Plant, PlantConfig
 
@@ -43,12 +43,12 @@ class StiffnessResult:
     joint: str
     link_length_m: float
     force_n: float
-    deflection_rad: float         # after settle_s under the load
+    deflection_rad: float  # after settle_s under the load
     ks_n_per_mm: float
-    ks_eq21_n_per_mm: float       # Kp* / l^2, eq. (21)-(23)
+    ks_eq21_n_per_mm: float  # Kp* / l^2, eq. (21)-(23)
     settle_s: float
     control_period_s: float
-    unloaded_rad: float           # the true angle before the load (READ_WINDOW_S mean)
+    unloaded_rad: float  # the true angle before the load (READ_WINDOW_S mean)
     #: the true angle at each tick after the load was applied
     trace_rad: np.ndarray = field(repr=False, compare=False)
 
@@ -66,7 +66,7 @@ def _ticks(seconds: float, dt: float) -> int:
 
 def _deflection(trace: np.ndarray, end: int, dt: float, unloaded: float) -> float:
     """|mean of the true angle over the READ_WINDOW_S before tick ``end`` - unloaded|."""
-    return float(abs(trace[max(end - _ticks(READ_WINDOW_S, dt), 0):end].mean() - unloaded))
+    return float(abs(trace[max(end - _ticks(READ_WINDOW_S, dt), 0) : end].mean() - unloaded))
 
 
 def settle_time_s(params: ArmParams, joint: str, q0: np.ndarray, compensated: bool) -> float:
@@ -76,11 +76,18 @@ def settle_time_s(params: ArmParams, joint: str, q0: np.ndarray, compensated: bo
     spec = ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)})
     cfg = servo_config(params, spec, joint, q0)
     return SETTLE_TIME_CONSTANTS * slowest_time_constant(
-        _inertia(params, q0, i), cfg.back_emf_damping, cfg.kv_star, cfg.kp_star, cfg.lag)
+        _inertia(params, q0, i), cfg.back_emf_damping, cfg.kv_star, cfg.kp_star, cfg.lag
+    )
 
 
-def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: np.ndarray,
-                      compensated: bool, settle_s: float | None = None) -> StiffnessResult:
+def measure_stiffness(
+    params: ArmParams,
+    joint: str,
+    link_length_m: float,
+    q0: np.ndarray,
+    compensated: bool,
+    settle_s: float | None = None,
+) -> StiffnessResult:
     i = params.index(joint)
     spec = ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)})
     servos = [ServoLaw(servo_config(params, spec, name, q0)) for name in params.joint_names]
@@ -101,8 +108,9 @@ def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: n
             u = np.empty(6)
             for k, servo in enumerate(servos):
                 uff = servo.feedforward_voltage(float(tau_g[k]), 0.0, False)
-                states[k], out = servo.step(states[k], float(q0[k]), float(m.position[k]),
-                                            float(m.velocity[k]), uff, dt)
+                states[k], out = servo.step(
+                    states[k], float(q0[k]), float(m.position[k]), float(m.velocity[k]), uff, dt
+                )
                 u[k] = out.voltage
             m = plant.step(u)
             hist.append(m.true_position[i])
@@ -112,15 +120,28 @@ def measure_stiffness(params: ArmParams, joint: str, link_length_m: float, q0: n
     torque = np.zeros(6)
     torque[i] = force * link_length_m
     plant.set_disturbance(Disturbance(joint_torque_nm=tuple(torque)))
-    unloaded = float(before[-_ticks(READ_WINDOW_S, dt):].mean())
+    unloaded = float(before[-_ticks(READ_WINDOW_S, dt) :].mean())
     after = run(settle_s)
     deflection = _deflection(after, len(after), dt, unloaded)
     d_mm = deflection * link_length_m * 1e3
-    return StiffnessResult(joint, link_length_m, force, deflection, force / d_mm,
-                           cfg.kp_star * (params.results.lag_compensator_low_frequency_gain if compensated else 1.0)
-                           / link_length_m ** 2 * 1e-3, settle_s, dt, unloaded, after)
+    return StiffnessResult(
+        joint,
+        link_length_m,
+        force,
+        deflection,
+        force / d_mm,
+        cfg.kp_star
+        * (params.results.lag_compensator_low_frequency_gain if compensated else 1.0)
+        / link_length_m**2
+        * 1e-3,
+        settle_s,
+        dt,
+        unloaded,
+        after,
+    )
 
 
 def _inertia(params: ArmParams, q0: np.ndarray, i: int) -> float:
     from ddarm_control.gains import inertia_at
+
     return float(inertia_at(params, q0)[i])

@@ -10,6 +10,7 @@ recorder writes each message serialized once); they go through DDS only to subsc
 in other processes. A topic published in no node of the container (an external
 controller's commands, a user's trajectory, a disturbance) comes through DDS.
 """
+
 from __future__ import annotations
 
 import sys
@@ -27,9 +28,13 @@ DELIVERY_BUDGET_S = 0.02
 NODES = ("recorder", "trajectory", "state_publisher", "feedforward", "servos", "controller_i", "plant")
 
 PARAMETERS = [
-    Param("nodes", ["recorder", "trajectory", "state_publisher", "feedforward", "servos", "plant"],
-          "the nodes to run in this process, from: " + ", ".join(NODES) + " (controller_i: controller_1, "
-          "controller_2, ...); each reads its parameters under its own name", read_only=True),
+    Param(
+        "nodes",
+        ["recorder", "trajectory", "state_publisher", "feedforward", "servos", "plant"],
+        "the nodes to run in this process, from: " + ", ".join(NODES) + " (controller_i: controller_1, "
+        "controller_2, ...); each reads its parameters under its own name",
+        read_only=True,
+    ),
 ]
 
 
@@ -47,9 +52,14 @@ def build(names: list[str], nodes: list[GraphNode]) -> list[GraphNode]:
     unknown = [n for n in names if n not in NODES and not n.startswith("controller_")]
     if unknown:
         raise ValueError(f"parameter nodes: unknown nodes {unknown}; known: {list(NODES)}")
-    makers = {"recorder": lambda: [RecorderNode()], "trajectory": lambda: [TrajectoryNode()],
-              "state_publisher": lambda: [StatePublisherNode()], "feedforward": lambda: [FeedforwardNode()],
-              "servos": composed_servos, "plant": lambda: [PlantNode()]}
+    makers = {
+        "recorder": lambda: [RecorderNode()],
+        "trajectory": lambda: [TrajectoryNode()],
+        "state_publisher": lambda: [StatePublisherNode()],
+        "feedforward": lambda: [FeedforwardNode()],
+        "servos": composed_servos,
+        "plant": lambda: [PlantNode()],
+    }
     order = {n: i for i, n in enumerate(NODES)}
     for name in sorted(names, key=lambda n: order.get("controller_i" if n.startswith("controller_") else n)):
         nodes += [ControllerNode(name)] if name.startswith("controller_") else makers[name]()
@@ -57,9 +67,10 @@ def build(names: list[str], nodes: list[GraphNode]) -> list[GraphNode]:
 
 
 def main(args=None) -> int:
+    import rclpy
+
     from ddarm_sim.nodes.recorder_node import RecorderNode
 
-    import rclpy
     bus = IntraProcess(running=lambda: rclpy.ok() and not stop_signalled())
     recorder: list[RecorderNode] = []
 
@@ -70,7 +81,7 @@ def main(args=None) -> int:
             container = GraphNode("container")
             nodes.append(container)
             build(list(declare_parameters(container, PARAMETERS)["nodes"]), nodes)
-        except BaseException:            # e.g. SIGTERM while building: the recorder closes its bag
+        except BaseException:  # e.g. SIGTERM while building: the recorder closes its bag
             for node in reversed(nodes):
                 node.destroy_node()
             raise
@@ -83,7 +94,7 @@ def main(args=None) -> int:
 
     def between() -> bool:
         busy = bus.drain(DELIVERY_BUDGET_S)
-        for node in recorder:               # flush, discovery (its own loop does it elsewhere)
+        for node in recorder:  # flush, discovery (its own loop does it elsewhere)
             node.housekeeping()
         return busy
 

@@ -1,14 +1,15 @@
 """The one place the plant's message fields are named: Measurement <-> messages."""
+
 from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ddarm_control.ticks import stamp_ns
-
+from ddarm_msgs.msg import ArmState, DriveState
+from ddarm_msgs.msg import Disturbance as DisturbanceMsg
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Measurement
 
@@ -19,7 +20,7 @@ def stamp(tick: int, period_ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-stamp_to_ns = stamp_ns      # ddarm_control.ticks: the one decoding of a stamp
+stamp_to_ns = stamp_ns  # ddarm_control.ticks: the one decoding of a stamp
 
 
 def joint_state(m: Measurement, names: list[str], t: Time) -> JointState:
@@ -72,5 +73,6 @@ def disturbance_from_msg(msg: DisturbanceMsg, n_joints: int = 6) -> Disturbance:
     values = np.array([*msg.point, *msg.force, *torque], dtype=float)
     if not np.all(np.isfinite(values)):
         raise ValueError("disturbance has NaN or infinite values")
-    return Disturbance(frame=msg.frame, point_m=tuple(msg.point), force_n=tuple(msg.force),
-                       joint_torque_nm=tuple(torque))
+    return Disturbance(
+        frame=msg.frame, point_m=tuple(msg.point), force_n=tuple(msg.force), joint_torque_nm=tuple(torque)
+    )

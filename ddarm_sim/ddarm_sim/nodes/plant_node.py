@@ -24,6 +24,7 @@ Realtime: a wall-clock timer advances with each joint's latest command, faulting
 commands older than ``command_max_age_s``. An exception in the physics ends the run:
 status ERROR, exit status 1.
 """
+
 from __future__ import annotations
 
 import sys
@@ -31,83 +32,175 @@ import time
 from typing import get_args
 
 import numpy as np
-from ddarm_msgs.msg import ArmState, Disturbance as DisturbanceMsg, DriveState, JointCommand
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ddarm_control.nodes.common import (CLOCK, DISTURBANCE, DRIVE_STATE, GROUND_TRUTH, JOINTS,
-                                        JOINT_STATES, RECORDER_PROGRESS, FatalError, Param, StatusReporter,
-                                        clock_qos, command_topic, declare_parameters, event_qos, latched_qos,
-                                        progress_qos, run_node, status_topic, tick_qos)
+from ddarm_control.nodes.common import (
+    CLOCK,
+    DISTURBANCE,
+    DRIVE_STATE,
+    GROUND_TRUTH,
+    JOINT_STATES,
+    JOINTS,
+    RECORDER_PROGRESS,
+    FatalError,
+    Param,
+    StatusReporter,
+    clock_qos,
+    command_topic,
+    declare_parameters,
+    event_qos,
+    latched_qos,
+    progress_qos,
+    run_node,
+    status_topic,
+    tick_qos,
+)
 from ddarm_control.nodes.intra_process import GraphNode
 from ddarm_control.ticks import TickClock
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
-
+from ddarm_msgs.msg import ArmState, DriveState, JointCommand
+from ddarm_msgs.msg import Disturbance as DisturbanceMsg
+from ddarm_sim.nodes import conversions as conv
 from ddarm_sim.plant.disturbance import Disturbance
-from ddarm_sim.runs import announce
-from ddarm_sim.runs.lockstep import (Fault, Finished, GraphReady, LockstepDriver, Offer, PlantMode, Publish,
-                                     histogram_bin, histogram_percentile_ms, Readiness, RealtimeDriver,
-                                     RecorderLost, Resend, StartupFailed, Timing)
 from ddarm_sim.plant.integrator import Scheme
 from ddarm_sim.plant.plant import Measurement, Plant, PlantConfig
-from ddarm_sim.nodes import conversions as conv
+from ddarm_sim.runs import announce
+from ddarm_sim.runs.lockstep import (
+    Fault,
+    Finished,
+    GraphReady,
+    LockstepDriver,
+    Offer,
+    PlantMode,
+    Publish,
+    Readiness,
+    RealtimeDriver,
+    RecorderLost,
+    Resend,
+    StartupFailed,
+    Timing,
+    histogram_bin,
+    histogram_percentile_ms,
+)
 
 PARAMETERS = [
-    Param("arm", "direct_drive", "the arm: the data file's direct drive, or section 4's geared "
-          "comparison arm", choices=ARMS, read_only=True),
+    Param(
+        "arm",
+        "direct_drive",
+        "the arm: the data file's direct drive, or section 4's geared comparison arm",
+        choices=ARMS,
+        read_only=True,
+    ),
     Param("control_rate_hz", 1000.0, "control (tick) rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param("mode", "lockstep", "lockstep: advance when all commands arrived; realtime: wall clock",
-          choices=get_args(PlantMode), read_only=True),
+    Param(
+        "mode",
+        "lockstep",
+        "lockstep: advance when all commands arrived; realtime: wall clock",
+        choices=get_args(PlantMode),
+        read_only=True,
+    ),
     Param("substeps", 1, "integration steps per control period", "", 1, 64, read_only=True),
     Param("scheme", "rk4", "integration scheme", choices=get_args(Scheme), read_only=True),
     Param("initial_position", [0.0] * 6, "initial joint angles", "rad", read_only=True),
-    Param("payload_kg", 0.0, "point mass at the tip (section 2: at most 6 kg)", "kg", 0.0, 6.0,
-          read_only=True),
+    Param("payload_kg", 0.0, "point mass at the tip (section 2: at most 6 kg)", "kg", 0.0, 6.0, read_only=True),
     Param("gravity", True, "gravity on", read_only=True),
     Param("friction", True, "Coulomb and viscous friction on", read_only=True),
-    Param("locked_joints", [], "joints held still (3.4 single-link tests)", choices=JOINTS,
-          read_only=True, type="string_array"),
-    Param("seed", None, "noise seed (not set: no noise)", "", 0, 2 ** 31 - 1, read_only=True,
-          type="integer"),
+    Param(
+        "locked_joints",
+        [],
+        "joints held still (3.4 single-link tests)",
+        choices=JOINTS,
+        read_only=True,
+        type="string_array",
+    ),
+    Param("seed", None, "noise seed (not set: no noise)", "", 0, 2**31 - 1, read_only=True, type="integer"),
     Param("velocity_noise_sd", [0.0] * 6, "velocity measurement noise sd", "rad/s", read_only=True),
     Param("torque_noise_sd", [0.0] * 6, "torque disturbance noise sd, per tick", "N m", read_only=True),
-    Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s",
-          0.0, 1.0e7, read_only=True),
-    Param("resend_timeout_s", 0.01, "re-send the state when commands are missing this long (then after "
-          "twice the last gap, up to fault_timeout_s / 4)", "s", 0.001, 10.0),
+    Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s", 0.0, 1.0e7, read_only=True),
+    Param(
+        "resend_timeout_s",
+        0.01,
+        "re-send the state when commands are missing this long (then after "
+        "twice the last gap, up to fault_timeout_s / 4)",
+        "s",
+        0.001,
+        10.0,
+    ),
     Param("fault_timeout_s", 1.0, "declare missing commands a fault after this long", "s", 0.01, 60.0),
     Param("startup_timeout_s", 60.0, "wait this long for the first complete tick", "s", 0.1, 600.0),
-    Param("command_max_age_s", 0.01, "realtime mode: a command older than this is a fault", "s",
-          0.0001, 10.0),
-    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"),
-          read_only=True),
-    Param("publish_ground_truth", True, "publish /ddarm/ground_truth and /ddarm/drive_state",
-          read_only=True),
-    Param("min_subscribers", 0, "publish tick 0 only when /joint_states has this many subscribers "
-          "(the launcher: the servos process or six servo processes, + the recorder)", "", 0, 1000, read_only=True),
-    Param("wait_for_recorder", False, "hold tick 0 (re-sending it) until the recorder reports on "
-          "/ddarm/recorder/status that it receives every per-tick topic", read_only=True),
-    Param("recorder_window_ticks", 0, "lockstep: publish no tick more than this many ahead of the "
-          f"latest one the recorder has written ({RECORDER_PROGRESS}; 0: no flow control)", "", 0,
-          1_000_000, read_only=True),
-    Param("recorder_timeout_s", 10.0, "give the flow control up when the recorder reports nothing "
-          "this long while the plant waits for it", "s", 0.1, 600.0),
+    Param("command_max_age_s", 0.01, "realtime mode: a command older than this is a fault", "s", 0.0001, 10.0),
+    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"), read_only=True),
+    Param("publish_ground_truth", True, "publish /ddarm/ground_truth and /ddarm/drive_state", read_only=True),
+    Param(
+        "min_subscribers",
+        0,
+        "publish tick 0 only when /joint_states has this many subscribers "
+        "(the launcher: the servos process or six servo processes, + the recorder)",
+        "",
+        0,
+        1000,
+        read_only=True,
+    ),
+    Param(
+        "wait_for_recorder",
+        False,
+        "hold tick 0 (re-sending it) until the recorder reports on "
+        "/ddarm/recorder/status that it receives every per-tick topic",
+        read_only=True,
+    ),
+    Param(
+        "recorder_window_ticks",
+        0,
+        "lockstep: publish no tick more than this many ahead of the "
+        f"latest one the recorder has written ({RECORDER_PROGRESS}; 0: no flow control)",
+        "",
+        0,
+        1_000_000,
+        read_only=True,
+    ),
+    Param(
+        "recorder_timeout_s",
+        10.0,
+        "give the flow control up when the recorder reports nothing this long while the plant waits for it",
+        "s",
+        0.1,
+        600.0,
+    ),
     Param("disturbance_frame", "", "scenario disturbance: model frame of the force", read_only=True),
-    Param("disturbance_point", [0.0, 0.0, 0.0], "scenario disturbance: point in that frame", "m",
-          read_only=True),
-    Param("disturbance_force", [0.0, 0.0, 0.0], "scenario disturbance: force, base axes", "N",
-          read_only=True),
+    Param("disturbance_point", [0.0, 0.0, 0.0], "scenario disturbance: point in that frame", "m", read_only=True),
+    Param("disturbance_force", [0.0, 0.0, 0.0], "scenario disturbance: force, base axes", "N", read_only=True),
     Param("disturbance_torque", [0.0] * 6, "scenario disturbance: joint torques", "N m", read_only=True),
-    Param("disturbance_start_s", None, "scenario disturbance: start time (not set: none)", "s",
-          0.0, 1e7, read_only=True, type="double"),
-    Param("external_joints", [], "joints commanded by a controller outside DDArm's launch (named in "
-          "the start-up messages: the plant holds tick 0 until their commands come)", choices=JOINTS,
-          read_only=True, type="string_array"),
-    Param("progress_period_s", 1.0, "report progress (status and log) every this much simulated time "
-          "(0: never)", "s",
-          0.0, 1e6, read_only=True),
+    Param(
+        "disturbance_start_s",
+        None,
+        "scenario disturbance: start time (not set: none)",
+        "s",
+        0.0,
+        1e7,
+        read_only=True,
+        type="double",
+    ),
+    Param(
+        "external_joints",
+        [],
+        "joints commanded by a controller outside DDArm's launch (named in "
+        "the start-up messages: the plant holds tick 0 until their commands come)",
+        choices=JOINTS,
+        read_only=True,
+        type="string_array",
+    ),
+    Param(
+        "progress_period_s",
+        1.0,
+        "report progress (status and log) every this much simulated time (0: never)",
+        "s",
+        0.0,
+        1e6,
+        read_only=True,
+    ),
 ]
 
 #: while tick 0 waits, say what for this often (s, wall)
@@ -122,9 +215,13 @@ STALL_S = 0.2
 #: last messages meanwhile
 FINISH_GRACE_S = 0.5
 #: parameters that act while the node runs (the others are read-only): name -> Timing field
-LIVE_TIMING = {"resend_timeout_s": "resend_s", "fault_timeout_s": "fault_s",
-               "startup_timeout_s": "startup_s", "command_max_age_s": "command_max_age_s",
-               "recorder_timeout_s": "recorder_s"}
+LIVE_TIMING = {
+    "resend_timeout_s": "resend_s",
+    "fault_timeout_s": "fault_s",
+    "startup_timeout_s": "startup_s",
+    "command_max_age_s": "command_max_age_s",
+    "recorder_timeout_s": "recorder_s",
+}
 
 
 class PlantNode(GraphNode):
@@ -143,30 +240,53 @@ class PlantNode(GraphNode):
         if q0.shape != (6,):
             raise ValueError(f"initial_position needs 6 values, got {len(q0)}")
         config = PlantConfig(
-            control_period_s=self.clock.period_s, substeps=p["substeps"], scheme=p["scheme"],
-            payload_kg=p["payload_kg"], gravity=p["gravity"], friction=p["friction"],
+            control_period_s=self.clock.period_s,
+            substeps=p["substeps"],
+            scheme=p["scheme"],
+            payload_kg=p["payload_kg"],
+            gravity=p["gravity"],
+            friction=p["friction"],
             locked_joints=tuple(p["locked_joints"]),
             seed=p["seed"] if seeded else None,
             velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
-            torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None)
+            torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None,
+        )
         self.plant = Plant(self.arm, config, q0)
-        self.timing = Timing(p["resend_timeout_s"], p["fault_timeout_s"], p["startup_timeout_s"],
-                             p["command_max_age_s"], p["recorder_timeout_s"])
+        self.timing = Timing(
+            p["resend_timeout_s"],
+            p["fault_timeout_s"],
+            p["startup_timeout_s"],
+            p["command_max_age_s"],
+            p["recorder_timeout_s"],
+        )
         disturbance = None
         if p["disturbance_start_s"] is not None:
-            disturbance = (self.clock.ticks_in(p["disturbance_start_s"]),
-                           Disturbance(p["disturbance_frame"], tuple(p["disturbance_point"]),
-                                       tuple(p["disturbance_force"]), tuple(p["disturbance_torque"])))
+            disturbance = (
+                self.clock.ticks_in(p["disturbance_start_s"]),
+                Disturbance(
+                    p["disturbance_frame"],
+                    tuple(p["disturbance_point"]),
+                    tuple(p["disturbance_force"]),
+                    tuple(p["disturbance_torque"]),
+                ),
+            )
         self.created_at = time.monotonic()
         self.waiting_logged_at = self.created_at
         self.last_watchdog = self.created_at
         self.external = tuple(p["external_joints"])
-        kw = dict(n_ticks=self.clock.ticks_in(p["duration_s"]) if p["duration_s"] > 0 else None,
-                  min_subscribers=p["min_subscribers"], disturbance=disturbance, created_at=self.created_at)
+        kw = dict(
+            n_ticks=self.clock.ticks_in(p["duration_s"]) if p["duration_s"] > 0 else None,
+            min_subscribers=p["min_subscribers"],
+            disturbance=disturbance,
+            created_at=self.created_at,
+        )
         self.realtime = p["mode"] == "realtime"
         window = p["recorder_window_ticks"] or None
-        self.driver = RealtimeDriver(self.plant, self.timing, **kw) if self.realtime else \
-            LockstepDriver(self.plant, self.timing, recorder_window=window, **kw)
+        self.driver = (
+            RealtimeDriver(self.plant, self.timing, **kw)
+            if self.realtime
+            else LockstepDriver(self.plant, self.timing, recorder_window=window, **kw)
+        )
         self.status = StatusReporter(self, "plant")
         qos = tick_qos(p["qos"])
         self.pub_js = self.create_publisher(JointState, JOINT_STATES, qos)
@@ -174,10 +294,9 @@ class PlantNode(GraphNode):
         self.pub_drive = self.create_publisher(DriveState, DRIVE_STATE, qos)
         self.pub_clock = self.create_publisher(Clock, CLOCK, clock_qos())
         for i, name in enumerate(self.names):
-            self.create_subscription(JointCommand, command_topic(name),
-                                     lambda msg, i=i: self.on_command(i, msg), qos)
+            self.create_subscription(JointCommand, command_topic(name), lambda msg, i=i: self.on_command(i, msg), qos)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
-        self.last_js: JointState | None = None       # the latest state, re-sent when commands are late
+        self.last_js: JointState | None = None  # the latest state, re-sent when commands are late
         self.exit_code = 0
         self.stop_requested = False
         # wall time between advances, as a histogram (10 us bins to 100 ms): constant memory
@@ -186,24 +305,29 @@ class PlantNode(GraphNode):
         self.progress_ticks = self.clock.ticks_in(p["progress_period_s"]) if p["progress_period_s"] > 0 else 0
         self.recorder_ready = not p["wait_for_recorder"]
         if p["wait_for_recorder"]:
-            self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status,
-                                     latched_qos())
+            self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status, latched_qos())
         if window is not None and not self.realtime:
             self.create_subscription(Clock, RECORDER_PROGRESS, self.on_recorder_progress, progress_qos())
-        self._carry_out(self.driver.on_timer(self.created_at, self._readiness) if not self.realtime
-                        else self.driver.on_period(self.created_at, self._readiness))
+        self._carry_out(
+            self.driver.on_timer(self.created_at, self._readiness)
+            if not self.realtime
+            else self.driver.on_period(self.created_at, self._readiness)
+        )
         if self.realtime:
             self.create_timer(self.clock.period_s, self.realtime_tick)
         else:
             self.watchdog_timer = self.create_timer(p["resend_timeout_s"] / 2, self.watchdog)
         self.get_logger().info(
             f"plant ready: {p['mode']}, {p['control_rate_hz']:g} Hz, {config.scheme} x{config.substeps}, "
-            f"duration {p['duration_s']:g} s")
-        self.crowded: set[str] = set()           # command topics with more than one publisher
+            f"duration {p['duration_s']:g} s"
+        )
+        self.crowded: set[str] = set()  # command topics with more than one publisher
         self.create_timer(1.0, self.check_publishers)
         for joint in self.external:
-            self.get_logger().info(f"{joint} is commanded from outside the launch: {announce.HOLDING} until its "
-                                   f"controller answers /joint_states on {command_topic(joint)}")
+            self.get_logger().info(
+                f"{joint} is commanded from outside the launch: {announce.HOLDING} until its "
+                f"controller answers /joint_states on {command_topic(joint)}"
+            )
 
     def _on_parameters(self, name: str, value) -> None:
         """A live parameter took a new value (bounds were checked by declare_parameters)."""
@@ -216,10 +340,19 @@ class PlantNode(GraphNode):
         """What tick 0 is held for, in words (start-up messages)."""
         parts = []
         if silent:
-            parts.append("no command yet from " + ", ".join(
-                f"{self.names[i]}" + (" (external: its controller must subscribe to /joint_states "
-                                      f"and publish ddarm_msgs/JointCommand on {command_topic(self.names[i])})"
-                                      if self.names[i] in self.external else "") for i in silent))
+            parts.append(
+                "no command yet from "
+                + ", ".join(
+                    f"{self.names[i]}"
+                    + (
+                        " (external: its controller must subscribe to /joint_states "
+                        f"and publish ddarm_msgs/JointCommand on {command_topic(self.names[i])})"
+                        if self.names[i] in self.external
+                        else ""
+                    )
+                    for i in silent
+                )
+            )
         count = self.pub_js.get_subscription_count()
         if count < self.p["min_subscribers"]:
             parts.append(f"{count} of {self.p['min_subscribers']} subscribers of /joint_states")
@@ -236,7 +369,7 @@ class PlantNode(GraphNode):
             if isinstance(action, Publish):
                 self._publish(action.measurement)
             elif isinstance(action, Resend):
-                self.pub_js.publish(self.last_js)          # best-effort QoS may have dropped it
+                self.pub_js.publish(self.last_js)  # best-effort QoS may have dropped it
             elif isinstance(action, Fault):
                 self._report_fault(action)
             elif isinstance(action, GraphReady):
@@ -244,13 +377,18 @@ class PlantNode(GraphNode):
             elif isinstance(action, Finished):
                 self._finish(action.tick)
             elif isinstance(action, RecorderLost):
-                self.status.report(StatusReporter.ERROR,
-                                   f"the recorder has written nothing past tick {action.recorded} for "
-                                   f"{action.waited_s:.1f} s while tick {action.tick + 1} waited for it: going "
-                                   "on without flow control (the bag may miss ticks)")
+                self.status.report(
+                    StatusReporter.ERROR,
+                    f"the recorder has written nothing past tick {action.recorded} for "
+                    f"{action.waited_s:.1f} s while tick {action.tick + 1} waited for it: going "
+                    "on without flow control (the bag may miss ticks)",
+                )
             elif isinstance(action, StartupFailed):
-                self.status.report(StatusReporter.ERROR, f"the run {announce.CANNOT_START} after {action.waited_s:.0f} s: "
-                                   f"{self._waiting_for(action.silent)}; giving up")
+                self.status.report(
+                    StatusReporter.ERROR,
+                    f"the run {announce.CANNOT_START} after {action.waited_s:.0f} s: "
+                    f"{self._waiting_for(action.silent)}; giving up",
+                )
                 self.exit_code = 1
                 self.stop_requested = True
 
@@ -275,22 +413,25 @@ class PlantNode(GraphNode):
     def _report_fault(self, fault: Fault) -> None:
         names = [self.names[i] for i in fault.joints]
         self.status.count("faults", len(names))
-        self.status.report(StatusReporter.ERROR,
-                           f"no command from {', '.join(names)} for tick {fault.tick} "
-                           f"within {fault.after_s:g} s: applying u = 0 (back-EMF braking only)",
-                           stamp=conv.stamp(fault.tick, self.clock.period_ns), faulted=",".join(names))
+        self.status.report(
+            StatusReporter.ERROR,
+            f"no command from {', '.join(names)} for tick {fault.tick} "
+            f"within {fault.after_s:g} s: applying u = 0 (back-EMF braking only)",
+            stamp=conv.stamp(fault.tick, self.clock.period_ns),
+            faulted=",".join(names),
+        )
 
     def _refuse(self, kind: str, text: str) -> None:
-        self.status.refuse(kind, text, subject="command",
-                           stamp=conv.stamp(self.plant.state.tick, self.clock.period_ns))
+        self.status.refuse(kind, text, subject="command", stamp=conv.stamp(self.plant.state.tick, self.clock.period_ns))
 
     def _stepping(self, call, *args):
         """A driver call that may step the plant: an exception in the physics ends the run."""
         try:
             return call(*args)
         except Exception as exc:
-            self.status.report(StatusReporter.ERROR, f"the plant failed at tick {self.plant.state.tick}: "
-                                                     f"{exc!r}; stopping the run")
+            self.status.report(
+                StatusReporter.ERROR, f"the plant failed at tick {self.plant.state.tick}: {exc!r}; stopping the run"
+            )
             self.exit_code = 1
             self.stop_requested = True
             raise FatalError(f"plant step failed at tick {self.plant.state.tick}") from exc
@@ -310,13 +451,15 @@ class PlantNode(GraphNode):
                 self._refuse("not_finite", f"{name}: voltage {msg.voltage}")
             return
         if self.clock.exact(conv.stamp_to_ns(msg.header.stamp)) != msg.tick:
-            self._refuse("bad_stamp", f"{name}: stamp {conv.stamp_to_ns(msg.header.stamp)} ns "
-                                      f"is not tick {msg.tick}'s time")
+            self._refuse(
+                "bad_stamp", f"{name}: stamp {conv.stamp_to_ns(msg.header.stamp)} ns is not tick {msg.tick}'s time"
+            )
             return
         outcome, actions = self._stepping(self.driver.on_command, now, index, msg.tick, msg.voltage)
         if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
-            self._refuse(outcome.value, f"{name}: tick {msg.tick} (current {self.driver.barrier.tick}), "
-                                        f"voltage {msg.voltage}")
+            self._refuse(
+                outcome.value, f"{name}: tick {msg.tick} (current {self.driver.barrier.tick}), voltage {msg.voltage}"
+            )
         elif outcome in (Offer.STALE, Offer.DUPLICATE):
             self.status.count(outcome.value)
         self._carry_out(actions)
@@ -330,8 +473,10 @@ class PlantNode(GraphNode):
             self._refuse("disturbance", str(exc))
             return
         self.plant.set_disturbance(dist)
-        self.status.report(StatusReporter.OK, f"disturbance set: frame {dist.frame!r}, "
-                                              f"force {dist.force_n} N, torque {dist.joint_torque_nm} N m")
+        self.status.report(
+            StatusReporter.OK,
+            f"disturbance set: frame {dist.frame!r}, force {dist.force_n} N, torque {dist.joint_torque_nm} N m",
+        )
 
     def on_recorder_progress(self, msg: Clock) -> None:
         tick = self.clock.at_or_before(conv.stamp_to_ns(msg.clock))
@@ -354,12 +499,17 @@ class PlantNode(GraphNode):
     def _say_what_holds_tick_0(self, now: float) -> None:
         """While tick 0 waits, say every WAIT_LOG_PERIOD_S what for (a user starting an
         external controller sees what is missing)."""
-        if self.driver.finished or getattr(self.driver, "started", True) or \
-                now - self.waiting_logged_at < WAIT_LOG_PERIOD_S:
+        if (
+            self.driver.finished
+            or getattr(self.driver, "started", True)
+            or now - self.waiting_logged_at < WAIT_LOG_PERIOD_S
+        ):
             return
         self.waiting_logged_at = now
-        self.get_logger().info(f"{announce.HOLDING} ({now - self.created_at:.0f} s of "
-                               f"{self.timing.startup_s:g} s): {self._waiting_for(self.driver.silent)}")
+        self.get_logger().info(
+            f"{announce.HOLDING} ({now - self.created_at:.0f} s of "
+            f"{self.timing.startup_s:g} s): {self._waiting_for(self.driver.silent)}"
+        )
 
     def check_publishers(self) -> None:
         """A joint's commands come from one controller: a second publisher on its topic
@@ -369,8 +519,11 @@ class PlantNode(GraphNode):
             n = self.count_publishers(topic)
             if n > 1 and topic not in self.crowded:
                 self.crowded.add(topic)
-                rule = ("the latest command is applied, whoever sent it" if self.realtime else
-                        "only the first command of each tick is applied, the others are refused as duplicates")
+                rule = (
+                    "the latest command is applied, whoever sent it"
+                    if self.realtime
+                    else "only the first command of each tick is applied, the others are refused as duplicates"
+                )
                 self.status.report(StatusReporter.WARN, f"{n} publishers on {topic}: {rule}")
             elif n <= 1:
                 self.crowded.discard(topic)
@@ -383,13 +536,26 @@ class PlantNode(GraphNode):
         resends = getattr(self.driver, "resends", 0)
         holds = getattr(self.driver, "holds", 0)
         stalls = getattr(self.driver, "stalls", 0)
-        extra = (f", {self.driver.faulted_ticks} ticks with a missing command; realtime "
-                 f"{self.driver.freshness.summary()}" if self.realtime else "")
-        self.status.report(StatusReporter.OK,
-                           announce.finished_line(tick, self.clock.seconds(tick), resends, holds, stalls, extra,
-                                                  self._gap_percentile(50), self._gap_percentile(99),
-                                                  time.process_time()),
-                           resends=resends)
+        extra = (
+            f", {self.driver.faulted_ticks} ticks with a missing command; realtime {self.driver.freshness.summary()}"
+            if self.realtime
+            else ""
+        )
+        self.status.report(
+            StatusReporter.OK,
+            announce.finished_line(
+                tick,
+                self.clock.seconds(tick),
+                resends,
+                holds,
+                stalls,
+                extra,
+                self._gap_percentile(50),
+                self._gap_percentile(99),
+                time.process_time(),
+            ),
+            resends=resends,
+        )
         # stop once the servos have answered the last tick (lockstep: their commands are
         # out, so the recorder gets them); realtime, or a joint that never answers: after
         # FINISH_GRACE_S
@@ -397,8 +563,7 @@ class PlantNode(GraphNode):
         self.create_timer(0.005, self._stop_when_answered)
 
     def _stop_when_answered(self) -> None:
-        if (self.driver.last_tick_answered
-                or time.monotonic() - self.finished_at >= FINISH_GRACE_S):
+        if self.driver.last_tick_answered or time.monotonic() - self.finished_at >= FINISH_GRACE_S:
             self.stop_requested = True
 
     def _gap_percentile(self, q: float) -> float:

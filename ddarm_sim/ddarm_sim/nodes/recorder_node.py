@@ -19,6 +19,7 @@ is split into files of ``max_file_duration_s`` of log time each. On SIGINT or
 SIGTERM it takes every message still pending, then closes the bag. The topic specs are
 checked before the bag is created: a bad one leaves no bag directory behind.
 """
+
 from __future__ import annotations
 
 import os
@@ -27,17 +28,24 @@ import time
 from pathlib import Path
 
 from builtin_interfaces.msg import Time
-from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
-from ddarm_control.nodes.common import (CLOCK, JOINT_STATES, RECORDER_PROGRESS, Param, StatusReporter,
-                                        declare_parameters, dump_stacks_on_signal, progress_qos,
-                                        publisher_qos)
+from ddarm_control.nodes.common import (
+    CLOCK,
+    JOINT_STATES,
+    RECORDER_PROGRESS,
+    Param,
+    StatusReporter,
+    declare_parameters,
+    dump_stacks_on_signal,
+    progress_qos,
+    publisher_qos,
+)
 from ddarm_control.nodes.intra_process import GraphNode
-
-from ddarm_sim.runs import announce
 from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
+from ddarm_sim.runs import announce
 
 PARAMETERS = [
     Param("output", "", "bag directory to create (must not exist)", read_only=True),
@@ -47,19 +55,51 @@ PARAMETERS = [
     # ASSUMPTION: 300 s of log time a file. The MCAP writer holds ~1 KB per chunk until
     # its file closes and the recorder ends a chunk at each flush and each MiB: at 0.07x
     # real time (the slowest composed graph measured) a file's indexes stay under ~6 MB
-    Param("max_file_duration_s", 300.0, "start the bag's next file (bag_1.mcap, ..) after this much "
-          "log time, as rosbag2's --max-bag-duration: memory does not grow with the recording "
-          "(0: one file)", "s", 0.0, 1.0e9, read_only=True),
+    Param(
+        "max_file_duration_s",
+        300.0,
+        "start the bag's next file (bag_1.mcap, ..) after this much "
+        "log time, as rosbag2's --max-bag-duration: memory does not grow with the recording "
+        "(0: one file)",
+        "s",
+        0.0,
+        1.0e9,
+        read_only=True,
+    ),
     Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
-    Param("ready_topics", [], "announce 'recording' on /ddarm/recorder/status once each of these "
-          "has delivered a message (none: at once; the lockstep plant waits for it)", read_only=True, type="string_array"),
-    Param("tick_topics", [], "the per-tick topics (stamped with their tick's time, one message a tick)",
-          read_only=True, type="string_array"),
-    Param("tick_period_s", 0.0, "the control period: check that every tick of the tick_topics is "
-          "in the bag, and say so when closing (0: no check)", "s", 0.0, 10.0, read_only=True),
-    Param("sim_time", False, "log times are simulated: the stamp of /clock and of each tick_topics "
-          "message, the last /clock (0 before it) for the others; otherwise the "
-          "receive time of every message", read_only=True),
+    Param(
+        "ready_topics",
+        [],
+        "announce 'recording' on /ddarm/recorder/status once each of these "
+        "has delivered a message (none: at once; the lockstep plant waits for it)",
+        read_only=True,
+        type="string_array",
+    ),
+    Param(
+        "tick_topics",
+        [],
+        "the per-tick topics (stamped with their tick's time, one message a tick)",
+        read_only=True,
+        type="string_array",
+    ),
+    Param(
+        "tick_period_s",
+        0.0,
+        "the control period: check that every tick of the tick_topics is "
+        "in the bag, and say so when closing (0: no check)",
+        "s",
+        0.0,
+        10.0,
+        read_only=True,
+    ),
+    Param(
+        "sim_time",
+        False,
+        "log times are simulated: the stamp of /clock and of each tick_topics "
+        "message, the last /clock (0 before it) for the others; otherwise the "
+        "receive time of every message",
+        read_only=True,
+    ),
 ]
 
 #: the recorder is off the critical path: it wakes at most every BATCH_S and takes what
@@ -89,6 +129,7 @@ RELIABLE = {"/rosout", "/parameter_events"}
 def get_message(type_name: str):
     """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not on PyPI)."""
     import importlib
+
     pkg, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
@@ -107,7 +148,9 @@ def installed_type_hash(type_name: str) -> str:
     """The RIHS01 hash of ``pkg/msg/Type`` from its installed type description
     (share/pkg/msg/Type.json, written by rosidl), "" when there is none."""
     import json
+
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
     pkg, kind, name = type_name.split("/")
     try:
         text = (Path(get_package_share_directory(pkg)) / kind / f"{name}.json").read_text()
@@ -138,15 +181,15 @@ class RecorderNode(GraphNode):
         if not p["output"]:
             raise ValueError("parameter output (the bag directory) is required")
         specs = [spec.partition(":")[::2] for spec in p["topics"]]
-        for name, type_name in specs:                  # every spec valid before the bag exists
+        for name, type_name in specs:  # every spec valid before the bag exists
             try:
                 get_message(type_name)
             except (ValueError, ImportError, AttributeError) as exc:
                 raise ValueError(f"topic spec {name}:{type_name}: not a message type ({exc!r})") from exc
         self.bag = BagWriter(Path(p["output"]), split_s=p["max_file_duration_s"])
         self.subscribed: dict[str, str] = {}
-        self.stamped: dict[str, bool] = {}              # topic -> its type starts with a stamp
-        self.raw_subscriptions: list = []              # (topic, Subscription), taken by spin_recorder
+        self.stamped: dict[str, bool] = {}  # topic -> its type starts with a stamp
+        self.raw_subscriptions: list = []  # (topic, Subscription), taken by spin_recorder
         self.sim_ns: int | None = 0 if p["sim_time"] else None
         self.p = p
         self.stop_requested = False
@@ -154,34 +197,44 @@ class RecorderNode(GraphNode):
             self._subscribe(name, type_name)
         self.waiting_for = set(p["ready_topics"])
         self.per_tick = set(p["tick_topics"])
-        self.coverage = (TickCoverage(int(round(p["tick_period_s"] * 1e9)))
-                         if p["tick_period_s"] > 0 and self.per_tick else None)
+        self.coverage = (
+            TickCoverage(int(round(p["tick_period_s"] * 1e9))) if p["tick_period_s"] > 0 and self.per_tick else None
+        )
         self.status = StatusReporter(self, "recorder")
-        self.written_ns = -1                          # stamp of the latest /joint_states written
-        self.progress = (self.create_publisher(Clock, RECORDER_PROGRESS, progress_qos())
-                         if self.sim_ns is not None else None)
-        self.progress_sent: tuple[int, float] = (-1, 0.0)       # (stamp, monotonic time)
+        self.written_ns = -1  # stamp of the latest /joint_states written
+        self.progress = (
+            self.create_publisher(Clock, RECORDER_PROGRESS, progress_qos()) if self.sim_ns is not None else None
+        )
+        self.progress_sent: tuple[int, float] = (-1, 0.0)  # (stamp, monotonic time)
         self.next_flush = self.next_discovery = time.monotonic()
         self.status.report(StatusReporter.OK, f"{announce.RECORDER_READY}: {self.bag.path}")
         if not self.waiting_for:
             self.status.report(StatusReporter.OK, f"{announce.RECORDING}: no ready topics to wait for")
 
     def _qos_for(self, name: str) -> QoSProfile:
-        graph = publisher_qos(name)          # the graph's own topics: as their nodes publish them
+        graph = publisher_qos(name)  # the graph's own topics: as their nodes publish them
         if graph is not None:
-            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10 if graph.durability ==
-                              DurabilityPolicy.TRANSIENT_LOCAL else 1000,
-                              reliability=graph.reliability, durability=graph.durability)
+            return QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=10 if graph.durability == DurabilityPolicy.TRANSIENT_LOCAL else 1000,
+                reliability=graph.reliability,
+                durability=graph.durability,
+            )
         reliability = ReliabilityPolicy.RELIABLE if name in RELIABLE else ReliabilityPolicy.BEST_EFFORT
         infos = self.get_publishers_info_by_topic(name)
         if infos and name not in RELIABLE:
             reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
             reliability = ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
             if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
-                return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=reliability,
-                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=reliability,
-                          durability=DurabilityPolicy.VOLATILE)
+                return QoSProfile(
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=10,
+                    reliability=reliability,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                )
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=reliability, durability=DurabilityPolicy.VOLATILE
+        )
 
     def _subscribe(self, name: str, type_name: str) -> None:
         if name in self.subscribed:
@@ -190,15 +243,19 @@ class RecorderNode(GraphNode):
         self.subscribed[name] = type_name
         first = next(iter(msg_type.get_fields_and_field_types().values()), "")
         self.stamped[name] = first in ("std_msgs/Header", "builtin_interfaces/Time")
-        sub = self.create_subscription(msg_type, name, lambda data, info, n=name: self.on_message(n, data, info),
-                                       self._qos_for(name), raw=True)
+        sub = self.create_subscription(
+            msg_type, name, lambda data, info, n=name: self.on_message(n, data, info), self._qos_for(name), raw=True
+        )
         self.raw_subscriptions.append((name, sub))
 
     def publish_progress(self) -> None:
         """The latest /joint_states written, when it moved or every PROGRESS_PERIOD_S."""
         now = time.monotonic()
-        if self.progress is None or self.written_ns < 0 or (
-                self.written_ns == self.progress_sent[0] and now - self.progress_sent[1] < PROGRESS_PERIOD_S):
+        if (
+            self.progress is None
+            or self.written_ns < 0
+            or (self.written_ns == self.progress_sent[0] and now - self.progress_sent[1] < PROGRESS_PERIOD_S)
+        ):
             return
         sec, nanosec = divmod(self.written_ns, 1_000_000_000)
         self.progress.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
@@ -233,7 +290,7 @@ class RecorderNode(GraphNode):
         status (that message not recorded), and the recorder goes on."""
         try:
             self._record(name, data, info)
-        except Exception as exc:             # one message must never cost the run its bag
+        except Exception as exc:  # one message must never cost the run its bag
             self.status.refuse("message", f"{len(data)} bytes not recorded: {exc!r}", subject=name)
 
     def _trusted_stamp(self, name: str, data: bytes) -> int | None:
@@ -242,9 +299,14 @@ class RecorderNode(GraphNode):
         ns = stamp_ns(data)
         if ns is not None and abs(ns - self.sim_ns) <= STAMP_TRUST_NS:
             return ns
-        why = "holds no valid stamp" if ns is None else (
-            f"is stamped {ns * 1e-9:.9g} s, more than {STAMP_TRUST_NS * 1e-9:g} s from the last /clock "
-            f"({self.sim_ns * 1e-9:.9g} s)")
+        why = (
+            "holds no valid stamp"
+            if ns is None
+            else (
+                f"is stamped {ns * 1e-9:.9g} s, more than {STAMP_TRUST_NS * 1e-9:g} s from the last /clock "
+                f"({self.sim_ns * 1e-9:.9g} s)"
+            )
+        )
         self.status.refuse("stamp", f"a message that {why}: kept at the last /clock's time", subject=name)
         return None
 
@@ -264,7 +326,7 @@ class RecorderNode(GraphNode):
                 self.sim_ns = stamp
             log_ns = stamp if stamp is not None and name in self.per_tick else self.sim_ns
         self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
-        if name == JOINT_STATES and stamp is not None:     # the plant's flow control: its own states only
+        if name == JOINT_STATES and stamp is not None:  # the plant's flow control: its own states only
             self.written_ns = max(self.written_ns, stamp)
         if self.coverage is not None and name in self.per_tick and stamp is not None:
             self.coverage.add(name, stamp)
@@ -276,8 +338,10 @@ class RecorderNode(GraphNode):
     def destroy_node(self) -> None:
         self.bag.close()
         coverage = f"; {self.coverage.summary()}" if self.coverage is not None else ""
-        self.get_logger().info(f"{announce.RECORDER_CLOSED} {self.bag.path}: "
-                               f"{sum(t.count for t in self.bag.topics.values())} messages{coverage}")
+        self.get_logger().info(
+            f"{announce.RECORDER_CLOSED} {self.bag.path}: "
+            f"{sum(t.count for t in self.bag.topics.values())} messages{coverage}"
+        )
         super().destroy_node()
 
 
@@ -291,10 +355,11 @@ def spin_recorder(node: RecorderNode) -> None:
     from contextlib import ExitStack
 
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
     ctx = node.context
     while ctx.ok() and not node.stop_requested:
         subs = list(node.raw_subscriptions)
-        if not subs:                                   # nothing discovered yet: rcl refuses empty waits
+        if not subs:  # nothing discovered yet: rcl refuses empty waits
             time.sleep(0.05)
         else:
             with ExitStack() as stack:
@@ -306,7 +371,7 @@ def spin_recorder(node: RecorderNode) -> None:
                 for _, sub in subs:
                     wait_set.add_subscription(sub.handle)
                 wait_set.wait(50_000_000)
-            time.sleep(BATCH_S)          # let more messages arrive: one wake-up takes them all
+            time.sleep(BATCH_S)  # let more messages arrive: one wake-up takes them all
         take_pending(node, subs)
         node.housekeeping()
 
@@ -333,6 +398,7 @@ def main(args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
+
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
 
@@ -341,14 +407,15 @@ def main(args=None) -> int:
             node.stop_requested = True
         else:
             raise KeyboardInterrupt
+
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, stop)
     dump_stacks_on_signal()
     try:
         node = RecorderNode()
-        os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))      # this thread only
+        os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))  # this thread only
         spin_recorder(node)
-        take_pending(node, list(node.raw_subscriptions))                 # what came meanwhile
+        take_pending(node, list(node.raw_subscriptions))  # what came meanwhile
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -14,21 +14,33 @@ ddarm_description.kinematics.urdf_tree's (the URDF read directly). A state with 
 non-finite value, a missing joint or arrays of the wrong length gives no /tf and a status
 naming the problem; the node keeps running.
 """
+
 from __future__ import annotations
 
 import math
 import sys
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState
-from builtin_interfaces.msg import Time
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from ddarm_control.nodes.common import (JOINT_STATES, ROBOT_DESCRIPTION, TF, TF_STATIC, Param,
-                                        StatusReporter, declare_parameters, latched_qos, run_node, status_topic,
-                                        tf_qos, tick_qos)
+from ddarm_control.nodes.common import (
+    JOINT_STATES,
+    ROBOT_DESCRIPTION,
+    TF,
+    TF_STATIC,
+    Param,
+    StatusReporter,
+    declare_parameters,
+    latched_qos,
+    run_node,
+    status_topic,
+    tf_qos,
+    tick_qos,
+)
 from ddarm_control.nodes.intra_process import GraphNode
 from ddarm_control.ticks import TickClock
 from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
@@ -36,12 +48,17 @@ from ddarm_sim.runs import announce
 
 PARAMETERS = [
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param("period_ticks", 20, "publish /tf for every this many ticks (20 at 1 kHz: 50 Hz)", "", 1, 100000,
-          read_only=True),
+    Param(
+        "period_ticks", 20, "publish /tf for every this many ticks (20 at 1 kHz: 50 Hz)", "", 1, 100000, read_only=True
+    ),
     Param("urdf", "", "URDF file (empty: the package's ddarm.urdf)", read_only=True),
-    Param("wait_for_recorder", False, "publish /tf again for each re-sent state until the recorder's latched "
-          "status says it is recording (so a recorded run has /tf from tick 0, whoever else subscribes /tf)",
-          read_only=True),
+    Param(
+        "wait_for_recorder",
+        False,
+        "publish /tf again for each re-sent state until the recorder's latched "
+        "status says it is recording (so a recorded run has /tf from tick 0, whoever else subscribes /tf)",
+        read_only=True,
+    ),
 ]
 
 
@@ -79,8 +96,7 @@ class StatePublisherNode(GraphNode):
         self.pub_static = self.create_publisher(TFMessage, TF_STATIC, latched_qos())
         self.pub_tf = self.create_publisher(TFMessage, TF, tf_qos())
         self.pub_description.publish(String(data=self.tree.text))
-        self.pub_static.publish(TFMessage(transforms=[transform_msg(j, 0.0, Time())
-                                                      for j in self.tree.fixed]))
+        self.pub_static.publish(TFMessage(transforms=[transform_msg(j, 0.0, Time()) for j in self.tree.fixed]))
         self.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos(depth=STATE_BACKLOG))
         self.last_tick: int | None = None
         # a re-sent state (the plant holds tick 0 until the recorder has every topic) gets its
@@ -89,10 +105,11 @@ class StatePublisherNode(GraphNode):
         # recorder matched, and the recorder would never get tick 0's /tf
         self.recording = not p["wait_for_recorder"]
         if p["wait_for_recorder"]:
-            self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status,
-                                     latched_qos())
-        self.get_logger().info(f"state publisher ready: {len(self.tree.moving)} joints on /tf every "
-                               f"{self.period_ticks} ticks, {len(self.tree.fixed)} fixed on /tf_static")
+            self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status, latched_qos())
+        self.get_logger().info(
+            f"state publisher ready: {len(self.tree.moving)} joints on /tf every "
+            f"{self.period_ticks} ticks, {len(self.tree.fixed)} fixed on /tf_static"
+        )
 
     def on_recorder_status(self, msg: DiagnosticArray) -> None:
         if announce.says_recording(msg):
@@ -104,7 +121,7 @@ class StatePublisherNode(GraphNode):
     def on_state(self, msg: JointState) -> None:
         tick = self.clock.tick_of(msg.header.stamp)
         if tick is None or tick % self.period_ticks or (tick == self.last_tick and self.recording):
-            return                    # off-rate, or a re-send the recorder has had
+            return  # off-rate, or a re-send the recorder has had
         names = list(msg.name)
         if len(msg.position) != len(names):
             self._refuse(f"{len(names)} names but {len(msg.position)} positions")
@@ -119,8 +136,9 @@ class StatePublisherNode(GraphNode):
             self._refuse(f"non-finite position of {bad}")
             return
         self.last_tick = tick
-        self.pub_tf.publish(TFMessage(transforms=[transform_msg(j, q[j.name], msg.header.stamp)
-                                                  for j in self.tree.moving]))
+        self.pub_tf.publish(
+            TFMessage(transforms=[transform_msg(j, q[j.name], msg.header.stamp) for j in self.tree.moving])
+        )
 
 
 def main(args=None) -> int:

@@ -4,6 +4,7 @@ A force F (base axes) at a point fixed in a model frame acts on the joints as
 J_p(q)^T F, with J_p the point's linear Jacobian; ``joint_torque`` adds directly.
 Table 5's experiment is a force at the tip of link i at distance l.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ from ddarm_sim.plant.dynamics import ArmDynamics
 
 @dataclass(frozen=True)
 class Disturbance:
-    frame: str = ""                                   # empty: no point force
+    frame: str = ""  # empty: no point force
     point_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
     joint_torque_nm: tuple[float, ...] = field(default_factory=lambda: (0.0,) * 6)

@@ -7,6 +7,7 @@ The amplifier input is clipped to the data file's input limit and the torque to 
 peak torque (section 2). With ``inductance`` on, each motor's current is a state,
 integrated implicitly (L/R is far shorter than a control period).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -18,18 +19,17 @@ from ddarm_description.params import ArmParams
 
 @dataclass(frozen=True)
 class DriveOutput:
-    voltage: np.ndarray      # u after the input limit (V)
-    torque: np.ndarray       # motor torque after the peak limit (N m)
-    current: np.ndarray      # summed armature current (A)
-    back_emf: np.ndarray     # E of the first motor (V)
-    saturated: np.ndarray    # bool: input or torque limit active
+    voltage: np.ndarray  # u after the input limit (V)
+    torque: np.ndarray  # motor torque after the peak limit (N m)
+    current: np.ndarray  # summed armature current (A)
+    back_emf: np.ndarray  # E of the first motor (V)
+    saturated: np.ndarray  # bool: input or torque limit active
 
 
 class DriveModel:
     """Per-joint drive, vectorised over the six joints and their motors."""
 
-    def __init__(self, params: ArmParams, back_emf: bool = True,
-                 inductance_h: np.ndarray | None = None) -> None:
+    def __init__(self, params: ArmParams, back_emf: bool = True, inductance_h: np.ndarray | None = None) -> None:
         self.kstar = np.array(params.kstar)
         self.c = np.array(params.back_emf_damping) if back_emf else np.zeros(6)
         self.u_limit = np.array(params.input_limit)
@@ -53,7 +53,7 @@ class DriveModel:
         self.electrical_state = self._l.any()
         self.motor_current = np.zeros(len(motors))
         self._first_motor = np.unique(self._joint_of_motor, return_index=True)[1]
-        self._emf_kt = self._emf_scale * self._kt                  # E = Kt qdot per motor
+        self._emf_kt = self._emf_scale * self._kt  # E = Kt qdot per motor
         self._emf_kt_first = self._emf_scale * self._kt[self._first_motor]
 
     def torque_from(self, kstar_u: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ tau = M(q) qdd + b(q, qd) + g(q) + f_d. Forward dynamics uses the articulated-bo
 algorithm (``aba``); the mass matrix (``crba``), gravity and bias (``rnea``) are
 exposed for analysis, gain design and the feedforward.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,7 +29,7 @@ class ArmDynamics:
             self.model.gravity.linear = np.zeros(3)
         self.data = self.model.createData()
         self.nv = self.model.nv
-        self._lower = np.tril_indices(self.nv, -1)     # Pinocchio fills the upper triangle only
+        self._lower = np.tril_indices(self.nv, -1)  # Pinocchio fills the upper triangle only
 
     def _symmetric(self, upper: np.ndarray) -> np.ndarray:
         m = upper.copy()
@@ -47,8 +48,7 @@ class ArmDynamics:
 
     def inverse(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Torques for accelerations a (RNEA): M a + b + g."""
-        return pin.rnea(self.model, self.data, self._check("q", q), self._check("v", v),
-                        self._check("a", a)).copy()
+        return pin.rnea(self.model, self.data, self._check("q", q), self._check("v", v), self._check("a", a)).copy()
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), symmetric (CRBA fills the upper triangle)."""
@@ -63,8 +63,7 @@ class ArmDynamics:
 
     def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """b(q, qd) + g(q): Coriolis, centrifugal and gravity torques."""
-        return pin.nonLinearEffects(self.model, self.data, self._check("q", q),
-                                    self._check("v", v)).copy()
+        return pin.nonLinearEffects(self.model, self.data, self._check("q", q), self._check("v", v)).copy()
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         return float(pin.computeKineticEnergy(self.model, self.data, q, v))

@@ -8,23 +8,30 @@ toward zero, so speeds below one quantum (2 or 4 deg/s, the minimum detectable s
 read 0 (the dead band), and saturate at +-full scale (5.3).
 Optional noise (injected numpy Generator) is added before quantization.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 
 class Encoders:
-    def __init__(self, position_step: np.ndarray, velocity_quantum: np.ndarray,
-                 velocity_full_scale: np.ndarray, *, velocity_noise_sd: np.ndarray | None = None,
-                 position_noise_sd: np.ndarray | None = None,
-                 rng: np.random.Generator | None = None, quantize_velocity: bool = True) -> None:
+    def __init__(
+        self,
+        position_step: np.ndarray,
+        velocity_quantum: np.ndarray,
+        velocity_full_scale: np.ndarray,
+        *,
+        velocity_noise_sd: np.ndarray | None = None,
+        position_noise_sd: np.ndarray | None = None,
+        rng: np.random.Generator | None = None,
+        quantize_velocity: bool = True,
+    ) -> None:
         self.position_step = np.asarray(position_step, dtype=float)
         self.velocity_quantum = np.asarray(velocity_quantum, dtype=float)
         self.levels = np.round(np.asarray(velocity_full_scale) / self.velocity_quantum)
         self.velocity_noise_sd = velocity_noise_sd
         self.position_noise_sd = position_noise_sd
-        noisy = any(x is not None and np.any(np.asarray(x) > 0)
-                    for x in (velocity_noise_sd, position_noise_sd))
+        noisy = any(x is not None and np.any(np.asarray(x) > 0) for x in (velocity_noise_sd, position_noise_sd))
         if noisy and rng is None:
             raise ValueError("encoder noise needs an injected numpy.random.Generator")
         self.rng = rng

@@ -4,15 +4,17 @@ A stiff, damped spring acts only while a joint is past its range; the damping on
 resists motion into the stop, so the stop never pulls the joint back in (ASSUMPTION,
 data file ``end_stops``).
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 
-def end_stop_torque(q: np.ndarray, qd: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                    k: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def end_stop_torque(
+    q: np.ndarray, qd: np.ndarray, lower: np.ndarray, upper: np.ndarray, k: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(torque, engaged mask) of the stops at configuration q, velocity qd."""
-    if not ((q > upper).any() or (q < lower).any()):       # the usual case: inside the range
+    if not ((q > upper).any() or (q < lower).any()):  # the usual case: inside the range
         return np.zeros_like(q), np.zeros(q.shape, bool)
     over = q - upper
     under = q - lower

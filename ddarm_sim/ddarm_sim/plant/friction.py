@@ -10,13 +10,13 @@ dissipation: a joint either sticks (v_i = 0, |p_i| <= h Fc_i) or slides with the
 impulse opposing its motion. Joints the full impulse cannot stop keep it (fast path);
 for the others a small active-set solve finds which stick.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 
-def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray,
-                    h: float) -> tuple[np.ndarray, np.ndarray]:
+def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """(impulse, stuck) for one step: the velocity change is ``minv @ impulse`` and the
     joints in ``stuck`` end the step at rest (their velocity is exactly zero)."""
     bound = h * fc
@@ -26,7 +26,7 @@ def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray,
         return impulse, near
     stick = near.copy()
     for _ in range(2 * len(v_free) + 1):
-        if stick.all():                                  # the arm at rest: one solve
+        if stick.all():  # the arm at rest: one solve
             impulse = np.linalg.solve(minv, -v_free)
         elif stick.any():
             s = np.flatnonzero(stick)
@@ -43,7 +43,7 @@ def coulomb_impulse(v_free: np.ndarray, minv: np.ndarray, fc: np.ndarray,
             changed = True
         else:
             v = v_free + minv @ impulse
-            wrong = near & ~stick & (impulse * v > 0)   # friction pushing along the motion
+            wrong = near & ~stick & (impulse * v > 0)  # friction pushing along the motion
             if wrong.any():
                 stick |= wrong
                 changed = True

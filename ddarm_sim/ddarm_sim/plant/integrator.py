@@ -13,9 +13,11 @@ dynamics evaluations per period it conserves energy to ~1e-9 relative over 10 s 
 semi-implicit Euler with 4 substeps drifts ~4e-4, and its trajectories agree with a
 16-substep RK4 reference to better than one encoder count.
 """
+
 from __future__ import annotations
 
-from typing import Callable, Literal
+from collections.abc import Callable
+from typing import Literal
 
 import numpy as np
 

@@ -8,6 +8,7 @@
 Generator. The same object runs in-process (``ddarm simulate``) and inside the
 plant node, so both give the same bits.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -17,7 +18,6 @@ import numpy as np
 
 from ddarm_description.model import Arm
 from ddarm_description.params import ArmParams
-
 from ddarm_sim.plant.disturbance import NO_DISTURBANCE, Disturbance
 from ddarm_sim.plant.drive import DriveModel
 from ddarm_sim.plant.dynamics import ArmDynamics
@@ -42,8 +42,8 @@ class PlantConfig:
     #: the velocity circuit's 1/128-of-full-scale steps and dead band (5.1); False: the
     #: true speed (clipped at full scale), for analyses that need a quantization-free loop
     velocity_quantization: bool = True
-    inductance_h: tuple[float, ...] | None = None   # eq. (5)'s L per joint; None: neglected
-    locked_joints: tuple[str, ...] = ()               # held still (3.4's single-link tests)
+    inductance_h: tuple[float, ...] | None = None  # eq. (5)'s L per joint; None: neglected
+    locked_joints: tuple[str, ...] = ()  # held still (3.4's single-link tests)
     velocity_noise_sd_rad_s: tuple[float, ...] | None = None
     position_noise_sd_rad: tuple[float, ...] | None = None
     torque_noise_sd_nm: tuple[float, ...] | None = None
@@ -56,8 +56,7 @@ class PlantConfig:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
-        for name in ("inductance_h", "velocity_noise_sd_rad_s", "position_noise_sd_rad",
-                     "torque_noise_sd_nm"):
+        for name in ("inductance_h", "velocity_noise_sd_rad_s", "position_noise_sd_rad", "torque_noise_sd_nm"):
             value = getattr(self, name)
             if value is not None and (len(value) != 6 or min(value) < 0):
                 raise ValueError(f"{name} needs 6 values >= 0, got {value}")
@@ -86,16 +85,16 @@ class Measurement(NamedTuple):
 
     tick: int
     time_s: float
-    position: np.ndarray          # encoder reading (rad)
-    velocity: np.ndarray          # velocity-circuit reading (rad/s)
+    position: np.ndarray  # encoder reading (rad)
+    velocity: np.ndarray  # velocity-circuit reading (rad/s)
     true_position: np.ndarray
     true_velocity: np.ndarray
     true_acceleration: np.ndarray  # mean over the last period
-    torque: np.ndarray             # motor torque applied over the last period (N m)
-    voltage: np.ndarray            # u applied over the last period (V)
+    torque: np.ndarray  # motor torque applied over the last period (N m)
+    voltage: np.ndarray  # u applied over the last period (V)
     current: np.ndarray
     back_emf: np.ndarray
-    friction: np.ndarray           # mean friction torque over the last period (N m)
+    friction: np.ndarray  # mean friction torque over the last period (N m)
     saturated: np.ndarray
     at_limit: np.ndarray
     faulted: np.ndarray
@@ -123,20 +122,32 @@ def _freeze(*arrays: np.ndarray) -> None:
 class Plant:
     """The simulated arm. ``step(u, dt)`` advances one control period."""
 
-    def __init__(self, params: Arm | ArmParams, config: PlantConfig = PlantConfig(),
-                 q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        params: Arm | ArmParams,
+        config: PlantConfig = PlantConfig(),
+        q0: np.ndarray | None = None,
+        v0: np.ndarray | None = None,
+    ) -> None:
         self.config = config
         self.dynamics = ArmDynamics(params, payload_kg=config.payload_kg, gravity=config.gravity)
         params = self.params = self.dynamics.params
-        self.drive = DriveModel(params, back_emf=config.back_emf,
-                                inductance_h=None if config.inductance_h is None
-                                else np.array(config.inductance_h))
+        self.drive = DriveModel(
+            params,
+            back_emf=config.back_emf,
+            inductance_h=None if config.inductance_h is None else np.array(config.inductance_h),
+        )
         rng = np.random.default_rng(config.seed) if config.seed is not None else None
         self.rng = rng
         self.encoders = Encoders(
-            params.encoder_step, params.velocity_quantum, params.velocity_full_scale,
-            velocity_noise_sd=_opt(config.velocity_noise_sd_rad_s), quantize_velocity=config.velocity_quantization,
-            position_noise_sd=_opt(config.position_noise_sd_rad), rng=rng)
+            params.encoder_step,
+            params.velocity_quantum,
+            params.velocity_full_scale,
+            velocity_noise_sd=_opt(config.velocity_noise_sd_rad_s),
+            quantize_velocity=config.velocity_quantization,
+            position_noise_sd=_opt(config.position_noise_sd_rad),
+            rng=rng,
+        )
         self._torque_noise = _opt(config.torque_noise_sd_nm)
         if self._torque_noise is not None and rng is None:
             raise ValueError("torque noise needs a seed")
@@ -170,9 +181,16 @@ class Plant:
         _freeze(self._no_fault)
         zeros = np.zeros(6)
         _freeze(zeros)
-        self._last = _Last(acc=zeros, torque=zeros, voltage=zeros, current=zeros,
-                           back_emf=self.drive.torque(zeros, v, config.control_period_s).back_emf,
-                           friction=zeros, saturated=self._no_fault, faulted=self._no_fault)
+        self._last = _Last(
+            acc=zeros,
+            torque=zeros,
+            voltage=zeros,
+            current=zeros,
+            back_emf=self.drive.torque(zeros, v, config.control_period_s).back_emf,
+            friction=zeros,
+            saturated=self._no_fault,
+            faulted=self._no_fault,
+        )
         _freeze(self._last.back_emf)
 
     # -- measurement -----------------------------------------------------------------
@@ -190,13 +208,26 @@ class Plant:
         s = self.state
         last = self._last
         position, velocity, at_limit = self._reading
-        return Measurement(s.tick, s.tick * self.config.control_period_s, position, velocity,
-                           s.q, s.v, last.acc, last.torque, last.voltage, last.current,
-                           last.back_emf, last.friction, last.saturated, at_limit, last.faulted)
+        return Measurement(
+            s.tick,
+            s.tick * self.config.control_period_s,
+            position,
+            velocity,
+            s.q,
+            s.v,
+            last.acc,
+            last.torque,
+            last.voltage,
+            last.current,
+            last.back_emf,
+            last.friction,
+            last.saturated,
+            at_limit,
+            last.faulted,
+        )
 
     # -- dynamics --------------------------------------------------------------------
-    def _locked_accel_and_minv(self, q: np.ndarray, v: np.ndarray,
-                               tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _locked_accel_and_minv(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Accelerations and M^-1 with the locked joints held (3.4's single-link tests)."""
         f = self._free
         m = self.dynamics.mass_matrix(q)
@@ -208,8 +239,7 @@ class Plant:
         minv[np.ix_(f, f)] = mff_inv
         return a, minv
 
-    def step(self, u: np.ndarray, dt: float | None = None,
-             faulted: np.ndarray | None = None) -> Measurement:
+    def step(self, u: np.ndarray, dt: float | None = None, faulted: np.ndarray | None = None) -> Measurement:
         """Hold amplifier inputs u (V) for one period and return the new measurement.
 
         Joints marked ``faulted`` get the safe input u = 0 (back-EMF braking only).
@@ -224,17 +254,16 @@ class Plant:
         if faulted is None:
             faulted = self._no_fault
         else:
-            faulted = np.array(faulted, dtype=bool)      # a copy: it is reported
+            faulted = np.array(faulted, dtype=bool)  # a copy: it is reported
             u = np.where(faulted, 0.0, u)
         drive = self.drive
         u_sat, in_sat = drive.limit_input(u)
         h = dt / cfg.substeps
         s = self.state
         q, v = s.q, s.v
-        ext = None                     # external joint torques: none unless a disturbance acts
-        noise = (self.rng.normal(0.0, 1.0, 6) * self._torque_noise
-                 if self._torque_noise is not None else None)
-        ku = drive.kstar * u_sat       # eq. (8)'s K* u, held over the period
+        ext = None  # external joint torques: none unless a disturbance acts
+        noise = self.rng.normal(0.0, 1.0, 6) * self._torque_noise if self._torque_noise is not None else None
+        ku = drive.kstar * u_sat  # eq. (8)'s K* u, held over the period
         b = self._b
         torque_sum = friction_sum = None
         sat_any = in_sat
@@ -244,9 +273,8 @@ class Plant:
                 ext = self.disturbance.joint_torques(self.dynamics, q)
             # the stops can only act if a joint may reach one within this step
             reach = np.abs(v) * h * 2.0 + 1e-3
-            stops = cfg.end_stops and bool(
-                ((self._upper - q) < reach).any() or ((q - self._lower) < reach).any())
-            held = drive.torque(u_sat, v, h) if drive.electrical_state else None   # currents: states, held over h
+            stops = cfg.end_stops and bool(((self._upper - q) < reach).any() or ((q - self._lower) < reach).any())
+            held = drive.torque(u_sat, v, h) if drive.electrical_state else None  # currents: states, held over h
 
             def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
                 tau = held.torque if held is not None else drive.torque_from(ku, vv)
@@ -256,8 +284,7 @@ class Plant:
                 if noise is not None:
                     tau = tau + noise
                 if stops:
-                    tau = tau + end_stop_torque(qq, vv, self._lower, self._upper,
-                                                self._k_stop, self._b_stop)[0]
+                    tau = tau + end_stop_torque(qq, vv, self._lower, self._upper, self._k_stop, self._b_stop)[0]
                 if self._locked:
                     return self._locked_accel_and_minv(qq, vv, tau)[0]
                 return self.dynamics.forward(qq, vv, tau)
@@ -266,15 +293,18 @@ class Plant:
             q_new, v_new = self._integrate(q, v, h, accel)
             friction_tau = viscous_torque(v, b)
             if self._coulomb:
-                minv = (self.dynamics.inverse_mass_matrix(q) if not self._locked
-                        else self._locked_accel_and_minv(q, v, np.zeros(6))[1])
+                minv = (
+                    self.dynamics.inverse_mass_matrix(q)
+                    if not self._locked
+                    else self._locked_accel_and_minv(q, v, np.zeros(6))[1]
+                )
                 impulse, stuck = coulomb_impulse(v_new, minv, self._free_fc, h)
                 dv = minv @ impulse
                 q_new = q_new + self._friction_arc * h * dv
                 v_new = v_new + dv
                 if stuck.any():
                     v_new = np.where(stuck, 0.0, v_new)
-                    q_new = np.where(stuck & (v == 0.0), q, q_new)   # stiction: no motion
+                    q_new = np.where(stuck & (v == 0.0), q, q_new)  # stiction: no motion
                 friction_tau = friction_tau + impulse / h
             if self._locked:
                 v_new = np.where(self._free, v_new, 0.0)
@@ -307,4 +337,3 @@ class Plant:
 
 def _opt(values: tuple[float, ...] | None) -> np.ndarray | None:
     return None if values is None else np.array(values, dtype=float)
-

@@ -10,6 +10,7 @@ pkg/Type``), one channel per topic (encoding ``cdr``, metadata ``offered_qos_pro
 The same QoS text goes into metadata.yaml and the channel (a mismatch makes rosbags
 read zero messages, silently). See shared/reference/ROSBAG2-MCAP.md.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -20,22 +21,38 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-
-from ddarm_description.errors import DDArmError, DDArmWarning
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-              "int32", "uint32", "int64", "uint64", "string", "wstring"}
+from ddarm_description.errors import DDArmError, DDArmWarning
+
+PRIMITIVES = {
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
+}
 SEPARATOR = "=" * 80
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
 def _share_dir(package: str) -> Path:
     from ament_index_python.packages import get_package_share_directory
+
     return Path(get_package_share_directory(package))
 
 
@@ -50,7 +67,7 @@ def _dependencies(text: str, package: str) -> list[str]:
     deps = []
     for line in text.splitlines():
         parts = line.split("#", 1)[0].split()
-        if len(parts) < 2 or "=" in parts[1]:          # blank, comment or constant
+        if len(parts) < 2 or "=" in parts[1]:  # blank, comment or constant
             continue
         base = re.sub(r"(\[.*\]|<=\d+)$", "", parts[0])
         if base in PRIMITIVES or re.sub(r"<=\d+$", "", base) in PRIMITIVES:
@@ -88,9 +105,17 @@ def qos_profiles_yaml(profiles: list[dict]) -> str:
 
 
 def qos_dict(reliability: str, durability: str, history: str = "unknown", depth: int = 0) -> dict:
-    return {"history": history, "depth": depth, "reliability": reliability, "durability": durability,
-            "deadline": dict(INFINITE), "lifespan": dict(INFINITE), "liveliness": "automatic",
-            "liveliness_lease_duration": dict(INFINITE), "avoid_ros_namespace_conventions": False}
+    return {
+        "history": history,
+        "depth": depth,
+        "reliability": reliability,
+        "durability": durability,
+        "deadline": dict(INFINITE),
+        "lifespan": dict(INFINITE),
+        "liveliness": "automatic",
+        "liveliness_lease_duration": dict(INFINITE),
+        "avoid_ros_namespace_conventions": False,
+    }
 
 
 @dataclass
@@ -106,6 +131,7 @@ class TopicInfo:
 @dataclass
 class FileStats:
     """One MCAP file of a bag: its name in the bag directory and what it holds."""
+
     name: str
     start_ns: int | None = None
     end_ns: int = 0
@@ -170,7 +196,7 @@ class BagWriter:
         self.writer.finish()
         self._stream.close()
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -179,10 +205,14 @@ class BagWriter:
     def _register(self, info: TopicInfo) -> None:
         if info.type not in self._schemas:
             self._schemas[info.type] = self.writer.register_schema(
-                info.type, "ros2msg", message_definition(info.type).encode())
+                info.type, "ros2msg", message_definition(info.type).encode()
+            )
         info.channel_id = self.writer.register_channel(
-            info.name, "cdr", self._schemas[info.type],
-            {"offered_qos_profiles": info.qos_yaml, "topic_type_hash": info.type_hash})
+            info.name,
+            "cdr",
+            self._schemas[info.type],
+            {"offered_qos_profiles": info.qos_yaml, "topic_type_hash": info.type_hash},
+        )
 
     def add_topic(self, name: str, type_name: str, qos_yaml: str, type_hash: str) -> TopicInfo:
         if name in self.topics:
@@ -194,8 +224,12 @@ class BagWriter:
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
         info = self.topics[topic]
-        if (self.split_ns is not None and self.start_ns is not None and self.files[-1].count
-                and log_time_ns >= self.start_ns + len(self.files) * self.split_ns):
+        if (
+            self.split_ns is not None
+            and self.start_ns is not None
+            and self.files[-1].count
+            and log_time_ns >= self.start_ns + len(self.files) * self.split_ns
+        ):
             self._finish_file()
             self._open_file()
         self.writer.add_message(info.channel_id, log_time_ns, bytes(data), publish_time_ns, 0)
@@ -224,19 +258,38 @@ def bag_metadata(topics, start_ns: int, end_ns: int, files: list[FileStats]) -> 
     total = sum(t.count for t in topics)
     duration = max(end_ns - start_ns, 0) if total else 0
     return {
-        "version": 9, "storage_identifier": "mcap",
-        "duration": {"nanoseconds": duration}, "starting_time": {"nanoseconds_since_epoch": start_ns},
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start_ns},
         "message_count": total,
         "topics_with_message_count": [
-            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.qos_yaml, "type_description_hash": t.type_hash},
-             "message_count": t.count} for t in topics],
-        "compression_format": "", "compression_mode": "",
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": t.qos_yaml,
+                    "type_description_hash": t.type_hash,
+                },
+                "message_count": t.count,
+            }
+            for t in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
         "relative_file_paths": [f.name for f in files],
-        "files": [{"path": f.name, "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
-                   "duration": {"nanoseconds": max(f.end_ns - (f.start_ns or 0), 0) if f.count else 0},
-                   "message_count": f.count} for f in files],
-        "custom_data": {}, "ros_distro": "jazzy",
+        "files": [
+            {
+                "path": f.name,
+                "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
+                "duration": {"nanoseconds": max(f.end_ns - (f.start_ns or 0), 0) if f.count else 0},
+                "message_count": f.count,
+            }
+            for f in files
+        ],
+        "custom_data": {},
+        "ros_distro": "jazzy",
     }
 
 
@@ -268,18 +321,22 @@ def _file_order(path: Path) -> tuple[int, str]:
 @dataclass(frozen=True)
 class BagSummary:
     path: Path
-    topics: dict[str, tuple[str, int]]      # name -> (type, count)
+    topics: dict[str, tuple[str, int]]  # name -> (type, count)
     start_ns: int
     end_ns: int
-    files: tuple[str, ...] = ()             # its MCAP files, in order
+    files: tuple[str, ...] = ()  # its MCAP files, in order
 
     @property
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) * 1e-9
 
     def text(self) -> str:
-        lines = [f"bag: {self.path}", f"duration: {self.duration_s:.3f} s",
-                 f"messages: {sum(c for _, c in self.topics.values())}", "topics:"]
+        lines = [
+            f"bag: {self.path}",
+            f"duration: {self.duration_s:.3f} s",
+            f"messages: {sum(c for _, c in self.topics.values())}",
+            "topics:",
+        ]
         if len(self.files) > 1:
             lines.insert(1, f"files: {len(self.files)} ({self.files[0]} .. {self.files[-1]})")
         for name, (type_name, count) in sorted(self.topics.items()):
@@ -300,8 +357,10 @@ class BagError(DDArmError, ValueError):
 
 def damaged(path: Path, bag: Path, exc: Exception) -> BagError:
     """The error for an MCAP file the reader fails on."""
-    return BagError(f"{path}: not a complete MCAP file ({type(exc).__name__}: {exc}); "
-                    f"if a recorder was killed, try `ddarm bag recover {bag}`")
+    return BagError(
+        f"{path}: not a complete MCAP file ({type(exc).__name__}: {exc}); "
+        f"if a recorder was killed, try `ddarm bag recover {bag}`"
+    )
 
 
 def require_magic(path: Path, consequence: str = "") -> None:
@@ -341,7 +400,7 @@ class _Records:
                 record = next(records)
             except StopIteration:
                 return
-            except Exception:              # the truncated tail: keep what came before
+            except Exception:  # the truncated tail: keep what came before
                 return
             self.end = self.f.tell()
             self.complete = self.complete or isinstance(record, Footer)
@@ -351,6 +410,7 @@ class _Records:
 @dataclass(frozen=True)
 class Truncation:
     """What a truncated MCAP file still holds."""
+
     path: Path
     readable_bytes: int
     file_bytes: int
@@ -359,9 +419,11 @@ class Truncation:
 
     def text(self) -> str:
         upto = f", logged up to {self.end_ns * 1e-9:.3f} s" if self.end_ns is not None else ""
-        return (f"{self.path}: truncated (no summary: was its writer killed?): read {self.messages} messages"
-                f"{upto}, from the first {self.readable_bytes} of its {self.file_bytes} bytes; what was "
-                f"written after them is lost; `ddarm bag recover` rewrites it as a complete bag")
+        return (
+            f"{self.path}: truncated (no summary: was its writer killed?): read {self.messages} messages"
+            f"{upto}, from the first {self.readable_bytes} of its {self.file_bytes} bytes; what was "
+            f"written after them is lost; `ddarm bag recover` rewrites it as a complete bag"
+        )
 
 
 class _McapFile:
@@ -375,7 +437,7 @@ class _McapFile:
         self.bag = Path(bag)
         self.path = Path(path)
         self.truncation: Truncation | None = None
-        self.indexed = True             # read through its summary and index
+        self.indexed = True  # read through its summary and index
         summary = None
         try:
             summary = summary_of(self.path, self.bag)
@@ -388,7 +450,7 @@ class _McapFile:
                 self.counts = {cid: stats.channel_message_counts.get(cid, 0) for cid in self.channels}
                 self.start_ns = stats.message_start_time if stats.message_count else None
                 self.end_ns = stats.message_end_time if stats.message_count else None
-            else:                       # a complete file without statistics (another writer's)
+            else:  # a complete file without statistics (another writer's)
                 self._count(record for _, _, record in self.messages())
             return
         require_magic(self.path)
@@ -397,10 +459,11 @@ class _McapFile:
         with open(self.path, "rb") as f:
             stream = _Records(f)
             self._count(self._collect(stream))
-        if stream.complete:             # whole, only without a summary (another writer's)
+        if stream.complete:  # whole, only without a summary (another writer's)
             return
-        self.truncation = Truncation(self.path, stream.end, self.path.stat().st_size,
-                                     sum(self.counts.values()), self.end_ns)
+        self.truncation = Truncation(
+            self.path, stream.end, self.path.stat().st_size, sum(self.counts.values()), self.end_ns
+        )
         warnings.warn(BagTruncatedWarning(self.truncation.text()), stacklevel=3)
 
     def _collect(self, records):
@@ -426,20 +489,26 @@ class _McapFile:
     def messages(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
         """(schema, channel, message) of the given topics logged at or after ``start_ns``
         and before ``end_ns``."""
-        wanted = lambda ch: topics is None or ch.topic in topics     # noqa: E731
+        wanted = lambda ch: topics is None or ch.topic in topics  # noqa: E731
         with open(self.path, "rb") as f:
             if self.indexed:
                 try:
-                    yield from make_reader(f).iter_messages(topics=list(topics) if topics is not None else None,
-                                                            starting_at=start_ns, ending_before=end_ns,
-                                                            log_time_order=True)
+                    yield from make_reader(f).iter_messages(
+                        topics=list(topics) if topics is not None else None,
+                        starting_at=start_ns,
+                        ending_before=end_ns,
+                        log_time_order=True,
+                    )
                 except READ_ERRORS as exc:
                     raise damaged(self.path, self.bag, exc) from exc
                 return
             for record in _Records(f):
-                if (isinstance(record, Message) and record.channel_id in self.channels
-                        and (end_ns is None or record.log_time < end_ns)
-                        and (start_ns is None or record.log_time >= start_ns)):
+                if (
+                    isinstance(record, Message)
+                    and record.channel_id in self.channels
+                    and (end_ns is None or record.log_time < end_ns)
+                    and (start_ns is None or record.log_time >= start_ns)
+                ):
                     channel = self.channels[record.channel_id]
                     if wanted(channel):
                         yield self.schemas.get(channel.schema_id), channel, record
@@ -461,7 +530,7 @@ class BagFile:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.counts: dict[int, int] = {}
-        self._maps: list[dict[int, int] | None] = []      # per file: its channel id -> the bag's (None: the same)
+        self._maps: list[dict[int, int] | None] = []  # per file: its channel id -> the bag's (None: the same)
         by_topic: dict[str, int] = {}
         by_schema: dict[tuple, int] = {}
         for f in self.files:
@@ -496,16 +565,19 @@ class BagFile:
 
     def topics(self) -> dict[str, tuple[str, int]]:
         """name -> (type, message count)."""
-        return {ch.topic: (self.schemas[ch.schema_id].name if ch.schema_id in self.schemas else "",
-                           self.counts.get(cid, 0)) for cid, ch in self.channels.items()}
+        return {
+            ch.topic: (self.schemas[ch.schema_id].name if ch.schema_id in self.schemas else "", self.counts.get(cid, 0))
+            for cid, ch in self.channels.items()
+        }
 
     def messages(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
         """(schema, channel, message) of the given topics logged at or after ``start_ns``
         and before ``end_ns``: file after file, each in log-time order when it is indexed."""
         for f, channel_map in zip(self.files, self._maps):
-            if (end_ns is not None and f.start_ns is not None and f.start_ns >= end_ns) or \
-                    (start_ns is not None and f.end_ns is not None and f.end_ns < start_ns):
-                continue                                       # nothing of that window in it
+            if (end_ns is not None and f.start_ns is not None and f.start_ns >= end_ns) or (
+                start_ns is not None and f.end_ns is not None and f.end_ns < start_ns
+            ):
+                continue  # nothing of that window in it
             for _, channel, message in f.messages(topics, end_ns, start_ns):
                 cid = channel.id if channel_map is None else channel_map[channel.id]
                 if channel_map is not None and cid != message.channel_id:
@@ -519,6 +591,7 @@ class BagFile:
         publisher sent it) is skipped; one :class:`MalformedMessagesWarning` at the end
         counts them by topic."""
         from mcap_ros2.decoder import DecoderFactory
+
         factory, decoders = DecoderFactory(), {}
         skipped: dict[str, int] = {}
         for schema, channel, message in self.messages(topics, end_ns, start_ns):
@@ -527,14 +600,18 @@ class BagFile:
                 decoder = decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
             try:
                 msg = decoder(message.data)
-            except Exception:                 # mcap_ros2 raises what its parser meets: struct, Unicode, Index errors
+            except Exception:  # mcap_ros2 raises what its parser meets: struct, Unicode, Index errors
                 skipped[channel.topic] = skipped.get(channel.topic, 0) + 1
                 continue
             yield channel.topic, message.log_time, msg
         if skipped:
-            warnings.warn(MalformedMessagesWarning(
-                f"{self.path}: skipped messages that do not decode as their topic's type: "
-                + ", ".join(f"{n} on {t}" for t, n in sorted(skipped.items()))), stacklevel=2)
+            warnings.warn(
+                MalformedMessagesWarning(
+                    f"{self.path}: skipped messages that do not decode as their topic's type: "
+                    + ", ".join(f"{n} on {t}" for t, n in sorted(skipped.items()))
+                ),
+                stacklevel=2,
+            )
 
 
 def info(bag: Path) -> BagSummary:
@@ -556,7 +633,7 @@ def recover(bag: Path) -> BagSummary:
         try:
             summary_of(src, bag)
             if len(files) > 1:
-                continue                         # a complete file of a split bag: kept as it is
+                continue  # a complete file of a split bag: kept as it is
         except BagError:
             pass
         target = bag / (file_name(bag.name, i) if len(files) == 1 else src.name)
@@ -564,9 +641,16 @@ def recover(bag: Path) -> BagSummary:
         if src != target and src.exists():
             src.unlink()
     whole = BagFile(bag)
-    infos = {cid: TopicInfo(ch.topic, whole.schemas[ch.schema_id].name if ch.schema_id in whole.schemas else "",
-                            ch.metadata.get("offered_qos_profiles", ""), ch.metadata.get("topic_type_hash", ""),
-                            count=whole.counts.get(cid, 0)) for cid, ch in whole.channels.items()}
+    infos = {
+        cid: TopicInfo(
+            ch.topic,
+            whole.schemas[ch.schema_id].name if ch.schema_id in whole.schemas else "",
+            ch.metadata.get("offered_qos_profiles", ""),
+            ch.metadata.get("topic_type_hash", ""),
+            count=whole.counts.get(cid, 0),
+        )
+        for cid, ch in whole.channels.items()
+    }
     stats = [FileStats(f.path.name, f.start_ns, f.end_ns or 0, sum(f.counts.values())) for f in whole.files]
     write_metadata_yaml(bag, bag_metadata(infos.values(), whole.start_ns or 0, whole.end_ns or 0, stats))
     return info(bag)
@@ -587,11 +671,13 @@ def _rewrite(src: Path, target: Path) -> None:
                 new_schema[record.id] = writer.register_schema(record.name, record.encoding, record.data)
             elif isinstance(record, Channel) and record.id not in new_channel:
                 new_channel[record.id] = writer.register_channel(
-                    record.topic, record.message_encoding, new_schema[record.schema_id], record.metadata)
+                    record.topic, record.message_encoding, new_schema[record.schema_id], record.metadata
+                )
             elif isinstance(record, Message) and record.channel_id in new_channel:
-                writer.add_message(new_channel[record.channel_id], record.log_time, record.data,
-                                   record.publish_time, record.sequence)
-            elif isinstance(record, Metadata):          # the rosbag2 record the writer opened with
+                writer.add_message(
+                    new_channel[record.channel_id], record.log_time, record.data, record.publish_time, record.sequence
+                )
+            elif isinstance(record, Metadata):  # the rosbag2 record the writer opened with
                 writer.add_metadata(record.name, record.metadata)
         writer.finish()
     tmp.replace(target)
@@ -602,7 +688,7 @@ class MalformedMessagesWarning(DDArmWarning):
     publisher's, recorded as sent): readers skip them."""
 
 
-def read_messages(bag: "Path | BagFile", topics: set[str] | None = None, end_ns: int | None = None):
+def read_messages(bag: Path | BagFile, topics: set[str] | None = None, end_ns: int | None = None):
     """Decoded messages (topic, log_time_ns, msg) via mcap_ros2, no ROS needed; with
     ``end_ns``, only those logged before it (read from the start, no further). A truncated
     bag is read up to its damaged tail, with a :class:`BagTruncatedWarning` (once per

@@ -7,6 +7,7 @@ reports the ticks missing between the first and the last seen (best-effort topic
 drop a message under load), and the repeats (the lockstep plant re-sends a state when a
 command is late).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ class TopicTicks:
     last: int
     missing: int = 0
     repeats: int = 0
-    late: int = 0            # older than the last one seen (out of order; counted missing)
+    late: int = 0  # older than the last one seen (out of order; counted missing)
 
 
 class TickCoverage:
@@ -62,5 +63,4 @@ class TickCoverage:
         extra = f", {late} out of order" if late else ""
         if missing:
             return f"{MISSING}: {missing} (ticks {first}..{last}; {repeats} repeats{extra})"
-        return (f"every tick {first}..{last} of {len(self.topics)} per-tick topics recorded "
-                f"({repeats} repeats{extra})")
+        return f"every tick {first}..{last} of {len(self.topics)} per-tick topics recorded ({repeats} repeats{extra})"
