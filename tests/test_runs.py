@@ -292,6 +292,18 @@ def test_analyze_writes_report_and_figures(launched):
     png = launched.bag.parent / "figures" / "run.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "![arm](figures/arm.png)" in report.read_text()  # the arm's key frames
+    # the report says how the run ran, with the gains the servo nodes themselves logged
+    text = report.read_text()
+    assert "## The run" in text and "ddarm launch: layout composed, lockstep" in text, text[:1500]
+    logged = re.search(
+        r"servo joint_6 ready: Kp (\S+) V/rad, Kv (\S+) V s/rad",
+        (launched.bag.parent / "logs" / "servos.log").read_text(),
+    )
+    assert f"joint_6 Kp {logged.group(1)} V/rad, Kv {logged.group(2)} V s/rad" in text
+    assert "noise: none" in text and "interrupted" not in text
+    import json
+
+    assert json.loads((launched.bag.parent / "metrics.json").read_text())["joint_6"]["settled"] is True
     assert (launched.bag.parent / "figures" / "arm.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the report's numbers are the metrics of the bag's tape (4 significant digits)
     values = dict(
@@ -590,6 +602,10 @@ def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, log + out
+    from ddarm_sim.analysis.run_header import RunFacts
+
+    facts = RunFacts.read(run_dir)
+    assert facts.interrupted and facts.exit_code == 130 and facts.layout == "composed"
     with AnyReader([run_dir / "bag"]) as reader:
         assert sum(1 for _ in reader.messages()) > 1000
     assert not processes_with(str(run_dir))

@@ -187,3 +187,7 @@ def test_the_first_trajectory_under_load_is_followed_from_its_announced_start_ti
     hold = math.radians(Q0_DEG[3])
     assert all(abs(followed[k] - hold) < 1e-9 for k in sorted(followed) if k < start)  # no step before it
     assert target[start + 50 - first] > hold  # and it moves after it
+    from ddarm_sim.analysis.report import analyze_bag
+
+    report = analyze_bag(run / "bag").read_text()  # the report names the trajectory it took
+    assert f"user trajectories: accepted trajectory of 1 points from tick {start} as reference 2" in report

@@ -179,6 +179,7 @@ def cmd_simulate(args) -> int:
     from ddarm_description.indirect_drive import select_arm
     from ddarm_description.params import load_arm_params
     from ddarm_sim.analysis.report import write_report
+    from ddarm_sim.analysis.run_header import header_lines
     from ddarm_sim.analysis.tape import BYTES_PER_ROW, HEAD_ROWS, TapeStream
     from ddarm_sim.runs.scenario import check_room, find_scenario, free_disk_bytes, load_scenario
     from ddarm_sim.runs.simulate import simulate
@@ -206,6 +207,7 @@ def cmd_simulate(args) -> int:
     out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
     _mark_latest(out)
     title = f"DDArm simulate: {scenario.name}"
+    header = header_lines(scenario, None, [], "ddarm simulate (in-process)")
     rows = scenario.num_ticks + 1
     if rows <= HEAD_ROWS:  # the whole tape in memory: tape.npz
         tape = simulate(scenario, params, progress=progress)
@@ -213,7 +215,8 @@ def cmd_simulate(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         _remove_streamed(out / "tape")
         tape.save(out / "tape.npz")
-        print(f"[simulate] tape {out / 'tape.npz'}; report {write_report(tape, out, title, scenario)}")
+        report = write_report(tape, out, title, scenario, header=header)
+        print(f"[simulate] tape {out / 'tape.npz'}; report {report}")
         return 0
     _remove_streamed(out / "tape")
     (out / "tape.npz").unlink(missing_ok=True)
@@ -236,6 +239,7 @@ def cmd_simulate(args) -> int:
         f"Metrics over the first {head_s:g} s ({result.head.num_rows} ticks); figures of "
         f"the whole run, every {result.stride}th tick; the whole tape: `Tape.open('tape')` "
         f"(one .npy per field, memory-mapped).",
+        header=header,
     )
     print(f"[simulate] tape {out / 'tape'} ({result.num_rows} rows, one .npy per field); report {report}")
     return 0

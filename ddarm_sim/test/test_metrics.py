@@ -93,3 +93,49 @@ def test_the_arm_s_picture_of_a_tape_with_holes_uses_the_nearest_complete_rows(t
     whole = frames_from_tape(tape(t, y, y), np.array([0.39]))
     assert np.array_equal(frames.arm[1], whole.arm[0])  # 0.45 s -> the row at 0.39 s
     assert keyframe_strip(holed, tmp_path / "arm.png", "holes", count=3).exists()
+
+
+def test_a_response_still_moving_when_the_run_ends_has_not_settled():
+    """A first-order response cut at 74 % of its step (t = 1.35 tau after it): measured
+    against its last sample it would seem to settle in 0.16 tau; it has not settled, so
+    no rise or settling time, and the delay is to 50 % of the target, tau ln 2."""
+    tau, start = 0.05, 0.1
+    end = start - tau * math.log(1 - 0.74)
+    t = np.arange(0, end, DT)
+    s = np.clip(t - start, 0, None)
+    y = 0.2 * (1 - np.exp(-s / tau))
+    m = step_metrics(tape(t, y, np.where(t >= start, 0.2, 0.0)), 0, start_s=start)
+    assert not m.settled
+    assert math.isnan(m.rise_time_s) and math.isnan(m.settling_time_s)
+    assert m.delay_time_s == pytest.approx(tau * math.log(2), abs=DT)
+    assert m.final_rad == pytest.approx(0.74 * 0.2, rel=1e-3) and m.target_rad == 0.2
+
+
+def test_a_response_at_rest_past_its_target_reports_the_overshoot_past_the_target():
+    """A critically damped response that comes to rest 18 % past a 10 deg target (1.8
+    deg): no overshoot past its own final value, 18 % past the target, settled, and a
+    steady-state error of -1.8 deg."""
+    wn, start = 40.0, 0.1
+    t = np.arange(0, 1.5, DT)
+    s = np.clip(t - start, 0, None)
+    target = math.radians(10.0)
+    y = 1.18 * target * (1 - (1 + wn * s) * np.exp(-wn * s))
+    m = step_metrics(tape(t, y, np.where(t >= start, target, 0.0)), 0, start_s=start)
+    assert m.settled
+    assert m.overshoot_fraction == pytest.approx(0.0, abs=1e-9)
+    assert m.overshoot_past_target_fraction == pytest.approx(0.18, abs=1e-3)
+    assert math.degrees(m.steady_state_error_rad) == pytest.approx(-1.8, abs=1e-3)
+
+
+def test_the_report_says_a_run_has_not_settled_in_words_and_in_json(tmp_path):
+    import json
+
+    from ddarm_sim.analysis.report import report_rows, write_metrics_json
+
+    tau, start = 0.05, 0.1
+    t = np.arange(0, start + 0.05, 1e-3)
+    y = 0.2 * (1 - np.exp(-np.clip(t - start, 0, None) / tau))
+    rows = report_rows(tape(t, y, np.where(t >= start, 0.2, 0.0)))
+    write_metrics_json(rows, tmp_path / "metrics.json")
+    metrics = json.loads((tmp_path / "metrics.json").read_text())["joint_1"]
+    assert metrics["settled"] is False and metrics["settling_time_ms"] is None and metrics["target_deg"] > 11

@@ -1,9 +1,15 @@
 """Metrics of a run, as pure functions over a Tape (section 5.2, 6.2, 7.1).
 
-Step responses (5.2), all against the response's final value y_f (its last sample), as
-the paper defines them: delay time to 50 % of y_f, rise time from 10 % to 90 % of y_f,
-settling time to within 5 % of y_f for good, overshoot past y_f as a fraction of the
-response's change; the steady-state error is the commanded target minus y_f.
+Step responses (5.2) know their commanded target r_f (the reference's last value) and
+the response's final value y_f (its last sample). A response has settled unless the run
+ended while it was still on its way: outside the 5 % band of the step around r_f and
+moving towards r_f fast enough to cover that band in the time it has had (then its last
+sample is no final value). Settled, its times are the paper's, against
+y_f: delay time to 50 % of y_f, rise time from 10 % to 90 % of y_f, settling time to
+within 5 % of y_f for good (a response at rest away from the target keeps them, with its
+steady-state error beside them). Not settled, there is no rise or settling time to give
+(NaN) and the delay time is to 50 % of r_f. Overshoot is given both ways: past y_f (the paper's) and
+past r_f, each as a fraction of the step; the steady-state error is r_f - y_f.
 Tracking (6.2): RMS and maximum error, and for a sinusoidal reference the offset,
 amplitude ratio and phase lag of the response's fundamental (least squares on
 sin/cos at the reference frequency).
@@ -18,6 +24,9 @@ import numpy as np
 
 from ddarm_sim.analysis.tape import Tape
 
+#: the settling band, a fraction of the response's change (5.2, "within 5 %")
+SETTLING_BAND = 0.05
+
 
 def moving_joints(tape: Tape) -> list[int]:
     """The joints whose reference moves during the run."""
@@ -31,9 +40,13 @@ class StepMetrics:
     delay_time_s: float  # to 50 % (5.2)
     rise_time_s: float  # 10 % -> 90 %
     settling_time_s: float  # last exit from the +-5 % band (5.2)
-    overshoot_fraction: float
+    overshoot_fraction: float  # past the final value y_f (the paper's)
     steady_state_error_rad: float
     peak_speed_rad_s: float
+    target_rad: float = math.nan  # r_f, the commanded final value
+    final_rad: float = math.nan  # y_f, the response's last sample
+    overshoot_past_target_fraction: float = 0.0
+    settled: bool = True  # the run did not end with the response on its way to r_f
 
 
 def step_metrics(tape: Tape, joint: int, start_s: float, use_truth: bool = True) -> StepMetrics:
@@ -41,11 +54,21 @@ def step_metrics(tape: Tape, joint: int, start_s: float, use_truth: bool = True)
     y = (tape.true_position if use_truth else tape.position)[:, joint]
     r = tape.reference_position[:, joint]
     k0 = int(np.searchsorted(t, start_s - 1e-12))
-    y0, target = y[max(k0 - 1, 0)], r[-1]
+    y0, target, final = y[max(k0 - 1, 0)], r[-1], y[-1]
     step = target - y0
-    x = (y - y0) / (y[-1] - y0)  # normalised to the final value: x_f = 1
     after = t >= start_s
-    ts, xs = t[after] - start_s, x[after]
+    ts = t[after] - start_s
+    v_end = float(tape.true_velocity[-1, joint])
+    sign = math.copysign(1.0, step)
+    towards_target = max(v_end * math.copysign(1.0, target - final), 0.0)
+    settled = bool(_settled(target, final, step, towards_target, float(ts[-1])))
+    x = (y - y0) / ((final if settled else target) - y0)  # x_f = 1, or x = 1 at the target
+    xs = x[after]
+    past_target = float(max(((y[after] - target) * sign).max() / abs(step), 0.0)) if step else 0.0
+    if settled:  # the paper's: past y_f, as a fraction of the response's change
+        overshoot = float(max(xs.max() - 1.0, 0.0))
+    else:
+        overshoot = float(max(((y[after] - final) * sign).max() / abs(step), 0.0)) if step else 0.0
 
     def first_cross(level: float) -> float:
         k = np.flatnonzero(xs >= level)
@@ -56,19 +79,32 @@ def step_metrics(tape: Tape, joint: int, start_s: float, use_truth: bool = True)
             return 0.0
         return ts[i - 1] + (level - xs[i - 1]) / (xs[i] - xs[i - 1]) * (ts[i] - ts[i - 1])
 
-    outside = np.flatnonzero(np.abs(xs - 1.0) > 0.05)
+    outside = np.flatnonzero(np.abs(xs - 1.0) > SETTLING_BAND)
     settling = (
         ts[outside[-1] + 1] if outside.size and outside[-1] + 1 < ts.size else (math.nan if outside.size else 0.0)
     )
     return StepMetrics(
         step_rad=float(step),
         delay_time_s=first_cross(0.5),
-        rise_time_s=first_cross(0.9) - first_cross(0.1),
-        settling_time_s=float(settling),
-        overshoot_fraction=float(max(xs.max() - 1.0, 0.0)),
-        steady_state_error_rad=float(target - y[-1]),
+        rise_time_s=first_cross(0.9) - first_cross(0.1) if settled else math.nan,
+        settling_time_s=float(settling) if settled else math.nan,
+        overshoot_fraction=overshoot,
+        steady_state_error_rad=float(target - final),
         peak_speed_rad_s=float(np.abs(tape.true_velocity[after, joint]).max()),
+        target_rad=float(target),
+        final_rad=float(final),
+        overshoot_past_target_fraction=past_target,
+        settled=settled,
     )
+
+
+def _settled(target: float, final: float, step: float, speed_to_target: float, elapsed_s: float) -> bool:
+    """Whether the run's last sample is a final value: the response is within the
+    settling band of the target, or no longer on its way there (moving towards it at a
+    speed that would not cover the band in the time the response has had so far)."""
+    if abs(target - final) <= SETTLING_BAND * abs(step):
+        return True
+    return speed_to_target * elapsed_s <= SETTLING_BAND * abs(step)
 
 
 @dataclass(frozen=True)

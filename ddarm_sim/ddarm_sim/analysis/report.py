@@ -162,14 +162,18 @@ def report_rows(tape: Tape, scenario=None) -> list[tuple[str, dict]]:
         r = tape.reference_position[:, j]
         jumps = np.flatnonzero(np.abs(np.diff(r)) > 1e-6 * (1 + np.abs(r[:-1])))
         smooth = np.abs(tape.reference_velocity[:, j]).max() > 0
-        m: dict[str, float] = {}
+        m: dict[str, float | bool] = {}
         if not smooth and jumps.size:
             sm = step_metrics(tape, j, start_s=float(tape.time_s[jumps[0] + 1]))
             m.update(
+                settled=sm.settled,
+                target_deg=math.degrees(sm.target_rad),
+                final_deg=math.degrees(sm.final_rad),
                 delay_time_ms=sm.delay_time_s * 1e3,
                 rise_time_ms=sm.rise_time_s * 1e3,
                 settling_time_ms=sm.settling_time_s * 1e3,
                 overshoot_pct=sm.overshoot_fraction * 100,
+                overshoot_past_target_pct=sm.overshoot_past_target_fraction * 100,
                 steady_state_error_deg=math.degrees(sm.steady_state_error_rad),
             )
         freq = _sinusoid_frequency(scenario, j)
@@ -199,10 +203,17 @@ def _sinusoid_frequency(scenario, j: int) -> float | None:
 
 
 def write_report(
-    tape: Tape, out_dir: Path, title: str, scenario=None, figures_tape: Tape | None = None, note: str = ""
+    tape: Tape,
+    out_dir: Path,
+    title: str,
+    scenario=None,
+    figures_tape: Tape | None = None,
+    note: str = "",
+    header: list[str] | None = None,
 ) -> Path:
-    """report.md and its figures: metrics over ``tape``, figures of ``figures_tape`` (by
-    default the same; a long run's decimated copy), ``note`` said under the title."""
+    """report.md, metrics.json and the figures: metrics over ``tape``, figures of
+    ``figures_tape`` (by default the same; a long run's decimated copy), ``note`` said under
+    the title, then ``header`` (the run: ``run_header.header_lines``)."""
     from ddarm_sim.analysis.animation import keyframe_strip
     from ddarm_sim.analysis.figures import run_figures
 
@@ -214,18 +225,61 @@ def write_report(
     lines = [f"# {title}", "", f"{tape.num_rows} ticks, {tape.time_s[-1]:.3f} s simulated.", ""]
     if note:
         lines[2:3] = [note]
+    lines += header or []
+    if any("settled" in m for _, m in rows):
+        lines += [STEP_METRICS_NOTE, ""]
     for name, m in rows:
         lines.append(f"## {name}")
         lines.append("")
+        if m.get("settled") is False:
+            lines += [
+                f"**Not settled**: the run ends with the response at {m['final_deg']:.4g} deg, still "
+                f"moving towards the target {m['target_deg']:.4g} deg: no rise or settling time.",
+                "",
+            ]
         lines.append("| metric | value |")
         lines.append("|---|---|")
-        lines += [f"| {k} | {v:.4g} |" for k, v in m.items()]
+        lines += [f"| {k} | {format_cell(v)} |" for k, v in m.items()]
         lines.append("")
     lines.append("## Figures")
     lines += [f"![{f.stem}](figures/{f.name})" for f in figures]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
+    write_metrics_json(rows, out_dir / "metrics.json")
     return path
+
+
+#: what the report says of its step metrics (analysis/metrics.py holds the definitions)
+STEP_METRICS_NOTE = (
+    "Step metrics: `target_deg` is the commanded final value, `final_deg` the response's last sample. "
+    "A settled response's times are the paper's (5.2), against its final value; a response that has "
+    "not settled has no rise or settling time. `overshoot_pct` is past the final value, "
+    "`overshoot_past_target_pct` past the target, each a percentage of the step."
+)
+
+
+def format_cell(value: float | bool) -> str:
+    """A metric in a report's table: 4 significant digits, yes/no, - for none."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return "-" if math.isnan(value) else f"{value:.4g}"
+
+
+def metrics_json(data) -> str:
+    """Metrics (nested dicts) as JSON for scripts, NaN as null."""
+    import json
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        return None if isinstance(v, float) and math.isnan(v) else v
+
+    return json.dumps(clean(data), indent=2) + "\n"
+
+
+def write_metrics_json(rows: list[tuple[str, dict]], path: Path) -> None:
+    """The report's metrics beside it: {joint: {metric: value}}."""
+    path.write_text(metrics_json(dict(rows)))
 
 
 def analyze_bag(
@@ -274,12 +328,17 @@ def analyze_bag(
             f"The bag is truncated (its recorder was killed?): {tape.num_rows} ticks{planned} are in it; "
             f"the rest is lost."
         )
+    from ddarm_sim.analysis.run_header import RunFacts, accepted_trajectories, header_lines
+
+    facts = RunFacts.read(Path(bag).parent)
+    ran = "ddarm launch" if facts is not None else "a recorded run"
     return write_report(
         tape,
         Path(bag).parent,
         f"DDArm run: {scenario.name if scenario else Path(bag).name}",
         scenario,
         note=" ".join(notes),
+        header=header_lines(scenario, facts, accepted_trajectories(bag_file), ran),
     )
 
 

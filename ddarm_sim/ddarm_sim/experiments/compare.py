@@ -16,7 +16,7 @@ import numpy as np
 
 from ddarm_sim.analysis.figures import pyplot
 from ddarm_sim.analysis.metrics import moving_joints
-from ddarm_sim.analysis.report import report_rows
+from ddarm_sim.analysis.report import STEP_METRICS_NOTE, format_cell, metrics_json, report_rows
 from ddarm_sim.analysis.tape import Tape
 from ddarm_sim.runs.scenario import ControllerChoice, Scenario, check_controllers
 from ddarm_sim.runs.simulate import simulate
@@ -64,12 +64,14 @@ def compare(scenario: Scenario, controllers: list[str], out_dir: Path, progress=
         ]
         for metric in first[joint]:
             values = [rows[c].get(joint, {}).get(metric, float("nan")) for c in controllers]
-            lines.append(f"| {metric} | " + " | ".join(f"{v:.4g}" for v in values) + " |")
+            lines.append(f"| {metric} | " + " | ".join(format_cell(v) for v in values) + " |")
         lines.append("")
     lines += ["## Figures", f"![compare](figures/{figure.name})", ""]
+    if any("settled" in m for r in rows.values() for m in r.values()):
+        lines[7:7] = [STEP_METRICS_NOTE, ""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines))
-    return path
+    (out_dir / "metrics.json").write_text(metrics_json(rows))
 
 
 def overlay_figure(tapes: dict[str, Tape], path: Path, title: str) -> Path:

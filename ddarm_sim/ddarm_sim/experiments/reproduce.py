@@ -217,6 +217,8 @@ def figure_feedforward(tapes: dict, path: Path) -> Path:
     axes[0, 0].legend()
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("joint 4 position (deg)")
     fig.suptitle("Fig. 12: feedforward compensation, joint 4 (through the ROS graph)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)

@@ -11,23 +11,24 @@ launch's process-output event handlers do. What the launcher acts on: start the 
 nodes once the recorder is ready, start the stall clock once the plant runs, show and
 watch the simulated time's progress.
 """
+
 from __future__ import annotations
 
 import re
 import threading
 import time
-from typing import Callable
+from collections.abc import Callable
 
-RECORDER_READY = "recorder ready"          # the recorder's subscriptions exist: start the others
-RECORDER_CLOSED = "recorder closed"        # the bag is closed; the rest of the line: tick coverage
+RECORDER_READY = "recorder ready"  # the recorder's subscriptions exist: start the others
+RECORDER_CLOSED = "recorder closed"  # the bag is closed; the rest of the line: tick coverage
 #: how the recorder's latched status on /ddarm/recorder/status begins once it has had a
 #: message of every ``ready_topics`` topic: the plant and the state publisher wait for it
 RECORDING = "recording"
-GRAPH_READY = "graph ready"                # the plant runs from tick 0
-HOLDING = "holding tick 0"                 # the plant waits for the graph (what for follows)
-CANNOT_START = "cannot start"              # the plant gave up waiting
-FINISHED = "finished at tick"              # the plant's closing status
-PROGRESS = "progress: t ="                 # each progress_period_s of simulated time
+GRAPH_READY = "graph ready"  # the plant runs from tick 0
+HOLDING = "holding tick 0"  # the plant waits for the graph (what for follows)
+CANNOT_START = "cannot start"  # the plant gave up waiting
+FINISHED = "finished at tick"  # the plant's closing status
+PROGRESS = "progress: t ="  # each progress_period_s of simulated time
 
 
 def says_recording(status) -> bool:
@@ -35,18 +36,30 @@ def says_recording(status) -> bool:
     return any(st.message.startswith(RECORDING) for st in status.status)
 
 
-def finished_line(tick: int, time_s: float, resends: int, holds: int, stalls: int, extra: str,
-                  p50_ms: float, p99_ms: float, cpu_s: float) -> str:
+def finished_line(
+    tick: int,
+    time_s: float,
+    resends: int,
+    holds: int,
+    stalls: int,
+    extra: str,
+    p50_ms: float,
+    p99_ms: float,
+    cpu_s: float,
+) -> str:
     """The plant's closing status (read back by ``finished_values``)."""
-    return (f"{FINISHED} {tick} ({time_s:g} s simulated), {resends} re-sends, {holds} holds for "
-            f"the recorder, {stalls} plant stalls excused{extra}, tick wall p50 {p50_ms:.3f} ms "
-            f"p99 {p99_ms:.3f} ms, cpu {cpu_s:.2f} s")
+    return (
+        f"{FINISHED} {tick} ({time_s:g} s simulated), {resends} re-sends, {holds} holds for "
+        f"the recorder, {stalls} plant stalls excused{extra}, tick wall p50 {p50_ms:.3f} ms "
+        f"p99 {p99_ms:.3f} ms, cpu {cpu_s:.2f} s"
+    )
 
 
 _FINISHED_VALUES = re.compile(
     r"(?P<tick>\d+) \((?P<time_s>[\d.e+-]+) s simulated\), (?P<resends>\d+) re-sends, (?P<holds>\d+) holds "
     r"for the recorder, (?P<stalls>\d+) plant stalls excused.*tick wall p50 (?P<p50_ms>[\d.]+|nan) ms "
-    r"p99 (?P<p99_ms>[\d.]+|nan) ms, cpu (?P<cpu_s>[\d.]+) s")
+    r"p99 (?P<p99_ms>[\d.]+|nan) ms, cpu (?P<cpu_s>[\d.]+) s"
+)
 
 
 def finished_values(line: str) -> dict[str, float] | None:
@@ -90,7 +103,7 @@ class RunEvents:
 
     def hear(self, source: str, message: str) -> None:
         """One status message, or log line, of ``source`` ("recorder" or "plant")."""
-        message = message.split("]: ", 1)[-1]          # a log line: its message
+        message = message.split("]: ", 1)[-1]  # a log line: its message
         if source == "recorder" and message.startswith((RECORDER_READY, RECORDING)):
             self.recorder_ready.set()
         elif source == "plant":

@@ -19,6 +19,7 @@ SIGTERM and SIGHUP stop every node (SIGINT, then SIGTERM, then SIGKILL, on one d
 and the launcher exits 128 + the signal's number; if the launcher itself is killed, each
 node gets SIGTERM from the kernel (a parent-death signal) and the recorder closes its bag.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,30 +27,37 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Literal, get_args
+from typing import Literal, get_args
 
 import yaml
 
 from ddarm_description.errors import DDArmError
 from ddarm_description.params import load_arm_params
-
-from ddarm_sim.runs.scenario import Scenario, check_room, free_disk_bytes, load_scenario
+from ddarm_sim.analysis.run_header import RunFacts
 from ddarm_sim.runs import announce
-from ddarm_sim.runs.simulate import plant_config
 from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env, stop_all
+from ddarm_sim.runs.scenario import Scenario, check_room, free_disk_bytes, load_scenario
+from ddarm_sim.runs.simulate import plant_config
 
 #: the graph's topics and types, recorded from the start (the recorder subscribes first)
 GRAPH_TOPICS = [
-    "/clock:rosgraph_msgs/msg/Clock", "/joint_states:sensor_msgs/msg/JointState",
-    "/ddarm/ground_truth:ddarm_msgs/msg/ArmState", "/ddarm/drive_state:ddarm_msgs/msg/DriveState",
+    "/clock:rosgraph_msgs/msg/Clock",
+    "/joint_states:sensor_msgs/msg/JointState",
+    "/ddarm/ground_truth:ddarm_msgs/msg/ArmState",
+    "/ddarm/drive_state:ddarm_msgs/msg/DriveState",
     "/ddarm/reference:ddarm_msgs/msg/SampledTrajectory",
     "/ddarm/feedforward:ddarm_msgs/msg/FeedforwardTorque",
-    "/robot_description:std_msgs/msg/String", "/tf_static:tf2_msgs/msg/TFMessage", "/tf:tf2_msgs/msg/TFMessage",
+    "/robot_description:std_msgs/msg/String",
+    "/tf_static:tf2_msgs/msg/TFMessage",
+    "/tf:tf2_msgs/msg/TFMessage",
     *[f"/ddarm/joint_{i}/command:ddarm_msgs/msg/JointCommand" for i in range(1, 7)],
-    *[f"/ddarm/{n}/status:diagnostic_msgs/msg/DiagnosticArray" for n in
-      ("plant", "feedforward", "trajectory", "state_publisher", *[f"servo_joint_{i}" for i in range(1, 7)])],
+    *[
+        f"/ddarm/{n}/status:diagnostic_msgs/msg/DiagnosticArray"
+        for n in ("plant", "feedforward", "trajectory", "state_publisher", *[f"servo_joint_{i}" for i in range(1, 7)])
+    ],
 ]
 
 
@@ -71,12 +79,16 @@ RECORDER_WINDOW_TICKS = 25
 #: how the graph's nodes are laid out in processes (ddarm_sim/README.md, "Layouts")
 Layout = Literal["container", "composed", "separate"]
 LAYOUTS: tuple[str, ...] = get_args(Layout)
-LAYOUT_WORDS = {"container": "every node in one process (container)", "composed": "servos composed",
-                "separate": "one process per servo"}
+LAYOUT_WORDS = {
+    "container": "every node in one process (container)",
+    "composed": "servos composed",
+    "separate": "one process per servo",
+}
 
 
-def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
-                    layout: Layout = "composed", external: tuple[str, ...] = ()) -> dict[str, dict]:
+def node_parameters(
+    s: Scenario, scenario_path: Path, bag: Path | None, layout: Layout = "composed", external: tuple[str, ...] = ()
+) -> dict[str, dict]:
     """Per-node parameters (a ROS 2 params file) from the scenario. ``layout`` (LAYOUTS):
     "composed", the servos run as one process (``servos``), which subscribes to
     /joint_states once; "separate", one process per servo node; "container", every node
@@ -97,62 +109,104 @@ def node_parameters(s: Scenario, scenario_path: Path, bag: Path | None,
         raise ValueError(f"joints {taken} are both external and the scenario's controllers'")
     rate = float(s.control_rate_hz)
     d = s.disturbance
-    cfg = plant_config(s)              # the one scenario -> PlantConfig (simulate uses it too)
+    cfg = plant_config(s)  # the one scenario -> PlantConfig (simulate uses it too)
     plant = {
-        "control_rate_hz": rate, "initial_position": s.q0.tolist(), "payload_kg": cfg.payload_kg,
-        "gravity": cfg.gravity, "friction": cfg.friction,
-        "locked_joints": list(cfg.locked_joints), "duration_s": s.duration_s,
+        "control_rate_hz": rate,
+        "initial_position": s.q0.tolist(),
+        "payload_kg": cfg.payload_kg,
+        "gravity": cfg.gravity,
+        "friction": cfg.friction,
+        "locked_joints": list(cfg.locked_joints),
+        "duration_s": s.duration_s,
         "seed": None if cfg.seed is None else int(cfg.seed),
         "velocity_noise_sd": list(cfg.velocity_noise_sd_rad_s or (0.0,) * 6),
         "torque_noise_sd": list(cfg.torque_noise_sd_nm or (0.0,) * 6),
         # DDArm's own subscribers of /joint_states; an external controller is waited for by
         # its commands (the recorder's ready topics include them, the lockstep's tick 0 too)
         "min_subscribers": ((1 if composed else len(own)) if own else 0) + len(s.controllers) + (1 if bag else 0),
-        "wait_for_recorder": bag is not None, "arm": s.arm, "external_joints": list(external),
+        "wait_for_recorder": bag is not None,
+        "arm": s.arm,
+        "external_joints": list(external),
         # in a container the recorder writes each message as it is published: nothing to wait for
         "recorder_window_ticks": RECORDER_WINDOW_TICKS if bag is not None and layout != "container" else 0,
     }
     if d is not None:
-        plant.update(disturbance_frame=d.frame, disturbance_point=list(d.point_m),
-                     disturbance_force=list(d.force_n), disturbance_torque=list(d.joint_torque_nm),
-                     disturbance_start_s=d.start_s)
-    params = {"plant": plant,
-              "feedforward": {"components": s.feedforward.components, "payload_kg": s.feedforward.payload_kg,
-                              "arm": s.arm},
-              "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate, "arm": s.arm},
-              "state_publisher": {"control_rate_hz": rate, "wait_for_recorder": bag is not None,
-                                  "period_ticks": max(1, round(rate / STATE_PUBLISHER_RATE_HZ))}}
+        plant.update(
+            disturbance_frame=d.frame,
+            disturbance_point=list(d.point_m),
+            disturbance_force=list(d.force_n),
+            disturbance_torque=list(d.joint_torque_nm),
+            disturbance_start_s=d.start_s,
+        )
+    params = {
+        "plant": plant,
+        "feedforward": {"components": s.feedforward.components, "payload_kg": s.feedforward.payload_kg, "arm": s.arm},
+        "trajectory": {"scenario": str(scenario_path.resolve()), "control_rate_hz": rate, "arm": s.arm},
+        "state_publisher": {
+            "control_rate_hz": rate,
+            "wait_for_recorder": bag is not None,
+            "period_ticks": max(1, round(rate / STATE_PUBLISHER_RATE_HZ)),
+        },
+    }
     if composed and own:
         params["servos"] = {"joints": own}
     for name, c in controller_nodes(s):
-        params[name] = {"class_path": c.class_path, "joints": list(c.joints), "options": json.dumps(c.options),
-                        "arm": s.arm, "control_rate_hz": rate, "design_configuration": s.q_design.tolist()}
+        params[name] = {
+            "class_path": c.class_path,
+            "joints": list(c.joints),
+            "options": json.dumps(c.options),
+            "arm": s.arm,
+            "control_rate_hz": rate,
+            "design_configuration": s.q_design.tolist(),
+        }
     for joint in own:
         c = s.controller.joints.get(joint)
         params[f"servo_{joint}"] = {
-            "joint": joint, "control_rate_hz": rate, "damping_factor": s.controller.damping_for(joint),
+            "joint": joint,
+            "control_rate_hz": rate,
+            "damping_factor": s.controller.damping_for(joint),
             "kp": None if c is None else c.kp_v_per_rad,
             "kv": None if c is None else c.kv_v_s_per_rad,
             "brake": True if c is None else c.brake,
             "lag_compensator": False if c is None else c.lag_compensator,
-            "design_configuration": s.q_design.tolist(), "model_payload_kg": s.feedforward.payload_kg,
-            "arm": s.arm}
+            "design_configuration": s.q_design.tolist(),
+            "model_payload_kg": s.feedforward.payload_kg,
+            "arm": s.arm,
+        }
     if layout == "container":
-        params["container"] = {"nodes": [*(["recorder"] if bag is not None else []), "trajectory",
-                                         "state_publisher", "feedforward", *(["servos"] if own else []),
-                                         *(name for name, _ in controller_nodes(s)), "plant"]}
+        params["container"] = {
+            "nodes": [
+                *(["recorder"] if bag is not None else []),
+                "trajectory",
+                "state_publisher",
+                "feedforward",
+                *(["servos"] if own else []),
+                *(name for name, _ in controller_nodes(s)),
+                "plant",
+            ]
+        }
     if bag is not None:
-        per_tick = ["/clock", "/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state",
-                    *[f"/ddarm/{j}/command" for j in arm.joint_names]]
-        params["recorder"] = {"output": str(bag), "topics": GRAPH_TOPICS, "all_topics": True, "sim_time": True,
-                              "tick_period_s": 1.0 / rate, "tick_topics": per_tick,
-                              # the run starts once each of these has reached the recorder: the
-                              # per-tick topics, the latched reference and feedforward (which
-                              # a later reference would replace before a slow discovery got it)
-                              # and /tf (every Nth tick: the bag has it from tick 0)
-                              "ready_topics": [*per_tick, "/ddarm/reference", "/ddarm/feedforward", "/tf"]}
-    params = {node: {k: v for k, v in values.items() if v is not None and v != []}
-              for node, values in params.items()}
+        per_tick = [
+            "/clock",
+            "/joint_states",
+            "/ddarm/ground_truth",
+            "/ddarm/drive_state",
+            *[f"/ddarm/{j}/command" for j in arm.joint_names],
+        ]
+        params["recorder"] = {
+            "output": str(bag),
+            "topics": GRAPH_TOPICS,
+            "all_topics": True,
+            "sim_time": True,
+            "tick_period_s": 1.0 / rate,
+            "tick_topics": per_tick,
+            # the run starts once each of these has reached the recorder: the
+            # per-tick topics, the latched reference and feedforward (which
+            # a later reference would replace before a slow discovery got it)
+            # and /tf (every Nth tick: the bag has it from tick 0)
+            "ready_topics": [*per_tick, "/ddarm/reference", "/ddarm/feedforward", "/tf"],
+        }
+    params = {node: {k: v for k, v in values.items() if v is not None and v != []} for node, values in params.items()}
     check_against_declarations(params)
     return params
 
@@ -162,10 +216,14 @@ def record_servo_states(params: dict[str, dict]) -> None:
     subscribes to its /ddarm/<joint>/servo_state from the start, counts it as a per-tick
     topic and waits for it before it says recording (the plant holds tick 0 until then),
     so the bag has it from tick 0."""
-    from ddarm_control.nodes.common import servo_state_topic      # rclpy's types: imported on use
+    from ddarm_control.nodes.common import servo_state_topic  # rclpy's types: imported on use
+
     recorder = params.get("recorder")
-    topics = [servo_state_topic(node.removeprefix("servo_")) for node, values in params.items()
-              if node.startswith("servo_joint_") and values.get("publish_servo_state")]
+    topics = [
+        servo_state_topic(node.removeprefix("servo_"))
+        for node, values in params.items()
+        if node.startswith("servo_joint_") and values.get("publish_servo_state")
+    ]
     if recorder is None or not topics:
         return
     recorder["topics"] = [*recorder["topics"], *(f"{t}:ddarm_msgs/msg/ServoState" for t in topics)]
@@ -188,10 +246,18 @@ def node_declarations() -> dict[str, list]:
     declares: the one table of them (the launcher's check, the docs' parameter table)."""
     from ddarm_control.nodes import controller_node, feedforward_node, servo_node, trajectory_node
     from ddarm_sim.nodes import container_node, plant_node, recorder_node, state_publisher_node
-    return {"container": container_node.PARAMETERS, "plant": plant_node.PARAMETERS,
-            "servo_joint_i": servo_node.PARAMETERS, "servos": servo_node.COMPOSED_PARAMETERS, "controller_i": controller_node.PARAMETERS,
-            "feedforward": feedforward_node.PARAMETERS, "trajectory": trajectory_node.PARAMETERS,
-            "recorder": recorder_node.PARAMETERS, "state_publisher": state_publisher_node.PARAMETERS}
+
+    return {
+        "container": container_node.PARAMETERS,
+        "plant": plant_node.PARAMETERS,
+        "servo_joint_i": servo_node.PARAMETERS,
+        "servos": servo_node.COMPOSED_PARAMETERS,
+        "controller_i": controller_node.PARAMETERS,
+        "feedforward": feedforward_node.PARAMETERS,
+        "trajectory": trajectory_node.PARAMETERS,
+        "recorder": recorder_node.PARAMETERS,
+        "state_publisher": state_publisher_node.PARAMETERS,
+    }
 
 
 def check_against_declarations(params: dict[str, dict]) -> None:
@@ -199,8 +265,13 @@ def check_against_declarations(params: dict[str, dict]) -> None:
     a misspelt one silently)."""
     declared = node_declarations()
     for node, values in params.items():
-        kind = ("servo_joint_i" if node.startswith("servo_joint_") else
-                "controller_i" if node.startswith("controller_") else node)
+        kind = (
+            "servo_joint_i"
+            if node.startswith("servo_joint_")
+            else "controller_i"
+            if node.startswith("controller_")
+            else node
+        )
         names = {p.name for p in declared.get(kind, [])}
         unknown = sorted(set(values) - names)
         if unknown:
@@ -239,19 +310,31 @@ class LaunchResult:
     failed_node: str | None
     wall_time_s: float
     domain_id: int
-    cpu_s: dict[str, float | None] | None = None   # CPU time of each process (rusage when reaped)
-    recorder_coverage: str = ""                # the recorder's closing word on the per-tick topics
-    plant_summary: str = ""                    # the plant's closing status (realtime: command freshness)
+    cpu_s: dict[str, float | None] | None = None  # CPU time of each process (rusage when reaped)
+    recorder_coverage: str = ""  # the recorder's closing word on the per-tick topics
+    plant_summary: str = ""  # the plant's closing status (realtime: command freshness)
 
 
 class Launcher:
-    def __init__(self, scenario_path: Path, run_dir: Path, *, layout: Layout = "composed", record: bool = True,
-                 domain_id: int | None = None, localhost_only: bool = True, quiet: bool = False,
-                 out=sys.stdout, command_prefix: dict[str, list[str]] | None = None,
-                 stall_timeout_s: float = STALL_TIMEOUT_S, external: tuple[str, ...] = (),
-                 startup_timeout_s: float | None = None, realtime: bool = False,
-                 node_params: dict[str, dict] | None = None,
-                 check_progress: Callable[[int, int], None] | None = None) -> None:
+    def __init__(
+        self,
+        scenario_path: Path,
+        run_dir: Path,
+        *,
+        layout: Layout = "composed",
+        record: bool = True,
+        domain_id: int | None = None,
+        localhost_only: bool = True,
+        quiet: bool = False,
+        out=sys.stdout,
+        command_prefix: dict[str, list[str]] | None = None,
+        stall_timeout_s: float = STALL_TIMEOUT_S,
+        external: tuple[str, ...] = (),
+        startup_timeout_s: float | None = None,
+        realtime: bool = False,
+        node_params: dict[str, dict] | None = None,
+        check_progress: Callable[[int, int], None] | None = None,
+    ) -> None:
         """``layout``: one of LAYOUTS (node_parameters). ``node_params``: node -> parameters
         set over the scenario's (e.g. ``{"plant": {"qos": "reliable"}}``; checked against the
         nodes' declarations like every parameter). ``command_prefix``: per process name
@@ -268,9 +351,10 @@ class Launcher:
         self.scenario_path = Path(scenario_path)
         self.run_dir = Path(run_dir)
         self.bag = self.run_dir / "bag" if record else None
-        if self.bag is not None and self.bag.exists():        # the recorder would refuse it
-            raise RunExists(f"{self.bag} exists: a run directory holds one run's bag "
-                            "(choose another --run-dir, or remove it)")
+        if self.bag is not None and self.bag.exists():  # the recorder would refuse it
+            raise RunExists(
+                f"{self.bag} exists: a run directory holds one run's bag (choose another --run-dir, or remove it)"
+            )
         # errors before any process starts; the bag's room before the reference is checked
         self.scenario = load_scenario(self.scenario_path, room=self._bag_room, progress=check_progress)
         if layout not in LAYOUTS:
@@ -282,7 +366,7 @@ class Launcher:
         self.startup_timeout_s = startup_timeout_s
         self.realtime = realtime
         self.node_params = node_params or {}
-        self.lease = claim_domain() if domain_id is None else None     # released when the run ends
+        self.lease = claim_domain() if domain_id is None else None  # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
         self.localhost_only = localhost_only
         self.env = graph_env(self.domain_id, localhost_only)
@@ -298,7 +382,8 @@ class Launcher:
         # what the run's recorder and plant say: from their latched statuses, or (a command
         # prefix runs them where the launcher has no view of DDS) from their logs' lines
         self.events = announce.RunEvents(
-            on_progress=lambda t: self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s"))
+            on_progress=lambda t: self._say(f"[launch] simulated {t} / {self.scenario.duration_s:g} s")
+        )
         self.events_from_logs = bool(self.command_prefix)
 
     def _say(self, text: str) -> None:
@@ -306,8 +391,14 @@ class Launcher:
             print(text, file=self.out, flush=True)
 
     def _start(self, package: str, executable: str, name: str, extra: list[str], params_file: Path) -> None:
-        argv = [*self.command_prefix.get(name, []), str(executable_path(package, executable)),
-                "--ros-args", "--params-file", str(params_file), *extra]
+        argv = [
+            *self.command_prefix.get(name, []),
+            str(executable_path(package, executable)),
+            "--ros-args",
+            "--params-file",
+            str(params_file),
+            *extra,
+        ]
         proc = GraphProcess(argv, self.env, self.run_dir / "logs" / f"{name}.log", name)
         self.procs.append(proc)
         threading.Thread(target=self._follow, args=(proc,), daemon=True).start()
@@ -322,7 +413,7 @@ class Launcher:
                 with open(proc.log_path, "rb") as f:
                     f.seek(pos)
                     chunk = f.read()
-            except OSError:             # not written yet, or the run directory is gone
+            except OSError:  # not written yet, or the run directory is gone
                 if not proc.alive():
                     return
                 time.sleep(0.1)
@@ -337,8 +428,8 @@ class Launcher:
                     for source in SPEAKERS.get(proc.name, ()):
                         self.events.hear(source, line)
                 if announce.PROGRESS in line:
-                    continue                        # shown as the events have it
-                if announce.HOLDING in line or announce.CANNOT_START in line:   # what the start waits for
+                    continue  # shown as the events have it
+                if announce.HOLDING in line or announce.CANNOT_START in line:  # what the start waits for
                     self._say(f"[{proc.name}] " + line.split("]: ", 1)[-1])
                 elif not self.quiet:
                     self._say(f"[{proc.name}] {line}")
@@ -348,8 +439,14 @@ class Launcher:
 
     def _bag_room(self, scenario: Scenario, source: str) -> None:
         if self.bag is not None:
-            check_room(scenario, source, BAG_BYTES_PER_TICK, f"its bag, written to {self.bag},",
-                       available=free_disk_bytes(self.run_dir), resource="disk")
+            check_room(
+                scenario,
+                source,
+                BAG_BYTES_PER_TICK,
+                f"its bag, written to {self.bag},",
+                available=free_disk_bytes(self.run_dir),
+                resource="disk",
+            )
 
     def run(self) -> LaunchResult:
         t0 = time.monotonic()
@@ -362,13 +459,18 @@ class Launcher:
         if self.startup_timeout_s is not None:
             params["plant"]["startup_timeout_s"] = float(self.startup_timeout_s)
         if self.realtime:
-            params["plant"]["mode"] = "realtime"            # no flow control: the wall clock leads
+            params["plant"]["mode"] = "realtime"  # no flow control: the wall clock leads
             params["plant"].pop("recorder_window_ticks", None)
         pfile = self.run_dir / "params.yaml"
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
-        self._say(f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
-                  f"discovery {'localhost only' if self.localhost_only else 'NETWORK (open)'}, "
-                  f"{LAYOUT_WORDS[self.layout]}")
+        kept = self.run_dir / "scenario.yaml"  # the scenario as run, beside its bag
+        if self.scenario_path.resolve() != kept.resolve():
+            kept.write_text(self.scenario_path.read_text())
+        self._say(
+            f"[launch] scenario {self.scenario.name}: domain {self.domain_id}, "
+            f"discovery {'localhost only' if self.localhost_only else 'NETWORK (open)'}, "
+            f"{LAYOUT_WORDS[self.layout]}"
+        )
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
         interrupted: list[int] = []
         for sig in previous:
@@ -378,8 +480,9 @@ class Launcher:
         code = 0
         watch = None
         try:
-            if not self.events_from_logs:          # subscribed before any node starts
+            if not self.events_from_logs:  # subscribed before any node starts
                 from ddarm_sim.runs.status_watch import StatusWatch
+
                 watch = StatusWatch(self.events, self.domain_id, self.env)
             if self.layout == "container":
                 self._start_container(pfile)
@@ -388,7 +491,7 @@ class Launcher:
                     self._start("ddarm_sim", "recorder", "recorder", [], pfile)
                     self._wait_for_recorder(self.procs[-1])
                 self._start_nodes(pfile)
-            plant = self.procs[-1]                   # the plant's process (the container's)
+            plant = self.procs[-1]  # the plant's process (the container's)
             reported: set[str] = set()
             while not self._stop.is_set():
                 if not plant.alive():
@@ -397,15 +500,17 @@ class Launcher:
                     break
                 started = self.events.graph_ready.is_set()
                 if started and time.monotonic() - self.events.progress_at > self.stall_timeout_s:
-                    self._say(f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
-                              f"simulated time has not moved): stopping the run; where each process "
-                              f"was is in its log ({self.run_dir / 'logs'})")
+                    self._say(
+                        f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
+                        f"simulated time has not moved): stopping the run; where each process "
+                        f"was is in its log ({self.run_dir / 'logs'})"
+                    )
                     self._dump_stacks()
                     stalled, code = True, 1
                     break
                 for proc in self.procs:
                     if proc is not plant and not proc.alive() and not started:
-                        failed, code = proc.name, 1      # died before the run began: abort
+                        failed, code = proc.name, 1  # died before the run began: abort
                         self._stop.set()
                         break
                     if proc is not plant and not proc.alive() and proc.name not in reported:
@@ -413,11 +518,13 @@ class Launcher:
                         # the launcher names it now and exits non-zero at the end
                         reported.add(proc.name)
                         failed, code = failed or proc.name, 1
-                        self._say(f"[launch] node {proc.name} died (exit {proc.returncode}); "
-                                  f"the run goes on, exit status will be 1")
+                        self._say(
+                            f"[launch] node {proc.name} died (exit {proc.returncode}); "
+                            f"the run goes on, exit status will be 1"
+                        )
                 time.sleep(0.05)
             if interrupted:
-                code = 128 + interrupted[0]          # 130 SIGINT, 143 SIGTERM, 129 SIGHUP
+                code = 128 + interrupted[0]  # 130 SIGINT, 143 SIGTERM, 129 SIGHUP
         finally:
             self._shutdown()
             if watch is not None:
@@ -435,11 +542,14 @@ class Launcher:
         closed = announce.last_line(recorder.log() if recorder else "", announce.RECORDER_CLOSED)
         coverage = closed.split("; ", 1)[1] if "; " in closed else ""
         if coverage:
-            self._say(f"[launch] recorder: {coverage}")          # every tick recorded, or which are not
+            self._say(f"[launch] recorder: {coverage}")  # every tick recorded, or which are not
         plant = next((p for p in self.procs if p.name in ("plant", "container")), None)
         summary = announce.last_line(plant.log() if plant else "", announce.FINISHED)
         if summary and self.realtime:
-            self._say(f"[launch] plant: {summary}")             # the commands' freshness
+            self._say(f"[launch] plant: {summary}")  # the commands' freshness
+        RunFacts(self.scenario.name, self.layout, self.external, self.realtime, bool(interrupted), code).write(
+            self.run_dir
+        )
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
         return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage, summary)
 
@@ -452,8 +562,10 @@ class Launcher:
             if not recorder.alive() or self._stop.is_set():
                 return
             if time.monotonic() > deadline:
-                self._say(f"[launch] the recorder has not said it is ready within {RECORDER_READY_TIMEOUT_S:g} s: "
-                          "starting the other nodes")
+                self._say(
+                    f"[launch] the recorder has not said it is ready within {RECORDER_READY_TIMEOUT_S:g} s: "
+                    "starting the other nodes"
+                )
                 return
 
     def _start_nodes(self, pfile: Path) -> None:
@@ -479,14 +591,17 @@ class Launcher:
 
     def _say_external(self) -> None:
         if self.external:
-            self._say(f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
-                      f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
-                      + ", ".join(f"/ddarm/{j}/command" for j in self.external))
+            self._say(
+                f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
+                f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
+                + ", ".join(f"/ddarm/{j}/command" for j in self.external)
+            )
 
     def _dump_stacks(self) -> None:
         """Every live process writes its threads' Python stacks to its log (a stopped one
         when it is continued, at the shutdown)."""
-        from ddarm_control.nodes.common import STACK_DUMP_SIGNAL      # the nodes' side of it (rclpy)
+        from ddarm_control.nodes.common import STACK_DUMP_SIGNAL  # the nodes' side of it (rclpy)
+
         for proc in self.procs:
             if proc.alive():
                 proc.signal(STACK_DUMP_SIGNAL)

@@ -39,12 +39,14 @@ that waited in its queue meanwhile are taken before a fault could be declared.
 Realtime: every period the plant steps with each joint's latest command; a command older
 than ``command_max_age_s`` (or none) is a fault for that tick (u = 0).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Callable, Literal, NamedTuple, Union
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -57,9 +59,9 @@ PlantMode = Literal["lockstep", "realtime"]
 
 class Offer(Enum):
     ACCEPTED = "accepted"
-    DUPLICATE = "duplicate"        # a second command for the same tick: first one kept
-    STALE = "stale"                # stamped for an earlier tick (e.g. answer to a resend)
-    FUTURE = "future"              # stamped for a tick not yet published: refused
+    DUPLICATE = "duplicate"  # a second command for the same tick: first one kept
+    STALE = "stale"  # stamped for an earlier tick (e.g. answer to a resend)
+    FUTURE = "future"  # stamped for a tick not yet published: refused
     NOT_FINITE = "not_finite"
     WRONG_JOINT = "wrong_joint"
 
@@ -135,6 +137,7 @@ class Timing:
 # -- actions ---------------------------------------------------------------------------
 class Publish(NamedTuple):
     """Publish every per-tick topic for this measurement (a new tick, or tick 0 at start)."""
+
     measurement: Measurement
 
 
@@ -144,6 +147,7 @@ class Resend(NamedTuple):
 
 class Fault(NamedTuple):
     """Joints faulted for this tick: u = 0 (back-EMF braking only)."""
+
     joints: tuple[int, ...]
     tick: int
     after_s: float
@@ -159,33 +163,41 @@ class Finished(NamedTuple):
 
 class StartupFailed(NamedTuple):
     waited_s: float
-    silent: tuple[int, ...] = ()      # joints that sent no command at all
+    silent: tuple[int, ...] = ()  # joints that sent no command at all
 
 
 class RecorderLost(NamedTuple):
     """The recorder reported nothing for ``waited_s`` while the plant waited for it."""
+
     tick: int
     recorded: int
     waited_s: float
 
 
-Action = Union[Publish, Resend, Fault, GraphReady, Finished, StartupFailed, RecorderLost]
+Action = Publish | Resend | Fault | GraphReady | Finished | StartupFailed | RecorderLost
 
 
 @dataclass(frozen=True)
 class Readiness:
     """What the node knows of the graph at a wake-up."""
 
-    subscribers: int          # subscriptions of /joint_states
+    subscribers: int  # subscriptions of /joint_states
     recorder_ready: bool
 
 
 class _Driver:
     """Start-up and the step shared by both modes."""
 
-    def __init__(self, plant: Plant, timing: Timing, *, n_ticks: int | None = None,
-                 min_subscribers: int = 0, disturbance: tuple[int, Disturbance] | None = None,
-                 created_at: float = 0.0) -> None:
+    def __init__(
+        self,
+        plant: Plant,
+        timing: Timing,
+        *,
+        n_ticks: int | None = None,
+        min_subscribers: int = 0,
+        disturbance: tuple[int, Disturbance] | None = None,
+        created_at: float = 0.0,
+    ) -> None:
         self.plant = plant
         self.timing = timing
         self.n_ticks = n_ticks
@@ -194,9 +206,9 @@ class _Driver:
         self.created_at = created_at
         self.graph_ready = False
         self.finished = False
-        self.sent_at: float | None = None       # last time the state was (re-)sent
-        self.published_at = created_at          # last time a new tick was published
-        self.heard = np.zeros(6, bool)          # joints that have sent any command
+        self.sent_at: float | None = None  # last time the state was (re-)sent
+        self.published_at = created_at  # last time a new tick was published
+        self.heard = np.zeros(6, bool)  # joints that have sent any command
 
     @property
     def last_tick_answered(self) -> bool:
@@ -223,7 +235,7 @@ class _Driver:
             return []
         actions: list[Action] = []
         if self.sent_at is None or now - self.sent_at > self.timing.resend_s:
-            actions.append(Publish(self.plant.measure()))      # tick 0, until the recorder has it
+            actions.append(Publish(self.plant.measure()))  # tick 0, until the recorder has it
             self.sent_at = now
         if ready.recorder_ready:
             self.graph_ready = True
@@ -248,16 +260,16 @@ class LockstepDriver(_Driver):
     def __init__(self, plant: Plant, timing: Timing, *, recorder_window: int | None = None, **kw) -> None:
         super().__init__(plant, timing, **kw)
         self.barrier = LockstepBarrier(tick=plant.state.tick)
-        self.started = False          # a tick has been stepped
+        self.started = False  # a tick has been stepped
         self.resends = 0
-        self.tick_resends = 0         # re-sends of the current tick (their gaps double)
+        self.tick_resends = 0  # re-sends of the current tick (their gaps double)
         if recorder_window is not None and recorder_window < 1:
             raise ValueError(f"recorder_window must be >= 1 tick (or None: no flow control), got {recorder_window}")
         self.recorder_window = recorder_window
-        self.recorded = plant.state.tick          # the latest tick the recorder has written
+        self.recorded = plant.state.tick  # the latest tick the recorder has written
         self.recorded_at = self.created_at
-        self.holds = 0                            # times a complete tick waited for the recorder
-        self.stalls = 0                           # times the plant found it had not run (excuse)
+        self.holds = 0  # times a complete tick waited for the recorder
+        self.stalls = 0  # times the plant found it had not run (excuse)
 
     def on_command(self, now: float, joint: int, tick: int, voltage: float) -> tuple[Offer | None, list[Action]]:
         """A servo's command. None: not taken (the run is not running)."""
@@ -265,7 +277,7 @@ class LockstepDriver(_Driver):
         if not self.graph_ready:
             return None, []
         outcome = self.barrier.offer(joint, tick, voltage)
-        if self.finished:                        # the last tick's answers: taken, never stepped
+        if self.finished:  # the last tick's answers: taken, never stepped
             return outcome, []
         return outcome, (self._advance_unless_held(now) if self.barrier.ready() else [])
 
@@ -298,7 +310,7 @@ class LockstepDriver(_Driver):
 
     def _advance_unless_held(self, now: float) -> list[Action]:
         if self.held:
-            self.holds += 1                  # the tick is complete; on_recorded advances it
+            self.holds += 1  # the tick is complete; on_recorded advances it
             return []
         return self._advance(now)
 
@@ -311,7 +323,7 @@ class LockstepDriver(_Driver):
             if self.graph_ready:
                 self.recorded_at = now
             return actions
-        if self.barrier.ready() and self.held:          # complete, waiting for the recorder
+        if self.barrier.ready() and self.held:  # complete, waiting for the recorder
             waited = now - max(self.recorded_at, self.published_at)
             if waited <= self.timing.recorder_s:
                 return []
@@ -323,8 +335,7 @@ class LockstepDriver(_Driver):
             return [StartupFailed(now - self.created_at, self.silent)]
         if now - self.published_at > fault_after:
             new = self.barrier.declare_fault()
-            actions: list[Action] = [Fault(tuple(int(i) for i in np.flatnonzero(new)), self.barrier.tick,
-                                           fault_after)]
+            actions: list[Action] = [Fault(tuple(int(i) for i in np.flatnonzero(new)), self.barrier.tick, fault_after)]
             self.published_at = now
             if self.barrier.ready():
                 actions += self._advance_unless_held(now)
@@ -338,7 +349,7 @@ class LockstepDriver(_Driver):
 
     def _advance(self, now: float) -> list[Action]:
         u, faulted = self.barrier.pending()
-        actions = self._step(now, u, faulted)       # raises: the barrier stays on its tick
+        actions = self._step(now, u, faulted)  # raises: the barrier stays on its tick
         self.barrier.commit()
         self.tick_resends = 0
         self.started = True
@@ -385,18 +396,20 @@ class Freshness:
         return histogram_percentile_ms(self.age_counts, q)
 
     def summary(self) -> str:
-        return (f"commands fresh {self.fresh}, stale {self.stale}, missing {self.missing} (joint-ticks); "
-                f"command age p50 {self.age_percentile_ms(50):.3f} ms, p99 {self.age_percentile_ms(99):.3f} ms")
+        return (
+            f"commands fresh {self.fresh}, stale {self.stale}, missing {self.missing} (joint-ticks); "
+            f"command age p50 {self.age_percentile_ms(50):.3f} ms, p99 {self.age_percentile_ms(99):.3f} ms"
+        )
 
 
 class RealtimeDriver(_Driver):
     def __init__(self, plant: Plant, timing: Timing, **kw) -> None:
         super().__init__(plant, timing, **kw)
-        self.latest: dict[int, tuple[float, float]] = {}     # joint -> (u, wall time)
+        self.latest: dict[int, tuple[float, float]] = {}  # joint -> (u, wall time)
         self.started = False
         self.faulted_ticks = 0
         self.freshness = Freshness()
-        self.stepped_at: float | None = None                  # wall time of the previous step
+        self.stepped_at: float | None = None  # wall time of the previous step
 
     def on_command(self, now: float, joint: int, voltage: float) -> bool:
         """A servo's latest command; False when refused (not finite)."""

@@ -1,5 +1,6 @@
 """The graph's OS processes: where executables live, the environment of a run, one
 process with its log (used by ``ddarm launch`` and the test fixture)."""
+
 from __future__ import annotations
 
 import itertools
@@ -8,9 +9,10 @@ import signal
 import subprocess
 import tempfile
 import time
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any
 
 import yaml
 
@@ -20,6 +22,7 @@ _domain_counter = itertools.count()
 def executable_path(package: str, executable: str) -> Path:
     """``ros2 run``'s lookup: <prefix of package>/lib/<package>/<executable>."""
     from ament_index_python.packages import get_package_prefix
+
     path = Path(get_package_prefix(package)) / "lib" / package / executable
     if not (path.is_file() and os.access(path, os.X_OK)):
         raise FileNotFoundError(f"no executable {executable!r} in {path.parent}")
@@ -30,7 +33,7 @@ def executable_path(package: str, executable: str) -> Path:
 DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "ddarm-domains"
 #: domain IDs handed out: 1..100 (valid on Linux with Fast DDS's default ports)
 DOMAIN_IDS = range(1, 101)
-_leases: dict[int, "DomainLease"] = {}
+_leases: dict[int, DomainLease] = {}
 
 
 class DomainLease:
@@ -43,7 +46,7 @@ class DomainLease:
 
     def release(self) -> None:
         if self._handle is not None:
-            self._handle.close()              # closing the file drops the lock
+            self._handle.close()  # closing the file drops the lock
             self._handle = None
             _leases.pop(self.id, None)
 
@@ -51,6 +54,7 @@ class DomainLease:
 def claim_domain() -> DomainLease:
     """A free domain ID, held until ``release()`` (or this process ends)."""
     import fcntl
+
     DOMAIN_LOCKS.mkdir(exist_ok=True)
     start = (os.getpid() * 7 + next(_domain_counter) * 13) % len(DOMAIN_IDS)
     for k in range(len(DOMAIN_IDS)):
@@ -87,6 +91,7 @@ def localhost_profile() -> Path:
     if source.is_file():
         return source
     from ament_index_python.packages import get_package_share_directory
+
     return Path(get_package_share_directory("ddarm_sim")) / "config" / "fastdds_localhost.xml"
 
 
@@ -100,7 +105,7 @@ def graph_env(domain_id: int, localhost_only: bool = True) -> dict[str, str]:
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if localhost_only else "SUBNET"
     if localhost_only and env["RMW_IMPLEMENTATION"] == "rmw_fastrtps_cpp":
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"     # the profile decides
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"  # the profile decides
         env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(localhost_profile())
         env["RMW_FASTRTPS_USE_QOS_FROM_XML"] = "1"
     env["PYTHONUNBUFFERED"] = "1"
@@ -108,8 +113,11 @@ def graph_env(domain_id: int, localhost_only: bool = True) -> dict[str, str]:
 
 
 #: what rcl and rmw_fastrtps read from the environment as a participant is made (of graph_env's)
-PARTICIPANT_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE",
-                         "RMW_FASTRTPS_USE_QOS_FROM_XML")
+PARTICIPANT_VARIABLES = (
+    "ROS_AUTOMATIC_DISCOVERY_RANGE",
+    "FASTRTPS_DEFAULT_PROFILES_FILE",
+    "RMW_FASTRTPS_USE_QOS_FROM_XML",
+)
 
 
 @contextmanager
@@ -144,15 +152,18 @@ def _die_with_parent(parent: int):
     """For Popen's preexec_fn: the child gets SIGTERM when the process that started it
     dies, however it dies (SIGKILL, the OOM killer): no node outlives its launcher
     (Linux prctl PR_SET_PDEATHSIG; elsewhere nothing is set)."""
+
     def arm() -> None:
         try:
             import ctypes
+
             libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, signal.SIGTERM)            # PR_SET_PDEATHSIG
+            libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
         except (OSError, AttributeError):
             return
-        if os.getppid() != parent:                   # the parent died before prctl
+        if os.getppid() != parent:  # the parent died before prctl
             os.kill(os.getpid(), signal.SIGTERM)
+
     return arm
 
 
@@ -166,9 +177,15 @@ class GraphProcess:
         self.log_path = log_path
         self.rusage = None
         self._log = open(log_path, "wb") if log_path is not None else None
-        self.proc = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT if self._log else None,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
-                                     preexec_fn=_die_with_parent(os.getpid()))
+        self.proc = subprocess.Popen(
+            argv,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT if self._log else None,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            preexec_fn=_die_with_parent(os.getpid()),
+        )
 
     @property
     def pid(self) -> int:
@@ -183,7 +200,7 @@ class GraphProcess:
             return False
         try:
             pid, status, rusage = os.wait4(self.proc.pid, os.WNOHANG)
-        except ChildProcessError:                    # reaped elsewhere (Popen.wait)
+        except ChildProcessError:  # reaped elsewhere (Popen.wait)
             return self.proc.poll() is None
         if pid == 0:
             return True
@@ -226,7 +243,7 @@ class GraphProcess:
         if self.alive():
             try:
                 os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:       # it ended between the check and the signal
+            except ProcessLookupError:  # it ended between the check and the signal
                 pass
 
     def stop(self, timeout: float = 5.0) -> int:

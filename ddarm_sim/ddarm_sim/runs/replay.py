@@ -8,6 +8,7 @@ recorder's) is replayed up to its damaged tail, in the order written, with a war
 waits (``wait_for_subscribers_s``, at most) for discovery: until a subscriber has matched
 one of its topics, then ``SETTLE_S`` for the others to match too.
 """
+
 from __future__ import annotations
 
 import time
@@ -17,7 +18,6 @@ import yaml
 
 from ddarm_description.errors import DDArmError
 from ddarm_sim.recording.bag import BagFile
-
 
 #: after the first subscriber has matched, the time the others get to match before the
 #: first message goes out (on one host discovery of the rest follows within milliseconds)
@@ -30,22 +30,37 @@ class ReplayError(DDArmError):
 
 def _qos(profile_yaml: str):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     profiles = yaml.safe_load(profile_yaml) or [{}]
     p = profiles[0]
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                      reliability=(ReliabilityPolicy.BEST_EFFORT if p.get("reliability") == "best_effort"
-                                   else ReliabilityPolicy.RELIABLE),
-                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if p.get("durability") == "transient_local"
-                                  else DurabilityPolicy.VOLATILE))
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=100,
+        reliability=(
+            ReliabilityPolicy.BEST_EFFORT if p.get("reliability") == "best_effort" else ReliabilityPolicy.RELIABLE
+        ),
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL if p.get("durability") == "transient_local" else DurabilityPolicy.VOLATILE
+        ),
+    )
 
 
-def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics: list[str] | None = None,
-           loop: bool = False, publish_clock: bool = True, wait_for_subscribers_s: float = 10.0,
-           say=print) -> int:
+def replay(
+    bag: Path,
+    *,
+    rate: float = 1.0,
+    start_offset_s: float = 0.0,
+    topics: list[str] | None = None,
+    loop: bool = False,
+    publish_clock: bool = True,
+    wait_for_subscribers_s: float = 10.0,
+    say=print,
+) -> int:
     import rclpy
     from rosgraph_msgs.msg import Clock
 
     from ddarm_sim.nodes.recorder_node import get_message
+
     if rate <= 0:
         raise ReplayError(f"--rate must be > 0, got {rate}")
     bag_file = BagFile(bag)
@@ -64,8 +79,11 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
         for cid, ch in bag_file.channels.items():
             if ch.topic == "/clock" or (topics and ch.topic not in topics):
                 continue
-            pubs[cid] = node.create_publisher(get_message(bag_file.schemas[ch.schema_id].name), ch.topic,
-                                              _qos(ch.metadata.get("offered_qos_profiles", "")))
+            pubs[cid] = node.create_publisher(
+                get_message(bag_file.schemas[ch.schema_id].name),
+                ch.topic,
+                _qos(ch.metadata.get("offered_qos_profiles", "")),
+            )
         clock_pub = node.create_publisher(Clock, "/clock", 10) if publish_clock else None
         say(f"[replay] waiting up to {wait_for_subscribers_s:g} s for a subscriber of the bag's topics")
         end = time.monotonic() + wait_for_subscribers_s
@@ -75,17 +93,20 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
             if not matched and any(pub.get_subscription_count() for pub in pubs.values()):
                 matched = True
                 end = min(end, time.monotonic() + SETTLE_S)
-        say("[replay] publishing" if matched else
-            f"[replay] no subscriber matched in {wait_for_subscribers_s:g} s: publishing anyway")
+        say(
+            "[replay] publishing"
+            if matched
+            else f"[replay] no subscriber matched in {wait_for_subscribers_s:g} s: publishing anyway"
+        )
         first = (bag_file.start_ns or 0) + int(start_offset_s * 1e9)
         while True:
             t_start = time.monotonic()
-            for schema, channel, message in bag_file.messages():
+            for _schema, channel, message in bag_file.messages():
                 if message.log_time < first or message.channel_id not in pubs and channel.topic != "/clock":
                     continue
                 due = t_start + (message.log_time - first) * 1e-9 / rate
                 while rclpy.ok() and (delay := due - time.monotonic()) > 0:
-                    time.sleep(min(delay, 0.1))        # SIGINT/SIGTERM end the wait
+                    time.sleep(min(delay, 0.1))  # SIGINT/SIGTERM end the wait
                 if not rclpy.ok():
                     break
                 if clock_pub is not None:
@@ -93,7 +114,7 @@ def replay(bag: Path, *, rate: float = 1.0, start_offset_s: float = 0.0, topics:
                     c.clock.sec, c.clock.nanosec = divmod(message.log_time, 1_000_000_000)
                     clock_pub.publish(c)
                 if message.channel_id in pubs:
-                    pubs[message.channel_id].publish(message.data)     # raw CDR bytes
+                    pubs[message.channel_id].publish(message.data)  # raw CDR bytes
                     sent += 1
             if not loop or not rclpy.ok():
                 break

@@ -6,26 +6,26 @@ the key; physically impossible values (outside the joint ranges, a payload over
 6 kg, a non-positive duration) are refused the same way. Files are parsed with
 yaml.safe_load: they cannot construct Python objects.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Literal
 
 import numpy as np
 
 from ddarm_control.controller import ControllerSpec
 from ddarm_control.feedforward import Components, Feedforward
-from ddarm_control.validation import ReferenceCheck
 from ddarm_control.trajectory import ReferenceSpec, SegmentSpec  # noqa: F401 (SegmentSpec: a scenario's type)
+from ddarm_control.validation import ReferenceCheck
 from ddarm_description.errors import ConfigError
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
-
 from ddarm_sim.analysis.tape import BYTES_PER_ROW
-
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class PlantSpec:
 @dataclass(frozen=True)
 class FeedforwardSpec:
     components: Components = "none"
-    payload_kg: float = 0.0             # the feedforward's model of the payload
+    payload_kg: float = 0.0  # the feedforward's model of the payload
 
 
 @dataclass(frozen=True)
@@ -105,30 +105,48 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
     q0 = scenario.q0
     for i, (q, lo, hi) in enumerate(zip(q0, params.lower, params.upper)):
         if not lo <= q <= hi:
-            raise ConfigError(source, f"scenario.initial_position_deg[{i}]",
-                              f"{math.degrees(q):g} deg outside the {params.joint_names[i]} range "
-                              f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg")
-    for key, value in (("plant.payload_kg", scenario.plant.payload_kg),
-                       ("feedforward.payload_kg", scenario.feedforward.payload_kg)):
+            raise ConfigError(
+                source,
+                f"scenario.initial_position_deg[{i}]",
+                f"{math.degrees(q):g} deg outside the {params.joint_names[i]} range "
+                f"[{math.degrees(lo):g}, {math.degrees(hi):g}] deg",
+            )
+    for key, value in (
+        ("plant.payload_kg", scenario.plant.payload_kg),
+        ("feedforward.payload_kg", scenario.feedforward.payload_kg),
+    ):
         if not 0.0 <= value <= params.payload.max_kg:
-            raise ConfigError(source, f"scenario.{key}",
-                              f"{value} kg outside [0, {params.payload.max_kg}] kg (section 2)")
+            raise ConfigError(
+                source, f"scenario.{key}", f"{value} kg outside [0, {params.payload.max_kg}] kg (section 2)"
+            )
     for i, seg in enumerate(scenario.reference):
         if seg.joint not in params.joint_names:
-            raise ConfigError(source, f"scenario.reference[{i}].joint",
-                              f"unknown joint {seg.joint!r} (known: {list(params.joint_names)})")
+            raise ConfigError(
+                source,
+                f"scenario.reference[{i}].joint",
+                f"unknown joint {seg.joint!r} (known: {list(params.joint_names)})",
+            )
         if seg.type == "sinusoid" and not seg.frequency_hz > 0:
             raise ConfigError(source, f"scenario.reference[{i}].frequency_hz", "must be > 0")
         if not 0.0 <= seg.start_s < scenario.duration_s:
-            raise ConfigError(source, f"scenario.reference[{i}].start_s",
-                              f"{seg.start_s:g} s is outside the run's [0, {scenario.duration_s:g}) s: the "
-                              f"segment would never be seen")
+            raise ConfigError(
+                source,
+                f"scenario.reference[{i}].start_s",
+                f"{seg.start_s:g} s is outside the run's [0, {scenario.duration_s:g}) s: the "
+                f"segment would never be seen",
+            )
         if seg.type == "ramp" and seg.stop_s is not None and not seg.stop_s > seg.start_s:
-            raise ConfigError(source, f"scenario.reference[{i}].stop_s",
-                              f"{seg.stop_s:g} s is not after its start_s {seg.start_s:g} s")
+            raise ConfigError(
+                source,
+                f"scenario.reference[{i}].stop_s",
+                f"{seg.stop_s:g} s is not after its start_s {seg.start_s:g} s",
+            )
     if scenario.disturbance is not None and not 0.0 <= scenario.disturbance.start_s < scenario.duration_s:
-        raise ConfigError(source, "scenario.disturbance.start_s",
-                          f"{scenario.disturbance.start_s:g} s is outside the run's [0, {scenario.duration_s:g}) s")
+        raise ConfigError(
+            source,
+            "scenario.disturbance.start_s",
+            f"{scenario.disturbance.start_s:g} s is outside the run's [0, {scenario.duration_s:g}) s",
+        )
     noisy = any(x and max(x) > 0 for x in (scenario.plant.velocity_noise_sd_deg_s, scenario.plant.torque_noise_sd_nm))
     if noisy and scenario.plant.seed is None:
         raise ConfigError(source, "scenario.plant.seed", "noise needs a seed (the runs are reproducible)")
@@ -138,22 +156,25 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
             raise ConfigError(source, f"scenario.plant.{key}", f"needs 6 values >= 0, got {list(value)}")
     for name in list(scenario.controller.joints) + list(scenario.plant.locked_joints):
         if name not in params.joint_names:
-            raise ConfigError(source, "scenario.controller.joints / plant.locked_joints",
-                              f"unknown joint {name!r}")
+            raise ConfigError(source, "scenario.controller.joints / plant.locked_joints", f"unknown joint {name!r}")
     check_controllers(scenario, params, source)
     if scenario.num_ticks > MAX_TICKS:
-        raise ConfigError(source, "scenario.duration_s",
-                          f"{_run_size(scenario)}, more than the {MAX_TICKS:.0e} a run may have (its tape alone would take "
-                          f"{MAX_TICKS * BYTES_PER_ROW / 1e9:.0f} GB): at most {MAX_TICKS / scenario.control_rate_hz:.3g} s "
-                          f"at this rate")
+        raise ConfigError(
+            source,
+            "scenario.duration_s",
+            f"{_run_size(scenario)}, more than the {MAX_TICKS:.0e} a run may have (its tape alone would take "
+            f"{MAX_TICKS * BYTES_PER_ROW / 1e9:.0f} GB): at most {MAX_TICKS / scenario.control_rate_hz:.3g} s "
+            f"at this rate",
+        )
 
 
 def _run_size(scenario: Scenario) -> str:
-    return (f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} ticks")
+    return f"{scenario.duration_s:g} s at {scenario.control_rate_hz:g} Hz is {scenario.num_ticks:.3g} ticks"
 
 
-def check_reference_limits(scenario: Scenario, params: ArmParams, source: str,
-                           progress: Callable[[int, int], None] | None = None) -> None:
+def check_reference_limits(
+    scenario: Scenario, params: ArmParams, source: str, progress: Callable[[int, int], None] | None = None
+) -> None:
     """The sampled reference within the arm's ranges, speed limits and peak torques, at
     every tick of the run, window by window (its cost grows with the run's length, about
     5 ms per simulated second: the runners check the run fits the machine first).
@@ -173,7 +194,7 @@ def check_reference_limits(scenario: Scenario, params: ArmParams, source: str,
 #: the most ticks a scenario may have (11.6 days at 1 kHz): its tape alone, streamed to
 #: disk, would take 536 GB, more than the machines DDArm runs on have; checked before the
 #: reference is sampled (which takes time in proportion to the ticks)
-MAX_TICKS = 10 ** 9
+MAX_TICKS = 10**9
 #: the share of the machine's available memory (or free disk) a run may plan to take
 MEMORY_SHARE = 0.8
 
@@ -192,6 +213,7 @@ def available_memory_bytes() -> int | None:
 def free_disk_bytes(directory: Path) -> int | None:
     """Free space for a new file in ``directory`` (or its nearest existing parent)."""
     import shutil
+
     directory = Path(directory).resolve()
     while not directory.exists() and directory != directory.parent:
         directory = directory.parent
@@ -201,8 +223,14 @@ def free_disk_bytes(directory: Path) -> int | None:
         return None
 
 
-def check_room(scenario: Scenario, source: str, bytes_per_tick: float, why: str,
-                 available: int | None = None, resource: str = "memory") -> None:
+def check_room(
+    scenario: Scenario,
+    source: str,
+    bytes_per_tick: float,
+    why: str,
+    available: int | None = None,
+    resource: str = "memory",
+) -> None:
     """Refuse, before anything runs, a scenario that would need more than MEMORY_SHARE of
     the ``available`` memory (or disk: ``resource``) at ``bytes_per_tick``, naming what it
     needs and the longest duration that would fit. ``why``: what holds the bytes."""
@@ -212,24 +240,29 @@ def check_room(scenario: Scenario, source: str, bytes_per_tick: float, why: str,
     need = (scenario.num_ticks + 1) * bytes_per_tick
     if need > MEMORY_SHARE * available:
         longest = MEMORY_SHARE * available / bytes_per_tick / scenario.control_rate_hz
-        raise ConfigError(source, "scenario.duration_s",
-                          f"{_run_size(scenario)}; {why}: {bytes_per_tick:g} bytes a tick ({need / 1e9:.3g} GB), and this machine "
-                          f"has {available / 1e9:.3g} GB of {resource} available: at most about {longest:.3g} s "
-                          f"({longest / 3600:.3g} h) at this rate")
+        raise ConfigError(
+            source,
+            "scenario.duration_s",
+            f"{_run_size(scenario)}; {why}: {bytes_per_tick:g} bytes a tick ({need / 1e9:.3g} GB), and this machine "
+            f"has {available / 1e9:.3g} GB of {resource} available: at most about {longest:.3g} s "
+            f"({longest / 3600:.3g} h) at this rate",
+        )
 
 
 def check_controllers(scenario: Scenario, params: ArmParams, source: str) -> None:
     """Each ``controllers`` entry names joints of the arm, none twice, and a class that
     imports and builds with its options (the error names the entry)."""
     from ddarm_control.controllers import ControllerError, make_controller
+
     seen: set[str] = set()
     for i, c in enumerate(scenario.controllers):
         key = f"scenario.controllers[{i}]"
         unknown = [j for j in c.joints if j not in params.joint_names]
         twice = sorted(seen & set(c.joints)) + sorted(j for j in set(c.joints) if c.joints.count(j) > 1)
         if not c.joints or unknown or twice:
-            raise ConfigError(source, f"{key}.joints", f"needs joints of the arm, each once: unknown {unknown}, "
-                                                       f"taken twice {twice}")
+            raise ConfigError(
+                source, f"{key}.joints", f"needs joints of the arm, each once: unknown {unknown}, taken twice {twice}"
+            )
         seen |= set(c.joints)
         try:
             make_controller(c.class_path, params, c.joints, scenario.period_s, scenario.q_design, c.options)
@@ -237,9 +270,12 @@ def check_controllers(scenario: Scenario, params: ArmParams, source: str) -> Non
             raise ConfigError(source, f"{key}.class_path", str(exc)) from exc
 
 
-def load_scenario(path: Path | str, params: ArmParams | None = None,
-                  room: Callable[[Scenario, str], None] | None = None,
-                  progress: Callable[[int, int], None] | None = None) -> Scenario:
+def load_scenario(
+    path: Path | str,
+    params: ArmParams | None = None,
+    room: Callable[[Scenario, str], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Scenario:
     """A scenario file, strictly typed and checked (``ConfigError`` names the key).
     ``room(scenario, source)``: a runner's check that the run fits the machine (memory,
     disk), made before the reference's limits, which take time in proportion to the run
@@ -261,6 +297,7 @@ def scenario_dir() -> Path:
     if here.is_dir():
         return here
     from ament_index_python.packages import get_package_share_directory
+
     return Path(get_package_share_directory("ddarm_sim")) / "scenarios"
 
 

@@ -5,11 +5,12 @@ feedforward node, trajectory node), in the same order and with the same float64
 values, so a lockstep graph run and this function give the same bits:
   at tick k: the plant's measurement for t_k -> each servo: u_k -> plant.step(u_k).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -20,11 +21,10 @@ from ddarm_control.joint_servo import JointServo
 from ddarm_control.servo import ServoLaw
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
-
+from ddarm_sim.analysis.tape import BYTES_PER_ROW, StreamedTape, Tape, TapeBuilder, TapeStream
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Plant, PlantConfig
 from ddarm_sim.runs.scenario import Scenario, check_room
-from ddarm_sim.analysis.tape import BYTES_PER_ROW, StreamedTape, Tape, TapeBuilder, TapeStream
 
 
 def plant_config(s: Scenario) -> PlantConfig:
@@ -32,10 +32,15 @@ def plant_config(s: Scenario) -> PlantConfig:
     launcher's parameters for the plant node (which rebuild the same PlantConfig)."""
     vel_noise = s.plant.velocity_noise_sd_deg_s
     return PlantConfig(
-        control_period_s=s.period_s, payload_kg=s.plant.payload_kg, gravity=s.plant.gravity,
-        friction=s.plant.friction, locked_joints=s.plant.locked_joints, seed=s.plant.seed,
+        control_period_s=s.period_s,
+        payload_kg=s.plant.payload_kg,
+        gravity=s.plant.gravity,
+        friction=s.plant.friction,
+        locked_joints=s.plant.locked_joints,
+        seed=s.plant.seed,
         velocity_noise_sd_rad_s=tuple(math.radians(x) for x in vel_noise) if vel_noise else None,
-        torque_noise_sd_nm=s.plant.torque_noise_sd_nm)
+        torque_noise_sd_nm=s.plant.torque_noise_sd_nm,
+    )
 
 
 def disturbance(s: Scenario) -> Disturbance | None:
@@ -54,22 +59,25 @@ class Graph:
     """The controllers of a scenario, as the nodes would build them."""
 
     servos: list[ServoLaw]
-    controllers: list[Controller]     # the scenario's ``controllers``, for the other joints
+    controllers: list[Controller]  # the scenario's ``controllers``, for the other joints
     feedforward: Feedforward
 
 
 def build_controllers(s: Scenario, params: ArmParams) -> Graph:
     spec = s.controller_spec()
-    servos = [ServoLaw(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg))
-              for j in params.joint_names]
-    controllers = [make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options)
-                   for c in s.controllers]
+    servos = [ServoLaw(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg)) for j in params.joint_names]
+    controllers = [
+        make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options) for c in s.controllers
+    ]
     return Graph(servos, controllers, Feedforward(params, s.feedforward.components, s.feedforward.payload_kg))
 
 
-def simulate(scenario: Scenario, params: ArmParams | None = None,
-             progress: Callable[[int, int], None] | None = None,
-             tape: TapeBuilder | TapeStream | None = None) -> Tape | StreamedTape:
+def simulate(
+    scenario: Scenario,
+    params: ArmParams | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    tape: TapeBuilder | TapeStream | None = None,
+) -> Tape | StreamedTape:
     """The run, on ``tape``: by default a ``TapeBuilder`` (the whole tape in memory,
     refused up front when it would not fit: ``check_room``); a ``TapeStream`` writes it
     to files as it goes (``ddarm simulate``), in memory bounded whatever the length.
@@ -77,8 +85,12 @@ def simulate(scenario: Scenario, params: ArmParams | None = None,
     params = select_arm(scenario.arm, params or load_arm_params())
     n = scenario.num_ticks
     if tape is None:
-        check_room(scenario, scenario.name, BYTES_PER_ROW, "`ddarm simulate` holds its tape whole in "
-                     "memory; `ddarm simulate --out DIR` writes it to DIR as it runs")
+        check_room(
+            scenario,
+            scenario.name,
+            BYTES_PER_ROW,
+            "`ddarm simulate` holds its tape whole in memory; `ddarm simulate --out DIR` writes it to DIR as it runs",
+        )
         tape = TapeBuilder(n + 1)
     plant = Plant(params, plant_config(scenario), scenario.q0)
     graph = build_controllers(scenario, params)
@@ -87,8 +99,9 @@ def simulate(scenario: Scenario, params: ArmParams | None = None,
     # the servo nodes' core, fed as the nodes feed it: each joint's columns of the reference
     # and of the feedforward computed for it (reference 1), one window at a time
     own = set(scenario.servo_joints)
-    servos = [(i, JointServo(law, scenario.period_s)) for i, law in enumerate(graph.servos)
-              if params.joint_names[i] in own]
+    servos = [
+        (i, JointServo(law, scenario.period_s)) for i, law in enumerate(graph.servos) if params.joint_names[i] in own
+    ]
     limit = np.asarray(params.input_limit)
     add_velocity_term = graph.feedforward.add_velocity_term
     for ref in scenario.sampled_windows(params):
@@ -102,16 +115,31 @@ def simulate(scenario: Scenario, params: ArmParams | None = None,
             for i, servo in servos:
                 out = servo.answer(k, position[i], velocity[i])
                 u[i], uff[i], brake[i], sat[i] = out.voltage, out.feedforward, out.brake_active, out.saturated
-            if graph.controllers:            # as the controller nodes build their inputs from the messages
-                inputs = tick_inputs(k, scenario.period_s, position, velocity,
-                                     (ref.position[row], ref.velocity[row], ref.acceleration[row]), feedforward[row])
+            if graph.controllers:  # as the controller nodes build their inputs from the messages
+                inputs = tick_inputs(
+                    k,
+                    scenario.period_s,
+                    position,
+                    velocity,
+                    (ref.position[row], ref.velocity[row], ref.acceleration[row]),
+                    feedforward[row],
+                )
                 for controller in graph.controllers:
                     for i, volts in zip(controller.indices, command_of(controller, inputs).tolist()):
                         u[i], sat[i] = volts, abs(volts) > limit[i]
-            tape.row(k, time_s=m.time_s, position=m.position, velocity=m.velocity,
-                     true_position=m.true_position, true_velocity=m.true_velocity,
-                     reference_position=ref.position[row], reference_velocity=ref.velocity[row],
-                     feedforward=uff, brake=brake, saturated=sat)
+            tape.row(
+                k,
+                time_s=m.time_s,
+                position=m.position,
+                velocity=m.velocity,
+                true_position=m.true_position,
+                true_velocity=m.true_velocity,
+                reference_position=ref.position[row],
+                reference_velocity=ref.velocity[row],
+                feedforward=uff,
+                brake=brake,
+                saturated=sat,
+            )
             if k == n:
                 break
             if dist is not None and k == dist_tick:

@@ -1,10 +1,12 @@
 """The launcher's own node on the run's domain: the recorder's and the plant's latched
 statuses, handed to ``announce.RunEvents`` as they arrive (a thread spins it); and how
 a node in this process joins a graph (``graph_node``: the test probe's too)."""
+
 from __future__ import annotations
 
 import threading
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from ddarm_sim.runs.announce import RunEvents
 from ddarm_sim.runs.processes import participant_env
@@ -20,6 +22,7 @@ def graph_node(name: str, domain_id: int, env: Mapping[str, str], **node_options
     memory). Fast DDS reads the profile file once a process, at its first participant: the
     launcher's node and the test probe are made this way. ``node.context`` is its context."""
     import rclpy
+
     context = rclpy.Context()
     with participant_env(env):
         rclpy.init(args=[name], context=context, domain_id=domain_id)
@@ -33,13 +36,18 @@ class StatusWatch:
         before the subscription matched still arrives."""
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
+
         from ddarm_control.nodes.common import status_qos, status_topic
+
         self.node = graph_node(NODE_NAME, domain_id, env, enable_rosout=False, start_parameter_services=False)
         self.context = self.node.context
         for source in RunEvents.SOURCES:
             self.node.create_subscription(
-                DiagnosticArray, status_topic(source),
-                lambda msg, source=source: [events.hear(source, st.message) for st in msg.status], status_qos())
+                DiagnosticArray,
+                status_topic(source),
+                lambda msg, source=source: [events.hear(source, st.message) for st in msg.status],
+                status_qos(),
+            )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stopping = threading.Event()
@@ -52,6 +60,7 @@ class StatusWatch:
 
     def close(self) -> None:
         import rclpy
+
         self._stopping.set()
         self._thread.join()
         self.executor.shutdown()
