@@ -105,3 +105,30 @@ def test_a_mistake_in_an_option_is_one_line_with_exit_2_and_starts_nothing(tmp_p
     assert len(lines) == 1 and expect in lines[0] and "Traceback" not in out.stderr, out.stderr
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").rglob("*.log"))
     assert not processes_with(str(tmp_path))
+
+
+@pytest.mark.ros
+def test_set_changes_a_run_and_its_directory_keeps_the_scenario_as_run(tmp_path):
+    """`--set` through the graph and in-process: the same changed run (its bag has the
+    changed duration and step, as simulate's tape has), and each run directory keeps the
+    effective scenario, which `ddarm analyze` then reads. (Bit identity of a launched run
+    is tested with a fault timeout no loaded machine reaches: tests/test_runs.py.)"""
+    import numpy as np
+
+    from ddarm_sim.analysis.report import bag_to_tape
+    from ddarm_sim.analysis.tape import Tape
+
+    changes = ["--set", "duration_s=0.4", "--set", "reference[0].amplitude_deg=5"]
+    run = tmp_path / "run"
+    out = run_cli("launch", "step_joint_4", *changes, "--run-dir", str(run), "--quiet", "--analyze", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    kept = yaml.safe_load((run / "scenario.yaml").read_text())
+    assert kept["duration_s"] == 0.4 and kept["reference"][0]["amplitude_deg"] == 5
+    tape = bag_to_tape(run / "bag")
+    assert tape.num_rows == 401 and np.degrees(tape.reference_position[-1, 3]) == pytest.approx(5.0)
+    sim = run_cli("simulate", "step_joint_4", *changes, "--out", str(tmp_path / "sim"), cwd=tmp_path)
+    assert sim.returncode == 0, sim.stderr
+    assert yaml.safe_load((tmp_path / "sim" / "scenario.yaml").read_text()) == kept
+    simulated = Tape.load(tmp_path / "sim" / "tape.npz")
+    np.testing.assert_array_equal(simulated.reference_position, tape.reference_position)
+    assert run_cli("analyze", str(run / "bag"), cwd=tmp_path).returncode == 0  # its scenario.yaml

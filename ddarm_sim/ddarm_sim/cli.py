@@ -69,7 +69,7 @@ class _Parser(argparse.ArgumentParser):
 
 def cmd_launch(args) -> int:
     from ddarm_sim.runs.launch import Launcher
-    from ddarm_sim.runs.scenario import find_scenario
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario, write_effective_scenario
 
     path = find_scenario(args.scenario)
     external = _joint_list(getattr(args, "external", None))
@@ -77,7 +77,11 @@ def cmd_launch(args) -> int:
     _check_writable(run_dir, "--run-dir")
     if args.no_record and args.analyze:
         raise DDArmError("--analyze reads the run's bag: it cannot go with --no-record")
+    if args.set:
+        load_scenario(path, overrides=args.set)  # checked before anything is made
     _mark_latest(run_dir)
+    if args.set:
+        path = write_effective_scenario(path, args.set, run_dir / "scenario.yaml")
     result = Launcher(
         path,
         run_dir,
@@ -172,7 +176,9 @@ def _analyze(bag: Path, scenario_path: Path | None, start_s: float | None = None
 def cmd_analyze(args) -> int:
     from ddarm_sim.runs.scenario import find_scenario
 
-    return _analyze(Path(args.bag), find_scenario(args.scenario) if args.scenario else None, args.start, args.end)
+    kept = Path(args.bag).parent / "scenario.yaml"  # the scenario a launched run ran
+    scenario = find_scenario(args.scenario) if args.scenario else (kept if kept.is_file() else None)
+    return _analyze(Path(args.bag), scenario, args.start, args.end)
 
 
 def cmd_simulate(args) -> int:
@@ -181,7 +187,13 @@ def cmd_simulate(args) -> int:
     from ddarm_sim.analysis.report import write_report
     from ddarm_sim.analysis.run_header import header_lines
     from ddarm_sim.analysis.tape import BYTES_PER_ROW, HEAD_ROWS, TapeStream
-    from ddarm_sim.runs.scenario import check_room, find_scenario, free_disk_bytes, load_scenario
+    from ddarm_sim.runs.scenario import (
+        check_room,
+        find_scenario,
+        free_disk_bytes,
+        load_scenario,
+        write_effective_scenario,
+    )
     from ddarm_sim.runs.simulate import simulate
 
     def room(s, source: str) -> None:  # a long run's tape goes to disk as it runs
@@ -200,12 +212,15 @@ def cmd_simulate(args) -> int:
     if args.out:
         _check_writable(Path(args.out), "--out")
     params = load_arm_params()  # the arm's data, read once
-    scenario = load_scenario(find_scenario(args.scenario), params, room=room, progress=_check_progress("simulate", tty))
+    source = find_scenario(args.scenario)
+    scenario = load_scenario(source, params, room=room, progress=_check_progress("simulate", tty), overrides=args.set)
     t0 = time.monotonic()
     progress = _progress("[simulate]", tty)
 
     out = Path(args.out) if args.out else _runs_dir() / f"{scenario.name}-simulate"
     _mark_latest(out)
+    if args.set:
+        write_effective_scenario(source, args.set, out / "scenario.yaml")
     title = f"DDArm simulate: {scenario.name}"
     header = header_lines(scenario, None, [], "ddarm simulate (in-process)")
     rows = scenario.num_ticks + 1
@@ -457,6 +472,15 @@ def parser() -> argparse.ArgumentParser:
         metavar="S",
         help="how long the plant holds tick 0 for every joint's first command (default 60 s)",
     )
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a scenario key for this run (repeatable), checked as the file is: e.g. "
+        "--set duration_s=2.0 --set plant.seed=7 --set reference[0].amplitude_deg=20; the run "
+        "directory keeps the scenario as run (scenario.yaml)",
+    )
     s.set_defaults(func=cmd_launch)
     s = sub.add_parser("params", help="the nodes' parameters file for a scenario (start nodes by hand)")
     s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
@@ -477,6 +501,15 @@ def parser() -> argparse.ArgumentParser:
         "--out",
         help="output directory: tape.npz (or, for a run longer than 65 536 ticks, "
         "tape/, one .npy per field, written as it runs) and the report",
+    )
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a scenario key for this run (repeatable), checked as the file is: e.g. "
+        "--set duration_s=2.0 --set plant.seed=7 --set reference[0].amplitude_deg=20; the run "
+        "directory keeps the scenario as run (scenario.yaml)",
     )
     s.set_defaults(func=cmd_simulate)
     s = sub.add_parser("animate", help="a 3-D animation of the arm from a bag (GIF; MP4 with ffmpeg)")
@@ -514,7 +547,10 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_replay)
     s = sub.add_parser("analyze", help="metrics, figures and a report from a bag")
     s.add_argument("bag", help="bag directory (or one of its .mcap files)")
-    s.add_argument("--scenario", help="scenario of the run (for sinusoid metrics)")
+    s.add_argument(
+        "--scenario",
+        help="scenario of the run (for sinusoid metrics; default: the run directory's scenario.yaml, which ddarm launch keeps)",
+    )
     s.add_argument("--start", type=float, help="analyse from this simulated time (s; default: the start)")
     s.add_argument(
         "--end",
