@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
-from ddarm_sim.recording import bag as bagmod
+from ddarm_sim.recording.recover import recover
 from ddarm_sim.testing import RosDomain, pick_domain_id, processes_with
 
 pytestmark = pytest.mark.ros
@@ -153,7 +153,7 @@ def test_plant_killed_stops_the_run_non_zero_without_hanging(tmp_path):
 def test_recorder_killed_the_graph_runs_on_and_the_bag_is_recoverable(tmp_path):
     code, log, bag = _launch_and_kill(tmp_path, "lib/ddarm_sim/recorder", [])
     assert code == 1 and "node recorder died" in log, log
-    summary = bagmod.recover(bag)
+    summary = recover(bag)
     with AnyReader([bag]) as reader:
         n = sum(1 for c, _, _ in reader.messages() if c.topic == "/joint_states")
     # the recovered bag holds what the recorder flushed before the kill (every 1 s of wall

@@ -15,6 +15,8 @@ from rosbags.highlevel import AnyReader
 
 from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.recording import bag as bagmod
+from ddarm_sim.recording.recover import recover
+from ddarm_sim.recording.writer import BagWriter
 from ddarm_sim.runs import announce
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
@@ -475,7 +477,7 @@ def truncated_copy(bag, target):
     of them with the file cut in the middle of its last chunk: no summary, a damaged tail.
     Returns the number of messages in the complete chunks."""
     source = bagmod.BagFile(bag)
-    writer = bagmod.BagWriter(target)
+    writer = BagWriter(target)
     for ch in source.channels.values():
         writer.add_topic(
             ch.topic,
@@ -630,7 +632,7 @@ def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
     rec.signal(signal.SIGKILL)
     rec.proc.wait()
     assert not (bag / "metadata.yaml").exists()
-    summary = bagmod.recover(bag)
+    summary = recover(bag)
     with AnyReader([bag]) as reader:
         got = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == "/joint_states"]
     assert summary.topics["/joint_states"][1] == len(got)

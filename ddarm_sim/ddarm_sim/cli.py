@@ -378,9 +378,10 @@ def cmd_record(args) -> int:
 
 
 def cmd_bag(args) -> int:
-    from ddarm_sim.recording import bag
+    from ddarm_sim.recording.bag import info
+    from ddarm_sim.recording.recover import recover
 
-    summary = bag.recover(Path(args.bag)) if args.action == "recover" else bag.info(Path(args.bag))
+    summary = recover(Path(args.bag)) if args.action == "recover" else info(Path(args.bag))
     print(summary.text())
     return 0
 

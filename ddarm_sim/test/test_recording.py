@@ -13,17 +13,11 @@ from mcap.writer import IndexType, Writer
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from ddarm_sim.recording.bag import (
-    BagFile,
-    BagTruncatedWarning,
-    BagWriter,
-    info,
-    qos_dict,
-    qos_profiles_yaml,
-    read_messages,
-    recover,
-)
+from ddarm_sim.recording.bag import BagFile, BagTruncatedWarning, info, read_messages
+from ddarm_sim.recording.recover import recover
+from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
+from ddarm_sim.recording.writer import BagWriter
 
 QOS = qos_profiles_yaml([qos_dict("best_effort", "volatile")])
 

@@ -46,7 +46,7 @@ def bytes_per_chunk(channels: int = 10, chunks: int = 5000) -> float:
 def split_memory(split_s: float, files: int, chunks_per_file: int = 2000) -> list[float]:
     """Python heap (MB) a ``BagWriter`` holds after each of ``files`` files, one chunk a
     tick (a flush each), ten topics, files of ``split_s`` of log time."""
-    from ddarm_sim.recording.bag import BagWriter
+    from ddarm_sim.recording.writer import BagWriter
 
     period_ns = int(split_s * 1e9) // chunks_per_file
     held = []

@@ -43,8 +43,9 @@ from ddarm_control.nodes.common import (
     publisher_qos,
 )
 from ddarm_control.nodes.intra_process import GraphNode
-from ddarm_sim.recording.bag import BagWriter, qos_dict, qos_profiles_yaml
+from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
+from ddarm_sim.recording.writer import BagWriter
 from ddarm_sim.runs import announce
 
 PARAMETERS = [

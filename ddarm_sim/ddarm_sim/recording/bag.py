@@ -20,282 +20,12 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.records import Channel, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
 
 from ddarm_description.errors import DDArmError, DDArmWarning
-
-PRIMITIVES = {
-    "bool",
-    "byte",
-    "char",
-    "float32",
-    "float64",
-    "int8",
-    "uint8",
-    "int16",
-    "uint16",
-    "int32",
-    "uint32",
-    "int64",
-    "uint64",
-    "string",
-    "wstring",
-}
-SEPARATOR = "=" * 80
-INFINITE = {"sec": 9223372036, "nsec": 854775807}
-
-
-def _share_dir(package: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory(package))
-
-
-def _msg_file(type_name: str) -> Path:
-    """share/<pkg>/msg/<Type>.msg for ``pkg/msg/Type`` or ``pkg/Type``."""
-    parts = type_name.split("/")
-    return _share_dir(parts[0]) / "msg" / f"{parts[-1]}.msg"
-
-
-def _dependencies(text: str, package: str) -> list[str]:
-    """Field types of a .msg text that are messages, as pkg/Type, in field order."""
-    deps = []
-    for line in text.splitlines():
-        parts = line.split("#", 1)[0].split()
-        if len(parts) < 2 or "=" in parts[1]:  # blank, comment or constant
-            continue
-        base = re.sub(r"(\[.*\]|<=\d+)$", "", parts[0])
-        if base in PRIMITIVES or re.sub(r"<=\d+$", "", base) in PRIMITIVES:
-            continue
-        deps.append(base if "/" in base else f"{package}/{base}")
-    return deps
-
-
-def message_definition(type_name: str) -> str:
-    """The ros2msg schema text for e.g. ``sensor_msgs/msg/JointState``."""
-    pkg = type_name.split("/")[0]
-    root = _msg_file(type_name).read_text()
-    seen: list[str] = []
-
-    def visit(dep: str) -> None:
-        if dep in seen:
-            return
-        seen.append(dep)
-        dpkg, dname = dep.split("/")
-        for sub in _dependencies(_msg_file(f"{dpkg}/msg/{dname}").read_text(), dpkg):
-            visit(sub)
-
-    for dep in _dependencies(root, pkg):
-        visit(dep)
-    text = root
-    for dep in seen:
-        dpkg, dname = dep.split("/")
-        text += f"\n{SEPARATOR}\nMSG: {dep}\n" + _msg_file(f"{dpkg}/msg/{dname}").read_text()
-    return text
-
-
-def qos_profiles_yaml(profiles: list[dict]) -> str:
-    """offered_qos_profiles as rosbag2 writes it (version 9: string enums)."""
-    return yaml.safe_dump(profiles, sort_keys=False, default_flow_style=False)
-
-
-def qos_dict(reliability: str, durability: str, history: str = "unknown", depth: int = 0) -> dict:
-    return {
-        "history": history,
-        "depth": depth,
-        "reliability": reliability,
-        "durability": durability,
-        "deadline": dict(INFINITE),
-        "lifespan": dict(INFINITE),
-        "liveliness": "automatic",
-        "liveliness_lease_duration": dict(INFINITE),
-        "avoid_ros_namespace_conventions": False,
-    }
-
-
-@dataclass
-class TopicInfo:
-    name: str
-    type: str
-    qos_yaml: str
-    type_hash: str
-    channel_id: int = -1
-    count: int = 0
-
-
-@dataclass
-class FileStats:
-    """One MCAP file of a bag: its name in the bag directory and what it holds."""
-
-    name: str
-    start_ns: int | None = None
-    end_ns: int = 0
-    count: int = 0
-
-    def add(self, log_time_ns: int) -> None:
-        self.count += 1
-        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
-        self.end_ns = max(self.end_ns, log_time_ns)
-
-
-def file_name(bag_name: str, index: int) -> str:
-    """The bag's ``index``-th MCAP file, as rosbag2 names its split files."""
-    return f"{bag_name}_{index}.mcap"
-
-
-class BagWriter:
-    """Writes one bag; ``flush()`` makes everything so far survive a kill. A context
-    manager: the bag is closed (metadata written) however the block ends.
-
-    ``split_s`` > 0 splits the bag into files as rosbag2's ``--max-bag-duration`` does:
-    file i holds the messages logged from ``i * split_s`` after the bag's first one (a
-    message logged late, with an earlier time, goes in the file being written). The MCAP
-    writer keeps an index of every chunk it wrote until its file is closed (~1 KB a
-    chunk, tests/bench/bag_index_memory.py), so splitting is what keeps a long
-    recording's memory bounded."""
-
-    def __init__(self, path: Path, split_s: float = 0.0) -> None:
-        self.path = Path(path)
-        self.topics: dict[str, TopicInfo] = {}
-        self.start_ns: int | None = None
-        self.end_ns = 0
-        if not split_s >= 0:
-            raise ValueError(f"split_s must be >= 0 (0: one file), got {split_s}")
-        self.split_ns = int(round(split_s * 1e9)) if split_s > 0 else None
-        if self.path.exists():
-            raise FileExistsError(f"bag directory {self.path} exists (rosbag2 refuses too)")
-        self.path.mkdir(parents=True)
-        self.files: list[FileStats] = []
-        self.closed = False
-        self._open_file()
-
-    @property
-    def file(self) -> Path:
-        """The MCAP file being written."""
-        return self.path / self.files[-1].name
-
-    def _open_file(self) -> None:
-        """Start the next file: its own writer, every topic known so far registered again
-        (in the same order, so a topic keeps its channel id from file to file)."""
-        self.files.append(FileStats(file_name(self.path.name, len(self.files))))
-        self._stream = open(self.file, "wb")
-        self.writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
-        self.writer.start(profile="ros2", library="ddarm-recorder")
-        self._schemas: dict[str, int] = {}
-        for info in self.topics.values():
-            self._register(info)
-        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
-
-    def _finish_file(self) -> None:
-        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
-        self.writer.finish()
-        self._stream.close()
-
-    def __enter__(self) -> BagWriter:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def _register(self, info: TopicInfo) -> None:
-        if info.type not in self._schemas:
-            self._schemas[info.type] = self.writer.register_schema(
-                info.type, "ros2msg", message_definition(info.type).encode()
-            )
-        info.channel_id = self.writer.register_channel(
-            info.name,
-            "cdr",
-            self._schemas[info.type],
-            {"offered_qos_profiles": info.qos_yaml, "topic_type_hash": info.type_hash},
-        )
-
-    def add_topic(self, name: str, type_name: str, qos_yaml: str, type_hash: str) -> TopicInfo:
-        if name in self.topics:
-            return self.topics[name]
-        info = TopicInfo(name, type_name, qos_yaml, type_hash)
-        self._register(info)
-        self.topics[name] = info
-        return info
-
-    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
-        info = self.topics[topic]
-        if (
-            self.split_ns is not None
-            and self.start_ns is not None
-            and self.files[-1].count
-            and log_time_ns >= self.start_ns + len(self.files) * self.split_ns
-        ):
-            self._finish_file()
-            self._open_file()
-        self.writer.add_message(info.channel_id, log_time_ns, bytes(data), publish_time_ns, 0)
-        info.count += 1
-        self.files[-1].add(log_time_ns)
-        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
-        self.end_ns = max(self.end_ns, log_time_ns)
-
-    def flush(self) -> None:
-        self.writer.flush()
-        self._stream.flush()
-
-    def _metadata(self) -> dict:
-        return bag_metadata(self.topics.values(), self.start_ns or 0, self.end_ns, self.files)
-
-    def close(self) -> None:
-        if self.closed:
-            return
-        self.closed = True
-        self._finish_file()
-        write_metadata_yaml(self.path, self._metadata())
-
-
-def bag_metadata(topics, start_ns: int, end_ns: int, files: list[FileStats]) -> dict:
-    topics = list(topics)
-    total = sum(t.count for t in topics)
-    duration = max(end_ns - start_ns, 0) if total else 0
-    return {
-        "version": 9,
-        "storage_identifier": "mcap",
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start_ns},
-        "message_count": total,
-        "topics_with_message_count": [
-            {
-                "topic_metadata": {
-                    "name": t.name,
-                    "type": t.type,
-                    "serialization_format": "cdr",
-                    "offered_qos_profiles": t.qos_yaml,
-                    "type_description_hash": t.type_hash,
-                },
-                "message_count": t.count,
-            }
-            for t in topics
-        ],
-        "compression_format": "",
-        "compression_mode": "",
-        "relative_file_paths": [f.name for f in files],
-        "files": [
-            {
-                "path": f.name,
-                "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
-                "duration": {"nanoseconds": max(f.end_ns - (f.start_ns or 0), 0) if f.count else 0},
-                "message_count": f.count,
-            }
-            for f in files
-        ],
-        "custom_data": {},
-        "ros_distro": "jazzy",
-    }
-
-
-def write_metadata_yaml(path: Path, meta: dict) -> None:
-    with open(Path(path) / "metadata.yaml", "w") as f:
-        yaml.safe_dump({"rosbag2_bagfile_information": meta}, f, sort_keys=False)
 
 
 def mcap_files(bag: Path) -> list[Path]:
@@ -383,7 +113,7 @@ class BagTruncatedWarning(DDArmWarning):
     """A bag read without its summary (its writer was killed): what is missing is said."""
 
 
-class _Records:
+class McapRecords:
     """The records of an MCAP stream in file order, up to its first damaged one (a killed
     writer's truncated tail). Once read: ``end``, the end of the last record read;
     ``complete``, whether the stream reached its footer (a whole file, summary or not)."""
@@ -457,7 +187,7 @@ class _McapFile:
         self.schemas, self.channels = {}, {}
         self.indexed = False
         with open(self.path, "rb") as f:
-            stream = _Records(f)
+            stream = McapRecords(f)
             self._count(self._collect(stream))
         if stream.complete:  # whole, only without a summary (another writer's)
             return
@@ -502,7 +232,7 @@ class _McapFile:
                 except READ_ERRORS as exc:
                     raise damaged(self.path, self.bag, exc) from exc
                 return
-            for record in _Records(f):
+            for record in McapRecords(f):
                 if (
                     isinstance(record, Message)
                     and record.channel_id in self.channels
@@ -619,68 +349,6 @@ def info(bag: Path) -> BagSummary:
     in a truncated file (with a warning)."""
     f = BagFile(bag)
     return BagSummary(Path(bag), f.topics(), f.start_ns or 0, f.end_ns or 0, tuple(x.path.name for x in f.files))
-
-
-def recover(bag: Path) -> BagSummary:
-    """Rewrite the readable records of each file a killed writer left without its summary
-    (in a split bag, the last one); regenerate metadata.yaml over every file."""
-    bag = Path(bag)
-    if not bag.is_dir():
-        raise BagError(f"{bag}: `bag recover` takes a bag directory (the one holding metadata.yaml and the .mcap)")
-    files = mcap_files(bag)
-    for i, src in enumerate(files):
-        require_magic(src, ": nothing to recover")
-        try:
-            summary_of(src, bag)
-            if len(files) > 1:
-                continue  # a complete file of a split bag: kept as it is
-        except BagError:
-            pass
-        target = bag / (file_name(bag.name, i) if len(files) == 1 else src.name)
-        _rewrite(src, target)
-        if src != target and src.exists():
-            src.unlink()
-    whole = BagFile(bag)
-    infos = {
-        cid: TopicInfo(
-            ch.topic,
-            whole.schemas[ch.schema_id].name if ch.schema_id in whole.schemas else "",
-            ch.metadata.get("offered_qos_profiles", ""),
-            ch.metadata.get("topic_type_hash", ""),
-            count=whole.counts.get(cid, 0),
-        )
-        for cid, ch in whole.channels.items()
-    }
-    stats = [FileStats(f.path.name, f.start_ns, f.end_ns or 0, sum(f.counts.values())) for f in whole.files]
-    write_metadata_yaml(bag, bag_metadata(infos.values(), whole.start_ns or 0, whole.end_ns or 0, stats))
-    return info(bag)
-
-
-def _rewrite(src: Path, target: Path) -> None:
-    """The records of ``src`` up to its damaged tail, as a complete file ``target``."""
-    tmp = src.with_suffix(".recovering")
-    schemas: dict[int, Schema] = {}
-    with open(src, "rb") as fin, open(tmp, "wb") as fout:
-        writer = Writer(fout, compression=CompressionType.ZSTD)
-        writer.start(profile="ros2", library="ddarm-recover")
-        new_schema: dict[int, int] = {}
-        new_channel: dict[int, int] = {}
-        for record in _Records(fin):
-            if isinstance(record, Schema) and record.id not in schemas:
-                schemas[record.id] = record
-                new_schema[record.id] = writer.register_schema(record.name, record.encoding, record.data)
-            elif isinstance(record, Channel) and record.id not in new_channel:
-                new_channel[record.id] = writer.register_channel(
-                    record.topic, record.message_encoding, new_schema[record.schema_id], record.metadata
-                )
-            elif isinstance(record, Message) and record.channel_id in new_channel:
-                writer.add_message(
-                    new_channel[record.channel_id], record.log_time, record.data, record.publish_time, record.sequence
-                )
-            elif isinstance(record, Metadata):  # the rosbag2 record the writer opened with
-                writer.add_metadata(record.name, record.metadata)
-        writer.finish()
-    tmp.replace(target)
 
 
 class MalformedMessagesWarning(DDArmWarning):

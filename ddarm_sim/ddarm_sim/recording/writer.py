@@ -1,0 +1,193 @@
+"""Writing a rosbag2-compatible MCAP bag (``BagWriter``, ROS-free), split into files as
+rosbag2 splits, with its metadata.yaml (the layout: recording/bag.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from ddarm_sim.recording.schemas import message_definition
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str
+    qos_yaml: str
+    type_hash: str
+    channel_id: int = -1
+    count: int = 0
+
+
+@dataclass
+class FileStats:
+    """One MCAP file of a bag: its name in the bag directory and what it holds."""
+
+    name: str
+    start_ns: int | None = None
+    end_ns: int = 0
+    count: int = 0
+
+    def add(self, log_time_ns: int) -> None:
+        self.count += 1
+        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
+        self.end_ns = max(self.end_ns, log_time_ns)
+
+
+def file_name(bag_name: str, index: int) -> str:
+    """The bag's ``index``-th MCAP file, as rosbag2 names its split files."""
+    return f"{bag_name}_{index}.mcap"
+
+
+class BagWriter:
+    """Writes one bag; ``flush()`` makes everything so far survive a kill. A context
+    manager: the bag is closed (metadata written) however the block ends.
+
+    ``split_s`` > 0 splits the bag into files as rosbag2's ``--max-bag-duration`` does:
+    file i holds the messages logged from ``i * split_s`` after the bag's first one (a
+    message logged late, with an earlier time, goes in the file being written). The MCAP
+    writer keeps an index of every chunk it wrote until its file is closed (~1 KB a
+    chunk, tests/bench/bag_index_memory.py), so splitting is what keeps a long
+    recording's memory bounded."""
+
+    def __init__(self, path: Path, split_s: float = 0.0) -> None:
+        self.path = Path(path)
+        self.topics: dict[str, TopicInfo] = {}
+        self.start_ns: int | None = None
+        self.end_ns = 0
+        if not split_s >= 0:
+            raise ValueError(f"split_s must be >= 0 (0: one file), got {split_s}")
+        self.split_ns = int(round(split_s * 1e9)) if split_s > 0 else None
+        if self.path.exists():
+            raise FileExistsError(f"bag directory {self.path} exists (rosbag2 refuses too)")
+        self.path.mkdir(parents=True)
+        self.files: list[FileStats] = []
+        self.closed = False
+        self._open_file()
+
+    @property
+    def file(self) -> Path:
+        """The MCAP file being written."""
+        return self.path / self.files[-1].name
+
+    def _open_file(self) -> None:
+        """Start the next file: its own writer, every topic known so far registered again
+        (in the same order, so a topic keeps its channel id from file to file)."""
+        self.files.append(FileStats(file_name(self.path.name, len(self.files))))
+        self._stream = open(self.file, "wb")
+        self.writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
+        self.writer.start(profile="ros2", library="ddarm-recorder")
+        self._schemas: dict[str, int] = {}
+        for info in self.topics.values():
+            self._register(info)
+        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
+
+    def _finish_file(self) -> None:
+        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
+        self.writer.finish()
+        self._stream.close()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _register(self, info: TopicInfo) -> None:
+        if info.type not in self._schemas:
+            self._schemas[info.type] = self.writer.register_schema(
+                info.type, "ros2msg", message_definition(info.type).encode()
+            )
+        info.channel_id = self.writer.register_channel(
+            info.name,
+            "cdr",
+            self._schemas[info.type],
+            {"offered_qos_profiles": info.qos_yaml, "topic_type_hash": info.type_hash},
+        )
+
+    def add_topic(self, name: str, type_name: str, qos_yaml: str, type_hash: str) -> TopicInfo:
+        if name in self.topics:
+            return self.topics[name]
+        info = TopicInfo(name, type_name, qos_yaml, type_hash)
+        self._register(info)
+        self.topics[name] = info
+        return info
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        info = self.topics[topic]
+        if (
+            self.split_ns is not None
+            and self.start_ns is not None
+            and self.files[-1].count
+            and log_time_ns >= self.start_ns + len(self.files) * self.split_ns
+        ):
+            self._finish_file()
+            self._open_file()
+        self.writer.add_message(info.channel_id, log_time_ns, bytes(data), publish_time_ns, 0)
+        info.count += 1
+        self.files[-1].add(log_time_ns)
+        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
+        self.end_ns = max(self.end_ns, log_time_ns)
+
+    def flush(self) -> None:
+        self.writer.flush()
+        self._stream.flush()
+
+    def _metadata(self) -> dict:
+        return bag_metadata(self.topics.values(), self.start_ns or 0, self.end_ns, self.files)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        self._finish_file()
+        write_metadata_yaml(self.path, self._metadata())
+
+
+def bag_metadata(topics, start_ns: int, end_ns: int, files: list[FileStats]) -> dict:
+    topics = list(topics)
+    total = sum(t.count for t in topics)
+    duration = max(end_ns - start_ns, 0) if total else 0
+    return {
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start_ns},
+        "message_count": total,
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": t.qos_yaml,
+                    "type_description_hash": t.type_hash,
+                },
+                "message_count": t.count,
+            }
+            for t in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f.name for f in files],
+        "files": [
+            {
+                "path": f.name,
+                "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
+                "duration": {"nanoseconds": max(f.end_ns - (f.start_ns or 0), 0) if f.count else 0},
+                "message_count": f.count,
+            }
+            for f in files
+        ],
+        "custom_data": {},
+        "ros_distro": "jazzy",
+    }
+
+
+def write_metadata_yaml(path: Path, meta: dict) -> None:
+    with open(Path(path) / "metadata.yaml", "w") as f:
+        yaml.safe_dump({"rosbag2_bagfile_information": meta}, f, sort_keys=False)
