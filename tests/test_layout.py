@@ -90,7 +90,13 @@ def test_no_import_cycle_between_modules():
 
 
 #: modules outside nodes/ that talk ROS themselves (may use the nodes' ROS helpers)
-ROS_ADAPTERS = {"ddarm_sim.testing", "ddarm_sim.runs.replay", "ddarm_sim.runs.launch", "ddarm_sim.runs.status_watch"}
+ROS_ADAPTERS = {
+    "ddarm_sim.testing",
+    "ddarm_sim.runs.replay",
+    "ddarm_sim.runs.launch",
+    "ddarm_sim.runs.node_params",
+    "ddarm_sim.runs.status_watch",
+}
 
 
 def test_dependencies_point_one_way():

@@ -9,7 +9,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 
 from ddarm_control.nodes.common import status_qos
-from ddarm_sim.runs.launch import check_against_declarations
+from ddarm_sim.runs.node_params import check_against_declarations
 
 pytestmark = pytest.mark.ros
 
@@ -75,7 +75,7 @@ def test_a_misspelt_key_in_a_parameters_file_is_an_error():
 
 
 def test_a_joint_s_own_damping_factor_reaches_its_servo_node(tmp_path):
-    from ddarm_sim.runs.launch import node_parameters
+    from ddarm_sim.runs.node_params import node_parameters
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
 
     path = find_scenario("fig9_joint_1_overdamped")

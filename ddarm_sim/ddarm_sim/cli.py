@@ -136,7 +136,7 @@ def cmd_params(args) -> int:
     two machines: README, "Two machines")."""
     import yaml
 
-    from ddarm_sim.runs.launch import node_parameters
+    from ddarm_sim.runs.node_params import node_parameters
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
 
     path = find_scenario(args.scenario)

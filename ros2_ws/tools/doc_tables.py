@@ -42,7 +42,7 @@ EXECUTABLES = {
 
 
 def nodes() -> list[tuple[str, list]]:
-    from ddarm_sim.runs.launch import node_declarations
+    from ddarm_sim.runs.node_params import node_declarations
 
     return [(f"{node} ({EXECUTABLES[node]})", params) for node, params in node_declarations().items()]
 

@@ -74,7 +74,8 @@ def main() -> None:
 
     from ddarm_sim.recording.bag import info
     from ddarm_sim.runs import announce
-    from ddarm_sim.runs.launch import LAYOUTS, Launcher
+    from ddarm_sim.runs.launch import Launcher
+    from ddarm_sim.runs.node_params import LAYOUTS
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=3600.0, help="simulated seconds")
