@@ -10,7 +10,7 @@ from sensor_msgs.msg import JointState
 from ddarm_control.controller import ControllerSpec, servo_config
 from ddarm_control.nodes.common import command_topic, latched_qos, tick_qos
 from ddarm_control.nodes.conversions import sampled_to_msg
-from ddarm_control.trajectory import Sampled
+from ddarm_control.trajectories.reference import Sampled
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import JointCommand, SampledTrajectory
 from ddarm_sim.nodes.conversions import stamp

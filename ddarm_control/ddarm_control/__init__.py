@@ -22,11 +22,11 @@ _EXPORTS = {
     "JointControl": "ddarm_control.controller",
     "SpeedLimit": "ddarm_control.speed_limit",
     "LagCompensator": "ddarm_control.lag_compensator",
-    "Reference": "ddarm_control.trajectory",
-    "Sampled": "ddarm_control.trajectory",
-    "ReferenceSpec": "ddarm_control.trajectory",
-    "SegmentSpec": "ddarm_control.trajectory",
-    "validate_points": "ddarm_control.validation",
+    "Reference": "ddarm_control.trajectories.reference",
+    "Sampled": "ddarm_control.trajectories.reference",
+    "ReferenceSpec": "ddarm_control.trajectories.reference",
+    "SegmentSpec": "ddarm_control.trajectories.reference",
+    "validate_points": "ddarm_control.trajectories.validation",
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
@@ -38,5 +38,5 @@ if TYPE_CHECKING:
     from .lag_compensator import LagCompensator
     from .servo import ServoConfig, ServoLaw, ServoOutput, ServoState
     from .speed_limit import SpeedLimit
-    from .trajectory import Reference, ReferenceSpec, Sampled, SegmentSpec
-    from .validation import validate_points
+    from .trajectories.reference import Reference, ReferenceSpec, Sampled, SegmentSpec
+    from .trajectories.validation import validate_points

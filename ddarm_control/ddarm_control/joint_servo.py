@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .servo import ServoLaw, ServoState
-from .trajectory import Sampled, window_row
+from .trajectories.reference import Sampled, window_row
 
 
 class Waiting(Enum):

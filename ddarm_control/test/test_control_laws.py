@@ -22,8 +22,9 @@ from ddarm_control.gains import (
 from ddarm_control.lag_compensator import LagCompensator
 from ddarm_control.servo import ServoLaw, ServoState
 from ddarm_control.speed_limit import design_speed_limit, no_brake
-from ddarm_control.trajectory import PointToPoint, Reference, Sinusoid, Step, interpolate_waypoints
-from ddarm_control.validation import check_reference, validate_points
+from ddarm_control.trajectories.reference import PointToPoint, Reference, Sinusoid, Step
+from ddarm_control.trajectories.validation import check_reference, validate_points
+from ddarm_control.trajectories.waypoints import interpolate_waypoints
 from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
 
@@ -280,7 +281,7 @@ def test_a_reference_checked_window_by_window_gives_the_whole_reference_s_reason
     gives the reasons the whole reference gives, at the same peaks and times; with the
     torque check subsampled (97 rows) it names the same joints, at torques at least as high
     (each window adds its own peak rows)."""
-    import ddarm_control.validation as validation
+    import ddarm_control.trajectories.validation as validation
 
     monkeypatch.setattr(validation, "MAX_TORQUE_SAMPLES", max_samples)
     rng = np.random.default_rng(4)

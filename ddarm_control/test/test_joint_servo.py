@@ -10,7 +10,7 @@ from ddarm_control.controller import ControllerSpec, servo_config
 from ddarm_control.joint_servo import JointServo, Waiting
 from ddarm_control.servo import ServoLaw
 from ddarm_control.ticks import TickClock, period_ns
-from ddarm_control.trajectory import Sampled
+from ddarm_control.trajectories.reference import Sampled
 from ddarm_description.params import load_arm_params
 
 PARAMS = load_arm_params()
@@ -127,7 +127,7 @@ def test_the_window_schedule_sends_each_window_when_the_clock_reaches_it():
     """WindowSchedule (the trajectory node's rule): windows of 50 ticks and 10 of overlap
     over ticks 0..600, each sent once when the clock reaches its start; together they hold
     every tick, and each holds the next window's first 10 ticks."""
-    from ddarm_control.trajectory import WindowSchedule
+    from ddarm_control.trajectories.reference import WindowSchedule
 
     plan = WindowSchedule(0, 600, 50, 10)
     sent = {tick: plan.due(tick) for tick in range(0, 700)}
@@ -147,7 +147,8 @@ def test_a_fenced_reference_holds_the_servo_at_the_start_tick_and_the_take_over_
     lifted (``resumed``), it answers on; the new reference, joined to the old one's
     samples up to the start, gives the servo the old reference there (no jump) and the
     new one from the start tick."""
-    from ddarm_control.trajectory import Reference, Sinusoid, WindowSchedule, fence, joined, resumed
+    from ddarm_control.trajectories.reference import Reference, Sinusoid, WindowSchedule
+    from ddarm_control.trajectories.waypoints import fence, joined, resumed
 
     period = 0.001
     old = Reference((0.0,) * 6, (Sinusoid(3, 0.2, 1.0),))  # a moving reference

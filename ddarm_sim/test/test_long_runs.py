@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ddarm_control import trajectory
+from ddarm_control.trajectories import reference as trajectory
 from ddarm_sim.analysis.tape import FIELDS, Tape, TapeStream
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate

@@ -28,7 +28,7 @@ from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
 
 from ..controllers import ControllerError, command_of, make_controller, tick_inputs
 from ..ticks import TickClock
-from ..trajectory import window_row
+from ..trajectories.reference import window_row
 from . import conversions as conv
 from .common import (
     FEEDFORWARD,

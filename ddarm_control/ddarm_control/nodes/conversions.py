@@ -9,7 +9,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 
-from ..trajectory import Sampled
+from ..trajectories.reference import Sampled
 
 
 def _doubles(x: np.ndarray) -> array:

@@ -7,7 +7,7 @@ Publishes:  /ddarm/reference        ddarm_msgs/SampledTrajectory (latched), samp
             says where the reference ends. No process holds a run's whole reference.
             /ddarm/trajectory/status diagnostic_msgs/DiagnosticArray
 Subscribes: /ddarm/joint_trajectory trajectory_msgs/JointTrajectory: validated by
-            ddarm_control.validation (bad ones are refused with the reasons, logged
+            ddarm_control.trajectories.validation (bad ones are refused with the reasons, logged
             and on the status topic; the node keeps running); a good one becomes a
             new reference starting ``lead_ticks`` after the current tick.
             /clock                  rosgraph_msgs/Clock: the current tick, its latest message
@@ -36,22 +36,17 @@ from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
 from ..ticks import TickClock, cdr_stamp_ns
-from ..trajectory import (
+from ..trajectories.reference import (
     WINDOW_OVERLAP,
     WINDOW_TICKS,
     Reference,
     Sampled,
     WindowSchedule,
-    fence,
-    follow_on,
-    held,
-    joined,
     load_reference_spec,
-    resumed,
-    warm_up,
     window_overlap,
 )
-from ..validation import check_reference, oversized_trajectory, validate_points
+from ..trajectories.validation import check_reference, oversized_trajectory, validate_points
+from ..trajectories.waypoints import fence, follow_on, held, joined, resumed, warm_up
 from . import conversions as conv
 from .common import (
     CLOCK,

@@ -20,8 +20,8 @@ import numpy as np
 
 from ddarm_control.controller import ControllerSpec
 from ddarm_control.feedforward import Components, Feedforward
-from ddarm_control.trajectory import ReferenceSpec, SegmentSpec  # noqa: F401 (SegmentSpec: a scenario's type)
-from ddarm_control.validation import ReferenceCheck
+from ddarm_control.trajectories.reference import ReferenceSpec, SegmentSpec  # noqa: F401 (SegmentSpec: a scenario's type)
+from ddarm_control.trajectories.validation import ReferenceCheck
 from ddarm_description.errors import ConfigError
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
