@@ -21,7 +21,7 @@ PYTEST_ARGS ?=
 TEST_WORKERS ?= auto
 TEST_WORKERS_MAX ?= 4
 
-.PHONY: all setup build test test-unit lint lint-types format run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-bench-table doc-figures
+.PHONY: all setup build test test-unit fuzz lint lint-types format run shell clean distclean urdf lock readme-params doc-tables doc-paper-table doc-bench-table doc-figures
 
 all: build
 
@@ -62,6 +62,12 @@ test: $(STAMP_BUILD)
 test-unit: $(STAMP_BUILD)
 	$(ENV)
 	python -m pytest -m "not ros" $(PYTEST_ARGS)
+
+# The property-based tests at length: thousands of random inputs each, a fresh seed
+# each run (`make test` runs them too, with a fixed seed and a few dozen each)
+fuzz: $(STAMP_BUILD)
+	$(ENV)
+	HYPOTHESIS_PROFILE=fuzz python -m pytest -m fuzz -p no:cacheprovider $(PYTEST_ARGS)
 
 # The checks before the tests (CI runs them first): ruff's lint and format, mypy over the
 # packages (pyproject.toml configures all three). `make format` applies ruff's format.

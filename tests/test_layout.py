@@ -133,6 +133,7 @@ THIRD_PARTY = {
     "yaml": "python3-yaml",
     "mcap": "python3-mcap",
     "mcap_ros2": "python3-mcap",
+    "zstandard": "python3-zstandard",
     "scipy": "python3-scipy",
     "matplotlib": "python3-matplotlib",
     "ament_index_python": "ament_index_python",

@@ -12,9 +12,9 @@ class ConfigError(DDArmError, ValueError):
 
     def __init__(self, source: str, key: str, reason: str) -> None:
         self.source = source
-        self.key = key
-        self.reason = reason
-        super().__init__(f"{source}: {key}: {reason}")
+        self.key = key if key.isprintable() else repr(key)[1:-1]  # a key with a newline stays on the line
+        self.reason = " ".join(reason.split())  # one line: a YAML parser's message spans several
+        super().__init__(f"{source}: {self.key}: {self.reason}")
 
 
 class InvariantError(ConfigError):

@@ -111,6 +111,13 @@ def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -
             reasons.append(f"{label}: NaN or infinite values")
     if reasons:
         return reasons
+    if traj.velocities is not None and np.any(traj.velocities[-1] != 0):
+        j = int(np.flatnonzero(traj.velocities[-1] != 0)[0])
+        reasons.append(
+            f"the last point's velocity must be zero ({params.joint_names[j]}: "
+            f"{np.degrees(traj.velocities[-1, j]):.3g} deg/s): the reference holds that point after it, "
+            f"as joint_trajectory_controller does"
+        )
     if traj.accelerations is not None and traj.velocities is None:
         reasons.append(
             "accelerations without velocities: a point gives positions, positions and velocities, or all three"

@@ -22,8 +22,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ddarm_description.errors import DDArmError
 from ddarm_sim.analysis.tape import Tape
 
+
+class MetricsError(DDArmError):
+    """A metric asked of a run that cannot have it (a step metric without a step)."""
+
+
+#: a step metric needs a step: below this (rad, far below an encoder's step) there is none
+MIN_STEP_RAD = 1e-9
 #: the settling band, a fraction of the response's change (5.2, "within 5 %")
 SETTLING_BAND = 0.05
 
@@ -57,11 +65,18 @@ def step_metrics(tape: Tape, joint: int, start_s: float, use_truth: bool = True)
     y0, target, final = y[max(k0 - 1, 0)], r[-1], y[-1]
     step = target - y0
     after = t >= start_s
+    if not abs(step) > MIN_STEP_RAD or not math.isfinite(step):
+        raise MetricsError(f"joint {joint + 1}: no step to measure (the reference ends where the response starts)")
+    if not after.any():
+        raise MetricsError(f"joint {joint + 1}: no sample at or after the step's start ({start_s:g} s)")
     ts = t[after] - start_s
     v_end = float(tape.true_velocity[-1, joint])
     sign = math.copysign(1.0, step)
     towards_target = max(v_end * math.copysign(1.0, target - final), 0.0)
-    settled = bool(_settled(target, final, step, towards_target, float(ts[-1])))
+    # a response that ends where it started (to within 1e-9 of the step) has no final value
+    # to measure against
+    moved = abs(final - y0) > 1e-9 * abs(step)
+    settled = moved and bool(_settled(target, final, step, towards_target, float(ts[-1])))
     x = (y - y0) / ((final if settled else target) - y0)  # x_f = 1, or x = 1 at the target
     xs = x[after]
     past_target = float(max(((y[after] - target) * sign).max() / abs(step), 0.0)) if step else 0.0

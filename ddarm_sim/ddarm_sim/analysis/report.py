@@ -17,7 +17,7 @@ import numpy as np
 from ddarm_control.ticks import stamp_ns
 from ddarm_description.errors import DDArmError
 from ddarm_sim.analysis import tape as tapes
-from ddarm_sim.analysis.metrics import moving_joints, saturation_time_s, step_metrics, tracking_metrics
+from ddarm_sim.analysis.metrics import MetricsError, moving_joints, saturation_time_s, step_metrics, tracking_metrics
 from ddarm_sim.analysis.tape import Tape, TapeBuilder
 from ddarm_sim.recording.bag import BagError, BagFile
 
@@ -163,8 +163,13 @@ def report_rows(tape: Tape, scenario=None) -> list[tuple[str, dict]]:
         jumps = np.flatnonzero(np.abs(np.diff(r)) > 1e-6 * (1 + np.abs(r[:-1])))
         smooth = np.abs(tape.reference_velocity[:, j]).max() > 0
         m: dict[str, float | bool] = {}
+        sm = None
         if not smooth and jumps.size:
-            sm = step_metrics(tape, j, start_s=float(tape.time_s[jumps[0] + 1]))
+            try:
+                sm = step_metrics(tape, j, start_s=float(tape.time_s[jumps[0] + 1]))
+            except MetricsError:  # the reference steps back to where the response began
+                sm = None
+        if sm is not None:
             m.update(
                 settled=sm.settled,
                 target_deg=math.degrees(sm.target_rad),

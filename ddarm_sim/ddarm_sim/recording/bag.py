@@ -24,6 +24,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
+from zstandard import ZstdError
 
 from ddarm_description.errors import DDArmError, DDArmWarning
 
@@ -74,9 +75,11 @@ class BagSummary:
         return "\n".join(lines)
 
 
-#: what the mcap reader raises on a damaged file (a truncated record surfaces as a struct
-#: or EOF error, not always as an McapError)
-READ_ERRORS = (McapError, struct.error, EOFError, ValueError)
+#: what the mcap reader raises on a damaged file: a truncated record surfaces as a struct
+#: or EOF error, not always as an McapError; a seek before the start of a file cut to a
+#: few bytes as an OSError; a flipped length or id as an IndexError or KeyError; a
+#: damaged compressed chunk as zstandard's error
+READ_ERRORS = (McapError, struct.error, EOFError, ValueError, OSError, IndexError, KeyError, ZstdError)
 #: the first bytes of every MCAP file
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -318,17 +321,22 @@ class BagFile:
     def decoded(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
         """(topic, log_time_ns, decoded message) via mcap_ros2, no ROS needed. A message
         whose bytes do not decode as its topic's type (malformed CDR, recorded as a
-        publisher sent it) is skipped; one :class:`MalformedMessagesWarning` at the end
-        counts them by topic."""
+        publisher sent it; or a schema a damaged file no longer parses) is skipped; one
+        :class:`MalformedMessagesWarning` at the end counts them by topic."""
         from mcap_ros2.decoder import DecoderFactory
 
         factory, decoders = DecoderFactory(), {}
         skipped: dict[str, int] = {}
         for schema, channel, message in self.messages(topics, end_ns, start_ns):
-            decoder = decoders.get(channel.id)
-            if decoder is None:
-                decoder = decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
+            if channel.id not in decoders:
+                try:
+                    decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
+                except Exception:  # a schema that does not parse (a damaged file): its messages are skipped
+                    decoders[channel.id] = None
+            decoder = decoders[channel.id]
             try:
+                if decoder is None:
+                    raise ValueError("no decoder")
                 msg = decoder(message.data)
             except Exception:  # mcap_ros2 raises what its parser meets: struct, Unicode, Index errors
                 skipped[channel.topic] = skipped.get(channel.topic, 0) + 1

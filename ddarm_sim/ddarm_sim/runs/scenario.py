@@ -103,6 +103,14 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
         raise ConfigError(source, "scenario.duration_s", f"must be > 0, got {scenario.duration_s}")
     if not 10.0 <= scenario.control_rate_hz <= 20000.0:
         raise ConfigError(source, "scenario.control_rate_hz", "must be within [10, 20000] Hz")
+    if not math.isfinite(scenario.duration_s):  # before num_ticks: an infinite run has no tick count
+        raise ConfigError(source, "scenario.duration_s", f"must be finite, got {scenario.duration_s}")
+    if scenario.num_ticks < 1:
+        raise ConfigError(
+            source,
+            "scenario.duration_s",
+            f"{scenario.duration_s:g} s is shorter than one control period ({scenario.period_s:g} s)",
+        )
     q0 = scenario.q0
     for i, (q, lo, hi) in enumerate(zip(q0, params.lower, params.upper)):
         if not lo <= q <= hi:
@@ -129,6 +137,13 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
             )
         if seg.type == "sinusoid" and not seg.frequency_hz > 0:
             raise ConfigError(source, f"scenario.reference[{i}].frequency_hz", "must be > 0")
+        for name, value in vars(seg).items():
+            if isinstance(value, float) and not abs(value) <= MAX_SEGMENT_VALUE:
+                raise ConfigError(
+                    source,
+                    f"scenario.reference[{i}].{name}",
+                    f"{value:g}: must be a finite number of at most {MAX_SEGMENT_VALUE:g} in size",
+                )
         if not 0.0 <= seg.start_s < scenario.duration_s:
             raise ConfigError(
                 source,
@@ -192,6 +207,10 @@ def check_reference_limits(
         raise ConfigError(source, "scenario.reference", "; ".join(reasons))
 
 
+#: the largest number a reference segment's key may hold (deg, deg/s, Hz, s): far beyond
+#: any range, speed or rate of the arm (the reference's check refuses those by their
+#: limits), small enough that sampling a segment cannot overflow
+MAX_SEGMENT_VALUE = 1e6
 #: the most ticks a scenario may have (11.6 days at 1 kHz): its tape alone, streamed to
 #: disk, would take 536 GB, more than the machines DDArm runs on have; checked before the
 #: reference is sampled (which takes time in proportion to the ticks)
