@@ -14,7 +14,7 @@ import pytest
 from ddarm_description.params import load_arm_params
 from ddarm_sim.analysis.metrics import step_metrics
 from ddarm_sim.experiments.identification import fit_first_order, measure_response
-from ddarm_sim.experiments.reproduce import run_graph
+from ddarm_sim.experiments.rows import run_graph
 from ddarm_sim.experiments.stiffness import measure_stiffness
 
 PARAMS = load_arm_params()

@@ -93,7 +93,7 @@ def gains() -> str:
 def steps() -> str:
     from ddarm_description.params import load_arm_params
     from ddarm_sim.analysis.metrics import step_metrics
-    from ddarm_sim.experiments.reproduce import PANELS
+    from ddarm_sim.experiments.paper_runs import PANELS
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     from ddarm_sim.runs.simulate import simulate
 

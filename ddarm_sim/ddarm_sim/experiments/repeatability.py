@@ -20,7 +20,9 @@ import numpy as np
 import yaml
 
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
-from ddarm_description.params import ArmParams
+from ddarm_description.params import ArmParams, load_arm_params
+from ddarm_sim.analysis.figures import pyplot
+from ddarm_sim.experiments.rows import Progress, Row
 from ddarm_sim.runs.scenario import load_scenario
 from ddarm_sim.runs.simulate import simulate
 
@@ -145,3 +147,54 @@ def _trial_errors(
             if progress is not None:
                 progress(k + 1, trials)
     return errors
+
+
+# -- the rows of `ddarm reproduce --all` --------------------------------------------
+REPEATABILITY_TRIALS = 200
+
+
+def report_rows(out: Path, progress: Progress, trials: int = REPEATABILITY_TRIALS) -> list[Row]:
+
+    plt = pyplot()
+    arm = load_arm_params()
+    paper = arm.results.repeatability_deg
+    rows = []
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6))
+    for col, joint in enumerate(("joint_1", "joint_4", "joint_6")):
+        for r, comp in enumerate((False, True)):
+            res = run_trials(arm, joint, comp, trials, workers=2)
+            progress.step(f"repeatability {joint} {'with' if comp else 'without'} lag ({trials} trials)")
+            tag = "with lag" if comp else "without lag"
+            p_mean = {
+                ("joint_1", False): paper.joint_1_offset_uncompensated,
+                ("joint_1", True): paper.joint_1_offset_compensated,
+            }.get((joint, comp))
+            p_sd = {
+                ("joint_1", True): paper.joint_1_sd_compensated,
+                ("joint_4", True): paper.joint_4_sd,
+                ("joint_6", True): paper.joint_6_sd,
+            }.get((joint, comp))
+            note = "spread from quantization, stick-slip and a seeded torque ripple (data file); not tuned"
+            rows.append(
+                Row("Fig. 14 repeatability (7.1)", f"{joint} mean error {tag} (deg)", p_mean, res.mean_deg, note)
+            )
+            rows.append(
+                Row(
+                    "Fig. 14 repeatability (7.1)",
+                    f"{joint} SD {tag} (deg)",
+                    p_sd,
+                    res.sd_deg,
+                    note
+                    if joint == "joint_1" or not comp
+                    else "paper's SD for joints 4 and 6 read here as the compensated case",
+                )
+            )
+            ax = axes[r, col]
+            ax.hist(res.errors_deg, bins=25)
+            ax.set_title(f"{joint} {tag}: mean {res.mean_deg:.3f}, SD {res.sd_deg:.4f} deg", fontsize=9)
+            ax.set_xlabel("final error (deg, external encoder)")
+    fig.suptitle(f"Fig. 14: positioning repeatability, {trials} trials each (in-process)")
+    fig.tight_layout()
+    fig.savefig(out / "fig14_repeatability.png", dpi=90)
+    plt.close(fig)
+    return rows

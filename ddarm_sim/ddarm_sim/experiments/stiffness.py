@@ -18,6 +18,7 @@ slowest time constant (the pole the lag leaves near its zero: 3.4 s for joint 1)
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -25,7 +26,8 @@ from ddarm_control.controller import ControllerSpec, JointControl, servo_config
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.lag_compensator import slowest_time_constant
 from ddarm_control.servo import ServoLaw, ServoState
-from ddarm_description.params import ArmParams
+from ddarm_description.params import ArmParams, load_arm_params
+from ddarm_sim.experiments.rows import Progress, Row
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.plant import Plant, PlantConfig
 
@@ -145,3 +147,40 @@ def _inertia(params: ArmParams, q0: np.ndarray, i: int) -> float:
     from ddarm_control.gains import inertia_at
 
     return float(inertia_at(params, q0)[i])
+
+
+# -- the rows of `ddarm reproduce --all` --------------------------------------------
+def report_rows(out: Path, progress: Progress) -> list[Row]:
+
+    arm = load_arm_params()
+    st = arm.results.servo_stiffness
+    q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
+    rows = []
+    for name, length, ks0, ks1 in zip(
+        st.joints, st.link_length_m, st.ks_uncompensated_n_per_mm, st.ks_compensated_n_per_mm
+    ):
+        r0 = measure_stiffness(arm, name, length, q, compensated=False)
+        r1 = measure_stiffness(arm, name, length, q, compensated=True)
+        progress.step(f"stiffness {name}")
+        note = "the paper's Ks does not follow from the gains of 5.2 (eq. 21: Ks = Kp*/l^2)"
+        rows.append(Row("Table 5 (7.2)", f"{name} Ks without compensation (N/mm)", ks0, r0.ks_n_per_mm, note))
+        rows.append(Row("Table 5 (7.2)", f"{name} Ks with compensation (N/mm)", ks1, r1.ks_n_per_mm, note))
+        rows.append(
+            Row(
+                "Table 5 (7.2)",
+                f"{name} Ks eq. 21 without compensation (N/mm)",
+                ks0,
+                r0.ks_eq21_n_per_mm,
+                "Kp* / l^2 from the designed Kp",
+            )
+        )
+        rows.append(
+            Row(
+                "Table 5 (7.2)",
+                f"{name} Ks ratio with/without",
+                ks1 / ks0,
+                r1.ks_n_per_mm / r0.ks_n_per_mm,
+                "the same compensator and plant as Fig. 14 (velocity quantization on)",
+            )
+        )
+    return rows
