@@ -26,6 +26,8 @@ TOPICS = [
     "/ddarm/recorder/progress",
     "/ddarm/joint_trajectory",
     "/ddarm/disturbance",
+    "/ddarm/reference",
+    "/ddarm/feedforward",
 ]
 
 

@@ -31,8 +31,9 @@ from ddarm_msgs.msg import JointCommand, SampledTrajectory
 
 #: the plant's per-tick topics: best effort (it re-sends a state whose answer is late)
 TICK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-#: the reference, sent in windows (the latest one latched for late joiners)
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: the reference, sent in windows (the latest one latched for late joiners); room for 100
+#: so that another publisher's messages on the topic cannot push the graph's window out
+LATCHED_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class PdController(Node):

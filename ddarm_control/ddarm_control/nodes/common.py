@@ -76,6 +76,19 @@ def latched_qos(depth: int = 1) -> QoSProfile:
     )
 
 
+#: a latched topic's subscribers keep this many samples: another publisher's messages on
+#: the topic (a flood, or bytes that do not decode) arriving beside the graph's own must
+#: not push its window out of a depth-1 queue before it is taken (the servos then waited
+#: for it for ever: tests/test_malformed_input.py); the graph's own are taken as they come
+LATCHED_READER_DEPTH = 100
+
+
+def latched_reader_qos() -> QoSProfile:
+    """What a subscriber of a latched topic asks for: ``latched_qos`` with room for
+    LATCHED_READER_DEPTH samples (a writer's history is still its own depth)."""
+    return latched_qos(LATCHED_READER_DEPTH)
+
+
 def tf_qos() -> QoSProfile:
     """/tf as tf2's broadcasters publish it: reliable, volatile, depth 100."""
     return QoSProfile(

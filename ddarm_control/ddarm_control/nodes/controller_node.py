@@ -39,7 +39,7 @@ from .common import (
     StatusReporter,
     command_topic,
     declare_parameters,
-    latched_qos,
+    latched_reader_qos,
     run_node,
     tick_qos,
 )
@@ -97,8 +97,8 @@ class ControllerNode(GraphNode):
         qos = tick_qos(p["qos"])
         self.pubs = [self.create_publisher(JointCommand, command_topic(j), qos) for j in self.joints]
         self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
-        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
-        self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
+        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_reader_qos())
+        self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_reader_qos())
         self.reference = None
         self.reference_id = 0
         self.feedforward: tuple[int, int, int, np.ndarray] | None = None  # (id, start, end, torques)

@@ -25,6 +25,7 @@ from .common import (
     StatusReporter,
     declare_parameters,
     latched_qos,
+    latched_reader_qos,
     release_memory,
     run_node,
 )
@@ -52,7 +53,7 @@ class FeedforwardNode(GraphNode):
         self.model = Feedforward(self.arm, p["components"], p["payload_kg"])
         self.status = StatusReporter(self, "feedforward")
         self.pub = self.create_publisher(FeedforwardTorque, FEEDFORWARD, latched_qos())
-        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
+        self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_reader_qos())
         self.get_logger().info(f"feedforward ready: {p['components']}, model payload {p['payload_kg']} kg")
 
     def on_reference(self, msg: SampledTrajectory) -> None:

@@ -46,7 +46,7 @@ from .common import (
     StatusReporter,
     command_topic,
     declare_parameters,
-    latched_qos,
+    latched_reader_qos,
     release_memory,
     run_node,
     servo_state_topic,
@@ -135,8 +135,8 @@ class ServoNode(GraphNode):
         self.qos = qos
         if subscribe_inputs:  # composed: composed_servos' fan-out subscribes for all six
             self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
-            self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_qos())
-            self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_qos())
+            self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_reader_qos())
+            self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_reader_qos())
         self.last_state_at: float | None = None
         self.reported_missing: set[str] = set()
         self.p = p
@@ -303,8 +303,8 @@ def composed_servos() -> list[Node]:
         return deliver
 
     owner.create_subscription(JointState, JOINT_STATES, fan_out("on_state"), nodes[0].qos)
-    owner.create_subscription(SampledTrajectory, REFERENCE, fan_out("on_reference"), latched_qos())
-    owner.create_subscription(FeedforwardTorque, FEEDFORWARD, fan_out("on_feedforward"), latched_qos())
+    owner.create_subscription(SampledTrajectory, REFERENCE, fan_out("on_reference"), latched_reader_qos())
+    owner.create_subscription(FeedforwardTorque, FEEDFORWARD, fan_out("on_feedforward"), latched_reader_qos())
     owner.get_logger().info(f"servos of {', '.join(joints)} composed in one process")
     return [*nodes, owner]
 

@@ -212,7 +212,10 @@ class TrajectoryNode(GraphNode):
         try:
             msg = deserialize_message(data, JointTrajectory)
         except Exception as exc:  # rclpy raises its RMW error for bytes that are not CDR of the type
-            self._refuse([f"{len(data)} bytes that are not a trajectory_msgs/JointTrajectory ({exc})"])
+            # counted; reported the first times, then every 1000th (a flood must not flood the log)
+            self.status.refuse(
+                "trajectory", f"{len(data)} bytes that are not a trajectory_msgs/JointTrajectory ({exc})"
+            )
             return
         self.on_user_trajectory(msg)
 
