@@ -181,6 +181,11 @@ def test_realtime_from_the_launcher_reports_how_fresh_the_commands_were(tmp_path
     assert fresh > 0 and fresh + stale + missing <= 6 * 600  # joint-ticks after the start
     ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
     assert ages and 0 < float(ages.group(1)) <= float(ages.group(2)), line
+    # the recorder accounts for the plant's own per-tick topics; a command answers the
+    # state its servo got, not every tick, so a realtime run's commands are not counted
+    # missing (the freshness line above says how many ticks had one)
+    coverage = next(x for x in text.splitlines() if x.startswith("[launch] recorder:"))
+    assert "MISSING" not in coverage and "of 4 per-tick topics" in coverage, coverage
 
 
 def test_a_controller_that_dies_mid_run_is_faulted_and_the_run_completes(tmp_path):

@@ -84,6 +84,14 @@ PARAMETERS = [
         type="string_array",
     ),
     Param(
+        "coverage_topics",
+        [],
+        "the per-tick topics whose every tick the closing line accounts for (none: every tick_topics; "
+        "a realtime run's commands answer the states they get, not every tick)",
+        read_only=True,
+        type="string_array",
+    ),
+    Param(
         "tick_period_s",
         0.0,
         "the control period: check that every tick of the tick_topics is "
@@ -198,6 +206,7 @@ class RecorderNode(GraphNode):
             self._subscribe(name, type_name)
         self.waiting_for = set(p["ready_topics"])
         self.per_tick = set(p["tick_topics"])
+        self.covered = set(p["coverage_topics"]) or self.per_tick
         self.coverage = (
             TickCoverage(int(round(p["tick_period_s"] * 1e9))) if p["tick_period_s"] > 0 and self.per_tick else None
         )
@@ -318,7 +327,7 @@ class RecorderNode(GraphNode):
         stamp = None
         if self.sim_ns is None:
             log_ns = received
-            if self.coverage is not None and name in self.per_tick:
+            if self.coverage is not None and name in self.covered:
                 stamp = stamp_ns(data)
         else:
             if name in self.per_tick and self.stamped[name] or name == CLOCK:
@@ -329,7 +338,7 @@ class RecorderNode(GraphNode):
         self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
         if name == JOINT_STATES and stamp is not None:  # the plant's flow control: its own states only
             self.written_ns = max(self.written_ns, stamp)
-        if self.coverage is not None and name in self.per_tick and stamp is not None:
+        if self.coverage is not None and name in self.covered and stamp is not None:
             self.coverage.add(name, stamp)
         if self.waiting_for and name in self.waiting_for:
             self.waiting_for.discard(name)

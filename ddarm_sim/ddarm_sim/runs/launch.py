@@ -231,6 +231,10 @@ class Launcher:
         if self.realtime:
             params["plant"]["mode"] = "realtime"  # no flow control: the wall clock leads
             params["plant"].pop("recorder_window_ticks", None)
+            if "recorder" in params:  # a command answers the state it got: not every tick has one
+                params["recorder"]["coverage_topics"] = [
+                    t for t in params["recorder"]["tick_topics"] if not t.endswith("/command")
+                ]
         pfile = self.run_dir / "params.yaml"
         pfile.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in params.items()}))
         kept = self.run_dir / "scenario.yaml"  # the scenario as run, beside its bag
