@@ -426,6 +426,19 @@ def cmd_run_main(args) -> int:
     return cmd_launch(parser().parse_args(RUN_MAIN))
 
 
+def _add_set(s: argparse.ArgumentParser) -> None:
+    """A runner's --set KEY=VALUE (launch, simulate)."""
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a scenario key for this run (repeatable), checked as the file is: e.g. "
+        "--set duration_s=2.0 --set plant.seed=7 --set reference[0].amplitude_deg=20; the run "
+        "directory keeps the scenario as run (scenario.yaml)",
+    )
+
+
 def parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ddarm", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -473,15 +486,7 @@ def parser() -> argparse.ArgumentParser:
         metavar="S",
         help="how long the plant holds tick 0 for every joint's first command (default 60 s)",
     )
-    s.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="change a scenario key for this run (repeatable), checked as the file is: e.g. "
-        "--set duration_s=2.0 --set plant.seed=7 --set reference[0].amplitude_deg=20; the run "
-        "directory keeps the scenario as run (scenario.yaml)",
-    )
+    _add_set(s)
     s.set_defaults(func=cmd_launch)
     s = sub.add_parser("params", help="the nodes' parameters file for a scenario (start nodes by hand)")
     s.add_argument("scenario", help="scenario file or shipped scenario name (ddarm_sim/scenarios/)")
@@ -503,15 +508,7 @@ def parser() -> argparse.ArgumentParser:
         help="output directory: tape.npz (or, for a run longer than 65 536 ticks, "
         "tape/, one .npy per field, written as it runs) and the report",
     )
-    s.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="change a scenario key for this run (repeatable), checked as the file is: e.g. "
-        "--set duration_s=2.0 --set plant.seed=7 --set reference[0].amplitude_deg=20; the run "
-        "directory keeps the scenario as run (scenario.yaml)",
-    )
+    _add_set(s)
     s.set_defaults(func=cmd_simulate)
     s = sub.add_parser("animate", help="a 3-D animation of the arm from a bag (GIF; MP4 with ffmpeg)")
     s.add_argument("bag", help="bag directory (or one of its .mcap files)")

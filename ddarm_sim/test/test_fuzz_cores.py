@@ -24,7 +24,6 @@ from ddarm_control.trajectories.waypoints import follow_on, interpolate_waypoint
 from ddarm_description.errors import DDArmError
 from ddarm_description.params import load_arm_params
 from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
-from ddarm_sim.analysis.tape import Tape
 from ddarm_sim.recording.bag import BagFile, read_messages
 from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.writer import BagWriter
@@ -215,30 +214,13 @@ def test_a_truncated_or_bit_flipped_bag_reads_whole_messages_or_is_refused(cut, 
 # -- tapes ----------------------------------------------------------------------------
 @st.composite
 def tapes(draw):
+    from test_metrics import tape
+
     n = draw(st.integers(2, 300))
     t = np.arange(n) * 1e-3
     y = np.array(draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n)))
     r = np.array(draw(st.lists(st.sampled_from([0.0, 0.1, -0.2]), min_size=n, max_size=n)))
-    cols = {
-        name: np.zeros((n, 6))
-        for name in (
-            "position",
-            "velocity",
-            "true_position",
-            "true_velocity",
-            "reference_position",
-            "reference_velocity",
-            "voltage",
-            "torque",
-            "feedforward",
-            "brake",
-            "saturated",
-        )
-    }
-    cols["position"][:, 0] = cols["true_position"][:, 0] = y
-    cols["true_velocity"][:, 0] = np.gradient(y, t)
-    cols["reference_position"][:, 0] = r
-    return Tape(t, **cols), float(draw(st.floats(0.0, float(t[-1]))))
+    return tape(t, y, r), float(draw(st.floats(0.0, float(t[-1]))))
 
 
 @given(tape_start=tapes())
