@@ -22,12 +22,12 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "servo = ddarm_control.nodes.servo_node:main",
-            "servos = ddarm_control.nodes.servo_node:main_composed",
-            "feedforward = ddarm_control.nodes.feedforward_node:main",
-            "trajectory = ddarm_control.nodes.trajectory_node:main",
+            "servo = ddarm_control.nodes.entry:servo",
+            "servos = ddarm_control.nodes.entry:servos",
+            "feedforward = ddarm_control.nodes.entry:feedforward",
+            "trajectory = ddarm_control.nodes.entry:trajectory",
             "example_controller = ddarm_control.examples.pd_controller:main",
-            "controller = ddarm_control.nodes.controller_node:main",
+            "controller = ddarm_control.nodes.entry:controller",
         ]
     },
 )

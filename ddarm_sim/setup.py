@@ -23,10 +23,10 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "plant = ddarm_sim.nodes.plant_node:main",
-            "recorder = ddarm_sim.nodes.recorder_node:main",
-            "state_publisher = ddarm_sim.nodes.state_publisher_node:main",
-            "container = ddarm_sim.nodes.container_node:main",
+            "plant = ddarm_sim.nodes.entry:plant",
+            "recorder = ddarm_sim.nodes.entry:recorder",
+            "state_publisher = ddarm_sim.nodes.entry:state_publisher",
+            "container = ddarm_sim.nodes.entry:container",
             "ddarm = ddarm_sim.cli:main",
         ]
     },

@@ -366,3 +366,51 @@ sys.exit(run_node(factory, between=(lambda: bus.drain(0.01)) if bus else None))
         assert "ten ticks" in log, log  # it went on after the failure
         if mode == "container":
             assert "callback on /x failed, node keeps running" in log, log
+
+
+#: (package, executable, arguments) of the nodes the start-up signal test starts in turn
+STARTED = [
+    ("ddarm_control", "feedforward", []),
+    ("ddarm_control", "trajectory", []),
+    ("ddarm_control", "servos", []),
+    ("ddarm_sim", "plant", ["--ros-args", "-p", "startup_timeout_s:=600.0"]),
+    ("ddarm_sim", "state_publisher", []),
+    ("ddarm_sim", "recorder", ["--ros-args", "-p", "output:={dir}/bag_{i}"]),
+]
+#: a start ends cleanly (0) or, signalled before Python has run any of DDArm's code, by
+#: the signal's default action (-2, -15): never a traceback (1) or an abort (-6)
+CLEAN_ENDS = (0, -signal.SIGINT, -signal.SIGTERM)
+
+
+@pytest.mark.slow
+def test_a_node_signalled_at_a_random_moment_of_its_start_up_ends_cleanly_200_times(tmp_path):
+    """SIGINT or SIGTERM at a random moment of a node's first 1.5 s (its imports, its
+    set-up, its first spins), 200 starts over six executables with a fixed seed; each
+    must end cleanly within 20 s. (The EventsExecutor's destructor once aborted a node
+    signalled during its set-up; a signal during the imports gave a KeyboardInterrupt
+    traceback, nodes/entry.py.)"""
+    import random
+
+    from ddarm_sim.runs.processes import executable_path, graph_env
+
+    rng = random.Random(200)
+    env = graph_env(pick_domain_id())
+    ends: dict[int, int] = {}
+    bad = []
+    for i in range(200):
+        package, name, args = STARTED[i % len(STARTED)]
+        argv = [str(executable_path(package, name)), *(a.format(dir=tmp_path, i=i) for a in args)]
+        proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        time.sleep(rng.uniform(0.0, 1.5))
+        proc.send_signal(rng.choice([signal.SIGINT, signal.SIGTERM]))
+        try:
+            out, _ = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+            bad.append((name, "did not end within 20 s", out[-600:]))
+            continue
+        ends[proc.returncode] = ends.get(proc.returncode, 0) + 1
+        if proc.returncode not in CLEAN_ENDS:
+            bad.append((name, proc.returncode, out.decode(errors="replace")[-600:]))
+    assert not bad, (ends, bad[:3])

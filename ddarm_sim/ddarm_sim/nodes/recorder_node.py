@@ -420,6 +420,11 @@ def main(args=None) -> int:
 
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, stop)
+    from ddarm_control.nodes.common import stop_signalled
+
+    if stop_signalled():  # signalled while it started (nodes/entry.py): nothing recorded yet
+        rclpy.try_shutdown()
+        return 0
     dump_stacks_on_signal()
     try:
         node = RecorderNode()

@@ -1,0 +1,11 @@
+"""The simulator's node executables (``ros2 run ddarm_sim plant``, ...), behind the guard
+of ddarm_control/nodes/entry.py: a signal during a node's imports ends it cleanly."""
+
+from __future__ import annotations
+
+from ddarm_control.nodes.entry import entry_point
+
+plant = entry_point("ddarm_sim.nodes.plant_node:main")
+recorder = entry_point("ddarm_sim.nodes.recorder_node:main")
+state_publisher = entry_point("ddarm_sim.nodes.state_publisher_node:main")
+container = entry_point("ddarm_sim.nodes.container_node:main")
