@@ -34,6 +34,7 @@ from rosgraph_msgs.msg import Clock
 from ddarm_control.nodes.common import (
     CLOCK,
     JOINT_STATES,
+    LATCHED_READER_DEPTH,
     RECORDER_PROGRESS,
     Param,
     StatusReporter,
@@ -226,7 +227,9 @@ class RecorderNode(GraphNode):
         if graph is not None:
             return QoSProfile(
                 history=HistoryPolicy.KEEP_LAST,
-                depth=10 if graph.durability == DurabilityPolicy.TRANSIENT_LOCAL else 1000,
+                # latched: room for other publishers' messages beside the graph's own window, which
+                # is sent once (in a depth-10 queue a flood pushed it out: no reference in the bag)
+                depth=LATCHED_READER_DEPTH if graph.durability == DurabilityPolicy.TRANSIENT_LOCAL else 1000,
                 reliability=graph.reliability,
                 durability=graph.durability,
             )
@@ -238,7 +241,7 @@ class RecorderNode(GraphNode):
             if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
                 return QoSProfile(
                     history=HistoryPolicy.KEEP_LAST,
-                    depth=10,
+                    depth=LATCHED_READER_DEPTH,
                     reliability=reliability,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
                 )
