@@ -38,43 +38,49 @@ def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
     )
 
 
-def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
+def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str):
+    """``ddarm launch`` of the arm held at Q0_DEG for ``duration_s`` (full feedforward),
+    to send trajectories to: (the launch, its run directory, the /clock, the trajectory
+    node's statuses, a publisher of /ddarm/joint_trajectory)."""
     scenario = tmp_path / "hold.yaml"
     scenario.write_text(
         yaml.safe_dump(
             {
                 "name": "hold",
                 "description": "hold, for user trajectories",
-                "duration_s": 3.6,
+                "duration_s": duration_s,
                 "initial_position_deg": Q0_DEG,
                 "feedforward": {"components": "full"},
             }
         )
     )
     run = tmp_path / "run"
-    # the container layout: the fastest, and a user's trajectory reaches its trajectory node
-    # through DDS as in any layout (no node of the graph publishes that topic)
-    launch = ros_domain.start_argv(
-        [
-            sys.executable,
-            "-m",
-            "ddarm_sim.cli",
-            "launch",
-            str(scenario),
-            "--run-dir",
-            str(run),
-            "--layout",
-            "container",
-            "--domain-id",
-            str(ros_domain.domain_id),
-            "--quiet",
-        ],
+    argv = [
+        sys.executable,
+        "-m",
+        "ddarm_sim.cli",
         "launch",
-    )
+        str(scenario),
+        "--run-dir",
+        str(run),
+        *options,
+        "--domain-id",
+        str(ros_domain.domain_id),
+        "--quiet",
+    ]
+    launch = ros_domain.start_argv(argv, "launch")
     probe = ros_domain.probe
     clock = probe.subscribe(Clock, "/clock")
     status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
     pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
+    return launch, run, clock, status, pub
+
+
+def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
+    # the container layout: the fastest, and a user's trajectory reaches its trajectory node
+    # through DDS as in any layout (no node of the graph publishes that topic)
+    launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 3.6, "--layout", "container")
+    probe = ros_domain.probe
 
     def sim_s() -> float:
         return clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 if clock else -1.0
@@ -124,40 +130,10 @@ def test_the_first_trajectory_under_load_is_followed_from_its_announced_start_ti
     import re
     import subprocess
 
-    scenario = tmp_path / "hold.yaml"
-    scenario.write_text(
-        yaml.safe_dump(
-            {
-                "name": "hold",
-                "description": "hold, for one user trajectory",
-                "duration_s": 2.5,
-                "initial_position_deg": Q0_DEG,
-                "feedforward": {"components": "full"},
-            }
-        )
-    )
-    run = tmp_path / "run"
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
-        launch = ros_domain.start_argv(
-            [
-                sys.executable,
-                "-m",
-                "ddarm_sim.cli",
-                "launch",
-                str(scenario),
-                "--run-dir",
-                str(run),
-                "--domain-id",
-                str(ros_domain.domain_id),
-                "--quiet",
-            ],
-            "launch",
-        )
+        launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 2.5)
         probe = ros_domain.probe
-        clock = probe.subscribe(Clock, "/clock")
-        status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
-        pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
         assert probe.wait_for_subscribers(pub, 1, 60)
         assert probe.spin_until(lambda: clock and clock[-1].clock.nanosec >= 300_000_000, 180), launch.log()[-3000:]
         pub.publish(positions_only(10.0, 0.5))

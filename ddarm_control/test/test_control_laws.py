@@ -77,10 +77,10 @@ def test_quantization_limit_on_kv():
     assert not chatters(0.99 * limit, j, PARAMS.kstar[5], 1e-3)
 
 
-def test_brake_is_fig_7_s_curve_at_a_steady_speed_and_cancels_the_largest_position_signal():
-    """Knee at the limit (3 rad/s), full brake at 1.01 of it: f(v_full) = u_pos_max + u_max
-    = 25 V; below the knee the plain Kv v; symmetric in v."""
-    brake = design_speed_limit(
+def fig7_brake():
+    """Kv 2, limit 3 rad/s, |u| 5 V, position signal 20 V, knee at the limit, full brake at
+    1.01 of it, 3 periods of look-ahead, a 0.02 rad/s quantum."""
+    return design_speed_limit(
         kv=2.0,
         speed_limit=3.0,
         u_max=5.0,
@@ -90,6 +90,12 @@ def test_brake_is_fig_7_s_curve_at_a_steady_speed_and_cancels_the_largest_positi
         lookahead_periods=3.0,
         quantum=0.02,
     )
+
+
+def test_brake_is_fig_7_s_curve_at_a_steady_speed_and_cancels_the_largest_position_signal():
+    """Knee at the limit (3 rad/s), full brake at 1.01 of it: f(v_full) = u_pos_max + u_max
+    = 25 V; below the knee the plain Kv v; symmetric in v."""
+    brake = fig7_brake()
     assert brake.feedback(3.03, 3.03) == (pytest.approx(25.0), True)
     assert brake.feedback(-3.03, -3.03) == (pytest.approx(-25.0), True)
     assert brake.feedback(3.0, 3.0) == (6.0, False)  # at the limit: not braked
@@ -107,16 +113,7 @@ def test_the_brake_looks_ahead_by_the_reading_s_last_change_beyond_one_quantum()
     """h = 3 periods, quantum 0.02 rad/s: 2.9 rad/s after a change of 0.06 may be
     2.9 + 3 (0.06 - 0.02) = 3.02 before the command acts (braked, rising or falling);
     after a change of one quantum (the quantizer alone) or none, 2.9 is 2.9 (not braked)."""
-    brake = design_speed_limit(
-        kv=2.0,
-        speed_limit=3.0,
-        u_max=5.0,
-        u_pos_max=20.0,
-        knee_fraction=1.0,
-        full_fraction=1.01,
-        lookahead_periods=3.0,
-        quantum=0.02,
-    )
+    brake = fig7_brake()
     extra = 2.0 * (brake.brake_factor - 1.0) * 0.02
     for v_prev in (2.84, 2.96):
         u, braked = brake.feedback(2.9, v_prev)

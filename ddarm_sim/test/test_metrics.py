@@ -8,29 +8,14 @@ import numpy as np
 import pytest
 
 from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
-from ddarm_sim.analysis.tape import Tape
+from ddarm_sim.analysis.tape import JOINT_FIELDS, Tape
 
 DT = 1e-4
 
 
 def tape(t: np.ndarray, y: np.ndarray, r: np.ndarray) -> Tape:
     n = t.size
-    cols = {
-        name: np.zeros((n, 6))
-        for name in (
-            "position",
-            "velocity",
-            "true_position",
-            "true_velocity",
-            "reference_position",
-            "reference_velocity",
-            "voltage",
-            "torque",
-            "feedforward",
-            "brake",
-            "saturated",
-        )
-    }
+    cols = {name: np.zeros((n, 6)) for name in JOINT_FIELDS}
     cols["true_position"][:, 0] = cols["position"][:, 0] = y
     cols["true_velocity"][:, 0] = np.gradient(y, t)
     cols["reference_position"][:, 0] = r

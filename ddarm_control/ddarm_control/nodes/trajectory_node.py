@@ -46,7 +46,7 @@ from ..trajectories.reference import (
     window_overlap,
 )
 from ..trajectories.validation import check_reference, oversized_trajectory, validate_points
-from ..trajectories.waypoints import fence, follow_on, held, joined, resumed, warm_up
+from ..trajectories.waypoints import departure, fence, joined, resumed, warm_up
 from . import conversions as conv
 from .common import (
     CLOCK,
@@ -145,7 +145,7 @@ class TrajectoryNode(GraphNode):
         self.fallback = None  # a timer while a trajectory waits for /clock
         self.feedforward = Feedforward(self.arm, "full")  # the torques a reference needs
         warm_up()  # a user's first trajectory then takes no longer than the next
-        self.accepting = False  # a trajectory is being made: a /clock taken meanwhile moves the tick only
+        self.accepting = False  # a /clock taken by _check_joined_in_time moves the tick only
         if p["scenario"]:
             spec = load_reference_spec(p["scenario"])
             reference, last = spec.reference_object(self.arm), spec.num_ticks
@@ -252,21 +252,16 @@ class TrajectoryNode(GraphNode):
         src = self.source
         guard = fence(src.sample, src.schedule, now, start)  # the current reference, now .. start - 1
         self.pub.publish(conv.sampled_to_msg(guard, self.names, src.reference_id))
-        self.accepting = True
-        try:
-            there = held(src.sample, src.schedule.first, src.schedule.end, start, 1)
-            ref = follow_on(there, start, traj.times_s, traj.positions, traj.velocities, traj.accelerations)
-            t = np.arange(ref.num_samples) * ref.period_s
-            reasons = check_reference(
-                t, ref.position, ref.velocity, ref.acceleration, self.arm, self.feedforward.torques
-            )
-        finally:
-            self.accepting = False
+        ref = departure(
+            src.sample, src.schedule, start, traj.times_s, traj.positions, traj.velocities, traj.accelerations
+        )
+        t = np.arange(ref.num_samples) * ref.period_s
+        reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm, self.feedforward.torques)
         if reasons:
             self.pub.publish(conv.sampled_to_msg(resumed(src.sample, src.schedule, now), self.names, src.reference_id))
             self._refuse(reasons)
             return
-        whole = joined(dataclasses.replace(guard, end_tick=None), ref)
+        whole = joined(guard, ref)
         self.start(now, start + ref.num_samples - 1, whole.window)
         self.status.report(
             StatusReporter.OK,

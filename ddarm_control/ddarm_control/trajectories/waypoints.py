@@ -142,10 +142,28 @@ def follow_on(
     return Sampled(start_tick, current.period_s, q, qd, qdd)
 
 
+def departure(
+    sample,
+    schedule: WindowSchedule,
+    start_tick: int,
+    times_s: np.ndarray,
+    positions: np.ndarray,
+    velocities: np.ndarray | None,
+    accelerations: np.ndarray | None = None,
+) -> Sampled:
+    """A user's waypoints as the reference that departs at ``start_tick`` from the one
+    ``schedule`` publishes (``sample(start, n)``; held before its first tick and after
+    its last): ``follow_on`` from where that reference is at the start tick."""
+    there = held(sample, schedule.first, schedule.end, start_tick, 1)
+    return follow_on(there, start_tick, times_s, positions, velocities, accelerations)
+
+
 def joined(before: Sampled, after: Sampled) -> Sampled:
-    """``before`` and then ``after`` (which begins at the tick after ``before``'s last)."""
-    if after.start_tick != before.start_tick + before.num_samples:
-        raise ValueError(f"cannot join samples ending at tick {before.last_tick} to samples from {after.start_tick}")
+    """``before``'s samples (a window, a fence: its end tick aside) and then ``after``'s,
+    which begin at the tick after ``before``'s last row: one reference."""
+    last = before.start_tick + before.num_samples - 1
+    if after.start_tick != last + 1:
+        raise ValueError(f"cannot join samples ending at tick {last} to samples from {after.start_tick}")
     return Sampled(
         before.start_tick,
         before.period_s,

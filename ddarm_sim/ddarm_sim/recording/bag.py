@@ -334,9 +334,10 @@ class BagFile:
                 except Exception:  # a schema that does not parse (a damaged file): its messages are skipped
                     decoders[channel.id] = None
             decoder = decoders[channel.id]
+            if decoder is None:
+                skipped[channel.topic] = skipped.get(channel.topic, 0) + 1
+                continue
             try:
-                if decoder is None:
-                    raise ValueError("no decoder")
                 msg = decoder(message.data)
             except Exception:  # mcap_ros2 raises what its parser meets: struct, Unicode, Index errors
                 skipped[channel.topic] = skipped.get(channel.topic, 0) + 1
