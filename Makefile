@@ -11,7 +11,7 @@ VENV := .venv
 ENV := source ros2_ws/env.sh
 STAMP_VENV := $(VENV)/.ddarm-installed
 STAMP_BUILD := ros2_ws/install/.ddarm-built
-PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs ros2_ws/compat -type f \
+PKG_SOURCES := $(shell find ddarm_description ddarm_sim ddarm_control ddarm_msgs ddarm_core ros2_ws/compat -type f \
                  -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 PYTEST_ARGS ?=
 # `make test` runs the tests in parallel processes (pytest-xdist), one per core, at most

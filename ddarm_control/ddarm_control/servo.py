@@ -88,3 +88,20 @@ class ServoLaw:
         if c.lag is not None and not (saturated and u * error > 0):  # anti-windup
             lag_state = c.lag.next_state(state.lag_state, error, dt)
         return ServoState(lag_state, velocity), ServoOutput(u, u_ff, error, brake, saturated)
+
+
+def compiled_spec(config: ServoConfig):
+    """The law's numbers for the compiled core (ddarm_core.ServoSpec), whose servo tick
+    gives this module's bits (ddarm_core/test)."""
+    import ddarm_core
+
+    spec = ddarm_core.ServoSpec()
+    spec.kp, spec.kv, spec.kstar = config.kp, config.kv, config.kstar
+    spec.back_emf_damping, spec.input_limit = config.back_emf_damping, config.input_limit
+    spec.position_signal_limit = config.position_signal_limit
+    limit = config.speed_limit
+    spec.brake_kv, spec.brake_speed, spec.brake_factor = limit.kv, limit.brake_speed, limit.brake_factor
+    spec.lookahead_periods, spec.quantum = limit.lookahead_periods, limit.quantum
+    if config.lag is not None:
+        spec.has_lag, spec.lag_zero, spec.lag_ratio = True, config.lag.zero_rad_s, config.lag.ratio
+    return spec

@@ -110,6 +110,11 @@ class TapeBuilder:
             else:
                 self.cols[name][k] = value
 
+    def rows(self, k: int, **blocks: np.ndarray) -> None:
+        """Rows k .. k + len - 1 at once, a block (len x 6, or len for time_s) per field."""
+        for name, block in blocks.items():
+            (self.time_s if name == "time_s" else self.cols[name])[k : k + len(block)] = block
+
     def clear(self) -> None:
         """Every row unset again (NaN), the arrays kept."""
         self.time_s.fill(np.nan)
@@ -178,6 +183,20 @@ class TapeStream:
             self._flush(self.chunk_rows)
         self.chunk.row(k - self.chunk_start, **values)
         self.last = k
+
+    def rows(self, k: int, **blocks: np.ndarray) -> None:
+        """Rows k .. k + len - 1 at once (as ``TapeBuilder.rows``), split at the chunks."""
+        count = len(next(iter(blocks.values())))
+        done = 0
+        while done < count:
+            at = k + done - self.chunk_start
+            if at >= self.chunk_rows:
+                self._flush(self.chunk_rows)
+                continue
+            take = min(count - done, self.chunk_rows - at)
+            self.chunk.rows(at, **{name: block[done : done + take] for name, block in blocks.items()})
+            done += take
+            self.last = k + done - 1
 
     def _flush(self, rows: int) -> None:
         """The chunk's first ``rows`` rows to the files, the head and the decimated copy."""

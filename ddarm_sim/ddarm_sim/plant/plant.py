@@ -7,12 +7,21 @@
 (integrator.py). State is explicit (``state``); randomness comes from a seeded
 Generator. The same object runs in-process (``ddarm simulate``) and inside the
 plant node, so both give the same bits.
+
+Two cores run ``step``: the compiled one (ddarm_core, C++ against Pinocchio: the
+default) and the Python one below, the readable formulation of each equation and the
+compiled core's oracle in the tests (a tick of each agrees to rounding,
+ddarm_core/test). ``PlantConfig.core`` chooses; left unset, the environment's
+``DDARM_CORE`` (``python`` or ``compiled``) does, else the compiled core. Both draw their
+noise from the same seeded Generator in the same order, so a seeded run is reproducible
+with either.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -25,6 +34,18 @@ from ddarm_sim.plant.encoder import Encoders
 from ddarm_sim.plant.end_stops import end_stop_torque
 from ddarm_sim.plant.friction import coulomb_impulse, viscous_torque
 from ddarm_sim.plant.integrator import SCHEMES, Scheme
+
+
+Core = Literal["compiled", "python"]
+CORES = ("compiled", "python")
+
+
+def default_core() -> Core:
+    """The core a plant uses when its configuration names none: DDARM_CORE, else compiled."""
+    core = os.environ.get("DDARM_CORE", "compiled") or "compiled"
+    if core not in CORES:
+        raise ValueError(f"DDARM_CORE must be one of {sorted(CORES)}, got {core!r}")
+    return core  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -48,8 +69,15 @@ class PlantConfig:
     position_noise_sd_rad: tuple[float, ...] | None = None
     torque_noise_sd_nm: tuple[float, ...] | None = None
     seed: int | None = None
+    #: which core steps the plant: "compiled" (ddarm_core) or "python" (this module's
+    #: formulation); None: the environment's DDARM_CORE, else "compiled"
+    core: Core | None = None
 
     def __post_init__(self) -> None:
+        if self.core is None:
+            object.__setattr__(self, "core", default_core())
+        if self.core not in CORES:
+            raise ValueError(f"core must be one of {sorted(CORES)}, got {self.core!r}")
         if not (self.control_period_s > 0 and np.isfinite(self.control_period_s)):
             raise ValueError(f"control_period_s must be > 0, got {self.control_period_s}")
         if self.substeps < 1:
@@ -174,7 +202,9 @@ class Plant:
         v = np.where(self._free, v, 0.0)
         _freeze(q, v)
         self.state = PlantState(0, q, v)
-        self._reading = self._read(q, v)
+        self._compiled = config.core == "compiled"
+        if not self._compiled:
+            self._reading = self._read(q, v)
         self._free_fc = np.where(self._free, self._fc, 0.0)
         self._coulomb = bool(self._fc.any())
         self._no_fault = np.zeros(6, bool)
@@ -192,6 +222,113 @@ class Plant:
             faulted=self._no_fault,
         )
         _freeze(self._last.back_emf)
+        if self._compiled:
+            self._core = _compiled_core(self, *self._reading_noise())
+            self._measurement = self._compiled_measurement()
+
+    # -- the compiled core -----------------------------------------------------------------
+    def _reading_noise(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The encoders' noise of a new reading, drawn as ``Encoders`` draws it (position
+        first): the compiled core adds it before quantizing."""
+        enc, rng = self.encoders, self.rng
+        if rng is None:
+            return None, None
+        pos = rng.normal(0.0, 1.0, 6) * enc.position_noise_sd if enc.position_noise_sd is not None else None
+        vel = rng.normal(0.0, 1.0, 6) * enc.velocity_noise_sd if enc.velocity_noise_sd is not None else None
+        return pos, vel
+
+    def _compiled_measurement(self) -> Measurement:
+        values, flags = np.empty((10, 6)), np.empty((3, 6), bool)
+        self._core.measurement(values, flags)
+        _freeze(values, flags)
+        tick = self.state.tick
+        p, vel, q, v, acc, torque, voltage, current, back_emf, friction = values
+        saturated, at_limit, faulted = flags
+        self.state = PlantState(tick, q, v)
+        return Measurement(
+            tick,
+            tick * self.config.control_period_s,
+            p,
+            vel,
+            q,
+            v,
+            acc,
+            torque,
+            voltage,
+            current,
+            back_emf,
+            friction,
+            saturated,
+            at_limit,
+            faulted,
+        )
+
+    def draw_noise(self, steps: int) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """The torque, position and velocity noise of the next ``steps`` steps (steps x 6
+        each, None for none), the numbers ``step`` would draw tick by tick, in its order."""
+        enc = self.encoders
+        sds = (self._torque_noise, enc.position_noise_sd, enc.velocity_noise_sd)
+        drawn = [i for i, sd in enumerate(sds) if sd is not None]
+        if not drawn or self.rng is None:
+            return None, None, None
+        z = self.rng.normal(0.0, 1.0, (steps, 6 * len(drawn)))
+        out: list[np.ndarray | None] = [None, None, None]
+        for n, i in enumerate(drawn):
+            out[i] = z[:, 6 * n : 6 * n + 6] * sds[i]
+        return out[0], out[1], out[2]
+
+    def run_servo_ticks(
+        self,
+        bank,
+        count: int,
+        reference: tuple[np.ndarray, np.ndarray, np.ndarray],
+        add_velocity_term: bool,
+        final_row: bool = False,
+    ) -> list[np.ndarray]:
+        """``count`` ticks of the paper's servos (a ddarm_core.ServoBank) and this plant,
+        in the compiled core: at each tick the servos answer the present reading, then the
+        plant steps (not after the last tick when ``final_row``). ``reference`` is the
+        ticks' rows of the reference position, velocity and feedforward torque. Returns
+        the tape's blocks (count x 6): position, velocity, true_position, true_velocity,
+        feedforward, brake, saturated, voltage, torque."""
+        import ddarm_core
+
+        if not self._compiled:
+            raise RuntimeError("run_servo_ticks needs the compiled core")
+        steps = count - 1 if final_row else count
+        blocks = [np.empty((count, 6)) for _ in range(9)]
+        noise = self.draw_noise(steps)
+        position, velocity, torque = reference
+        try:
+            ddarm_core.run_ticks(
+                self._core,
+                bank,
+                count,
+                self.config.control_period_s,
+                position,
+                velocity,
+                torque,
+                add_velocity_term,
+                *noise,
+                blocks,
+                final_row,
+            )
+        except FloatingPointError as e:
+            raise FloatingPointError(f"plant state diverged after tick {self.state.tick}: {e}") from None
+        self.state = PlantState(self.state.tick + steps, self.state.q, self.state.v)
+        self._measurement = self._compiled_measurement()
+        return blocks
+
+    def _step_compiled(self, u: np.ndarray, dt: float, faulted: np.ndarray | None) -> Measurement:
+        noise = self.rng.normal(0.0, 1.0, 6) * self._torque_noise if self._torque_noise is not None else None
+        position_noise, velocity_noise = self._reading_noise()
+        try:
+            self._core.step(u, dt, faulted, noise, position_noise, velocity_noise)
+        except FloatingPointError as e:
+            raise FloatingPointError(f"plant state diverged at tick {self.state.tick}: {e}") from None
+        self.state = PlantState(self.state.tick + 1, self.state.q, self.state.v)
+        self._measurement = self._compiled_measurement()
+        return self._measurement
 
     # -- measurement -----------------------------------------------------------------
     def _read(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -205,6 +342,8 @@ class Plant:
     def measure(self) -> Measurement:
         """The sensors' view of the present state: no state change and no random draw, so
         asking again (a re-sent tick) gives the same reading."""
+        if self._compiled:
+            return self._measurement
         s = self.state
         last = self._last
         position, velocity, at_limit = self._reading
@@ -251,6 +390,12 @@ class Plant:
         u = np.array(u, dtype=float)
         if u.shape != (6,) or not np.isfinite(u).all():
             raise ValueError(f"u must be 6 finite voltages, got {u!r}")
+        if self._compiled:
+            if faulted is not None:
+                faulted = np.asarray(faulted, dtype=bool)
+                if faulted.shape != (6,):
+                    raise ValueError(f"faulted must be 6 flags, got {faulted!r}")
+            return self._step_compiled(u, dt, faulted)
         if faulted is None:
             faulted = self._no_fault
         else:
@@ -328,11 +473,53 @@ class Plant:
 
     def set_disturbance(self, disturbance: Disturbance) -> None:
         self.disturbance = disturbance
+        if self._compiled:
+            d = disturbance
+            frame_id = -1
+            if d.frame and any(d.force_n):
+                frame_id = self.dynamics.model.getFrameId(d.frame)
+                if frame_id >= self.dynamics.model.nframes:
+                    raise KeyError(f"unknown frame {d.frame!r}")
+            self._core.set_disturbance(
+                not d.is_zero, frame_id, np.array(d.point_m), np.array(d.force_n), np.array(d.joint_torque_nm, float)
+            )
 
     def energy(self) -> float:
         """Kinetic plus potential energy of the present state (J)."""
         s = self.state
         return self.dynamics.kinetic_energy(s.q, s.v) + self.dynamics.potential_energy(s.q)
+
+
+def _compiled_core(plant: Plant, position_noise: np.ndarray | None, velocity_noise: np.ndarray | None):
+    """The compiled core of a plant, given the numbers the Python formulation derived (it
+    derives none of its own) and the model itself (Pinocchio's archive of it)."""
+    import ddarm_core
+
+    drive, enc, cfg = plant.drive, plant.encoders, plant.config
+    spec = ddarm_core.PlantSpec()
+    spec.rk4 = cfg.scheme == "rk4"
+    spec.substeps = cfg.substeps
+    spec.friction_arc = plant._friction_arc
+    spec.kstar, spec.c, spec.u_limit, spec.tau_limit = drive.kstar, drive.c, drive.u_limit, drive.tau_limit
+    spec.joint_of_motor = [int(j) for j in drive._joint_of_motor]
+    spec.kt, spec.ka, spec.r, spec.l, spec.emf_kt = drive._kt, drive._ka, drive._r, drive._l, drive._emf_kt
+    spec.emf_kt_first = drive._emf_kt_first
+    spec.electrical_state = bool(drive.electrical_state)
+    spec.b, spec.free_fc = plant._b, plant._free_fc
+    spec.upper, spec.lower, spec.k_stop, spec.b_stop = plant._upper, plant._lower, plant._k_stop, plant._b_stop
+    spec.end_stops, spec.coulomb, spec.free_joints = cfg.end_stops, plant._coulomb, plant._free
+    spec.position_step, spec.velocity_quantum = enc.position_step, enc.velocity_quantum
+    spec.levels, spec.full_scale, spec.quantize_velocity = enc.levels, enc.full_scale, enc.quantize_velocity
+    s = plant.state
+    return ddarm_core.PlantCore(
+        plant.dynamics.model.saveToString(),
+        spec,
+        s.q,
+        s.v,
+        drive.motor_current,
+        position_noise,
+        velocity_noise,
+    )
 
 
 def _opt(values: tuple[float, ...] | None) -> np.ndarray | None:

@@ -18,7 +18,7 @@ from ddarm_control.controller import servo_config
 from ddarm_control.controllers import Controller, command_of, make_controller, tick_inputs
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.joint_servo import JointServo
-from ddarm_control.servo import ServoLaw
+from ddarm_control.servo import ServoLaw, compiled_spec
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_sim.analysis.tape import BYTES_PER_ROW, StreamedTape, Tape, TapeBuilder, TapeStream
@@ -102,6 +102,9 @@ def simulate(
     servos = [
         (i, JointServo(law, scenario.period_s)) for i, law in enumerate(graph.servos) if params.joint_names[i] in own
     ]
+    if plant.config.core == "compiled" and not graph.controllers:
+        _run_compiled(scenario, params, plant, graph, tape, progress, dist, dist_tick)
+        return tape.build()
     limit = np.asarray(params.input_limit)
     add_velocity_term = graph.feedforward.add_velocity_term
     for ref in scenario.sampled_windows(params):
@@ -149,3 +152,70 @@ def simulate(
             if progress is not None and (k % 1000 == 0):
                 progress(k, n)
     return tape.build()
+
+
+#: ticks of the compiled loop between two returns to Python (progress, the tape)
+CHUNK_TICKS = 1000
+
+
+def _run_compiled(
+    scenario: Scenario,
+    params: ArmParams,
+    plant: Plant,
+    graph: Graph,
+    tape: TapeBuilder | TapeStream,
+    progress: Callable[[int, int], None] | None,
+    dist: Disturbance | None,
+    dist_tick: int,
+) -> None:
+    """The loop above for the paper's servos alone, CHUNK_TICKS at a time in the compiled
+    core (``Plant.run_servo_ticks``): the same ticks in the same order with the same
+    numbers, so it gives the graph's bits (tests/test_same_bits.py)."""
+    import ddarm_core
+
+    n = scenario.num_ticks
+    own = set(scenario.servo_joints)
+    joints = [i for i, name in enumerate(params.joint_names) if name in own]
+    bank = ddarm_core.ServoBank([compiled_spec(graph.servos[i].config) for i in joints], joints)
+    add_velocity_term = graph.feedforward.add_velocity_term
+    for ref in scenario.sampled_windows(params):
+        feedforward = graph.feedforward.torques(ref.position, ref.velocity, ref.acceleration)
+        k, last = ref.start_tick, min(ref.start_tick + ref.num_samples - 1, n)
+        while k <= last:
+            if dist is not None and k == dist_tick:
+                plant.set_disturbance(dist)
+            end = min(last, k + CHUNK_TICKS - 1)
+            if dist is not None and k < dist_tick <= end:
+                end = dist_tick - 1  # the disturbance acts from its tick's step on
+            rows = slice(k - ref.start_tick, end - ref.start_tick + 1)
+            count = end - k + 1
+            blocks = plant.run_servo_ticks(
+                bank,
+                count,
+                (ref.position[rows], ref.velocity[rows], feedforward[rows]),
+                add_velocity_term,
+                final_row=end == n,
+            )
+            tape.rows(
+                k,
+                time_s=np.arange(k, end + 1) * scenario.period_s,
+                reference_position=ref.position[rows],
+                reference_velocity=ref.velocity[rows],
+                **dict(zip(COMPILED_BLOCKS, blocks)),
+            )
+            if progress is not None:
+                progress(end, n)
+            k = end + 1
+
+
+COMPILED_BLOCKS = (
+    "position",
+    "velocity",
+    "true_position",
+    "true_velocity",
+    "feedforward",
+    "brake",
+    "saturated",
+    "voltage",
+    "torque",
+)
