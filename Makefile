@@ -71,7 +71,7 @@ fuzz: $(STAMP_BUILD)
 
 # The checks before the tests (CI runs them first): ruff's lint and format, mypy over the
 # packages (pyproject.toml configures all three). `make format` applies ruff's format.
-LINTED := ddarm_description ddarm_control ddarm_sim tests ros2_ws/tools conftest.py
+LINTED := ddarm_description ddarm_control ddarm_sim ddarm_core tests ros2_ws/tools conftest.py
 lint: $(STAMP_VENV) lint-types
 	$(VENV)/bin/ruff check $(LINTED)
 	$(VENV)/bin/ruff format --check $(LINTED)

@@ -59,4 +59,11 @@ class Feedforward:
         position, velocity, acceleration = (np.asarray(x, dtype=float) for x in (position, velocity, acceleration))
         if self.components == "none":
             return np.zeros_like(position)
-        return np.array([self.torque(q, v, a) for q, v, a in zip(position, velocity, acceleration)])
+        # the rigid-body part row by row, the friction over the block: element for element
+        # the sums ``torque`` makes, so both give the same bits
+        if self.components == "full":
+            rigid = [pin.rnea(self.model, self.data, q, v, a) for q, v, a in zip(position, velocity, acceleration)]
+        else:
+            rigid = [pin.computeGeneralizedGravity(self.model, self.data, q) for q in position]
+        out = np.array(rigid).reshape(position.shape)
+        return out if self.components == "gravity" else out + self.friction(velocity)

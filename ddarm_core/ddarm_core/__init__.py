@@ -14,6 +14,7 @@ from ddarm_core._core import (
     ServoSpec,
     coulomb_impulse,
     feedforward_voltage,
+    floor_rk4,
     run_ticks,
     servo_step,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "ServoSpec",
     "coulomb_impulse",
     "feedforward_voltage",
+    "floor_rk4",
     "run_ticks",
     "servo_step",
 ]

@@ -271,6 +271,8 @@ NB_MODULE(_core, m) {
   nb::class_<ServoBank>(m, "ServoBank")
       .def(nb::init<std::vector<ServoSpec>, std::vector<int>>(), nb::arg("specs"), nb::arg("joints"));
 
+  m.def("floor_rk4", &floor_rk4, nb::arg("model_archive"), nb::arg("q0"), nb::arg("ticks"), nb::arg("dt"),
+        nb::arg("kp"), nb::arg("kd"), "The bench's compiled RK4 floor: wall seconds of ``ticks`` bare ticks");
   m.def("run_ticks", &run_ticks, nb::arg("plant"), nb::arg("bank"), nb::arg("count"), nb::arg("period"),
         nb::arg("ref_position"), nb::arg("ref_velocity"), nb::arg("ff_torque"), nb::arg("add_velocity_term"),
         nb::arg("torque_noise").none(), nb::arg("position_noise").none(), nb::arg("velocity_noise").none(),

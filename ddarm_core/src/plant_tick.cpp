@@ -1,6 +1,7 @@
 // The plant's tick, compiled (plant_tick.hpp says what it follows).
 #include "plant_tick.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -421,6 +422,39 @@ void coulomb_impulse(const Vec &v_free, const Mat &minv, const Vec &fc, double h
     }
     if (!changed) break;
   }
+}
+
+// The bench's "compiled RK4 floor" (tests/bench/bench_graph.py): the bare loop of its
+// Python floors in C++, gravity + PD torque held over each tick, RK4 over aba, nothing
+// else. Returns the wall seconds of ``ticks`` ticks.
+double floor_rk4(const std::string &archive, const Vec &q0, long ticks, double dt, const Vec &kp, const Vec &kd) {
+  pinocchio::Model model;
+  model.loadFromString(archive);
+  pinocchio::Data data(model);
+  if (q0.size() != model.nq || kp.size() != model.nv || kd.size() != model.nv)
+    throw std::invalid_argument("floor_rk4: one value per joint");
+  auto aba = [&](const Vec &q, const Vec &v, const Vec &tau) -> Vec {
+    return pinocchio::aba<double, 0, pinocchio::JointCollectionDefaultTpl, RefC, RefC, RefC>(
+        model, data, RefC(q), RefC(v), RefC(tau), pinocchio::Convention::LOCAL);
+  };
+  Vec q = q0, v = Vec::Zero(model.nv);
+  const Vec q_ref = q0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (long k = 0; k < ticks; ++k) {
+    const Vec tau = pinocchio::computeGeneralizedGravity(model, data, q) + kp.cwiseProduct(q_ref - q) - kd.cwiseProduct(v);
+    const double hh = 0.5 * dt;
+    const Vec a1 = aba(q, v, tau);
+    const Vec q2 = q + hh * v, v2 = v + hh * a1;
+    const Vec a2 = aba(q2, v2, tau);
+    const Vec q3 = q + hh * v2, v3 = v + hh * a2;
+    const Vec a3 = aba(q3, v3, tau);
+    const Vec q4 = q + dt * v3, v4 = v + dt * a3;
+    const Vec a4 = aba(q4, v4, tau);
+    q = q + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
+    v = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+  }
+  if (!q.allFinite()) throw std::runtime_error("floor_rk4 diverged");
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace ddarm_core

@@ -110,4 +110,8 @@ class DivergedError : public std::runtime_error {
 // The Coulomb friction impulse of one step (friction.py's coulomb_impulse).
 void coulomb_impulse(const Vec &v_free, const Mat &minv, const Vec &fc, double h, Vec &impulse, Mask &stuck);
 
+// The bench's compiled RK4 floor: wall seconds of ``ticks`` bare ticks (gravity + PD, RK4
+// over aba).
+double floor_rk4(const std::string &archive, const Vec &q0, long ticks, double dt, const Vec &kp, const Vec &kd);
+
 }  // namespace ddarm_core

@@ -185,7 +185,7 @@ def bench() -> str:
 
     path = Path(os.environ.get("DDARM_BENCH", ROOT / "tests" / "bench" / "bench.json"))
     rows = json.loads(path.read_text())
-    sim, rt = rows["simulate"], rows["graph_realtime"]
+    sim, py, rt = rows["simulate"], rows["simulate_python"], rows["graph_realtime"]
     out = [
         "| row | x real time | target | per-tick wall p50 / p99 | CPU s per simulated s |",
         "|---|---|---|---|---|",
@@ -193,9 +193,13 @@ def bench() -> str:
         "| - | - | - |",
         f"| the same loop with the plant's integrator (RK4: 4 aba per tick) | {rows['floor_rk4']['rtf']:.3g} "
         "| - | - | - |",
-        f"| `ddarm simulate` (the core in-process) | {sim['rtf']:.3g} ({sim['of_floor_rk4']:.2f} of the RK4 "
-        f"floor) | 0.5 of the RK4 floor | a tick {sim['tick_us']:.0f} us, of which `Plant.step` "
-        f"{sim['plant_step_us']:.0f} us | - |",
+        f"| the RK4 loop compiled (C++ over the same `aba`): the compiled floor | "
+        f"{rows['floor_compiled_rk4']['rtf']:.3g} | - | - | - |",
+        f"| `ddarm simulate` (the compiled core) | {sim['rtf']:.3g} ({sim['of_floor_compiled_rk4']:.2f} of the "
+        f"compiled floor, {sim['of_floor_euler']:.2f} of the floor) | 0.5 of the compiled floor, 0.3 of the floor | "
+        f"a tick {sim['tick_us']:.1f} us; `Plant.step` called from Python {sim['plant_step_us']:.1f} us | - |",
+        f"| `ddarm simulate`, the Python core (`DDARM_CORE=python`) | {py['rtf']:.3g} | - | a tick "
+        f"{py['tick_us']:.0f} us, of which `Plant.step` {py['plant_step_us']:.0f} us | - |",
     ]
     layouts = (
         ("container", "every node in one process"),

@@ -5,7 +5,8 @@
 Same scenario for every row: all six joints tracking sinusoids with full feedforward,
 recorder on, 1 kHz. Rows: a bare Pinocchio loop of the arm (aba + PD, semi-implicit
 Euler: the floor); the same loop with the plant's integrator (RK4: four aba per tick,
-the like-for-like floor); ``ddarm simulate`` (the project's core in-process); the graph
+the like-for-like floor); the RK4 loop in C++ (the compiled floor); ``ddarm simulate``
+with the compiled core and with the Python core; the graph
 in each layout (every node in one process; the six servos composed in one process; one
 process per node). Median of --runs. Prints real-time factors (simulated s / wall s),
 per-tick wall time, CPU per simulated second per process, messages per tick, re-sends
@@ -82,9 +83,30 @@ def bare_pinocchio(seconds: float, scheme: str = "semi_implicit_euler") -> float
     return seconds / (time.perf_counter() - t0)
 
 
-def in_process(path: Path) -> tuple[float, float, float]:
-    """``simulate``: (real-time factor, wall us per tick, of which ``Plant.step`` alone: the
-    plant stepped again through the voltages the run commanded, without servos or tape)."""
+def compiled_floor(seconds: float) -> float:
+    """The RK4 floor's loop in C++ (ddarm_core.floor_rk4): the physical limit of the
+    compiled core on the day, the same integrator with nothing but the physics."""
+    import ddarm_core
+
+    model = build_model(load_arm_params())
+    q0 = np.radians([0.0, 45.0, 0.0, -45.0, 0.0, 0.0])
+    kp, kd = np.array([500.0, 500, 100, 50, 5, 5]), np.array([50.0, 50, 10, 5, 0.5, 0.5])
+    return seconds / ddarm_core.floor_rk4(model.saveToString(), q0, int(seconds * 1000), 1e-3, kp, kd)
+
+
+def in_process(path: Path, core: str = "compiled") -> tuple[float, float, float]:
+    """``simulate`` with ``core``: (real-time factor, wall us per tick, of which
+    ``Plant.step`` alone: the plant stepped again through the voltages the run commanded,
+    tick by tick, without servos or tape)."""
+    before = os.environ.get("DDARM_CORE")
+    os.environ["DDARM_CORE"] = core
+    try:
+        return _in_process(path)
+    finally:
+        os.environ.pop("DDARM_CORE") if before is None else os.environ.update(DDARM_CORE=before)
+
+
+def _in_process(path: Path) -> tuple[float, float, float]:
     s = load_scenario(path)
     t0 = time.perf_counter()
     tape = simulate(s)
@@ -182,28 +204,40 @@ def main() -> None:
         path = scenario_file(args.seconds, Path(d))
         floor = statistics.median(bare_pinocchio(args.seconds) for _ in range(args.runs))
         floor_rk4 = statistics.median(bare_pinocchio(args.seconds, "rk4") for _ in range(args.runs))
+        floor_compiled = statistics.median(compiled_floor(args.seconds) for _ in range(args.runs))
         core, tick_us, step_us = (statistics.median(x) for x in zip(*(in_process(path) for _ in range(args.runs))))
+        py_core, py_tick_us, py_step_us = (
+            statistics.median(x) for x in zip(*(in_process(path, "python") for _ in range(args.runs)))
+        )
         rows["floor_euler"], rows["floor_rk4"] = {"rtf": floor}, {"rtf": floor_rk4}
+        rows["floor_compiled_rk4"] = {"rtf": floor_compiled}
         rows["simulate"] = {
             "rtf": core,
             "of_floor_euler": core / floor,
             "of_floor_rk4": core / floor_rk4,
+            "of_floor_compiled_rk4": core / floor_compiled,
             "tick_us": tick_us,
             "plant_step_us": step_us,
         }
+        rows["simulate_python"] = {
+            "rtf": py_core,
+            "of_floor_euler": py_core / floor,
+            "tick_us": py_tick_us,
+            "plant_step_us": py_step_us,
+        }
         print(f"{'bare Pinocchio loop (aba + PD, Euler), floor':48s} {floor:8.2f} x real time", flush=True)
         print(f"{'same loop with the plant RK4 (4 aba per tick)':48s} {floor_rk4:8.2f} x real time", flush=True)
+        print(f"{'the RK4 loop compiled (C++): the compiled floor':48s} {floor_compiled:8.2f} x real time", flush=True)
         print(
-            f"{'ddarm simulate (the core in-process)':48s} {core:8.2f} x real time   "
-            f"{core / floor:.3f} of the floor, {core / floor_rk4:.3f} of the RK4 floor (target >= 0.5)",
+            f"{'ddarm simulate (the compiled core)':48s} {core:8.2f} x real time   "
+            f"{core / floor_compiled:.3f} of the compiled floor (target >= 0.5), "
+            f"{core / floor:.3f} of the Euler floor (target >= 0.3)",
             flush=True,
         )
-        # the target's budget: a tick of simulate in 2 RK4-floor ticks, of which the rest takes its share
-        budget = 2e3 / floor_rk4  # us: the RK4 floor ticks in 1e3 / rtf us
+        print(f"    a tick {tick_us:.1f} us; Plant.step alone, called tick by tick from Python, {step_us:.1f} us")
         print(
-            f"    a tick {tick_us:.0f} us: Plant.step {step_us:.0f} us, the rest (servos, reference, tape) "
-            f"{tick_us - step_us:.0f} us; 0.5 of the RK4 floor is {budget:.0f} us a tick, which leaves "
-            f"Plant.step {budget - (tick_us - step_us):.0f} us",
+            f"{'ddarm simulate, the Python core':48s} {py_core:8.2f} x real time   a tick {py_tick_us:.0f} us, "
+            f"Plant.step {py_step_us:.0f} us",
             flush=True,
         )
         for label, layout, target in (

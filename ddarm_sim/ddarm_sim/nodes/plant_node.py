@@ -66,7 +66,7 @@ from ddarm_msgs.msg import Disturbance as DisturbanceMsg
 from ddarm_sim.nodes import conversions as conv
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.integrator import Scheme
-from ddarm_sim.plant.plant import Measurement, Plant, PlantConfig
+from ddarm_sim.plant.plant import CORES, Measurement, Plant, PlantConfig
 from ddarm_sim.runs import announce
 from ddarm_sim.runs.lockstep import (
     Fault,
@@ -115,6 +115,13 @@ PARAMETERS = [
         choices=JOINTS,
         read_only=True,
         type="string_array",
+    ),
+    Param(
+        "core",
+        "",
+        "the core that steps the plant: compiled (ddarm_core) or python ('': DDARM_CORE, else compiled)",
+        choices=("", *CORES),
+        read_only=True,
     ),
     Param("seed", None, "noise seed (not set: no noise)", "", 0, 2**31 - 1, read_only=True, type="integer"),
     Param("velocity_noise_sd", [0.0] * 6, "velocity measurement noise sd", "rad/s", read_only=True),
@@ -250,6 +257,7 @@ class PlantNode(GraphNode):
             seed=p["seed"] if seeded else None,
             velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
             torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None,
+            core=p["core"] or None,
         )
         self.plant = Plant(self.arm, config, q0)
         self.timing = Timing(

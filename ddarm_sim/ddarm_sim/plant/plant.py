@@ -35,7 +35,6 @@ from ddarm_sim.plant.end_stops import end_stop_torque
 from ddarm_sim.plant.friction import coulomb_impulse, viscous_torque
 from ddarm_sim.plant.integrator import SCHEMES, Scheme
 
-
 Core = Literal["compiled", "python"]
 CORES = ("compiled", "python")
 

@@ -91,6 +91,7 @@ def node_parameters(
         "locked_joints": list(cfg.locked_joints),
         "duration_s": s.duration_s,
         "seed": None if cfg.seed is None else int(cfg.seed),
+        "core": cfg.core,
         "velocity_noise_sd": list(cfg.velocity_noise_sd_rad_s or (0.0,) * 6),
         "torque_noise_sd": list(cfg.torque_noise_sd_nm or (0.0,) * 6),
         # DDArm's own subscribers of /joint_states; an external controller is waited for by

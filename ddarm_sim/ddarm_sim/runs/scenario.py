@@ -27,6 +27,7 @@ from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
 from ddarm_sim.analysis.tape import BYTES_PER_ROW
+from ddarm_sim.plant.plant import CORES
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,9 @@ class PlantSpec:
     seed: int | None = None
     velocity_noise_sd_deg_s: tuple[float, ...] | None = None
     torque_noise_sd_nm: tuple[float, ...] | None = None
+    #: the core that steps the plant: compiled (ddarm_core) or python (the readable
+    #: formulation); not set: the environment's DDARM_CORE, else compiled
+    core: str | None = None
 
 
 @dataclass(frozen=True)
@@ -163,6 +167,8 @@ def check_physical(scenario: Scenario, params: ArmParams, source: str) -> None:
             "scenario.disturbance.start_s",
             f"{scenario.disturbance.start_s:g} s is outside the run's [0, {scenario.duration_s:g}) s",
         )
+    if scenario.plant.core is not None and scenario.plant.core not in CORES:
+        raise ConfigError(source, "scenario.plant.core", f"{scenario.plant.core!r} is not one of {list(CORES)}")
     noisy = any(x and max(x) > 0 for x in (scenario.plant.velocity_noise_sd_deg_s, scenario.plant.torque_noise_sd_nm))
     if noisy and scenario.plant.seed is None:
         raise ConfigError(source, "scenario.plant.seed", "noise needs a seed (the runs are reproducible)")

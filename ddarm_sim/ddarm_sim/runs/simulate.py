@@ -40,6 +40,7 @@ def plant_config(s: Scenario) -> PlantConfig:
         seed=s.plant.seed,
         velocity_noise_sd_rad_s=tuple(math.radians(x) for x in vel_noise) if vel_noise else None,
         torque_noise_sd_nm=s.plant.torque_noise_sd_nm,
+        core=s.plant.core,  # type: ignore[arg-type]  # checked by the scenario's loader
     )
 
 

@@ -1,0 +1,205 @@
+"""The compiled core against the Python formulation it compiles (its oracle).
+
+From the same state and input, one compiled plant tick equals the Python tick to 1e-12
+relative, with the same quantized readings and flags (random states and commands, both
+sides of Coulomb friction's stick/slip decision, at and past the end stops, with noise,
+locked joints, inductance, a disturbance); the compiled servo tick gives the Python law's
+bits; whole runs agree in every metric the report prints, to its printed digits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ddarm_core
+from ddarm_control.controller import ControllerSpec, JointControl, servo_config
+from ddarm_control.servo import ServoLaw, ServoState, compiled_spec
+from ddarm_description.params import load_arm_params
+from ddarm_sim.plant.disturbance import Disturbance
+from ddarm_sim.plant.friction import coulomb_impulse
+from ddarm_sim.plant.plant import Plant, PlantConfig
+
+PARAMS = load_arm_params()
+NOISE = dict(
+    seed=7, velocity_noise_sd_rad_s=(0.02,) * 6, position_noise_sd_rad=(2e-4,) * 6, torque_noise_sd_nm=(0.5,) * 6
+)
+CONFIGS = {
+    "default": {},
+    "noise": NOISE,
+    "locked": dict(locked_joints=("joint_1", "joint_2", "joint_3")),
+    "inductance": dict(inductance_h=(2e-3,) * 6),
+    "euler_substeps": dict(scheme="semi_implicit_euler", substeps=4),
+    "no_friction_no_emf": dict(friction=False, back_emf=False),
+    "true_velocity": dict(velocity_quantization=False, payload_kg=2.0),
+}
+FLOAT_FIELDS = ("true_position", "true_velocity", "true_acceleration", "torque", "current", "back_emf", "friction")
+EXACT_FIELDS = ("tick", "position", "velocity", "voltage", "saturated", "at_limit", "faulted")
+
+
+def _states(rng: np.random.Generator, n: int):
+    """Random (q0, v0, u): a third at rest (Coulomb's stick side), a third slow, a third
+    fast; some past the end stops; inputs up to twice the amplifier's range."""
+    lower, upper = np.array(PARAMS.lower), np.array(PARAMS.upper)
+    limit = np.array(PARAMS.input_limit)
+    for k in range(n):
+        q0 = rng.uniform(-1.0, 1.0, 6)
+        if k % 5 == 0:  # one joint just past a stop
+            j = int(rng.integers(6))
+            q0[j] = upper[j] + 0.01 if k % 2 else lower[j] - 0.01
+        v0 = (0.0, 1e-3, 1.0)[k % 3] * rng.normal(size=6)
+        scale = 0.02 if k % 3 == 0 else 2.0  # at rest, inputs that friction may hold
+        u = rng.uniform(-scale, scale, 6) * limit * (rng.random(6) < 0.8)
+        yield q0, v0, u
+
+
+def _agree(a, b, quantized: bool = True) -> None:
+    """Readings and flags equal, the rest to 1e-12 of the field's scale (an unquantized
+    velocity reading is a float like the others)."""
+    exact = EXACT_FIELDS if quantized else tuple(f for f in EXACT_FIELDS if f != "velocity")
+    for name in exact:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    for name in FLOAT_FIELDS + ("velocity",) * (not quantized):
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        scale = max(float(np.max(np.abs(x))), 1e-300)
+        assert np.max(np.abs(x - y)) <= 1e-12 * scale, (name, x, y)
+
+
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+def test_a_compiled_tick_equals_the_python_tick(name: str) -> None:
+    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    stuck = slid = past_stop = 0
+    for q0, v0, u in _states(rng, 120):
+        faulted = rng.random(6) < 0.1
+        plants = [Plant(PARAMS, PlantConfig(core=core, **CONFIGS[name]), q0, v0) for core in ("python", "compiled")]
+        if name == "default":
+            for p in plants:  # a force at the tip and a joint torque from the first tick
+                p.set_disturbance(Disturbance("link_6", (0.0, 0.0, 0.1), (5.0, -3.0, 2.0), (0.5,) * 6))
+        quantized = CONFIGS[name].get("velocity_quantization", True)
+        _agree(plants[0].measure(), plants[1].measure(), quantized)
+        a, b = (p.step(u, faulted=faulted) for p in plants)
+        _agree(a, b, quantized)
+        _agree(plants[0].step(-u), plants[1].step(-u), quantized)  # and a second tick from there
+        rest = (v0 == 0) & ~faulted
+        stuck += int(np.sum(rest & (a.true_velocity == 0)))
+        slid += int(np.sum(rest & (a.true_velocity != 0)))
+        past_stop += int(a.at_limit.any())
+    if CONFIGS[name].get("friction", True) and "locked_joints" not in CONFIGS[name]:
+        assert stuck > 10 and slid > 10, (stuck, slid)  # both sides of the stick/slip decision
+    assert past_stop > 10
+
+
+def test_the_compiled_coulomb_impulse_equals_the_python_one() -> None:
+    rng = np.random.default_rng(3)
+    sides = set()
+    for _ in range(2000):
+        a = rng.normal(size=(6, 6))
+        minv = a @ a.T + 0.1 * np.eye(6)
+        fc, h = rng.uniform(0.0, 5.0, 6) * (rng.random(6) < 0.9), 1e-3
+        v_free = rng.normal(size=6) * 10.0 ** rng.uniform(-5, 0)
+        ip, sp = coulomb_impulse(v_free, minv, fc, h)
+        ic, sc = ddarm_core.coulomb_impulse(v_free, minv, fc, h)
+        np.testing.assert_array_equal(sp, sc)
+        np.testing.assert_allclose(ic, ip, rtol=1e-12, atol=1e-12 * max(float(np.max(np.abs(ip))), 1e-300))
+        sides.add((bool(sp.any()), bool((~sp).any())))
+    assert sides == {(True, True), (False, True), (True, False)}
+
+
+def _servo_configs():
+    for brake in (True, False):
+        spec = ControllerSpec(0.9, None, {j: JointControl(brake=brake) for j in PARAMS.joint_names})
+        for j in PARAMS.joint_names:
+            yield servo_config(PARAMS, spec, j, np.zeros(6))
+    lagged = ControllerSpec(
+        1.0, None, {j: JointControl(lag_compensator=True) for j in ("joint_1", "joint_4", "joint_6")}
+    )
+    for j in ("joint_1", "joint_4", "joint_6"):
+        config = servo_config(PARAMS, lagged, j, np.zeros(6))
+        assert config.lag is not None
+        yield config
+
+
+def test_the_compiled_servo_tick_gives_the_python_laws_bits() -> None:
+    rng = np.random.default_rng(11)
+    braked = saturated = 0
+    for config in _servo_configs():
+        law, spec = ServoLaw(config), compiled_spec(config)
+        state, compiled_lag, last = ServoState(), 0.0, None
+        knee = config.speed_limit.brake_speed if math.isfinite(config.speed_limit.brake_speed) else 3.0
+        for _ in range(300):
+            ref, pos = rng.normal(0.0, 0.3, 2)
+            vel = rng.normal(0.0, 1.2 * knee)
+            tau_ff, vel_ref = rng.normal(0.0, 20.0), rng.normal(0.0, knee)
+            add = bool(rng.random() < 0.5)
+            u_ff = law.feedforward_voltage(tau_ff, vel_ref, add)
+            assert ddarm_core.feedforward_voltage(spec, tau_ff, vel_ref, add) == u_ff
+            state, out = law.step(state, ref, pos, vel, u_ff, 1e-3)
+            compiled_lag, volts, error, brake, sat = ddarm_core.servo_step(
+                spec, compiled_lag, last, ref, pos, vel, u_ff, 1e-3
+            )
+            last = vel
+            assert (volts, error, brake, sat, compiled_lag) == (
+                out.voltage,
+                out.error,
+                out.brake_active,
+                out.saturated,
+                state.lag_state,
+            )
+            braked += brake
+            saturated += sat
+    assert braked > 100 and saturated > 100
+
+
+def test_bad_input_to_the_compiled_core_is_a_python_error() -> None:
+    plant = Plant(PARAMS, PlantConfig(core="compiled"))
+    for u in ([np.nan] * 6, [0.0] * 5, [[0.0] * 6]):
+        with pytest.raises(ValueError, match="u must be 6 finite voltages"):
+            plant.step(u)
+    with pytest.raises(ValueError, match="faulted"):
+        plant.step(np.zeros(6), faulted=[True])
+    with pytest.raises(FloatingPointError, match="diverged"):
+        Plant(PARAMS, PlantConfig(core="compiled"), v0=np.full(6, 1e200)).step(np.zeros(6))
+    core = Plant(PARAMS, PlantConfig(core="compiled"))._core
+    with pytest.raises(ValueError, match="noise"):
+        core.step(np.zeros(6), 1e-3, None, np.zeros(3), None, None)
+    with pytest.raises(ValueError, match="dt"):
+        core.step(np.zeros(6), 0.0, None, None, None, None)
+    spec = ddarm_core.PlantSpec()  # no numbers: refused, not a crash
+    with pytest.raises(ValueError, match="needs 6 values"):
+        ddarm_core.PlantCore(
+            plant.dynamics.model.saveToString(), spec, np.zeros(6), np.zeros(6), np.zeros(0), None, None
+        )
+    assert plant.step(np.zeros(6)).tick == 1  # the plant is still usable
+
+
+def test_the_noise_of_a_block_is_the_noise_of_its_ticks() -> None:
+    """``draw_noise`` (simulate's blocks) draws what ``step`` draws tick by tick."""
+    a, b = (Plant(PARAMS, PlantConfig(core="compiled", **NOISE)) for _ in range(2))
+    torque, position, velocity = a.draw_noise(5)
+    sds = (np.array(NOISE["torque_noise_sd_nm"]), np.array(NOISE["position_noise_sd_rad"]))
+    for k in range(5):
+        np.testing.assert_array_equal(torque[k], b.rng.normal(0.0, 1.0, 6) * sds[0])
+        np.testing.assert_array_equal(position[k], b.rng.normal(0.0, 1.0, 6) * sds[1])
+        np.testing.assert_array_equal(
+            velocity[k], b.rng.normal(0.0, 1.0, 6) * np.array(NOISE["velocity_noise_sd_rad_s"])
+        )
+
+
+@pytest.mark.parametrize(
+    "name", ["step_joint_4", "large_step_joint_6_brake", "fig9_joint_1_overdamped", "two_joints_4_6_full", "default"]
+)
+def test_whole_runs_agree_in_every_metric_the_report_prints(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    from ddarm_sim.analysis.report import format_cell, report_rows
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
+    from ddarm_sim.runs.simulate import simulate
+
+    scenario = load_scenario(find_scenario(name))
+    printed = {}
+    for core in ("python", "compiled"):
+        monkeypatch.setenv("DDARM_CORE", core)
+        rows = report_rows(simulate(scenario), scenario)
+        printed[core] = [(joint, {k: format_cell(v) for k, v in metrics.items()}) for joint, metrics in rows]
+    assert printed["python"] == printed["compiled"]
+    assert printed["compiled"]
