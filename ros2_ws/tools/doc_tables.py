@@ -185,7 +185,7 @@ def bench() -> str:
 
     path = Path(os.environ.get("DDARM_BENCH", ROOT / "tests" / "bench" / "bench.json"))
     rows = json.loads(path.read_text())
-    sim, py, rt = rows["simulate"], rows["simulate_python"], rows["graph_realtime"]
+    sim, py = rows["simulate"], rows["simulate_python"]
     out = [
         "| row | x real time | target | per-tick wall p50 / p99 | CPU s per simulated s |",
         "|---|---|---|---|---|",
@@ -212,12 +212,17 @@ def bench() -> str:
             f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} | {r['target_rtf']:g} | "
             f"{r['p50_ms']:.2f} / {r['p99_ms']:.2f} ms | {_cpu(r['cpu_per_sim_s'])} |"
         )
-    out.append(
-        f"| graph on the wall clock (`--realtime`, composed) | - | period 1 ms | "
-        f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms | commands fresh {rt['fresh']}, stale {rt['stale']}, "
-        f"missing {rt['missing']} (joint-ticks); age p50 {rt['age_p50_ms']:.2f} ms, "
-        f"p99 {rt['age_p99_ms']:.2f} ms |"
-    )
+    for key, what, target in (
+        ("graph_realtime_composed", "`--realtime`, composed", ">= 95 % fresh"),
+        ("graph_realtime_container", "`--realtime --layout container`, an external controller", ">= 99 % fresh"),
+    ):
+        rt = rows[key]
+        out.append(
+            f"| graph on the wall clock ({what}) | - | period 1 ms, {target} | "
+            f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms | commands fresh {rt['fresh']} "
+            f"({100 * rt['fresh_fraction']:.1f} %), stale {rt['stale']}, missing {rt['missing']} (joint-ticks); "
+            f"age p50 {rt['age_p50_ms']:.2f} ms, p99 {rt['age_p99_ms']:.2f} ms |"
+        )
     graphs = [rows[f"graph_{layout}"] for layout, _ in layouts]
     per_tick = [r["messages_per_tick"] for r in graphs]
     resends = [r["resends"] for r in graphs]

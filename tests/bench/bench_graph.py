@@ -23,7 +23,10 @@ import argparse
 import json
 import os
 import platform
+import signal
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -36,6 +39,7 @@ from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.plant import Plant
 from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.processes import graph_env
 from ddarm_sim.runs.scenario import load_scenario
 from ddarm_sim.runs.simulate import plant_config, simulate
 
@@ -119,28 +123,70 @@ def _in_process(path: Path) -> tuple[float, float, float]:
     return s.duration_s / whole, whole / len(volts) * 1e6, (time.perf_counter() - t0) / len(volts) * 1e6
 
 
-def realtime(path: Path) -> dict:
-    """The plant on the wall clock (``ddarm launch --realtime``, servos composed): how
-    close to its 1 ms period it steps and how fresh the servos' commands are."""
+def external_controller(domain_id: int) -> subprocess.Popen:
+    """A controller outside the graph for every joint: DDArm's example PD controller
+    (ddarm_control/examples, a plain rclpy node answering every /joint_states) with the
+    paper's designed gains, started as a user starts it (OWN_CONTROLLER.md)."""
+    from ament_index_python.packages import get_package_prefix
+
+    from ddarm_control.controller import ControllerSpec, servo_config
+
+    params = load_arm_params()
+    configs = [servo_config(params, ControllerSpec(), j, np.zeros(6)) for j in params.joint_names]
+    exe = Path(get_package_prefix("ddarm_control")) / "lib" / "ddarm_control" / "example_controller"
+    argv = [sys.executable, str(exe), "--ros-args", "-p", f"joints:=[{','.join(params.joint_names)}]"]
+    argv += ["-p", f"kp:=[{','.join(repr(c.kp) for c in configs)}]"]
+    argv += ["-p", f"kv:=[{','.join(repr(c.kv) for c in configs)}]"]
+    return subprocess.Popen(argv, env=graph_env(domain_id), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def realtime(path: Path, layout: str = "composed", external: bool = False) -> dict:
+    """The plant on the wall clock (``ddarm launch --realtime``): how close to its 1 ms
+    period it steps and how fresh the commands are; ``external``: every joint commanded by
+    a controller in a process of its own (``--external``, ``external_controller``)."""
     import re
 
     from ddarm_sim.runs import announce
 
-    with tempfile.TemporaryDirectory() as d:
-        with open(os.devnull, "w") as null:
-            result = Launcher(path, Path(d) / "run", realtime=True, quiet=True, out=null).run()
-        if result.exit_code != 0:
-            raise RuntimeError(f"realtime run failed: {result.failed_node}")
-        line = announce.last_line((Path(d) / "run" / "logs" / "plant.log").read_text(), announce.FINISHED)
+    domain_id = 150 + os.getpid() % 80
+    params = load_arm_params()
+    controller = external_controller(domain_id) if external else None
+    try:
+        with tempfile.TemporaryDirectory() as d:
+            with open(os.devnull, "w") as null:
+                result = Launcher(
+                    path,
+                    Path(d) / "run",
+                    realtime=True,
+                    quiet=True,
+                    out=null,
+                    layout=layout,  # type: ignore[arg-type]
+                    domain_id=domain_id,
+                    external=tuple(params.joint_names) if external else (),
+                ).run()
+            if result.exit_code != 0:
+                raise RuntimeError(f"realtime run failed: {result.failed_node}")
+            line = announce.last_line((Path(d) / "run" / "logs" / "plant.log").read_text(), announce.FINISHED)
+    finally:
+        if controller is not None:
+            controller.send_signal(signal.SIGINT)
+            try:
+                controller.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                controller.kill()
     done = announce.finished_values(line) or {}
     fresh = re.search(r"fresh (\d+), stale (\d+), missing (\d+)", line)
     ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
+    counts = [int(fresh.group(i)) for i in (1, 2, 3)] if fresh else [0, 0, 0]
     return {
+        "layout": layout,
+        "external_controller": external,
         "p50_ms": done.get("p50_ms"),
         "p99_ms": done.get("p99_ms"),
-        "fresh": int(fresh.group(1)) if fresh else None,
-        "stale": int(fresh.group(2)) if fresh else None,
-        "missing": int(fresh.group(3)) if fresh else None,
+        "fresh": counts[0] if fresh else None,
+        "stale": counts[1] if fresh else None,
+        "missing": counts[2] if fresh else None,
+        "fresh_fraction": counts[0] / sum(counts) if sum(counts) else None,
         "age_p50_ms": float(ages.group(1)) if ages else None,
         "age_p99_ms": float(ages.group(2)) if ages else None,
     }
@@ -267,14 +313,20 @@ def main() -> None:
             print(
                 "    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items()))
             )
-        r = realtime(path)
-        rows["graph_realtime"] = r
-        print(
-            f"{'graph, realtime (wall clock), servos composed':48s} tick wall p50 {r['p50_ms']:.3f} ms, "
-            f"p99 {r['p99_ms']:.3f} ms (period 1 ms); commands fresh {r['fresh']}, stale {r['stale']}, "
-            f"missing {r['missing']} (joint-ticks), age p50 {r['age_p50_ms']} ms, p99 {r['age_p99_ms']} ms",
-            flush=True,
-        )
+        for key, label, layout, external in (
+            ("graph_realtime_composed", "graph, realtime (wall clock), servos composed", "composed", False),
+            ("graph_realtime_container", "graph, realtime, container + external controller", "container", True),
+        ):
+            r = realtime(path, layout, external)
+            rows[key] = r
+            print(
+                f"{label:48s} tick wall p50 {r['p50_ms']:.3f} ms, "
+                f"p99 {r['p99_ms']:.3f} ms (period 1 ms); commands fresh {r['fresh']}, stale {r['stale']}, "
+                f"missing {r['missing']} (joint-ticks, {100 * (r['fresh_fraction'] or 0):.1f} % fresh), "
+                f"age p50 {r['age_p50_ms']} ms, p99 {r['age_p99_ms']} ms",
+                flush=True,
+            )
+        rows["graph_realtime"] = rows["graph_realtime_composed"]  # the key of earlier rows
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
         print(f"rows written to {args.json}")

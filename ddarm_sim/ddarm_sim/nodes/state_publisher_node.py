@@ -7,7 +7,7 @@ Publishes:
                                                 transform, every ``period_ticks``-th tick
   /ddarm/state_publisher/status                 refused states
 Subscribes /joint_states (best effort: it is off the lockstep's critical path; the plant
-never waits for it) and, in a recorded run, the recorder's latched status (a re-sent
+never waits for it; over DDS as bytes, decoding only the states it publishes /tf for) and, in a recorded run, the recorder's latched status (a re-sent
 state's /tf goes out again until the recorder says it is recording). Frames are the
 URDF's link names; each /tf carries the state's stamp. The transforms are
 ddarm_description.kinematics.urdf_tree's (the URDF read directly). A state with a
@@ -23,6 +23,7 @@ import sys
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TransformStamped
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
@@ -42,7 +43,7 @@ from ddarm_control.nodes.common import (
     tick_qos,
 )
 from ddarm_control.nodes.intra_process import GraphNode
-from ddarm_control.ticks import TickClock
+from ddarm_control.ticks import TickClock, cdr_stamp_ns
 from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
 from ddarm_sim.runs import announce
 
@@ -83,6 +84,13 @@ def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:
 #: history).
 STATE_BACKLOG = 1000
 
+#: over DDS the node takes its states as bytes every this much wall time and decodes only
+#: the states of the ticks it publishes /tf for (the stamp is read from the bytes:
+#: ticks.cdr_stamp_ns): a /joint_states decoded a tick cost the node most of its CPU
+#: (tests/bench/README.md). ASSUMPTION: 2 ms, a /tf at most that late for a viewer, a few
+#: states taken per wake-up at 1 kHz; in a container the states come as objects.
+STATE_POLL_PERIOD_S = 0.002
+
 
 class StatePublisherNode(GraphNode):
     def __init__(self) -> None:
@@ -97,7 +105,17 @@ class StatePublisherNode(GraphNode):
         self.pub_tf = self.create_publisher(TFMessage, TF, tf_qos())
         self.pub_description.publish(String(data=self.tree.text))
         self.pub_static.publish(TFMessage(transforms=[transform_msg(j, 0.0, Time()) for j in self.tree.fixed]))
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos(depth=STATE_BACKLOG))
+        if self.intra_process is not None:
+            self.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos(depth=STATE_BACKLOG))
+        else:
+            self.create_polled_subscription(
+                JointState,
+                JOINT_STATES,
+                self.on_state_cdr,
+                tick_qos(depth=STATE_BACKLOG),
+                STATE_POLL_PERIOD_S,
+                raw=True,
+            )
         self.last_tick: int | None = None
         # a re-sent state (the plant holds tick 0 until the recorder has every topic) gets its
         # /tf again until the recorder's latched status says it is recording: a count of /tf's
@@ -117,6 +135,19 @@ class StatePublisherNode(GraphNode):
 
     def _refuse(self, text: str) -> None:
         self.status.refuse("joint_state", f"{text}; no /tf for it")
+
+    def on_state_cdr(self, data: bytes, info=None) -> None:
+        """A state as its bytes: decoded only when its tick is one to publish /tf for."""
+        ns = cdr_stamp_ns(data)
+        tick = None if ns is None else self.clock.exact(ns)
+        if tick is None or tick % self.period_ticks or (tick == self.last_tick and self.recording):
+            return
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception as exc:  # malformed bytes: refused, never applied
+            self._refuse(f"undecodable state ({type(exc).__name__})")
+            return
+        self.on_state(msg)
 
     def on_state(self, msg: JointState) -> None:
         tick = self.clock.tick_of(msg.header.stamp)
