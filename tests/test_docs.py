@@ -1,6 +1,7 @@
 """The docs' examples run as written: every ```python block of README.md and of
 ddarm_sim/README.md is taken verbatim from the file and run (a test module among them
-runs under pytest in a directory of its own, as a user's would)."""
+runs under pytest in a directory of its own, as a user's would), and README.md's First
+run commands one after the other in a directory of a user's."""
 
 from __future__ import annotations
 
@@ -111,3 +112,31 @@ def test_own_controller_s_options_argument_reaches_the_node_as_written(tmp_path)
         assert proc.wait_for_output("ready for joint_4", timeout=60), proc.log()
     finally:
         proc.stop()
+
+
+def first_run_commands() -> list[str]:
+    """The `ddarm` lines of README.md's "First run" block, comments cut."""
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"## First run\n+```bash\n(.*?)```", text, re.S)
+    assert block, "README.md has no First run block"
+    lines = [line.split("#")[0].strip() for line in block.group(1).splitlines()]
+    return [line for line in lines if line.startswith("ddarm ")]
+
+
+@pytest.mark.ros
+def test_the_first_run_commands_run_as_written(tmp_path):
+    """README.md's First run, each `ddarm` line as written, in a directory of a user's."""
+    import shlex
+
+    from ddarm_sim.runs.processes import graph_env, pick_domain_id
+
+    commands = first_run_commands()
+    assert len(commands) >= 5 and commands[0].startswith("ddarm launch")
+    env = graph_env(pick_domain_id())
+    for line in commands:
+        argv = [sys.executable, "-m", "ddarm_sim.cli", *shlex.split(line)[1:]]
+        out = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, f"`{line}`:\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
+    # the animation is in the launched run's directory (the later `ddarm simulate` made a newer one)
+    gifs = list((tmp_path / "runs").glob("*/arm.gif"))
+    assert len(gifs) == 1 and gifs[0].stat().st_size > 0 and (gifs[0].parent / "bag").is_dir()

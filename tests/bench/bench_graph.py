@@ -166,7 +166,9 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
                 ).run()
             if result.exit_code != 0:
                 raise RuntimeError(f"realtime run failed: {result.failed_node}")
-            line = announce.last_line((Path(d) / "run" / "logs" / "plant.log").read_text(), announce.FINISHED)
+            logs = Path(d) / "run" / "logs"
+            log = logs / ("container.log" if layout == "container" else "plant.log")  # the plant's lines
+            line = announce.last_line(log.read_text(), announce.FINISHED)
     finally:
         if controller is not None:
             controller.send_signal(signal.SIGINT)
