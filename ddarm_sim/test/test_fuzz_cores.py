@@ -239,3 +239,48 @@ def test_metrics_of_any_tape_are_numbers_or_a_named_refusal(tape_start):
             assert math.isnan(value) or (math.isfinite(value) and value >= 0)
         assert math.isfinite(m.overshoot_fraction) and m.overshoot_fraction >= 0
         assert math.isfinite(m.overshoot_past_target_fraction) and math.isfinite(m.steady_state_error_rad)
+
+
+# -- the lockstep barrier ----------------------------------------------------------------
+offers = st.lists(
+    st.tuples(
+        st.integers(-1, 6),  # joint index (-1 and 6: no such joint)
+        st.integers(-2, 2),  # tick, relative to the barrier's present tick
+        st.one_of(st.floats(-20.0, 20.0), st.sampled_from([math.nan, math.inf, -math.inf])),
+        st.booleans(),  # whether the barrier declares the missing joints faulted after it
+    ),
+    max_size=200,
+)
+
+
+@given(offers=offers)
+def test_the_barrier_applies_exactly_each_joints_first_valid_command_of_each_tick(offers):
+    """Random interleavings of commands (duplicates, stale and future ticks, unknown
+    joints, non-finite values) and faults: what is applied for each tick is exactly, per
+    joint, the first finite command offered for that tick while the barrier waited on it,
+    or u = 0 for a joint declared faulted; checked against a plain dictionary of offers."""
+    from ddarm_sim.runs.lockstep import LockstepBarrier, Offer
+
+    barrier = LockstepBarrier()
+    first: dict[int, float] = {}  # the model: joint -> first valid command of this tick
+    faulted: set[int] = set()
+    applied: list[tuple[int, np.ndarray, np.ndarray]] = []
+    for joint, relative, volts, fault in offers:
+        tick = barrier.tick + relative
+        outcome = barrier.offer(joint, tick, volts)
+        valid = 0 <= joint < 6 and relative == 0 and math.isfinite(volts) and joint not in first
+        assert (outcome is Offer.ACCEPTED) == valid, (joint, relative, volts, outcome)
+        if valid:
+            first[joint] = volts
+            faulted.discard(joint)
+        if fault:
+            faulted |= {int(j) for j in np.flatnonzero(barrier.declare_fault())}
+        if barrier.ready():
+            u, f = barrier.pending()
+            applied.append((barrier.tick, u, f))
+            expected = np.array([0.0 if j in faulted else first[j] for j in range(6)])
+            np.testing.assert_array_equal(u, expected)
+            np.testing.assert_array_equal(f, [j in faulted for j in range(6)])
+            barrier.commit()
+            first = {}
+    assert [t for t, _, _ in applied] == list(range(len(applied)))  # every tick once, in order
