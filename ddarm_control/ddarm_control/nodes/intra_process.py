@@ -119,6 +119,10 @@ class IntraProcess:
         self.undecided: list[LocalSubscription] = []
         self.connected = False
         self.queue: deque = deque()
+        #: the raw subscriptions served by DDS (a topic published outside the process, e.g.
+        #: an external controller's commands to the recorder), taken at each delivery pass:
+        #: no executor takes them (the EventsExecutor of rclpy 7.1.6 cannot take raw ones)
+        self.polled: list[PolledSubscription] = []
 
     # -- building ----------------------------------------------------------------------
     def publisher(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile | int, **kwargs) -> LocalPublisher:
@@ -154,6 +158,13 @@ class IntraProcess:
 
     def _decide(self, sub: LocalSubscription) -> None:
         pubs = self.publishers.get(sub.topic_name)
+        if not pubs and sub.raw and isinstance(sub.node, GraphNode):
+            polled = PolledSubscription(
+                sub.node.hidden_node(), sub.msg_type, sub.topic_name, sub.callback, sub.qos, raw=True
+            )
+            sub.dds = polled
+            self.polled.append(polled)
+            return
         if not pubs:
             sub.dds = Node.create_subscription(
                 sub.node, sub.msg_type, sub.topic_name, sub.callback, sub.qos, raw=sub.raw, **sub.kwargs
@@ -169,6 +180,10 @@ class IntraProcess:
         if sub.local:
             self.local[sub.topic_name].remove(sub)
             sub.local = False
+        elif isinstance(sub.dds, PolledSubscription):
+            self.polled.remove(sub.dds)
+            sub.dds.destroy()
+            sub.dds = None
         elif sub.dds is not None:
             sub.node.destroy_subscription(sub.dds)
             sub.dds = None
@@ -179,6 +194,13 @@ class IntraProcess:
         ``budget_s`` of wall time; whether some are still queued. A callback that raises
         is logged by its node and the others still get the message; a FatalError ends
         the process's loop."""
+        for polled in self.polled:
+            try:
+                polled.poll()
+            except FatalError:
+                raise
+            except Exception as exc:  # as the executor's loop does
+                polled.hidden.get_logger().error(f"callback on {polled.subscription.topic_name} failed: {exc!r}")
         queue = self.queue
         end = time.perf_counter() + budget_s
         n = 0
@@ -221,7 +243,10 @@ class PolledSubscription:
         self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile, raw: bool = False
     ) -> None:
         self.subscription = hidden.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
-        self.msg_type, self.raw, self.callback = msg_type, raw, callback
+        self.hidden, self.msg_type, self.raw, self.callback = hidden, msg_type, raw, callback
+
+    def destroy(self) -> None:
+        self.hidden.destroy_subscription(self.subscription)
 
     def poll(self) -> None:
         while True:
@@ -250,6 +275,18 @@ class GraphNode(Node):
         message costs no wake-up, an ordinary subscription."""
         if self.intra_process is not None:
             return self.create_subscription(msg_type, topic, callback, qos_profile, raw=raw)
+        polled = PolledSubscription(
+            self.hidden_node(), msg_type, self.resolve_topic_name(topic), callback, _profile(qos_profile), raw
+        )
+        group = self._poll_timers.get(period_s)
+        if group is None:
+            group = self._poll_timers[period_s] = []
+            self.create_timer(period_s, lambda: [sub.poll() for sub in group])
+        group.append(polled)
+        return polled
+
+    def hidden_node(self) -> Node:
+        """The node's hidden twin (``_<node>_poll``) that holds its polled subscriptions."""
         if self._poll_node is None:
             # global arguments off: a `-r __node:=...` of the process must not rename it too
             self._poll_node = Node(
@@ -260,15 +297,7 @@ class GraphNode(Node):
                 enable_rosout=False,
                 start_parameter_services=False,
             )
-        polled = PolledSubscription(
-            self._poll_node, msg_type, self.resolve_topic_name(topic), callback, _profile(qos_profile), raw
-        )
-        group = self._poll_timers.get(period_s)
-        if group is None:
-            group = self._poll_timers[period_s] = []
-            self.create_timer(period_s, lambda: [sub.poll() for sub in group])
-        group.append(polled)
-        return polled
+        return self._poll_node
 
     def destroy_node(self) -> None:
         if self._poll_node is not None:

@@ -98,10 +98,12 @@ def main(args=None) -> int:
             node.housekeeping()
         return busy
 
-    # single-threaded: the EventsExecutor of rclpy 7.1.6 fails on raw subscriptions (the
-    # recorder's and the trajectory node's from outside the process); the executor runs
-    # once per delivery pass, so its cost is shared by the ticks of that pass
-    return run_node(factory, args=args, executor_kind="single", between=between)
+    # the EventsExecutor: a message from outside the process (an external controller's
+    # command) or a timer (the realtime plant's period) costs it tens of microseconds where
+    # the single-threaded executor rebuilt the wait set of every node's entities (several
+    # hundred: tests/bench/README.md); the raw subscriptions it cannot take (rclpy 7.1.6)
+    # are polled at each delivery pass (IntraProcess.polled)
+    return run_node(factory, args=args, executor_kind="events", between=between)
 
 
 if __name__ == "__main__":
