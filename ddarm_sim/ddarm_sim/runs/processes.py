@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import tempfile
+import threading
 import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -176,6 +177,7 @@ class GraphProcess:
         self.name = name
         self.log_path = log_path
         self.rusage = None
+        self._reap_lock = threading.Lock()
         self._log = open(log_path, "wb") if log_path is not None else None
         self.proc = subprocess.Popen(
             argv,
@@ -196,17 +198,21 @@ class GraphProcess:
         return self.proc.returncode
 
     def alive(self) -> bool:
-        if self.proc.returncode is not None:
+        # one caller at a time: the launcher's loop and its log-relay thread both ask; had
+        # one reaped the process and not yet stored its status, the other's wait4 failed
+        # and Popen.poll() then made the status up as 0 (a killed plant seen as a clean end)
+        with self._reap_lock:
+            if self.proc.returncode is not None:
+                return False
+            try:
+                pid, status, rusage = os.wait4(self.proc.pid, os.WNOHANG)
+            except ChildProcessError:  # reaped outside this object (Popen.wait)
+                return self.proc.poll() is None
+            if pid == 0:
+                return True
+            self.proc.returncode = os.waitstatus_to_exitcode(status)
+            self.rusage = rusage
             return False
-        try:
-            pid, status, rusage = os.wait4(self.proc.pid, os.WNOHANG)
-        except ChildProcessError:  # reaped elsewhere (Popen.wait)
-            return self.proc.poll() is None
-        if pid == 0:
-            return True
-        self.proc.returncode = os.waitstatus_to_exitcode(status)
-        self.rusage = rusage
-        return False
 
     @property
     def cpu_s(self) -> float | None:
