@@ -81,13 +81,12 @@ struct ServoBank {
   }
 };
 
-const double *row_ptr(const ConstBlock &b, long row, long n, const char *name) {
+void require_columns(const ConstBlock &b, long n, const char *name) {
   if (static_cast<long>(b.shape(1)) != n) {
     std::ostringstream msg;
     msg << name << " needs " << n << " columns, got " << b.shape(1);
     throw std::invalid_argument(msg.str());
   }
-  return b.data() + row * n;
 }
 
 // ``ddarm simulate``'s loop for ``count`` ticks from the plant's present tick: at each,
@@ -102,11 +101,16 @@ void run_ticks(Plant &plant, ServoBank &bank, long count, double period, const C
                const std::optional<ConstBlock> &velocity_noise, std::vector<Block> tape, bool final_row) {
   const long n = plant.now.q.size();
   if (tape.size() != 9) throw std::invalid_argument("run_ticks needs 9 tape blocks");
-  for (const ConstBlock *b : {&ref_position, &ref_velocity, &ff_torque})
+  for (const ConstBlock *b : {&ref_position, &ref_velocity, &ff_torque}) {
     if (static_cast<long>(b->shape(0)) < count) throw std::invalid_argument("an input block has too few rows");
+    require_columns(*b, n, "an input block");
+  }
   const long steps = final_row ? count - 1 : count;
   for (const auto *b : {&torque_noise, &position_noise, &velocity_noise})
-    if (*b && static_cast<long>((*b)->shape(0)) < steps) throw std::invalid_argument("a noise block has too few rows");
+    if (*b) {
+      if (static_cast<long>((*b)->shape(0)) < steps) throw std::invalid_argument("a noise block has too few rows");
+      require_columns(**b, n, "a noise block");
+    }
   for (const Block &b : tape)
     if (static_cast<long>(b.shape(0)) < count || static_cast<long>(b.shape(1)) != n)
       throw std::invalid_argument("a tape block has the wrong shape");
@@ -116,9 +120,9 @@ void run_ticks(Plant &plant, ServoBank &bank, long count, double period, const C
   if (velocity_noise) vn.resize(n);
   for (long row = 0; row < count; ++row) {
     const TickOut &m = plant.now;
-    const double *rp = row_ptr(ref_position, row, n, "ref_position");
-    const double *rv = row_ptr(ref_velocity, row, n, "ref_velocity");
-    const double *ff = row_ptr(ff_torque, row, n, "ff_torque");
+    const double *rp = ref_position.data() + row * n;
+    const double *rv = ref_velocity.data() + row * n;
+    const double *ff = ff_torque.data() + row * n;
     double *out[9];
     for (int f = 0; f < 9; ++f) out[f] = tape[f].data() + row * n;
     u.setZero();
@@ -143,9 +147,9 @@ void run_ticks(Plant &plant, ServoBank &bank, long count, double period, const C
       for (long i = 0; i < n; ++i) out[7][i] = out[8][i] = NAN;
       break;
     }
-    if (torque_noise) tn = Eigen::Map<const Vec>(row_ptr(*torque_noise, row, n, "torque_noise"), n);
-    if (position_noise) pn = Eigen::Map<const Vec>(row_ptr(*position_noise, row, n, "position_noise"), n);
-    if (velocity_noise) vn = Eigen::Map<const Vec>(row_ptr(*velocity_noise, row, n, "velocity_noise"), n);
+    if (torque_noise) tn = Eigen::Map<const Vec>(torque_noise->data() + row * n, n);
+    if (position_noise) pn = Eigen::Map<const Vec>(position_noise->data() + row * n, n);
+    if (velocity_noise) vn = Eigen::Map<const Vec>(velocity_noise->data() + row * n, n);
     TickOut next;
     plant.tick.step(u, period, nullptr, tn, pn, vn, next);
     plant.now = std::move(next);

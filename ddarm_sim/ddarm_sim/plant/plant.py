@@ -223,7 +223,7 @@ class Plant:
         _freeze(self._last.back_emf)
         if self._compiled:
             self._core = _compiled_core(self, *self._reading_noise())
-            self._measurement = self._compiled_measurement()
+            self._measurement = self._compiled_measurement(0)
 
     # -- the compiled core -----------------------------------------------------------------
     def _reading_noise(self) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -236,11 +236,11 @@ class Plant:
         vel = rng.normal(0.0, 1.0, 6) * enc.velocity_noise_sd if enc.velocity_noise_sd is not None else None
         return pos, vel
 
-    def _compiled_measurement(self) -> Measurement:
+    def _compiled_measurement(self, tick: int) -> Measurement:
+        """The compiled core's present measurement, of tick ``tick``; the state with it."""
         values, flags = np.empty((10, 6)), np.empty((3, 6), bool)
         self._core.measurement(values, flags)
         _freeze(values, flags)
-        tick = self.state.tick
         p, vel, q, v, acc, torque, voltage, current, back_emf, friction = values
         saturated, at_limit, faulted = flags
         self.state = PlantState(tick, q, v)
@@ -314,8 +314,7 @@ class Plant:
             )
         except FloatingPointError as e:
             raise FloatingPointError(f"plant state diverged after tick {self.state.tick}: {e}") from None
-        self.state = PlantState(self.state.tick + steps, self.state.q, self.state.v)
-        self._measurement = self._compiled_measurement()
+        self._measurement = self._compiled_measurement(self.state.tick + steps)
         return blocks
 
     def _step_compiled(self, u: np.ndarray, dt: float, faulted: np.ndarray | None) -> Measurement:
@@ -325,8 +324,7 @@ class Plant:
             self._core.step(u, dt, faulted, noise, position_noise, velocity_noise)
         except FloatingPointError as e:
             raise FloatingPointError(f"plant state diverged at tick {self.state.tick}: {e}") from None
-        self.state = PlantState(self.state.tick + 1, self.state.q, self.state.v)
-        self._measurement = self._compiled_measurement()
+        self._measurement = self._compiled_measurement(self.state.tick + 1)
         return self._measurement
 
     # -- measurement -----------------------------------------------------------------
@@ -387,7 +385,8 @@ class Plant:
         cfg = self.config
         dt = cfg.control_period_s if dt is None else float(dt)
         u = np.array(u, dtype=float)
-        if u.shape != (6,) or not np.isfinite(u).all():
+        # the compiled core refuses a non-finite u itself (with this message)
+        if u.shape != (6,) or (not self._compiled and not np.isfinite(u).all()):
             raise ValueError(f"u must be 6 finite voltages, got {u!r}")
         if self._compiled:
             if faulted is not None:
