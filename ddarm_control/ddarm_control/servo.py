@@ -8,6 +8,12 @@ u_ff this gives eq. (19): tau = tau_r + Kp* (theta_r - theta) + Kv* (theta'_r - 
 The position term is clipped to the position-signal range (speed_limit.py's
 assumption); f_brake is the velocity feedback with the speed-limit brake (5.3);
 C_lag the optional phase-lag compensator (7.1).
+
+``ServoLaw`` is the law's readable formulation and the oracle of the tests;
+``CompiledServoLaw`` runs the same tick in the compiled core (ddarm_core's servo_tick.hpp,
+the same arithmetic in the same order: the same bits, ddarm_core/test). ``servo_law``
+builds the one the run's core names (``ddarm_core.default_core``), so the servo nodes,
+``ddarm simulate`` and the paper's servo as a controller run one law.
 """
 
 from __future__ import annotations
@@ -15,6 +21,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
+
+import ddarm_core
+from ddarm_core import Core, default_core
 
 from .lag_compensator import LagCompensator
 from .speed_limit import SpeedLimit
@@ -90,11 +99,37 @@ class ServoLaw:
         return ServoState(lag_state, velocity), ServoOutput(u, u_ff, error, brake, saturated)
 
 
-def compiled_spec(config: ServoConfig):
-    """The law's numbers for the compiled core (ddarm_core.ServoSpec), whose servo tick
-    gives this module's bits (ddarm_core/test)."""
-    import ddarm_core
+class CompiledServoLaw(ServoLaw):
+    """``ServoLaw`` with its tick in the compiled core: the same arguments and results."""
 
+    def __init__(self, config: ServoConfig) -> None:
+        super().__init__(config)
+        self.spec = compiled_spec(config)
+
+    def feedforward_voltage(self, tau_ff: float, velocity_ref: float, add_velocity_term: bool) -> float:
+        return ddarm_core.feedforward_voltage(self.spec, tau_ff, velocity_ref, add_velocity_term)
+
+    def step(
+        self, state: ServoState, position_ref: float, position: float, velocity: float, u_ff: float, dt: float
+    ) -> tuple[ServoState, ServoOutput]:
+        lag_state, u, error, brake, saturated = ddarm_core.servo_step(
+            self.spec, state.lag_state, state.last_velocity, position_ref, position, velocity, u_ff, dt
+        )
+        return ServoState(lag_state, velocity), ServoOutput(u, u_ff, error, brake, saturated)
+
+
+def servo_law(config: ServoConfig, core: Core | None = None) -> ServoLaw:
+    """The law of ``config`` in ``core`` ("compiled" or "python"; None: the run's default)."""
+    core = core or default_core()
+    if core == "compiled":
+        return CompiledServoLaw(config)
+    if core == "python":
+        return ServoLaw(config)
+    raise ValueError(f"core must be one of {list(ddarm_core.CORES)}, got {core!r}")
+
+
+def compiled_spec(config: ServoConfig) -> ddarm_core.ServoSpec:
+    """The law's numbers for the compiled core (ddarm_core.ServoSpec)."""
     spec = ddarm_core.ServoSpec()
     spec.kp, spec.kv, spec.kstar = config.kp, config.kv, config.kstar
     spec.back_emf_damping, spec.input_limit = config.back_emf_damping, config.input_limit

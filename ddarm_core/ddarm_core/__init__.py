@@ -4,7 +4,14 @@
 asked for (``core: python`` in a scenario's plant, or ``DDARM_CORE=python``); the Python
 formulation (ddarm_sim/plant, ddarm_control/servo.py) is the readable reference and the
 oracle of this module's tests.
+
+``default_core()`` is the one rule of which core a run uses when nothing names one: the
+environment's ``DDARM_CORE`` (``compiled`` or ``python``), else compiled. The plant
+(``PlantConfig.core``) and the servo laws (``ddarm_control.servo.servo_law``) both follow it.
 """
+
+import os
+from typing import Literal
 
 from ddarm_core._core import (
     DivergedError,
@@ -19,7 +26,22 @@ from ddarm_core._core import (
     servo_step,
 )
 
+Core = Literal["compiled", "python"]
+CORES: tuple[Core, ...] = ("compiled", "python")
+
+
+def default_core() -> Core:
+    """The core a run uses when its configuration names none: DDARM_CORE, else compiled."""
+    core = os.environ.get("DDARM_CORE", "compiled") or "compiled"
+    if core not in CORES:
+        raise ValueError(f"DDARM_CORE must be one of {sorted(CORES)}, got {core!r}")
+    return core  # type: ignore[return-value]
+
+
 __all__ = [
+    "CORES",
+    "Core",
+    "default_core",
     "DivergedError",
     "PlantCore",
     "PlantSpec",

@@ -17,7 +17,7 @@ import pytest
 
 import ddarm_core
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
-from ddarm_control.servo import ServoLaw, ServoState, compiled_spec
+from ddarm_control.servo import CompiledServoLaw, ServoLaw, ServoState, compiled_spec, servo_law
 from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.friction import coulomb_impulse
@@ -126,8 +126,8 @@ def test_the_compiled_servo_tick_gives_the_python_laws_bits() -> None:
     rng = np.random.default_rng(11)
     braked = saturated = 0
     for config in _servo_configs():
-        law, spec = ServoLaw(config), compiled_spec(config)
-        state, compiled_lag, last = ServoState(), 0.0, None
+        law, spec, compiled = ServoLaw(config), compiled_spec(config), CompiledServoLaw(config)
+        state, compiled_lag, last, compiled_state = ServoState(), 0.0, None, ServoState()
         knee = config.speed_limit.brake_speed if math.isfinite(config.speed_limit.brake_speed) else 3.0
         for _ in range(300):
             ref, pos = rng.normal(0.0, 0.3, 2)
@@ -141,6 +141,9 @@ def test_the_compiled_servo_tick_gives_the_python_laws_bits() -> None:
                 spec, compiled_lag, last, ref, pos, vel, u_ff, 1e-3
             )
             last = vel
+            assert compiled.feedforward_voltage(tau_ff, vel_ref, add) == u_ff
+            compiled_state, compiled_out = compiled.step(compiled_state, ref, pos, vel, u_ff, 1e-3)
+            assert (compiled_state, compiled_out) == (state, out)
             assert (volts, error, brake, sat, compiled_lag) == (
                 out.voltage,
                 out.error,
@@ -151,6 +154,18 @@ def test_the_compiled_servo_tick_gives_the_python_laws_bits() -> None:
             braked += brake
             saturated += sat
     assert braked > 100 and saturated > 100
+
+
+def test_the_servo_law_runs_in_the_core_the_run_names(monkeypatch: pytest.MonkeyPatch) -> None:
+    config = next(_servo_configs())
+    monkeypatch.delenv("DDARM_CORE", raising=False)
+    assert type(servo_law(config)) is CompiledServoLaw
+    assert type(servo_law(config, "python")) is ServoLaw
+    monkeypatch.setenv("DDARM_CORE", "python")
+    assert type(servo_law(config)) is ServoLaw
+    assert type(servo_law(config, "compiled")) is CompiledServoLaw
+    with pytest.raises(ValueError, match="core must be one of"):
+        servo_law(config, "fortran")  # type: ignore[arg-type]
 
 
 def test_bad_input_to_the_compiled_core_is_a_python_error() -> None:

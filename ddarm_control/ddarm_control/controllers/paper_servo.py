@@ -1,4 +1,4 @@
-"""The paper's servo (Fig. 3) as a ``Controller``: one ServoLaw per joint.
+"""The paper's servo (Fig. 3) as a ``Controller``: one servo law per joint (servo.py).
 
 The same law the servo nodes run (ddarm_control.servo, gains from ddarm_control.gains),
 reached through the controller interface, so it can be compared with other laws in the
@@ -14,7 +14,7 @@ import numpy as np
 
 from ..controller import ControllerSpec, JointControl, servo_config
 from ..gains import DEFAULT_DAMPING_FACTOR
-from ..servo import ServoLaw, ServoState
+from ..servo import ServoState, servo_law
 from .interface import Controller, TickInputs
 
 
@@ -32,7 +32,7 @@ class PaperServo(Controller):
     ) -> None:
         super().__init__(arm, joints, period_s, q_design)
         spec = ControllerSpec(damping_factor, None, {j: JointControl(brake=bool(brake)) for j in self.joints})
-        self.laws = [ServoLaw(servo_config(arm, spec, j, self.q_design)) for j in self.joints]
+        self.laws = [servo_law(servo_config(arm, spec, j, self.q_design)) for j in self.joints]
         self.states = [ServoState() for _ in self.joints]
         self.feedforward = bool(feedforward)
         self.velocity_term = bool(velocity_term)

@@ -1,4 +1,4 @@
-"""The servo node of one joint (Fig. 3): a thin adapter over ServoLaw.
+"""The servo node of one joint (Fig. 3): a thin adapter over the servo law (servo.py).
 
 Subscribes:
   /joint_states          sensor_msgs/JointState         measured position, velocity
@@ -27,6 +27,7 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ddarm_core import CORES
 from ddarm_description.indirect_drive import ARMS, select_arm
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
@@ -34,7 +35,7 @@ from ddarm_msgs.msg import ServoState as ServoStateMsg
 
 from ..controller import ControllerSpec, JointControl, servo_config
 from ..joint_servo import Command, JointServo, Waiting
-from ..servo import ServoLaw
+from ..servo import servo_law
 from ..ticks import TickClock
 from . import conversions as conv
 from .common import (
@@ -90,6 +91,13 @@ PARAMETERS = [
         "also publish /ddarm/<joint>/servo_state every tick (the command already carries u_ff, error and brake)",
         read_only=True,
     ),
+    Param(
+        "core",
+        "",
+        "the core that runs the servo law: compiled (ddarm_core) or python ('': DDARM_CORE, else compiled)",
+        choices=("", *CORES),
+        read_only=True,
+    ),
     Param("state_timeout_s", 2.0, "report the plant missing after this long without a state", "s", 0.01, 600.0),
 ]
 
@@ -120,7 +128,8 @@ class ServoNode(GraphNode):
             p["damping_factor"], None, {self.joint: JointControl(p["kp"], p["kv"], p["brake"], p["lag_compensator"])}
         )
         q_design = np.array(p["design_configuration"], dtype=float)
-        self.law = ServoLaw(servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"]))
+        config = servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"])
+        self.law = servo_law(config, p["core"] or None)
         self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
         # the answer to the latest tick, sent again for each re-sent state (a recorder that
         # matched late gets it: the plant re-sends tick 0 until the recorder is recording)

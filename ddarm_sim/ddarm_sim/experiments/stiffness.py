@@ -25,7 +25,7 @@ import numpy as np
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.lag_compensator import slowest_time_constant
-from ddarm_control.servo import ServoLaw, ServoState
+from ddarm_control.servo import ServoState, servo_law
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_sim.experiments.rows import Progress, Row
 from ddarm_sim.plant.disturbance import Disturbance
@@ -92,7 +92,7 @@ def measure_stiffness(
 ) -> StiffnessResult:
     i = params.index(joint)
     spec = ControllerSpec(joints={joint: JointControl(lag_compensator=compensated)})
-    servos = [ServoLaw(servo_config(params, spec, name, q0)) for name in params.joint_names]
+    servos = [servo_law(servo_config(params, spec, name, q0)) for name in params.joint_names]
     cfg = servos[i].config
     tau_g = Feedforward(params, "gravity").torque(q0, np.zeros(6), np.zeros(6))
     force = params.stiffness.load_fraction_of_peak_torque * params.peak_torque[i] / link_length_m

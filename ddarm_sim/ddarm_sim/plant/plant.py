@@ -19,12 +19,13 @@ with either.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
+import ddarm_core
+from ddarm_core import CORES, Core, default_core
 from ddarm_description.model import Arm
 from ddarm_description.params import ArmParams
 from ddarm_sim.plant.disturbance import NO_DISTURBANCE, Disturbance
@@ -34,17 +35,6 @@ from ddarm_sim.plant.encoder import Encoders
 from ddarm_sim.plant.end_stops import end_stop_torque
 from ddarm_sim.plant.friction import coulomb_impulse, viscous_torque
 from ddarm_sim.plant.integrator import SCHEMES, Scheme
-
-Core = Literal["compiled", "python"]
-CORES = ("compiled", "python")
-
-
-def default_core() -> Core:
-    """The core a plant uses when its configuration names none: DDARM_CORE, else compiled."""
-    core = os.environ.get("DDARM_CORE", "compiled") or "compiled"
-    if core not in CORES:
-        raise ValueError(f"DDARM_CORE must be one of {sorted(CORES)}, got {core!r}")
-    return core  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -290,8 +280,6 @@ class Plant:
         ticks' rows of the reference position, velocity and feedforward torque. Returns
         the tape's blocks (count x 6): position, velocity, true_position, true_velocity,
         feedforward, brake, saturated, voltage, torque."""
-        import ddarm_core
-
         if not self._compiled:
             raise RuntimeError("run_servo_ticks needs the compiled core")
         steps = count - 1 if final_row else count
@@ -491,8 +479,6 @@ class Plant:
 def _compiled_core(plant: Plant, position_noise: np.ndarray | None, velocity_noise: np.ndarray | None):
     """The compiled core of a plant, given the numbers the Python formulation derived (it
     derives none of its own) and the model itself (Pinocchio's archive of it)."""
-    import ddarm_core
-
     drive, enc, cfg = plant.drive, plant.encoders, plant.config
     spec = ddarm_core.PlantSpec()
     spec.rk4 = cfg.scheme == "rk4"

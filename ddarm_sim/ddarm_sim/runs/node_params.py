@@ -145,6 +145,7 @@ def node_parameters(
             "design_configuration": s.q_design.tolist(),
             "model_payload_kg": s.feedforward.payload_kg,
             "arm": s.arm,
+            "core": cfg.core,
         }
     if layout == "container":
         params["container"] = {

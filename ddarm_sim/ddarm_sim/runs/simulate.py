@@ -18,7 +18,7 @@ from ddarm_control.controller import servo_config
 from ddarm_control.controllers import Controller, command_of, make_controller, tick_inputs
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.joint_servo import JointServo
-from ddarm_control.servo import ServoLaw, compiled_spec
+from ddarm_control.servo import ServoLaw, compiled_spec, servo_law
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_sim.analysis.tape import BYTES_PER_ROW, StreamedTape, Tape, TapeBuilder, TapeStream
@@ -66,7 +66,10 @@ class Graph:
 
 def build_controllers(s: Scenario, params: ArmParams) -> Graph:
     spec = s.controller_spec()
-    servos = [ServoLaw(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg)) for j in params.joint_names]
+    servos = [
+        servo_law(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg), s.plant.core)
+        for j in params.joint_names
+    ]
     controllers = [
         make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options) for c in s.controllers
     ]
