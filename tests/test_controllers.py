@@ -148,6 +148,37 @@ def test_compare_writes_one_report_with_a_column_per_controller_and_a_figure(tmp
     assert (tmp_path / "figures" / "compare.png").stat().st_size > 10_000
 
 
+def test_compare_reports_how_far_each_held_joint_was_pushed(tmp_path, monkeypatch):
+    """Every joint is in the report: the moving one's step metrics, and for the five that
+    hold, their error. A law that answers 0 V leaves the arm to gravity: joint 2 (the
+    shoulder, loaded by the links beyond it) falls off its reference by degrees, while the
+    paper's servo holds it within a degree."""
+    import json
+
+    from ddarm_sim.cli import main
+
+    (tmp_path / "zero_law.py").write_text(
+        "import numpy as np\n"
+        "from ddarm_control.controllers import Controller\n"
+        "class Zero(Controller):\n"
+        "    def update(self, x):\n"
+        "        return np.zeros(len(self.indices))\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "out"
+    assert main(["compare", "step_joint_4", "--controllers", "paper,zero_law:Zero", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "## Held joints" in report
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(metrics["paper"]) == {f"joint_{i}" for i in range(1, 7)}
+    assert metrics["paper"]["joint_2"]["max_error_deg"] < 1.0
+    assert metrics["zero_law:Zero"]["joint_2"]["max_error_deg"] > 5.0
+    assert f"| joint_2 | max_error_deg | {metrics['paper']['joint_2']['max_error_deg']:.4g}" in report
+    header, *rows = (out / "metrics.csv").read_text().splitlines()
+    assert header == "controller,joint,metric,value"
+    assert f"zero_law:Zero,joint_2,max_error_deg,{metrics['zero_law:Zero']['joint_2']['max_error_deg']!r}" in rows
+
+
 USER_LAW = '''
 import numpy as np
 from ddarm_control.controllers import Controller

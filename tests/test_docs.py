@@ -1,7 +1,12 @@
-"""The docs' examples run as written: every ```python block of README.md and of
-ddarm_sim/README.md is taken verbatim from the file and run (a test module among them
-runs under pytest in a directory of its own, as a user's would), and README.md's First
-run commands one after the other in a directory of a user's."""
+"""The docs' examples run as written: every ```python block of README.md,
+ddarm_sim/README.md and OWN_CONTROLLER.md is taken verbatim from the file and run (a test
+module among them runs under pytest in a directory of its own, as a user's would);
+README.md's First run commands one after the other in a directory of a user's; the bash
+blocks of ddarm_sim/README.md's "Two machines" and OWN_CONTROLLER.md; the experiments
+README's `ddarm reproduce --all` against its table; and every `ddarm ...` the docs show
+names a real subcommand and real options. Not run: ddarm_sim/README.md's Security block
+(`ros2 security` is ros2cli's, not on PyPI) and ros2_ws/README.md's `ros2 run` lines
+(the same executables are run by tests/test_foundation.py)."""
 
 from __future__ import annotations
 
@@ -9,12 +14,13 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", ROOT / "ddarm_sim" / "README.md"]
+DOCS = [ROOT / "README.md", ROOT / "ddarm_sim" / "README.md", ROOT / "ddarm_control" / "OWN_CONTROLLER.md"]
 
 
 def blocks() -> list[tuple[str, int, str]]:
@@ -140,3 +146,244 @@ def test_the_first_run_commands_run_as_written(tmp_path):
     # the animation is in the launched run's directory (the later `ddarm simulate` made a newer one)
     gifs = list((tmp_path / "runs").glob("*/arm.gif"))
     assert len(gifs) == 1 and gifs[0].stat().st_size > 0 and (gifs[0].parent / "bag").is_dir()
+
+
+def documented_commands() -> list[tuple[str, str]]:
+    """Every `ddarm ...` the docs show: each line of a bash block that starts with it, and
+    each inline code span that does (``ddarm launch/record/replay/bag`` names several)."""
+    import subprocess as sp
+
+    docs = sp.run(["git", "ls-files", "*.md"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    found = []
+    for name in docs:
+        text = (ROOT / name).read_text()
+        for block in re.findall(r"```(?:bash|sh|console)\n(.*?)```", text, re.S):
+            for line in block.splitlines():
+                line = line.split("#")[0].strip()
+                if line.startswith("ddarm "):
+                    found.append((name, line))
+        prose = re.sub(r"```.*?```", "", text, flags=re.S)
+        found += [(name, span) for span in re.findall(r"`(ddarm [^`]+)`", prose)]
+    return found
+
+
+def test_every_documented_ddarm_command_names_a_real_subcommand_and_options():
+    """A doc that names a subcommand or an option the CLI does not have (renamed, removed)
+    fails here: each command's subcommand (``bag info``: both words) and each ``--option``
+    must be the parser's; placeholders (SCENARIO, <run>, ...) are not checked."""
+    import argparse
+
+    from ddarm_sim.cli import parser
+
+    top = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
+    commands = documented_commands()
+    assert len(commands) > 50
+    wrong = []
+    for doc, command in commands:
+        words = command.split()[1:]
+        names = re.split(r"[/|]", words[0])
+        for name in names:
+            p = top.get(name)
+            if p is None:
+                wrong.append(f"{doc}: `{command}`: no subcommand {name!r}")
+                continue
+            rest = words[1:] if len(names) == 1 else []
+            first = next((a for a in p._actions if not a.option_strings and a.dest != "help"), None)
+            words_of_first = getattr(first, "choices", None)  # `bag info`: an action word
+            if words_of_first and rest and rest[0] not in words_of_first and rest[0].islower():
+                wrong.append(f"{doc}: `{command}`: {name} has no {rest[0]!r}")
+            options = {o for action in p._actions for o in action.option_strings}
+            for word in rest:
+                option = word.split("=")[0]
+                if option.startswith("--") and option not in options:
+                    wrong.append(f"{doc}: `{command}`: {name} has no option {option}")
+    assert not wrong, "\n".join(wrong)
+
+
+@pytest.mark.ros
+def test_the_two_machines_commands_run_as_written_on_one_machine(tmp_path):
+    """ddarm_sim/README.md's "Two machines" block, as written, both machines' parts on
+    this one: the domain is the test's own and discovery stays on localhost (the only
+    two substitutions, named here), machine B's servos start first in the background (on
+    one machine the plant's line would otherwise hold the shell), and the recorder is
+    stopped with a Ctrl-C once the plant has ended, as a user stops it. The bag is then
+    the run of `ddarm simulate`, bit for bit."""
+    import signal
+
+    from ddarm_sim.runs.processes import claim_domain
+    from ddarm_sim.testing import assert_same_bits
+
+    text = (ROOT / "ddarm_sim" / "README.md").read_text()
+    block = re.search(r"## Two machines\n.*?```bash\n(.*?)```", text, re.S).group(1)
+    both, rest = block.split("# machine A:")
+    machine_a, machine_b = rest.split("# machine B:")
+    lease = claim_domain()
+    both = both.replace("ROS_DOMAIN_ID=42", f"ROS_DOMAIN_ID={lease.id}").replace("=SUBNET", "=LOCALHOST")
+    assert f"ROS_DOMAIN_ID={lease.id}" in both and "=LOCALHOST" in both
+    servos = [line for line in machine_b.splitlines() if line.startswith("ros2_ws/")]
+    assert len(servos) == 1
+    script = f"{both}\n{servos[0]} &\n# machine A:{machine_a}\n"
+    for name in ("ros2_ws", ".venv"):  # a user's checkout: this one's, in a directory of the test's
+        (tmp_path / name).symlink_to(ROOT / name)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "FASTRTPS_", "FASTDDS_"))}
+    proc = subprocess.Popen(
+        ["bash", "-c", script],
+        cwd=tmp_path,
+        env=env,
+        start_new_session=True,
+        stdout=open(tmp_path / "log", "wb"),
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        code = proc.wait(timeout=300)  # the plant's line ends with its run (duration_s)
+        log = (tmp_path / "log").read_text(errors="replace")
+        assert code == 0, log[-3000:]
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGINT)  # the recorder and the rest, as a Ctrl-C
+        except ProcessLookupError:
+            pass
+        time.sleep(0.5)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and _group_alive(proc.pid):
+            time.sleep(0.2)
+        if _group_alive(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+        lease.release()
+    assert_same_bits(tmp_path / "runs" / "two-hosts" / "bag", "step_joint_6")
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _bash_blocks(doc: str) -> list[str]:
+    return re.findall(r"```bash\n(.*?)```", (ROOT / doc).read_text(), re.S)
+
+
+@pytest.mark.ros
+def test_own_controller_s_try_it_runs_as_written(tmp_path):
+    """OWN_CONTROLLER.md's "Try it": terminal 1's launch and terminal 2's controller, as
+    written, but for the domain (the test's own, not 42) and `ros2 run` (not on PyPI: the
+    doc's own fallback, the installed executable, with the same arguments). The launch
+    exits 0 and the bag has every tick of the controller's commands."""
+    from ddarm_sim.recording.bag import read_messages
+    from ddarm_sim.runs.processes import GraphProcess, claim_domain, graph_env
+
+    terminal_1, terminal_2 = _bash_blocks("ddarm_control/OWN_CONTROLLER.md")[:2]
+    launch = next(line.split("#")[0].strip() for line in terminal_1.splitlines() if line.startswith("ddarm "))
+    controller = next(line for line in terminal_2.splitlines() if line.startswith("ros2 run "))
+    lease = claim_domain()
+    env = graph_env(lease.id)
+    launch = launch.replace("--domain-id 42", f"--domain-id {lease.id}")
+    controller = controller.replace(
+        "ros2 run ddarm_control example_controller",
+        "ros2_ws/install/ddarm_control/lib/ddarm_control/example_controller",
+    )
+    assert str(lease.id) in launch and "ros2 run" not in controller
+    import shlex
+
+    argv = [sys.executable, "-m", "ddarm_sim.cli", *shlex.split(launch)[1:], "--run-dir", str(tmp_path / "run")]
+    run = subprocess.Popen(
+        argv, cwd=tmp_path, env=env, stdout=open(tmp_path / "launch.log", "wb"), stderr=subprocess.STDOUT
+    )
+    node = GraphProcess(
+        [str(ROOT / a) if a.startswith("ros2_ws/") else a for a in shlex.split(controller)],
+        env,
+        tmp_path / "controller.log",
+        "controller",
+    )
+    try:
+        code = run.wait(timeout=300)
+    finally:
+        node.stop()
+        if run.poll() is None:
+            run.kill()
+        lease.release()
+    assert code == 0, (tmp_path / "launch.log").read_text(errors="replace")[-3000:]
+    bag = tmp_path / "run" / "bag"
+    ticks = {int(m.tick) for _, _, m in read_messages(bag, {"/ddarm/joint_4/command"})}
+    # every state's tick (a state re-sent while a command is late is recorded again)
+    stamps = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, _, m in read_messages(bag, {"/joint_states"})}
+    assert len(stamps) > 100 and ticks >= set(range(len(stamps) - 1))
+
+
+@pytest.mark.ros
+def test_own_controller_s_compare_runs_as_written(tmp_path):
+    """OWN_CONTROLLER.md's `ddarm compare` line, as written, in a user's directory: the
+    report and figures where its comment says."""
+    import shlex
+
+    (line,) = [ln.split("#")[0].strip() for ln in _bash_blocks("ddarm_control/OWN_CONTROLLER.md")[2].splitlines()]
+    out = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", *shlex.split(line)[1:]],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert (tmp_path / "runs" / "compare" / "report.md").is_file()
+    assert list((tmp_path / "runs" / "compare" / "figures").glob("*.png"))
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_experiments_table_is_what_reproduce_all_prints_today(tmp_path):
+    """ddarm_sim/ddarm_sim/experiments/README.md's command, `ddarm reproduce --all`, as
+    written, in a user's directory (its report goes to report/ there): every row of the
+    table the README documents is the row it prints (``make doc-paper-table`` writes it)."""
+    import importlib.util
+
+    command = "ddarm reproduce --all"
+    assert f"`{command}`" in (ROOT / "ddarm_sim" / "ddarm_sim" / "experiments" / "README.md").read_text()
+    out = subprocess.run(
+        [sys.executable, "-m", "ddarm_sim.cli", *command.split()[1:]],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    spec = importlib.util.spec_from_file_location("doc_tables", ROOT / "ros2_ws/tools/doc_tables.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    os.environ["DDARM_REPORT"] = str(tmp_path / "report" / "README.md")
+    try:
+        printed = tool.paper()
+    finally:
+        del os.environ["DDARM_REPORT"]
+    assert tool.documented("paper") == printed, "run: make doc-paper-table"
+
+
+@pytest.mark.ros
+def test_ros2_ws_readme_s_ros2_run_lines_start_their_nodes_as_written(tmp_path):
+    """ros2_ws/README.md's `ros2 run` lines (for a real Jazzy install) with their
+    arguments as written: `ros2 run PKG EXE` is the installed lib/PKG/EXE (ros2cli is not
+    on PyPI), run from ros2_ws/ as the block's `cd` leaves the shell. Each node starts
+    (its "ready" line) and ends cleanly on a Ctrl-C. Not run: `colcon build` (make's job)
+    and `ros2 bag info` (rosbag2's CLI; `ddarm bag info` reads the same bags)."""
+    import shlex
+
+    from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env
+
+    (block,) = _bash_blocks("ros2_ws/README.md")
+    lines = [line.split("  #")[0].strip() for line in block.splitlines() if line.startswith("ros2 run ")]
+    assert len(lines) >= 7
+    lease = claim_domain()
+    try:
+        for k, line in enumerate(lines):
+            words = shlex.split(line.replace("$PWD", str(ROOT / "ros2_ws")))
+            argv = [str(executable_path(words[2], words[3])), *words[4:]]
+            proc = GraphProcess(argv, graph_env(lease.id), tmp_path / f"{k}.log", words[3])
+            try:
+                assert proc.wait_for_output("ready", timeout=120), f"`{line}`:\n{proc.log()[-3000:]}"
+            finally:
+                code = proc.stop()
+            assert code == 0, f"`{line}` ended {code}:\n{proc.log()[-3000:]}"
+    finally:
+        lease.release()

@@ -82,3 +82,32 @@ def test_a_joint_s_own_damping_factor_reaches_its_servo_node(tmp_path):
     params = node_parameters(load_scenario(path), path, None)
     assert params["servo_joint_1"]["damping_factor"] == 1.1
     assert params["servo_joint_4"]["damping_factor"] == 0.95  # the controller's default
+
+
+@pytest.mark.parametrize(
+    "package,name,arg,said",
+    [
+        ("ddarm_control", "feedforward", "components:=fully", "'fully' is not one of"),
+        ("ddarm_control", "feedforward", "components:=3", "of type 'INTEGER', expecting type 'STRING'"),
+        ("ddarm_sim", "plant", "duration_s:=-3.0", "out of range"),
+        ("ddarm_control", "servo", "joint:=joint_9", "'joint_9' is not one of"),
+    ],
+)
+def test_a_node_started_with_a_bad_parameter_says_which_in_one_line_and_exits_2(package, name, arg, said):
+    """As a CLI refuses a bad option: the node's name, the parameter and the reason on one
+    line of stderr, no traceback, exit status 2."""
+    import subprocess
+
+    from ddarm_sim.runs.processes import executable_path, graph_env, pick_domain_id
+
+    out = subprocess.run(
+        [str(executable_path(package, name)), "--ros-args", "-p", arg],
+        env=graph_env(pick_domain_id()),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"[{name}] cannot start: parameter {arg.split(':=')[0]}: ")
+    assert said in lines[0] and "Traceback" not in out.stdout + out.stderr

@@ -112,15 +112,21 @@ def test_a_response_at_rest_past_its_target_reports_the_overshoot_past_the_targe
     assert math.degrees(m.steady_state_error_rad) == pytest.approx(-1.8, abs=1e-3)
 
 
-def test_the_report_says_a_run_has_not_settled_in_words_and_in_json(tmp_path):
+def test_the_report_says_a_run_has_not_settled_in_words_and_in_json_and_csv(tmp_path):
+    import csv
     import json
 
-    from ddarm_sim.analysis.report import report_rows, write_metrics_json
+    from ddarm_sim.analysis.report import report_rows, write_metrics
 
     tau, start = 0.05, 0.1
     t = np.arange(0, start + 0.05, 1e-3)
     y = 0.2 * (1 - np.exp(-np.clip(t - start, 0, None) / tau))
     rows = report_rows(tape(t, y, np.where(t >= start, 0.2, 0.0)))
-    write_metrics_json(rows, tmp_path / "metrics.json")
+    write_metrics(dict(rows), tmp_path)
     metrics = json.loads((tmp_path / "metrics.json").read_text())["joint_1"]
     assert metrics["settled"] is False and metrics["settling_time_ms"] is None and metrics["target_deg"] > 11
+    with open(tmp_path / "metrics.csv", newline="") as f:
+        table = {(r["joint"], r["metric"]): r["value"] for r in csv.DictReader(f)}
+    assert table[("joint_1", "settled")] == "False" and table[("joint_1", "settling_time_ms")] == ""
+    assert set(table) == {("joint_1", k) for k in metrics}
+    assert float(table[("joint_1", "target_deg")]) == metrics["target_deg"]  # every digit, as in the JSON

@@ -10,12 +10,13 @@ Each table lives in a doc between the markers ``<!-- NAME:begin -->`` and
   speed       ddarm_control/README.md   the 120 deg steps of Fig. 10 and the Fig. 12 tracking
   paper       ddarm_sim/ddarm_sim/experiments/README.md   every row of ``ddarm reproduce --all``
               (read from the report it wrote: DDARM_REPORT, default report/README.md;
-              ``make doc-paper-table`` runs it, about 14 min)
+              ``make doc-paper-table`` runs it, about 3 min)
   bench       tests/bench/README.md     the speed of every row of tests/bench/bench_graph.py
               (read from the rows it wrote: DDARM_BENCH, default tests/bench/bench.json;
-              ``make doc-bench-table`` runs it, about 20 min on an idle machine)
-tests/test_foundation.py checks that each documented table but ``paper`` (too slow to
-make in a test) is the generated one; ``bench`` against the rows committed beside it.
+              ``make doc-bench-table`` runs it, about 4 min on an idle machine)
+tests/test_foundation.py checks that each documented table is the generated one (``bench``
+against the rows committed beside it); tests/test_docs.py runs ``ddarm reproduce --all``
+for ``paper`` (a slow test).
 """
 
 from __future__ import annotations

@@ -7,13 +7,16 @@ them). ROS-facing only; the laws live in the ROS-free modules.
 from __future__ import annotations
 
 import math
+import os
 import signal
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -227,6 +230,11 @@ class Param:
         return isinstance(self.default, (int, float)) and not isinstance(self.default, bool)
 
 
+class StartupError(ValueError):
+    """A node cannot start with the parameters it was given: ``run_node`` prints the
+    reason on one line and exits 2 (no traceback), as a CLI does for a bad option."""
+
+
 class FatalError(Exception):
     """Raised by a callback when the node cannot go on (e.g. the plant's physics failed):
     ``run_node`` ends the process with exit status 1 instead of logging and spinning on."""
@@ -251,7 +259,10 @@ def declare_parameters(
             desc.floating_point_range = [FloatingPointRange(from_value=float(p.low), to_value=float(p.high), step=0.0)]
         elif p.low is not None and p.is_number:
             desc.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=1)]
-        node.declare_parameter(p.name, OPTIONAL_TYPES[p.type] if p.optional else p.default, desc)
+        try:
+            node.declare_parameter(p.name, OPTIONAL_TYPES[p.type] if p.optional else p.default, desc)
+        except ParameterException as exc:  # an override of the wrong type or out of range
+            raise StartupError(f"parameter {p.name}: {exc}") from None
 
     def check(updates) -> SetParametersResult:
         for update in updates:
@@ -275,7 +286,7 @@ def declare_parameters(
             continue
         reason = _parameter_problem(p, values[p.name])
         if reason:
-            raise ValueError(f"parameter {p.name}: {reason}")
+            raise StartupError(f"parameter {p.name}: {reason}")
     return values
 
 
@@ -439,7 +450,11 @@ def run_node(
     executor = None
     code = 0
     try:
-        nodes = factory()
+        try:
+            nodes = factory()
+        except StartupError as exc:
+            print(f"[{os.path.basename(sys.argv[0])}] cannot start: {exc}", file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
         nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
         if executor_kind == "events":
             from rclpy.experimental import EventsExecutor

@@ -198,6 +198,28 @@ def report_rows(tape: Tape, scenario=None) -> list[tuple[str, dict]]:
     return out
 
 
+def held_rows(tape: Tape) -> list[tuple[str, dict]]:
+    """Per joint whose reference holds still: how far the run pushed it off its reference
+    (the moving joints' reaction torques, a disturbance, a controller's own doing)."""
+    moving = set(moving_joints(tape))
+    out = []
+    for j in range(len(tape.joint_names)):
+        if j in moving:
+            continue
+        error = tape.reference_position[:, j] - tape.true_position[:, j]
+        out.append(
+            (
+                tape.joint_names[j],
+                {
+                    "max_error_deg": math.degrees(float(np.nanmax(np.abs(error)))),
+                    "rms_error_deg": math.degrees(float(np.sqrt(np.nanmean(error**2)))),
+                    "peak_speed_deg_s": math.degrees(float(np.nanmax(np.abs(tape.true_velocity[:, j])))),
+                },
+            )
+        )
+    return out
+
+
 def _sinusoid_frequency(scenario, j: int) -> float | None:
     if scenario is None:
         return None
@@ -216,7 +238,7 @@ def write_report(
     note: str = "",
     header: list[str] | None = None,
 ) -> Path:
-    """report.md, metrics.json and the figures: metrics over ``tape``, figures of
+    """report.md, metrics.json and .csv, and the figures: metrics over ``tape``, figures of
     ``figures_tape`` (by default the same; a long run's decimated copy), ``note`` said under
     the title, then ``header`` (the run: ``run_header.header_lines``)."""
     from ddarm_sim.analysis.animation import keyframe_strip
@@ -250,7 +272,7 @@ def write_report(
     lines += [f"![{f.stem}](figures/{f.name})" for f in figures]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
-    write_metrics_json(rows, out_dir / "metrics.json")
+    write_metrics(dict(rows), out_dir)
     return path
 
 
@@ -282,9 +304,35 @@ def metrics_json(data) -> str:
     return json.dumps(clean(data), indent=2) + "\n"
 
 
-def write_metrics_json(rows: list[tuple[str, dict]], path: Path) -> None:
-    """The report's metrics beside it: {joint: {metric: value}}."""
-    path.write_text(metrics_json(dict(rows)))
+def metrics_csv(data, columns: tuple[str, ...]) -> str:
+    """Metrics (nested dicts, as many levels as ``columns`` before ``metric``) as CSV
+    rows, one value a row (long form: a spreadsheet's pivot or pandas' ``pivot_table``
+    makes the wide table); NaN (none) as an empty cell, flags as True/False."""
+    import csv
+    import io
+
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow([*columns, "metric", "value"])
+
+    def rows(prefix: tuple[str, ...], v) -> None:
+        if isinstance(v, dict):
+            for k, x in v.items():
+                rows((*prefix, k), x)
+        else:
+            if len(prefix) != len(columns) + 1:
+                raise ValueError(f"metrics nested {len(prefix) - 1} deep, columns {columns}")
+            writer.writerow([*prefix, "" if isinstance(v, float) and math.isnan(v) else v])
+
+    rows((), data)
+    return out.getvalue()
+
+
+def write_metrics(data: dict, out_dir: Path, columns: tuple[str, ...] = ("joint",)) -> None:
+    """The report's metrics beside it, for scripts: metrics.json ({joint: {metric:
+    value}}, a level per column) and metrics.csv (``metrics_csv``)."""
+    (out_dir / "metrics.json").write_text(metrics_json(data))
+    (out_dir / "metrics.csv").write_text(metrics_csv(data, columns))
 
 
 def analyze_bag(

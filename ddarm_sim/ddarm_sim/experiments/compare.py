@@ -3,8 +3,9 @@
 Each controller drives every joint (``paper`` is the scenario as written: the paper's
 servo nodes and its feedforward; any other name or class path replaces them through the
 controller interface) in ``simulate``, which is bit-identical to the graph. One report:
-the metrics of each moving joint with a column per controller, and figures overlaying
-the responses (position against the reference, tracking error, voltage).
+the metrics of each moving joint with a column per controller, how far each held joint
+was pushed off its reference, and figures overlaying the responses (position against the
+reference, tracking error, voltage).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 
 from ddarm_sim.analysis.figures import pyplot
 from ddarm_sim.analysis.metrics import moving_joints
-from ddarm_sim.analysis.report import STEP_METRICS_NOTE, format_cell, metrics_json, report_rows
+from ddarm_sim.analysis.report import STEP_METRICS_NOTE, format_cell, held_rows, report_rows, write_metrics
 from ddarm_sim.analysis.tape import Tape
 from ddarm_sim.runs.scenario import ControllerChoice, Scenario, check_controllers
 from ddarm_sim.runs.simulate import simulate
@@ -45,6 +46,7 @@ def compare(scenario: Scenario, controllers: list[str], out_dir: Path, progress=
     out_dir.mkdir(parents=True, exist_ok=True)
     figure = overlay_figure(tapes, out_dir / "figures" / "compare.png", scenario.name)
     rows = {name: dict(report_rows(tape, scenario)) for name, tape in tapes.items()}
+    held = {name: dict(held_rows(tape)) for name, tape in tapes.items()}
     first = rows[controllers[0]]
     lines = [
         f"# DDArm compare: {scenario.name}",
@@ -66,12 +68,28 @@ def compare(scenario: Scenario, controllers: list[str], out_dir: Path, progress=
             values = [rows[c].get(joint, {}).get(metric, float("nan")) for c in controllers]
             lines.append(f"| {metric} | " + " | ".join(format_cell(v) for v in values) + " |")
         lines.append("")
+    still = held[controllers[0]]
+    if still:
+        lines += [
+            "## Held joints",
+            "",
+            "Their reference holds still; how far the run pushed each off it.",
+            "",
+            "| joint | metric | " + " | ".join(controllers) + " |",
+            "|---|---|" + "---|" * len(controllers),
+        ]
+        for joint, metrics in still.items():
+            for metric in metrics:
+                values = [held[c][joint][metric] for c in controllers]
+                lines.append(f"| {joint} | {metric} | " + " | ".join(format_cell(v) for v in values) + " |")
+        lines.append("")
     lines += ["## Figures", f"![compare](figures/{figure.name})", ""]
     if any("settled" in m for r in rows.values() for m in r.values()):
         lines[7:7] = [STEP_METRICS_NOTE, ""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines))
-    (out_dir / "metrics.json").write_text(metrics_json(rows))
+    write_metrics({c: {**rows[c], **held[c]} for c in controllers}, out_dir, ("controller", "joint"))
+    return path
 
 
 def overlay_figure(tapes: dict[str, Tape], path: Path, title: str) -> Path:
