@@ -132,3 +132,21 @@ def test_set_changes_a_run_and_its_directory_keeps_the_scenario_as_run(tmp_path)
     simulated = Tape.load(tmp_path / "sim" / "tape.npz")
     np.testing.assert_array_equal(simulated.reference_position, tape.reference_position)
     assert run_cli("analyze", str(run / "bag"), cwd=tmp_path).returncode == 0  # its scenario.yaml
+
+
+def test_every_argument_of_every_subcommand_says_what_it_is():
+    """`ddarm X --help` documents each positional and option (argparse prints a bare name
+    for one without help)."""
+    import argparse
+
+    from ddarm_sim.cli import parser
+
+    sub = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction))
+    bare = [
+        f"{name} {action.dest}"
+        for name, p in sub.choices.items()
+        for action in p._actions
+        if not action.help and not isinstance(action, argparse._HelpAction)
+    ]
+    assert not bare, bare
+    assert all(p.description for p in sub.choices.values()), [n for n, p in sub.choices.items() if not p.description]

@@ -533,7 +533,12 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("topics", nargs="*", help="name:pkg/msg/Type (default: all topics)")
     s.set_defaults(func=cmd_record)
     s = sub.add_parser("bag", help="bag info | bag recover")
-    s.add_argument("action", choices=("info", "recover"))
+    s.add_argument(
+        "action",
+        choices=("info", "recover"),
+        help="info: the bag's topics, counts and time span; recover: rewrite a bag a killed "
+        "recorder left without its summary from its readable records",
+    )
     s.add_argument("bag", help="bag directory (or one of its .mcap files)")
     s.set_defaults(func=cmd_bag)
     s = sub.add_parser("replay", help="re-publish a bag with its timing and /clock")
@@ -541,7 +546,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--rate", type=_positive, default=1.0, help="playback speed (> 0; 2: twice as fast)")
     s.add_argument("--start-offset", type=float, default=0.0, help="seconds into the bag")
     s.add_argument("--topics", nargs="*", help="only these topics (default: all)")
-    s.add_argument("--loop", action="store_true")
+    s.add_argument("--loop", action="store_true", help="start again from the beginning at the end, until Ctrl-C")
     s.set_defaults(func=cmd_replay)
     s = sub.add_parser("analyze", help="metrics, figures and a report from a bag")
     s.add_argument("bag", help="bag directory (or one of its .mcap files)")
@@ -567,6 +572,9 @@ def parser() -> argparse.ArgumentParser:
         description=f"The default scenario through the graph, recorded and analysed: `ddarm {' '.join(RUN_MAIN)}`.",
     )
     s.set_defaults(func=cmd_run_main)
+    for choice in sub._choices_actions:  # `ddarm X --help` opens with what the list says of X
+        page = sub.choices[choice.dest]
+        page.description = page.description or f"{choice.help[0].upper()}{choice.help[1:]}."
     return p
 
 
