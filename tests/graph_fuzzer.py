@@ -27,9 +27,9 @@ def main() -> int:
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from ddarm_control.nodes.common import publisher_qos
+    from ddarm_control.graph.conversions import get_message
+    from ddarm_control.graph.topics import publisher_qos
     from ddarm_msgs.msg import JointCommand
-    from ddarm_sim.nodes.recorder_node import get_message
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=5.0)

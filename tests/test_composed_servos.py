@@ -8,8 +8,8 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from ddarm_control.controller import ControllerSpec, servo_config
-from ddarm_control.nodes.common import command_topic, latched_qos, tick_qos
-from ddarm_control.nodes.conversions import sampled_to_msg
+from ddarm_control.graph.conversions import sampled_to_msg
+from ddarm_control.graph.topics import command_topic, latched_qos, tick_qos
 from ddarm_control.trajectories.reference import Sampled
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import JointCommand, SampledTrajectory

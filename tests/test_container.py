@@ -9,7 +9,7 @@ import time
 import pytest
 from sensor_msgs.msg import JointState
 
-from ddarm_control.nodes.common import latched_qos, tick_qos
+from ddarm_control.graph.topics import latched_qos, tick_qos
 from ddarm_msgs.msg import SampledTrajectory
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.launch import Launcher
@@ -88,7 +88,7 @@ def test_a_container_stopped_while_it_builds_its_nodes_closes_its_bag(ros_domain
 
 
 def test_intra_process_delivery_rules(ros_domain):
-    """ddarm_control.nodes.intra_process on two nodes of this process: a topic published
+    """ddarm_control.graph.intra_process on two nodes of this process: a topic published
     here is delivered here, in publish order, never inside publish, latched history to a
     later subscriber, serialized once for a raw one, and counted as a subscriber; a topic
     nobody here publishes is a DDS subscription."""
@@ -96,7 +96,7 @@ def test_intra_process_delivery_rules(ros_domain):
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
-    from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, LocalSubscription, install
+    from ddarm_control.graph.intra_process import GraphNode, IntraProcess, LocalSubscription, install
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain.domain_id)
@@ -140,8 +140,8 @@ def test_a_polled_subscription_takes_what_dds_holds_at_each_poll_and_no_more(ros
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
-    from ddarm_control.nodes.common import clock_qos
-    from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, LocalSubscription, install
+    from ddarm_control.graph.intra_process import GraphNode, IntraProcess, LocalSubscription, install
+    from ddarm_control.graph.topics import clock_qos
 
     context = rclpy.Context()
     rclpy.init(args=["--ros-args", "-r", "__node:=renamed"], context=context, domain_id=ros_domain.domain_id)

@@ -196,7 +196,7 @@ def test_every_node_exits_cleanly_and_promptly(ros_domain, tmp_path, package, na
 def test_two_graphs_on_different_domains_do_not_see_each_other(tmp_path):
     from sensor_msgs.msg import JointState
 
-    from ddarm_control.nodes.common import tick_qos
+    from ddarm_control.graph.topics import tick_qos
 
     a, b = RosDomain(tmp_path / "a"), RosDomain(tmp_path / "b")  # two free domains, held
     assert a.domain_id != b.domain_id
@@ -274,7 +274,7 @@ def test_plant_gone_the_servo_reports_it_and_stops_commanding(ros_domain):
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    from ddarm_control.nodes.common import event_qos, tick_qos
+    from ddarm_control.graph.topics import event_qos, tick_qos
     from ddarm_msgs.msg import JointCommand
 
     servo = ros_domain.start(
@@ -328,8 +328,8 @@ def test_an_exception_in_a_callback_is_logged_and_the_node_keeps_running(ros_dom
     script = tmp_path / "raising.py"
     script.write_text("""
 import sys
-from ddarm_control.nodes.common import run_node
-from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, install
+from ddarm_control.graph.run import run_node
+from ddarm_control.graph.intra_process import GraphNode, IntraProcess, install
 from std_msgs.msg import String
 
 bus = IntraProcess() if sys.argv[1] == "container" else None

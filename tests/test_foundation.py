@@ -45,7 +45,7 @@ def test_installed_executable_is_found_like_ros2_run_and_starts(ros_domain, tmp_
 
 @pytest.mark.ros
 def test_ddarm_msgs_round_trip_between_two_processes(ros_domain, tmp_path):
-    from ddarm_control.nodes.common import event_qos
+    from ddarm_control.graph.topics import event_qos
     from ddarm_msgs.msg import JointCommand
 
     script = tmp_path / "talker.py"
@@ -73,8 +73,12 @@ CORE = [
     SIM / "analysis",
     SIM / "recording",
     SIM / "experiments",
-    *[SIM / "runs" / f"{m}.py" for m in ("scenario", "simulate", "lockstep", "processes")],
+    SIM / "stepping",
+    *[SIM / "runs" / f"{m}.py" for m in ("scenario", "simulate", "processes")],
     *[p for p in (ROOT / "ddarm_control" / "ddarm_control").glob("*.py")],
+    ROOT / "ddarm_control" / "ddarm_control" / "controllers",
+    ROOT / "ddarm_control" / "ddarm_control" / "trajectories",
+    ROOT / "ddarm_control" / "ddarm_control" / "graph" / "announce.py",
 ]
 ROS = {
     "rclpy",

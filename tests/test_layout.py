@@ -1,6 +1,7 @@
 """The layout shows the architecture: no import cycle between the project's modules,
-dependencies one way (nodes -> cores, ddarm_control never -> ddarm_sim, analysis never
--> runs), no crowded folder, and each package.xml names what its code imports."""
+dependencies one way (nodes -> graph -> cores; ddarm_control never -> ddarm_sim; analysis
+never -> runs; the runner never imports a node, nor a node the runner), no crowded folder,
+no module over MAX_MODULE_LINES, and each package.xml names what its code imports."""
 
 from __future__ import annotations
 
@@ -89,7 +90,7 @@ def test_no_import_cycle_between_modules():
     assert not cycles, f"import cycles: {cycles}"
 
 
-#: modules outside nodes/ that talk ROS themselves (may use the nodes' ROS helpers)
+#: modules outside nodes/ and graph/ that talk ROS themselves (may use graph/)
 ROS_ADAPTERS = {
     "ddarm_sim.testing",
     "ddarm_sim.runs.replay",
@@ -108,8 +109,13 @@ def test_dependencies_point_one_way():
                 bad.append((m, d))
             if m.startswith("ddarm_control") and d.startswith("ddarm_sim"):
                 bad.append((m, d))
-            if m not in ROS_ADAPTERS and ".nodes" not in m and ".nodes." in d + ".":
-                bad.append((m, d))  # cores never import nodes
+            ros = ".nodes" in m or ".graph" in m or m in ROS_ADAPTERS
+            if not ros and (".nodes." in d + "." or ".graph." in d + "."):
+                bad.append((m, d))  # cores never import the graph or its nodes
+            if ".nodes." not in m + "." and ".nodes." in d + ".":
+                bad.append((m, d))  # nothing imports a node but a node (the runner starts them)
+            if ".nodes." in m + "." and d.startswith("ddarm_sim.runs"):
+                bad.append((m, d))  # nodes never import the runner
             if m.startswith("ddarm_sim.analysis") and d.startswith("ddarm_sim.runs"):
                 bad.append((m, d))
             if m.startswith("ddarm_sim.plant") and not d.startswith(("ddarm_sim.plant", "ddarm_description")):

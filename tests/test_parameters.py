@@ -8,7 +8,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 
-from ddarm_control.nodes.common import status_qos
+from ddarm_control.graph.topics import status_qos
 from ddarm_sim.runs.node_params import check_against_declarations
 
 pytestmark = pytest.mark.ros

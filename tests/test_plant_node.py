@@ -7,7 +7,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
-from ddarm_control.nodes.common import RECORDER_PROGRESS, command_topic, progress_qos, status_topic, tick_qos
+from ddarm_control.graph.topics import RECORDER_PROGRESS, command_topic, progress_qos, status_topic, tick_qos
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import JointCommand
 from ddarm_sim.nodes.conversions import stamp, stamp_to_ns

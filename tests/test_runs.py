@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from ddarm_control.graph import announce
 from ddarm_sim.analysis.report import bag_to_tape
 from ddarm_sim.recording import bag as bagmod
 from ddarm_sim.recording.recover import recover
 from ddarm_sim.recording.writer import BagWriter
-from ddarm_sim.runs import announce
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate
@@ -49,7 +49,7 @@ def test_a_bag_takes_less_disk_a_tick_than_the_launcher_s_room_check_assumes(lau
 
 
 def test_the_plant_s_closing_status_is_read_back(launched):
-    """The closing line the launcher and the benchmark read (runs/announce.py)."""
+    """The closing line the launcher and the benchmark read (ddarm_control/graph/announce.py)."""
     values = announce.finished_values(launched.plant_summary)
     assert values is not None, launched.plant_summary
     assert values["tick"] == load_scenario(find_scenario(SHORT)).num_ticks
@@ -87,7 +87,7 @@ def test_a_channel_registered_after_its_publisher_left_is_described_as_while_it_
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from ddarm_control.nodes.common import JOINT_STATES, REFERENCE, publisher_qos, status_topic
+    from ddarm_control.graph.topics import JOINT_STATES, REFERENCE, publisher_qos, status_topic
     from ddarm_msgs.msg import SampledTrajectory
     from ddarm_sim.nodes.recorder_node import channel_metadata
 
@@ -333,7 +333,7 @@ def test_replay_republishes_in_order_with_the_recorded_spacing(launched, ros_dom
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from ddarm_control.nodes.common import tick_qos
+    from ddarm_control.graph.topics import tick_qos
 
     received = []
     ros_domain.probe.node.create_subscription(

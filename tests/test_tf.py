@@ -14,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from ddarm_control.nodes.common import subscriber_qos
+from ddarm_control.graph.topics import subscriber_qos
 from ddarm_description.kinematics import dh_frames
 from ddarm_description.kinematics.urdf_tree import UrdfTree, quaternion_matrix, quaternion_xyzw
 from ddarm_description.params import load_arm_params
@@ -131,8 +131,8 @@ def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscri
     from diagnostic_msgs.msg import DiagnosticStatus
     from tf2_msgs.msg import TFMessage
 
-    from ddarm_control.nodes.common import latched_qos, status_topic
-    from ddarm_sim.runs import announce
+    from ddarm_control.graph import announce
+    from ddarm_control.graph.topics import latched_qos, status_topic
 
     ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 20, "wait_for_recorder": True})
     probe = ros_domain.probe
@@ -189,7 +189,7 @@ def test_a_state_publisher_held_up_still_gives_every_period_s_tf(ros_domain):
 
     from tf2_msgs.msg import TFMessage
 
-    from ddarm_control.nodes.common import tf_qos, tick_qos
+    from ddarm_control.graph.topics import tf_qos, tick_qos
 
     node = ros_domain.start("ddarm_sim", "state_publisher", params={"period_ticks": 20})
     probe = ros_domain.probe

@@ -126,8 +126,8 @@ class Probe:
 
     def subscribe(self, msg_type, topic: str, qos=None) -> list:
         """Messages of ``topic`` as they arrive. ``qos``: default, one that matches the
-        graph's publisher of that topic (ddarm_control.nodes.common.subscriber_qos)."""
-        from ddarm_control.nodes.common import subscriber_qos
+        graph's publisher of that topic (ddarm_control.graph.topics.subscriber_qos)."""
+        from ddarm_control.graph.topics import subscriber_qos
 
         received: list = []
         self.subscriptions[topic] = self.node.create_subscription(

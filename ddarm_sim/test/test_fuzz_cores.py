@@ -259,7 +259,7 @@ def test_the_barrier_applies_exactly_each_joints_first_valid_command_of_each_tic
     joints, non-finite values) and faults: what is applied for each tick is exactly, per
     joint, the first finite command offered for that tick while the barrier waited on it,
     or u = 0 for a joint declared faulted; checked against a plain dictionary of offers."""
-    from ddarm_sim.runs.lockstep import LockstepBarrier, Offer
+    from ddarm_sim.stepping.lockstep import LockstepBarrier, Offer
 
     barrier = LockstepBarrier()
     first: dict[int, float] = {}  # the model: joint -> first valid command of this tick

@@ -1,4 +1,4 @@
-"""The plant node's rules of time, as pure drivers (ddarm_sim.runs.lockstep): start-up,
+"""The plant node's rules of time, as pure drivers (ddarm_sim.stepping): start-up,
 the lockstep barrier, re-sends, faults, a failing step, realtime freshness."""
 
 from __future__ import annotations
@@ -8,21 +8,19 @@ import pytest
 
 from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.plant import Plant, PlantConfig
-from ddarm_sim.runs.lockstep import (
+from ddarm_sim.stepping.driver import (
     Fault,
     Finished,
     GraphReady,
-    LockstepBarrier,
-    LockstepDriver,
-    Offer,
     Publish,
     Readiness,
-    RealtimeDriver,
     RecorderLost,
     Resend,
     StartupFailed,
     Timing,
 )
+from ddarm_sim.stepping.lockstep import LockstepBarrier, LockstepDriver, Offer
+from ddarm_sim.stepping.realtime import RealtimeDriver
 
 PARAMS = load_arm_params()
 Q0 = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])

@@ -4,7 +4,7 @@
 
 Each table lives in a doc between the markers ``<!-- NAME:begin -->`` and
 ``<!-- NAME:end -->``; without ``--write`` the tables are printed. Tables:
-  parameters  ddarm_sim/README.md       every node's parameters (PARAMETERS of each node)
+  parameters  ddarm_sim/README.md       every node's parameters (graph/node_parameters.py of each package)
   gains       ddarm_control/README.md   the servo gains at the experiments' configuration
   steps       ddarm_control/README.md   the 10 deg steps of Fig. 9 (``ddarm simulate``)
   speed       ddarm_control/README.md   the 120 deg steps of Fig. 10 and the Fig. 12 tracking

@@ -146,7 +146,7 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
     a controller in a process of its own (``--external``, ``external_controller``)."""
     import re
 
-    from ddarm_sim.runs import announce
+    from ddarm_control.graph import announce
 
     domain_id = 150 + os.getpid() % 80
     params = load_arm_params()
@@ -197,8 +197,8 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
 def graph(path: Path, layout: str) -> dict:
     """One graph run: real-time factor, per-tick wall p50/p99, resends, CPU per
     simulated second per process, messages per tick (from the bag)."""
+    from ddarm_control.graph import announce
     from ddarm_sim.recording.bag import info
-    from ddarm_sim.runs import announce
 
     sim = load_scenario(path).duration_s
     with tempfile.TemporaryDirectory() as d:

@@ -31,7 +31,7 @@ import sys, time
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
-from ddarm_control.nodes.common import dump_stacks_on_signal
+from ddarm_control.graph.run import dump_stacks_on_signal
 dump_stacks_on_signal()
 rclpy.init()
 node = rclpy.create_node("publisher")
@@ -71,7 +71,7 @@ def main() -> int:
     ap.add_argument("--ddarm", action="store_true", help="the launcher's localhost profile (no shared memory)")
     ap.add_argument("--domain-id", type=int, help="default: a free one (claimed as a run claims it)")
     args = ap.parse_args()
-    from ddarm_control.nodes.common import STACK_DUMP_SIGNAL
+    from ddarm_control.graph.run import STACK_DUMP_SIGNAL
     from ddarm_sim.runs.processes import claim_domain, graph_env
 
     if args.domain_id is None:

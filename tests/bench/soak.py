@@ -72,8 +72,8 @@ def write_samples(work: Path, samples: dict[str, list[int]], at: dict[str, list[
 def main() -> None:
     from rosbags.highlevel import AnyReader
 
+    from ddarm_control.graph import announce
     from ddarm_sim.recording.bag import info
-    from ddarm_sim.runs import announce
     from ddarm_sim.runs.launch import Launcher
     from ddarm_sim.runs.node_params import LAYOUTS
 

@@ -22,50 +22,20 @@ import sys
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from ddarm_description.indirect_drive import ARMS, select_arm
+from ddarm_control.graph.node_parameters import CONTROLLER_PARAMETERS as PARAMETERS
+from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
 
 from ..controllers import ControllerError, command_of, make_controller, tick_inputs
+from ..graph import conversions as conv
+from ..graph.intra_process import GraphNode
+from ..graph.parameters import declare_parameters
+from ..graph.run import run_node
+from ..graph.status import StatusReporter
+from ..graph.topics import FEEDFORWARD, JOINT_STATES, REFERENCE, command_topic, latched_reader_qos, tick_qos
 from ..ticks import TickClock
 from ..trajectories.reference import window_row
-from . import conversions as conv
-from .common import (
-    FEEDFORWARD,
-    JOINT_STATES,
-    JOINTS,
-    REFERENCE,
-    Param,
-    StatusReporter,
-    command_topic,
-    declare_parameters,
-    latched_reader_qos,
-    run_node,
-    tick_qos,
-)
-from .intra_process import GraphNode
-
-PARAMETERS = [
-    Param(
-        "class_path",
-        "",
-        "the Controller class: package.module:Class or a shipped name (paper, computed_torque); imported once at start",
-        read_only=True,
-    ),
-    Param("joints", [], "the joints it commands", choices=JOINTS, read_only=True, type="string_array"),
-    Param("options", "{}", "the class's options as a JSON object of numbers", read_only=True),
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
-    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param("design_configuration", [0.0] * 6, "configuration gains are designed at", "rad", read_only=True),
-    Param("require_feedforward", True, "answer a tick only with the feedforward of its reference", read_only=True),
-    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"), read_only=True),
-]
 
 
 class ControllerNode(GraphNode):

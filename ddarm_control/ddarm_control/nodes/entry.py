@@ -6,7 +6,7 @@ installs its handlers Python's own SIGINT handler raised KeyboardInterrupt where
 import was: a traceback and exit status 1 for a node signalled early in its start-up
 (1 start in 60-100 signalled at a random moment of its first 2 s). The guard records a
 SIGINT or SIGTERM that comes meanwhile; the node then sees it as one that came after its
-handlers existed (``common.stop_signalled``) and ends cleanly. Only the executables import
+handlers existed (``run.stop_signalled``) and ends cleanly. Only the executables import
 this module: a process that imports the nodes for their declarations keeps its handlers.
 """
 
@@ -27,11 +27,11 @@ def entry_point(target: str) -> Callable[[], int]:
     def main() -> int:
         module, function = target.split(":")
         run = getattr(importlib.import_module(module), function)
-        from ddarm_control.nodes import common
+        from ddarm_control.graph import run as node_run
 
         for sig in (signal.SIGINT, signal.SIGTERM):  # from now on straight to the node's record
-            signal.signal(sig, lambda n, f: common._SIGNALLED.append(n))
-        common._SIGNALLED.extend(_EARLY)
+            signal.signal(sig, lambda n, f: node_run._SIGNALLED.append(n))
+        node_run._SIGNALLED.extend(_EARLY)
         return run()
 
     return main

@@ -12,36 +12,18 @@ from __future__ import annotations
 
 import sys
 
-from ddarm_description.indirect_drive import ARMS, select_arm
+from ddarm_control.graph.node_parameters import FEEDFORWARD_PARAMETERS as PARAMETERS
+from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 
-from ..feedforward import COMPONENTS, Feedforward
-from . import conversions as conv
-from .common import (
-    FEEDFORWARD,
-    REFERENCE,
-    Param,
-    StatusReporter,
-    declare_parameters,
-    latched_qos,
-    latched_reader_qos,
-    release_memory,
-    run_node,
-)
-from .intra_process import GraphNode
-
-PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
-    Param("components", "full", "feedforward components (Fig. 12)", choices=COMPONENTS, read_only=True),
-    Param("payload_kg", 0.0, "payload in the feedforward's model", "kg", 0.0, 6.0, read_only=True),
-]
+from ..feedforward import Feedforward
+from ..graph import conversions as conv
+from ..graph.intra_process import GraphNode
+from ..graph.parameters import declare_parameters
+from ..graph.run import release_memory, run_node
+from ..graph.status import StatusReporter
+from ..graph.topics import FEEDFORWARD, REFERENCE, latched_qos, latched_reader_qos
 
 
 class FeedforwardNode(GraphNode):

@@ -27,92 +27,32 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from ddarm_core import CORES
-from ddarm_description.indirect_drive import ARMS, select_arm
+from ddarm_control.graph.node_parameters import COMPOSED_SERVOS_PARAMETERS as COMPOSED_PARAMETERS
+from ddarm_control.graph.node_parameters import SERVO_PARAMETERS as PARAMETERS
+from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
 from ddarm_msgs.msg import ServoState as ServoStateMsg
 
 from ..controller import ControllerSpec, JointControl, servo_config
-from ..joint_servo import Command, JointServo, Waiting
-from ..servo import servo_law
-from ..ticks import TickClock
-from . import conversions as conv
-from .common import (
+from ..graph import conversions as conv
+from ..graph.intra_process import GraphNode
+from ..graph.parameters import declare_parameters
+from ..graph.run import release_memory, run_node
+from ..graph.status import StatusReporter
+from ..graph.topics import (
     FEEDFORWARD,
     JOINT_STATES,
     JOINTS,
     REFERENCE,
-    Param,
-    StatusReporter,
     command_topic,
-    declare_parameters,
     latched_reader_qos,
-    release_memory,
-    run_node,
     servo_state_topic,
     tick_qos,
 )
-from .intra_process import GraphNode
-
-PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
-    Param("joint", "joint_1", "the joint this servo drives", choices=JOINTS, read_only=True),
-    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param("damping_factor", 0.95, "zeta for the position gain (5.2)", "", 0.1, 10.0, read_only=True),
-    Param(
-        "kp", None, "position gain (not set: designed from zeta)", "V/rad", 0.0, 1.0e5, read_only=True, type="double"
-    ),
-    Param(
-        "kv",
-        None,
-        "velocity gain (not set: designed from Table 4)",
-        "V s/rad",
-        0.0,
-        1.0e4,
-        read_only=True,
-        type="double",
-    ),
-    Param("brake", True, "speed-limit brake (5.3)", read_only=True),
-    Param("lag_compensator", False, "phase-lag compensator (7.1)", read_only=True),
-    Param("design_configuration", [0.0] * 6, "configuration the gains are designed at", "rad", read_only=True),
-    Param("model_payload_kg", 0.0, "payload in the controller's model", "kg", 0.0, 6.0, read_only=True),
-    Param("require_feedforward", True, "answer a tick only with its feedforward", read_only=True),
-    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"), read_only=True),
-    Param(
-        "publish_servo_state",
-        False,
-        "also publish /ddarm/<joint>/servo_state every tick (the command already carries u_ff, error and brake)",
-        read_only=True,
-    ),
-    Param(
-        "core",
-        "",
-        "the core that runs the servo law: compiled (ddarm_core) or python ('': DDARM_CORE, else compiled)",
-        choices=("", *CORES),
-        read_only=True,
-    ),
-    Param("state_timeout_s", 2.0, "report the plant missing after this long without a state", "s", 0.01, 600.0),
-]
-
-#: the composed process's own node (``servos``): which servo nodes it runs
-COMPOSED_PARAMETERS = [
-    Param(
-        "joints",
-        list(JOINTS),
-        "the joints whose servo nodes (servo_<joint>) this process runs; "
-        "the others are left to other processes (e.g. a user's controller)",
-        choices=JOINTS,
-        read_only=True,
-        type="string_array",
-    ),
-]
+from ..joint_servo import Command, JointServo, Waiting
+from ..servo import servo_law
+from ..ticks import TickClock
 
 
 class ServoNode(GraphNode):

@@ -31,14 +31,19 @@ import numpy as np
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
-from ddarm_description.indirect_drive import ARMS, select_arm
+from ddarm_control.graph.node_parameters import TRAJECTORY_PARAMETERS as PARAMETERS
+from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 
 from ..feedforward import Feedforward
+from ..graph import conversions as conv
+from ..graph.intra_process import GraphNode
+from ..graph.parameters import declare_parameters
+from ..graph.run import release_memory, run_node
+from ..graph.status import StatusReporter
+from ..graph.topics import CLOCK, REFERENCE, USER_TRAJECTORY, clock_qos, event_qos, latched_qos
 from ..ticks import TickClock, cdr_stamp_ns
 from ..trajectories.reference import (
-    WINDOW_OVERLAP,
-    WINDOW_TICKS,
     Reference,
     Sampled,
     WindowSchedule,
@@ -47,65 +52,6 @@ from ..trajectories.reference import (
 )
 from ..trajectories.validation import check_reference, oversized_trajectory, validate_points
 from ..trajectories.waypoints import departure, fence, joined, resumed, warm_up
-from . import conversions as conv
-from .common import (
-    CLOCK,
-    REFERENCE,
-    USER_TRAJECTORY,
-    Param,
-    StatusReporter,
-    clock_qos,
-    declare_parameters,
-    event_qos,
-    latched_qos,
-    release_memory,
-    run_node,
-)
-from .intra_process import GraphNode
-
-PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
-    Param(
-        "scenario",
-        "",
-        "scenario YAML whose reference is published (empty: hold the initial configuration)",
-        read_only=True,
-    ),
-    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param("initial_position", [0.0] * 6, "hold position without a scenario", "rad", read_only=True),
-    Param("lead_ticks", 100, "a user trajectory starts this many ticks after now", "", 1, 100000),
-    Param("hold_s", 10.0, "length of a hold reference without a scenario", "s", 0.001, 1e6, read_only=True),
-    Param(
-        "window_ticks",
-        WINDOW_TICKS,
-        "the reference goes out in windows of this many ticks (and "
-        f"{WINDOW_OVERLAP:.0%} more of overlap), each when /clock reaches it",
-        "",
-        1,
-        10**7,
-        read_only=True,
-    ),
-    # a window goes out at most this long after /clock reaches it, and the servos need it
-    # only the overlap later (2048 ticks at the default window: 2 s simulated); a user's
-    # unstamped trajectory starts lead_ticks after a tick at most this old (20 ticks at
-    # 1x real time, inside the 100 of lead_ticks up to 5x). 50 polls a second cost ~1 % of a core
-    Param(
-        "clock_poll_period_s",
-        0.02,
-        "wall time between two looks at /clock (the latest tick) and "
-        "/ddarm/joint_trajectory: how late a window may go out after its first tick",
-        "s",
-        0.001,
-        1.0,
-        read_only=True,
-    ),
-]
 
 
 @dataclass

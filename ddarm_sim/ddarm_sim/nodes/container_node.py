@@ -5,7 +5,7 @@ nodes its ``nodes`` parameter names (default: every node of the graph), each wit
 name, parameters (from the same file), topics and status, as separate processes would
 run them: recorder, trajectory, state_publisher, feedforward, servos (the composed servo
 nodes of its ``joints``), controller_1.., plant. Messages between them are handed over in
-the process (ddarm_control.nodes.intra_process: no serialization, no wake-up; the
+the process (ddarm_control.graph.intra_process: no serialization, no wake-up; the
 recorder writes each message serialized once); they go through DDS only to subscribers
 in other processes. A topic published in no node of the container (an external
 controller's commands, a user's trajectory, a disturbance) comes through DDS.
@@ -15,27 +15,15 @@ from __future__ import annotations
 
 import sys
 
-from ddarm_control.nodes.common import Param, declare_parameters, run_node, stop_signalled
-from ddarm_control.nodes.intra_process import GraphNode, IntraProcess, install
+from ddarm_control.graph.intra_process import GraphNode, IntraProcess, install
+from ddarm_control.graph.parameters import declare_parameters
+from ddarm_control.graph.run import run_node, stop_signalled
+from ddarm_sim.graph.node_parameters import CONTAINER_NODES as NODES
+from ddarm_sim.graph.node_parameters import CONTAINER_PARAMETERS as PARAMETERS
 
 #: how long one pass of intra-process delivery may run before timers, DDS messages and
 #: signals get their turn (a few dozen ticks of the lockstep at the speed of this layout)
 DELIVERY_BUDGET_S = 0.02
-
-#: the nodes a container can run, in the order they are built (the recorder first, so
-#: its subscriptions exist before anything is published; the plant last, as the
-#: launcher starts it)
-NODES = ("recorder", "trajectory", "state_publisher", "feedforward", "servos", "controller_i", "plant")
-
-PARAMETERS = [
-    Param(
-        "nodes",
-        ["recorder", "trajectory", "state_publisher", "feedforward", "servos", "plant"],
-        "the nodes to run in this process, from: " + ", ".join(NODES) + " (controller_i: controller_1, "
-        "controller_2, ...); each reads its parameters under its own name",
-        read_only=True,
-    ),
-]
 
 
 def build(names: list[str], nodes: list[GraphNode]) -> list[GraphNode]:

@@ -15,7 +15,7 @@ Publishes (every tick, stamped with simulated time t_k = k / control_rate_hz):
 Parameters: see PARAMETERS below (type, unit, bounds; bad updates refused).
 
 The rules of time (start-up, lockstep, re-sends, faults, realtime) are the pure drivers
-of ddarm_sim.runs.lockstep; this node hands them the wall-clock time and what arrived,
+of ddarm_sim.stepping; this node hands them the wall-clock time and what arrived,
 and carries out what they return. Lockstep (default): the plant integrates one period
 only when all six commands stamped k have arrived; missing commands: the state is
 re-sent after ``resend_timeout_s``, then after twice the last gap (lockstep.resend_gap); after ``fault_timeout_s`` the missing joints get
@@ -29,186 +29,54 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import get_args
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ddarm_control.nodes.common import (
+from ddarm_control.graph import announce
+from ddarm_control.graph.intra_process import GraphNode
+from ddarm_control.graph.parameters import declare_parameters
+from ddarm_control.graph.run import FatalError, run_node
+from ddarm_control.graph.status import StatusReporter
+from ddarm_control.graph.topics import (
     CLOCK,
     DISTURBANCE,
     DRIVE_STATE,
     GROUND_TRUTH,
     JOINT_STATES,
-    JOINTS,
     RECORDER_PROGRESS,
-    FatalError,
-    Param,
-    StatusReporter,
     clock_qos,
     command_topic,
-    declare_parameters,
     event_qos,
     latched_qos,
     progress_qos,
-    run_node,
     status_topic,
     tick_qos,
 )
-from ddarm_control.nodes.intra_process import GraphNode
 from ddarm_control.ticks import TickClock
-from ddarm_description.indirect_drive import ARMS, select_arm
+from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import ArmState, DriveState, JointCommand
 from ddarm_msgs.msg import Disturbance as DisturbanceMsg
+from ddarm_sim.graph.node_parameters import PLANT_PARAMETERS as PARAMETERS
 from ddarm_sim.nodes import conversions as conv
 from ddarm_sim.plant.disturbance import Disturbance
-from ddarm_sim.plant.integrator import Scheme
-from ddarm_sim.plant.plant import CORES, Measurement, Plant, PlantConfig
-from ddarm_sim.runs import announce
-from ddarm_sim.runs.lockstep import (
+from ddarm_sim.plant.plant import Measurement, Plant, PlantConfig
+from ddarm_sim.stepping.driver import (
     Fault,
     Finished,
     GraphReady,
-    LockstepDriver,
-    Offer,
-    PlantMode,
     Publish,
     Readiness,
-    RealtimeDriver,
     RecorderLost,
     Resend,
     StartupFailed,
     Timing,
-    histogram_bin,
-    histogram_percentile_ms,
 )
-
-PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
-    Param("control_rate_hz", 1000.0, "control (tick) rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param(
-        "mode",
-        "lockstep",
-        "lockstep: advance when all commands arrived; realtime: wall clock",
-        choices=get_args(PlantMode),
-        read_only=True,
-    ),
-    Param("substeps", 1, "integration steps per control period", "", 1, 64, read_only=True),
-    Param("scheme", "rk4", "integration scheme", choices=get_args(Scheme), read_only=True),
-    Param("initial_position", [0.0] * 6, "initial joint angles", "rad", read_only=True),
-    Param("payload_kg", 0.0, "point mass at the tip (section 2: at most 6 kg)", "kg", 0.0, 6.0, read_only=True),
-    Param("gravity", True, "gravity on", read_only=True),
-    Param("friction", True, "Coulomb and viscous friction on", read_only=True),
-    Param(
-        "locked_joints",
-        [],
-        "joints held still (3.4 single-link tests)",
-        choices=JOINTS,
-        read_only=True,
-        type="string_array",
-    ),
-    Param(
-        "core",
-        "",
-        "the core that steps the plant: compiled (ddarm_core) or python ('': DDARM_CORE, else compiled)",
-        choices=("", *CORES),
-        read_only=True,
-    ),
-    Param("seed", None, "noise seed (not set: no noise)", "", 0, 2**31 - 1, read_only=True, type="integer"),
-    Param("velocity_noise_sd", [0.0] * 6, "velocity measurement noise sd", "rad/s", read_only=True),
-    Param("torque_noise_sd", [0.0] * 6, "torque disturbance noise sd, per tick", "N m", read_only=True),
-    Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s", 0.0, 1.0e7, read_only=True),
-    Param(
-        "resend_timeout_s",
-        0.01,
-        "re-send the state when commands are missing this long (then after "
-        "twice the last gap, up to fault_timeout_s / 4)",
-        "s",
-        0.001,
-        10.0,
-    ),
-    Param("fault_timeout_s", 1.0, "declare missing commands a fault after this long", "s", 0.01, 60.0),
-    Param("startup_timeout_s", 60.0, "wait this long for the first complete tick", "s", 0.1, 600.0),
-    Param("command_max_age_s", 0.01, "realtime mode: a command older than this is a fault", "s", 0.0001, 10.0),
-    Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"), read_only=True),
-    Param("publish_ground_truth", True, "publish /ddarm/ground_truth and /ddarm/drive_state", read_only=True),
-    Param(
-        "min_subscribers",
-        0,
-        "publish tick 0 only when /joint_states has this many subscribers "
-        "(the launcher: the servos process or six servo processes, + the recorder)",
-        "",
-        0,
-        1000,
-        read_only=True,
-    ),
-    Param(
-        "wait_for_recorder",
-        False,
-        "hold tick 0 (re-sending it) until the recorder reports on "
-        "/ddarm/recorder/status that it receives every per-tick topic",
-        read_only=True,
-    ),
-    Param(
-        "recorder_window_ticks",
-        0,
-        "lockstep: publish no tick more than this many ahead of the "
-        f"latest one the recorder has written ({RECORDER_PROGRESS}; 0: no flow control)",
-        "",
-        0,
-        1_000_000,
-        read_only=True,
-    ),
-    Param(
-        "recorder_timeout_s",
-        10.0,
-        "give the flow control up when the recorder reports nothing this long while the plant waits for it",
-        "s",
-        0.1,
-        600.0,
-    ),
-    Param("disturbance_frame", "", "scenario disturbance: model frame of the force", read_only=True),
-    Param("disturbance_point", [0.0, 0.0, 0.0], "scenario disturbance: point in that frame", "m", read_only=True),
-    Param("disturbance_force", [0.0, 0.0, 0.0], "scenario disturbance: force, base axes", "N", read_only=True),
-    Param("disturbance_torque", [0.0] * 6, "scenario disturbance: joint torques", "N m", read_only=True),
-    Param(
-        "disturbance_start_s",
-        None,
-        "scenario disturbance: start time (not set: none)",
-        "s",
-        0.0,
-        1e7,
-        read_only=True,
-        type="double",
-    ),
-    Param(
-        "external_joints",
-        [],
-        "joints commanded by a controller outside DDArm's launch (named in "
-        "the start-up messages: the plant holds tick 0 until their commands come)",
-        choices=JOINTS,
-        read_only=True,
-        type="string_array",
-    ),
-    Param(
-        "progress_period_s",
-        1.0,
-        "report progress (status and log) every this much simulated time (0: never)",
-        "s",
-        0.0,
-        1e6,
-        read_only=True,
-    ),
-]
+from ddarm_sim.stepping.lockstep import LockstepDriver, Offer
+from ddarm_sim.stepping.realtime import RealtimeDriver, histogram_bin, histogram_percentile_ms
 
 #: while tick 0 waits, say what for this often (s, wall)
 WAIT_LOG_PERIOD_S = 5.0

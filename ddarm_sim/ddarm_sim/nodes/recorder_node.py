@@ -31,86 +31,24 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from ddarm_control.nodes.common import (
+from ddarm_control.graph import announce
+from ddarm_control.graph.conversions import get_message
+from ddarm_control.graph.intra_process import GraphNode
+from ddarm_control.graph.parameters import declare_parameters
+from ddarm_control.graph.run import dump_stacks_on_signal
+from ddarm_control.graph.status import StatusReporter
+from ddarm_control.graph.topics import (
     CLOCK,
     JOINT_STATES,
     LATCHED_READER_DEPTH,
     RECORDER_PROGRESS,
-    Param,
-    StatusReporter,
-    declare_parameters,
-    dump_stacks_on_signal,
     progress_qos,
     publisher_qos,
 )
-from ddarm_control.nodes.intra_process import GraphNode
+from ddarm_sim.graph.node_parameters import RECORDER_PARAMETERS as PARAMETERS
 from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
 from ddarm_sim.recording.writer import BagWriter
-from ddarm_sim.runs import announce
-
-PARAMETERS = [
-    Param("output", "", "bag directory to create (must not exist)", read_only=True),
-    Param("topics", [], "topics to record, as name:pkg/msg/Type", read_only=True, type="string_array"),
-    Param("all_topics", True, "also record every topic discovered", read_only=True),
-    Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
-    # ASSUMPTION: 300 s of log time a file. The MCAP writer holds ~1 KB per chunk until
-    # its file closes and the recorder ends a chunk at each flush and each MiB: at 0.07x
-    # real time (the slowest composed graph measured) a file's indexes stay under ~6 MB
-    Param(
-        "max_file_duration_s",
-        300.0,
-        "start the bag's next file (bag_1.mcap, ..) after this much "
-        "log time, as rosbag2's --max-bag-duration: memory does not grow with the recording "
-        "(0: one file)",
-        "s",
-        0.0,
-        1.0e9,
-        read_only=True,
-    ),
-    Param("discovery_period_s", 0.2, "how often to look for new topics", "s", 0.01, 60.0, read_only=True),
-    Param(
-        "ready_topics",
-        [],
-        "announce 'recording' on /ddarm/recorder/status once each of these "
-        "has delivered a message (none: at once; the lockstep plant waits for it)",
-        read_only=True,
-        type="string_array",
-    ),
-    Param(
-        "tick_topics",
-        [],
-        "the per-tick topics (stamped with their tick's time, one message a tick)",
-        read_only=True,
-        type="string_array",
-    ),
-    Param(
-        "coverage_topics",
-        [],
-        "the per-tick topics whose every tick the closing line accounts for (none: every tick_topics; "
-        "a realtime run's commands answer the states they get, not every tick)",
-        read_only=True,
-        type="string_array",
-    ),
-    Param(
-        "tick_period_s",
-        0.0,
-        "the control period: check that every tick of the tick_topics is "
-        "in the bag, and say so when closing (0: no check)",
-        "s",
-        0.0,
-        10.0,
-        read_only=True,
-    ),
-    Param(
-        "sim_time",
-        False,
-        "log times are simulated: the stamp of /clock and of each tick_topics "
-        "message, the last /clock (0 before it) for the others; otherwise the "
-        "receive time of every message",
-        read_only=True,
-    ),
-]
 
 #: the recorder is off the critical path: it wakes at most every BATCH_S and takes what
 #: has arrived (queue depth 1000 per topic covers far more than that)
@@ -134,14 +72,6 @@ PROGRESS_PERIOD_S = 0.5
 STAMP_TRUST_NS = 10_000_000_000
 #: topics not the graph's own that are published reliable (ROS's)
 RELIABLE = {"/rosout", "/parameter_events"}
-
-
-def get_message(type_name: str):
-    """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not on PyPI)."""
-    import importlib
-
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 def _name(policy) -> str:
@@ -423,7 +353,7 @@ def main(args=None) -> int:
 
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, stop)
-    from ddarm_control.nodes.common import stop_signalled
+    from ddarm_control.graph.run import stop_signalled
 
     if stop_signalled():  # signalled while it started (nodes/entry.py): nothing recorded yet
         rclpy.try_shutdown()

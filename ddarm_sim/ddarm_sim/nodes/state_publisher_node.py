@@ -28,39 +28,24 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from ddarm_control.nodes.common import (
+from ddarm_control.graph import announce
+from ddarm_control.graph.intra_process import GraphNode
+from ddarm_control.graph.parameters import declare_parameters
+from ddarm_control.graph.run import run_node
+from ddarm_control.graph.status import StatusReporter
+from ddarm_control.graph.topics import (
     JOINT_STATES,
     ROBOT_DESCRIPTION,
     TF,
     TF_STATIC,
-    Param,
-    StatusReporter,
-    declare_parameters,
     latched_qos,
-    run_node,
     status_topic,
     tf_qos,
     tick_qos,
 )
-from ddarm_control.nodes.intra_process import GraphNode
 from ddarm_control.ticks import TickClock, cdr_stamp_ns
 from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
-from ddarm_sim.runs import announce
-
-PARAMETERS = [
-    Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param(
-        "period_ticks", 20, "publish /tf for every this many ticks (20 at 1 kHz: 50 Hz)", "", 1, 100000, read_only=True
-    ),
-    Param("urdf", "", "URDF file (empty: the package's ddarm.urdf)", read_only=True),
-    Param(
-        "wait_for_recorder",
-        False,
-        "publish /tf again for each re-sent state until the recorder's latched "
-        "status says it is recording (so a recorded run has /tf from tick 0, whoever else subscribes /tf)",
-        read_only=True,
-    ),
-]
+from ddarm_sim.graph.node_parameters import STATE_PUBLISHER_PARAMETERS as PARAMETERS
 
 
 def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:

@@ -32,9 +32,9 @@ from pathlib import Path
 
 import yaml
 
+from ddarm_control.graph import announce
 from ddarm_description.errors import DDArmError
 from ddarm_sim.analysis.run_header import RunFacts
-from ddarm_sim.runs import announce
 from ddarm_sim.runs.node_params import (
     LAYOUT_WORDS,
     LAYOUTS,
@@ -374,7 +374,7 @@ class Launcher:
     def _dump_stacks(self) -> None:
         """Every live process writes its threads' Python stacks to its log (a stopped one
         when it is continued, at the shutdown)."""
-        from ddarm_control.nodes.common import STACK_DUMP_SIGNAL  # the nodes' side of it (rclpy)
+        from ddarm_control.graph.run import STACK_DUMP_SIGNAL  # the nodes' side of it (rclpy)
 
         for proc in self.procs:
             if proc.alive():

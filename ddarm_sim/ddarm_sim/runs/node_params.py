@@ -190,7 +190,7 @@ def record_servo_states(params: dict[str, dict]) -> None:
     subscribes to its /ddarm/<joint>/servo_state from the start, counts it as a per-tick
     topic and waits for it before it says recording (the plant holds tick 0 until then),
     so the bag has it from tick 0."""
-    from ddarm_control.nodes.common import servo_state_topic  # rclpy's types: imported on use
+    from ddarm_control.graph.topics import servo_state_topic  # rclpy's types: imported on use
 
     recorder = params.get("recorder")
     topics = [
@@ -218,19 +218,19 @@ def controller_nodes(s: Scenario) -> list[tuple[str, ControllerChoice]]:
 def node_declarations() -> dict[str, list]:
     """Each node of the graph (the servos as ``servo_joint_i``) and the parameters it
     declares: the one table of them (the launcher's check, the docs' parameter table)."""
-    from ddarm_control.nodes import controller_node, feedforward_node, servo_node, trajectory_node
-    from ddarm_sim.nodes import container_node, plant_node, recorder_node, state_publisher_node
+    from ddarm_control.graph import node_parameters as control
+    from ddarm_sim.graph import node_parameters as sim
 
     return {
-        "container": container_node.PARAMETERS,
-        "plant": plant_node.PARAMETERS,
-        "servo_joint_i": servo_node.PARAMETERS,
-        "servos": servo_node.COMPOSED_PARAMETERS,
-        "controller_i": controller_node.PARAMETERS,
-        "feedforward": feedforward_node.PARAMETERS,
-        "trajectory": trajectory_node.PARAMETERS,
-        "recorder": recorder_node.PARAMETERS,
-        "state_publisher": state_publisher_node.PARAMETERS,
+        "container": sim.CONTAINER_PARAMETERS,
+        "plant": sim.PLANT_PARAMETERS,
+        "servo_joint_i": control.SERVO_PARAMETERS,
+        "servos": control.COMPOSED_SERVOS_PARAMETERS,
+        "controller_i": control.CONTROLLER_PARAMETERS,
+        "feedforward": control.FEEDFORWARD_PARAMETERS,
+        "trajectory": control.TRAJECTORY_PARAMETERS,
+        "recorder": sim.RECORDER_PARAMETERS,
+        "state_publisher": sim.STATE_PUBLISHER_PARAMETERS,
     }
 
 

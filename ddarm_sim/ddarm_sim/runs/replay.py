@@ -59,7 +59,7 @@ def replay(
     import rclpy
     from rosgraph_msgs.msg import Clock
 
-    from ddarm_sim.nodes.recorder_node import get_message
+    from ddarm_control.graph.conversions import get_message
 
     if rate <= 0:
         raise ReplayError(f"--rate must be > 0, got {rate}")

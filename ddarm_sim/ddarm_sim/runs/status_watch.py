@@ -8,7 +8,7 @@ import threading
 from collections.abc import Mapping
 from typing import Any
 
-from ddarm_sim.runs.announce import RunEvents
+from ddarm_control.graph.announce import RunEvents
 from ddarm_sim.runs.processes import participant_env
 
 #: the node's name on the run's domain (``ros2 node list`` shows it beside the graph's)
@@ -37,7 +37,7 @@ class StatusWatch:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
 
-        from ddarm_control.nodes.common import status_qos, status_topic
+        from ddarm_control.graph.topics import status_qos, status_topic
 
         self.node = graph_node(NODE_NAME, domain_id, env, enable_rosout=False, start_parameter_services=False)
         self.context = self.node.context

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from ddarm_sim.runs.announce import RunEvents
+from ddarm_control.graph.announce import RunEvents
 
 LINE = "[INFO] [1765970000.123456789] [{node}]: {message}"
 

@@ -90,3 +90,11 @@ def joint_trajectory_points(msg: JointTrajectory) -> tuple[list[str], list[float
         for p in msg.points
     ]
     return list(msg.joint_names), times, points
+
+
+def get_message(type_name: str):
+    """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not on PyPI)."""
+    import importlib
+
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)

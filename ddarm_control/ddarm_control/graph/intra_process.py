@@ -35,7 +35,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import serialize_message
 
-from .common import FatalError
+from .run import FatalError
 
 #: how often a publisher asks DDS whether a subscriber outside the process is matched: a
 #: subscriber that comes during a run gets its messages from at most this much later

@@ -1,0 +1,156 @@
+"""How a node process runs: ``run_node`` (init, spin, clean shutdown on SIGINT and
+SIGTERM, one line and exit 2 for a node that cannot start), the stack dump of a stalled
+process, and giving freed memory back."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from collections.abc import Callable
+from typing import Literal
+
+from ..graph.parameters import StartupError
+from ..graph.status import FINAL_STATUS_TIMEOUT_S, StatusReporter
+
+
+class FatalError(Exception):
+    """Raised by a callback when the node cannot go on (e.g. the plant's physics failed):
+    ``run_node`` ends the process with exit status 1 instead of logging and spinning on."""
+
+
+#: which rclpy executor a node spins in: the EventsExecutor (default) or the single-threaded
+#: one (rclpy 7.1.6's EventsExecutor fails on raw subscriptions)
+ExecutorKind = Literal["events", "single"]
+
+
+#: set by SIGINT or SIGTERM in a process run by ``run_node``: its loops end cleanly
+_SIGNALLED: list[int] = []
+
+#: a graph process given this signal writes the Python stack of each of its threads to
+#: stderr (its run log) and goes on: how ``ddarm launch`` shows where a stalled run's
+#: processes are (blocked in a DDS write, waiting in a callback) before it stops them
+STACK_DUMP_SIGNAL = signal.SIGUSR1
+
+
+def dump_stacks_on_signal() -> None:
+    """Install the stack dump of STACK_DUMP_SIGNAL (faulthandler: it runs in C, so a
+    thread blocked in native code, holding the GIL or not, is shown too)."""
+    import faulthandler
+    import sys
+
+    faulthandler.register(STACK_DUMP_SIGNAL, file=sys.stderr, all_threads=True)
+
+
+def stop_signalled() -> bool:
+    """Whether SIGINT or SIGTERM has asked this process (``run_node``) to stop."""
+    return bool(_SIGNALLED)
+
+
+def run_node(
+    factory, args=None, executor_kind: ExecutorKind = "events", between: Callable[[], bool] | None = None
+) -> int:
+    """The Jazzy entry idiom (STYLE.md #15): init, spin in try, clean shutdown.
+
+    ``factory`` returns one node or a list of nodes (composed in one process, one
+    executor). SIGINT and SIGTERM both end the spin cleanly: Python's handlers, which run
+    in this thread between callbacks, not rclpy's, which shut the context down from
+    whichever thread the kernel picks (numpy's OpenBLAS and rclpy start threads at import,
+    before any mask could cover them): a signal during the set-up then shut the context
+    down under a half-built EventsExecutor, whose destructor aborted the process
+    ("Destroying callback manager with callbacks remaining"; 1 start in 30 by hand).
+    ``between`` runs between executor passes (the container's intra-process delivery);
+    it returns whether it has more to do (then the executor does not wait). A node's
+    ``stop_requested`` ends the loop once ``between`` has nothing left to deliver (the
+    container's recorder gets the messages of the last tick).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    previous = {sig: signal.signal(sig, lambda n, f: _SIGNALLED.append(n)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    dump_stacks_on_signal()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    nodes = []
+    executor = None
+    code = 0
+    try:
+        try:
+            nodes = factory()
+        except StartupError as exc:
+            print(f"[{os.path.basename(sys.argv[0])}] cannot start: {exc}", file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
+        nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
+        if executor_kind == "events":
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
+        # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
+        while rclpy.ok() and not _SIGNALLED:
+            try:
+                busy = between() if between is not None else False
+                if not busy and any(getattr(n, "stop_requested", False) for n in nodes):
+                    break  # a node asked to stop, and nothing is left to deliver
+                executor.spin_once(timeout_sec=0.0 if busy else (0.01 if between is not None else 0.1))
+            except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
+                raise
+            except FatalError as exc:
+                nodes[0].get_logger().fatal(f"{exc}: {exc.__cause__!r}; exiting")
+                code = 1
+                break
+            except Exception as exc:  # a failing callback must not take the node down
+                if not rclpy.ok():
+                    break
+                import traceback
+
+                nodes[0].get_logger().error(
+                    f"callback failed, node keeps running: {exc!r}\n" + traceback.format_exc(limit=3)
+                )
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    finally:
+        if rclpy.ok() and (code or any(getattr(n, "exit_code", 0) for n in nodes)):
+            for node in nodes:  # ending on an error: its last status reaches its subscribers
+                status = getattr(node, "status", None)
+                if isinstance(status, StatusReporter):
+                    status.flush(FINAL_STATUS_TIMEOUT_S)
+        # the executor lets go of every node before the nodes are destroyed: destroying a
+        # node's entities under a live EventsExecutor can crash the process (rclpy#1644)
+        if executor is not None:
+            for node in nodes:
+                executor.remove_node(node)
+            executor.shutdown()
+        for node in nodes:
+            code = getattr(node, "exit_code", code) or code
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
+
+
+def release_memory() -> None:
+    """Give freed heap memory back to the OS (glibc malloc_trim) after a large message.
+
+    A reference window (or its feedforward) is one message of 1.5 (0.5) MB at the default
+    window (a user's trajectory is one message however long); without this, each process
+    that took one keeps its peak size (measured when a whole one-hour reference was one
+    message: the six servos held 4 GB). With ros2_ws/fastdds_profiles.xml (dynamic history memory,
+    set by env.sh) DDS does not keep a copy either.
+    """
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name) if name else None
+        if libc is not None and hasattr(libc, "malloc_trim"):
+            libc.malloc_trim(0)
+    except OSError:  # not glibc: nothing to do
+        pass

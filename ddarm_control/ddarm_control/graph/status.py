@@ -1,0 +1,80 @@
+"""A node's status: diagnostic_msgs/DiagnosticArray on /ddarm/<node>/status, logged
+once, refusals counted (``StatusReporter``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from ..graph.topics import status_qos, status_topic
+
+# -- status ---------------------------------------------------------------------------
+#: how many refusals of one kind a node reports before it reports only every 1000th
+MAX_REPORTED = 10
+
+
+#: how long a node ending on an error waits for its statuses to be acknowledged before it
+#: exits (``run_node``): the plant's "cannot start" was lost on a loaded machine when it
+#: exited at once, and was acknowledged in 1.98-1.99 s when it waited (Fast DDS acknowledges
+#: at the writer's heartbeat); 3 s leaves a margin; a normal stop does not wait
+FINAL_STATUS_TIMEOUT_S = 3.0
+
+
+class StatusReporter:
+    """Publishes diagnostic_msgs/DiagnosticArray on /ddarm/<node>/status and logs once."""
+
+    OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+    def __init__(self, node: Node, name: str, qos: QoSProfile | None = None) -> None:
+        self.node = node
+        self.name = name
+        self.pub = node.create_publisher(DiagnosticArray, status_topic(name), qos or status_qos())
+        self.counters: dict[str, int] = {}
+
+    def count(self, key: str, n: int = 1) -> int:
+        self.counters[key] = self.counters.get(key, 0) + n
+        return self.counters[key]
+
+    def refuse(
+        self, kind: str, text: str, level: bytes | int = DiagnosticStatus.WARN, subject: str = "", stamp=None
+    ) -> None:
+        """A refused input of ``kind``, counted; reported (status and log) the first
+        MAX_REPORTED times, then every 1000th, so a flood of bad input cannot flood the log."""
+        n = self.count(f"refused_{kind}")
+        if n <= MAX_REPORTED or n % 1000 == 0:
+            what = f"{subject} ({kind}, #{n})" if subject else f"{kind} (#{n})"
+            self.report(level, f"refused {what}: {text}", stamp=stamp)
+
+    def flush(self, timeout_s: float) -> bool:
+        """Wait, at most ``timeout_s``, until every subscriber has acknowledged what was
+        reported (False: not within it). A reliable writer's sample that did not get
+        through is repaired only after its next heartbeat: a node that sent its last
+        status and exited at once could leave it undelivered."""
+        from rclpy.duration import Duration
+
+        return self.pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
+
+    def report(self, level: bytes | int, message: str, stamp=None, log: bool = True, **values: Any) -> None:
+        if log:  # one call site per severity: rclpy refuses to change it at a call site
+            logger = self.node.get_logger()
+            if level == self.OK:
+                logger.info(message)
+            elif level == self.WARN:
+                logger.warning(message)
+            else:
+                logger.error(message)
+        status = DiagnosticStatus(
+            level=level if isinstance(level, bytes) else bytes([level]),
+            name=f"ddarm/{self.name}",
+            message=message,
+            hardware_id="ddarm",
+        )
+        items = {**{k: v for k, v in self.counters.items()}, **values}
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in items.items()]
+        msg = DiagnosticArray(status=[status])
+        if stamp is not None:
+            msg.header.stamp = stamp
+        self.pub.publish(msg)
