@@ -130,10 +130,10 @@ def test_a_bad_topic_spec_leaves_no_bag_behind(tmp_path):
 
 
 def test_runs_go_to_the_current_directory(tmp_path, monkeypatch):
-    from ddarm_sim.cli import _runs_dir
+    from ddarm_sim.cli.arguments import runs_dir
 
     monkeypatch.chdir(tmp_path)
-    assert _runs_dir() == tmp_path / "runs"
+    assert runs_dir() == tmp_path / "runs"
 
 
 def test_simulate_piped_prints_whole_lines(tmp_path):

@@ -162,7 +162,7 @@ def test_open_loop_phase_is_the_continuous_model_plus_half_a_period_of_hold():
     what takes joint 1 past -180 deg at 20 Hz (reproduce's 'Figs. 4-6 phase' row)."""
     from ddarm_control.gains import inertia_at
     from ddarm_sim.experiments.identification import measure_response
-    from ddarm_sim.plant.plant import PlantConfig
+    from ddarm_sim.plant.config import PlantConfig
 
     q = np.radians([0.0, 45.0, 0.0, 0.0, 0.0, 0.0])
     f = 20.0

@@ -127,12 +127,12 @@ def test_the_reference_check_of_a_long_run_shows_its_progress(tmp_path, capsys):
     """``ddarm simulate`` and ``ddarm launch`` show the check of a run of more than
     CHECK_PROGRESS_TICKS ticks (it takes seconds to minutes) a tenth at a time, up to all
     of its ticks; a shorter run's check says nothing."""
-    from ddarm_sim.cli import CHECK_PROGRESS_TICKS, _check_progress
+    from ddarm_sim.cli.progress import CHECK_PROGRESS_TICKS, check_progress
 
     calls = []
     load_scenario(scenario_dir() / "two_joints_4_6_full.yaml", progress=lambda k, n: calls.append((k, n)))
     assert calls and calls[-1] == (3001, 3001) and [k for k, _ in calls] == sorted(k for k, _ in calls)
-    show = _check_progress("simulate", tty=False)
+    show = check_progress("simulate", tty=False)
     for k, n in calls:
         show(k, n)
     assert capsys.readouterr().out == ""

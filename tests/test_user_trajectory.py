@@ -79,7 +79,11 @@ def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str):
 def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
     # the container layout: the fastest, and a user's trajectory reaches its trajectory node
     # through DDS as in any layout (no node of the graph publishes that topic)
-    launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 3.6, "--layout", "container")
+    # 10 s: each trajectory is sent seconds of simulated time before the run ends, so it
+    # reaches the trajectory node in time however fast the container runs (it ran at 2.5x
+    # real time: at 3.6 s, the refused one, sent at 2.7 s, once had no answer, the run
+    # most likely over by the time it arrived)
+    launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 10.0, "--layout", "container")
     probe = ros_domain.probe
 
     def sim_s() -> float:
@@ -93,8 +97,8 @@ def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refuse
         return next(s.message for m in status[n:] for s in m.status if expect in s.message)
 
     assert probe.wait_for_subscribers(pub, 1, 60)
-    # each move ends before the next is sent; the last ends (by ~2.6 s) at least 0.9 s before
-    # the run does: joint 4 settles in a few of its step delay times (57 ms, 5.2)
+    # each move ends before the next is sent; the last ends (by ~2.6 s) long before the run
+    # does: joint 4 settles in a few of its step delay times (57 ms, 5.2)
     send(positions_only(20.0, 1.0), 0.2, "as reference 2")  # 0 -> 20 deg in 1 s
     send(positions_only(5.0, 1.0), 1.5, "as reference 3")  # 20 -> 5 deg in 1 s
     refused = send(positions_only(65.0, 0.05), 2.7, "refused trajectory")  # 60 deg in 50 ms

@@ -18,6 +18,7 @@ import numpy as np
 
 from .errors import InvariantError
 from .paths import arm_data_path
+from .published import Identification, Results
 from .strict_yaml import load_dataclass, read_yaml
 
 #: Relative tolerance of the eq. (9) identity checks. The inputs are printed to 3
@@ -244,48 +245,6 @@ class IndirectDrive:
 
 
 @dataclass(frozen=True)
-class Identification:
-    joints: tuple[str, ...]
-    open_loop_time_constant_s: tuple[float, ...]
-    max_velocity_gain_printed: tuple[float, ...]
-    feedback_time_constant_s: tuple[float, ...]
-    joint_1_theta_2_deg: tuple[float, ...]
-    table_4_theta_2_deg: float
-
-
-@dataclass(frozen=True)
-class JointValues:
-    joints: tuple[str, ...]
-    values: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class Repeatability:
-    joint_1_offset_uncompensated: float
-    joint_1_offset_compensated: float
-    joint_1_sd_compensated: float
-    joint_4_sd: float
-    joint_6_sd: float
-
-
-@dataclass(frozen=True)
-class ServoStiffness:
-    joints: tuple[str, ...]
-    link_length_m: tuple[float, ...]
-    ks_uncompensated_n_per_mm: tuple[float, ...]
-    ks_compensated_n_per_mm: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class Results:
-    damping_factor_range: tuple[float, float]
-    step_delay_time_s: JointValues
-    repeatability_deg: Repeatability
-    lag_compensator_low_frequency_gain: float
-    servo_stiffness: ServoStiffness
-
-
-@dataclass(frozen=True)
 class ArmParams:
     """Everything in config/ddarm_arm.yaml. Per-joint arrays are ordered joint_1..6."""
 
@@ -425,38 +384,3 @@ def _load(path: Path) -> ArmParams:
     params = load_dataclass(ArmParams, read_yaml(path), str(path), "arm")
     check_identities(params, str(path))
     return params
-
-
-def assumptions(path: Path | str | None = None) -> list[tuple[str, str]]:
-    """Every ASSUMPTION of the data file, as (key path, its comment text): the comment
-    block (or inline comment) that says ASSUMPTION and the key it stands on or above
-    (a block at the end of a section: the key above it)."""
-    lines = Path(path or arm_data_path()).read_text().splitlines()
-    out: list[tuple[str, str]] = []
-    stack: list[tuple[int, str]] = []  # (indent, key) of the enclosing keys
-    block: list[str] = []
-    for line in [*lines, "end:"]:
-        text = line.strip()
-        indent = len(line) - len(line.lstrip())
-        if text.startswith("#"):
-            block.append(text.lstrip("# "))
-            continue
-        if not text:
-            continue
-        body = text[2:] if text.startswith("- ") else text
-        key, _, value = body.partition(":")
-        if text.startswith("- ") and key == "name":
-            key = value.split("#")[0].strip()  # a list item: its name
-        inline = line.split(" # ", 1)[1].strip() if " # " in line else ""
-        pending = " ".join(" ".join(block).split())
-        if "ASSUMPTION" in pending and stack and (indent == 0 or indent < stack[-1][0]):
-            out.append((".".join(k for _, k in stack), pending))  # closes the section above
-            pending = ""
-        while stack and stack[-1][0] >= indent:
-            stack.pop()
-        stack.append((indent, key.strip()))
-        words = " ".join(w for w in (pending, inline) if w)
-        if "ASSUMPTION" in words and indent > 0:
-            out.append((".".join(k for _, k in stack), words))
-        block = []
-    return out

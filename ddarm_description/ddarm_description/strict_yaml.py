@@ -1,4 +1,4 @@
-"""Strict loading of YAML into frozen dataclasses.
+"""Strict loading of YAML into frozen dataclasses, and the ASSUMPTION comments of a file.
 
 An unknown key, a missing key or a value of the wrong type is a ``ConfigError``
 naming the file and the dotted key path. YAML is read with a ``yaml.SafeLoader`` (so a
@@ -130,3 +130,38 @@ def _convert_dataclass(cls: Any, value: Any, source: str, key: str) -> Any:
         raise
     except (ValueError, TypeError) as exc:
         raise ConfigError(source, key, str(exc)) from exc
+
+
+def assumptions(path: Path | str) -> list[tuple[str, str]]:
+    """Every ASSUMPTION of a data file, as (key path, its comment text): the comment
+    block (or inline comment) that says ASSUMPTION and the key it stands on or above
+    (a block at the end of a section: the key above it)."""
+    lines = Path(path).read_text().splitlines()
+    out: list[tuple[str, str]] = []
+    stack: list[tuple[int, str]] = []  # (indent, key) of the enclosing keys
+    block: list[str] = []
+    for line in [*lines, "end:"]:
+        text = line.strip()
+        indent = len(line) - len(line.lstrip())
+        if text.startswith("#"):
+            block.append(text.lstrip("# "))
+            continue
+        if not text:
+            continue
+        body = text[2:] if text.startswith("- ") else text
+        key, _, value = body.partition(":")
+        if text.startswith("- ") and key == "name":
+            key = value.split("#")[0].strip()  # a list item: its name
+        inline = line.split(" # ", 1)[1].strip() if " # " in line else ""
+        pending = " ".join(" ".join(block).split())
+        if "ASSUMPTION" in pending and stack and (indent == 0 or indent < stack[-1][0]):
+            out.append((".".join(k for _, k in stack), pending))  # closes the section above
+            pending = ""
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        stack.append((indent, key.strip()))
+        words = " ".join(w for w in (pending, inline) if w)
+        if "ASSUMPTION" in words and indent > 0:
+            out.append((".".join(k for _, k in stack), words))
+        block = []
+    return out

@@ -89,10 +89,10 @@ def test_loaded_data_is_frozen():
 def test_every_assumption_of_the_data_file_is_listed_with_its_key():
     """Each line that says ASSUMPTION (but the header's rule) is in exactly one listed
     entry, under a key of the file; the report's list cannot miss one."""
-    from ddarm_description.params import assumptions
     from ddarm_description.paths import arm_data_path
+    from ddarm_description.strict_yaml import assumptions
 
-    listed = assumptions()
+    listed = assumptions(arm_data_path())
     marked = [
         line.split("#", 1)[1].lstrip("# ").strip()
         for line in arm_data_path().read_text().splitlines()

@@ -58,7 +58,8 @@ def reproduce(out: Path, everything: bool = False) -> Path:
         "|---|---|---|---|---|---|",
     ]
     lines += ["| " + " | ".join(r.cells()) + " |" for r in rows]
-    from ddarm_description.params import assumptions
+    from ddarm_description.paths import arm_data_path
+    from ddarm_description.strict_yaml import assumptions
 
     lines += [
         "",
@@ -70,7 +71,7 @@ def reproduce(out: Path, everything: bool = False) -> Path:
         "| key | assumption |",
         "|---|---|",
     ]
-    lines += [f"| `{key}` | {text.replace('|', chr(92) + '|')} |" for key, text in assumptions()]
+    lines += [f"| `{key}` | {text.replace('|', chr(92) + '|')} |" for key, text in assumptions(arm_data_path())]
     lines += ["", "## Figures", ""] + [
         f"![{p.stem}]({p.name})" for p in sorted([*out.glob("*.png"), *out.glob("*.gif")])
     ]

@@ -10,8 +10,8 @@ from sensor_msgs.msg import JointState
 from ddarm_control.ticks import stamp_ns
 from ddarm_msgs.msg import ArmState, DriveState
 from ddarm_msgs.msg import Disturbance as DisturbanceMsg
+from ddarm_sim.plant.config import Measurement
 from ddarm_sim.plant.disturbance import Disturbance
-from ddarm_sim.plant.plant import Measurement
 
 
 def stamp(tick: int, period_ns: int) -> Time:

@@ -10,111 +10,29 @@ plant node, so both give the same bits.
 
 Two cores run ``step``: the compiled one (ddarm_core, C++ against Pinocchio: the
 default) and the Python one below, the readable formulation of each equation and the
-compiled core's oracle in the tests (a tick of each agrees to rounding,
-ddarm_core/test). ``PlantConfig.core`` chooses; left unset, the environment's
-``DDARM_CORE`` (``python`` or ``compiled``) does, else the compiled core. Both draw their
-noise from the same seeded Generator in the same order, so a seeded run is reproducible
-with either.
+compiled core's oracle in the tests (a tick of each agrees to rounding, ddarm_core/test).
+``PlantConfig.core`` chooses (unset: ``ddarm_core.default_core``). Both draw their noise
+from the same seeded Generator in the same order: a seeded run is reproducible with either.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 import ddarm_core
-from ddarm_core import CORES, Core, default_core
 from ddarm_description.model import Arm
 from ddarm_description.params import ArmParams
+from ddarm_sim.plant.compiled import compiled_core
+from ddarm_sim.plant.config import Measurement, PlantConfig, PlantState
 from ddarm_sim.plant.disturbance import NO_DISTURBANCE, Disturbance
 from ddarm_sim.plant.drive import DriveModel
 from ddarm_sim.plant.dynamics import ArmDynamics
 from ddarm_sim.plant.encoder import Encoders
 from ddarm_sim.plant.end_stops import end_stop_torque
 from ddarm_sim.plant.friction import coulomb_impulse, viscous_torque
-from ddarm_sim.plant.integrator import SCHEMES, Scheme
-
-
-@dataclass(frozen=True)
-class PlantConfig:
-    """How the plant is built. Defaults are the paper's arm; flags switch effects off."""
-
-    control_period_s: float = 0.001
-    substeps: int = 1
-    scheme: Scheme = "rk4"
-    payload_kg: float = 0.0
-    gravity: bool = True
-    back_emf: bool = True
-    friction: bool = True
-    end_stops: bool = True
-    #: the velocity circuit's 1/128-of-full-scale steps and dead band (5.1); False: the
-    #: true speed (clipped at full scale), for analyses that need a quantization-free loop
-    velocity_quantization: bool = True
-    inductance_h: tuple[float, ...] | None = None  # eq. (5)'s L per joint; None: neglected
-    locked_joints: tuple[str, ...] = ()  # held still (3.4's single-link tests)
-    velocity_noise_sd_rad_s: tuple[float, ...] | None = None
-    position_noise_sd_rad: tuple[float, ...] | None = None
-    torque_noise_sd_nm: tuple[float, ...] | None = None
-    seed: int | None = None
-    #: which core steps the plant: "compiled" (ddarm_core) or "python" (this module's
-    #: formulation); None: the environment's DDARM_CORE, else "compiled"
-    core: Core | None = None
-
-    def __post_init__(self) -> None:
-        if self.core is None:
-            object.__setattr__(self, "core", default_core())
-        if self.core not in CORES:
-            raise ValueError(f"core must be one of {sorted(CORES)}, got {self.core!r}")
-        if not (self.control_period_s > 0 and np.isfinite(self.control_period_s)):
-            raise ValueError(f"control_period_s must be > 0, got {self.control_period_s}")
-        if self.substeps < 1:
-            raise ValueError(f"substeps must be >= 1, got {self.substeps}")
-        if self.scheme not in SCHEMES:
-            raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
-        for name in ("inductance_h", "velocity_noise_sd_rad_s", "position_noise_sd_rad", "torque_noise_sd_nm"):
-            value = getattr(self, name)
-            if value is not None and (len(value) != 6 or min(value) < 0):
-                raise ValueError(f"{name} needs 6 values >= 0, got {value}")
-        # noise of SD 0 is no noise: one configuration, however a caller spells it (zeros
-        # from a parameters file, None from a scenario), so every path draws the same numbers
-        for name in ("velocity_noise_sd_rad_s", "position_noise_sd_rad", "torque_noise_sd_nm"):
-            value = getattr(self, name)
-            if value is not None and max(value) == 0:
-                object.__setattr__(self, name, None)
-            elif value is not None and self.seed is None:
-                raise ValueError(f"{name} needs a seed (noise is drawn from a seeded generator)")
-
-
-@dataclass(frozen=True)
-class PlantState:
-    tick: int
-    q: np.ndarray
-    v: np.ndarray
-
-
-class Measurement(NamedTuple):
-    """What the plant reports at tick k (t = k * period): sensors, truth and drives.
-
-    Every array is read-only: the plant hands out its own state without copying it.
-    """
-
-    tick: int
-    time_s: float
-    position: np.ndarray  # encoder reading (rad)
-    velocity: np.ndarray  # velocity-circuit reading (rad/s)
-    true_position: np.ndarray
-    true_velocity: np.ndarray
-    true_acceleration: np.ndarray  # mean over the last period
-    torque: np.ndarray  # motor torque applied over the last period (N m)
-    voltage: np.ndarray  # u applied over the last period (V)
-    current: np.ndarray
-    back_emf: np.ndarray
-    friction: np.ndarray  # mean friction torque over the last period (N m)
-    saturated: np.ndarray
-    at_limit: np.ndarray
-    faulted: np.ndarray
+from ddarm_sim.plant.integrator import SCHEMES
 
 
 class _Last(NamedTuple):
@@ -142,11 +60,12 @@ class Plant:
     def __init__(
         self,
         params: Arm | ArmParams,
-        config: PlantConfig = PlantConfig(),
+        config: PlantConfig | None = None,
         q0: np.ndarray | None = None,
         v0: np.ndarray | None = None,
     ) -> None:
-        self.config = config
+        """``config`` None: the paper's arm (``PlantConfig()``, its core the run's default)."""
+        config = self.config = config if config is not None else PlantConfig()
         self.dynamics = ArmDynamics(params, payload_kg=config.payload_kg, gravity=config.gravity)
         params = self.params = self.dynamics.params
         self.drive = DriveModel(
@@ -212,7 +131,7 @@ class Plant:
         )
         _freeze(self._last.back_emf)
         if self._compiled:
-            self._core = _compiled_core(self, *self._reading_noise())
+            self._core = compiled_core(self, *self._reading_noise())
             self._measurement = self._compiled_measurement(0)
 
     # -- the compiled core -----------------------------------------------------------------
@@ -474,36 +393,6 @@ class Plant:
         """Kinetic plus potential energy of the present state (J)."""
         s = self.state
         return self.dynamics.kinetic_energy(s.q, s.v) + self.dynamics.potential_energy(s.q)
-
-
-def _compiled_core(plant: Plant, position_noise: np.ndarray | None, velocity_noise: np.ndarray | None):
-    """The compiled core of a plant, given the numbers the Python formulation derived (it
-    derives none of its own) and the model itself (Pinocchio's archive of it)."""
-    drive, enc, cfg = plant.drive, plant.encoders, plant.config
-    spec = ddarm_core.PlantSpec()
-    spec.rk4 = cfg.scheme == "rk4"
-    spec.substeps = cfg.substeps
-    spec.friction_arc = plant._friction_arc
-    spec.kstar, spec.c, spec.u_limit, spec.tau_limit = drive.kstar, drive.c, drive.u_limit, drive.tau_limit
-    spec.joint_of_motor = [int(j) for j in drive._joint_of_motor]
-    spec.kt, spec.ka, spec.r, spec.l, spec.emf_kt = drive._kt, drive._ka, drive._r, drive._l, drive._emf_kt
-    spec.emf_kt_first = drive._emf_kt_first
-    spec.electrical_state = bool(drive.electrical_state)
-    spec.b, spec.free_fc = plant._b, plant._free_fc
-    spec.upper, spec.lower, spec.k_stop, spec.b_stop = plant._upper, plant._lower, plant._k_stop, plant._b_stop
-    spec.end_stops, spec.coulomb, spec.free_joints = cfg.end_stops, plant._coulomb, plant._free
-    spec.position_step, spec.velocity_quantum = enc.position_step, enc.velocity_quantum
-    spec.levels, spec.full_scale, spec.quantize_velocity = enc.levels, enc.full_scale, enc.quantize_velocity
-    s = plant.state
-    return ddarm_core.PlantCore(
-        plant.dynamics.model.saveToString(),
-        spec,
-        s.q,
-        s.v,
-        drive.motor_current,
-        position_noise,
-        velocity_noise,
-    )
 
 
 def _opt(values: tuple[float, ...] | None) -> np.ndarray | None:

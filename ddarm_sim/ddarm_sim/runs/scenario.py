@@ -22,12 +22,12 @@ from ddarm_control.controller import ControllerSpec
 from ddarm_control.feedforward import Components, Feedforward
 from ddarm_control.trajectories.reference import ReferenceSpec, SegmentSpec  # noqa: F401 (SegmentSpec: a scenario's type)
 from ddarm_control.trajectories.validation import ReferenceCheck
+from ddarm_core import CORES
 from ddarm_description.errors import ConfigError
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
 from ddarm_sim.analysis.tape import BYTES_PER_ROW
-from ddarm_sim.plant.plant import CORES
 
 
 @dataclass(frozen=True)
