@@ -16,7 +16,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate

@@ -115,7 +115,7 @@ def test_set_changes_a_run_and_its_directory_keeps_the_scenario_as_run(tmp_path)
     is tested with a fault timeout no loaded machine reaches: tests/test_runs.py.)"""
     import numpy as np
 
-    from ddarm_sim.analysis.report import bag_to_tape
+    from ddarm_sim.analysis.bag_tape import bag_to_tape
     from ddarm_sim.analysis.tape import Tape
 
     changes = ["--set", "duration_s=0.4", "--set", "reference[0].amplitude_deg=5"]

@@ -13,6 +13,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("ddarm_description", "ddarm_control", "ddarm_sim")
 MAX_MODULES_PER_FOLDER = 10
+#: a module longer than this holds more than one job: split it by job
+MAX_MODULE_LINES = 400
 
 
 def modules() -> dict[str, Path]:
@@ -27,11 +29,25 @@ def modules() -> dict[str, Path]:
     return out
 
 
+def _type_checking_blocks(tree: ast.AST) -> set[int]:
+    """The ids of the nodes under ``if TYPE_CHECKING:`` (imports for annotations only)."""
+    ids = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", "")) == "TYPE_CHECKING":
+            ids |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return ids
+
+
 def imports_of(path: Path, name: str, known: dict[str, Path]) -> set[str]:
-    """The project modules a file imports (anywhere in it, functions included)."""
+    """The project modules a file imports (anywhere in it, functions included; not the
+    annotations-only imports under ``if TYPE_CHECKING:``, which never run)."""
     is_pkg = path.name == "__init__.py"
     found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    tree = ast.parse(path.read_text())
+    typing_only = _type_checking_blocks(tree)
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.Import):
             targets = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -130,6 +146,13 @@ def test_no_crowded_folder():
         ]:
             n = len([f for f in folder.glob("*.py") if f.name != "__init__.py"])
             assert n <= MAX_MODULES_PER_FOLDER, f"{folder.relative_to(ROOT)} holds {n} modules"
+
+
+def test_no_module_over_max_module_lines():
+    """Each module of the packages (ddarm_core's Python too) holds one job."""
+    files = [*modules().values(), *(ROOT / "ddarm_core" / "ddarm_core").glob("*.py")]
+    long = {str(f.relative_to(ROOT)): n for f in files if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert len(files) > 80 and not long, f"over {MAX_MODULE_LINES} lines: {long}"
 
 
 #: import name -> package.xml key, for the third-party modules the code imports

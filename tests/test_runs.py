@@ -14,7 +14,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from ddarm_control.graph import announce
-from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.recording import bag as bagmod
 from ddarm_sim.recording.recover import recover
 from ddarm_sim.recording.writer import BagWriter

@@ -17,7 +17,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ddarm_control.controller import ControllerSpec, servo_config
 from ddarm_description.params import load_arm_params
-from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.recording.bag import read_messages
 
 pytestmark = pytest.mark.ros

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddarm_sim.analysis.report import bag_to_tape
+from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.analysis.tape import FIELDS
 from ddarm_sim.recording.bag import read_messages
 from ddarm_sim.runs.launch import Launcher

@@ -53,7 +53,7 @@ def assert_same_bits(bag: Path, scenario: str | Path, fields: tuple[str, ...] = 
     (np.array_equal; the tape's NaN rows at the same places)."""
     import numpy as np
 
-    from ddarm_sim.analysis.report import bag_to_tape
+    from ddarm_sim.analysis.bag_tape import bag_to_tape
     from ddarm_sim.runs.scenario import find_scenario, load_scenario
     from ddarm_sim.runs.simulate import simulate
 

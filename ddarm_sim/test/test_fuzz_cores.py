@@ -27,7 +27,8 @@ from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
 from ddarm_sim.recording.bag import BagFile, read_messages
 from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.writer import BagWriter
-from ddarm_sim.runs.scenario import apply_overrides, load_scenario, scenario_dir
+from ddarm_sim.runs.overrides import apply_overrides
+from ddarm_sim.runs.scenario import load_scenario, scenario_dir
 
 pytestmark = pytest.mark.fuzz
 PARAMS = load_arm_params()

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ddarm_description.errors import ConfigError
-from ddarm_sim.runs.scenario import apply_overrides, find_scenario, load_scenario
+from ddarm_sim.runs.overrides import apply_overrides
+from ddarm_sim.runs.scenario import find_scenario, load_scenario
 
 BASE = {"name": "x", "duration_s": 1.0, "reference": [{"type": "step", "joint": "joint_4", "amplitude_deg": 10.0}]}
 

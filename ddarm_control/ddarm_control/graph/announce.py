@@ -68,6 +68,39 @@ def finished_values(line: str) -> dict[str, float] | None:
     return {k: float(v) for k, v in m.groupdict().items()} if m else None
 
 
+def holding_reason(
+    silent: list[str],
+    external: tuple[str, ...],
+    subscribers: int,
+    min_subscribers: int,
+    recorder_ready: bool,
+    command_topic: Callable[[str], str],
+) -> str:
+    """What the plant holds tick 0 for, in words: the joints with no command yet (an
+    external one with what its controller must do), the subscribers of /joint_states
+    still missing, the recorder."""
+    parts = []
+    if silent:
+        parts.append(
+            "no command yet from "
+            + ", ".join(
+                name
+                + (
+                    " (external: its controller must subscribe to /joint_states "
+                    f"and publish ddarm_msgs/JointCommand on {command_topic(name)})"
+                    if name in external
+                    else ""
+                )
+                for name in silent
+            )
+        )
+    if subscribers < min_subscribers:
+        parts.append(f"{subscribers} of {min_subscribers} subscribers of /joint_states")
+    if not recorder_ready:
+        parts.append("the recorder has not yet received every per-tick topic")
+    return "; ".join(parts) or "nothing"
+
+
 def progress_line(time_s: float) -> str:
     return f"{PROGRESS} {time_s:.3f} s simulated"
 

@@ -15,7 +15,8 @@ from ddarm_sim.cli.progress import check_progress, done_line, progress_bar
 
 def cmd_launch(args) -> int:
     from ddarm_sim.runs.launch import Launcher
-    from ddarm_sim.runs.scenario import find_scenario, load_scenario, write_effective_scenario
+    from ddarm_sim.runs.overrides import write_effective_scenario
+    from ddarm_sim.runs.scenario import find_scenario, load_scenario
 
     path = find_scenario(args.scenario)
     external = joint_list(getattr(args, "external", None))
@@ -78,13 +79,8 @@ def cmd_simulate(args) -> int:
     from ddarm_sim.analysis.report import write_report
     from ddarm_sim.analysis.run_header import header_lines
     from ddarm_sim.analysis.tape import BYTES_PER_ROW, HEAD_ROWS, StreamedTape, Tape, TapeStream
-    from ddarm_sim.runs.scenario import (
-        check_room,
-        find_scenario,
-        free_disk_bytes,
-        load_scenario,
-        write_effective_scenario,
-    )
+    from ddarm_sim.runs.overrides import write_effective_scenario
+    from ddarm_sim.runs.scenario import check_room, find_scenario, free_disk_bytes, load_scenario
     from ddarm_sim.runs.simulate import simulate
 
     def room(s, source: str) -> None:  # a long run's tape goes to disk as it runs

@@ -10,7 +10,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ddarm_sim.analysis.report import bag_to_tape, write_report
+from ddarm_sim.analysis.bag_tape import bag_to_tape
+from ddarm_sim.analysis.report import write_report
 from ddarm_sim.analysis.tape import Tape
 from ddarm_sim.recording.tick_coverage import MISSING
 from ddarm_sim.runs.launch import Launcher

@@ -10,10 +10,13 @@ from typing import get_args
 
 from ddarm_control.graph.parameters import Param
 from ddarm_control.graph.topics import JOINTS, RECORDER_PROGRESS
+from ddarm_control.ticks import TickClock
 from ddarm_core import CORES
 from ddarm_description.indirect_drive import ARMS
+from ddarm_sim.plant.config import PlantConfig
+from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.integrator import Scheme
-from ddarm_sim.stepping.driver import PlantMode
+from ddarm_sim.stepping.driver import PlantMode, Timing
 
 # -- plant_node ----------------------------------------------------------------
 PLANT_PARAMETERS = [
@@ -240,3 +243,58 @@ CONTAINER_PARAMETERS = [
         read_only=True,
     ),
 ]
+
+
+# -- the plant's parameters as its objects ----------------------------------------------
+def plant_config(p: dict, period_s: float) -> PlantConfig:
+    """The ``PlantConfig`` of the plant node's parameter values ``p``."""
+    seeded = p["seed"] is not None
+    return PlantConfig(
+        control_period_s=period_s,
+        substeps=p["substeps"],
+        scheme=p["scheme"],
+        payload_kg=p["payload_kg"],
+        gravity=p["gravity"],
+        friction=p["friction"],
+        locked_joints=tuple(p["locked_joints"]),
+        seed=p["seed"] if seeded else None,
+        velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
+        torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None,
+        core=p["core"] or None,
+    )
+
+
+#: parameters that act while the node runs (the others are read-only): name -> Timing field
+LIVE_TIMING = {
+    "resend_timeout_s": "resend_s",
+    "fault_timeout_s": "fault_s",
+    "startup_timeout_s": "startup_s",
+    "command_max_age_s": "command_max_age_s",
+    "recorder_timeout_s": "recorder_s",
+}
+
+
+def plant_timing(p: dict) -> Timing:
+    """The drivers' wall-clock limits of the plant node's parameter values ``p``."""
+    return Timing(
+        p["resend_timeout_s"],
+        p["fault_timeout_s"],
+        p["startup_timeout_s"],
+        p["command_max_age_s"],
+        p["recorder_timeout_s"],
+    )
+
+
+def plant_disturbance(p: dict, clock: TickClock) -> tuple[int, Disturbance] | None:
+    """The plant node's disturbance and its first tick, if its parameters give one."""
+    if p["disturbance_start_s"] is None:
+        return None
+    return (
+        clock.ticks_in(p["disturbance_start_s"]),
+        Disturbance(
+            p["disturbance_frame"],
+            tuple(p["disturbance_point"]),
+            tuple(p["disturbance_force"]),
+            tuple(p["disturbance_torque"]),
+        ),
+    )

@@ -12,17 +12,12 @@ Publishes (every tick, stamped with simulated time t_k = k / control_rate_hz):
   /ddarm/plant/status        diagnostic_msgs/DiagnosticArray   faults, refused input, "graph
                                                        ready", progress, the closing line
                                                        (latched: transient local)
-Parameters: see PARAMETERS below (type, unit, bounds; bad updates refused).
+Parameters: PLANT_PARAMETERS (ddarm_sim/graph/node_parameters.py; bad updates refused).
 
 The rules of time (start-up, lockstep, re-sends, faults, realtime) are the pure drivers
-of ddarm_sim.stepping; this node hands them the wall-clock time and what arrived,
-and carries out what they return. Lockstep (default): the plant integrates one period
-only when all six commands stamped k have arrived; missing commands: the state is
-re-sent after ``resend_timeout_s``, then after twice the last gap (lockstep.resend_gap); after ``fault_timeout_s`` the missing joints get
-u = 0 (back-EMF braking only, eq. 8), the fault is reported, and the run goes on.
-Realtime: a wall-clock timer advances with each joint's latest command, faulting
-commands older than ``command_max_age_s``. An exception in the physics ends the run:
-status ERROR, exit status 1.
+of ddarm_sim.stepping (driver.py states them); this node hands them the wall-clock time
+and what arrived, and carries out what they return. An exception in the physics ends
+the run: status ERROR, exit status 1.
 """
 
 from __future__ import annotations
@@ -37,7 +32,7 @@ from sensor_msgs.msg import JointState
 
 from ddarm_control.graph import announce
 from ddarm_control.graph.intra_process import GraphNode
-from ddarm_control.graph.parameters import declare_parameters
+from ddarm_control.graph.parameters import StartupError, declare_parameters
 from ddarm_control.graph.run import FatalError, run_node
 from ddarm_control.graph.status import StatusReporter
 from ddarm_control.graph.topics import (
@@ -60,10 +55,10 @@ from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import ArmState, DriveState, JointCommand
 from ddarm_msgs.msg import Disturbance as DisturbanceMsg
+from ddarm_sim.graph.node_parameters import LIVE_TIMING, plant_config, plant_disturbance, plant_timing
 from ddarm_sim.graph.node_parameters import PLANT_PARAMETERS as PARAMETERS
 from ddarm_sim.nodes import conversions as conv
-from ddarm_sim.plant.disturbance import Disturbance
-from ddarm_sim.plant.plant import Measurement, Plant, PlantConfig
+from ddarm_sim.plant.plant import Measurement, Plant
 from ddarm_sim.stepping.driver import (
     Fault,
     Finished,
@@ -73,7 +68,6 @@ from ddarm_sim.stepping.driver import (
     RecorderLost,
     Resend,
     StartupFailed,
-    Timing,
 )
 from ddarm_sim.stepping.lockstep import LockstepDriver, Offer
 from ddarm_sim.stepping.realtime import RealtimeDriver, histogram_bin, histogram_percentile_ms
@@ -89,14 +83,6 @@ STALL_S = 0.2
 #: stops (s, wall; realtime: always this long, it has no barrier): the subscribers take the
 #: last messages meanwhile
 FINISH_GRACE_S = 0.5
-#: parameters that act while the node runs (the others are read-only): name -> Timing field
-LIVE_TIMING = {
-    "resend_timeout_s": "resend_s",
-    "fault_timeout_s": "fault_s",
-    "startup_timeout_s": "startup_s",
-    "command_max_age_s": "command_max_age_s",
-    "recorder_timeout_s": "recorder_s",
-}
 
 
 class PlantNode(GraphNode):
@@ -110,42 +96,13 @@ class PlantNode(GraphNode):
         self.arm = select_arm(p["arm"], load_arm_params())
         self.names = list(self.arm.joint_names)
         self.clock = TickClock.from_rate(p["control_rate_hz"])
-        seeded = p["seed"] is not None
         q0 = np.array(p["initial_position"], dtype=float)
         if q0.shape != (6,):
-            raise ValueError(f"initial_position needs 6 values, got {len(q0)}")
-        config = PlantConfig(
-            control_period_s=self.clock.period_s,
-            substeps=p["substeps"],
-            scheme=p["scheme"],
-            payload_kg=p["payload_kg"],
-            gravity=p["gravity"],
-            friction=p["friction"],
-            locked_joints=tuple(p["locked_joints"]),
-            seed=p["seed"] if seeded else None,
-            velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
-            torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None,
-            core=p["core"] or None,
-        )
+            raise StartupError(f"parameter initial_position: needs 6 values, got {len(q0)}")
+        config = plant_config(p, self.clock.period_s)
         self.plant = Plant(self.arm, config, q0)
-        self.timing = Timing(
-            p["resend_timeout_s"],
-            p["fault_timeout_s"],
-            p["startup_timeout_s"],
-            p["command_max_age_s"],
-            p["recorder_timeout_s"],
-        )
-        disturbance = None
-        if p["disturbance_start_s"] is not None:
-            disturbance = (
-                self.clock.ticks_in(p["disturbance_start_s"]),
-                Disturbance(
-                    p["disturbance_frame"],
-                    tuple(p["disturbance_point"]),
-                    tuple(p["disturbance_force"]),
-                    tuple(p["disturbance_torque"]),
-                ),
-            )
+        self.timing = plant_timing(p)
+        disturbance = plant_disturbance(p, self.clock)
         self.created_at = time.monotonic()
         self.waiting_logged_at = self.created_at
         self.last_watchdog = self.created_at
@@ -214,27 +171,14 @@ class PlantNode(GraphNode):
 
     def _waiting_for(self, silent: tuple[int, ...]) -> str:
         """What tick 0 is held for, in words (start-up messages)."""
-        parts = []
-        if silent:
-            parts.append(
-                "no command yet from "
-                + ", ".join(
-                    f"{self.names[i]}"
-                    + (
-                        " (external: its controller must subscribe to /joint_states "
-                        f"and publish ddarm_msgs/JointCommand on {command_topic(self.names[i])})"
-                        if self.names[i] in self.external
-                        else ""
-                    )
-                    for i in silent
-                )
-            )
-        count = self.pub_js.get_subscription_count()
-        if count < self.p["min_subscribers"]:
-            parts.append(f"{count} of {self.p['min_subscribers']} subscribers of /joint_states")
-        if not self.recorder_ready:
-            parts.append("the recorder has not yet received every per-tick topic")
-        return "; ".join(parts) or "nothing"
+        return announce.holding_reason(
+            [self.names[i] for i in silent],
+            self.external,
+            self.pub_js.get_subscription_count(),
+            self.p["min_subscribers"],
+            self.recorder_ready,
+            command_topic,
+        )
 
     def _readiness(self) -> Readiness:
         return Readiness(self.pub_js.get_subscription_count(), self.recorder_ready)

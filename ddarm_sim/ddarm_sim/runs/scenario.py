@@ -10,11 +10,10 @@ yaml.safe_load: they cannot construct Python objects.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
@@ -28,6 +27,7 @@ from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_description.strict_yaml import load_dataclass, read_yaml
 from ddarm_sim.analysis.tape import BYTES_PER_ROW
+from ddarm_sim.runs.overrides import apply_overrides
 
 
 @dataclass(frozen=True)
@@ -343,61 +343,3 @@ def find_scenario(name_or_path: str) -> Path:
     if candidate.is_file():
         return candidate
     raise ConfigError(name_or_path, "<file>", f"no such scenario file or shipped scenario in {scenario_dir()}")
-
-
-_OVERRIDE_KEY = re.compile(r"^[A-Za-z_]\w*(\[\d+\])?(\.[A-Za-z_]\w*(\[\d+\])?)*$")
-
-
-def apply_overrides(data: dict, overrides: list[str], source: str) -> dict:
-    """A scenario file's parsed YAML with ``key=value`` overrides applied (``ddarm launch
-    SCENARIO --set plant.seed=7``): a dotted key path (``reference[0].amplitude_deg`` for
-    a list entry), the value read as YAML. The result is checked as a file is, when it is
-    loaded: an unknown key or a wrong type is refused then, naming it."""
-    import copy
-
-    import yaml
-
-    out = copy.deepcopy(data)
-    for text in overrides:
-        key, eq, raw = text.partition("=")
-        key = key.strip()
-        if not eq or not _OVERRIDE_KEY.match(key):
-            raise ConfigError(source, "--set", f"{text!r}: expected key=value, e.g. duration_s=2.0 or plant.seed=7")
-        try:
-            value = yaml.safe_load(raw)
-        except yaml.YAMLError as exc:
-            raise ConfigError(source, f"--set {key}", f"the value {raw!r} is not YAML: {exc}") from None
-        parts = re.findall(r"([A-Za-z_]\w*)(?:\[(\d+)\])?", key)
-        node: Any = out
-        for i, (name, index) in enumerate(parts):
-            last = i == len(parts) - 1
-            if not isinstance(node, dict):
-                raise ConfigError(source, f"--set {key}", f"{name}: its parent is not a mapping")
-            if index == "":
-                if last:
-                    node[name] = value
-                else:
-                    if node.get(name) is None:
-                        node[name] = {}
-                    node = node[name]
-                continue
-            entries = node.get(name)
-            if not isinstance(entries, list) or int(index) >= len(entries):
-                n = len(entries) if isinstance(entries, list) else 0
-                raise ConfigError(source, f"--set {key}", f"{name} has {n} entries: no [{index}]")
-            if last:
-                entries[int(index)] = value
-            else:
-                node = entries[int(index)]
-    return out
-
-
-def write_effective_scenario(path: Path, overrides: list[str], target: Path) -> Path:
-    """The scenario file ``path`` with ``overrides`` applied, written to ``target`` (a run
-    directory's scenario.yaml: what the run ran; load it with ``load_scenario`` first, which
-    checks it)."""
-    import yaml
-
-    target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text(yaml.safe_dump(apply_overrides(read_yaml(path), overrides, str(path)), sort_keys=False))
-    return target
