@@ -18,8 +18,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ddarm_control.graph import conversions as cconv
 from ddarm_control.graph.topics import command_topic, event_qos, latched_qos, status_topic, tick_qos
-from ddarm_control.nodes import conversions as cconv
 from ddarm_control.trajectories.reference import Sampled
 from ddarm_msgs.msg import Disturbance, FeedforwardTorque, JointCommand, SampledTrajectory
 from ddarm_sim.nodes.conversions import stamp

@@ -202,6 +202,12 @@ def bench() -> str:
         f"| `ddarm simulate`, the Python core (`DDARM_CORE=python`) | {py['rtf']:.3g} | - | a tick "
         f"{py['tick_us']:.0f} us, of which `Plant.step` {py['plant_step_us']:.0f} us | - |",
     ]
+    out += [
+        f"| the lockstep exchange of a tick over DDS, two processes, no work: the middleware floor | "
+        f"{rows['floor_middleware']['rtf']:.3g} | - | - | - |",
+        f"| the same through the container's hand-over, one process: the in-process floor | "
+        f"{rows['floor_in_process']['rtf']:.3g} | - | - | - |",
+    ]
     layouts = (
         ("container", "every node in one process"),
         ("composed", "six servos composed, the default"),
@@ -210,7 +216,8 @@ def bench() -> str:
     for layout, what in layouts:
         r = rows[f"graph_{layout}"]
         out.append(
-            f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} | {r['target_rtf']:g} | "
+            f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} ({r['of_floor']:.2f} of its floor) | "
+            f"{r['target_rtf']:g} | "
             f"{r['p50_ms']:.2f} / {r['p99_ms']:.2f} ms | {_cpu(r['cpu_per_sim_s'])} |"
         )
     for key, what, target in (

@@ -6,12 +6,14 @@ Same scenario for every row: all six joints tracking sinusoids with full feedfor
 recorder on, 1 kHz. Rows: a bare Pinocchio loop of the arm (aba + PD, semi-implicit
 Euler: the floor); the same loop with the plant's integrator (RK4: four aba per tick,
 the like-for-like floor); the RK4 loop in C++ (the compiled floor); ``ddarm simulate``
-with the compiled core and with the Python core; the graph
+with the compiled core and with the Python core; the graph's transport floors (floors.py:
+the lockstep exchange of a tick with no work, over DDS between two processes and through
+the container's hand-over); the graph
 in each layout (every node in one process; the six servos composed in one process; one
 process per node). Median of --runs. Prints real-time factors (simulated s / wall s),
 per-tick wall time, CPU per simulated second per process, messages per tick, re-sends
 and whether every tick is in the bag; ``--json FILE`` writes the same rows
-(``floor_euler``, ``floor_rk4``, ``simulate``, ``graph_container``, ``graph_composed``,
+(``floor_euler``, ``floor_rk4``, ``simulate``, ``floor_middleware``, ``floor_in_process``, ``graph_container``, ``graph_composed``,
 ``graph_separate``, ``graph_realtime``) to compare runs; the table of tests/bench/README.md
 is made from them (``make doc-bench-table``). The last row runs the plant on the
 wall clock (``--realtime``): its tick period and how fresh the servos' commands are.
@@ -288,6 +290,19 @@ def main() -> None:
             f"Plant.step {py_step_us:.0f} us",
             flush=True,
         )
+        from floors import in_process_floor, middleware_floor  # tests/bench/floors.py
+
+        floors = {
+            "floor_middleware": statistics.median(middleware_floor(args.seconds) for _ in range(args.runs)),
+            "floor_in_process": statistics.median(in_process_floor(args.seconds) for _ in range(args.runs)),
+        }
+        for key, value in floors.items():
+            rows[key] = {"rtf": value}
+        print(
+            f"{'lockstep exchange over DDS, no work: middleware floor':48s} {floors['floor_middleware']:8.2f} x real time"
+        )
+        print(f"{'the same in one process: in-process floor':48s} {floors['floor_in_process']:8.2f} x real time")
+        floor_of = {"container": "floor_in_process", "composed": "floor_middleware", "separate": "floor_middleware"}
         for label, layout, target in (
             ("graph, every node in one process (container)", "container", 3.0),
             ("graph, servos composed, recorder on", "composed", 1.5),
@@ -299,11 +314,13 @@ def main() -> None:
             rows[f"graph_{layout}"] = {
                 **{k: v for k, v in r.items() if k != "fewest_per_tick_topic"},
                 "of_simulate": r["rtf"] / core,
+                "of_floor": r["rtf"] / floors[floor_of[layout]],
                 "target_rtf": target,
                 "bag_complete": complete,
             }
             print(
-                f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / core:.3f} of simulate (target >= {target:g}x)",
+                f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / core:.3f} of simulate, "
+                f"{r['rtf'] / floors[floor_of[layout]]:.3f} of its floor (target >= {target:g}x)",
                 flush=True,
             )
             print(

@@ -1,0 +1,198 @@
+"""The graph's own floors (bench rows ``floor_middleware`` and ``floor_in_process``): the
+lockstep exchange of one tick, with no work, so each layout can be judged against what
+its transport costs.
+
+Per tick, as in the graph: one sensor_msgs/JointState of the six joints out, six
+ddarm_msgs/JointCommand back (one per joint, stamped with the state's stamp and carrying
+its tick), best effort (the per-tick QoS, ``tick_qos``); the next state goes out when all
+six commands of the tick are in. No physics, no law, no recorder.
+
+- ``middleware_floor``: two rclpy processes over DDS with the launch's Fast DDS profile
+  (``graph_env``: UDP on the loopback, no shared memory), each spinning the
+  EventsExecutor as the nodes do (``run_node``'s loop): the floor of the composed and
+  separate layouts.
+- ``in_process_floor``: two GraphNodes in one process through the container's
+  hand-over (``IntraProcess``): the floor of the container layout.
+
+Run alone: ``python tests/bench/floors.py [--seconds 5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+NAMES = [f"joint_{i}" for i in range(1, 7)]
+PERIOD_NS = 1_000_000  # 1 kHz, the graph's rate
+#: a state not answered in this long is sent again (best effort may drop a message; the
+#: plant's resend_timeout_s is the same 10 ms)
+RESEND_S = 0.01
+
+
+class _Plant:
+    """The plant's side: publish the state of tick k, advance when six commands of k are in."""
+
+    def __init__(self, node, ticks: int) -> None:
+        from sensor_msgs.msg import JointState
+
+        from ddarm_control.graph.topics import JOINT_STATES, command_topic, tick_qos
+        from ddarm_msgs.msg import JointCommand
+
+        self.ticks, self.tick, self.have = ticks, 0, set()
+        self.msg = JointState(name=NAMES, position=[0.0] * 6, velocity=[0.0] * 6, effort=[0.0] * 6)
+        self.pub = node.create_publisher(JointState, JOINT_STATES, tick_qos("best_effort"))
+        for i, name in enumerate(NAMES):
+            node.create_subscription(
+                JointCommand, command_topic(name), lambda m, i=i: self.on_command(i, m), tick_qos()
+            )
+        self.sent_at = 0.0
+        self.started_at: float | None = None
+
+    def send(self) -> None:
+        self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(self.tick * PERIOD_NS, 1_000_000_000)
+        self.pub.publish(self.msg)
+        self.sent_at = time.monotonic()
+
+    def on_command(self, i: int, msg) -> None:
+        if msg.tick != self.tick or i in self.have:
+            return
+        self.have.add(i)
+        if len(self.have) == 6:
+            if self.started_at is None:
+                self.started_at = time.monotonic()  # from the first answered tick: discovery is not counted
+            self.tick += 1
+            self.have.clear()
+            if self.tick <= self.ticks:
+                self.send()
+
+    @property
+    def done(self) -> bool:
+        return self.tick > self.ticks
+
+
+class _Servos:
+    """The servos' side: answer each state with six commands stamped for its tick."""
+
+    def __init__(self, node) -> None:
+        from sensor_msgs.msg import JointState
+
+        from ddarm_control.graph.topics import JOINT_STATES, command_topic, tick_qos
+        from ddarm_msgs.msg import JointCommand
+
+        self.pubs = [node.create_publisher(JointCommand, command_topic(n), tick_qos()) for n in NAMES]
+        self.cmds = [JointCommand(joint_name=n) for n in NAMES]
+        node.create_subscription(JointState, JOINT_STATES, self.on_state, tick_qos("best_effort"))
+
+    def on_state(self, msg) -> None:
+        stamp = msg.header.stamp
+        tick = (stamp.sec * 1_000_000_000 + stamp.nanosec) // PERIOD_NS
+        for pub, cmd in zip(self.pubs, self.cmds):
+            cmd.header.stamp, cmd.tick, cmd.voltage = stamp, tick, 0.0
+            pub.publish(cmd)
+
+
+def _spin(nodes, until, between=None) -> None:
+    """run_node's loop: the EventsExecutor, spin_once, ``between`` first."""
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=nodes[0].context)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while not until():
+            busy = between() if between is not None else False
+            executor.spin_once(timeout_sec=0.0 if busy else 0.001)
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown()
+
+
+def middleware_floor(seconds: float) -> float:
+    """Simulated s per wall s of the lockstep exchange between two processes over DDS."""
+    import rclpy
+
+    from ddarm_sim.runs.processes import graph_env, participant_env, pick_domain_id
+
+    env = graph_env(pick_domain_id())
+    servos = subprocess.Popen([sys.executable, __file__, "--servos"], env=env)
+    try:
+        context = rclpy.Context()
+        with participant_env(env):
+            rclpy.init(args=[], context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+        node = rclpy.create_node("floor_plant", context=context, enable_rosout=False)
+        plant = _Plant(node, round(seconds * 1e9 / PERIOD_NS))
+
+        def resend() -> bool:
+            if time.monotonic() - plant.sent_at > RESEND_S:
+                plant.send()
+            return False
+
+        _spin([node], lambda: plant.done, resend)
+        wall = time.monotonic() - plant.started_at
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        return seconds / wall
+    finally:
+        servos.terminate()
+        servos.wait(10)
+
+
+def _serve_forever() -> None:
+    """The servos' process of ``middleware_floor`` (until SIGTERM)."""
+    import signal
+
+    import rclpy
+
+    rclpy.init(args=[])
+    node = rclpy.create_node("floor_servos", enable_rosout=False)
+    _Servos(node)
+    stop = []
+    signal.signal(signal.SIGTERM, lambda n, f: stop.append(n))
+    _spin([node], lambda: bool(stop))
+
+
+def in_process_floor(seconds: float) -> float:
+    """Simulated s per wall s of the lockstep exchange through the container's hand-over."""
+    import rclpy
+
+    from ddarm_control.graph.intra_process import GraphNode, IntraProcess, install
+    from ddarm_sim.runs.processes import graph_env, participant_env, pick_domain_id
+
+    env = graph_env(pick_domain_id())
+    context = rclpy.Context()
+    with participant_env(env):
+        rclpy.init(args=[], context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+    bus = IntraProcess()
+    install(bus)
+    try:
+        plant_node = GraphNode("floor_plant", context=context, enable_rosout=False)
+        servos_node = GraphNode("floor_servos", context=context, enable_rosout=False)
+        plant = _Plant(plant_node, round(seconds * 1e9 / PERIOD_NS))
+        _Servos(servos_node)
+    finally:
+        install(None)
+    bus.connect()
+    plant.send()
+    _spin([plant_node, servos_node], lambda: plant.done, lambda: bus.drain(0.02))
+    wall = time.monotonic() - plant.started_at
+    for node in (plant_node, servos_node):
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return seconds / wall
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=5.0)
+    ap.add_argument("--servos", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.servos:
+        _serve_forever()
+        sys.exit(0)
+    print(f"pid {os.getpid()}")
+    print(f"middleware floor  {middleware_floor(args.seconds):8.2f} x real time")
+    print(f"in-process floor  {in_process_floor(args.seconds):8.2f} x real time")
