@@ -40,8 +40,8 @@ build: $(STAMP_BUILD)
 $(STAMP_BUILD): $(STAMP_VENV) $(PKG_SOURCES)
 	$(ENV)
 	cd ros2_ws
-	# ros2_ws/compat/tf2_msgs only where no tf2_msgs is installed (a real Jazzy has its own)
-	compat=$$(python tools/missing_packages.py tf2_msgs | sed 's#^#compat/#')
+	# ros2_ws/compat/{tf2_msgs,control_msgs} only where missing (a real Jazzy has its own)
+	compat=$$(python tools/missing_packages.py tf2_msgs control_msgs | sed 's#^#compat/#')
 	colcon --log-base log build --symlink-install --base-paths src $$compat --event-handlers console_cohesion- status- \
 	  --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$$VIRTUAL_ENV/bin/python"
 	cd $(CURDIR)

@@ -175,6 +175,7 @@ THIRD_PARTY = {
     "rosgraph_msgs": "rosgraph_msgs",
     "builtin_interfaces": "builtin_interfaces",
     "rcl_interfaces": "rcl_interfaces",
+    "control_msgs": "control_msgs",
     "ddarm_description": "ddarm_description",
     "ddarm_control": "ddarm_control",
 }

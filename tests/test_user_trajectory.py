@@ -9,20 +9,18 @@ import sys
 
 import numpy as np
 import pytest
-import yaml
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticArray
-from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ddarm_control.controller import ControllerSpec, servo_config
 from ddarm_description.params import load_arm_params
 from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.testing import HOLD_Q0_DEG, launch_hold
 
 pytestmark = pytest.mark.ros
 PARAMS = load_arm_params()
-Q0_DEG = [0.0, 45.0, 0.0, 0.0, 0.0, 0.0]
+Q0_DEG = list(HOLD_Q0_DEG)
 
 
 def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
@@ -36,44 +34,6 @@ def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
             JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=int(sec), nanosec=int(round(frac * 1e9))))
         ],
     )
-
-
-def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str):
-    """``ddarm launch`` of the arm held at Q0_DEG for ``duration_s`` (full feedforward),
-    to send trajectories to: (the launch, its run directory, the /clock, the trajectory
-    node's statuses, a publisher of /ddarm/joint_trajectory)."""
-    scenario = tmp_path / "hold.yaml"
-    scenario.write_text(
-        yaml.safe_dump(
-            {
-                "name": "hold",
-                "description": "hold, for user trajectories",
-                "duration_s": duration_s,
-                "initial_position_deg": Q0_DEG,
-                "feedforward": {"components": "full"},
-            }
-        )
-    )
-    run = tmp_path / "run"
-    argv = [
-        sys.executable,
-        "-m",
-        "ddarm_sim.cli",
-        "launch",
-        str(scenario),
-        "--run-dir",
-        str(run),
-        *options,
-        "--domain-id",
-        str(ros_domain.domain_id),
-        "--quiet",
-    ]
-    launch = ros_domain.start_argv(argv, "launch")
-    probe = ros_domain.probe
-    clock = probe.subscribe(Clock, "/clock")
-    status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
-    pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
-    return launch, run, clock, status, pub
 
 
 def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):

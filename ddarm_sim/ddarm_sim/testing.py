@@ -246,3 +246,52 @@ try:
                     print(f"--- {proc.name} exited {proc.proc.returncode}; log:\n{proc.log()[-3000:]}")
 except ImportError:  # pytest is only needed for the fixture
     pass
+
+
+#: where ``launch_hold`` holds the arm: the shoulder at 45 deg, loaded by gravity
+HOLD_Q0_DEG = (0.0, 45.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str, q0_deg=HOLD_Q0_DEG):
+    """``ddarm launch`` of the arm held at ``q0_deg`` for ``duration_s`` (full feedforward),
+    to send trajectories to: (the launch, its run directory, the /clock, the trajectory
+    node's statuses, a publisher of /ddarm/joint_trajectory)."""
+    import sys
+
+    import yaml
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+    from trajectory_msgs.msg import JointTrajectory
+
+    scenario = tmp_path / "hold.yaml"
+    scenario.write_text(
+        yaml.safe_dump(
+            {
+                "name": "hold",
+                "description": "hold, for user trajectories",
+                "duration_s": duration_s,
+                "initial_position_deg": list(q0_deg),
+                "feedforward": {"components": "full"},
+            }
+        )
+    )
+    run = tmp_path / "run"
+    argv = [
+        sys.executable,
+        "-m",
+        "ddarm_sim.cli",
+        "launch",
+        str(scenario),
+        "--run-dir",
+        str(run),
+        *options,
+        "--domain-id",
+        str(ros_domain.domain_id),
+        "--quiet",
+    ]
+    launch = ros_domain.start_argv(argv, "launch")
+    probe = ros_domain.probe
+    clock = probe.subscribe(Clock, "/clock")
+    status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
+    pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
+    return launch, run, clock, status, pub

@@ -92,9 +92,39 @@ def joint_trajectory_points(msg: JointTrajectory) -> tuple[list[str], list[float
     return list(msg.joint_names), times, points
 
 
+#: the parts of an action's or a service's type name (``Fjt_SendGoal_Request``) and where
+#: rosidl's Python puts each (``Fjt.Impl.SendGoalService.Request``)
+_INTERFACE_PARTS = {
+    "Goal": ("Goal",),
+    "Result": ("Result",),
+    "Feedback": ("Feedback",),
+    "FeedbackMessage": ("Impl", "FeedbackMessage"),
+    "SendGoal_Request": ("Impl", "SendGoalService", "Request"),
+    "SendGoal_Response": ("Impl", "SendGoalService", "Response"),
+    "SendGoal_Event": ("Impl", "SendGoalService", "Event"),
+    "GetResult_Request": ("Impl", "GetResultService", "Request"),
+    "GetResult_Response": ("Impl", "GetResultService", "Response"),
+    "GetResult_Event": ("Impl", "GetResultService", "Event"),
+    "Request": ("Request",),
+    "Response": ("Response",),
+    "Event": ("Event",),
+}
+
+
 def get_message(type_name: str):
-    """The Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not on PyPI)."""
+    """The Python class of ``pkg/msg/Type``, and of the messages inside an action or a
+    service (``pkg/action/Name_FeedbackMessage``, ``pkg/srv/Name_Request``: the types of
+    an action's topics); rosidl_runtime_py, which does this, is not on PyPI."""
     import importlib
 
     pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    module = importlib.import_module(f"{pkg}.{kind}")
+    if kind == "msg" or hasattr(module, name):
+        return getattr(module, name)
+    for suffix, path in _INTERFACE_PARTS.items():
+        if name.endswith("_" + suffix):
+            obj = getattr(module, name[: -len(suffix) - 1])
+            for attr in path:
+                obj = getattr(obj, attr)
+            return obj
+    raise AttributeError(f"no message type {type_name}")

@@ -158,4 +158,29 @@ TRAJECTORY_PARAMETERS = [
         1.0,
         read_only=True,
     ),
+    Param(
+        "controller_name",
+        "arm_controller",
+        "the FollowJointTrajectory action server is /<controller_name>/follow_joint_trajectory "
+        "(joint_trajectory_controller's name in MoveIt's configs; empty: no action server)",
+        read_only=True,
+    ),
+    # ASSUMPTION: 1 s of simulated time to settle after a goal's last point when the goal
+    # gives no goal_time_tolerance (the JTC's 0 would wait for ever): joint 1, the slowest,
+    # settles in about 1 s after a step (the Fig. 9 rows of the experiments README)
+    Param("goal_time_s", 1.0, "a goal's default goal_time_tolerance", "s", 0.001, 3600.0, read_only=True),
+    # the JTC's default stopped_velocity_tolerance
+    Param(
+        "stopped_velocity_tolerance",
+        0.01,
+        "a goal succeeds only when every joint is slower than this",
+        "rad/s",
+        0.0,
+        100.0,
+        read_only=True,
+    ),
+    # the JTC's action_monitor_rate, 20 Hz, on simulated time
+    Param(
+        "feedback_period_s", 0.05, "a goal's feedback every this much simulated time", "s", 0.001, 60.0, read_only=True
+    ),
 ]

@@ -26,6 +26,7 @@ import dataclasses
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from rosgraph_msgs.msg import Clock
@@ -35,6 +36,7 @@ from ddarm_control.graph.node_parameters import TRAJECTORY_PARAMETERS as PARAMET
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 
+from ..controller import ControllerSpec, servo_config
 from ..feedforward import Feedforward
 from ..graph import conversions as conv
 from ..graph.intra_process import GraphNode
@@ -50,6 +52,7 @@ from ..trajectories.reference import (
     load_reference_spec,
     window_overlap,
 )
+from ..trajectories.tolerances import default_goal_tolerance
 from ..trajectories.validation import check_reference, oversized_trajectory, validate_points
 from ..trajectories.waypoints import departure, fence, joined, resumed, warm_up
 
@@ -62,6 +65,15 @@ class Source:
     reference_id: int
     sample: Callable[[int, int], Sampled]
     schedule: WindowSchedule
+
+
+class Accepted(NamedTuple):
+    """A trajectory taken as the reference ``reference_id``: it departs at ``start_tick``
+    and ends at ``end_tick``, where its last point holds."""
+
+    reference_id: int
+    start_tick: int
+    end_tick: int
 
 
 class TrajectoryNode(GraphNode):
@@ -92,6 +104,23 @@ class TrajectoryNode(GraphNode):
         self.feedforward = Feedforward(self.arm, "full")  # the torques a reference needs
         warm_up()  # a user's first trajectory then takes no longer than the next
         self.accepting = False  # a /clock taken by _check_joined_in_time moves the tick only
+        self.action = None
+        if p["controller_name"]:
+            from .trajectory_action import TrajectoryAction
+
+            servos = [servo_config(self.arm, ControllerSpec(), j, np.zeros(6)) for j in self.names]
+            tolerance = default_goal_tolerance(
+                self.arm.coulomb_friction, [c.kstar for c in servos], [c.kp for c in servos], self.arm.encoder_step
+            )
+            self.action = TrajectoryAction(
+                self,
+                p["controller_name"],
+                p["goal_time_s"],
+                p["stopped_velocity_tolerance"],
+                tolerance,
+                p["feedback_period_s"],
+                p["clock_poll_period_s"],
+            )
         if p["scenario"]:
             spec = load_reference_spec(p["scenario"])
             reference, last = spec.reference_object(self.arm), spec.num_ticks
@@ -178,7 +207,7 @@ class TrajectoryNode(GraphNode):
         """Without a running plant (no /clock), take the trajectory from the last tick known."""
         self._take_pending()
 
-    def accept(self, msg: JointTrajectory) -> None:
+    def accept(self, msg: JointTrajectory, source: str = "trajectory") -> Accepted | list[str]:
         """A user's trajectory as the reference from ``lead_ticks`` after the current tick.
 
         The arm must never join it part-way: first a fence goes out (the current
@@ -187,12 +216,13 @@ class TrajectoryNode(GraphNode):
         lockstep) instead of running on. The new reference then begins now with the same
         samples as the current one up to the start tick (a servo that takes it early sees
         no jump) and departs from it at the start tick. Refused after the fence, the
-        current reference goes out again from now on."""
+        current reference goes out again from now on. Returns what was accepted, or the
+        reasons of the refusal (said on the status, as from ``source``)."""
         names, times, points = conv.joint_trajectory_points(msg)
         traj, reasons = validate_points(names, times, points, self.arm, self.feedforward.torque)
         if traj is None:
-            self._refuse(reasons)
-            return
+            self._refuse(reasons, source)
+            return reasons
         now = self.tick
         start = now + self.p["lead_ticks"]
         src = self.source
@@ -205,15 +235,17 @@ class TrajectoryNode(GraphNode):
         reasons = check_reference(t, ref.position, ref.velocity, ref.acceleration, self.arm, self.feedforward.torques)
         if reasons:
             self.pub.publish(conv.sampled_to_msg(resumed(src.sample, src.schedule, now), self.names, src.reference_id))
-            self._refuse(reasons)
-            return
+            self._refuse(reasons, source)
+            return reasons
         whole = joined(guard, ref)
-        self.start(now, start + ref.num_samples - 1, whole.window)
+        end = start + ref.num_samples - 1
+        self.start(now, end, whole.window)
         self.status.report(
             StatusReporter.OK,
-            f"accepted trajectory of {len(traj.times_s)} points from tick {start} as reference {self.reference_id}",
+            f"accepted {source} of {len(traj.times_s)} points from tick {start} as reference {self.reference_id}",
         )
         self._check_joined_in_time(start)
+        return Accepted(self.reference_id, start, end)
 
     def _check_joined_in_time(self, start: int) -> None:
         """Say so when the graph had already passed the start tick (its /clock, taken now):
@@ -236,11 +268,9 @@ class TrajectoryNode(GraphNode):
             )
         self.send_due()
 
-    def _refuse(self, reasons: list[str]) -> None:
+    def _refuse(self, reasons: list[str], source: str = "trajectory") -> None:
         self.status.count("refused_trajectories")
-        self.status.report(
-            StatusReporter.WARN, "refused trajectory: " + "; ".join(reasons), reasons=" | ".join(reasons)
-        )
+        self.status.report(StatusReporter.WARN, f"refused {source}: " + "; ".join(reasons), reasons=" | ".join(reasons))
 
 
 def main(args=None) -> int:

@@ -128,6 +128,7 @@ class RecorderNode(GraphNode):
                 raise ValueError(f"topic spec {name}:{type_name}: not a message type ({exc!r})") from exc
         self.bag = BagWriter(Path(p["output"]), split_s=p["max_file_duration_s"])
         self.subscribed: dict[str, str] = {}
+        self.unrecordable: set[str] = set()  # topics whose type this machine cannot load
         self.stamped: dict[str, bool] = {}  # topic -> its type starts with a stamp
         self.raw_subscriptions: list = []  # (topic, Subscription), taken by spin_recorder
         self.sim_ns: int | None = 0 if p["sim_time"] else None
@@ -217,9 +218,20 @@ class RecorderNode(GraphNode):
             self.next_discovery = now + self.p["discovery_period_s"]
 
     def discover(self) -> None:
+        """Subscribe to the topics that appeared, but hidden ones (a name part that starts
+        with "_", e.g. an action's ``_action/feedback``: ``ros2 bag record -a`` leaves them
+        out too); a topic whose type cannot be had here (a package this machine lacks) is
+        left out, said once on the status: never a crash."""
         for name, types in self.get_topic_names_and_types():
-            if name != RECORDER_PROGRESS and name not in self.subscribed and types:
-                self._subscribe(name, types[0])
+            hidden = any(part.startswith("_") for part in name.split("/"))
+            if hidden or name == RECORDER_PROGRESS or name in self.subscribed or name in self.unrecordable:
+                continue
+            if types:
+                try:
+                    self._subscribe(name, types[0])
+                except Exception as exc:  # an unknown type, a type rclpy cannot subscribe to
+                    self.unrecordable.add(name)
+                    self.status.report(self.status.WARN, f"not recording {name} ({types[0]}): {exc}")
 
     def _register(self, name: str) -> None:
         """The topic's channel, at its first message."""

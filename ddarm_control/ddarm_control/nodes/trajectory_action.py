@@ -1,0 +1,216 @@
+"""The trajectory node's FollowJointTrajectory action server,
+``/<controller_name>/follow_joint_trajectory`` (control_msgs, as ros2_controllers'
+joint_trajectory_controller serves it to MoveIt, rqt and scripts).
+
+A goal's trajectory goes the way of a trajectory on /ddarm/joint_trajectory (one
+validation, one interpolation, one start tick: ``TrajectoryNode.accept``); this adapter
+adds the action's semantics (trajectories/tolerances.py holds the rules):
+- every goal is accepted, then checked; one that is refused (unknown or missing joints,
+  times not increasing, NaN, too fast for the speed limit, out of range...) aborts at once
+  with INVALID_GOAL and the reasons in ``error_string`` (a rejected goal would tell the
+  client nothing: ros2_controllers#700); the arm does not move;
+- the goal is judged on simulated time, at each state of /joint_states the node takes:
+  path tolerances while the trajectory runs, goal tolerances from its last tick,
+  ``goal_time`` after it at most; feedback (desired, actual, error) every
+  ``feedback_period_s`` of simulated time;
+- a newer goal preempts the running one (INVALID_GOAL, "preempted"), the arm going on
+  from where its reference is; a cancel brings the reference to rest within its limits
+  and holds it there (CANCELED).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from control_msgs.action import FollowJointTrajectory
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..graph.topics import JOINT_STATES, tick_qos
+from ..trajectories.tolerances import GoalCheck, Tolerance, judge, merged
+
+if TYPE_CHECKING:
+    from .trajectory_node import TrajectoryNode
+
+Result = FollowJointTrajectory.Result  # the action's result type
+#: a cancelled goal's reference comes to rest this long after its start tick (s; longer
+#: when the speed limit needs it): ASSUMPTION, a few of joint 1's step delay times (5.2)
+STOP_S = 0.3
+
+
+@dataclass
+class _Goal:
+    handle: ServerGoalHandle
+    done: Future
+    check: GoalCheck
+    reference_id: int
+    next_feedback_tick: int
+
+
+class TrajectoryAction:
+    def __init__(
+        self,
+        node: TrajectoryNode,
+        controller_name: str,
+        goal_time_s: float,
+        stopped_velocity: float,
+        goal_tolerance: list[Tolerance],
+        feedback_period_s: float,
+        poll_period_s: float,
+    ) -> None:
+        self.node = node
+        self.goal_time_s, self.stopped_velocity = goal_time_s, stopped_velocity
+        self.goal_tolerance = goal_tolerance
+        self.feedback_ticks = max(1, node.clock.ticks_in(feedback_period_s))
+        self.active: _Goal | None = None
+        self.name = f"/{controller_name}/follow_joint_trajectory"
+        self.server = ActionServer(
+            node,
+            FollowJointTrajectory,
+            self.name,
+            execute_callback=self.execute,
+            goal_callback=lambda goal: GoalResponse.ACCEPT,  # checked in execute: refused with its reasons
+            cancel_callback=lambda handle: CancelResponse.ACCEPT,
+        )
+        node.create_polled_subscription(JointState, JOINT_STATES, self.on_state, tick_qos(), poll_period_s)
+
+    # -- goals ----------------------------------------------------------------------------
+    async def execute(self, handle: ServerGoalHandle) -> FollowJointTrajectory.Result:
+        goal = handle.request
+        reasons = self._unsupported(goal)
+        tolerances = None
+        if not reasons:
+            try:
+                tolerances = self._tolerances(goal)
+            except ValueError as exc:
+                reasons = [str(exc)]
+        accepted = None if reasons else self.node.accept(goal.trajectory, source="goal")
+        if accepted is None or isinstance(accepted, list):
+            reasons = reasons or list(accepted or [])
+            handle.abort()
+            self.node.status.count("refused_goals")
+            return Result(error_code=Result.INVALID_GOAL, error_string="refused goal: " + "; ".join(reasons))
+        assert tolerances is not None  # no reasons: the tolerances were read
+        path, goal_tol, goal_time = tolerances
+        if self.active is not None:
+            self._finish(
+                "aborted", Result.INVALID_GOAL, f"preempted by a newer goal (reference {accepted.reference_id})"
+            )
+        done = Future()
+        self.active = _Goal(
+            handle,
+            done,
+            GoalCheck(
+                accepted.start_tick,
+                accepted.end_tick,
+                self.node.clock.ticks_in(goal_time),
+                path,
+                goal_tol,
+                self.stopped_velocity,
+            ),
+            accepted.reference_id,
+            accepted.start_tick,
+        )
+        return await done
+
+    def _unsupported(self, goal) -> list[str]:
+        if goal.multi_dof_trajectory.points or goal.multi_dof_trajectory.joint_names:
+            return ["multi_dof_trajectory: the arm has no multi-DOF joints"]
+        if goal.component_path_tolerance or goal.component_goal_tolerance:
+            return ["component tolerances: the arm has no multi-DOF joints"]
+        return []
+
+    def _tolerances(self, goal) -> tuple[tuple[Tolerance, ...], tuple[Tolerance, ...], float]:
+        names = self.node.names
+        path = {n: Tolerance() for n in names}  # path tolerances: not checked unless given
+        goal_tol = dict(zip(names, self.goal_tolerance))
+        for given, table in ((goal.path_tolerance, path), (goal.goal_tolerance, goal_tol)):
+            for t in given:
+                if t.name not in table:
+                    raise ValueError(f"a tolerance names {t.name!r}, not a joint of the arm")
+                table[t.name] = merged(table[t.name], t.position, t.velocity, t.acceleration)
+        d = goal.goal_time_tolerance
+        goal_time = d.sec + d.nanosec * 1e-9 or self.goal_time_s
+        if not (goal_time > 0 and math.isfinite(goal_time)):
+            raise ValueError(f"goal_time_tolerance must be >= 0, got {goal_time}")
+        return tuple(path[n] for n in names), tuple(goal_tol[n] for n in names), goal_time
+
+    # -- judging, on simulated time -----------------------------------------------------
+    def on_state(self, msg: JointState, info: dict | None = None) -> None:
+        g = self.active
+        if g is None:
+            return
+        if g.handle.is_cancel_requested:
+            self._cancel()
+            return
+        stamp = msg.header.stamp
+        tick = self.node.clock.at_or_before(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        src = self.node.source
+        if src is None or src.reference_id != g.reference_id or list(msg.name) != self.node.names:
+            return
+        # the reference at the tick (after its last tick, its last sample holds)
+        ref = src.sample(min(max(tick, src.schedule.first), src.schedule.end), 1)
+        position, velocity = np.asarray(msg.position, dtype=float), np.asarray(msg.velocity, dtype=float)
+        error_p, error_v = ref.position[0] - position, ref.velocity[0] - velocity
+        if tick >= g.next_feedback_tick:
+            g.next_feedback_tick = tick + self.feedback_ticks
+            g.handle.publish_feedback(self._feedback(msg, ref, position, velocity, error_p, error_v))
+        outcome = judge(g.check, self.node.names, tick, error_p, error_v, velocity)
+        if outcome is not None:
+            kind, reason = outcome
+            code = {
+                "succeeded": Result.SUCCESSFUL,
+                "path_tolerance_violated": Result.PATH_TOLERANCE_VIOLATED,
+                "goal_tolerance_violated": Result.GOAL_TOLERANCE_VIOLATED,
+            }[kind]
+            self._finish("succeeded" if kind == "succeeded" else "aborted", code, reason)
+
+    def _feedback(self, msg, ref, position, velocity, error_p, error_v):
+        fb = FollowJointTrajectory.Feedback(joint_names=self.node.names)
+        fb.header.stamp = msg.header.stamp
+        fb.desired = JointTrajectoryPoint(positions=ref.position[0].tolist(), velocities=ref.velocity[0].tolist())
+        fb.actual = JointTrajectoryPoint(positions=position.tolist(), velocities=velocity.tolist())
+        fb.error = JointTrajectoryPoint(positions=error_p.tolist(), velocities=error_v.tolist())
+        return fb
+
+    def _finish(self, how: str, code: int, reason: str) -> None:
+        g, self.active = self.active, None
+        if g is None:
+            return
+        getattr(g.handle, "succeed" if how == "succeeded" else "abort" if how == "aborted" else "canceled")()
+        self.node.status.report(
+            self.node.status.OK if code == Result.SUCCESSFUL else self.node.status.WARN,
+            f"goal {how} (reference {g.reference_id}): {reason}",
+        )
+        g.done.set_result(Result(error_code=code, error_string=reason))
+
+    def _cancel(self) -> None:
+        """Bring the reference to rest and hold it: from its start tick, a point at the
+        uniform-deceleration distance ahead, STOP_S later (longer if the limits need it)."""
+        src, tick = self.node.source, self.node.tick
+        assert src is not None  # a goal runs on a reference
+        start = tick + self.node.p["lead_ticks"]
+        now = src.sample(min(max(start, src.schedule.first), src.schedule.end), 1)
+        for stop_s in (STOP_S, 2 * STOP_S, 4 * STOP_S, 8 * STOP_S):
+            target = now.position[0] + now.velocity[0] * stop_s / 2
+            hold = JointTrajectory(
+                joint_names=self.node.names,
+                points=[
+                    JointTrajectoryPoint(
+                        positions=target.tolist(),
+                        time_from_start=Duration(sec=int(stop_s), nanosec=round(stop_s % 1 * 1e9)),
+                    )
+                ],
+            )
+            accepted = self.node.accept(hold, source="cancel")
+            if not isinstance(accepted, list):
+                self._finish("canceled", Result.SUCCESSFUL, f"canceled: the arm holds from tick {accepted.end_tick}")
+                return
+        self._finish("canceled", Result.SUCCESSFUL, "canceled: no stop within the limits; the reference goes on")

@@ -1,0 +1,150 @@
+"""The FollowJointTrajectory action (control_msgs, as MoveIt sends it) against a launched
+graph, from another process with rclpy's ActionClient: a goal reaches SUCCESSFUL within
+its tolerances, with feedback on simulated time; goals DDArm must refuse abort at once
+with INVALID_GOAL and the reason, the arm not moving; a goal tolerance with a short
+goal_time and a path tolerance the arm cannot hold abort with their codes; a newer goal
+preempts the running one; a cancel brings the arm to rest. The interfaces are Jazzy's
+(their type hashes)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from builtin_interfaces.msg import Duration
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+from ddarm_description.params import load_arm_params
+from ddarm_sim.testing import HOLD_Q0_DEG, launch_hold
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[1]
+NAMES = list(load_arm_params().joint_names)
+ACTION = "/arm_controller/follow_joint_trajectory"
+
+#: RIHS01 hashes of control_msgs 5.x as a Jazzy-era build generated them: read from a
+#: public workspace's build of ros-controls/control_msgs (its rosidl_generator_c
+#: follow_joint_trajectory__description.c), independent of this package's build
+PUBLISHED_HASHES = {
+    "control_msgs/action/FollowJointTrajectory": "738ebcb7a2d7cfa42f9f1001cc99ce3a4383d1cfe508015d9be8485e4b1c66f6",
+    "control_msgs/action/FollowJointTrajectory_Feedback": (
+        "3fd0aaecf71725121ae1ff7f01098a5e0da581e672be18a6b2c286cb43d96b49"
+    ),
+    "control_msgs/msg/JointTolerance": "c254f9cece0f3b733017b6990fd46d1326e25242d6b8844398c97d9a88e7d648",
+    "control_msgs/msg/JointComponentTolerance": "739ea7566931944d33830fa10f1bf5e7a7fbdc3172bce7a7eaac642bd6e3ffa4",
+}
+
+
+def test_control_msgs_type_hashes_are_the_published_ones():
+    from ament_index_python.packages import get_package_share_directory
+
+    share = Path(get_package_share_directory("control_msgs"))
+    found = {}
+    for f in ("action/FollowJointTrajectory", "msg/JointTolerance", "msg/JointComponentTolerance"):
+        for entry in json.loads((share / f"{f}.json").read_text())["type_hashes"]:
+            found[entry["type_name"]] = entry["hash_string"]
+    for type_name, expected in PUBLISHED_HASHES.items():
+        assert found[type_name] == f"RIHS01_{expected}", type_name
+
+
+def goal(joint_4_deg: float, at_s: float, names=None, **fields):
+    from control_msgs.action import FollowJointTrajectory
+
+    q = [math.radians(x) for x in HOLD_Q0_DEG]
+    q[3] = math.radians(joint_4_deg)
+    names = list(names or NAMES)
+    g = FollowJointTrajectory.Goal(**fields)
+    g.trajectory.joint_names = names
+    sec, frac = divmod(at_s, 1.0)
+    g.trajectory.points = [
+        JointTrajectoryPoint(
+            positions=[q[NAMES.index(n)] if n in NAMES else 0.0 for n in names],
+            time_from_start=Duration(sec=int(sec), nanosec=round(frac * 1e9)),
+        )
+    ]
+    return g
+
+
+class Client:
+    def __init__(self, ros_domain) -> None:
+        from control_msgs.action import FollowJointTrajectory
+        from rclpy.action import ActionClient
+
+        self.probe = ros_domain.probe
+        self.client = ActionClient(self.probe.node, FollowJointTrajectory, ACTION)
+        assert self.probe.spin_until(lambda: self.client.server_is_ready(), 90)
+        self.feedback: list = []
+
+    def send(self, g):
+        future = self.client.send_goal_async(g, feedback_callback=self.feedback.append)
+        assert self.probe.spin_until(lambda: future.done(), 30)
+        handle = future.result()
+        assert handle.accepted  # every goal is accepted, then checked
+        return handle
+
+    def result(self, handle, timeout: float = 120.0):
+        future = handle.get_result_async()
+        assert self.probe.spin_until(lambda: future.done(), timeout)
+        return future.result()
+
+
+@pytest.mark.parametrize("layout", ["container"])
+def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(ros_domain, tmp_path, layout):
+    from action_msgs.msg import GoalStatus
+    from control_msgs.action import FollowJointTrajectory
+    from control_msgs.msg import JointTolerance
+
+    R = FollowJointTrajectory.Result
+    launch, run, clock, status, _ = launch_hold(ros_domain, tmp_path, 120.0, "--layout", layout)
+    client = Client(ros_domain)
+
+    # a goal within the limits: SUCCESSFUL within DDArm's default tolerances, feedback on the way
+    done = client.result(client.send(goal(10.0, 1.0)))
+    assert (done.status, done.result.error_code) == (GoalStatus.STATUS_SUCCEEDED, R.SUCCESSFUL), done.result
+    assert len(client.feedback) >= 10  # every 50 ms of simulated time over >= 1 s
+    last = client.feedback[-1].feedback
+    assert abs(last.actual.positions[3] - math.radians(10.0)) < math.radians(0.5)
+
+    # refused, each with its reason, the arm not moving (no reference accepted)
+    accepted_before = sum("accepted goal" in s.message for m in status for s in m.status)
+    bad = {
+        "unknown joint names": goal(5.0, 1.0, names=[*NAMES[:5], "joint_9"]),
+        "missing joints": goal(5.0, 1.0, names=["joint_4"]),
+        "beyond its 180 deg/s limit": goal(60.0, 0.05),
+        "NaN": goal(float("nan"), 1.0),
+        "not a joint of the arm": goal(5.0, 1.0, goal_tolerance=[JointTolerance(name="joint_9", position=0.1)]),
+    }
+    for reason, g in bad.items():
+        done = client.result(client.send(g))
+        assert done.status == GoalStatus.STATUS_ABORTED and done.result.error_code == R.INVALID_GOAL
+        assert reason in done.result.error_string, (reason, done.result.error_string)
+    assert sum("accepted goal" in s.message for m in status for s in m.status) == accepted_before
+
+    # a goal tolerance the servo cannot meet, with a short goal_time: GOAL_TOLERANCE_VIOLATED
+    tight = [JointTolerance(name="joint_4", position=1e-7)]
+    done = client.result(
+        client.send(goal(0.0, 1.0, goal_tolerance=tight, goal_time_tolerance=Duration(nanosec=20_000_000)))
+    )
+    assert done.result.error_code == R.GOAL_TOLERANCE_VIOLATED, done.result
+    assert "joint_4 position error" in done.result.error_string
+
+    # a path tolerance tighter than the servo's tracking: PATH_TOLERANCE_VIOLATED while it moves
+    done = client.result(client.send(goal(15.0, 1.0, path_tolerance=[JointTolerance(name="joint_4", position=1e-6)])))
+    assert done.result.error_code == R.PATH_TOLERANCE_VIOLATED, done.result
+
+    # a newer goal preempts the running one, which ends INVALID_GOAL; the newer one succeeds
+    first = client.send(goal(0.0, 2.0))
+    second = client.send(goal(5.0, 1.0))
+    preempted, newer = client.result(first), client.result(second)
+    assert preempted.result.error_code == R.INVALID_GOAL and "preempted" in preempted.result.error_string
+    assert newer.result.error_code == R.SUCCESSFUL, newer.result
+
+    # a cancel: CANCELED, the reference brought to rest
+    handle = client.send(goal(25.0, 3.0))
+    cancel = handle.cancel_goal_async()
+    assert client.probe.spin_until(lambda: cancel.done(), 30)
+    done = client.result(handle)
+    assert done.status == GoalStatus.STATUS_CANCELED and "holds" in done.result.error_string, done.result
+    launch.stop()
