@@ -11,9 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from ddarm_sim.runs.launch import Launcher
-from ddarm_sim.runs.processes import GraphProcess, claim_domain, graph_env
-from ddarm_sim.testing import SAME_BITS, assert_same_bits, scenario_variant
+from ddarm_sim.testing import assert_same_bits, launch_beside, scenario_variant
 
 pytestmark = pytest.mark.ros
 FLOODER = Path(__file__).with_name("graph_flooder.py")
@@ -22,21 +20,11 @@ FLOODER = Path(__file__).with_name("graph_flooder.py")
 @pytest.mark.parametrize("layout", ["composed", "container"])
 def test_ten_extra_subscribers_and_a_trajectory_flood_cost_no_tick_and_no_bit(tmp_path, layout):
     path = scenario_variant(tmp_path, "step_joint_4", "flooded", duration_s=1.0)
-    lease = claim_domain()
-    flooder = GraphProcess([sys.executable, str(FLOODER)], graph_env(lease.id), tmp_path / "flooder.log", "flooder")
-    try:
-        assert flooder.wait_for_output("graph_flooder: 10 x", timeout=60), flooder.log()
-        result = Launcher(
-            path, tmp_path / "run", layout=layout, quiet=True, domain_id=lease.id, node_params=SAME_BITS
-        ).run()
-        assert flooder.alive(), flooder.log()[-3000:]  # it flooded for the whole run
-    finally:
-        flooder.stop()
-        lease.release()
-    logs = "".join(p.read_text() for p in (tmp_path / "run" / "logs").glob("*.log"))
-    assert result.exit_code == 0, logs[-5000:]
+    result, flooder_log, logs = launch_beside(
+        tmp_path, path, layout, [sys.executable, str(FLOODER)], "graph_flooder: 10 x", "flooder"
+    )
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
-    taken = int(re.search(r"took (\d+) messages, sent (\d+)", flooder.log()).group(1))
+    taken = int(re.search(r"took (\d+) messages, sent (\d+)", flooder_log).group(1))
     assert taken > 10 * 1000  # the extra subscribers were served (ten of ~10 topics a tick)
     assert "refused trajectory" in logs  # the flood reached the trajectory node, which refused it
     assert_same_bits(result.bag, path)

@@ -13,9 +13,7 @@ from pathlib import Path
 import pytest
 
 from ddarm_sim.recording.bag import MalformedMessagesWarning, info
-from ddarm_sim.runs.launch import Launcher
-from ddarm_sim.runs.processes import GraphProcess, claim_domain, graph_env
-from ddarm_sim.testing import SAME_BITS, assert_same_bits, scenario_variant
+from ddarm_sim.testing import assert_same_bits, launch_beside, scenario_variant
 
 pytestmark = pytest.mark.ros
 FUZZER = Path(__file__).with_name("graph_fuzzer.py")
@@ -34,24 +32,14 @@ TOPICS = [
 @pytest.mark.parametrize("layout", ["composed", "container"])
 def test_malformed_messages_on_every_input_change_nothing_and_kill_nothing(tmp_path, layout):
     path = scenario_variant(tmp_path, "step_joint_4", "fuzzed", duration_s=1.5)
-    lease = claim_domain()
-    fuzzer = GraphProcess(
+    result, _, logs = launch_beside(
+        tmp_path,
+        path,
+        layout,
         [sys.executable, str(FUZZER), "--seconds", "600", "--topics", *TOPICS],
-        graph_env(lease.id),
-        tmp_path / "fuzzer.log",
+        "graph_fuzzer: publishing",
         "fuzzer",
     )
-    try:
-        assert fuzzer.wait_for_output("graph_fuzzer: publishing", timeout=60), fuzzer.log()
-        result = Launcher(
-            path, tmp_path / "run", layout=layout, quiet=True, domain_id=lease.id, node_params=SAME_BITS
-        ).run()
-        assert fuzzer.alive(), fuzzer.log()[-3000:]  # it published for the whole run
-    finally:
-        fuzzer.stop()
-        lease.release()
-    logs = "".join(p.read_text() for p in (tmp_path / "run" / "logs").glob("*.log"))
-    assert result.exit_code == 0, logs[-5000:]
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     if layout == "composed":  # (a container's recorder takes the graph's topics in-process)
         assert "(stamp, #" in logs  # the recorder said what it could not trust

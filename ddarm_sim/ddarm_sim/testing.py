@@ -295,3 +295,27 @@ def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str, q0_deg=H
     status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
     pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
     return launch, run, clock, status, pub
+
+
+def launch_beside(tmp_path: Path, scenario: Path, layout: str, argv: list[str], ready: str, name: str):
+    """A lockstep launch of ``scenario`` (SAME_BITS' parameters, in ``tmp_path / "run"``)
+    on the domain of a process of the test's (``argv``, started first and waited for
+    until its log says ``ready``), which must live through the whole run: (the launch's
+    result, the process's log, every log of the run, joined)."""
+    from ddarm_sim.runs.launch import Launcher
+    from ddarm_sim.runs.processes import GraphProcess, claim_domain, graph_env
+
+    lease = claim_domain()
+    helper = GraphProcess(argv, graph_env(lease.id), tmp_path / f"{name}.log", name)
+    try:
+        assert helper.wait_for_output(ready, timeout=60), helper.log()
+        result = Launcher(
+            scenario, tmp_path / "run", layout=layout, quiet=True, domain_id=lease.id, node_params=SAME_BITS
+        ).run()
+        assert helper.alive(), helper.log()[-3000:]  # it ran for the whole run
+    finally:
+        helper.stop()
+        lease.release()
+    logs = "".join(p.read_text() for p in (tmp_path / "run" / "logs").glob("*.log"))
+    assert result.exit_code == 0, logs[-5000:]
+    return result, helper.log(), logs
