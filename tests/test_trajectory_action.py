@@ -12,12 +12,14 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
-from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Duration, Time
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from ddarm_description.params import load_arm_params
-from ddarm_sim.testing import HOLD_Q0_DEG, launch_hold
+from ddarm_sim.analysis.bag_tape import bag_to_tape
+from ddarm_sim.testing import HOLD_Q0_DEG, TAPE_FIELDS, launch_hold
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
@@ -120,6 +122,10 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
         done = client.result(client.send(g))
         assert done.status == GoalStatus.STATUS_ABORTED and done.result.error_code == R.INVALID_GOAL
         assert reason in done.result.error_string, (reason, done.result.error_string)
+    old = goal(5.0, 1.0)
+    old.trajectory.header.stamp = Time(nanosec=1_000_000)  # tick 1: long past
+    done = client.result(client.send(old))
+    assert done.result.error_code == R.OLD_HEADER_TIMESTAMP and "the graph is at tick" in done.result.error_string
     assert sum("accepted goal" in s.message for m in status for s in m.status) == accepted_before
 
     # a goal tolerance the servo cannot meet, with a short goal_time: GOAL_TOLERANCE_VIOLATED
@@ -148,3 +154,28 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     done = client.result(handle)
     assert done.status == GoalStatus.STATUS_CANCELED and "holds" in done.result.error_string, done.result
     launch.stop()
+
+
+def test_a_stamped_goal_gives_the_same_bits_twice(ros_domain, tmp_path):
+    """Goals on simulated time: a goal stamped for a tick (its "now") starts at the same
+    tick of the lockstep run however late the client sends it, so two runs with the same
+    stamped goal record the same bits."""
+    from control_msgs.action import FollowJointTrajectory
+
+    tapes = []
+    for k in range(2):
+        directory = tmp_path / f"run{k}"
+        directory.mkdir()
+        launch, run, _, _, _ = launch_hold(ros_domain, directory, 14.0, "--layout", "container")
+        client = Client(ros_domain)
+        g = goal(15.0, 1.0)
+        g.trajectory.header.stamp = Time(sec=10)  # after the client's discovery, in simulated time
+        done = client.result(client.send(g))
+        assert done.result.error_code == FollowJointTrajectory.Result.SUCCESSFUL, done.result
+        assert launch.wait(180) and launch.returncode == 0, launch.log()[-3000:]
+        tapes.append(bag_to_tape(run / "bag"))
+        client.client.destroy()
+    moved = np.degrees(tapes[0].reference_position[-1, 3])
+    assert abs(moved - 15.0) < 1e-9  # the goal ran
+    for name in TAPE_FIELDS:
+        np.testing.assert_array_equal(getattr(tapes[0], name), getattr(tapes[1], name), err_msg=name)

@@ -5,6 +5,9 @@ joint_trajectory_controller serves it to MoveIt, rqt and scripts).
 A goal's trajectory goes the way of a trajectory on /ddarm/joint_trajectory (one
 validation, one interpolation, one start tick: ``TrajectoryNode.accept``); this adapter
 adds the action's semantics (trajectories/tolerances.py holds the rules):
+- a goal's header stamp, when set, is its "now" (simulated time), as on the topic: a
+  client that stamps its goals gets the same run every time; a stamp the graph has
+  passed is refused (OLD_HEADER_TIMESTAMP);
 - every goal is accepted, then checked; one that is refused (unknown or missing joints,
   times not increasing, NaN, too fast for the speed limit, out of range...) aborts at once
   with INVALID_GOAL and the reasons in ``error_string`` (a rejected goal would tell the
@@ -91,12 +94,24 @@ class TrajectoryAction:
                 tolerances = self._tolerances(goal)
             except ValueError as exc:
                 reasons = [str(exc)]
+        code = Result.INVALID_GOAL
+        stamp = goal.trajectory.header.stamp
+        if not reasons and (stamp.sec or stamp.nanosec):  # stamped: that is "now", as on the topic
+            at = self.node.clock.ticks_in(stamp.sec + stamp.nanosec * 1e-9)
+            if at + self.node.p["lead_ticks"] < self.node.tick:
+                code = Result.OLD_HEADER_TIMESTAMP
+                reasons = [
+                    f"stamped for tick {at}, to start at {at + self.node.p['lead_ticks']}: "
+                    f"the graph is at tick {self.node.tick}"
+                ]
+            else:
+                self.node.tick = at
         accepted = None if reasons else self.node.accept(goal.trajectory, source="goal")
         if accepted is None or isinstance(accepted, list):
             reasons = reasons or list(accepted or [])
             handle.abort()
             self.node.status.count("refused_goals")
-            return Result(error_code=Result.INVALID_GOAL, error_string="refused goal: " + "; ".join(reasons))
+            return Result(error_code=code, error_string="refused goal: " + "; ".join(reasons))
         assert tolerances is not None  # no reasons: the tolerances were read
         path, goal_tol, goal_time = tolerances
         if self.active is not None:
