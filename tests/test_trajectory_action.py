@@ -92,7 +92,7 @@ class Client:
         return future.result()
 
 
-@pytest.mark.parametrize("layout", ["container"])
+@pytest.mark.parametrize("layout", ["container", "composed"])
 def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(ros_domain, tmp_path, layout):
     from action_msgs.msg import GoalStatus
     from control_msgs.action import FollowJointTrajectory
