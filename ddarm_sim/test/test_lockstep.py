@@ -171,6 +171,22 @@ def test_the_plant_waits_for_a_recorder_that_falls_behind_then_goes_on_without_l
     assert np.array_equal(actions[0].measurement.true_position, m.true_position)
 
 
+def test_a_finished_plant_knows_whether_the_recorder_has_its_last_ticks():
+    """The plant's last ticks are within the window ahead of the recorder when the run
+    ends: the node waits until the recorder reports the last one (a lagging recorder on a
+    loaded machine otherwise lost them when the launcher stopped the graph: seen, 18 ticks)."""
+    d = started(recorder_window=5, n_ticks=3)
+    for _ in range(3):
+        tick_all(d, 0.1)
+    assert d.finished and d.barrier.tick == 3
+    assert not d.recorder_has_all  # the recorder has reported tick 0 only
+    d.on_recorded(0.2, 2)
+    assert not d.recorder_has_all
+    d.on_recorded(0.3, 3)
+    assert d.recorder_has_all
+    assert started(n_ticks=3).recorder_has_all  # no flow control: nothing to wait for
+
+
 def test_a_silent_recorder_is_given_up_after_its_timeout_and_the_run_goes_on():
     d = started(recorder_window=1)
     assert kinds(tick_all(d, 0.0)) == [Publish]

@@ -383,7 +383,10 @@ class PlantNode(GraphNode):
         self.create_timer(0.005, self._stop_when_answered)
 
     def _stop_when_answered(self) -> None:
-        if self.driver.last_tick_answered or time.monotonic() - self.finished_at >= FINISH_GRACE_S:
+        waited = time.monotonic() - self.finished_at
+        if not self.driver.recorder_has_all and waited < self.timing.recorder_s:
+            return  # the recorder lags (a loaded machine): its last ticks are still coming
+        if self.driver.last_tick_answered or waited >= FINISH_GRACE_S:
             self.stop_requested = True
 
     def _gap_percentile(self, q: float) -> float:

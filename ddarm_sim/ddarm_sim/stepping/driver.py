@@ -150,6 +150,11 @@ class Driver:
         (realtime; the plant then stops after its grace time)."""
         return False
 
+    @property
+    def recorder_has_all(self) -> bool:
+        """Whether the recorder has every tick published: no flow control here."""
+        return True
+
     def hear(self, joint: int) -> None:
         """A command came from ``joint`` (taken or not): it is there."""
         if 0 <= joint < 6:

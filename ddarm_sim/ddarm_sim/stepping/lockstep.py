@@ -121,6 +121,13 @@ class LockstepDriver(Driver):
         run's last command is out (the recorder has it, or takes it before it closes)."""
         return self.finished and self.graph_ready and self.barrier.ready()
 
+    @property
+    def recorder_has_all(self) -> bool:
+        """Whether the recorder has written every tick published (always, without flow
+        control): a finished plant waits for it before it stops, so that the bag gets the
+        last ticks even from a recorder that lags on a loaded machine."""
+        return self.recorder_window is None or self.recorded >= self.barrier.tick
+
     def excuse(self, seconds: float) -> None:
         """The plant did not run for ``seconds``: that time counts toward no timeout."""
         self.stalls += 1
