@@ -14,15 +14,18 @@ from ..trajectories.reference import WINDOW_OVERLAP, WINDOW_TICKS
 from .parameters import Param
 from .topics import JOINTS
 
+#: every node that builds the arm's model declares it
+ARM_PARAMETER = Param(
+    "arm",
+    "direct_drive",
+    "the arm: the data file's direct drive, or section 4's geared comparison arm",
+    choices=ARMS,
+    read_only=True,
+)
+
 # -- servo_node ----------------------------------------------------------------
 SERVO_PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
+    ARM_PARAMETER,
     Param("joint", "joint_1", "the joint this servo drives", choices=JOINTS, read_only=True),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("damping_factor", 0.95, "zeta for the position gain (5.2)", "", 0.1, 10.0, read_only=True),
@@ -87,13 +90,7 @@ CONTROLLER_PARAMETERS = [
     ),
     Param("joints", [], "the joints it commands", choices=JOINTS, read_only=True, type="string_array"),
     Param("options", "{}", "the class's options as a JSON object of numbers", read_only=True),
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
+    ARM_PARAMETER,
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
     Param("design_configuration", [0.0] * 6, "configuration gains are designed at", "rad", read_only=True),
     Param("require_feedforward", True, "answer a tick only with the feedforward of its reference", read_only=True),
@@ -103,13 +100,7 @@ CONTROLLER_PARAMETERS = [
 
 # -- feedforward_node ----------------------------------------------------------
 FEEDFORWARD_PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
+    ARM_PARAMETER,
     Param("components", "full", "feedforward components (Fig. 12)", choices=COMPONENTS, read_only=True),
     Param("payload_kg", 0.0, "payload in the feedforward's model", "kg", 0.0, 6.0, read_only=True),
 ]
@@ -117,13 +108,7 @@ FEEDFORWARD_PARAMETERS = [
 
 # -- trajectory_node -----------------------------------------------------------
 TRAJECTORY_PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
+    ARM_PARAMETER,
     Param(
         "scenario",
         "",

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from typing import get_args
 
+from ddarm_control.graph.node_parameters import ARM_PARAMETER
 from ddarm_control.graph.parameters import Param
 from ddarm_control.graph.topics import JOINTS, RECORDER_PROGRESS
 from ddarm_control.ticks import TickClock
 from ddarm_core import CORES
-from ddarm_description.indirect_drive import ARMS
 from ddarm_sim.plant.config import PlantConfig
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.integrator import Scheme
@@ -20,13 +20,7 @@ from ddarm_sim.stepping.driver import PlantMode, Timing
 
 # -- plant_node ----------------------------------------------------------------
 PLANT_PARAMETERS = [
-    Param(
-        "arm",
-        "direct_drive",
-        "the arm: the data file's direct drive, or section 4's geared comparison arm",
-        choices=ARMS,
-        read_only=True,
-    ),
+    ARM_PARAMETER,
     Param("control_rate_hz", 1000.0, "control (tick) rate", "Hz", 10.0, 20000.0, read_only=True),
     Param(
         "mode",

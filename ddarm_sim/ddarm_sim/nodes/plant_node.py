@@ -79,9 +79,8 @@ WAIT_LOG_PERIOD_S = 5.0
 #: when a subscriber is SIGKILLed) -- and that time is excused, not counted as the servos'
 #: silence; the wake then decides nothing, so the commands queued meanwhile are taken first
 STALL_S = 0.2
-#: after the last tick, the longest the plant waits for the servos' last answers before it
-#: stops (s, wall; realtime: always this long, it has no barrier): the subscribers take the
-#: last messages meanwhile
+#: after the last tick, the longest the plant waits for the servos' last answers (s, wall;
+#: realtime: always this long) and, with flow control, for the recorder's last tick
 FINISH_GRACE_S = 0.5
 
 
@@ -384,10 +383,9 @@ class PlantNode(GraphNode):
 
     def _stop_when_answered(self) -> None:
         waited = time.monotonic() - self.finished_at
-        if not self.driver.recorder_has_all and waited < self.timing.recorder_s:
-            return  # the recorder lags (a loaded machine): its last ticks are still coming
-        if self.driver.last_tick_answered or waited >= FINISH_GRACE_S:
-            self.stop_requested = True
+        if self.driver.recorder_has_all or waited >= self.timing.recorder_s:  # a lagging recorder: wait
+            if self.driver.last_tick_answered or waited >= FINISH_GRACE_S:
+                self.stop_requested = True
 
     def _gap_percentile(self, q: float) -> float:
         """Percentile (ms) of the wall time between ticks."""
