@@ -55,3 +55,14 @@ def test_a_late_listener_takes_recording_or_progress_for_readiness():
         "0 plant stalls excused, tick wall p50 0.100 ms p99 0.300 ms, cpu 1.00 s",
     )
     assert finished.graph_ready.is_set()
+
+
+def test_a_bag_missing_its_last_ticks_is_named_though_the_recorder_saw_no_gap():
+    from ddarm_control.graph.announce import finished_line, missing_tail
+
+    finished = finished_line(1000, 1.0, 0, 0, 0, "", 0.5, 1.0, 2.0)
+    short = "every tick 0..982 of 10 per-tick topics recorded (3 repeats)"
+    assert missing_tail(short, finished) == "but the plant finished at tick 1000: ticks 983..1000 are not in the bag"
+    assert missing_tail("every tick 0..1000 of 10 per-tick topics recorded (3 repeats)", finished) == ""
+    assert missing_tail(short, "") == ""  # no closing status (an interrupted run): nothing to compare
+    assert missing_tail("ticks MISSING: {...}", finished) == ""  # the recorder already names its gaps

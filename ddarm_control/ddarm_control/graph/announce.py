@@ -101,6 +101,17 @@ def holding_reason(
     return "; ".join(parts) or "nothing"
 
 
+def missing_tail(coverage: str, finished: str) -> str:
+    """What the bag lacks at its end, in words ("" when nothing): the recorder's coverage
+    ("every tick 0..N ...") ends before the plant's closing status's last tick."""
+    done = finished_values(finished) if finished else None
+    m = re.match(r"every tick \d+\.\.(\d+) ", coverage)
+    if done is None or m is None or int(m.group(1)) >= int(done["tick"]):
+        return ""
+    last, end = int(m.group(1)), int(done["tick"])
+    return f"but the plant finished at tick {end}: ticks {last + 1}..{end} are not in the bag"
+
+
 def progress_line(time_s: float) -> str:
     return f"{PROGRESS} {time_s:.3f} s simulated"
 

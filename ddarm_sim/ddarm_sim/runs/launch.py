@@ -315,10 +315,14 @@ class Launcher:
         recorder = next((p for p in self.procs if p.name in ("recorder", "container")), None)
         closed = announce.last_line(recorder.log() if recorder else "", announce.RECORDER_CLOSED)
         coverage = closed.split("; ", 1)[1] if "; " in closed else ""
-        if coverage:
-            self._say(f"[launch] recorder: {coverage}")  # every tick recorded, or which are not
         plant = next((p for p in self.procs if p.name in ("plant", "container")), None)
         summary = announce.last_line(plant.log() if plant else "", announce.FINISHED)
+        tail = announce.missing_tail(coverage, summary) if not self.realtime else ""
+        if tail:  # the recorder knows only the ticks it saw: the plant knows the last one
+            coverage += f"; {tail}"
+            code = code or 1
+        if coverage:
+            self._say(f"[launch] recorder: {coverage}")  # every tick recorded, or which are not
         if summary and self.realtime:
             self._say(f"[launch] plant: {summary}")  # the commands' freshness
         RunFacts(self.scenario.name, self.layout, self.external, self.realtime, bool(interrupted), code).write(
