@@ -53,6 +53,17 @@ def wait_for(path: Path, text: str, timeout: float = 120.0) -> None:
         time.sleep(0.1)
 
 
+def command_lines(pids: list[int]) -> dict[int, str]:
+    """What each process is (its command line), to name a survivor."""
+    out = {}
+    for pid in pids:
+        try:
+            out[pid] = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()[-300:]
+        except OSError:
+            out[pid] = "(gone)"
+    return out
+
+
 def none_left(text: str, timeout: float = 30.0) -> list[int]:
     """The processes still running with ``text`` in their command line after ``timeout``."""
     deadline = time.monotonic() + timeout
@@ -75,7 +86,8 @@ def test_launch_ended_by_a_signal_leaves_no_process_and_a_readable_bag(tmp_path,
         assert len(processes_with(str(run))) >= 5  # recorder, trajectory, feedforward, servos, plant
         os.kill(proc.pid, sig)
         assert proc.wait(timeout=60) == code, log.read_text()[-3000:]
-        assert none_left(str(run)) == [], "nodes outlived the launcher"
+        left = none_left(str(run))
+        assert left == [], f"nodes outlived the launcher: {command_lines(left)}"
     finally:
         if proc.poll() is None:
             proc.kill()
