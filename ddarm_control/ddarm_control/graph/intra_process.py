@@ -285,6 +285,16 @@ class GraphNode(Node):
         group.append(polled)
         return polled
 
+    def destroy_polled_subscription(self, subscription) -> None:
+        """Undo ``create_polled_subscription`` (its period's timer stays, polling the rest)."""
+        if not isinstance(subscription, PolledSubscription):
+            self.destroy_subscription(subscription)
+            return
+        subscription.destroy()
+        for group in self._poll_timers.values():
+            if subscription in group:
+                group.remove(subscription)
+
     def hidden_node(self) -> Node:
         """The node's hidden twin (``_<node>_poll``) that holds its polled subscriptions."""
         if self._poll_node is None:

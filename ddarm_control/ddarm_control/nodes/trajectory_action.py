@@ -12,7 +12,9 @@ adds the action's semantics (trajectories/tolerances.py holds the rules):
   times not increasing, NaN, too fast for the speed limit, out of range...) aborts at once
   with INVALID_GOAL and the reasons in ``error_string`` (a rejected goal would tell the
   client nothing: ros2_controllers#700); the arm does not move;
-- the goal is judged on simulated time, at each state of /joint_states the node takes:
+- the goal is judged on simulated time, at each state of /joint_states the node takes
+  (subscribed while a goal runs: an idle server costs the plant no reader of its every
+  tick, which in the composed bench took the graph from 0.77x to 0.60x real time):
   path tolerances while the trajectory runs, goal tolerances from its last tick,
   ``goal_time`` after it at most; feedback (desired, actual, error) every
   ``feedback_period_s`` of simulated time;
@@ -82,7 +84,8 @@ class TrajectoryAction:
             goal_callback=lambda goal: GoalResponse.ACCEPT,  # checked in execute: refused with its reasons
             cancel_callback=lambda handle: CancelResponse.ACCEPT,
         )
-        node.create_polled_subscription(JointState, JOINT_STATES, self.on_state, tick_qos(), poll_period_s)
+        self.poll_period_s = poll_period_s
+        self.states = None  # the /joint_states subscription, while a goal runs
 
     # -- goals ----------------------------------------------------------------------------
     async def execute(self, handle: ServerGoalHandle) -> FollowJointTrajectory.Result:
@@ -116,7 +119,14 @@ class TrajectoryAction:
         path, goal_tol, goal_time = tolerances
         if self.active is not None:
             self._finish(
-                "aborted", Result.INVALID_GOAL, f"preempted by a newer goal (reference {accepted.reference_id})"
+                "aborted",
+                Result.INVALID_GOAL,
+                f"preempted by a newer goal (reference {accepted.reference_id})",
+                preempted=True,
+            )
+        if self.states is None:  # matched before the reference starts: lead_ticks from now
+            self.states = self.node.create_polled_subscription(
+                JointState, JOINT_STATES, self.on_state, tick_qos(), self.poll_period_s
             )
         done = Future()
         self.active = _Goal(
@@ -195,10 +205,13 @@ class TrajectoryAction:
         fb.error = JointTrajectoryPoint(positions=error_p.tolist(), velocities=error_v.tolist())
         return fb
 
-    def _finish(self, how: str, code: int, reason: str) -> None:
+    def _finish(self, how: str, code: int, reason: str, preempted: bool = False) -> None:
         g, self.active = self.active, None
         if g is None:
             return
+        if not preempted and self.states is not None:
+            self.node.destroy_polled_subscription(self.states)
+            self.states = None
         getattr(g.handle, "succeed" if how == "succeeded" else "abort" if how == "aborted" else "canceled")()
         self.node.status.report(
             self.node.status.OK if code == Result.SUCCESSFUL else self.node.status.WARN,
