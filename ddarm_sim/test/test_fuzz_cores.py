@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from ddarm_control.feedforward import Feedforward
@@ -255,6 +255,7 @@ offers = st.lists(
 
 
 @given(offers=offers)
+@example(offers=[(0, 0, 1.0, True), (1, 0, 1.0, False)])  # a faulted joint answers the next tick
 def test_the_barrier_applies_exactly_each_joints_first_valid_command_of_each_tick(offers):
     """Random interleavings of commands (duplicates, stale and future ticks, unknown
     joints, non-finite values) and faults: what is applied for each tick is exactly, per
@@ -276,6 +277,7 @@ def test_the_barrier_applies_exactly_each_joints_first_valid_command_of_each_tic
             faulted.discard(joint)
         if fault:
             faulted |= {int(j) for j in np.flatnonzero(barrier.declare_fault())}
+        assert barrier.ready() == (set(first) | faulted == set(range(6)))  # ready exactly when complete
         if barrier.ready():
             u, f = barrier.pending()
             applied.append((barrier.tick, u, f))

@@ -36,6 +36,7 @@ from ddarm_msgs.msg import ServoState as ServoStateMsg
 
 from ..controller import ControllerSpec, JointControl, servo_config
 from ..graph import conversions as conv
+from ..graph.cdr import JointCommandCdr
 from ..graph.intra_process import GraphNode
 from ..graph.parameters import declare_parameters
 from ..graph.run import release_memory, run_node
@@ -73,13 +74,15 @@ class ServoNode(GraphNode):
         self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
         # the answer to the latest tick, sent again for each re-sent state (a recorder that
         # matched late gets it: the plant re-sends tick 0 until the recorder is recording)
-        self.answered_msg: JointCommand | None = None
+        self.answered_msg: JointCommand | bytes | None = None
         self.answered_state: ServoStateMsg | None = None
         self.waiting_state: JointState | None = None  # the latest state, waiting for a window
         self.publish_servo_state = p["publish_servo_state"]
         self.status = StatusReporter(self, self.get_name())
         qos = tick_qos(p["qos"])
         self.pub_cmd = self.create_publisher(JointCommand, command_topic(self.joint), qos)
+        # through DDS: the command as CDR built from its numbers (a container's plant takes the object)
+        self.command_cdr = JointCommandCdr(self.joint) if self.intra_process is None else None
         self.pub_state = self.create_publisher(ServoStateMsg, servo_state_topic(self.joint), qos)
         self.qos = qos
         if subscribe_inputs:  # composed: composed_servos' fan-out subscribes for all six
@@ -195,16 +198,29 @@ class ServoNode(GraphNode):
         self._publish(out, msg.header.stamp, position, velocity)
 
     def _publish(self, out: Command, stamp, position: float, velocity: float) -> None:
-        cmd = JointCommand(
-            joint_name=self.joint,
-            tick=out.tick,
-            voltage=out.voltage,
-            feedforward=out.feedforward,
-            error=out.error,
-            brake_active=out.brake_active,
-            reference_id=out.reference_id,
-        )
-        cmd.header.stamp = stamp
+        cmd: JointCommand | bytes
+        if self.command_cdr is not None:
+            cmd = self.command_cdr.encode(
+                stamp.sec,
+                stamp.nanosec,
+                out.tick,
+                out.voltage,
+                out.feedforward,
+                out.error,
+                out.brake_active,
+                out.reference_id,
+            )
+        else:
+            cmd = JointCommand(
+                joint_name=self.joint,
+                tick=out.tick,
+                voltage=out.voltage,
+                feedforward=out.feedforward,
+                error=out.error,
+                brake_active=out.brake_active,
+                reference_id=out.reference_id,
+            )
+            cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.answered_msg = cmd
         if not self.publish_servo_state:

@@ -7,6 +7,7 @@ from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from ddarm_control.graph.cdr import ArmStateCdr, ClockCdr, DriveStateCdr, JointStateCdr
 from ddarm_control.ticks import stamp_ns
 from ddarm_msgs.msg import ArmState, DriveState
 from ddarm_msgs.msg import Disturbance as DisturbanceMsg
@@ -63,6 +64,48 @@ def drive_state(m: Measurement, names: list[str], t: Time) -> DriveState:
 
 def clock(t: Time) -> Clock:
     return Clock(clock=t)
+
+
+class TickMessages:
+    """The plant's per-tick messages of a measurement: as CDR bytes built from its arrays
+    (``cdr``: what goes through DDS; graph/cdr.py), or as message objects (a container's
+    subscribers in the process take the object itself). The same fields either way."""
+
+    def __init__(self, names: list[str], period_ns: int, cdr: bool) -> None:
+        self.names, self.period_ns, self.cdr = names, period_ns, cdr
+        self.js, self.truth, self.drive, self.clk = (
+            JointStateCdr(names),
+            ArmStateCdr(names),
+            DriveStateCdr(names),
+            ClockCdr(),
+        )
+
+    def joint_state(self, m: Measurement) -> JointState | bytes:
+        if not self.cdr:
+            return joint_state(m, self.names, stamp(m.tick, self.period_ns))
+        return self.js.encode(*self._sec_ns(m), m.position, m.velocity, m.torque)
+
+    def clock(self, m: Measurement) -> Clock | bytes:
+        return self.clk.encode(*self._sec_ns(m)) if self.cdr else clock(stamp(m.tick, self.period_ns))
+
+    def ground_truth(self, m: Measurement) -> ArmState | bytes:
+        if not self.cdr:
+            return ground_truth(m, self.names, stamp(m.tick, self.period_ns))
+        return self.truth.encode(
+            *self._sec_ns(m), m.tick, m.true_position, m.true_velocity, m.true_acceleration, m.torque
+        )
+
+    def drive_state(self, m: Measurement) -> DriveState | bytes:
+        if not self.cdr:
+            return drive_state(m, self.names, stamp(m.tick, self.period_ns))
+        return self.drive.encode(
+            *self._sec_ns(m),
+            (m.voltage, m.torque, m.current, m.back_emf, m.friction),
+            (m.saturated, m.at_limit, m.faulted),
+        )
+
+    def _sec_ns(self, m: Measurement) -> tuple[int, int]:
+        return divmod(m.tick * self.period_ns, 1_000_000_000)
 
 
 def disturbance_from_msg(msg: DisturbanceMsg, n_joints: int = 6) -> Disturbance:

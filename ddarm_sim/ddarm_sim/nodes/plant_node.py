@@ -125,10 +125,11 @@ class PlantNode(GraphNode):
         self.pub_truth = self.create_publisher(ArmState, GROUND_TRUTH, qos)
         self.pub_drive = self.create_publisher(DriveState, DRIVE_STATE, qos)
         self.pub_clock = self.create_publisher(Clock, CLOCK, clock_qos())
+        self.messages = conv.TickMessages(self.names, self.clock.period_ns, cdr=self.intra_process is None)
         for i, name in enumerate(self.names):
             self.create_subscription(JointCommand, command_topic(name), lambda msg, i=i: self.on_command(i, msg), qos)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
-        self.last_js: JointState | None = None  # the latest state, re-sent when commands are late
+        self.last_js: JointState | bytes | None = None  # the latest state, re-sent when commands are late
         self.exit_code = 0
         self.stop_requested = False
         # wall time between advances, as a histogram (10 us bins to 100 ms): constant memory
@@ -214,13 +215,12 @@ class PlantNode(GraphNode):
     def _publish(self, m: Measurement) -> None:
         # /joint_states first: it is on the lockstep's critical path (the servos wait
         # for it); the rest goes out while they compute.
-        t = conv.stamp(m.tick, self.clock.period_ns)
-        self.last_js = conv.joint_state(m, self.names, t)
+        self.last_js = self.messages.joint_state(m)
         self.pub_js.publish(self.last_js)
-        self.pub_clock.publish(conv.clock(t))
+        self.pub_clock.publish(self.messages.clock(m))
         if self.p["publish_ground_truth"]:
-            self.pub_truth.publish(conv.ground_truth(m, self.names, t))
-            self.pub_drive.publish(conv.drive_state(m, self.names, t))
+            self.pub_truth.publish(self.messages.ground_truth(m))
+            self.pub_drive.publish(self.messages.drive_state(m))
         if self.driver.graph_ready and m.tick > 0:
             now = time.perf_counter()
             if self.last_advance is not None:

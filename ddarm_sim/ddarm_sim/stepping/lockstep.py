@@ -41,6 +41,12 @@ class LockstepBarrier:
     voltages: np.ndarray = field(default_factory=lambda: np.zeros(6))
     have: np.ndarray = field(default_factory=lambda: np.zeros(6, bool))
     faulted: np.ndarray = field(default_factory=lambda: np.zeros(6, bool))
+    #: joints neither answered nor faulted, kept as a count: ``ready`` is asked at every
+    #: command, and three numpy operations on 6-vectors were 11 % of the composed plant
+    awaited: int = 6
+
+    def __post_init__(self) -> None:
+        self.awaited = int(np.count_nonzero(~self.have & ~self.faulted))
 
     def offer(self, joint_index: int, tick: int, voltage: float) -> Offer:
         """Take one servo command; returns what happened to it."""
@@ -48,7 +54,10 @@ class LockstepBarrier:
         if outcome is Offer.ACCEPTED:
             self.voltages[joint_index] = voltage
             self.have[joint_index] = True
-            self.faulted[joint_index] = False
+            if self.faulted[joint_index]:
+                self.faulted[joint_index] = False  # it was not awaited
+            else:
+                self.awaited -= 1
         return outcome
 
     def _classify(self, joint_index: int, tick: int, voltage: float) -> Offer:
@@ -70,12 +79,13 @@ class LockstepBarrier:
         return ~self.have & ~self.faulted
 
     def ready(self) -> bool:
-        return not self.missing.any()
+        return self.awaited == 0
 
     def declare_fault(self) -> np.ndarray:
         """Mark the joints still missing as faulted; returns the newly faulted mask."""
         new = self.missing.copy()
         self.faulted |= new
+        self.awaited = 0
         return new
 
     def pending(self) -> tuple[np.ndarray, np.ndarray]:
@@ -88,6 +98,7 @@ class LockstepBarrier:
         """The tick has been stepped: wait for the next one's commands."""
         self.tick += 1
         self.have[:] = False
+        self.awaited = self.n_joints - int(np.count_nonzero(self.faulted))
 
 
 class LockstepDriver(Driver):
