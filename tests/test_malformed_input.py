@@ -43,6 +43,7 @@ def test_malformed_messages_on_every_input_change_nothing_and_kill_nothing(tmp_p
     assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
     if layout == "composed":  # (a container's recorder takes the graph's topics in-process)
         assert "(stamp, #" in logs  # the recorder said what it could not trust
+        assert "bytes that are no JointCommand" in logs  # the plant read them and refused them
     summary = info(result.bag)  # the bag closed, with its summary
     assert summary.topics["/joint_states"][1] >= 1501
     with pytest.warns(MalformedMessagesWarning) if layout == "composed" else contextlib.nullcontext():

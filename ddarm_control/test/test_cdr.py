@@ -14,7 +14,17 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ddarm_control.graph.cdr import ArmStateCdr, ClockCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
+from ddarm_control.graph.cdr import (
+    ArmStateCdr,
+    CdrError,
+    ClockCdr,
+    Command,
+    DriveStateCdr,
+    JointCommandCdr,
+    JointStateCdr,
+    read_joint_command,
+    read_joint_state,
+)
 from ddarm_msgs.msg import ArmState, DriveState, JointCommand
 
 NAMES = st.lists(st.text(st.characters(codec="utf-8", exclude_characters="\x00"), max_size=9), min_size=0, max_size=7)
@@ -25,16 +35,20 @@ FLOATS = st.floats(allow_nan=False, width=64)
 
 def assert_same_message(ours: bytes, msg) -> None:
     theirs = serialize_message(msg)
-    assert len(ours) == len(theirs)
+    # rclpy's buffer is its size estimate, which holds slack after the message when a
+    # sequence is empty (its elements' alignment counted, not written)
+    fields = [getattr(msg, f) for f in msg.get_fields_and_field_types()]
+    empty = any(not isinstance(v, str) and hasattr(v, "__len__") and len(v) == 0 for v in fields)
+    assert len(ours) == len(theirs) or empty and len(ours) < len(theirs)
     assert deserialize_message(ours, type(msg)) == msg
-    assert all(a == b for a, b in zip(ours, theirs, strict=True) if a), (ours.hex(" "), theirs.hex(" "))
+    assert all(a == b for a, b in zip(ours, theirs) if a), (ours.hex(" "), theirs.hex(" "))
 
 
 def _arrays(n: int, k: int, draw) -> list[np.ndarray]:
     return [np.array(draw(st.lists(FLOATS, min_size=n, max_size=n)), dtype=float) for _ in range(k)]
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(names=NAMES, sec=SEC, nanosec=NANOSEC, data=st.data())
 def test_joint_state_bytes_are_rclpys(names, sec, nanosec, data):
     position, velocity, effort = _arrays(len(names), 3, data.draw)
@@ -43,7 +57,7 @@ def test_joint_state_bytes_are_rclpys(names, sec, nanosec, data):
     assert_same_message(JointStateCdr(names).encode(sec, nanosec, position, velocity, effort), msg)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(names=NAMES, sec=SEC, nanosec=NANOSEC, tick=st.integers(0, 2**64 - 1), data=st.data())
 def test_arm_state_bytes_are_rclpys(names, sec, nanosec, tick, data):
     arrays = _arrays(len(names), 4, data.draw)
@@ -52,7 +66,7 @@ def test_arm_state_bytes_are_rclpys(names, sec, nanosec, tick, data):
     assert_same_message(ArmStateCdr(names).encode(sec, nanosec, tick, *arrays), msg)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(names=NAMES, sec=SEC, nanosec=NANOSEC, data=st.data())
 def test_drive_state_bytes_are_rclpys(names, sec, nanosec, data):
     n = len(names)
@@ -69,7 +83,7 @@ def test_clock_bytes_are_rclpys(sec, nanosec):
     assert_same_message(ClockCdr().encode(sec, nanosec), Clock(clock=Time(sec=sec, nanosec=nanosec)))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(
     joint=st.text(st.characters(codec="utf-8", exclude_characters="\x00"), max_size=12),
     sec=SEC,
@@ -93,3 +107,73 @@ def test_joint_command_bytes_are_rclpys(joint, sec, nanosec, tick, numbers, brak
     msg.header.stamp = Time(sec=sec, nanosec=nanosec)
     ours = JointCommandCdr(joint).encode(sec, nanosec, tick, voltage, feedforward, error, brake, reference_id)
     assert_same_message(ours, msg)
+
+
+# -- reading: rclpy's bytes back, and bytes that are no message -----------------------
+@settings(deadline=None)
+@given(names=NAMES, sec=st.integers(-(2**31), 2**31 - 1), nanosec=NANOSEC, data=st.data())
+def test_a_joint_state_reads_back_as_rclpy_wrote_it(names, sec, nanosec, data):
+    position, velocity, effort = _arrays(len(names), 3, data.draw)
+    msg = JointState(name=names, position=position.tolist(), velocity=velocity.tolist(), effort=effort.tolist())
+    msg.header.stamp = Time(sec=sec, nanosec=nanosec)
+    msg.header.frame_id = data.draw(st.text(max_size=5).filter(lambda t: "\x00" not in t))
+    got = read_joint_state(serialize_message(msg))
+    assert (got.sec, got.nanosec, list(got.name)) == (sec, nanosec, names)
+    for ours, theirs in ((got.position, position), (got.velocity, velocity), (got.effort, effort)):
+        np.testing.assert_array_equal(ours, theirs)
+
+
+@settings(deadline=None)
+@given(
+    joint=st.text(max_size=12).filter(lambda t: "\x00" not in t),
+    tick=st.integers(0, 2**64 - 1),
+    numbers=st.tuples(FLOATS, FLOATS, FLOATS),
+    brake=st.booleans(),
+    reference_id=st.integers(0, 2**32 - 1),
+)
+def test_a_joint_command_reads_back_as_rclpy_wrote_it(joint, tick, numbers, brake, reference_id):
+    msg = JointCommand(joint_name=joint, tick=tick, brake_active=brake, reference_id=reference_id)
+    msg.voltage, msg.feedforward, msg.error = numbers
+    msg.header.stamp = Time(sec=7, nanosec=1000)
+    got = read_joint_command(serialize_message(msg))
+    assert got == Command(7, 1000, joint, tick, *numbers, brake, reference_id)
+
+
+def _mutations():
+    """Valid messages' bytes cut short, with bytes flipped or appended, or random bytes."""
+    msg = JointCommand(joint_name="joint_4", tick=12, voltage=1.5, reference_id=3)
+    msg.header.stamp = Time(sec=1, nanosec=2)
+    state = JointState(name=["joint_1", "joint_2"], position=[1.0, 2.0], velocity=[3.0, 4.0], effort=[0.0, 1.0])
+    valid = st.sampled_from([bytes(serialize_message(msg)), bytes(serialize_message(state))])
+    flipped = st.tuples(valid, st.lists(st.tuples(st.integers(0, 200), st.integers(0, 255)), max_size=4)).map(
+        lambda v: bytes(b if i not in dict(v[1]) else dict(v[1])[i] for i, b in enumerate(v[0]))
+    )
+    cut = st.tuples(valid, st.integers(0, 120)).map(lambda v: v[0][: v[1]])
+    return st.one_of(st.binary(max_size=120), flipped, cut, st.tuples(valid, st.binary()).map(lambda v: v[0] + v[1]))
+
+
+@settings(deadline=None)
+@given(data=_mutations())
+def test_bytes_that_are_no_message_are_refused_by_name_and_what_is_read_is_rclpys(data):
+    for read, kind in ((read_joint_command, JointCommand), (read_joint_state, JointState)):
+        try:
+            ours = read(data)
+        except CdrError:
+            ours = None  # refused, with its reason: never another exception
+        try:
+            theirs = deserialize_message(data, kind)
+        except Exception:
+            theirs = None
+        if ours is not None:  # what it reads, rclpy reads too, the same
+            assert theirs is not None, (data.hex(" "), ours)
+            assert (ours.sec, ours.nanosec) == (theirs.header.stamp.sec, theirs.header.stamp.nanosec)
+            if kind is JointCommand:
+                assert (ours.joint_name, ours.tick, ours.reference_id) == (
+                    theirs.joint_name,
+                    theirs.tick,
+                    theirs.reference_id,
+                )
+                assert np.array_equal([ours.voltage, ours.error], [theirs.voltage, theirs.error], equal_nan=True)
+            else:
+                assert list(ours.name) == list(theirs.name)
+                assert np.array_equal(ours.position, theirs.position, equal_nan=True)

@@ -1,6 +1,7 @@
 """The graph's per-tick messages as CDR bytes built from numbers: what rclpy's
 ``serialize_message`` gives for the same message (but for the padding between fields,
-which it leaves as whatever the buffer held and this module writes as zeros), without
+which it leaves as whatever its buffer held and this module writes as zeros, and the
+slack rclpy leaves at the end when a sequence is empty), without
 building the Python message (rclpy publishes bytes as they are: ``Publisher.publish(bytes)``).
 
 A per-tick message has the same shape every tick (the joint names, an empty frame_id,
@@ -17,11 +18,70 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 #: CDR, little endian (XCDR1), no options
 ENCAPSULATION = b"\x00\x01\x00\x00"
+
+
+class CdrError(ValueError):
+    """Bytes that are not a CDR message of the expected type (said with where and why)."""
+
+
+class _Reader:
+    """Fields read in order from CDR bytes, with the alignment ``_Template`` writes."""
+
+    def __init__(self, data: bytes) -> None:
+        if data[:2] != ENCAPSULATION[:2] or len(data) < len(ENCAPSULATION):
+            raise CdrError(f"not little-endian CDR (encapsulation {data[:4].hex(' ') or 'missing'})")
+        self.data, self.at = data, len(ENCAPSULATION)
+
+    def scalar(self, fmt: str):
+        size = struct.calcsize(fmt)
+        self.at += -(self.at - len(ENCAPSULATION)) % size
+        if self.at + size > len(self.data):
+            raise CdrError(f"ends at byte {len(self.data)}, inside a field at byte {self.at}")
+        (value,) = struct.unpack_from("<" + fmt, self.data, self.at)
+        self.at += size
+        return value
+
+    def string(self) -> str:
+        n = self.scalar("I")
+        end = self.at + n
+        if n == 0 or end > len(self.data) or self.data[end - 1] != 0:
+            raise CdrError(f"a string of {n} bytes at byte {self.at} does not fit or is not terminated")
+        try:
+            # up to its first NUL, as rclpy reads it (a C string)
+            text = self.data[self.at : end - 1].split(b"\x00", 1)[0].decode()
+        except UnicodeDecodeError as exc:
+            raise CdrError(f"a string at byte {self.at} is not UTF-8") from exc
+        self.at = end
+        return text
+
+    def strings(self) -> tuple[str, ...]:
+        n = self.scalar("I")
+        if 5 * n > len(self.data) - self.at:  # each at least a length and its terminator
+            raise CdrError(f"{n} strings cannot fit in the {len(self.data) - self.at} bytes left")
+        return tuple(self.string() for _ in range(n))
+
+    def doubles(self) -> np.ndarray:
+        n = self.scalar("I")
+        if n:
+            self.at += -(self.at - len(ENCAPSULATION)) % 8
+        end = self.at + 8 * n
+        if end > len(self.data):
+            raise CdrError(f"{n} doubles at byte {self.at} go past the end (byte {len(self.data)})")
+        values = np.frombuffer(self.data, dtype="<f8", count=n, offset=self.at)
+        self.at = end
+        return values
+
+    def stamp(self) -> tuple[int, int]:
+        """A std_msgs/Header's stamp (its frame_id read and dropped)."""
+        sec, nanosec = self.scalar("i"), self.scalar("I")
+        self.string()
+        return sec, nanosec
 
 
 class _Template:
@@ -56,7 +116,8 @@ class _Template:
         """A sequence of ``n`` values of one format character (zeros); its first value's offset."""
         self.scalar("I", n)
         size = struct.calcsize(fmt)
-        self._align(size)  # (Fast CDR aligns an empty sequence's elements too)
+        if n:  # (an empty sequence: its count only, no alignment)
+            self._align(size)
         at = len(self.buf)
         self.buf += bytes(size * n)
         return at
@@ -196,3 +257,47 @@ class JointCommandCdr:
         struct.pack_into("<?", buf, self.brake, brake_active)
         struct.pack_into("<I", buf, self.reference_id, reference_id)
         return bytes(buf)
+
+
+class Command(NamedTuple):
+    """The fields of a ddarm_msgs/JointCommand the plant uses, and the rest."""
+
+    sec: int
+    nanosec: int
+    joint_name: str
+    tick: int
+    voltage: float
+    feedforward: float
+    error: float
+    brake_active: bool
+    reference_id: int
+
+
+def read_joint_command(data: bytes) -> Command:
+    """A ddarm_msgs/JointCommand's fields from its CDR bytes; CdrError if they are not one."""
+    r = _Reader(data)
+    sec, nanosec = r.stamp()
+    joint = r.string()
+    tick, voltage, feedforward, error = r.scalar("Q"), r.scalar("d"), r.scalar("d"), r.scalar("d")
+    brake = r.scalar("B")
+    if brake > 1:
+        raise CdrError(f"brake_active is byte {brake}, not a bool")
+    return Command(sec, nanosec, joint, tick, voltage, feedforward, error, bool(brake), r.scalar("I"))
+
+
+class State(NamedTuple):
+    """A sensor_msgs/JointState's fields (the arrays read-only views of the bytes)."""
+
+    sec: int
+    nanosec: int
+    name: tuple[str, ...]
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def read_joint_state(data: bytes) -> State:
+    """A sensor_msgs/JointState's fields from its CDR bytes; CdrError if they are not one."""
+    r = _Reader(data)
+    sec, nanosec = r.stamp()
+    return State(sec, nanosec, r.strings(), r.doubles(), r.doubles(), r.doubles())

@@ -10,6 +10,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 
 from ..trajectories.reference import Sampled
+from .cdr import State
 
 
 def _doubles(x: np.ndarray) -> array:
@@ -128,3 +129,9 @@ def get_message(type_name: str):
                 obj = getattr(obj, attr)
             return obj
     raise AttributeError(f"no message type {type_name}")
+
+
+def state_of(msg) -> State:
+    """A sensor_msgs/JointState object's fields, as graph/cdr.py reads them from bytes."""
+    stamp = msg.header.stamp
+    return State(stamp.sec, stamp.nanosec, tuple(msg.name), msg.position, msg.velocity, msg.effort)

@@ -20,10 +20,12 @@ tick instead of six, the same messages, the same answers.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -36,7 +38,7 @@ from ddarm_msgs.msg import ServoState as ServoStateMsg
 
 from ..controller import ControllerSpec, JointControl, servo_config
 from ..graph import conversions as conv
-from ..graph.cdr import JointCommandCdr
+from ..graph.cdr import CdrError, JointCommandCdr, State, read_joint_state
 from ..graph.intra_process import GraphNode
 from ..graph.parameters import declare_parameters
 from ..graph.run import release_memory, run_node
@@ -76,7 +78,7 @@ class ServoNode(GraphNode):
         # matched late gets it: the plant re-sends tick 0 until the recorder is recording)
         self.answered_msg: JointCommand | bytes | None = None
         self.answered_state: ServoStateMsg | None = None
-        self.waiting_state: JointState | None = None  # the latest state, waiting for a window
+        self.waiting_state: State | None = None  # the latest state, waiting for a window
         self.publish_servo_state = p["publish_servo_state"]
         self.status = StatusReporter(self, self.get_name())
         qos = tick_qos(p["qos"])
@@ -86,7 +88,7 @@ class ServoNode(GraphNode):
         self.pub_state = self.create_publisher(ServoStateMsg, servo_state_topic(self.joint), qos)
         self.qos = qos
         if subscribe_inputs:  # composed: composed_servos' fan-out subscribes for all six
-            self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
+            subscribe_states(self, [self], qos)
             self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_reader_qos())
             self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_reader_qos())
         self.last_state_at: float | None = None
@@ -128,9 +130,9 @@ class ServoNode(GraphNode):
     def _answer_waiting_state(self) -> None:
         """The state that waited for this window is answered now, not at its re-send
         (which the plant sends ever less often while a tick waits)."""
-        msg, self.waiting_state = self.waiting_state, None
-        if msg is not None:
-            self._answer(msg)
+        state, self.waiting_state = self.waiting_state, None
+        if state is not None:
+            self._answer(state)
 
     def watchdog(self) -> None:
         """Report a plant or feedforward node that has gone (the servo only ever answers
@@ -160,49 +162,47 @@ class ServoNode(GraphNode):
                 "already received (feedback alone for new references)",
             )
 
-    def on_state(self, msg: JointState) -> None:
+    def on_state(self, state: State) -> None:
         self.last_state_at = time.monotonic()
         if "plant" in self.reported_missing:
             self.reported_missing.discard("plant")
             self.status.report(StatusReporter.OK, "state from the plant again")
-        self._answer(msg)
+        self._answer(state)
 
-    def _answer(self, msg: JointState) -> None:
+    def _answer(self, state: State) -> None:
         self.waiting_state = None
-        tick = self.clock.tick_of(msg.header.stamp)
+        tick = self.clock.exact(state.sec * 1_000_000_000 + state.nanosec)
         if tick is None:
-            self.status.refuse(
-                "joint_state", f"stamp {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d} s is not a tick's time"
-            )
+            self.status.refuse("joint_state", f"stamp {state.sec}.{state.nanosec:09d} s is not a tick's time")
             return
         try:
-            i = list(msg.name).index(self.joint)
-            position, velocity = float(msg.position[i]), float(msg.velocity[i])
+            i = state.name.index(self.joint)
+            position, velocity = float(state.position[i]), float(state.velocity[i])
         except (ValueError, IndexError):
-            self.status.refuse("joint_state", f"no {self.joint} position/velocity in names {list(msg.name)}")
+            self.status.refuse("joint_state", f"no {self.joint} position/velocity in names {list(state.name)}")
             return
-        if not (np.isfinite(position) and np.isfinite(velocity)):
+        if not (math.isfinite(position) and math.isfinite(velocity)):
             self.status.refuse("joint_state", f"{self.joint}: non-finite position {position} / velocity {velocity}")
             return
         out = self.core.answer(tick, position, velocity)
         if isinstance(out, Waiting):
             self.status.count(out.value)
             if out in (Waiting.REFERENCE, Waiting.FEEDFORWARD):
-                self.waiting_state = msg  # answered when the window comes
+                self.waiting_state = state  # answered when the window comes
             return
         if out.repeat:  # a re-sent state: the same answer
             self.pub_cmd.publish(self.answered_msg)
             if self.answered_state is not None:
                 self.pub_state.publish(self.answered_state)
             return
-        self._publish(out, msg.header.stamp, position, velocity)
+        self._publish(out, state.sec, state.nanosec, position, velocity)
 
-    def _publish(self, out: Command, stamp, position: float, velocity: float) -> None:
+    def _publish(self, out: Command, sec: int, nanosec: int, position: float, velocity: float) -> None:
         cmd: JointCommand | bytes
         if self.command_cdr is not None:
             cmd = self.command_cdr.encode(
-                stamp.sec,
-                stamp.nanosec,
+                sec,
+                nanosec,
                 out.tick,
                 out.voltage,
                 out.feedforward,
@@ -220,7 +220,7 @@ class ServoNode(GraphNode):
                 brake_active=out.brake_active,
                 reference_id=out.reference_id,
             )
-            cmd.header.stamp = stamp
+            cmd.header.stamp = Time(sec=sec, nanosec=nanosec)
         self.pub_cmd.publish(cmd)
         self.answered_msg = cmd
         if not self.publish_servo_state:
@@ -237,9 +237,37 @@ class ServoNode(GraphNode):
             brake_active=out.brake_active,
             lag_state=out.lag_state,
         )
-        st.header.stamp = stamp
+        st.header.stamp = Time(sec=sec, nanosec=nanosec)
         self.pub_state.publish(st)
         self.answered_state = st
+
+
+def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
+    """``owner``'s /joint_states subscription, each state handed to ``nodes`` in order:
+    through DDS as raw bytes read once (graph/cdr.py: no JointState object is built;
+    bytes that are no JointState are refused on each node's status), in a container as
+    the plant's object."""
+
+    def deliver(state: State) -> None:
+        for node in nodes:
+            try:
+                node.on_state(state)
+            except Exception as exc:  # one node's failure must not starve the others
+                node.get_logger().error(f"on_state failed, node keeps running: {exc!r}")
+
+    def take(data: bytes) -> None:
+        try:
+            state = read_joint_state(data)
+        except CdrError as exc:
+            for node in nodes:
+                node.status.refuse("joint_state", f"{len(data)} bytes that are no JointState: {exc}")
+            return
+        deliver(state)
+
+    if owner.intra_process is None:
+        owner.create_subscription(JointState, JOINT_STATES, take, qos, raw=True)
+    else:
+        owner.create_subscription(JointState, JOINT_STATES, lambda msg: deliver(conv.state_of(msg)), qos)
 
 
 def main(args=None) -> int:
@@ -267,7 +295,7 @@ def composed_servos() -> list[Node]:
 
         return deliver
 
-    owner.create_subscription(JointState, JOINT_STATES, fan_out("on_state"), nodes[0].qos)
+    subscribe_states(owner, nodes, nodes[0].qos)
     owner.create_subscription(SampledTrajectory, REFERENCE, fan_out("on_reference"), latched_reader_qos())
     owner.create_subscription(FeedforwardTorque, FEEDFORWARD, fan_out("on_feedforward"), latched_reader_qos())
     owner.get_logger().info(f"servos of {', '.join(joints)} composed in one process")

@@ -7,7 +7,7 @@ from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ddarm_control.graph.cdr import ArmStateCdr, ClockCdr, DriveStateCdr, JointStateCdr
+from ddarm_control.graph.cdr import ArmStateCdr, CdrError, ClockCdr, DriveStateCdr, JointStateCdr, read_joint_command
 from ddarm_control.ticks import stamp_ns
 from ddarm_msgs.msg import ArmState, DriveState
 from ddarm_msgs.msg import Disturbance as DisturbanceMsg
@@ -106,6 +106,25 @@ class TickMessages:
 
     def _sec_ns(self, m: Measurement) -> tuple[int, int]:
         return divmod(m.tick * self.period_ns, 1_000_000_000)
+
+
+def command_callback(cdr: bool, index: int, topic: str, on_command, refuse):
+    """The callback of joint ``index``'s command subscription (on ``topic``), which calls
+    ``on_command(index, joint_name, stamp_ns, tick, voltage)``: from the raw CDR bytes read
+    here (``cdr``: through DDS, a JointCommand object is never built; bytes that are no
+    JointCommand are refused, ``refuse("malformed", why)``), or from the message's fields."""
+    if not cdr:
+        return lambda msg: on_command(index, msg.joint_name, stamp_ns(msg.header.stamp), msg.tick, msg.voltage)
+
+    def take(data: bytes) -> None:
+        try:
+            c = read_joint_command(data)
+        except CdrError as exc:
+            refuse("malformed", f"{topic}: {len(data)} bytes that are no JointCommand: {exc}")
+            return
+        on_command(index, c.joint_name, c.sec * 1_000_000_000 + c.nanosec, c.tick, c.voltage)
+
+    return take
 
 
 def disturbance_from_msg(msg: DisturbanceMsg, n_joints: int = 6) -> Disturbance:

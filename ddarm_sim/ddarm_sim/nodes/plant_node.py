@@ -125,9 +125,11 @@ class PlantNode(GraphNode):
         self.pub_truth = self.create_publisher(ArmState, GROUND_TRUTH, qos)
         self.pub_drive = self.create_publisher(DriveState, DRIVE_STATE, qos)
         self.pub_clock = self.create_publisher(Clock, CLOCK, clock_qos())
-        self.messages = conv.TickMessages(self.names, self.clock.period_ns, cdr=self.intra_process is None)
+        cdr = self.intra_process is None  # through DDS: bytes built and read here (graph/cdr.py)
+        self.messages = conv.TickMessages(self.names, self.clock.period_ns, cdr)
         for i, name in enumerate(self.names):
-            self.create_subscription(JointCommand, command_topic(name), lambda msg, i=i: self.on_command(i, msg), qos)
+            take = conv.command_callback(cdr, i, command_topic(name), self.on_command, self._refuse)
+            self.create_subscription(JointCommand, command_topic(name), take, qos, raw=cdr)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
         self.last_js: JointState | bytes | None = None  # the latest state, re-sent when commands are late
         self.exit_code = 0
@@ -256,29 +258,25 @@ class PlantNode(GraphNode):
             raise FatalError(f"plant step failed at tick {self.plant.state.tick}") from exc
 
     # -- input -------------------------------------------------------------------------
-    def on_command(self, index: int, msg: JointCommand) -> None:
+    def on_command(self, index: int, joint_name: str, stamp_ns: int, tick: int, voltage: float) -> None:
         self.driver.hear(index)
         if not self.driver.graph_ready:
             return
         name = self.names[index]
-        if msg.joint_name != name:
-            self._refuse("wrong_joint", f"command on {command_topic(name)} names {msg.joint_name!r}")
+        if joint_name != name:
+            self._refuse("wrong_joint", f"command on {command_topic(name)} names {joint_name!r}")
             return
         now = time.monotonic()
         if self.realtime:
-            if not self.driver.on_command(now, index, msg.voltage):
-                self._refuse("not_finite", f"{name}: voltage {msg.voltage}")
+            if not self.driver.on_command(now, index, voltage):
+                self._refuse("not_finite", f"{name}: voltage {voltage}")
             return
-        if self.clock.exact(conv.stamp_to_ns(msg.header.stamp)) != msg.tick:
-            self._refuse(
-                "bad_stamp", f"{name}: stamp {conv.stamp_to_ns(msg.header.stamp)} ns is not tick {msg.tick}'s time"
-            )
+        if self.clock.exact(stamp_ns) != tick:
+            self._refuse("bad_stamp", f"{name}: stamp {stamp_ns} ns is not tick {tick}'s time")
             return
-        outcome, actions = self._stepping(self.driver.on_command, now, index, msg.tick, msg.voltage)
+        outcome, actions = self._stepping(self.driver.on_command, now, index, tick, voltage)
         if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
-            self._refuse(
-                outcome.value, f"{name}: tick {msg.tick} (current {self.driver.barrier.tick}), voltage {msg.voltage}"
-            )
+            self._refuse(outcome.value, f"{name}: tick {tick} (current {self.driver.barrier.tick}), voltage {voltage}")
         elif outcome in (Offer.STALE, Offer.DUPLICATE):
             self.status.count(outcome.value)
         self._carry_out(actions)
