@@ -30,6 +30,13 @@ class CdrError(ValueError):
     """Bytes that are not a CDR message of the expected type (said with where and why)."""
 
 
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+#: a JointCommand after its strings, from an 8-aligned offset: tick, voltage,
+#: feedforward, error, brake_active (a byte), padding to 4, reference_id
+_COMMAND_TAIL = struct.Struct("<QdddB3xI")
+
+
 class _Reader:
     """Fields read in order from CDR bytes, with the alignment ``_Template`` writes."""
 
@@ -38,17 +45,30 @@ class _Reader:
             raise CdrError(f"not little-endian CDR (encapsulation {data[:4].hex(' ') or 'missing'})")
         self.data, self.at = data, len(ENCAPSULATION)
 
-    def scalar(self, fmt: str):
-        size = struct.calcsize(fmt)
+    def align(self, size: int) -> None:
         self.at += -(self.at - len(ENCAPSULATION)) % size
+
+    def _fits(self, size: int) -> None:
         if self.at + size > len(self.data):
             raise CdrError(f"ends at byte {len(self.data)}, inside a field at byte {self.at}")
-        (value,) = struct.unpack_from("<" + fmt, self.data, self.at)
-        self.at += size
+
+    def u32(self) -> int:
+        self.align(4)
+        self._fits(4)
+        (value,) = _U32.unpack_from(self.data, self.at)
+        self.at += 4
         return value
 
+    def stamp(self) -> tuple[int, int]:
+        """A std_msgs/Header's stamp (its frame_id read and dropped)."""
+        self._fits(8)  # (the header is the first field: aligned)
+        sec, nanosec = _STAMP.unpack_from(self.data, self.at)
+        self.at += 8
+        self.string()
+        return sec, nanosec
+
     def string(self) -> str:
-        n = self.scalar("I")
+        n = self.u32()
         end = self.at + n
         if n == 0 or end > len(self.data) or self.data[end - 1] != 0:
             raise CdrError(f"a string of {n} bytes at byte {self.at} does not fit or is not terminated")
@@ -61,27 +81,21 @@ class _Reader:
         return text
 
     def strings(self) -> tuple[str, ...]:
-        n = self.scalar("I")
+        n = self.u32()
         if 5 * n > len(self.data) - self.at:  # each at least a length and its terminator
             raise CdrError(f"{n} strings cannot fit in the {len(self.data) - self.at} bytes left")
         return tuple(self.string() for _ in range(n))
 
     def doubles(self) -> np.ndarray:
-        n = self.scalar("I")
+        n = self.u32()
         if n:
-            self.at += -(self.at - len(ENCAPSULATION)) % 8
+            self.align(8)
         end = self.at + 8 * n
         if end > len(self.data):
             raise CdrError(f"{n} doubles at byte {self.at} go past the end (byte {len(self.data)})")
         values = np.frombuffer(self.data, dtype="<f8", count=n, offset=self.at)
         self.at = end
         return values
-
-    def stamp(self) -> tuple[int, int]:
-        """A std_msgs/Header's stamp (its frame_id read and dropped)."""
-        sec, nanosec = self.scalar("i"), self.scalar("I")
-        self.string()
-        return sec, nanosec
 
 
 class _Template:
@@ -278,11 +292,12 @@ def read_joint_command(data: bytes) -> Command:
     r = _Reader(data)
     sec, nanosec = r.stamp()
     joint = r.string()
-    tick, voltage, feedforward, error = r.scalar("Q"), r.scalar("d"), r.scalar("d"), r.scalar("d")
-    brake = r.scalar("B")
+    r.align(8)
+    r._fits(_COMMAND_TAIL.size)
+    tick, voltage, feedforward, error, brake, reference_id = _COMMAND_TAIL.unpack_from(data, r.at)
     if brake > 1:
         raise CdrError(f"brake_active is byte {brake}, not a bool")
-    return Command(sec, nanosec, joint, tick, voltage, feedforward, error, bool(brake), r.scalar("I"))
+    return Command(sec, nanosec, joint, tick, voltage, feedforward, error, bool(brake), reference_id)
 
 
 class State(NamedTuple):
