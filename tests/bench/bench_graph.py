@@ -215,9 +215,8 @@ def graph(path: Path, layout: str) -> dict:
     done = announce.finished_values(announce.last_line(log, announce.FINISHED))
     if done is None:
         raise RuntimeError(f"no closing status in the plant's log: {log[-500:]}")
-    cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_s or {}).items()}
-    if layout != "container":  # the container's process is the plant's too
-        cpu["plant"] = done["cpu_s"] / sim
+    # each process's CPU from "graph ready" to its end (its imports and set-up left out)
+    cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_running_s or {}).items()}
     ticks = round(sim * 1000) + 1
     per_tick = {
         n: c

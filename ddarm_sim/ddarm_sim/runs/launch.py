@@ -81,6 +81,7 @@ class LaunchResult:
     wall_time_s: float
     domain_id: int
     cpu_s: dict[str, float | None] | None = None  # CPU time of each process (rusage when reaped)
+    cpu_running_s: dict[str, float | None] | None = None  # the same from "graph ready" on
     recorder_coverage: str = ""  # the recorder's closing word on the per-tick topics
     plant_summary: str = ""  # the plant's closing status (realtime: command freshness)
 
@@ -252,7 +253,7 @@ class Launcher:
         failed = None
         stalled = False
         code = 0
-        watch = None
+        watch, marked = None, []
         try:
             if not self.events_from_logs:  # subscribed before any node starts
                 from ddarm_sim.runs.status_watch import StatusWatch
@@ -273,6 +274,8 @@ class Launcher:
                         failed, code = plant.name, 1
                     break
                 started = self.events.graph_ready.is_set()
+                if started and not marked:  # the run's own CPU from here (without the start-up)
+                    marked = [p.mark_cpu() for p in self.procs]
                 if started and time.monotonic() - self.events.progress_at > self.stall_timeout_s:
                     self._say(
                         f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
@@ -329,7 +332,8 @@ class Launcher:
             self.run_dir
         )
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
-        return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, coverage, summary)
+        running = {p.name: p.cpu_since_mark for p in self.procs}
+        return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, running, coverage, summary)
 
     def _wait_for_recorder(self, recorder: GraphProcess) -> None:
         """Until the recorder says it is ready (its subscriptions exist), it ends, or

@@ -177,6 +177,7 @@ class GraphProcess:
         self.name = name
         self.log_path = log_path
         self.rusage = None
+        self.cpu_at_mark: float | None = None
         self._reap_lock = threading.Lock()
         self._log = open(log_path, "wb") if log_path is not None else None
         self.proc = subprocess.Popen(
@@ -218,6 +219,21 @@ class GraphProcess:
     def cpu_s(self) -> float | None:
         """User + system CPU time of the process, once it has ended."""
         return None if self.rusage is None else self.rusage.ru_utime + self.rusage.ru_stime
+
+    def mark_cpu(self) -> None:
+        """Note the CPU time used so far (Linux's /proc/<pid>/stat; elsewhere none):
+        ``cpu_since_mark`` is then the run's own, without the imports and set-up before."""
+        try:
+            fields = Path(f"/proc/{self.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            self.cpu_at_mark = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
+        except (OSError, ValueError, IndexError):
+            self.cpu_at_mark = None
+
+    @property
+    def cpu_since_mark(self) -> float | None:
+        """CPU time from ``mark_cpu`` to the process's end."""
+        end = self.cpu_s
+        return None if end is None or self.cpu_at_mark is None else end - self.cpu_at_mark
 
     def wait(self, timeout: float) -> bool:
         """True when the process ended within ``timeout`` seconds."""
