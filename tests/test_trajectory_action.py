@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
-from trajectory_msgs.msg import JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ddarm_description.params import load_arm_params
 from ddarm_sim.analysis.bag_tape import bag_to_tape
@@ -109,6 +109,31 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     last = client.feedback[-1].feedback
     assert abs(last.actual.positions[3] - math.radians(10.0)) < math.radians(0.5)
 
+    # ~/query_state: the reference at a simulated time from the current reference's start
+    from control_msgs.srv import QueryTrajectoryState
+
+    query = client.probe.node.create_client(QueryTrajectoryState, "/arm_controller/query_state")
+    assert query.wait_for_service(timeout_sec=30)
+
+    def ask(sec: int):
+        future = query.call_async(QueryTrajectoryState.Request(time=Time(sec=sec)))
+        assert client.probe.spin_until(lambda: future.done(), 30)
+        return future.result()
+
+    later, before = ask(100), ask(0)
+    assert later.success and list(later.name) == NAMES, later.message
+    assert abs(later.position[3] - math.radians(10.0)) < 1e-9 and later.velocity[3] == 0.0  # where it holds
+    assert not before.success and "before the current reference" in before.message
+
+    # ~/joint_trajectory, the trajectory controller's topic: checked as on /ddarm/joint_trajectory
+    topic = client.probe.node.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory", 10)
+    accepted = sum("accepted trajectory" in s.message for m in status for s in m.status)
+    topic.publish(goal(12.0, 1.0).trajectory)
+    assert client.probe.spin_until(
+        lambda: sum("accepted trajectory" in s.message for m in status for s in m.status) > accepted, 30
+    )
+    assert abs(ask(100).position[3] - math.radians(12.0)) < 1e-9  # the reference it took
+
     # refused, each with its reason, the arm not moving (no reference accepted)
     accepted_before = sum("accepted goal" in s.message for m in status for s in m.status)
     bad = {
@@ -177,5 +202,18 @@ def test_a_stamped_goal_gives_the_same_bits_twice(ros_domain, tmp_path):
         client.client.destroy()
     moved = np.degrees(tapes[0].reference_position[-1, 3])
     assert abs(moved - 15.0) < 1e-9  # the goal ran
+    # the action's feedback and status are in the bag, and another reader decodes them
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / "run1" / "run" / "bag"]) as reader:
+        topics = {c.topic: c for c in reader.connections}
+        feedback = [
+            reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages([topics[f"{ACTION}/_action/feedback"]])
+        ]
+        statuses = [
+            reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages([topics[f"{ACTION}/_action/status"]])
+        ]
+    assert len(feedback) >= 10 and list(feedback[-1].feedback.joint_names) == NAMES
+    assert any(s.status == 4 for m in statuses for s in m.status_list)  # STATUS_SUCCEEDED
     for name in TAPE_FIELDS:
         np.testing.assert_array_equal(getattr(tapes[0], name), getattr(tapes[1], name), err_msg=name)

@@ -21,6 +21,11 @@ adds the action's semantics (trajectories/tolerances.py holds the rules):
 - a newer goal preempts the running one (INVALID_GOAL, "preempted"), the arm going on
   from where its reference is; a cancel brings the reference to rest within its limits
   and holds it there (CANCELED).
+Beside the action, as the trajectory controller has them: ``/<controller_name>/query_state``
+(control_msgs/srv/QueryTrajectoryState: the reference at a simulated time, from the
+current reference's first tick on) and ``/<controller_name>/joint_trajectory`` (a
+trajectory_msgs/JointTrajectory taken as on /ddarm/joint_trajectory). The recorder keeps
+the action's feedback and status topics in the bag.
 """
 
 from __future__ import annotations
@@ -32,13 +37,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from builtin_interfaces.msg import Duration
 from control_msgs.action import FollowJointTrajectory
+from control_msgs.srv import QueryTrajectoryState
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..graph.topics import JOINT_STATES, tick_qos
+from ..graph.topics import JOINT_STATES, event_qos, tick_qos
 from ..trajectories.tolerances import GoalCheck, Tolerance, judge, merged
 
 if TYPE_CHECKING:
@@ -86,6 +92,16 @@ class TrajectoryAction:
         )
         self.poll_period_s = poll_period_s
         self.states = None  # the /joint_states subscription, while a goal runs
+        node.create_service(QueryTrajectoryState, f"/{controller_name}/query_state", self.on_query)
+        # the trajectory controller's topic interface: a trajectory as on /ddarm/joint_trajectory
+        node.create_polled_subscription(
+            JointTrajectory,
+            f"/{controller_name}/joint_trajectory",
+            node.on_user_trajectory_bytes,
+            event_qos(),
+            poll_period_s,
+            raw=True,
+        )
 
     # -- goals ----------------------------------------------------------------------------
     async def execute(self, handle: ServerGoalHandle) -> FollowJointTrajectory.Result:
@@ -167,6 +183,23 @@ class TrajectoryAction:
             raise ValueError(f"goal_time_tolerance must be >= 0, got {goal_time}")
         return tuple(path[n] for n in names), tuple(goal_tol[n] for n in names), goal_time
 
+    def on_query(self, request: QueryTrajectoryState.Request, response: QueryTrajectoryState.Response):
+        """``~/query_state``: the reference at a simulated time, from the current
+        reference's first tick on (after its end: the point it holds)."""
+        src = self.node.source
+        tick = self.node.clock.at_or_before(request.time.sec * 1_000_000_000 + request.time.nanosec)
+        if src is None or tick < src.schedule.first:
+            response.success = False
+            first = "none" if src is None else f"from tick {src.schedule.first}"
+            response.message = f"tick {tick} is before the current reference ({first}): not kept"
+            return response
+        ref = src.at(tick)
+        response.success, response.message, response.name = True, f"the reference at tick {tick}", self.node.names
+        response.position = ref.position[0].tolist()
+        response.velocity = ref.velocity[0].tolist()
+        response.acceleration = ref.acceleration[0].tolist()
+        return response
+
     # -- judging, on simulated time -----------------------------------------------------
     def on_state(self, msg: JointState, info: dict | None = None) -> None:
         g = self.active
@@ -180,8 +213,7 @@ class TrajectoryAction:
         src = self.node.source
         if src is None or src.reference_id != g.reference_id or list(msg.name) != self.node.names:
             return
-        # the reference at the tick (after its last tick, its last sample holds)
-        ref = src.sample(min(max(tick, src.schedule.first), src.schedule.end), 1)
+        ref = src.at(tick)
         position, velocity = np.asarray(msg.position, dtype=float), np.asarray(msg.velocity, dtype=float)
         error_p, error_v = ref.position[0] - position, ref.velocity[0] - velocity
         if tick >= g.next_feedback_tick:
@@ -225,7 +257,7 @@ class TrajectoryAction:
         src, tick = self.node.source, self.node.tick
         assert src is not None  # a goal runs on a reference
         start = tick + self.node.p["lead_ticks"]
-        now = src.sample(min(max(start, src.schedule.first), src.schedule.end), 1)
+        now = src.at(start)
         for stop_s in (STOP_S, 2 * STOP_S, 4 * STOP_S, 8 * STOP_S):
             target = now.position[0] + now.velocity[0] * stop_s / 2
             hold = JointTrajectory(

@@ -66,6 +66,11 @@ class Source:
     sample: Callable[[int, int], Sampled]
     schedule: WindowSchedule
 
+    def at(self, tick: int) -> Sampled:
+        """The reference at ``tick`` alone (before its first tick its first sample, after
+        its last tick its last, where the arm holds)."""
+        return self.sample(min(max(tick, self.schedule.first), self.schedule.end), 1)
+
 
 class Accepted(NamedTuple):
     """A trajectory taken as the reference ``reference_id``: it departs at ``start_tick``

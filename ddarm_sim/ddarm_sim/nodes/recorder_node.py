@@ -219,11 +219,13 @@ class RecorderNode(GraphNode):
 
     def discover(self) -> None:
         """Subscribe to the topics that appeared, but hidden ones (a name part that starts
-        with "_", e.g. an action's ``_action/feedback``: ``ros2 bag record -a`` leaves them
-        out too); a topic whose type cannot be had here (a package this machine lacks) is
-        left out, said once on the status: never a crash."""
+        with "_": ``ros2 bag record -a`` leaves them out too) other than an action's
+        feedback and status (``<action>/_action/feedback``, ``/_action/status``: a run
+        driven by goals keeps what they did); a topic whose type cannot be had here (a
+        package this machine lacks) is left out, said once on the status: never a crash."""
         for name, types in self.get_topic_names_and_types():
-            hidden = any(part.startswith("_") for part in name.split("/"))
+            action_topic = name.endswith(("/_action/feedback", "/_action/status"))
+            hidden = not action_topic and any(part.startswith("_") for part in name.split("/"))
             if hidden or name == RECORDER_PROGRESS or name in self.subscribed or name in self.unrecordable:
                 continue
             if types:

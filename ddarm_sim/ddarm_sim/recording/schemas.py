@@ -38,10 +38,29 @@ def _share_dir(package: str) -> Path:
     return Path(get_package_share_directory(package))
 
 
-def _msg_file(type_name: str) -> Path:
-    """share/<pkg>/msg/<Type>.msg for ``pkg/msg/Type`` or ``pkg/Type``."""
+#: the parts of an action (share/<pkg>/action/<Action>.action) that are messages of
+#: their own, ``<Action>_<part>``: its sections in order, and the feedback as published
+ACTION_SECTIONS = ("Goal", "Result", "Feedback")
+
+
+def _msg_text(type_name: str) -> str:
+    """The .msg text of ``pkg/msg/Type`` or ``pkg/Type`` (share/<pkg>/msg/<Type>.msg),
+    or of a part of an action (``pkg/action/<Action>_Feedback``: that section of its
+    .action file; ``<Action>_FeedbackMessage``: the goal's id and its feedback, the type
+    of the action's feedback topic)."""
     parts = type_name.split("/")
-    return _share_dir(parts[0]) / "msg" / f"{parts[-1]}.msg"
+    pkg, name = parts[0], parts[-1]
+    path = _share_dir(pkg) / "msg" / f"{name}.msg"
+    action, _, part = name.rpartition("_")
+    if path.exists() or not action:
+        return path.read_text()
+    if part == "FeedbackMessage":
+        return f"unique_identifier_msgs/UUID goal_id\n{action}_Feedback feedback\n"
+    text = (_share_dir(pkg) / "action" / f"{action}.action").read_text()
+    sections = re.split(r"^---\s*$", text, flags=re.MULTILINE)
+    if part not in ACTION_SECTIONS or len(sections) != len(ACTION_SECTIONS):
+        raise FileNotFoundError(f"{type_name}: no such message or part of {action}.action")
+    return sections[ACTION_SECTIONS.index(part)].strip("\n") + "\n"
 
 
 def _dependencies(text: str, package: str) -> list[str]:
@@ -61,7 +80,7 @@ def _dependencies(text: str, package: str) -> list[str]:
 def message_definition(type_name: str) -> str:
     """The ros2msg schema text for e.g. ``sensor_msgs/msg/JointState``."""
     pkg = type_name.split("/")[0]
-    root = _msg_file(type_name).read_text()
+    root = _msg_text(type_name)
     seen: list[str] = []
 
     def visit(dep: str) -> None:
@@ -69,7 +88,7 @@ def message_definition(type_name: str) -> str:
             return
         seen.append(dep)
         dpkg, dname = dep.split("/")
-        for sub in _dependencies(_msg_file(f"{dpkg}/msg/{dname}").read_text(), dpkg):
+        for sub in _dependencies(_msg_text(f"{dpkg}/msg/{dname}"), dpkg):
             visit(sub)
 
     for dep in _dependencies(root, pkg):
@@ -77,7 +96,9 @@ def message_definition(type_name: str) -> str:
     text = root
     for dep in seen:
         dpkg, dname = dep.split("/")
-        text += f"\n{SEPARATOR}\nMSG: {dep}\n" + _msg_file(f"{dpkg}/msg/{dname}").read_text()
+        # a part of an action is named in its action's namespace (rosbags resolves it there)
+        named = dep if (_share_dir(dpkg) / "msg" / f"{dname}.msg").exists() else f"{dpkg}/action/{dname}"
+        text += f"\n{SEPARATOR}\nMSG: {named}\n" + _msg_text(f"{dpkg}/msg/{dname}")
     return text
 
 
