@@ -44,6 +44,8 @@ def test_malformed_messages_on_every_input_change_nothing_and_kill_nothing(tmp_p
     if layout == "composed":  # (a container's recorder takes the graph's topics in-process)
         assert "(stamp, #" in logs  # the recorder said what it could not trust
         assert "bytes that are no JointCommand" in logs  # the plant read them and refused them
+        # a progress for a tick not yet published is no recorder's: the flow control holds
+        assert "refused progress" in logs
     summary = info(result.bag)  # the bag closed, with its summary
     assert summary.topics["/joint_states"][1] >= 1501
     with pytest.warns(MalformedMessagesWarning) if layout == "composed" else contextlib.nullcontext():

@@ -171,6 +171,19 @@ def test_the_plant_waits_for_a_recorder_that_falls_behind_then_goes_on_without_l
     assert np.array_equal(actions[0].measurement.true_position, m.true_position)
 
 
+def test_a_progress_message_ahead_of_the_plant_is_no_recorders_and_keeps_the_flow_control():
+    """A forged or corrupt /ddarm/recorder/progress (a tick the plant has not published)
+    must not let the plant run ahead of a recorder that has not written it (the bag would
+    then lose ticks from full queues)."""
+    d = started(recorder_window=3)
+    for _k in range(3):
+        tick_all(d, 0.1)
+    assert tick_all(d, 0.1) == [] and d.held  # tick 4 waits for the recorder
+    assert d.on_recorded(0.2, 10**9) == [] and d.held and d.forged_progress == 1
+    assert d.recorded == 0  # what the recorder really has is unchanged
+    assert kinds(d.on_recorded(0.3, 2)) == [Publish]  # the recorder's own progress still counts
+
+
 def test_a_finished_plant_knows_whether_the_recorder_has_its_last_ticks():
     """The plant's last ticks are within the window ahead of the recorder when the run
     ends: the node waits until the recorder reports the last one (a lagging recorder on a

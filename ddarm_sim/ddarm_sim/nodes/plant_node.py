@@ -296,8 +296,10 @@ class PlantNode(GraphNode):
         )
 
     def on_recorder_progress(self, msg: Clock) -> None:
-        tick = self.clock.at_or_before(conv.stamp_to_ns(msg.clock))
+        tick, forged = self.clock.at_or_before(conv.stamp_to_ns(msg.clock)), self.driver.forged_progress
         self._carry_out(self._stepping(self.driver.on_recorded, time.monotonic(), tick))
+        if self.driver.forged_progress > forged:  # no recorder has written a tick not yet published
+            self.status.refuse("progress", f"tick {tick} is ahead of the plant's {self.driver.barrier.tick}")
 
     def on_recorder_status(self, msg) -> None:
         if announce.says_recording(msg):

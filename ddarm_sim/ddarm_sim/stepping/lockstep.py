@@ -115,6 +115,7 @@ class LockstepDriver(Driver):
         self.recorded_at = self.created_at
         self.holds = 0  # times a complete tick waited for the recorder
         self.stalls = 0  # times the plant found it had not run (excuse)
+        self.forged_progress = 0  # progress messages for ticks not yet published (ignored)
 
     def on_command(self, now: float, joint: int, tick: int, voltage: float) -> tuple[Offer | None, list[Action]]:
         """A servo's command. None: not taken (the run is not running)."""
@@ -148,7 +149,12 @@ class LockstepDriver(Driver):
         self.recorded_at += seconds
 
     def on_recorded(self, now: float, tick: int) -> list[Action]:
-        """The recorder has written every /joint_states up to ``tick``."""
+        """The recorder has written every /joint_states up to ``tick``. A tick beyond the
+        one published is no recorder's (a forged or corrupt progress message, which would
+        end the flow control for the run): ignored, counted in ``forged_progress``."""
+        if tick > self.barrier.tick:
+            self.forged_progress += 1
+            return []
         if tick > self.recorded:
             self.recorded, self.recorded_at = tick, now
         if self.finished or not self.graph_ready or not self.barrier.ready() or self.held:
