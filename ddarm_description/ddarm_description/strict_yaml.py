@@ -67,8 +67,9 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
                 continue
             try:
                 return _convert(arg, value, source, key)
-            except ConfigError as exc:
-                errors.append(exc.reason)
+            except ConfigError as exc:  # said with the inner key it is about (".seed: missing key")
+                inner = exc.key.removeprefix(key)
+                errors.append(f"{inner.lstrip('.')}: {exc.reason}" if inner else exc.reason)
         raise ConfigError(source, key, "; ".join(errors))
     if origin is typing.Literal:
         if value not in args:

@@ -1,5 +1,5 @@
 """The ``ddarm`` command line: launch, params, simulate, compare, record, bag, replay,
-analyze, animate, reproduce, run-main.
+analyze, animate, sweep, reproduce, run-main.
 
 Every subcommand has --help. Localhost-only discovery and a fresh ROS domain are the
 defaults; --network opens discovery to the network (risk: anyone on the subnet with
@@ -15,9 +15,9 @@ import warnings
 from pathlib import Path
 
 from ddarm_description.errors import DDArmError, DDArmWarning
-from ddarm_sim.cli.arguments import MAX_DOMAIN_ID, domain_id, positive
+from ddarm_sim.cli.arguments import MAX_DOMAIN_ID, domain_id, positive, positive_int
 from ddarm_sim.cli.bag_commands import cmd_analyze, cmd_animate, cmd_bag, cmd_record, cmd_replay
-from ddarm_sim.cli.run_commands import cmd_compare, cmd_launch, cmd_params, cmd_reproduce, cmd_simulate
+from ddarm_sim.cli.run_commands import cmd_compare, cmd_launch, cmd_params, cmd_reproduce, cmd_simulate, cmd_sweep
 
 
 class _Parser(argparse.ArgumentParser):
@@ -171,6 +171,14 @@ def parser() -> argparse.ArgumentParser:
         "ticks after the start, whichever is first)",
     )
     s.set_defaults(func=cmd_analyze)
+    s = sub.add_parser("sweep", help="a scenario over axes of its keys, with trials, on Dask: table and plots")
+    s.add_argument("spec", help="the sweep's YAML file (ddarm_sim/sweeps/README.md)")
+    s.add_argument("--out", help="results directory (default runs/sweep-<spec>); a rerun skips finished trials")
+    s.add_argument("--workers", type=positive_int, default=2, help="local worker processes (default 2)")
+    s.add_argument(
+        "--scheduler", help="an existing Dask cluster's scheduler, e.g. tcp://HOST:8786 (its workers run DDArm)"
+    )
+    s.set_defaults(func=cmd_sweep)
     s = sub.add_parser("reproduce", help="the paper's experiments and report/README.md")
     s.add_argument("--all", action="store_true", help="every experiment (default: steps and feedforward)")
     s.add_argument("--out", help="report directory (default report/)")

@@ -17,6 +17,16 @@ def positive(text: str) -> float:
     return value
 
 
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
 def domain_id(text: str) -> int:
     """A ROS_DOMAIN_ID: an integer 0..232 (DDS maps each to UDP ports; above 232 the
     ports of Fast DDS's default mapping leave the 16-bit range)."""

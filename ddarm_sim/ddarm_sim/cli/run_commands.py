@@ -184,3 +184,18 @@ def cmd_reproduce(args) -> int:
     print(f"[reproduce] report {report}")
     print(f"[reproduce] figures {report.parent}/*.png; runs (bags, per-run reports) {report.parent / 'runs'}")
     return 0
+
+
+def cmd_sweep(args) -> int:
+    """A sweep on Dask: its table, plots and report in --out."""
+    from ddarm_sim.sweeps.sweep import sweep
+
+    out = Path(args.out) if args.out else runs_dir() / f"sweep-{Path(args.spec).stem}"
+    check_writable(out, "--out")
+    t0 = time.monotonic()
+    r = sweep(Path(args.spec), out, scheduler=args.scheduler, workers=args.workers)
+    print(
+        f"[sweep] {r.trials} trials ({r.ran} run now, {r.trials - r.ran} done before), {r.failed} failed, "
+        f"in {time.monotonic() - t0:.1f} s; table {r.table}; report {r.report}"
+    )
+    return 1 if r.failed else 0

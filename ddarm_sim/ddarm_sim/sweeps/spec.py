@@ -1,0 +1,175 @@
+"""A sweep's spec (``ddarm sweep SPEC.yaml``): a base scenario, axes over its keys, trials
+per point, the metrics to keep; strict like a scenario file (an unknown key, a wrong
+type, an empty axis, a distribution without a seed: refused, naming the key).
+
+Its points are the axes' values combined (``product``: every combination, the last axis
+fastest; ``zip``: the i-th value of each), each applied to the base scenario as ``ddarm
+simulate --set KEY=VALUE`` would (runs/overrides.py), each trial's seed derived from
+(the sweep's seed, the point, the trial). Every point's scenario is loaded, and so
+checked, before anything runs (``points``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from ddarm_description.strict_yaml import load_dataclass, read_yaml
+
+
+@dataclass(frozen=True)
+class Linspace:
+    """``num`` values evenly from ``start`` to ``stop`` (both included)."""
+
+    start: float
+    stop: float
+    num: int
+
+
+@dataclass(frozen=True)
+class Normal:
+    """``num`` values drawn from a normal distribution (Monte Carlo), seeded."""
+
+    mean: float
+    sd: float
+    num: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """``num`` values drawn uniformly from [low, high), seeded."""
+
+    low: float
+    high: float
+    num: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class Axis:
+    """A scenario key (dotted, as ``--set`` takes it) and its values: exactly one of a
+    list, a linspace, a normal or a uniform distribution."""
+
+    key: str
+    values: tuple[Any, ...] | None = None
+    linspace: Linspace | None = None
+    normal: Normal | None = None
+    uniform: Uniform | None = None
+
+    def __post_init__(self) -> None:
+        given = [n for n in ("values", "linspace", "normal", "uniform") if getattr(self, n) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                f"axis {self.key}: exactly one of values, linspace, normal, uniform (got {given or 'none'})"
+            )
+        if self.count() < 1:
+            raise ValueError(f"axis {self.key}: no values")
+        spread = self.normal.sd if self.normal else 0.0
+        if spread < 0:
+            raise ValueError(f"axis {self.key}: sd must be >= 0, got {spread}")
+
+    def count(self) -> int:
+        if self.values is not None:
+            return len(self.values)
+        return next(d.num for d in (self.linspace, self.normal, self.uniform) if d is not None)
+
+    def points(self) -> list[Any]:
+        """The axis's values, as plain Python numbers (a distribution's drawn with its own seed)."""
+        if self.values is not None:
+            return list(self.values)
+        if self.linspace is not None:
+            return np.linspace(self.linspace.start, self.linspace.stop, self.linspace.num).tolist()
+        if self.normal is not None:
+            return (
+                np.random.default_rng(self.normal.seed)
+                .normal(self.normal.mean, self.normal.sd, self.normal.num)
+                .tolist()
+            )
+        assert self.uniform is not None
+        u = self.uniform
+        return np.random.default_rng(u.seed).uniform(u.low, u.high, u.num).tolist()
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    name: str
+    scenario: str  # a shipped scenario's name or a file (relative to the spec's folder)
+    axes: tuple[Axis, ...]
+    metrics: tuple[str, ...]  # names of the report's metrics (analysis/report.py report_rows)
+    description: str = ""
+    combine: Literal["product", "zip"] = "product"
+    trials: int = 1
+    seed: int = 0
+    #: the scenario key each trial's seed goes into (e.g. plant.seed: noise); "" none
+    trial_seed_key: str = ""
+    joints: tuple[str, ...] = ()  # the joints whose metrics are kept (default: every moving joint)
+    runner: Literal["simulate"] = "simulate"
+    metric_function: str = ""  # "module:function" (tape, scenario) -> {joint: {metric: value}}, added
+
+    def __post_init__(self) -> None:
+        if not self.axes:
+            raise ValueError("axes: at least one axis")
+        if self.trials < 1:
+            raise ValueError(f"trials must be >= 1, got {self.trials}")
+        if self.trials > 1 and not self.trial_seed_key:
+            raise ValueError("trials > 1 needs trial_seed_key (the scenario key each trial's seed goes into)")
+        keys = [a.key for a in self.axes]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"axes: a key twice in {keys}")
+        if self.combine == "zip" and len({a.count() for a in self.axes}) != 1:
+            raise ValueError(f"combine zip: every axis needs as many values, got {[a.count() for a in self.axes]}")
+        if not self.metrics and not self.metric_function:
+            raise ValueError("metrics: at least one (or a metric_function)")
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One run of the sweep: point ``point`` (its axis values ``values``), trial ``trial``
+    with its ``seed``; ``key`` names it across restarts."""
+
+    point: int
+    trial: int
+    values: tuple[Any, ...]
+    seed: int
+    key: str
+
+    def overrides(self, spec: SweepSpec) -> list[str]:
+        sets = [f"{a.key}={json.dumps(v)}" for a, v in zip(spec.axes, self.values, strict=True)]
+        return sets + ([f"{spec.trial_seed_key}={self.seed}"] if spec.trial_seed_key else [])
+
+
+def load_sweep(path: Path | str) -> SweepSpec:
+    return load_dataclass(SweepSpec, read_yaml(path), str(path), "sweep")
+
+
+def scenario_path(spec: SweepSpec, spec_path: Path) -> Path:
+    """The base scenario's file: a file beside the spec, or a shipped scenario."""
+    from ddarm_sim.runs.scenario import find_scenario
+
+    beside = spec_path.parent / spec.scenario
+    return beside if beside.is_file() else find_scenario(spec.scenario)
+
+
+def trial_seed(sweep_seed: int, point: int, trial: int) -> int:
+    """A trial's seed from (sweep seed, point, trial): the same whoever runs it, whenever."""
+    return int(np.random.SeedSequence([sweep_seed, point, trial]).generate_state(1)[0])
+
+
+def trials(spec: SweepSpec, identity: str) -> list[Trial]:
+    """Every trial in order; ``identity`` (the spec's, the base scenario's and the data
+    file's text, DDArm's version) goes into each key, so a changed sweep runs again."""
+    columns = [a.points() for a in spec.axes]
+    combos = list(itertools.product(*columns)) if spec.combine == "product" else list(zip(*columns, strict=True))
+    out = []
+    for i, values in enumerate(combos):
+        for t in range(spec.trials):
+            key = hashlib.sha256(json.dumps([identity, i, t, values]).encode()).hexdigest()[:16]
+            out.append(Trial(i, t, tuple(values), trial_seed(spec.seed, i, t), key))
+    return out

@@ -1,0 +1,147 @@
+"""``ddarm sweep`` on Dask: the table does not depend on the number of workers (bit for
+bit against one worker), a worker killed mid-task costs no trial, a trial that raises is
+recorded and the rest complete, a restart runs only what is missing, a cluster is reached
+by its scheduler's address, and bad specs are refused before anything runs."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ddarm_description.errors import ConfigError
+from ddarm_sim.sweeps.spec import trial_seed
+from ddarm_sim.sweeps.sweep import prepare, sweep
+
+HERE = Path(__file__).parent
+
+BASE = {
+    "name": "payload_and_gain",
+    "scenario": "step_joint_4",
+    "axes": [
+        {"key": "plant.payload_kg", "values": [0.0, 2.0]},
+        {"key": "controller.damping_factor", "linspace": {"start": 0.9, "stop": 1.0, "num": 2}},
+    ],
+    "metrics": ["delay_time_ms", "overshoot_pct", "final_deg"],
+    "joints": ["joint_4"],
+}
+
+
+def _spec(tmp_path: Path, **changes) -> Path:
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump({**BASE, **changes}))
+    return path
+
+
+def test_two_workers_give_one_workers_table_bit_for_bit(tmp_path):
+    spec = _spec(tmp_path, trials=2, trial_seed_key="plant.seed")
+    one = sweep(spec, tmp_path / "one", workers=1)
+    two = sweep(spec, tmp_path / "two", workers=2)
+    assert (one.trials, one.failed) == (8, 0)
+    assert one.table.read_bytes() == two.table.read_bytes()
+    rows = one.table.read_text().splitlines()
+    assert len(rows) == 1 + 8 and rows[0].startswith("plant.payload_kg,controller.damping_factor,point,trial,seed")
+    # each trial's seed is (sweep seed, point, trial)'s, whoever ran it
+    assert rows[1].split(",")[4] == str(trial_seed(0, 0, 0)) and rows[2].split(",")[4] == str(trial_seed(0, 0, 1))
+    # the payload the feedforward does not know moves the step's end (an independent fact
+    # of the physics: more inertia and gravity load, the same gains)
+    finals = {r.split(",")[0]: float(r.split(",")[-2]) for r in rows[1:]}
+    assert finals["2.0"] != finals["0.0"]
+    assert (one.out / "report.md").is_file() and list(one.out.glob("final_deg_vs_plant_payload_kg.png"))
+
+
+def test_a_point_that_raises_is_recorded_and_the_rest_complete_and_a_restart_runs_only_what_is_missing(tmp_path):
+    sys.path.insert(0, str(HERE))  # (the workers import the probe by name from the same path)
+    spec = _spec(tmp_path, metric_function="sweep_probes:fails_with_a_payload")
+    r = sweep(spec, tmp_path / "out", workers=2)
+    assert (r.trials, r.ran, r.failed) == (4, 4, 2)
+    text = r.table.read_text()
+    assert text.count("no metric for a payload of 2.0 kg") == 2 and text.count("joint_4") == 2
+    log = tmp_path / "out" / "trials.jsonl"
+    lines = log.read_text().splitlines()
+    log.write_text("\n".join(lines[:-1]) + "\n" + lines[-1][:10])  # one trial lost, one cut short
+    again = sweep(spec, tmp_path / "out", workers=1)
+    assert (again.trials, again.ran, again.failed) == (4, 1, 2)
+    assert again.table.read_text() == text
+
+
+def test_a_worker_killed_mid_task_costs_no_trial(tmp_path, monkeypatch):
+    sys.path.insert(0, str(HERE))
+    monkeypatch.setenv("DDARM_SWEEP_KILL_MARKER", str(tmp_path / "killed"))
+    r = sweep(_spec(tmp_path, metric_function="sweep_probes:kills_its_worker_once"), tmp_path / "out", workers=2)
+    assert (tmp_path / "killed").is_file()  # a worker was killed (SIGKILL) in a task
+    assert (r.trials, r.ran, r.failed) == (4, 4, 0)
+    assert r.table.read_text().count("joint_4") == 4
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_sweep_runs_on_a_cluster_given_by_its_schedulers_address(tmp_path):
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
+    procs = [
+        subprocess.Popen(
+            [*dask, "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
+    try:
+        time.sleep(1.0)
+        procs.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1", "--no-dashboard"],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        r = sweep(_spec(tmp_path), tmp_path / "out", scheduler=address)
+        local = sweep(_spec(tmp_path), tmp_path / "local", workers=1)
+        assert (r.trials, r.failed) == (4, 0)
+        assert r.table.read_bytes() == local.table.read_bytes()
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.wait(30)
+
+
+@pytest.mark.parametrize(
+    "changes, key, reason",
+    [
+        ({"stray": 1}, "sweep.stray", "unknown key"),
+        ({"axes": [{"key": "plant.payload_kg", "values": []}]}, "sweep", "no values"),
+        (
+            {"axes": [{"key": "plant.payload_kg", "normal": {"mean": 0.0, "sd": 0.1, "num": 3}}]},
+            "normal",
+            "seed: missing key",
+        ),
+        ({"axes": [{"key": "plant.payload", "values": [1.0]}]}, "point 0", "unknown key"),
+        ({"axes": [{"key": "plant.payload_kg", "values": ["heavy"]}]}, "point 0", "expected a number"),
+        ({"trials": 3}, "sweep", "trial_seed_key"),
+        ({"combine": "zip", "axes": [BASE["axes"][0], {"key": "duration_s", "values": [0.5]}]}, "sweep", "as many"),
+    ],
+)
+def test_a_bad_spec_is_refused_naming_its_key_before_anything_runs(tmp_path, changes, key, reason):
+    with pytest.raises(ConfigError) as caught:
+        prepare(_spec(tmp_path, **changes))
+    assert key in caught.value.key and reason in caught.value.reason, str(caught.value)
+
+
+def test_a_scheduler_that_does_not_answer_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="no Dask scheduler answers"):
+        sweep(_spec(tmp_path), tmp_path / "out", scheduler=f"tcp://127.0.0.1:{_free_port()}")
