@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import ddarm_core
-from ddarm_core import Core, default_core
+from ddarm_core import Core
 
 from .lag_compensator import LagCompensator
 from .speed_limit import SpeedLimit
@@ -120,12 +120,7 @@ class CompiledServoLaw(ServoLaw):
 
 def servo_law(config: ServoConfig, core: Core | None = None) -> ServoLaw:
     """The law of ``config`` in ``core`` ("compiled" or "python"; None: the run's default)."""
-    core = core or default_core()
-    if core == "compiled":
-        return CompiledServoLaw(config)
-    if core == "python":
-        return ServoLaw(config)
-    raise ValueError(f"core must be one of {list(ddarm_core.CORES)}, got {core!r}")
+    return CompiledServoLaw(config) if ddarm_core.check_core(core) == "compiled" else ServoLaw(config)
 
 
 def compiled_spec(config: ServoConfig) -> ddarm_core.ServoSpec:

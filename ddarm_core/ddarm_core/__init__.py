@@ -32,15 +32,22 @@ CORES: tuple[Core, ...] = ("compiled", "python")
 
 def default_core() -> Core:
     """The core a run uses when its configuration names none: DDARM_CORE, else compiled."""
-    core = os.environ.get("DDARM_CORE", "compiled") or "compiled"
+    return check_core(os.environ.get("DDARM_CORE", "compiled") or "compiled", "DDARM_CORE")
+
+
+def check_core(core: str | None, what: str = "core") -> Core:
+    """``core`` itself when it names a core (None: the run's default); ValueError otherwise."""
+    if core is None:
+        return default_core()
     if core not in CORES:
-        raise ValueError(f"DDARM_CORE must be one of {sorted(CORES)}, got {core!r}")
+        raise ValueError(f"{what} must be one of {sorted(CORES)}, got {core!r}")
     return core  # type: ignore[return-value]
 
 
 __all__ = [
     "CORES",
     "Core",
+    "check_core",
     "default_core",
     "DivergedError",
     "PlantCore",

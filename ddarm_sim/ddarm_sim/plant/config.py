@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ddarm_core import CORES, Core, default_core
+from ddarm_core import Core, check_core
 from ddarm_sim.plant.integrator import SCHEMES, Scheme
 
 
@@ -38,10 +38,7 @@ class PlantConfig:
     core: Core | None = None
 
     def __post_init__(self) -> None:
-        if self.core is None:
-            object.__setattr__(self, "core", default_core())
-        if self.core not in CORES:
-            raise ValueError(f"core must be one of {sorted(CORES)}, got {self.core!r}")
+        object.__setattr__(self, "core", check_core(self.core))
         if not (self.control_period_s > 0 and np.isfinite(self.control_period_s)):
             raise ValueError(f"control_period_s must be > 0, got {self.control_period_s}")
         if self.substeps < 1:
