@@ -120,10 +120,9 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
         assert client.probe.spin_until(lambda: future.done(), 30)
         return future.result()
 
-    later, before = ask(100), ask(0)
+    later = ask(100)
     assert later.success and list(later.name) == NAMES, later.message
     assert abs(later.position[3] - math.radians(10.0)) < 1e-9 and later.velocity[3] == 0.0  # where it holds
-    assert not before.success and "before the current reference" in before.message
 
     # ~/joint_trajectory, the trajectory controller's topic: checked as on /ddarm/joint_trajectory
     topic = client.probe.node.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory", 10)
@@ -133,6 +132,8 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
         lambda: sum("accepted trajectory" in s.message for m in status for s in m.status) > accepted, 30
     )
     assert abs(ask(100).position[3] - math.radians(12.0)) < 1e-9  # the reference it took
+    before = ask(0)  # (this reference began at the tick the node had, after the first goal's)
+    assert not before.success and "before the current reference" in before.message
 
     # refused, each with its reason, the arm not moving (no reference accepted)
     accepted_before = sum("accepted goal" in s.message for m in status for s in m.status)
@@ -164,6 +165,10 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     # a path tolerance tighter than the servo's tracking: PATH_TOLERANCE_VIOLATED while it moves
     done = client.result(client.send(goal(15.0, 1.0, path_tolerance=[JointTolerance(name="joint_4", position=1e-6)])))
     assert done.result.error_code == R.PATH_TOLERANCE_VIOLATED, done.result
+    # ... and the arm stops on its way and holds there (as the JTC's), not at the goal
+    assert "the arm holds from tick" in done.result.error_string, done.result
+    held = ask(1000)
+    assert abs(held.position[3] - math.radians(15.0)) > math.radians(1.0) and held.velocity[3] == 0.0
 
     # a newer goal preempts the running one, which ends INVALID_GOAL; the newer one succeeds
     first = client.send(goal(0.0, 2.0))
@@ -171,6 +176,21 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     preempted, newer = client.result(first), client.result(second)
     assert preempted.result.error_code == R.INVALID_GOAL and "preempted" in preempted.result.error_string
     assert newer.result.error_code == R.SUCCESSFUL, newer.result
+
+    # partial goals, once allowed (a live parameter, as the JTC's): the other joints hold
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    params = AsyncParameterClient(client.probe.node, "trajectory")
+    assert params.wait_for_services(timeout_sec=30)
+    future = params.set_parameters([Parameter("allow_partial_joints_goal", value=True)])
+    assert client.probe.spin_until(lambda: future.done(), 30) and future.result().results[0].successful
+    before = ask(1000)
+    done = client.result(client.send(goal(8.0, 1.0, names=["joint_4"])))
+    assert done.result.error_code == R.SUCCESSFUL, done.result
+    after = ask(1000)
+    assert abs(after.position[3] - math.radians(8.0)) < 1e-9
+    assert [after.position[i] for i in (0, 1, 2, 4, 5)] == [before.position[i] for i in (0, 1, 2, 4, 5)]
 
     # a cancel: CANCELED, the reference brought to rest
     handle = client.send(goal(25.0, 3.0))

@@ -164,6 +164,12 @@ TRAJECTORY_PARAMETERS = [
         100.0,
         read_only=True,
     ),
+    # the JTC's default: a goal names every joint
+    Param(
+        "allow_partial_joints_goal",
+        False,
+        "a goal may name some joints only: the others hold where the reference has them at its start",
+    ),
     # the JTC's action_monitor_rate, 20 Hz, on simulated time
     Param(
         "feedback_period_s", 0.05, "a goal's feedback every this much simulated time", "s", 0.001, 60.0, read_only=True

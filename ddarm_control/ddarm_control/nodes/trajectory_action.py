@@ -20,7 +20,7 @@ adds the action's semantics (trajectories/tolerances.py holds the rules):
   ``feedback_period_s`` of simulated time;
 - a newer goal preempts the running one (INVALID_GOAL, "preempted"), the arm going on
   from where its reference is; a cancel brings the reference to rest within its limits
-  and holds it there (CANCELED).
+  and holds it there (CANCELED), and so does a path tolerance violated (ABORTED).
 Beside the action, as the trajectory controller has them: ``/<controller_name>/query_state``
 (control_msgs/srv/QueryTrajectoryState: the reference at a simulated time, from the
 current reference's first tick on) and ``/<controller_name>/joint_trajectory`` (a
@@ -48,7 +48,7 @@ from ..graph.topics import JOINT_STATES, event_qos, tick_qos
 from ..trajectories.tolerances import GoalCheck, Tolerance, judge, merged
 
 if TYPE_CHECKING:
-    from .trajectory_node import TrajectoryNode
+    from .trajectory_node import Accepted, TrajectoryNode
 
 Result = FollowJointTrajectory.Result  # the action's result type
 #: a cancelled goal's reference comes to rest this long after its start tick (s; longer
@@ -125,7 +125,10 @@ class TrajectoryAction:
                 ]
             else:
                 self.node.tick = at
-        accepted = None if reasons else self.node.accept(goal.trajectory, source="goal")
+        trajectory = goal.trajectory
+        if not reasons and self.node.p["allow_partial_joints_goal"]:
+            trajectory = self._completed(trajectory)
+        accepted = None if reasons else self.node.accept(trajectory, source="goal")
         if accepted is None or isinstance(accepted, list):
             reasons = reasons or list(accepted or [])
             handle.abort()
@@ -160,6 +163,28 @@ class TrajectoryAction:
             accepted.start_tick,
         )
         return await done
+
+    def _completed(self, trajectory: JointTrajectory) -> JointTrajectory:
+        """A partial goal's trajectory with the joints it leaves out held where the current
+        reference has them at the goal's start (their velocities and accelerations, when
+        the goal gives the others', zero); a goal naming an unknown joint or a joint twice
+        is left as it is, for the validation to refuse with its reason."""
+        names = list(trajectory.joint_names)
+        missing = [n for n in self.node.names if n not in names]
+        src = self.node.source
+        if not missing or src is None or any(n not in self.node.names for n in names) or len(set(names)) < len(names):
+            return trajectory
+        at = src.at(self.node.tick + self.node.p["lead_ticks"]).position[0]
+        held = [float(at[self.node.names.index(n)]) for n in missing]
+        points = []
+        for p in trajectory.points:
+            q = JointTrajectoryPoint(time_from_start=p.time_from_start, positions=[*p.positions, *held])
+            if len(p.velocities):
+                q.velocities = [*p.velocities, *([0.0] * len(missing))]
+            if len(p.accelerations):
+                q.accelerations = [*p.accelerations, *([0.0] * len(missing))]
+            points.append(q)
+        return JointTrajectory(header=trajectory.header, joint_names=names + missing, points=points)
 
     def _unsupported(self, goal) -> list[str]:
         if goal.multi_dof_trajectory.points or goal.multi_dof_trajectory.joint_names:
@@ -222,6 +247,9 @@ class TrajectoryAction:
         outcome = judge(g.check, self.node.names, tick, error_p, error_v, velocity)
         if outcome is not None:
             kind, reason = outcome
+            if kind == "path_tolerance_violated":  # the arm stops where it is and holds, as the JTC's
+                held = self._to_rest("abort")
+                reason += f"; the arm holds from tick {held.end_tick}" if held else "; no stop within the limits"
             code = {
                 "succeeded": Result.SUCCESSFUL,
                 "path_tolerance_violated": Result.PATH_TOLERANCE_VIOLATED,
@@ -252,8 +280,16 @@ class TrajectoryAction:
         g.done.set_result(Result(error_code=code, error_string=reason))
 
     def _cancel(self) -> None:
+        held = self._to_rest("cancel")
+        if held is not None:
+            self._finish("canceled", Result.SUCCESSFUL, f"canceled: the arm holds from tick {held.end_tick}")
+        else:
+            self._finish("canceled", Result.SUCCESSFUL, "canceled: no stop within the limits; the reference goes on")
+
+    def _to_rest(self, source: str) -> Accepted | None:
         """Bring the reference to rest and hold it: from its start tick, a point at the
-        uniform-deceleration distance ahead, STOP_S later (longer if the limits need it)."""
+        uniform-deceleration distance ahead, STOP_S later (longer if the limits need it).
+        None: no such stop within the limits (the reference goes on)."""
         src, tick = self.node.source, self.node.tick
         assert src is not None  # a goal runs on a reference
         start = tick + self.node.p["lead_ticks"]
@@ -269,8 +305,7 @@ class TrajectoryAction:
                     )
                 ],
             )
-            accepted = self.node.accept(hold, source="cancel")
+            accepted = self.node.accept(hold, source=source)
             if not isinstance(accepted, list):
-                self._finish("canceled", Result.SUCCESSFUL, f"canceled: the arm holds from tick {accepted.end_tick}")
-                return
-        self._finish("canceled", Result.SUCCESSFUL, "canceled: no stop within the limits; the reference goes on")
+                return accepted
+        return None

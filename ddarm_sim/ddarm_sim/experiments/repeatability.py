@@ -74,35 +74,34 @@ def run_trials(
     workers: int = 1,
     arm: str = "direct_drive",
 ) -> RepeatabilityResult:
-    """``trials`` seeded trials (seed, seed+1, ...); ``workers`` processes share them
-    (each trial is independent, so the result does not depend on ``workers``).
+    """``trials`` seeded trials (seed, seed+1, ...); with ``workers`` > 1 each is a task
+    on a Dask LocalCluster of that many processes (sweeps/engine.py, as ``ddarm sweep``
+    runs its trials: the result does not depend on ``workers``), else they run here.
     ``arm`` "indirect_drive" runs section 4's geared arm (experiments/indirect_drive.py)."""
+    seeds = [seed + k for k in range(trials)]
     if workers > 1 and trials > 1:
-        import concurrent.futures as cf
+        from functools import partial
 
-        chunks = [list(range(w, trials, workers)) for w in range(workers)]
-        with cf.ProcessPoolExecutor(workers) as pool:
-            parts = list(
-                pool.map(
-                    _trial_errors,
-                    [joint] * workers,
-                    [compensated] * workers,
-                    [[seed + k for k in c] for c in chunks],
-                    [params] * workers,
-                    [None] * workers,
-                    [arm] * workers,
-                )
-            )
+        from ddarm_sim.sweeps.engine import run_tasks
+
         errors = np.empty(trials)
-        for c, part in zip(chunks, parts):
-            errors[c] = part
-        if progress is not None:
-            progress(trials, trials)
+        done = [0]
+
+        def take(k: int, result: list[float]) -> None:
+            errors[k] = result[0]
+            done[0] += 1
+            if progress is not None:
+                progress(done[0], trials)
+
+        run_tasks(
+            partial(_trial_errors, joint, compensated, params=params, arm=arm),
+            [[s] for s in seeds],
+            take,
+            workers=workers,
+        )
         return RepeatabilityResult(joint, compensated, errors)
     return RepeatabilityResult(
-        joint,
-        compensated,
-        np.array(_trial_errors(joint, compensated, [seed + k for k in range(trials)], params, progress, arm)),
+        joint, compensated, np.array(_trial_errors(joint, compensated, seeds, params, progress, arm))
     )
 
 

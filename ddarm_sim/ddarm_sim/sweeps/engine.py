@@ -27,6 +27,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -124,6 +125,49 @@ def connect(scheduler: str | None, workers: int):
         raise ConfigError(scheduler, "--scheduler", f"no Dask scheduler answers there: {exc}") from None
 
 
+def run_tasks(
+    fn: Callable[[Any], Any],
+    items: list,
+    on_result: Callable[[int, Any], None],
+    scheduler: str | None = None,
+    workers: int = 2,
+    show: Callable[[str], None] | None = None,
+) -> None:
+    """``fn(item)`` for each item, one Dask task each, on a new LocalCluster or the
+    cluster of ``scheduler``; ``on_result(index, result)`` as each finishes (in the order
+    they finish), with a progress line at most every second when ``show`` is given."""
+    from dask.distributed import as_completed
+
+    if not items:
+        return
+    client = connect(scheduler, workers)
+    if show is not None:
+        where = scheduler or f"{workers} local workers"
+        show(f"[sweep] {len(items)} tasks on {where}; Dask dashboard {client.dashboard_link}")
+    try:
+        futures = [client.submit(fn, item, key=f"ddarm-{k}-{_token(item)}") for k, item in enumerate(items)]
+        index = {f.key: k for k, f in enumerate(futures)}
+        t0, shown = time.monotonic(), 0.0
+        for done, future in enumerate(as_completed(futures), start=1):
+            on_result(index[future.key], future.result())
+            now = time.monotonic()
+            if show is not None and (now - shown > 1.0 or done == len(items)):
+                left = (now - t0) / done * (len(items) - done)
+                show(f"[sweep] {done}/{len(items)} done, about {left:.0f} s left")
+                shown = now
+    finally:
+        cluster = client.cluster
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _token(item: Any) -> str:
+    from dask.base import tokenize
+
+    return tokenize(item)
+
+
 def run_sweep(
     spec: SweepSpec,
     scenario_text: str,
@@ -134,40 +178,21 @@ def run_sweep(
     show: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
 ) -> int:
     """Run ``todo`` on Dask, each result appended to ``log`` as it comes; the number failed."""
-    from dask.distributed import as_completed
-
-    if not todo:
-        return 0
-    client = connect(scheduler, workers)
-    show(
-        f"[sweep] {len(todo)} trials on {scheduler or f'{workers} local workers'}; Dask dashboard {client.dashboard_link}"
-    )
-    failed = 0
-    try:
-        futures = [client.submit(run_trial, spec, scenario_text, t, key=f"ddarm-trial-{t.key}") for t in todo]
-        t0, shown = time.monotonic(), 0.0
-        if log.is_file() and not log.read_bytes().endswith(b"\n") and log.stat().st_size:
-            with log.open("a") as out:
-                out.write("\n")  # a line cut short by a killed sweep stays alone (and is run again)
+    if log.is_file() and log.stat().st_size and not log.read_bytes().endswith(b"\n"):
         with log.open("a") as out:
-            for k, future in enumerate(as_completed(futures), start=1):
-                record = future.result()
-                out.write(json.dumps(record) + "\n")
-                out.flush()
-                if record["error"] is not None:
-                    failed += 1
-                    show(f"[sweep] point {record['point']} trial {record['trial']} failed: {record['error']}")
-                now = time.monotonic()
-                if now - shown > 1.0 or k == len(todo):
-                    left = (now - t0) / k * (len(todo) - k)
-                    show(f"[sweep] {k}/{len(todo)} done, {failed} failed, about {left:.0f} s left")
-                    shown = now
-    finally:
-        cluster = client.cluster
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    return failed
+            out.write("\n")  # a line cut short by a killed sweep stays alone (and is run again)
+    failed = [0]
+    with log.open("a") as out:
+
+        def record(_: int, result: dict) -> None:
+            out.write(json.dumps(result) + "\n")
+            out.flush()
+            if result["error"] is not None:
+                failed[0] += 1
+                show(f"[sweep] point {result['point']} trial {result['trial']} failed: {result['error']}")
+
+        run_tasks(partial(run_trial, spec, scenario_text), todo, record, scheduler, workers, show)
+    return failed[0]
 
 
 def spec_record(spec: SweepSpec) -> dict:
