@@ -27,6 +27,7 @@ setup(
             "recorder = ddarm_sim.nodes.entry:recorder",
             "state_publisher = ddarm_sim.nodes.entry:state_publisher",
             "container = ddarm_sim.nodes.entry:container",
+            "foxglove_view = ddarm_sim.nodes.entry:foxglove_view",
             "ddarm = ddarm_sim.cli:main",
         ]
     },

@@ -39,6 +39,7 @@ EXECUTABLES = {
     "recorder": "ddarm_sim recorder",
     "state_publisher": "ddarm_sim state_publisher",
     "container": "ddarm_sim container",
+    "foxglove_view": "ddarm_sim foxglove_view",
 }
 
 

@@ -220,6 +220,27 @@ STATE_PUBLISHER_PARAMETERS = [
 ]
 
 
+# -- view_node -------------------------------------------------------------------
+VIEW_PARAMETERS = [
+    # ASSUMPTION: the loopback only, as the launcher's discovery: a viewer elsewhere needs
+    # host 0.0.0.0, which opens the graph's data to the network (ddarm_sim/README.md, Security)
+    Param("host", "127.0.0.1", "the address the Foxglove WebSocket server listens on", read_only=True),
+    Param("port", 8765, "its port (Foxglove's default)", "", 1, 65535, read_only=True),
+    # ASSUMPTION: 50 Hz of simulated time is smooth for a browser's plots and 3-D panel,
+    # and 20 times fewer messages than the plant's 1 kHz
+    Param(
+        "rate_hz",
+        50.0,
+        "a stamped topic (the per-tick ones, /tf, /clock) is forwarded at most this often, by its stamps",
+        "Hz",
+        0.1,
+        20000.0,
+        read_only=True,
+    ),
+    Param("discovery_period_s", 1.0, "look for new topics this often", "s", 0.05, 60.0, read_only=True),
+]
+
+
 # -- container_node ------------------------------------------------------------
 #: the nodes a container can run, in the order they are built (the recorder first, so
 #: its subscriptions exist before anything is published; the plant last, as the

@@ -231,6 +231,7 @@ def node_declarations() -> dict[str, list]:
         "trajectory": control.TRAJECTORY_PARAMETERS,
         "recorder": sim.RECORDER_PARAMETERS,
         "state_publisher": sim.STATE_PUBLISHER_PARAMETERS,
+        "foxglove_view": sim.VIEW_PARAMETERS,
     }
 
 
