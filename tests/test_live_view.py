@@ -113,3 +113,30 @@ def test_a_live_viewer_sees_the_run_at_its_rate_and_changes_no_bit(tmp_path):
     # sent long before the viewer subscribed to it (latched), and sent again to it
     assert len(viewer.messages["/robot_description"]) >= 1
     assert b"<robot" in viewer.messages["/robot_description"][0][1]
+
+
+def test_ddarm_launch_view_serves_the_run_it_launches(tmp_path):
+    import io
+
+    from ddarm_sim.runs.launch import Launcher
+    from ddarm_sim.runs.processes import claim_domain
+    from ddarm_sim.testing import SAME_BITS
+
+    path = scenario_variant(tmp_path, "step_joint_4", "viewed", duration_s=0.5)
+    port = _free_port()
+    viewer = Viewer(port)
+    viewer.start()
+    lease = claim_domain()
+    out = io.StringIO()
+    try:
+        result = Launcher(
+            path, tmp_path / "run", quiet=True, domain_id=lease.id, out=out, view_port=port, node_params=SAME_BITS
+        ).run()
+    finally:
+        lease.release()
+        viewer.stop.set()
+        viewer.join(10)
+    assert result.exit_code == 0, out.getvalue()[-2000:]
+    assert f"live view: ws://127.0.0.1:{port}" in out.getvalue()
+    assert len(viewer.messages["/joint_states"]) >= 5
+    assert_same_bits(result.bag, path)

@@ -15,7 +15,7 @@ import warnings
 from pathlib import Path
 
 from ddarm_description.errors import DDArmError, DDArmWarning
-from ddarm_sim.cli.arguments import MAX_DOMAIN_ID, domain_id, positive, positive_int
+from ddarm_sim.cli.arguments import MAX_DOMAIN_ID, domain_id, port_number, positive, positive_int
 from ddarm_sim.cli.bag_commands import cmd_analyze, cmd_animate, cmd_bag, cmd_record, cmd_replay
 from ddarm_sim.cli.run_commands import cmd_compare, cmd_launch, cmd_params, cmd_reproduce, cmd_simulate, cmd_sweep
 
@@ -88,6 +88,15 @@ def parser() -> argparse.ArgumentParser:
         help="the plant steps on the wall clock with each joint's latest command (not lockstep: "
         "for controllers that are not lockstep-aware; not bit-identical); the run ends "
         "with how fresh the commands were",
+    )
+    s.add_argument(
+        "--view",
+        nargs="?",
+        const=8765,
+        type=port_number,
+        metavar="PORT",
+        help="serve the run live to Foxglove on ws://127.0.0.1:PORT (default 8765; not in the "
+        "lockstep: the run's bits do not change); ddarm_sim/README.md, Seeing the arm",
     )
     s.add_argument(
         "--startup-timeout",

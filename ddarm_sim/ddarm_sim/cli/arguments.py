@@ -27,6 +27,13 @@ def positive_int(text: str) -> int:
     return value
 
 
+def port_number(text: str) -> int:
+    value = positive_int(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"a TCP port is 1..65535, got {text}")
+    return value
+
+
 def domain_id(text: str) -> int:
     """A ROS_DOMAIN_ID: an integer 0..232 (DDS maps each to UDP ports; above 232 the
     ports of Fast DDS's default mapping leave the 16-bit range)."""

@@ -40,6 +40,7 @@ def cmd_launch(args) -> int:
         external=external,
         startup_timeout_s=getattr(args, "startup_timeout", None),
         realtime=getattr(args, "realtime", False),
+        view_port=getattr(args, "view", None),
         check_progress=None if args.quiet else check_progress("launch", sys.stdout.isatty()),
     ).run()
     if result.exit_code == 0 and result.bag is not None and args.analyze:

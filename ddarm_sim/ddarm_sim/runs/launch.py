@@ -45,7 +45,7 @@ from ddarm_sim.runs.node_params import (
     own_servo_joints,
     record_servo_states,
 )
-from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env, stop_all
+from ddarm_sim.runs.processes import GraphProcess, claim_domain, dump_stacks, executable_path, graph_env, stop_all
 from ddarm_sim.runs.scenario import Scenario, check_room, free_disk_bytes, load_scenario
 
 #: a run whose plant reports no progress (a simulated second; the plant logs every
@@ -105,6 +105,7 @@ class Launcher:
         realtime: bool = False,
         node_params: dict[str, dict] | None = None,
         check_progress: Callable[[int, int], None] | None = None,
+        view_port: int | None = None,
     ) -> None:
         """``layout``: one of LAYOUTS (node_parameters). ``node_params``: node -> parameters
         set over the scenario's (e.g. ``{"plant": {"qos": "reliable"}}``; checked against the
@@ -118,7 +119,7 @@ class Launcher:
         ``realtime``: the plant steps on the wall clock with each joint's latest command
         (for controllers that are not lockstep-aware); the run ends with the commands'
         freshness (fresh, stale, missing; age p50/p99). ``check_progress``: that of the
-        reference's check (load_scenario)."""
+        reference's check (load_scenario). ``view_port``: a live view there (foxglove_view)."""
         self.scenario_path = Path(scenario_path)
         self.run_dir = Path(run_dir)
         self.bag = self.run_dir / "bag" if record else None
@@ -135,7 +136,7 @@ class Launcher:
         self.layout = layout
         self.external = tuple(external)
         self.startup_timeout_s = startup_timeout_s
-        self.realtime = realtime
+        self.realtime, self.view_port = realtime, view_port
         self.node_params = node_params or {}
         self.lease = claim_domain() if domain_id is None else None  # released when the run ends
         self.domain_id = self.lease.id if self.lease is not None else domain_id
@@ -282,7 +283,7 @@ class Launcher:
                         f"simulated time has not moved): stopping the run; where each process "
                         f"was is in its log ({self.run_dir / 'logs'})"
                     )
-                    self._dump_stacks()
+                    dump_stacks(self.procs)
                     stalled, code = True, 1
                     break
                 for proc in self.procs:
@@ -364,30 +365,24 @@ class Launcher:
                 self._start("ddarm_control", "servo", f"servo_{joint}", ["-r", f"__node:=servo_{joint}"], pfile)
         for name, _ in controller_nodes(self.scenario):
             self._start("ddarm_control", "controller", name, ["-r", f"__node:={name}"], pfile)
-        self._say_external()
+        self._before_plant(pfile)
         self._start("ddarm_sim", "plant", "plant", [], pfile)
 
     def _start_container(self, pfile: Path) -> None:
-        self._say_external()
+        self._before_plant(pfile)
         self._start("ddarm_sim", "container", "container", [], pfile)
 
-    def _say_external(self) -> None:
+    def _before_plant(self, pfile: Path) -> None:
+        """The live view, if asked (not in the lockstep); the word to an external controller."""
+        if self.view_port is not None:
+            self._start("ddarm_sim", "foxglove_view", "foxglove_view", ["-p", f"port:={self.view_port}"], pfile)
+            self._say(f"[launch] live view: ws://127.0.0.1:{self.view_port} (Foxglove: Open connection, WebSocket)")
         if self.external:
             self._say(
                 f"[launch] waiting for your controller of {', '.join(self.external)} (domain "
                 f"{self.domain_id}): it answers each /joint_states with a ddarm_msgs/JointCommand on "
                 + ", ".join(f"/ddarm/{j}/command" for j in self.external)
             )
-
-    def _dump_stacks(self) -> None:
-        """Every live process writes its threads' Python stacks to its log (a stopped one
-        when it is continued, at the shutdown)."""
-        from ddarm_control.graph.run import STACK_DUMP_SIGNAL  # the nodes' side of it (rclpy)
-
-        for proc in self.procs:
-            if proc.alive():
-                proc.signal(STACK_DUMP_SIGNAL)
-        time.sleep(1.0)
 
     def _shutdown(self) -> None:
         """Stop every node: the plant and controllers first, the recorder last (it closes

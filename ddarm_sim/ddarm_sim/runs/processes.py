@@ -293,3 +293,14 @@ def stop_all(procs: list[GraphProcess], timeout: float = 10.0) -> None:
         deadline = time.monotonic() + timeout
         while any(p.alive() for p in running) and time.monotonic() < deadline:
             time.sleep(0.02)
+
+
+def dump_stacks(procs: list[GraphProcess]) -> None:
+    """Every live process writes its threads' Python stacks to its log (a stopped one
+    when it is continued, at the shutdown)."""
+    from ddarm_control.graph.run import STACK_DUMP_SIGNAL  # the nodes' side of it (rclpy)
+
+    for proc in procs:
+        if proc.alive():
+            proc.signal(STACK_DUMP_SIGNAL)
+    time.sleep(1.0)
