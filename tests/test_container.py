@@ -38,7 +38,10 @@ def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain,
     # long enough to outlast discovery (this process announces itself every 3 s, env.sh's
     # profile): the plant does not wait for subscribers it does not know
     path = scenario_variant(tmp_path, "step_joint_4", "longer", duration_s=5.0)
-    states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())
+    # a deep queue: the probe takes the states as it spins, behind a container at 2x real
+    # time on a loaded machine (depth 10 lost 60 % of them there: a test of this process's
+    # speed, not of the container's delivery)
+    states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos(depth=1000))
     references = ros_domain.probe.subscribe(SampledTrajectory, "/ddarm/reference", latched_qos())
     run_dir = tmp_path / "run"
     launch = ros_domain.start_argv(

@@ -35,8 +35,10 @@ VALUES = st.one_of(
 
 
 def allowed(p, value) -> bool:
-    """What the declaration allows, written out: a double takes a finite float (rclpy
-    refuses an integer for a double), an integer an int; within [low, high]."""
+    """What the declaration allows, written out: a bool a bool, a double a finite float
+    (rclpy refuses an integer for a double), an integer an int; within [low, high]."""
+    if isinstance(p.default, bool):  # a switch takes a bool, nothing else
+        return isinstance(value, bool)
     is_float = isinstance(p.default, float)
     if isinstance(value, bool) or not isinstance(value, float if is_float else int):
         return False
