@@ -295,12 +295,10 @@ def stop_all(procs: list[GraphProcess], timeout: float = 10.0) -> None:
             time.sleep(0.02)
 
 
-def dump_stacks(procs: list[GraphProcess]) -> None:
-    """Every live process writes its threads' Python stacks to its log (a stopped one
-    when it is continued, at the shutdown)."""
-    from ddarm_control.graph.run import STACK_DUMP_SIGNAL  # the nodes' side of it (rclpy)
-
+def dump_stacks(procs: list[GraphProcess], signum: int) -> None:
+    """Every live process writes its threads' Python stacks to its log on ``signum`` (the
+    nodes' STACK_DUMP_SIGNAL; a stopped one when it is continued, at the shutdown)."""
     for proc in procs:
         if proc.alive():
-            proc.signal(STACK_DUMP_SIGNAL)
+            proc.signal(signum)
     time.sleep(1.0)
