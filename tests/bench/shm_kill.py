@@ -71,7 +71,7 @@ def main() -> int:
     ap.add_argument("--ddarm", action="store_true", help="the launcher's localhost profile (no shared memory)")
     ap.add_argument("--domain-id", type=int, help="default: a free one (claimed as a run claims it)")
     args = ap.parse_args()
-    from ddarm_control.graph.run import STACK_DUMP_SIGNAL
+    from ddarm_control.graph.announce import STACK_DUMP_SIGNAL
     from ddarm_sim.runs.processes import claim_domain, graph_env
 
     if args.domain_id is None:

@@ -15,9 +15,15 @@ watch the simulated time's progress.
 from __future__ import annotations
 
 import re
+import signal
 import threading
 import time
 from collections.abc import Callable
+
+#: a graph process given this signal writes the Python stack of each of its threads to
+#: stderr (its run log) and goes on: how ``ddarm launch`` shows where a stalled run's
+#: processes are (blocked in a DDS write, waiting in a callback) before it stops them
+STACK_DUMP_SIGNAL = signal.SIGUSR1
 
 RECORDER_READY = "recorder ready"  # the recorder's subscriptions exist: start the others
 RECORDER_CLOSED = "recorder closed"  # the bag is closed; the rest of the line: tick coverage

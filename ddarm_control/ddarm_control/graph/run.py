@@ -10,6 +10,7 @@ import sys
 from collections.abc import Callable
 from typing import Literal
 
+from ..graph.announce import STACK_DUMP_SIGNAL
 from ..graph.parameters import StartupError
 from ..graph.status import FINAL_STATUS_TIMEOUT_S, StatusReporter
 
@@ -26,11 +27,6 @@ ExecutorKind = Literal["events", "single"]
 
 #: set by SIGINT or SIGTERM in a process run by ``run_node``: its loops end cleanly
 _SIGNALLED: list[int] = []
-
-#: a graph process given this signal writes the Python stack of each of its threads to
-#: stderr (its run log) and goes on: how ``ddarm launch`` shows where a stalled run's
-#: processes are (blocked in a DDS write, waiting in a callback) before it stops them
-STACK_DUMP_SIGNAL = signal.SIGUSR1
 
 
 def dump_stacks_on_signal() -> None:

@@ -283,7 +283,7 @@ class Launcher:
                         f"simulated time has not moved): stopping the run; where each process "
                         f"was is in its log ({self.run_dir / 'logs'})"
                     )
-                    dump_stacks(self.procs, stack_dump_signal())
+                    dump_stacks(self.procs, announce.STACK_DUMP_SIGNAL)
                     stalled, code = True, 1
                     break
                 for proc in self.procs:
@@ -389,12 +389,6 @@ class Launcher:
         the bag once the others are gone)."""
         stop_all([p for p in self.procs if p.name != "recorder"], timeout=10.0)
         stop_all([p for p in self.procs if p.name == "recorder"], timeout=10.0)
-
-
-def stack_dump_signal() -> int:
-    from ddarm_control.graph.run import STACK_DUMP_SIGNAL  # the nodes' side of it (imports rclpy)
-
-    return STACK_DUMP_SIGNAL
 
 
 def launch(scenario_path: Path, run_dir: Path, **kw) -> LaunchResult:
