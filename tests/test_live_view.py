@@ -9,23 +9,16 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 import threading
 
 import pytest
 
 from ddarm_sim.runs.processes import executable_path
-from ddarm_sim.testing import assert_same_bits, launch_beside, scenario_variant
+from ddarm_sim.testing import assert_same_bits, free_port, launch_beside, scenario_variant
 
 pytestmark = pytest.mark.ros
 TOPICS = ("/joint_states", "/robot_description", "/tf")
 LATE = "/robot_description"  # subscribed once the run is well under way
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Viewer(threading.Thread):
@@ -93,7 +86,7 @@ def test_a_live_viewer_sees_the_run_at_its_rate_and_changes_no_bit(tmp_path):
     # ASSUMPTION: 3 s of simulated time outlast the view's discovery (every 0.2 s here) and
     # the client's subscription, however slow the machine (the run waits for neither)
     path = scenario_variant(tmp_path, "step_joint_4", "viewed", duration_s=3.0)
-    port = _free_port()
+    port = free_port()
     viewer = Viewer(port)
     viewer.start()
     view = [str(executable_path("ddarm_sim", "foxglove_view")), "--ros-args", "-p", f"port:={port}"]
@@ -129,7 +122,7 @@ def test_ddarm_launch_view_starts_the_view_beside_the_run_and_says_where(tmp_pat
     from ddarm_sim.testing import SAME_BITS
 
     path = scenario_variant(tmp_path, "step_joint_4", "viewed", duration_s=0.5)
-    port = _free_port()
+    port = free_port()
     lease = claim_domain()
     out = io.StringIO()
     try:

@@ -32,6 +32,16 @@ TAPE_FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltag
 SAME_BITS = {"plant": {"fault_timeout_s": 60.0}}
 
 
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 free now (for a server a test starts: a live view, a Dask
+    scheduler)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def scenario_variant(directory: Path, base: str | Path, stem: str = "variant", **changes: Any) -> Path:
     """A shipped scenario (or scenario file) with top-level keys changed, written to
     ``directory/<stem>.yaml``: a dict value is merged into that key's dict (``plant={"seed":

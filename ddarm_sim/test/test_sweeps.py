@@ -6,7 +6,6 @@ by its scheduler's address, and bad specs are refused before anything runs."""
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -18,6 +17,7 @@ import yaml
 from ddarm_description.errors import ConfigError
 from ddarm_sim.sweeps.spec import trial_seed
 from ddarm_sim.sweeps.sweep import prepare, sweep
+from ddarm_sim.testing import free_port
 
 HERE = Path(__file__).parent
 
@@ -80,14 +80,8 @@ def test_a_worker_killed_mid_task_costs_no_trial(tmp_path, monkeypatch):
     assert r.table.read_text().count("joint_4") == 4
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_a_sweep_runs_on_a_cluster_given_by_its_schedulers_address(tmp_path):
-    port = _free_port()
+    port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
@@ -144,4 +138,4 @@ def test_a_bad_spec_is_refused_naming_its_key_before_anything_runs(tmp_path, cha
 
 def test_a_scheduler_that_does_not_answer_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="no Dask scheduler answers"):
-        sweep(_spec(tmp_path), tmp_path / "out", scheduler=f"tcp://127.0.0.1:{_free_port()}")
+        sweep(_spec(tmp_path), tmp_path / "out", scheduler=f"tcp://127.0.0.1:{free_port()}")

@@ -29,6 +29,16 @@ TF_STATIC = "/tf_static"
 RECORDER_PROGRESS = "/ddarm/recorder/progress"
 
 
+def shown(topic: str) -> bool:
+    """Whether a listener of the whole graph (the recorder's ``all_topics``, the live view)
+    takes a topic it discovers: not a hidden one (a name part that starts with "_": ``ros2
+    bag record -a`` leaves them out too), but an action's feedback and status
+    (``<action>/_action/feedback``, ``/_action/status``: what a run driven by goals did)."""
+    if topic.endswith(("/_action/feedback", "/_action/status")):
+        return True
+    return not any(part.startswith("_") for part in topic.split("/"))
+
+
 def command_topic(joint_name: str) -> str:
     return f"/ddarm/{joint_name}/command"
 

@@ -171,7 +171,7 @@ class ServoNode(GraphNode):
 
     def _answer(self, state: State) -> None:
         self.waiting_state = None
-        tick = self.clock.exact(state.sec * 1_000_000_000 + state.nanosec)
+        tick = self.clock.tick_of(state)  # (a State has sec and nanosec, as a Time)
         if tick is None:
             self.status.refuse("joint_state", f"stamp {state.sec}.{state.nanosec:09d} s is not a tick's time")
             return
@@ -242,18 +242,26 @@ class ServoNode(GraphNode):
         self.answered_state = st
 
 
+def fan_out(nodes: list[ServoNode], handler: str):
+    """A callback that hands its message to each node's ``handler`` in order."""
+
+    def deliver(msg) -> None:
+        for node in nodes:
+            try:
+                getattr(node, handler)(msg)
+            except Exception as exc:  # one node's failure must not starve the others
+                node.get_logger().error(f"{handler} failed, node keeps running: {exc!r}")
+
+    return deliver
+
+
 def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
     """``owner``'s /joint_states subscription, each state handed to ``nodes`` in order:
     through DDS as raw bytes read once (graph/cdr.py: no JointState object is built;
     bytes that are no JointState are refused on each node's status), in a container as
     the plant's object."""
 
-    def deliver(state: State) -> None:
-        for node in nodes:
-            try:
-                node.on_state(state)
-            except Exception as exc:  # one node's failure must not starve the others
-                node.get_logger().error(f"on_state failed, node keeps running: {exc!r}")
+    deliver = fan_out(nodes, "on_state")
 
     def take(data: bytes) -> None:
         try:
@@ -285,19 +293,9 @@ def composed_servos() -> list[Node]:
         raise ValueError("parameter joints: no joint to run a servo for")
     nodes = [ServoNode(f"servo_{j}", j, subscribe_inputs=False) for j in JOINTS if j in joints]
 
-    def fan_out(handler: str):
-        def deliver(msg) -> None:
-            for node in nodes:
-                try:
-                    getattr(node, handler)(msg)
-                except Exception as exc:  # one node's failure must not starve the others
-                    node.get_logger().error(f"{handler} failed, node keeps running: {exc!r}")
-
-        return deliver
-
     subscribe_states(owner, nodes, nodes[0].qos)
-    owner.create_subscription(SampledTrajectory, REFERENCE, fan_out("on_reference"), latched_reader_qos())
-    owner.create_subscription(FeedforwardTorque, FEEDFORWARD, fan_out("on_feedforward"), latched_reader_qos())
+    owner.create_subscription(SampledTrajectory, REFERENCE, fan_out(nodes, "on_reference"), latched_reader_qos())
+    owner.create_subscription(FeedforwardTorque, FEEDFORWARD, fan_out(nodes, "on_feedforward"), latched_reader_qos())
     owner.get_logger().info(f"servos of {', '.join(joints)} composed in one process")
     return [*nodes, owner]
 

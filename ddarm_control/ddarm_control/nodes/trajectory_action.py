@@ -45,6 +45,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..graph.topics import JOINT_STATES, event_qos, tick_qos
+from ..ticks import stamp_ns
 from ..trajectories.tolerances import GoalCheck, Tolerance, judge, merged
 
 if TYPE_CHECKING:
@@ -212,7 +213,7 @@ class TrajectoryAction:
         """``~/query_state``: the reference at a simulated time, from the current
         reference's first tick on (after its end: the point it holds)."""
         src = self.node.source
-        tick = self.node.clock.at_or_before(request.time.sec * 1_000_000_000 + request.time.nanosec)
+        tick = self.node.clock.at_or_before(stamp_ns(request.time))
         if src is None or tick < src.schedule.first:
             response.success = False
             first = "none" if src is None else f"from tick {src.schedule.first}"
@@ -234,7 +235,7 @@ class TrajectoryAction:
             self._cancel()
             return
         stamp = msg.header.stamp
-        tick = self.node.clock.at_or_before(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        tick = self.node.clock.at_or_before(stamp_ns(stamp))
         src = self.node.source
         if src is None or src.reference_id != g.reference_id or list(msg.name) != self.node.names:
             return

@@ -122,7 +122,7 @@ def command_callback(cdr: bool, index: int, topic: str, on_command, refuse):
         except CdrError as exc:
             refuse("malformed", f"{topic}: {len(data)} bytes that are no JointCommand: {exc}")
             return
-        on_command(index, c.joint_name, c.sec * 1_000_000_000 + c.nanosec, c.tick, c.voltage)
+        on_command(index, c.joint_name, stamp_ns(c), c.tick, c.voltage)
 
     return take
 

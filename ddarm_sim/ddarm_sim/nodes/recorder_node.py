@@ -44,6 +44,7 @@ from ddarm_control.graph.topics import (
     RECORDER_PROGRESS,
     progress_qos,
     publisher_qos,
+    shown,
 )
 from ddarm_sim.graph.node_parameters import RECORDER_PARAMETERS as PARAMETERS
 from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
@@ -218,15 +219,11 @@ class RecorderNode(GraphNode):
             self.next_discovery = now + self.p["discovery_period_s"]
 
     def discover(self) -> None:
-        """Subscribe to the topics that appeared, but hidden ones (a name part that starts
-        with "_": ``ros2 bag record -a`` leaves them out too) other than an action's
-        feedback and status (``<action>/_action/feedback``, ``/_action/status``: a run
-        driven by goals keeps what they did); a topic whose type cannot be had here (a
-        package this machine lacks) is left out, said once on the status: never a crash."""
+        """Subscribe to the topics that appeared (``topics.shown``: not hidden ones, but an
+        action's feedback and status); a topic whose type cannot be had here (a package
+        this machine lacks) is left out, said once on the status: never a crash."""
         for name, types in self.get_topic_names_and_types():
-            action_topic = name.endswith(("/_action/feedback", "/_action/status"))
-            hidden = not action_topic and any(part.startswith("_") for part in name.split("/"))
-            if hidden or name == RECORDER_PROGRESS or name in self.subscribed or name in self.unrecordable:
+            if not shown(name) or name == RECORDER_PROGRESS or name in self.subscribed or name in self.unrecordable:
                 continue
             if types:
                 try:

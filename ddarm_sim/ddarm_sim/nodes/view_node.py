@@ -26,7 +26,7 @@ from ddarm_control.graph.intra_process import GraphNode
 from ddarm_control.graph.parameters import declare_parameters
 from ddarm_control.graph.run import run_node
 from ddarm_control.graph.status import StatusReporter
-from ddarm_control.graph.topics import publisher_qos
+from ddarm_control.graph.topics import publisher_qos, shown
 from ddarm_control.ticks import cdr_stamp_ns
 from ddarm_sim.graph.node_parameters import VIEW_PARAMETERS as PARAMETERS
 from ddarm_sim.recording.schemas import message_definition
@@ -74,10 +74,7 @@ class ViewNode(GraphNode):
         import foxglove
 
         for name, types in self.get_topic_names_and_types():
-            if name in self.channels or name in self.skipped or not types:
-                continue
-            action = name.endswith(("/_action/feedback", "/_action/status"))
-            if not action and any(part.startswith("_") for part in name.split("/")):
+            if name in self.channels or name in self.skipped or not types or not shown(name):
                 continue
             # latched or not: as the graph publishes its own topics, else as the publishers
             # do (a topic with subscribers only, so far, is looked at again next time)
