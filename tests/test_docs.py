@@ -470,7 +470,8 @@ def test_own_controller_s_scenario_entries_run_as_written(tmp_path):
 @pytest.mark.slow
 def test_the_sweeps_readme_runs_as_written(tmp_path):
     """ddarm_sim/ddarm_sim/sweeps/README.md as a user follows it: its spec saved as
-    my_sweep.yaml, its first command as written, then its cluster block on this machine:
+    my_sweep.yaml, its data-file and named-quantity axes loaded into it, its first
+    command as written, then its cluster block on this machine:
     the scheduler on 127.0.0.1 and a free port (not 0.0.0.0:8786, the two substitutions,
     named here), one worker, the sweep given the scheduler's address. Both tables are the
     same, byte for byte, as the README says."""
@@ -480,7 +481,7 @@ def test_the_sweeps_readme_runs_as_written(tmp_path):
     from ddarm_sim.testing import free_port
 
     doc = "ddarm_sim/ddarm_sim/sweeps/README.md"
-    spec, data_axes = _yaml_blocks(doc)
+    spec, data_axes, named = _yaml_blocks(doc)
     (tmp_path / "my_sweep.yaml").write_text(spec)
     local, cluster, shipped = [
         [ln.split("#")[0].strip() for ln in b.splitlines() if ln.strip()] for b in _bash_blocks(doc)
@@ -493,6 +494,8 @@ def test_the_sweeps_readme_runs_as_written(tmp_path):
     varied = {**yaml.safe_load(spec), **yaml.safe_load(data_axes)}
     (tmp_path / "data_axes.yaml").write_text(yaml.safe_dump(varied))
     assert len(prepare(tmp_path / "data_axes.yaml")[2]) == 4 * 2 * 4  # points x trials
+    (tmp_path / "named.yaml").write_text(yaml.safe_dump({**yaml.safe_load(spec), **yaml.safe_load(named)}))
+    assert len(prepare(tmp_path / "named.yaml")[2]) == 3 * 4  # a named quantity's axis, as written
     (tmp_path / "ddarm_sim").symlink_to(ROOT / "ddarm_sim")  # a checkout's shipped sweeps, as the README runs them
 
     from ddarm_sim.testing import run_cli

@@ -378,9 +378,16 @@ STARTED = [
     ("ddarm_sim", "state_publisher", []),
     ("ddarm_sim", "recorder", ["--ros-args", "-p", "output:={dir}/bag_{i}"]),
 ]
-#: a start ends cleanly (0) or, signalled before Python has run any of DDArm's code, by
-#: the signal's default action (-2, -15): never a traceback (1) or an abort (-6)
+#: a start ends cleanly (0) or, signalled during its imports, by the signal's default
+#: action (-2, -15: nodes/entry.py): never a traceback (1) or an abort (-6)
 CLEAN_ENDS = (0, -signal.SIGINT, -signal.SIGTERM)
+#: a SIGINT while the interpreter itself starts (its site module, before any code of the
+#: program runs) ends it so, with exit status 1: Python's, before DDArm can act
+INTERPRETER_START = "Fatal Python error: init_import_site"
+
+
+def ended_cleanly(returncode: int, output: str) -> bool:
+    return returncode in CLEAN_ENDS or (returncode == 1 and output.startswith(INTERPRETER_START))
 
 
 @pytest.mark.slow
@@ -419,6 +426,6 @@ def test_a_node_signalled_at_a_random_moment_of_its_start_up_ends_cleanly_200_ti
             bad.append((name, "did not end within 20 s", out.decode(errors="replace")[-6000:]))
             continue
         ends[proc.returncode] = ends.get(proc.returncode, 0) + 1
-        if proc.returncode not in CLEAN_ENDS:
+        if not ended_cleanly(proc.returncode, out.decode(errors="replace")):
             bad.append((name, proc.returncode, out.decode(errors="replace")[-600:]))
     assert not bad, (ends, bad[:3])

@@ -131,6 +131,10 @@ class Actuator:
         return self.peak_torque_nm / self.motor_kstar_nm_per_v
 
 
+#: the most bits an encoder may read per revolution: beyond any made (a count of 1.5e-9 rad)
+MAX_ENCODER_BITS = 32
+
+
 @dataclass(frozen=True)
 class Joint:
     name: str
@@ -267,6 +271,10 @@ class ArmParams:
             raise ValueError(f"the arm has 6 joints, the data file lists {len(self.joints)}")
         if len(self.end_stops.stiffness_nm_per_rad) != 6 or len(self.end_stops.damping_nms_per_rad) != 6:
             raise ValueError("end_stops needs 6 stiffness and 6 damping values")
+        if not all(1 <= j.encoder_bits <= MAX_ENCODER_BITS for j in self.joints):
+            raise ValueError(f"encoder_bits must be in [1, {MAX_ENCODER_BITS}]")
+        if self.velocity_measurement.levels_per_full_scale < 1 or min(vars(self.friction).values()) < 0:
+            raise ValueError("velocity_measurement.levels_per_full_scale must be >= 1, friction fractions >= 0")
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -367,9 +375,8 @@ def check_identities(params: ArmParams, source: str) -> None:
 
 
 def load_arm_params(path: Path | str | None = None) -> ArmParams:
-    """Load and check the arm's data file (default: the installed config/ddarm_arm.yaml).
-
-    The installed file is read once per process (the same object every call)."""
+    """Load and check the arm's data file (default: the installed config/ddarm_arm.yaml,
+    read once per process: the same object every call)."""
     if path is None:
         return _installed_arm_params()
     return _load(Path(path))

@@ -133,6 +133,24 @@ def test_a_sweep_runs_on_a_cluster_given_by_its_schedulers_address(tmp_path):
         ({"axes": [{"key": "plant_data.friction.viscous_fraction_of_c", "values": ["x"]}]}, "point 0", "number"),
         ({"axes": [{"key": "plant.payload_kg", "scale": True, "values": [1.0]}]}, "sweep", "data file keys"),
         ({"runner": "graph", "axes": [{"key": "data.gravity_m_s2", "values": [9.8]}]}, "sweep", "runner graph"),
+        ({"runner": "graph", "axes": [{"quantity": "encoder_bits", "values": [14]}]}, "sweep", "runner graph"),
+        ({"axes": [{"quantity": "inertia", "values": [1.0]}]}, "sweep", "unknown quantity 'inertia'"),
+        ({"axes": [{"quantity": "inertia_scale", "values": [1.0]}]}, "sweep", "needs a joint"),
+        ({"axes": [{"quantity": "payload_kg", "joint": "joint_4", "values": [1.0]}]}, "sweep", "takes no joint"),
+        ({"axes": [{"quantity": "encoder_bits", "joint": "joint_9", "values": [14]}]}, "sweep", "unknown joint"),
+        ({"axes": [{"quantity": "lag_gain", "values": ["ten"]}]}, "sweep", "values are numbers"),
+        ({"axes": [{"key": "plant.payload_kg", "quantity": "payload_kg", "values": [1.0]}]}, "sweep", "one of key"),
+        ({"axes": [{"values": [1.0]}]}, "sweep", "one of key and quantity"),
+        ({"axes": [{"key": "plant.payload_kg", "joint": "joint_4", "values": [1.0]}]}, "sweep", "for a quantity"),
+        (
+            {"axes": [{"key": "plant.payload_kg", "values": [1.0]}, {"quantity": "payload_kg", "values": [2.0]}]},
+            "sweep",
+            "plant.payload_kg set by two axes",
+        ),
+        ({"axes": [{"quantity": "velocity_levels", "values": [0]}]}, "point 0", "levels_per_full_scale"),
+        ({"axes": [{"quantity": "encoder_bits", "values": [40]}]}, "point 0", "encoder_bits must be in [1, 32]"),
+        ({"axes": [{"quantity": "encoder_bits", "values": [12.5]}]}, "sweep", "a whole number"),
+        ({"axes": [{"quantity": "coulomb_friction_scale", "values": [-1.0]}]}, "point 0", "friction fractions >= 0"),
     ],
 )
 def test_a_bad_spec_is_refused_naming_its_key_before_anything_runs(tmp_path, changes, key, reason):
@@ -194,3 +212,70 @@ def test_a_sweep_through_the_graph_gives_simulates_table_byte_for_byte(tmp_path)
         assert result.failed == 0, (out / "trials.jsonl").read_text()[-2000:]
         tables.append((out / "results.csv").read_text())
     assert tables[0] == tables[1] and tables[0].count("\n") == 3
+
+
+def _loaded(tmp_path: Path, axis: dict, **changes):
+    """The (scenario, controllers' arm, plant's arm) of a one-point sweep over ``axis``."""
+    from ddarm_sim.sweeps.spec import load_trial, scenario_path
+
+    path = _spec(tmp_path, axes=[axis], **changes)
+    spec, _, (trial,) = prepare(path)
+    return load_trial(spec, scenario_path(spec, path), trial)
+
+
+def test_each_named_quantity_lands_on_what_its_documentation_says(tmp_path):
+    """sweeps/quantities.py against the loaded objects: each quantity's value arrives in
+    the scenario field or the data-file figure the README's table names, the others
+    untouched (the data file as loaded, independent of the quantity's key spelling)."""
+    import numpy as np
+
+    from ddarm_description.params import load_arm_params
+
+    arm = load_arm_params()
+    scenario, params, plant = _loaded(tmp_path, {"quantity": "inertia_scale", "joint": "joint_4", "values": [1.1]})
+    assert params is not None and plant is not None
+    mass = [j.link.mass_kg for j in arm.joints]
+    assert [j.link.mass_kg for j in params.joints] == mass  # the controllers keep the identified links
+    assert np.allclose([j.link.mass_kg for j in plant.joints], mass[:3] + [1.1 * m for m in mass[3:]])
+    for k in range(6):
+        expected = np.asarray(arm.joints[k].link.inertia_kg_m2) * (1.1 if k >= 3 else 1.0)
+        assert np.allclose(plant.joints[k].link.inertia_kg_m2, expected)
+    assert _loaded(tmp_path, {"quantity": "payload_kg", "values": [2.5]})[0].plant.payload_kg == 2.5
+    assert _loaded(tmp_path, {"quantity": "feedforward_payload_kg", "values": [2.5]})[0].feedforward.payload_kg == 2.5
+    one = _loaded(tmp_path, {"quantity": "damping_factor", "joint": "joint_4", "values": [0.7]})[0].controller
+    assert (one.damping_for("joint_4"), one.damping_for("joint_1")) == (
+        0.7,
+        one.damping_factor,
+    ) and one.damping_factor != 0.7
+    assert (
+        _loaded(tmp_path, {"quantity": "damping_factor", "values": [0.8]})[0].controller.damping_for("joint_1") == 0.8
+    )
+    for axis, bits in (({"joint": "joint_6", "values": [12]}, [16, 16, 16, 16, 15, 12]), ({"values": [12]}, [12] * 6)):
+        params = _loaded(tmp_path, {"quantity": "encoder_bits", **axis})[1]
+        assert [j.encoder_bits for j in params.joints] == bits
+    friction = _loaded(tmp_path, {"quantity": "coulomb_friction_scale", "values": [2.0]})[1].friction
+    assert friction.coulomb_fraction_of_peak_torque == 2 * arm.friction.coulomb_fraction_of_peak_torque
+    assert (
+        _loaded(tmp_path, {"quantity": "viscous_friction_scale", "values": [0.0]})[1].friction.viscous_fraction_of_c
+        == 0
+    )
+    levels = _loaded(tmp_path, {"quantity": "velocity_levels", "values": [64]})[1].velocity_measurement
+    assert levels.levels_per_full_scale == 64
+    noisy = {"quantity": "torque_noise_fraction", "values": [0.01]}
+    noise = _loaded(tmp_path, noisy, trial_seed_key="plant.seed")[0].plant.torque_noise_sd_nm
+    assert np.allclose(noise, [0.01 * t for t in arm.peak_torque])
+    assert (
+        _loaded(tmp_path, {"quantity": "lag_gain", "values": [5.0]})[1].results.lag_compensator_low_frequency_gain == 5
+    )
+    assert (
+        _loaded(tmp_path, {"quantity": "lag_zero_fraction", "values": [0.2]})[1].servo.lag_zero_fraction_of_crossover
+        == 0.2
+    )
+
+
+def test_the_sweeps_readme_lists_every_named_quantity():
+    from ddarm_sim.sweeps.quantities import QUANTITIES
+
+    text = (HERE.parent / "ddarm_sim" / "sweeps" / "README.md").read_text()
+    listed = {line.split("`")[1] for line in text.splitlines() if line.startswith("| `")}
+    assert listed == set(QUANTITIES), listed ^ set(QUANTITIES)

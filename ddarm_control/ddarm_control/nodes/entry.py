@@ -1,24 +1,33 @@
 """The nodes' executables (``ros2 run ddarm_control servo``, ...): each runs its node's
 ``main`` behind a guard installed before the node's modules are imported.
 
-Importing a node takes about a second (rclpy, numpy, pinocchio), and until ``run_node``
-installs its handlers Python's own SIGINT handler raised KeyboardInterrupt wherever the
-import was: a traceback and exit status 1 for a node signalled early in its start-up
-(1 start in 60-100 signalled at a random moment of its first 2 s). The guard records a
-SIGINT or SIGTERM that comes meanwhile; the node then sees it as one that came after its
-handlers existed (``run.stop_signalled``) and ends cleanly. Only the executables import
-this module: a process that imports the nodes for their declarations keeps its handlers.
+Importing a node takes about a second (rclpy, numpy, pinocchio), many on a loaded
+machine, and until ``run_node`` installs its handlers Python's own SIGINT handler raised
+KeyboardInterrupt wherever the import was: a traceback and exit status 1 for a node
+signalled early in its start-up. The guard ends a process signalled during its imports at
+once, by the signal's default action (exit status -2 or -15, as a process signalled before
+Python ran any of DDArm's code): nothing exists yet that needs a clean end (no ROS
+context, no file), and finishing the start-up only to stop would keep the signaller
+waiting for it. From the end of the imports on, a signal goes to ``run_node``'s record and
+the node ends cleanly. Only the executables import this module: a process that imports
+the nodes for their declarations keeps its handlers.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 from collections.abc import Callable
 
-_EARLY: list[int] = []
+
+def _end_by_default_action(sig: int, frame: object) -> None:
+    signal.signal(sig, signal.SIG_DFL)
+    os.kill(os.getpid(), sig)
+
+
 for _sig in (signal.SIGINT, signal.SIGTERM):
-    signal.signal(_sig, lambda n, f: _EARLY.append(n))
+    signal.signal(_sig, _end_by_default_action)
 
 
 def entry_point(target: str) -> Callable[[], int]:
@@ -29,9 +38,8 @@ def entry_point(target: str) -> Callable[[], int]:
         run = getattr(importlib.import_module(module), function)
         from ddarm_control.graph import run as node_run
 
-        for sig in (signal.SIGINT, signal.SIGTERM):  # from now on straight to the node's record
+        for sig in (signal.SIGINT, signal.SIGTERM):  # from now on to the node's record: a clean end
             signal.signal(sig, lambda n, f: node_run._SIGNALLED.append(n))
-        node_run._SIGNALLED.extend(_EARLY)
         return run()
 
     return main

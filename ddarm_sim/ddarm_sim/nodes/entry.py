@@ -1,5 +1,6 @@
 """The simulator's node executables (``ros2 run ddarm_sim plant``, ...), behind the guard
-of ddarm_control/nodes/entry.py: a signal during a node's imports ends it cleanly."""
+of ddarm_control/nodes/entry.py: a signal during a node's imports ends it at once, by
+the signal's default action; after them, cleanly (run_node)."""
 
 from __future__ import annotations
 

@@ -50,7 +50,7 @@ def report_rows(out: Path, progress: Progress) -> list[Row]:
         spec = load_sweep(path)
         done = sweep(path, out / "sweeps" / name, workers=2)
         progress.step(f"sweep {name}")
-        axis = spec.axes[-1].key
+        axis = spec.axes[-1].name
         with open(done.table) as f:
             for r in csv.DictReader(f):
                 paper = delay_ms.get(r["joint"]) if metric == "delay_time_ms" else None

@@ -20,7 +20,7 @@ def table(spec: SweepSpec, records: list[dict]) -> list[dict[str, Any]]:
     """The rows of results.csv, in order."""
     rows = []
     for r in sorted(records, key=lambda r: (r["point"], r["trial"])):
-        base = {a.key: v for a, v in zip(spec.axes, r["values"], strict=True)}
+        base = {a.name: v for a, v in zip(spec.axes, r["values"], strict=True)}
         base.update(point=r["point"], trial=r["trial"], seed=r["seed"])
         if r["error"] is not None:
             rows.append({**base, "joint": "", "error": r["error"]})
@@ -72,7 +72,7 @@ def plot(spec: SweepSpec, rows: list[dict], out_dir: Path) -> list[Path]:
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in axis.points()):
             continue
         for metric in spec.metrics:
-            data = _numbers(rows, spec, metric, axis.key)
+            data = _numbers(rows, spec, metric, axis.name)
             if not data:
                 continue
             fig, ax = plt.subplots(figsize=(6, 4))
@@ -81,19 +81,19 @@ def plot(spec: SweepSpec, rows: list[dict], out_dir: Path) -> list[Path]:
                 means = [sum(by_value[x]) / len(by_value[x]) for x in xs]
                 ax.plot(xs, means, marker="o", label=joint)
                 ax.fill_between(xs, [min(by_value[x]) for x in xs], [max(by_value[x]) for x in xs], alpha=0.2)
-            ax.set_xlabel(axis.key)
+            ax.set_xlabel(axis.name)
             ax.set_ylabel(metric)
             ax.set_title(f"{spec.name}: {metric}")
             ax.grid(True, alpha=0.3)
             ax.legend()
-            path = out_dir / f"{metric}_vs_{re.sub(r'[^0-9A-Za-z]+', '_', axis.key).strip('_')}.png"
+            path = out_dir / f"{metric}_vs_{re.sub(r'[^0-9A-Za-z]+', '_', axis.name).strip('_')}.png"
             fig.tight_layout()
             fig.savefig(path, dpi=100)
             plt.close(fig)
             paths.append(path)
     numeric = [a for a in spec.axes if all(_is_number(v) for v in a.points())]
     if spec.combine == "product" and len(numeric) >= 2:
-        paths += _heat_maps(spec, rows, numeric[0].key, numeric[1].key, out_dir, plt)
+        paths += _heat_maps(spec, rows, numeric[0].name, numeric[1].name, out_dir, plt)
     return paths
 
 
@@ -139,10 +139,10 @@ def write_report(spec: SweepSpec, rows: list[dict], plots: list[Path], out_dir: 
         lines += [spec.description, ""]
     points = len({r["point"] for r in rows})
     lines += [
-        f"Base scenario `{spec.scenario}`; axes {', '.join(f'`{a.key}`' for a in spec.axes)} ({spec.combine}); "
+        f"Base scenario `{spec.scenario}`; axes {', '.join(f'`{a.name}`' for a in spec.axes)} ({spec.combine}); "
         f"{points} points x {spec.trials} trials; {failed} failed. Every row: `results.csv`.",
         "",
-        "| " + " | ".join([*(a.key for a in spec.axes), "joint", *(f"{m} (mean)" for m in spec.metrics)]) + " |",
+        "| " + " | ".join([*(a.name for a in spec.axes), "joint", *(f"{m} (mean)" for m in spec.metrics)]) + " |",
         "|" + "---|" * (len(spec.axes) + 1 + len(spec.metrics)),
     ]
     groups: dict[tuple, list[dict]] = defaultdict(list)
@@ -150,7 +150,7 @@ def write_report(spec: SweepSpec, rows: list[dict], plots: list[Path], out_dir: 
         if row["joint"]:
             groups[(row["point"], row["joint"])].append(row)
     for (_, joint), group in sorted(groups.items()):
-        cells = [str(group[0][a.key]) for a in spec.axes] + [joint]
+        cells = [str(group[0][a.name]) for a in spec.axes] + [joint]
         for m in spec.metrics:
             values = [r[m] for r in group if isinstance(r.get(m), (int, float)) and not isinstance(r.get(m), bool)]
             cells.append(f"{sum(values) / len(values):.4g}" if values else "-")

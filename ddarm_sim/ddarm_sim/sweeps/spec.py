@@ -14,7 +14,9 @@ controller: the arm were so), ``plant_data.KEY`` the plant's only (the arm is so
 controllers know the file's values: an identification's error), e.g.
 ``data.friction.coulomb_fraction_of_peak_torque`` or ``plant_data.joints[5].link.mass_kg``;
 ``scale: true`` makes an axis's values factors of the file's value there.
-The changed file is checked as the file is when it loads (``load_trial``).
+The changed file is checked as the file is when it loads (``load_trial``). A named
+``quantity`` (sweeps/quantities.py: ``inertia_scale`` of a joint, ``damping_factor``,
+``encoder_bits``, ...) stands for the keys it sets.
 """
 
 from __future__ import annotations
@@ -62,10 +64,14 @@ class Uniform:
 
 @dataclass(frozen=True)
 class Axis:
-    """A scenario key (dotted, as ``--set`` takes it) and its values: exactly one of a
-    list, a linspace, a normal or a uniform distribution."""
+    """What an axis varies, a scenario key (dotted, as ``--set`` takes it) or a named
+    ``quantity`` (sweeps/quantities.py: the keys it stands for, of a ``joint`` where it
+    takes one), and its values: exactly one of a list, a linspace, a normal or a uniform
+    distribution."""
 
-    key: str
+    key: str = ""
+    quantity: str = ""
+    joint: str = ""  # a quantity's joint (inertia_scale: the joint whose moved links vary)
     values: tuple[Any, ...] | None = None
     linspace: Linspace | None = None
     normal: Normal | None = None
@@ -75,18 +81,45 @@ class Axis:
     scale: bool = False
 
     def __post_init__(self) -> None:
+        if bool(self.key) == bool(self.quantity):
+            raise ValueError(f"axis {self.name or '?'}: exactly one of key and quantity")
+        if self.joint and not self.quantity:
+            raise ValueError(f"axis {self.key}: joint is for a quantity")
+        if self.quantity and self.scale:
+            raise ValueError(f"axis {self.name}: a quantity says itself whether it scales")
         if self.scale and not _scope(self.key):
             raise ValueError(f"axis {self.key}: scale is for data file keys ({DATA}..., {PLANT_DATA}...)")
         given = [n for n in ("values", "linspace", "normal", "uniform") if getattr(self, n) is not None]
         if len(given) != 1:
             raise ValueError(
-                f"axis {self.key}: exactly one of values, linspace, normal, uniform (got {given or 'none'})"
+                f"axis {self.name}: exactly one of values, linspace, normal, uniform (got {given or 'none'})"
             )
         if self.count() < 1:
-            raise ValueError(f"axis {self.key}: no values")
+            raise ValueError(f"axis {self.name}: no values")
         spread = self.normal.sd if self.normal else 0.0
         if spread < 0:
-            raise ValueError(f"axis {self.key}: sd must be >= 0, got {spread}")
+            raise ValueError(f"axis {self.name}: sd must be >= 0, got {spread}")
+        if self.quantity:
+            for value in self.points():  # an unknown quantity or joint, a value of the wrong type
+                self.sets(value)
+
+    @property
+    def name(self) -> str:
+        """The axis's column in results.csv: its key, or its quantity (``.joint``)."""
+        return self.key or (f"{self.quantity}.{self.joint}" if self.joint else self.quantity)
+
+    def sets(self, value: Any) -> list[str]:
+        """The ``--set`` lines of this axis at ``value`` (``KEY*=FACTOR`` for a scaled one),
+        with their ``data.``/``plant_data.`` prefixes."""
+        if self.quantity:
+            from ddarm_sim.sweeps.quantities import quantity_sets
+
+            return quantity_sets(self.quantity, self.joint, value)
+        return [f"{self.key}{'*' if self.scale else ''}={json.dumps(value)}"]
+
+    def scopes(self) -> set[str]:
+        """The prefixes of the keys it sets ("" a scenario key, ``DATA``, ``PLANT_DATA``)."""
+        return {_scope(line) for line in self.sets(self.points()[0])}
 
     def count(self) -> int:
         if self.values is not None:
@@ -136,14 +169,18 @@ class SweepSpec:
             raise ValueError(f"trials must be >= 1, got {self.trials}")
         if self.trials > 1 and not self.trial_seed_key:
             raise ValueError("trials > 1 needs trial_seed_key (the scenario key each trial's seed goes into)")
-        keys = [a.key for a in self.axes]
-        if len(set(keys)) != len(keys):
-            raise ValueError(f"axes: a key twice in {keys}")
+        names = [a.name for a in self.axes]
+        if len(set(names)) != len(names):
+            raise ValueError(f"axes: an axis twice in {names}")
+        keys = [line.partition("=")[0].rstrip("*") for a in self.axes for line in a.sets(a.points()[0])]
+        twice = sorted({k for k in keys if keys.count(k) > 1})
+        if twice:
+            raise ValueError(f"axes: {', '.join(twice)} set by two axes")
         if self.combine == "zip" and len({a.count() for a in self.axes}) != 1:
             raise ValueError(f"combine zip: every axis needs as many values, got {[a.count() for a in self.axes]}")
         if not self.metrics and not self.metric_function:
             raise ValueError("metrics: at least one (or a metric_function)")
-        if self.runner == "graph" and any(_scope(a.key) for a in self.axes):
+        if self.runner == "graph" and any(a.scopes() - {""} for a in self.axes):
             raise ValueError("runner graph: the nodes read the installed data file, so no data./plant_data. axis")
 
 
@@ -163,9 +200,10 @@ class Trial:
         scenario keys, and its seed), or of the data file (``DATA``, ``PLANT_DATA``: those
         axes, the prefix taken off)."""
         sets = [
-            f"{a.key.removeprefix(prefix)}{'*' if a.scale else ''}={json.dumps(v)}"
+            line.removeprefix(prefix)
             for a, v in zip(spec.axes, self.values, strict=True)
-            if _scope(a.key) == prefix
+            for line in a.sets(v)
+            if _scope(line) == prefix
         ]
         if prefix:
             return sets

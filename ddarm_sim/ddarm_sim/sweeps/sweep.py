@@ -56,7 +56,7 @@ def prepare(spec_path: Path) -> tuple[SweepSpec, str, list[Trial]]:
 
 
 def _values(spec: SweepSpec, t: Trial) -> list[tuple[str, object]]:
-    return [(a.key, v) for a, v in zip(spec.axes, t.values, strict=True)]
+    return [(a.name, v) for a, v in zip(spec.axes, t.values, strict=True)]
 
 
 def sweep(spec_path: Path, out: Path, scheduler: str | None = None, workers: int = 2) -> SweepResult:

@@ -6,43 +6,9 @@ description: >-
   feedforward keep the file's values: the delay the paper's damping factor design gives
   under an identification error.
 scenario: fig9_joint_1_overdamped
-combine: zip
 axes:
-  - key: plant_data.joints[0].link.mass_kg
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[0].link.inertia_kg_m2
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[1].link.mass_kg
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[1].link.inertia_kg_m2
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[2].link.mass_kg
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[2].link.inertia_kg_m2
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[3].link.mass_kg
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[3].link.inertia_kg_m2
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[4].link.mass_kg
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[4].link.inertia_kg_m2
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[5].link.mass_kg
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[5].link.inertia_kg_m2
-    scale: true
+  - quantity: inertia_scale  # links 1-6 x factor, in the plant only (sweeps/quantities.py)
+    joint: joint_1
     values: [0.9, 0.95, 1.0, 1.05, 1.1]
 metrics: [delay_time_ms, rise_time_ms, overshoot_pct, settling_time_ms]
 joints: [joint_1]

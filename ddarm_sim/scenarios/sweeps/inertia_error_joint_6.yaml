@@ -6,13 +6,9 @@ description: >-
   the delay and overshoot the paper's damping factor design gives under an identification
   error.
 scenario: fig9_joint_6_critical
-combine: zip
 axes:
-  - key: plant_data.joints[5].link.mass_kg
-    scale: true
-    values: [0.9, 0.95, 1.0, 1.05, 1.1]
-  - key: plant_data.joints[5].link.inertia_kg_m2
-    scale: true
+  - quantity: inertia_scale  # links 6-6 x factor, in the plant only (sweeps/quantities.py)
+    joint: joint_6
     values: [0.9, 0.95, 1.0, 1.05, 1.1]
 metrics: [delay_time_ms, rise_time_ms, overshoot_pct, settling_time_ms]
 joints: [joint_6]
