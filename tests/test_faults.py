@@ -381,13 +381,33 @@ STARTED = [
 #: a start ends cleanly (0) or, signalled during its imports, by the signal's default
 #: action (-2, -15: nodes/entry.py): never a traceback (1) or an abort (-6)
 CLEAN_ENDS = (0, -signal.SIGINT, -signal.SIGTERM)
-#: a SIGINT while the interpreter itself starts (its site module, before any code of the
-#: program runs) ends it so, with exit status 1: Python's, before DDArm can act
-INTERPRETER_START = "Fatal Python error: init_import_site"
+#: a SIGINT while the interpreter itself starts (its standard streams, its site module:
+#: before any code of the program runs) ends it so, with exit status 1: Python's own
+INTERPRETER_START = "Fatal Python error: init_"
 
 
 def ended_cleanly(returncode: int, output: str) -> bool:
-    return returncode in CLEAN_ENDS or (returncode == 1 and output.startswith(INTERPRETER_START))
+    python_start = output.startswith(INTERPRETER_START) and "KeyboardInterrupt" in output
+    return returncode in CLEAN_ENDS or (returncode == 1 and python_start)
+
+
+def _started(argv: list[str], env: dict[str, str]):
+    """The process and an event set once it has said it is ready (its set-up done); its
+    output is collected meanwhile."""
+    import threading
+
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    ready, lines = threading.Event(), []
+
+    def read() -> None:
+        for line in iter(proc.stdout.readline, b""):
+            lines.append(line)
+            if b" ready" in line:
+                ready.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    return proc, ready, lines, reader
 
 
 @pytest.mark.slow
@@ -397,35 +417,53 @@ def ended_cleanly(returncode: int, output: str) -> bool:
     strict=False,
 )
 def test_a_node_signalled_at_a_random_moment_of_its_start_up_ends_cleanly_200_times(tmp_path):
-    """SIGINT or SIGTERM at a random moment of a node's first 1.5 s (its imports, its
-    set-up, its first spins), 200 starts over six executables with a fixed seed; each
-    must end cleanly within 20 s. (The EventsExecutor's destructor once aborted a node
-    signalled during its set-up; a signal during the imports gave a KeyboardInterrupt
-    traceback, nodes/entry.py.)"""
+    """SIGINT or SIGTERM, 200 starts over six executables (two at a time) with fixed
+    seeds: half the starts at a random moment of its first 1.5 s (the interpreter's start, the imports),
+    the others within 0.3 s of the node's "ready" line (the end of its set-up, its first
+    spins: whatever the machine's load, which moves the imports' end); each must end
+    cleanly within 20 s, one signalled after its "ready" with exit status 0. (The EventsExecutor's destructor once aborted a node signalled
+    during its set-up; a signal during the imports gave a KeyboardInterrupt traceback.)"""
     import random
+    from concurrent.futures import ThreadPoolExecutor
 
     from ddarm_sim.runs.processes import executable_path, graph_env
 
-    rng = random.Random(200)
-    env = graph_env(pick_domain_id())
-    ends: dict[int, int] = {}
-    bad = []
-    for i in range(200):
+    ends: dict[str, int] = {}
+    bad: list[tuple] = []
+
+    def start(i: int, env: dict[str, str]) -> None:
+        rng = random.Random(200 + i)  # each start's moment and signal, whichever lane runs it
         package, name, args = STARTED[i % len(STARTED)]
         argv = [str(executable_path(package, name)), *(a.format(dir=tmp_path, i=i) for a in args)]
-        proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-        time.sleep(rng.uniform(0.0, 1.5))
+        proc, ready, lines, reader = _started(argv, env)
+        after_ready = (i // 2) % 2 == 1
+        if after_ready and not ready.wait(120):
+            bad.append((name, "never said it was ready", b"".join(lines).decode(errors="replace")[-600:]))
+        time.sleep(rng.uniform(0.0, 0.3) if after_ready else rng.uniform(0.0, 1.5))
         proc.send_signal(rng.choice([signal.SIGINT, signal.SIGTERM]))
         try:
-            out, _ = proc.communicate(timeout=20)
+            proc.wait(timeout=20)
         except subprocess.TimeoutExpired:  # where it hangs: its threads' stacks (faulthandler), then kill
             proc.send_signal(STACK_DUMP_SIGNAL)
             time.sleep(2.0)
             proc.kill()
-            out, _ = proc.communicate()
-            bad.append((name, "did not end within 20 s", out.decode(errors="replace")[-6000:]))
-            continue
-        ends[proc.returncode] = ends.get(proc.returncode, 0) + 1
-        if not ended_cleanly(proc.returncode, out.decode(errors="replace")):
-            bad.append((name, proc.returncode, out.decode(errors="replace")[-600:]))
+            proc.wait()
+            reader.join(10)
+            bad.append((name, "did not end within 20 s", b"".join(lines).decode(errors="replace")[-6000:]))
+            return
+        reader.join(10)
+        out = b"".join(lines).decode(errors="replace")
+        key = f"{proc.returncode}{' after ready' if after_ready else ''}"
+        ends[key] = ends.get(key, 0) + 1
+        if not ended_cleanly(proc.returncode, out) or (after_ready and proc.returncode != 0):
+            bad.append((name, proc.returncode, out[-600:]))
+
+    envs = [graph_env(pick_domain_id()) for _ in range(2)]
+
+    def lane(k: int) -> None:  # two starts at a time, each lane on a domain of its own
+        for i in range(k, 200, 2):
+            start(i, envs[k])
+
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(lane, (0, 1)))
     assert not bad, (ends, bad[:3])

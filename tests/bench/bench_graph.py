@@ -198,7 +198,7 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
 
 #: the sweep throughput row: trials of a 20 s step_joint_4 run each (long enough that a
 #: trial is mostly simulation, as a sweep's are), on one local worker, then on two
-SWEEP_TRIALS = 24
+SWEEP_TRIALS = 96
 
 
 def sweep_throughput(directory: Path, workers: int) -> float:

@@ -14,7 +14,8 @@ Run it beside a launch that leaves its joints to it (same ROS_DOMAIN_ID):
         ros2 run ddarm_control example_controller --ros-args -p joints:="[joint_4]" \
         -p kp:="[60.0]" -p kv:="[4.0]"
 
-It needs only rclpy, sensor_msgs and ddarm_msgs.
+It needs only rclpy, sensor_msgs and ddarm_msgs; it spins on rclpy's EventsExecutor, a
+fraction of the default executor's cost per message (on the wall clock, commands in time).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -79,11 +81,16 @@ class PdController(Node):
 def main(args=None) -> int:
     rclpy.init(args=args)
     node = PdController()
+    executor = EventsExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():  # spin_once: rclpy 7.1.6's EventsExecutor.spin() delivers nothing here
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        executor.remove_node(node)
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -127,6 +127,13 @@ class LocalPublisher:
         return getattr(self.dds, name)
 
 
+#: how often the delivery passes take the polled subscriptions: once a control period at
+#: most. A pass runs after each executor event (each command of an external controller:
+#: six a tick), and taking a dozen empty subscriptions at every one cost the realtime
+#: container a third of a core; what they carry (the recorder's copies) can wait a tick
+POLL_PERIOD_S = 0.001
+
+
 class IntraProcess:
     """``running``: whether the process still runs (delivery stops once SIGINT or SIGTERM
     has asked it to)."""
@@ -139,9 +146,11 @@ class IntraProcess:
         self.connected = False
         self.queue: deque = deque()
         #: the raw subscriptions served by DDS (a topic published outside the process, e.g.
-        #: an external controller's commands to the recorder), taken at each delivery pass:
-        #: no executor takes them (the EventsExecutor of rclpy 7.1.6 cannot take raw ones)
+        #: an external controller's commands to the recorder), taken by the delivery passes
+        #: every POLL_PERIOD_S: no executor takes them (the EventsExecutor of rclpy 7.1.6
+        #: cannot take raw ones)
         self.polled: list[PolledSubscription] = []
+        self._poll_due = 0.0
 
     # -- building ----------------------------------------------------------------------
     def publisher(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile | int, **kwargs) -> LocalPublisher:
@@ -210,18 +219,23 @@ class IntraProcess:
             sub.dds = None
 
     # -- running -----------------------------------------------------------------------
-    def drain(self, budget_s: float) -> bool:
+    def drain(self, budget_s: float, poll: bool = False) -> bool:
         """Deliver queued messages (and what their callbacks publish) for up to
-        ``budget_s`` of wall time; whether some are still queued. A callback that raises
+        ``budget_s`` of wall time; whether some are still queued. The polled
+        subscriptions are taken first when POLL_PERIOD_S has passed since they last were,
+        or ``poll`` asks (the last pass before the process ends). A callback that raises
         is logged by its node and the others still get the message; a FatalError ends
         the process's loop."""
-        for polled in self.polled:
-            try:
-                polled.poll()
-            except FatalError:
-                raise
-            except Exception as exc:  # as the executor's loop does
-                polled.hidden.get_logger().error(f"callback on {polled.subscription.topic_name} failed: {exc!r}")
+        now = time.perf_counter()
+        if poll or now >= self._poll_due:
+            self._poll_due = now + POLL_PERIOD_S
+            for polled in self.polled:
+                try:
+                    polled.poll()
+                except FatalError:
+                    raise
+                except Exception as exc:  # as the executor's loop does
+                    polled.hidden.get_logger().error(f"callback on {polled.subscription.topic_name} failed: {exc!r}")
         queue = self.queue
         end = time.perf_counter() + budget_s
         n = 0
