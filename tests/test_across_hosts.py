@@ -3,7 +3,7 @@ namespaces joined by a veth pair, discovery and data over that link only (UDP; n
 shared memory), and the same bits as the single-host run (issue 7, "Across hosts").
 
 Needs root for ``ip netns`` (CI on this machine kind runs as root); skipped otherwise,
-with the reason. How to run the graph on two real machines: README, "Two machines".
+with the reason. How to run the graph on two real machines: ddarm_sim/ddarm_sim/runs/README.md, "Two machines".
 """
 
 from __future__ import annotations

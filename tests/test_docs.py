@@ -1,14 +1,15 @@
 """The docs' examples run as written: every ```python block of README.md,
-ddarm_sim/README.md and OWN_CONTROLLER.md is taken verbatim from the file and run (a test
-module among them runs under pytest in a directory of its own, as a user's would);
-README.md's First run commands one after the other in a directory of a user's; the bash
-blocks of README.md's "Your own controller", ddarm_sim/README.md's "Two machines",
+ddarm_sim/README.md, the trajectories README and OWN_CONTROLLER.md is taken verbatim from
+the file and run (a test module among them runs under pytest in a directory of its own,
+as a user's would); README.md's First run commands one after the other in a directory of
+a user's; the bash blocks of README.md's "Your own controller", the runs README's "Two machines",
 OWN_CONTROLLER.md and the sweeps README (its spec, locally and on a scheduler); the yaml
 blocks (OWN_CONTROLLER.md's controller entries in a scenario, MoveIt's controller
 configuration against the action server); ros2_ws/README.md's `ros2 run` lines (README.md
 shows the same block); the experiments README's `ddarm reproduce --all` against its table;
-and every `ddarm ...` the docs show names a real subcommand and real options. Not run:
-ddarm_sim/README.md's Security block (`ros2 security` is ros2cli's, not on PyPI)."""
+every `ddarm ...` the docs show names a real subcommand and real options, and every
+link between the docs reaches its file and heading. Not run: the runs README's Security
+block (`ros2 security` is ros2cli's, not on PyPI)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", ROOT / "ddarm_sim" / "README.md", ROOT / "ddarm_control" / "OWN_CONTROLLER.md"]
+TRAJECTORIES = "ddarm_control/ddarm_control/trajectories/README.md"
+RUNS = "ddarm_sim/ddarm_sim/runs/README.md"
+DOCS = [ROOT / p for p in ("README.md", "ddarm_sim/README.md", TRAJECTORIES, "ddarm_control/OWN_CONTROLLER.md")]
 
 
 def blocks() -> list[tuple[str, int, str]]:
@@ -169,6 +172,36 @@ def documented_commands() -> list[tuple[str, str]]:
     return found
 
 
+def _slug(heading: str) -> str:
+    """A heading's anchor as GitHub makes it: lower case, punctuation dropped, spaces to -."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def test_every_link_between_the_docs_reaches_its_file_and_heading():
+    """A relative link in a tracked .md file names a file that exists and, with an anchor,
+    a heading of that file (a page moved or a heading renamed breaks none silently)."""
+    import subprocess as sp
+
+    docs = sp.run(["git", "ls-files", "*.md"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    assert len(docs) > 10
+    broken = []
+    for name in docs:
+        doc = ROOT / name
+        prose = re.sub(r"```.*?```", "", doc.read_text(), flags=re.S)
+        for target in re.findall(r"\]\(([^)\s]+)\)", prose):
+            if re.match(r"[a-z]+:", target):  # https:, mailto:
+                continue
+            path, _, anchor = target.partition("#")
+            linked = (doc.parent / path).resolve() if path else doc
+            if not linked.exists():
+                broken.append(f"{name}: {target}: no file {path}")
+            elif anchor and linked.suffix == ".md":
+                headings = {_slug(h) for h in re.findall(r"^#+ (.*)$", linked.read_text(), re.M)}
+                if anchor not in headings:
+                    broken.append(f"{name}: {target}: no heading #{anchor} in {path or name}")
+    assert not broken, "\n".join(broken)
+
+
 def test_every_documented_ddarm_command_names_a_real_subcommand_and_options():
     """A doc that names a subcommand or an option the CLI does not have (renamed, removed)
     fails here: each command's subcommand (``bag info``: both words) and each ``--option``
@@ -204,7 +237,7 @@ def test_every_documented_ddarm_command_names_a_real_subcommand_and_options():
 
 @pytest.mark.ros
 def test_the_two_machines_commands_run_as_written_on_one_machine(tmp_path):
-    """ddarm_sim/README.md's "Two machines" block, as written, both machines' parts on
+    """The runs README's "Two machines" block, as written, both machines' parts on
     this one: the domain is the test's own and discovery stays on localhost (the only
     two substitutions, named here), machine B's servos start first in the background (on
     one machine the plant's line would otherwise hold the shell), and the recorder is
@@ -215,7 +248,7 @@ def test_the_two_machines_commands_run_as_written_on_one_machine(tmp_path):
     from ddarm_sim.runs.processes import claim_domain
     from ddarm_sim.testing import assert_same_bits
 
-    text = (ROOT / "ddarm_sim" / "README.md").read_text()
+    text = (ROOT / RUNS).read_text()
     block = re.search(r"## Two machines\n.*?```bash\n(.*?)```", text, re.S).group(1)
     both, rest = block.split("# machine A:")
     machine_a, machine_b = rest.split("# machine B:")
@@ -418,7 +451,7 @@ def _yaml_blocks(doc: str) -> list[str]:
 
 
 def test_the_moveit_configuration_names_the_action_server_the_trajectory_node_serves():
-    """ddarm_sim/README.md's moveit_controllers.yaml, as written: the controller is the
+    """The trajectories README's moveit_controllers.yaml, as written: the controller is the
     trajectory node's default `controller_name`, the action namespace is the server's, and
     the joints are the arm's, in its order (MoveIt sends goals with these names)."""
     import yaml
@@ -426,7 +459,7 @@ def test_the_moveit_configuration_names_the_action_server_the_trajectory_node_se
     from ddarm_control.graph.node_parameters import TRAJECTORY_PARAMETERS
     from ddarm_description import load_arm
 
-    (block,) = _yaml_blocks("ddarm_sim/README.md")
+    (block,) = _yaml_blocks(TRAJECTORIES)
     config = yaml.safe_load(block)["moveit_simple_controller_manager"]
     (name,) = config["controller_names"]
     default = next(p.default for p in TRAJECTORY_PARAMETERS if p.name == "controller_name")

@@ -8,7 +8,7 @@ sinusoids with full feedforward) for each duration in a fresh process, writing t
 temporary directory, and prints per run the peak RSS (the child's ru_maxrss), the wall
 time and what was written (tape.npz, or the streamed tape/). Memory that does not grow
 with the run is what this shows: a long run's tape goes to disk as it runs and its
-reference is sampled one window at a time (ddarm_sim/README.md, "Long runs").
+reference is sampled one window at a time (ddarm_sim/ddarm_sim/recording/README.md).
 
 ``--watch WALL_S``: one run of the (first) duration, its RSS (VmRSS) and the simulated
 time it has reached (the rows of its streamed tape) every ``--sample-s``, stopped with

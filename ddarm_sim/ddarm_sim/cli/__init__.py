@@ -35,7 +35,7 @@ def _add_view(s: argparse.ArgumentParser, what: str) -> None:
         const=8765,
         type=port_number,
         metavar="PORT",
-        help=f"serve {what} to Foxglove on ws://127.0.0.1:PORT (default 8765); ddarm_sim/README.md, Seeing the arm",
+        help=f"serve {what} to Foxglove on ws://127.0.0.1:PORT (default 8765); ddarm_sim/graph/README.md",
     )
 
 

@@ -50,7 +50,7 @@ def cmd_launch(args) -> int:
 
 def cmd_params(args) -> int:
     """The nodes' ROS 2 parameters file for a scenario (to start nodes by hand, or on
-    two machines: README, "Two machines")."""
+    two machines: ddarm_sim/runs/README.md)."""
     import yaml
 
     from ddarm_sim.runs.node_params import node_parameters

@@ -223,7 +223,7 @@ STATE_PUBLISHER_PARAMETERS = [
 # -- view_node -------------------------------------------------------------------
 VIEW_PARAMETERS = [
     # ASSUMPTION: the loopback only, as the launcher's discovery: a viewer elsewhere needs
-    # host 0.0.0.0, which opens the graph's data to the network (ddarm_sim/README.md, Security)
+    # host 0.0.0.0, which opens the graph's data to the network (ddarm_sim/runs/README.md, Security)
     Param("host", "127.0.0.1", "the address the Foxglove WebSocket server listens on", read_only=True),
     Param("port", 8765, "its port (Foxglove's default)", "", 1, 65535, read_only=True),
     # ASSUMPTION: 50 Hz of simulated time is smooth for a browser's plots and 3-D panel,
