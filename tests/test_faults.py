@@ -411,11 +411,6 @@ def _started(argv: list[str], env: dict[str, str]):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="a node signalled just after its 'ready' on a loaded machine can fail to end within 20 s "
-    "(feedforward, 2 of 200 starts in a fresh-clone CI run; 200 of 200 on an idle machine): not yet found",
-    strict=False,
-)
 def test_a_node_signalled_at_a_random_moment_of_its_start_up_ends_cleanly_200_times(tmp_path):
     """SIGINT or SIGTERM, 200 starts over six executables (two at a time) with fixed
     seeds: half the starts at a random moment of its first 1.5 s (the interpreter's start, the imports),

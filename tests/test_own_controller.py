@@ -174,6 +174,8 @@ def test_realtime_from_the_launcher_reports_how_fresh_the_commands_were(tmp_path
     code = run.join()
     text = run.text()
     assert code == 0, text
+    # no --layout: the container, realtime's default (runs/node_params.py, default_layout)
+    assert (run.dir / "logs" / "container.log").is_file() and not (run.dir / "logs" / "plant.log").exists()
     line = next(x for x in text.splitlines() if x.startswith("[launch] plant: finished at tick 600"))
     counts = re.search(r"fresh (\d+), stale (\d+), missing (\d+)", line)
     assert counts, line

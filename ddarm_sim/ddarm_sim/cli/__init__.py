@@ -69,10 +69,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--layout",
         choices=("container", "composed", "separate"),
-        default="composed",
-        help="processes: every node in one process (container, the fastest), the servos in one "
-        "process (composed, the default), or one process per node (separate); "
-        "ddarm_sim/README.md, Layouts",
+        help="processes: every node in one process (container, the fastest; the default with "
+        "--realtime), the servos in one process (composed, the default), or one process per "
+        "node (separate); ddarm_sim/README.md, Layouts",
     )
     s.add_argument("--no-record", action="store_true", help="do not record a bag")
     s.add_argument(

@@ -29,17 +29,18 @@ def cmd_launch(args) -> int:
     mark_latest(run_dir)
     if args.set:
         path = write_effective_scenario(path, args.set, run_dir / "scenario.yaml")
+    realtime = getattr(args, "realtime", False)
     result = Launcher(
         path,
         run_dir,
-        layout=args.layout,
+        layout=args.layout,  # None: composed, or the container with --realtime
         record=not args.no_record,
         domain_id=args.domain_id,
         localhost_only=not args.network,
         quiet=args.quiet,
         external=external,
         startup_timeout_s=getattr(args, "startup_timeout", None),
-        realtime=getattr(args, "realtime", False),
+        realtime=realtime,
         view_port=getattr(args, "view", None),
         check_progress=None if args.quiet else check_progress("launch", sys.stdout.isatty()),
     ).run()

@@ -42,6 +42,7 @@ from ddarm_sim.runs.node_params import (
     Layout,
     check_against_declarations,
     controller_nodes,
+    default_layout,
     node_parameters,
     own_servo_joints,
     record_servo_states,
@@ -93,7 +94,7 @@ class Launcher:
         scenario_path: Path,
         run_dir: Path,
         *,
-        layout: Layout = "composed",
+        layout: Layout | None = None,
         record: bool = True,
         domain_id: int | None = None,
         localhost_only: bool = True,
@@ -108,7 +109,7 @@ class Launcher:
         check_progress: Callable[[int, int], None] | None = None,
         view_port: int | None = None,
     ) -> None:
-        """``layout``: one of LAYOUTS (node_parameters). ``node_params``: node -> parameters
+        """``layout``: one of LAYOUTS (node_parameters; None: default_layout). ``node_params``: node -> parameters
         set over the scenario's (e.g. ``{"plant": {"qos": "reliable"}}``; checked against the
         nodes' declarations like every parameter). ``command_prefix``: per process name
         (plant, servos, recorder, ...), a command its argv is run under, e.g. ``["ip",
@@ -130,6 +131,7 @@ class Launcher:
             )
         # errors before any process starts; the bag's room before the reference is checked
         self.scenario = load_scenario(self.scenario_path, room=self._bag_room, progress=check_progress)
+        layout = layout or default_layout(realtime)
         if layout not in LAYOUTS:
             raise ValueError(f"layout {layout!r}: one of {LAYOUTS}")
         if layout == "container" and command_prefix:

@@ -51,6 +51,15 @@ RECORDER_WINDOW_TICKS = 25
 #: how the graph's nodes are laid out in processes (ddarm_sim/README.md, "Layouts")
 Layout = Literal["container", "composed", "separate"]
 LAYOUTS: tuple[str, ...] = get_args(Layout)
+
+
+def default_layout(realtime: bool) -> Layout:
+    """``ddarm launch``'s layout when none is given: composed in lockstep (a node that dies
+    is one process, each node its own log), the container on the wall clock, the one
+    layout whose own servos answer each tick within the period (tests/bench/README.md)."""
+    return "container" if realtime else "composed"
+
+
 LAYOUT_WORDS = {
     "container": "every node in one process (container)",
     "composed": "servos composed",
