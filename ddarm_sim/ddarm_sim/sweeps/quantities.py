@@ -20,9 +20,8 @@ from ddarm_description.params import ArmParams, load_arm_params
 
 @dataclass(frozen=True)
 class Quantity:
-    """What an axis of this name varies (``doc``: the value's meaning and unit)."""
+    """What an axis of this name varies (sweeps/README.md's table: its values' meaning and unit)."""
 
-    doc: str
     #: (value, joint index or None, the data file's arm) -> the axis's --set lines
     sets: Callable[[float, int | None, ArmParams], list[str]]
     #: "required", "optional" (no joint: every joint, or the controller's default) or "none"
@@ -61,48 +60,17 @@ def _key(key: str, scale: bool = False) -> Callable[[float, int | None, ArmParam
 
 
 QUANTITIES: dict[str, Quantity] = {
-    "inertia_scale": Quantity(
-        "the plant's links that the joint moves (mass and inertia) over the data file's, the "
-        "identified ones the servo's gains and the feedforward keep (factor)",
-        _inertia,
-        "required",
-    ),
-    "payload_kg": Quantity("the payload in the hand (kg)", _key("plant.payload_kg")),
-    "feedforward_payload_kg": Quantity(
-        "the payload the feedforward's model assumes (kg)", _key("feedforward.payload_kg")
-    ),
-    "damping_factor": Quantity(
-        "the damping factor the position gain is designed for (5.2), of one joint or all",
-        _damping,
-        "optional",
-    ),
-    "coulomb_friction_scale": Quantity(
-        "the arm's Coulomb friction over the data file's assumption (factor; the feedforward knows it)",
-        _key("data.friction.coulomb_fraction_of_peak_torque", scale=True),
-    ),
-    "viscous_friction_scale": Quantity(
-        "the arm's extra viscous friction over the data file's assumption (factor)",
-        _key("data.friction.viscous_fraction_of_c", scale=True),
-    ),
-    "encoder_bits": Quantity(
-        "the position encoder's bits per revolution, of one joint or all", _encoder_bits, "optional"
-    ),
-    "velocity_levels": Quantity(
-        "the velocity reading's levels per full scale (5.1: 128)",
-        _key("data.velocity_measurement.levels_per_full_scale"),
-    ),
-    "torque_noise_fraction": Quantity(
-        "the torque ripple's sd as a fraction of each joint's peak torque (with a seed: trial_seed_key plant.seed)",
-        _torque_noise,
-    ),
-    "lag_gain": Quantity(
-        "the lag compensator's low-frequency gain (7.1: 10), for joints with lag_compensator",
-        _key("data.results.lag_compensator_low_frequency_gain"),
-    ),
-    "lag_zero_fraction": Quantity(
-        "the lag compensator's zero as a fraction of the position loop's crossover",
-        _key("data.servo.lag_zero_fraction_of_crossover"),
-    ),
+    "inertia_scale": Quantity(_inertia, "required"),  # the plant's moved links over the identified (factor)
+    "payload_kg": Quantity(_key("plant.payload_kg")),
+    "feedforward_payload_kg": Quantity(_key("feedforward.payload_kg")),
+    "damping_factor": Quantity(_damping, "optional"),
+    "coulomb_friction_scale": Quantity(_key("data.friction.coulomb_fraction_of_peak_torque", scale=True)),
+    "viscous_friction_scale": Quantity(_key("data.friction.viscous_fraction_of_c", scale=True)),
+    "encoder_bits": Quantity(_encoder_bits, "optional"),
+    "velocity_levels": Quantity(_key("data.velocity_measurement.levels_per_full_scale")),
+    "torque_noise_fraction": Quantity(_torque_noise),  # sd over each joint's peak torque
+    "lag_gain": Quantity(_key("data.results.lag_compensator_low_frequency_gain")),
+    "lag_zero_fraction": Quantity(_key("data.servo.lag_zero_fraction_of_crossover")),
 }
 
 
