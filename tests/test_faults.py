@@ -459,6 +459,16 @@ def test_a_node_signalled_at_a_random_moment_of_its_start_up_ends_cleanly_200_ti
         for i in range(k, 200, 2):
             start(i, envs[k])
 
-    with ThreadPoolExecutor(2) as pool:
-        list(pool.map(lane, (0, 1)))
-    assert not bad, (ends, bad[:3])
+    # the nodes start as from a terminal, SIGINT at its default action: a test run in the
+    # background of a non-interactive shell (a CI job) has SIGINT ignored, which its
+    # children inherit, and a SIGINT before DDArm's guard exists (the interpreter's start,
+    # the first imports) is then lost: the node runs on, and "did not end within 20 s".
+    # A Python handler here makes an exec'd child's SIGINT default.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with ThreadPoolExecutor(2) as pool:
+            list(pool.map(lane, (0, 1)))
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if bad:  # in full: where a hung node was is at the end of its output
+        pytest.fail(f"{ends}\n" + "\n\n".join(f"{n}: {why}\n{out}" for n, why, out in bad[:3]), pytrace=False)
