@@ -224,10 +224,11 @@ def bench() -> str:
     for key, what, target in (
         ("graph_realtime_composed", "`--realtime`, composed", ">= 95 % fresh"),
         ("graph_realtime_container", "`--realtime --layout container`, an external controller", ">= 99 % fresh"),
+        ("graph_realtime_container_own", "`--realtime`, its default layout: the container, DDArm's servos", "-"),
     ):
         rt = rows[key]
         out.append(
-            f"| graph on the wall clock ({what}) | - | period 1 ms, {target} | "
+            f"| graph on the wall clock ({what}) | - | period 1 ms{', ' + target if target != '-' else ''} | "
             f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms | commands fresh {rt['fresh']} "
             f"({100 * rt['fresh_fraction']:.1f} %), stale {rt['stale']}, missing {rt['missing']} (joint-ticks); "
             f"age p50 {rt['age_p50_ms']:.2f} ms, p99 {rt['age_p99_ms']:.2f} ms |"

@@ -358,6 +358,7 @@ def main() -> None:
         for key, label, layout, external in (
             ("graph_realtime_composed", "graph, realtime (wall clock), servos composed", "composed", False),
             ("graph_realtime_container", "graph, realtime, container + external controller", "container", True),
+            ("graph_realtime_container_own", "graph, realtime, container (its default)", "container", False),
         ):
             r = realtime(path, layout, external)
             rows[key] = r
