@@ -472,3 +472,24 @@ def test_a_node_signalled_at_a_random_moment_of_its_start_up_ends_cleanly_200_ti
         signal.signal(signal.SIGINT, previous)
     if bad:  # in full: where a hung node was is at the end of its output
         pytest.fail(f"{ends}\n" + "\n\n".join(f"{n}: {why}\n{out}" for n, why, out in bad[:3]), pytrace=False)
+
+
+def test_a_recorder_signalled_as_it_says_ready_leaves_a_closed_bag(tmp_path):
+    """SIGTERM or SIGINT the moment the recorder's "recorder ready" line is read (its
+    constructor still running: it said so before its last statuses): the bag is closed
+    (metadata.yaml, readable), never left open. Before, the signal raised inside the
+    constructor and the bag stayed unclosed, every time."""
+    from ddarm_sim.recording.bag import info
+    from ddarm_sim.runs.processes import executable_path, graph_env
+
+    env = graph_env(pick_domain_id())
+    for k, sig in enumerate((signal.SIGTERM, signal.SIGINT, signal.SIGTERM)):
+        bag = tmp_path / f"bag_{k}"
+        argv = [str(executable_path("ddarm_sim", "recorder")), "--ros-args", "-p", f"output:={bag}"]
+        proc, ready, lines, reader = _started(argv, env)
+        assert ready.wait(120), b"".join(lines).decode(errors="replace")
+        proc.send_signal(sig)
+        assert proc.wait(timeout=30) == 0, b"".join(lines).decode(errors="replace")
+        reader.join(10)
+        assert (bag / "metadata.yaml").is_file(), b"".join(lines).decode(errors="replace")[-2000:]
+        info(bag)  # it reads

@@ -129,8 +129,9 @@ class LocalPublisher:
 
 #: how often the delivery passes take the polled subscriptions: once a control period at
 #: most. A pass runs after each executor event (each command of an external controller:
-#: six a tick), and taking a dozen empty subscriptions at every one cost the realtime
-#: container a third of a core; what they carry (the recorder's copies) can wait a tick
+#: six a tick), and taking a dozen mostly empty subscriptions at every one was a large
+#: share of the realtime container's CPU (tests/bench/README.md); what they carry (the
+#: recorder's copies) can wait a tick
 POLL_PERIOD_S = 0.001
 
 

@@ -355,12 +355,14 @@ def main(args=None) -> int:
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    stopping: list[int] = []
 
+    # a signal while the node is being built (just after its "recorder ready", say) is
+    # kept for when it exists: raising there left its bag open, never closed
     def stop(signum, frame) -> None:
+        stopping.append(signum)
         if node is not None:
             node.stop_requested = True
-        else:
-            raise KeyboardInterrupt
 
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, stop)
@@ -372,6 +374,7 @@ def main(args=None) -> int:
     dump_stacks_on_signal()
     try:
         node = RecorderNode()
+        node.stop_requested = bool(stopping)  # signalled while it was built: close at once
         os.nice(int(os.environ.get("DDARM_RECORDER_NICE", NICENESS)))  # this thread only
         spin_recorder(node)
         take_pending(node, list(node.raw_subscriptions))  # what came meanwhile
