@@ -357,7 +357,7 @@ def factory():
         pub.publish(String(data="boom"))
     return node
 
-sys.exit(run_node(factory, between=(lambda: bus.drain(0.01)) if bus else None))
+sys.exit(run_node(factory, between=(lambda ending: bus.drain(0.01, poll=ending)) if bus else None))
 """)
     for mode in ("plain", "container"):
         proc = ros_domain.start_argv([sys.executable, str(script), mode], f"raising-{mode}")

@@ -44,7 +44,7 @@ def stop_signalled() -> bool:
 
 
 def run_node(
-    factory, args=None, executor_kind: ExecutorKind = "events", between: Callable[[], bool] | None = None
+    factory, args=None, executor_kind: ExecutorKind = "events", between: Callable[[bool], bool] | None = None
 ) -> int:
     """The Jazzy entry idiom (STYLE.md #15): init, spin in try, clean shutdown.
 
@@ -55,10 +55,11 @@ def run_node(
     before any mask could cover them): a signal during the set-up then shut the context
     down under a half-built EventsExecutor, whose destructor aborted the process
     ("Destroying callback manager with callbacks remaining"; 1 start in 30 by hand).
-    ``between`` runs between executor passes (the container's intra-process delivery);
-    it returns whether it has more to do (then the executor does not wait). A node's
-    ``stop_requested`` ends the loop once ``between`` has nothing left to deliver (the
-    container's recorder gets the messages of the last tick).
+    ``between(ending)`` runs between executor passes (the container's intra-process
+    delivery); it returns whether it has more to do (then the executor does not wait).
+    A node's ``stop_requested`` ends the loop once ``between`` has nothing left to deliver
+    (the container's recorder gets the messages of the last tick); ``ending`` says so to
+    each of those last passes.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -88,8 +89,9 @@ def run_node(
         # EventsExecutor.spin() of rclpy 7.1.6 never runs timers here; spin_once does.
         while rclpy.ok() and not _SIGNALLED:
             try:
-                busy = between() if between is not None else False
-                if not busy and any(getattr(n, "stop_requested", False) for n in nodes):
+                ending = any(getattr(n, "stop_requested", False) for n in nodes)
+                busy = between(ending) if between is not None else False
+                if ending and not busy:
                     break  # a node asked to stop, and nothing is left to deliver
                 executor.spin_once(timeout_sec=0.0 if busy else (0.01 if between is not None else 0.1))
             except (KeyboardInterrupt, ExternalShutdownException, SystemExit):

@@ -29,7 +29,6 @@ def cmd_launch(args) -> int:
     mark_latest(run_dir)
     if args.set:
         path = write_effective_scenario(path, args.set, run_dir / "scenario.yaml")
-    realtime = getattr(args, "realtime", False)
     result = Launcher(
         path,
         run_dir,
@@ -40,7 +39,7 @@ def cmd_launch(args) -> int:
         quiet=args.quiet,
         external=external,
         startup_timeout_s=getattr(args, "startup_timeout", None),
-        realtime=realtime,
+        realtime=getattr(args, "realtime", False),
         view_port=getattr(args, "view", None),
         check_progress=None if args.quiet else check_progress("launch", sys.stdout.isatty()),
     ).run()

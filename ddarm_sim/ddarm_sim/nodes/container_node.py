@@ -62,7 +62,6 @@ def main(args=None) -> int:
 
     bus = IntraProcess(running=lambda: rclpy.ok() and not stop_signalled())
     recorder: list[RecorderNode] = []
-    built: list[GraphNode] = []
 
     def factory() -> list[GraphNode]:
         install(bus)
@@ -79,13 +78,11 @@ def main(args=None) -> int:
             install(None)
         bus.connect()
         recorder.extend(n for n in nodes if isinstance(n, RecorderNode))
-        built.extend(nodes)
         container.get_logger().info(f"container: {', '.join(n.get_name() for n in nodes[1:])} in one process")
         return nodes
 
-    def between() -> bool:
-        ending = stop_signalled() or any(getattr(n, "stop_requested", False) for n in built)
-        busy = bus.drain(DELIVERY_BUDGET_S, poll=ending)  # the last pass takes what DDS holds
+    def between(ending: bool) -> bool:
+        busy = bus.drain(DELIVERY_BUDGET_S, poll=ending)  # the last passes take what DDS holds
         for node in recorder:  # flush, discovery (its own loop does it elsewhere)
             node.housekeeping()
         return busy

@@ -109,9 +109,10 @@ class Launcher:
         check_progress: Callable[[int, int], None] | None = None,
         view_port: int | None = None,
     ) -> None:
-        """``layout``: one of LAYOUTS (node_parameters; None: default_layout). ``node_params``: node -> parameters
-        set over the scenario's (e.g. ``{"plant": {"qos": "reliable"}}``; checked against the
-        nodes' declarations like every parameter). ``command_prefix``: per process name
+        """``layout``: one of LAYOUTS (node_parameters; None: ``default_layout``).
+        ``node_params``: node -> parameters set over the scenario's (e.g. ``{"plant":
+        {"qos": "reliable"}}``; checked against the nodes' declarations like every
+        parameter). ``command_prefix``: per process name
         (plant, servos, recorder, ...), a command its argv is run under, e.g. ``["ip",
         "netns", "exec", "host_b"]`` (the two-host test).
         ``stall_timeout_s``: a run whose simulated time has not moved for this long is
