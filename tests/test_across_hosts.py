@@ -113,6 +113,9 @@ def test_plant_and_servos_on_two_hosts_give_the_same_bits(two_hosts, tmp_path, m
     assert [line.split()[2] for line in text.splitlines() if "simulated" in line] == ["0.200", "0.400", "0.600"], text
     crossed = _rx_bytes(host_b, link_b) - before
     ticks = load_scenario(find_scenario(SCENARIO)).num_ticks
+    # and read the run's summary and the bag's coverage from their closing lines
+    assert result.summary is not None and result.summary.tick == ticks, result.summary
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     assert crossed > ticks * 100, f"only {crossed} bytes reached host_b: the state did not cross the link"
     from ddarm_sim.recording.bag import info
 

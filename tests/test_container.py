@@ -26,7 +26,7 @@ def test_a_container_run_is_one_process_bit_identical_to_simulate_with_every_tic
     result = Launcher(path, tmp_path / "run", layout="container", quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
     assert set(result.cpu_s) == {"container"}  # one process
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     assert_same_bits(result.bag, path, (*TAPE_FIELDS, "feedforward"))
     log = (tmp_path / "run" / "logs" / "container.log").read_text()
     assert "[plant]: finished at tick" in log and "[recorder]: recorder closed" in log

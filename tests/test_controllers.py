@@ -133,7 +133,7 @@ def test_computed_torque_in_the_graph_gives_the_simulate_bits(tmp_path, layout):
     path = scenario_with(tmp_path, "step_joint_4", [{"class_path": "computed_torque", "joints": ALL[:4]}])
     result = Launcher(path, tmp_path / "run", layout=layout, quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     assert_same_bits(result.bag, path)
     joints = {m.joint_name for _, _, m in read_messages(result.bag, {"/ddarm/joint_2/command"})}
     assert joints == {"joint_2"}

@@ -25,7 +25,8 @@ def test_ten_extra_subscribers_and_a_trajectory_flood_cost_no_tick_and_no_bit(tm
     )
     # every tick to the last (1 s at 1 kHz: 0..1000): a recorder lagging under the load must
     # still get the last ticks before the graph stops (the plant waits for it)
-    assert result.recorder_coverage.startswith("every tick 0..1000 "), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
+    assert (result.coverage.first_tick, result.coverage.last_tick) == (0, 1000), result.coverage
     taken = int(re.search(r"took (\d+) messages, sent (\d+)", flooder_log).group(1))
     assert taken > 10 * 1000  # the extra subscribers were served (ten of ~10 topics a tick)
     assert "refused trajectory" in logs  # the flood reached the trajectory node, which refused it

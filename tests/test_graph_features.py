@@ -48,7 +48,7 @@ def test_a_feature_switched_on_keeps_the_graph_equal_to_simulate(tmp_path, name)
     # every layout; messages between processes: the node-parameter case below, composed
     result = Launcher(path, tmp_path / "run", layout="container", quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     assert_same_bits(result.bag, path, FIELDS)
 
 
@@ -62,7 +62,7 @@ def test_node_parameters_keep_the_graph_equal_to_simulate(tmp_path, name):
     params = {**params, "plant": {**SAME_BITS["plant"], **params.get("plant", {})}}
     result = Launcher(path, tmp_path / "run", quiet=True, node_params=params).run()
     assert result.exit_code == 0
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     assert_same_bits(result.bag, path, FIELDS)
     from ddarm_sim.recording.bag import read_messages
 

@@ -151,7 +151,7 @@ def test_a_live_viewer_sees_the_run_at_its_rate_and_changes_no_bit(tmp_path):
         for client in (viewer, stalled, late):
             client.stop.set()
             client.join(10)
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     assert "/joint_states" in stalled.channels  # it was there, subscribed, and never read
     assert len(viewer.statuses) >= len(JUNK) - 1, viewer.statuses  # the junk refused, said, and served on
     assert_same_bits(result.bag, path)  # two viewers connected, one stalled: nothing changes

@@ -40,7 +40,7 @@ def test_malformed_messages_on_every_input_change_nothing_and_kill_nothing(tmp_p
         "graph_fuzzer: publishing",
         "fuzzer",
     )
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     if layout == "composed":  # (a container's recorder takes the graph's topics in-process)
         assert "(stamp, #" in logs  # the recorder said what it could not trust
         assert "bytes that are no JointCommand" in logs  # the plant read them and refused them

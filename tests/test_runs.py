@@ -30,9 +30,11 @@ SHORT = "step_joint_6"
 @pytest.fixture(scope="module")
 def launched(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("run")
-    result = Launcher(find_scenario(SHORT), run_dir, quiet=True, node_params=SAME_BITS).run()
+    with pytest.MonkeyPatch.context() as patch:  # the closing statuses as published, not their log lines
+        patch.setattr(announce.RunEvents, "hear_last_words", lambda *args: None)
+        result = Launcher(find_scenario(SHORT), run_dir, quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0, (run_dir / "logs").glob("*.log")
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     return result
 
 
@@ -48,12 +50,19 @@ def test_a_bag_takes_less_disk_a_tick_than_the_launcher_s_room_check_assumes(lau
     assert size / ticks < BAG_BYTES_PER_TICK, (size, ticks)
 
 
-def test_the_plant_s_closing_status_is_read_back(launched):
-    """The closing line the launcher and the benchmark read (ddarm_control/graph/announce.py)."""
-    values = announce.finished_values(launched.plant_summary)
-    assert values is not None, launched.plant_summary
-    assert values["tick"] == load_scenario(find_scenario(SHORT)).num_ticks
-    assert values["cpu_s"] > 0 and values["p99_ms"] >= values["p50_ms"] > 0
+def test_the_plant_s_and_the_recorder_s_closing_statuses_reach_the_launcher(launched):
+    """The typed closing statuses the launcher and the benchmark read (ddarm_control/graph/
+    announce.py): the plant's last tick is the scenario's, the recorder has every tick up
+    to it; the logs say the same in words."""
+    summary, coverage = launched.summary, launched.coverage
+    ticks = load_scenario(find_scenario(SHORT)).num_ticks
+    assert summary is not None and summary.tick == ticks and not summary.realtime, summary
+    assert summary.cpu_s > 0 and summary.p99_ms >= summary.p50_ms > 0
+    assert coverage is not None and (coverage.first_tick, coverage.last_tick, coverage.complete) == (0, ticks, True)
+    logs = launched.bag.parent / "logs"
+    plant = announce.last_line((logs / "plant.log").read_text(), announce.FINISHED)
+    recorder = announce.last_line((logs / "recorder.log").read_text(), announce.RECORDER_CLOSED)
+    assert (plant, recorder) == (summary.text(), coverage.line())
 
 
 def test_bag_layout_is_rosbag2(launched):
@@ -156,7 +165,7 @@ def test_a_recording_split_into_files_gives_the_simulate_bits_with_every_tick_in
 
     params = {**SAME_BITS, "recorder": {"max_file_duration_s": 0.2}}
     result = Launcher(find_scenario(SHORT), tmp_path / "run", quiet=True, node_params=params).run()
-    assert result.exit_code == 0 and result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.exit_code == 0 and result.coverage is not None and result.coverage.complete, result.coverage
     files = sorted(p.name for p in result.bag.glob("*.mcap"))
     assert files == [f"bag_{i}.mcap" for i in range(4)]
     assert_same_bits(result.bag, find_scenario(SHORT))

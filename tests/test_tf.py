@@ -128,7 +128,7 @@ def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscri
     topic echo``) must not make the state publisher drop tick 0's /tf for a recorder that
     matches later (the plant holds tick 0, re-sending it, until the recorder has every
     topic); once the recorder is recording, a re-send gives no /tf, the next tick does."""
-    from diagnostic_msgs.msg import DiagnosticStatus
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
     from tf2_msgs.msg import TFMessage
 
     from ddarm_control.graph import announce
@@ -161,7 +161,14 @@ def test_a_recorded_run_s_tf_waits_for_the_recorder_s_status_not_for_any_subscri
     assert send_until(state(0), lambda: at(late, 0) > 0), "a re-sent tick 0 gave the late recorder no /tf"
     recording = probe.node.create_publisher(DiagnosticArray, status_topic("recorder"), latched_qos())
     recording.publish(
-        DiagnosticArray(status=[DiagnosticStatus(message=f"{announce.RECORDING}: every ready topic delivers")])
+        DiagnosticArray(
+            status=[
+                DiagnosticStatus(
+                    message=f"{announce.RECORDING}: every ready topic delivers",
+                    values=[KeyValue(key=k, value=v) for k, v in announce.event_values(announce.RECORDING).items()],
+                )
+            ]
+        )
     )
     # the status reaches the node some time after it matches; until then a re-send still
     # gives /tf. Then three re-sends in a row give none (a lost one would be one), and

@@ -40,7 +40,7 @@ def test_a_reference_in_windows_gives_the_simulate_bits(tmp_path, layout, durati
     ticks = round(duration_s * 1000)
     result = Launcher(path, tmp_path / "run", layout=layout, quiet=True, node_params=windowed()).run()
     assert result.exit_code == 0
-    assert result.recorder_coverage.startswith("every tick"), result.recorder_coverage
+    assert result.coverage is not None and result.coverage.complete, result.coverage
     assert_same_bits(result.bag, path, (*TAPE_FIELDS, "feedforward", "reference_position"))
     windows = reference_windows(result.bag)
     assert [(m.start_tick, m.num_samples) for m in windows[:2]] == [(0, 80), (64, 80)]

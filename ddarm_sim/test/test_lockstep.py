@@ -312,7 +312,13 @@ def test_realtime_counts_fresh_stale_and_missing_commands_and_their_ages():
     assert f.age_counts.sum() == 13
     assert f.age_percentile_ms(50) == pytest.approx(1.005, abs=0.01)  # 7 of 13 ages are <= 1 ms
     assert f.age_percentile_ms(99) == pytest.approx(9.005, abs=0.01)
-    assert "fresh 7, stale 6, missing 5" in f.summary()
+    assert f.figures() == {
+        "fresh": 7,
+        "stale": 6,
+        "missing": 5,
+        "age_p50_ms": f.age_percentile_ms(50),
+        "age_p99_ms": f.age_percentile_ms(99),
+    }
 
 
 def test_barrier_pending_does_not_move_until_commit():

@@ -146,10 +146,6 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
     """The plant on the wall clock (``ddarm launch --realtime``): how close to its 1 ms
     period it steps and how fresh the commands are; ``external``: every joint commanded by
     a controller in a process of its own (``--external``, ``external_controller``)."""
-    import re
-
-    from ddarm_control.graph import announce
-
     domain_id = 150 + os.getpid() % 80
     params = load_arm_params()
     controller = external_controller(domain_id) if external else None
@@ -168,9 +164,6 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
                 ).run()
             if result.exit_code != 0:
                 raise RuntimeError(f"realtime run failed: {result.failed_node}")
-            logs = Path(d) / "run" / "logs"
-            log = logs / ("container.log" if layout == "container" else "plant.log")  # the plant's lines
-            line = announce.last_line(log.read_text(), announce.FINISHED)
     finally:
         if controller is not None:
             controller.send_signal(signal.SIGINT)
@@ -178,21 +171,21 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
                 controller.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 controller.kill()
-    done = announce.finished_values(line) or {}
-    fresh = re.search(r"fresh (\d+), stale (\d+), missing (\d+)", line)
-    ages = re.search(r"command age p50 ([\d.]+) ms, p99 ([\d.]+) ms", line)
-    counts = [int(fresh.group(i)) for i in (1, 2, 3)] if fresh else [0, 0, 0]
+    done = result.summary
+    if done is None or not done.realtime:
+        raise RuntimeError(f"no realtime closing status from the plant: {done}")
+    counts = (done.fresh or 0) + (done.stale or 0) + (done.missing or 0)
     return {
         "layout": layout,
         "external_controller": external,
-        "p50_ms": done.get("p50_ms"),
-        "p99_ms": done.get("p99_ms"),
-        "fresh": counts[0] if fresh else None,
-        "stale": counts[1] if fresh else None,
-        "missing": counts[2] if fresh else None,
-        "fresh_fraction": counts[0] / sum(counts) if sum(counts) else None,
-        "age_p50_ms": float(ages.group(1)) if ages else None,
-        "age_p99_ms": float(ages.group(2)) if ages else None,
+        "p50_ms": done.p50_ms,
+        "p99_ms": done.p99_ms,
+        "fresh": done.fresh,
+        "stale": done.stale,
+        "missing": done.missing,
+        "fresh_fraction": done.fresh / counts if counts else None,
+        "age_p50_ms": done.age_p50_ms,
+        "age_p99_ms": done.age_p99_ms,
     }
 
 
@@ -236,9 +229,9 @@ def graph(path: Path, layout: str) -> dict:
         summary = info(result.bag)
     times = [float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if announce.PROGRESS in line]
     rtf = (len(times) - 1) / (times[-1] - times[0]) if len(times) >= 2 else sim / result.wall_time_s
-    done = announce.finished_values(announce.last_line(log, announce.FINISHED))
+    done = result.summary
     if done is None:
-        raise RuntimeError(f"no closing status in the plant's log: {log[-500:]}")
+        raise RuntimeError(f"no closing status from the plant: {log[-500:]}")
     # each process's CPU from "graph ready" to its end (its imports and set-up left out)
     cpu = {name: (c or 0.0) / sim for name, c in (result.cpu_running_s or {}).items()}
     ticks = round(sim * 1000) + 1
@@ -249,9 +242,9 @@ def graph(path: Path, layout: str) -> dict:
     }
     return {
         "rtf": rtf,
-        "p50_ms": done["p50_ms"],
-        "p99_ms": done["p99_ms"],
-        "resends": int(done["resends"]),
+        "p50_ms": done.p50_ms,
+        "p99_ms": done.p99_ms,
+        "resends": done.resends,
         "cpu_per_sim_s": cpu,
         "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks,
         "fewest_per_tick_topic": (min(per_tick.values()) if len(per_tick) == 10 else 0, ticks),

@@ -72,7 +72,6 @@ def write_samples(work: Path, samples: dict[str, list[int]], at: dict[str, list[
 def main() -> None:
     from rosbags.highlevel import AnyReader
 
-    from ddarm_control.graph import announce
     from ddarm_sim.recording.bag import info
     from ddarm_sim.runs.launch import Launcher
     from ddarm_sim.runs.node_params import LAYOUTS
@@ -114,12 +113,10 @@ def main() -> None:
             f"{(kbs[-1] - kbs[0]) / 1024:9.1f} {len(kbs)}"
         )
     write_samples(work, samples, sampled_at)
-    log = (work / "run" / "logs" / ("container.log" if args.layout == "container" else "plant.log")).read_text()
-    done_values = announce.finished_values(announce.last_line(log, announce.FINISHED))
-    if done_values:
+    done = result.summary
+    if done is not None:
         print(
-            f"plant: {done_values['tick']:.0f} ticks, {done_values['resends']:.0f} re-sends, tick wall "
-            f"p50 {done_values['p50_ms']} ms, p99 {done_values['p99_ms']} ms"
+            f"plant: {done.tick} ticks, {done.resends} re-sends, tick wall p50 {done.p50_ms} ms, p99 {done.p99_ms} ms"
         )
     stats = info(result.bag)
     with AnyReader([result.bag]) as reader:

@@ -9,6 +9,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from ..graph.announce import event_values
 from ..graph.topics import status_qos, status_topic
 
 # -- status ---------------------------------------------------------------------------
@@ -57,7 +58,15 @@ class StatusReporter:
 
         return self.pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
+    def announce(self, message: str, level: bytes | int = DiagnosticStatus.OK, /, **values: Any) -> None:
+        """Report an event of the run (graph/announce.py): ``message`` begins with its words,
+        and the status's values carry it and ``values``, typed for the launcher."""
+        self._report(level, message, None, True, event_values(message, **values))
+
     def report(self, level: bytes | int, message: str, stamp=None, log: bool = True, **values: Any) -> None:
+        self._report(level, message, stamp, log, values)
+
+    def _report(self, level: bytes | int, message: str, stamp, log: bool, values: dict[str, Any]) -> None:
         if log:  # one call site per severity: rclpy refuses to change it at a call site
             logger = self.node.get_logger()
             if level == self.OK:

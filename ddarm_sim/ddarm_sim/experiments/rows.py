@@ -13,7 +13,6 @@ from pathlib import Path
 from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.analysis.report import write_report
 from ddarm_sim.analysis.tape import Tape
-from ddarm_sim.recording.tick_coverage import MISSING
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 
@@ -62,8 +61,8 @@ def run_graph(name: str, out: Path, report: bool = True) -> Tape:
     result = Launcher(path, run_dir, layout="container", quiet=True, out=open("/dev/null", "w")).run()
     if result.exit_code != 0:
         raise RuntimeError(f"scenario {name}: node {result.failed_node} failed; logs in {out / 'runs' / name}")
-    if result.recorder_coverage.startswith(MISSING):  # a result from a bag with holes is not one
-        raise RuntimeError(f"scenario {name}: {result.recorder_coverage}; logs in {out / 'runs' / name}")
+    if result.coverage is None or not result.coverage.complete:  # a result from a bag with holes is not one
+        raise RuntimeError(f"scenario {name}: {result.coverage}; logs in {out / 'runs' / name}")
     bag = result.bag
     assert bag is not None  # recorded: the launcher's default
     tape = bag_to_tape(bag)

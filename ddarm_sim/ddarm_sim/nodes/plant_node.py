@@ -194,7 +194,7 @@ class PlantNode(GraphNode):
             elif isinstance(action, Fault):
                 self._report_fault(action)
             elif isinstance(action, GraphReady):
-                self.status.report(StatusReporter.OK, f"{announce.GRAPH_READY}: running from tick 0")
+                self.status.announce(f"{announce.GRAPH_READY}: running from tick 0")
             elif isinstance(action, Finished):
                 self._finish(action.tick)
             elif isinstance(action, RecorderLost):
@@ -205,10 +205,10 @@ class PlantNode(GraphNode):
                     "on without flow control (the bag may miss ticks)",
                 )
             elif isinstance(action, StartupFailed):
-                self.status.report(
-                    StatusReporter.ERROR,
-                    f"the run {announce.CANNOT_START} after {action.waited_s:.0f} s: "
+                self.status.announce(
+                    f"{announce.CANNOT_START} after {action.waited_s:.0f} s: "
                     f"{self._waiting_for(action.silent)}; giving up",
+                    StatusReporter.ERROR,
                 )
                 self.exit_code = 1
                 self.stop_requested = True
@@ -228,7 +228,7 @@ class PlantNode(GraphNode):
                 self.tick_gap_counts[histogram_bin(now - self.last_advance)] += 1
             self.last_advance = now
             if self.progress_ticks and m.tick % self.progress_ticks == 0:
-                self.status.report(StatusReporter.OK, announce.progress_line(m.time_s))
+                self.status.announce(announce.progress_line(m.time_s), time_s=f"{m.time_s:.3f}")
 
     def _report_fault(self, fault: Fault) -> None:
         names = [self.names[i] for i in fault.joints]
@@ -351,29 +351,21 @@ class PlantNode(GraphNode):
         self._carry_out(self._stepping(self.driver.on_period, now, self._readiness))
 
     def _finish(self, tick: int) -> None:
-        resends = getattr(self.driver, "resends", 0)
-        holds = getattr(self.driver, "holds", 0)
-        stalls = getattr(self.driver, "stalls", 0)
-        extra = (
-            f", {self.driver.faulted_ticks} ticks with a missing command; realtime {self.driver.freshness.summary()}"
-            if self.realtime
-            else ""
+        realtime = (
+            {"faulted_ticks": self.driver.faulted_ticks, **self.driver.freshness.figures()} if self.realtime else {}
         )
-        self.status.report(
-            StatusReporter.OK,
-            announce.finished_line(
-                tick,
-                self.clock.seconds(tick),
-                resends,
-                holds,
-                stalls,
-                extra,
-                self._gap_percentile(50),
-                self._gap_percentile(99),
-                time.process_time(),
-            ),
-            resends=resends,
+        summary = announce.PlantSummary(
+            tick=tick,
+            time_s=self.clock.seconds(tick),
+            resends=getattr(self.driver, "resends", 0),
+            holds=getattr(self.driver, "holds", 0),
+            stalls=getattr(self.driver, "stalls", 0),
+            p50_ms=self._gap_percentile(50),
+            p99_ms=self._gap_percentile(99),
+            cpu_s=time.process_time(),
+            **realtime,
         )
+        self.status.announce(summary.text(), **summary.values())
         # stop once the servos have answered the last tick (lockstep: their commands are
         # out, so the recorder gets them); realtime, or a joint that never answers: after
         # FINISH_GRACE_S

@@ -150,9 +150,9 @@ class RecorderNode(GraphNode):
         )
         self.progress_sent: tuple[int, float] = (-1, 0.0)  # (stamp, monotonic time)
         self.next_flush = self.next_discovery = time.monotonic()
-        self.status.report(StatusReporter.OK, f"{announce.RECORDER_READY}: {self.bag.path}")
+        self.status.announce(f"{announce.RECORDER_READY}: {self.bag.path}")
         if not self.waiting_for:
-            self.status.report(StatusReporter.OK, f"{announce.RECORDING}: no ready topics to wait for")
+            self.status.announce(f"{announce.RECORDING}: no ready topics to wait for")
 
     def _qos_for(self, name: str) -> QoSProfile:
         graph = publisher_qos(name)  # the graph's own topics: as their nodes publish them
@@ -247,18 +247,18 @@ class RecorderNode(GraphNode):
         except Exception as exc:  # one message must never cost the run its bag
             self.status.refuse("message", f"{len(data)} bytes not recorded: {exc!r}", subject=name)
 
-    def _trusted_stamp(self, name: str, data: bytes) -> int | None:
+    def _trusted_stamp(self, name: str, data: bytes, sim_ns: int) -> int | None:
         """The stamp a per-tick message (or /clock) carries, if it can be the log time:
         a valid time within STAMP_TRUST_S of the last /clock; None otherwise (and said)."""
         ns = stamp_ns(data)
-        if ns is not None and abs(ns - self.sim_ns) <= STAMP_TRUST_NS:
+        if ns is not None and abs(ns - sim_ns) <= STAMP_TRUST_NS:
             return ns
         why = (
             "holds no valid stamp"
             if ns is None
             else (
                 f"is stamped {ns * 1e-9:.9g} s, more than {STAMP_TRUST_NS * 1e-9:g} s from the last /clock "
-                f"({self.sim_ns * 1e-9:.9g} s)"
+                f"({sim_ns * 1e-9:.9g} s)"
             )
         )
         self.status.refuse("stamp", f"a message that {why}: kept at the last /clock's time", subject=name)
@@ -275,7 +275,7 @@ class RecorderNode(GraphNode):
                 stamp = stamp_ns(data)
         else:
             if name in self.per_tick and self.stamped[name] or name == CLOCK:
-                stamp = self._trusted_stamp(name, data)
+                stamp = self._trusted_stamp(name, data, self.sim_ns)
             if name == CLOCK and stamp is not None:
                 self.sim_ns = stamp
             log_ns = stamp if stamp is not None and name in self.per_tick else self.sim_ns
@@ -287,15 +287,20 @@ class RecorderNode(GraphNode):
         if self.waiting_for and name in self.waiting_for:
             self.waiting_for.discard(name)
             if not self.waiting_for:
-                self.status.report(StatusReporter.OK, f"{announce.RECORDING}: every ready topic delivers")
+                self.status.announce(f"{announce.RECORDING}: every ready topic delivers")
 
     def destroy_node(self) -> None:
         self.bag.close()
-        coverage = f"; {self.coverage.summary()}" if self.coverage is not None else ""
-        self.get_logger().info(
-            f"{announce.RECORDER_CLOSED} {self.bag.path}: "
-            f"{sum(t.count for t in self.bag.topics.values())} messages{coverage}"
+        ticks = self.coverage.span() if self.coverage is not None else None
+        closing = announce.Coverage(
+            bag=str(self.bag.path),
+            messages=sum(t.count for t in self.bag.topics.values()),
+            complete=self.coverage is not None and self.coverage.complete,
+            text=self.coverage.summary() if self.coverage is not None else "no per-tick topics",
+            first_tick=None if ticks is None else ticks[0],
+            last_tick=None if ticks is None else ticks[1],
         )
+        self.status.announce(closing.line(), **closing.values())
         super().destroy_node()
 
 
@@ -319,8 +324,10 @@ def spin_recorder(node: RecorderNode) -> None:
             with ExitStack() as stack:
                 for _, sub in subs:
                     stack.enter_context(sub.handle)
-                stack.enter_context(ctx.handle)
-                wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle)
+                handle = ctx.handle
+                assert handle is not None  # ctx.ok()
+                stack.enter_context(handle)
+                wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, handle)
                 wait_set.clear_entities()
                 for _, sub in subs:
                     wait_set.add_subscription(sub.handle)

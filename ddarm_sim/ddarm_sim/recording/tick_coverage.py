@@ -51,6 +51,17 @@ class TickCoverage:
         else:
             t.late += 1
 
+    def span(self) -> tuple[int, int] | None:
+        """The first and the last tick seen of any per-tick topic (None: no message yet)."""
+        if not self.topics:
+            return None
+        return min(t.first for t in self.topics.values()), max(t.last for t in self.topics.values())
+
+    @property
+    def complete(self) -> bool:
+        """Whether every topic has every tick from its first to its last, and one at least."""
+        return bool(self.topics) and not any(t.missing for t in self.topics.values())
+
     def summary(self) -> str:
         """One line: complete over which ticks, or what is missing where."""
         if not self.topics:

@@ -47,7 +47,15 @@ from ddarm_sim.runs.node_params import (
     own_servo_joints,
     record_servo_states,
 )
-from ddarm_sim.runs.processes import GraphProcess, claim_domain, dump_stacks, executable_path, graph_env, stop_all
+from ddarm_sim.runs.processes import (
+    DomainLease,
+    GraphProcess,
+    claim_domain,
+    dump_stacks,
+    executable_path,
+    graph_env,
+    stop_all,
+)
 from ddarm_sim.runs.scenario import Scenario, check_room, free_disk_bytes, load_scenario
 
 #: a run whose plant reports no progress (a simulated second; the plant logs every
@@ -60,6 +68,10 @@ STALL_TIMEOUT_S = 120.0
 #: other nodes: its subscriptions take a few seconds on a loaded machine; a minute is a
 #: recorder that will not come (its log says why)
 RECORDER_READY_TIMEOUT_S = 60.0
+
+#: at a run's end, how long the launcher waits for the plant's and the recorder's
+#: closing statuses it has not yet heard (then it reads their logs)
+CLOSING_STATUS_WAIT_S = 1.0
 
 #: which of the run's words each process says (the container holds both nodes)
 SPEAKERS = {"recorder": ("recorder",), "plant": ("plant",), "container": announce.RunEvents.SOURCES}
@@ -84,8 +96,8 @@ class LaunchResult:
     domain_id: int
     cpu_s: dict[str, float | None] | None = None  # CPU time of each process (rusage when reaped)
     cpu_running_s: dict[str, float | None] | None = None  # the same from "graph ready" on
-    recorder_coverage: str = ""  # the recorder's closing word on the per-tick topics
-    plant_summary: str = ""  # the plant's closing status (realtime: command freshness)
+    coverage: announce.Coverage | None = None  # the recorder's closing status (not complete: ticks missing)
+    summary: announce.PlantSummary | None = None  # the plant's closing status (realtime: command freshness)
 
 
 class Launcher:
@@ -142,8 +154,11 @@ class Launcher:
         self.startup_timeout_s = startup_timeout_s
         self.realtime, self.view_port = realtime, view_port
         self.node_params = node_params or {}
-        self.lease = claim_domain() if domain_id is None else None  # released when the run ends
-        self.domain_id = self.lease.id if self.lease is not None else domain_id
+        self.lease: DomainLease | None = None  # a domain claimed for the run, released when it ends
+        if domain_id is None:
+            self.lease = claim_domain()
+            domain_id = self.lease.id
+        self.domain_id = domain_id
         self.localhost_only = localhost_only
         self.env = graph_env(self.domain_id, localhost_only)
         # the nodes' own log files (rcl's) go with the run, not to ~/.ros/log
@@ -177,41 +192,20 @@ class Launcher:
         ]
         proc = GraphProcess(argv, self.env, self.run_dir / "logs" / f"{name}.log", name)
         self.procs.append(proc)
-        threading.Thread(target=self._follow, args=(proc,), daemon=True).start()
+        threading.Thread(target=proc.follow_log, args=(lambda line: self._relay(proc, line),), daemon=True).start()
 
-    def _follow(self, proc: GraphProcess) -> None:
-        """Prefix the node's log lines with its name; progress lines in place. Reads only
-        what was appended since the last look (a 1 h run's log is long)."""
-        pos = 0
-        partial = b""
-        while True:
-            try:
-                with open(proc.log_path, "rb") as f:
-                    f.seek(pos)
-                    chunk = f.read()
-            except OSError:  # not written yet, or the run directory is gone
-                if not proc.alive():
-                    return
-                time.sleep(0.1)
-                continue
-            pos += len(chunk)
-            data = partial + chunk
-            complete, _, partial = data.rpartition(b"\n")
-            if not proc.alive() and not chunk:
-                complete, partial = data, b""
-            for line in complete.decode(errors="replace").splitlines():
-                if self.events_from_logs:
-                    for source in SPEAKERS.get(proc.name, ()):
-                        self.events.hear(source, line)
-                if announce.PROGRESS in line:
-                    continue  # shown as the events have it
-                if announce.HOLDING in line or announce.CANNOT_START in line:  # what the start waits for
-                    self._say(f"[{proc.name}] " + line.split("]: ", 1)[-1])
-                elif not self.quiet:
-                    self._say(f"[{proc.name}] {line}")
-            if not proc.alive() and not chunk:
-                return
-            time.sleep(0.1)
+    def _relay(self, proc: GraphProcess, line: str) -> None:
+        """One line of a node's log: shown with its name (progress lines as the events
+        have them), and heard for the run's events where their statuses cannot be."""
+        if self.events_from_logs:
+            for source in SPEAKERS.get(proc.name, ()):
+                self.events.hear(source, line)
+        if announce.PROGRESS in line:
+            return
+        if announce.HOLDING in line or announce.CANNOT_START in line:  # what the start waits for
+            self._say(f"[{proc.name}] " + line.split("]: ", 1)[-1])
+        elif not self.quiet:
+            self._say(f"[{proc.name}] {line}")
 
     def _bag_room(self, scenario: Scenario, source: str) -> None:
         if self.bag is not None:
@@ -254,11 +248,11 @@ class Launcher:
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
         interrupted: list[int] = []
         for sig in previous:
-            signal.signal(sig, lambda n, f: (interrupted.append(n), self._stop.set()))
+            signal.signal(sig, lambda n, f: self._interrupt(interrupted, n))
         failed = None
         stalled = False
         code = 0
-        watch, marked = None, []
+        watch, marked = None, False
         try:
             if not self.events_from_logs:  # subscribed before any node starts
                 from ddarm_sim.runs.status_watch import StatusWatch
@@ -280,7 +274,9 @@ class Launcher:
                     break
                 started = self.events.graph_ready.is_set()
                 if started and not marked:  # the run's own CPU from here (without the start-up)
-                    marked = [p.mark_cpu() for p in self.procs]
+                    for p in self.procs:
+                        p.mark_cpu()
+                    marked = True
                 if started and time.monotonic() - self.events.progress_at > self.stall_timeout_s:
                     self._say(
                         f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
@@ -320,25 +316,35 @@ class Launcher:
             rc = next(p.returncode for p in self.procs if p.name == failed)
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
-        recorder = next((p for p in self.procs if p.name in ("recorder", "container")), None)
-        closed = announce.last_line(recorder.log() if recorder else "", announce.RECORDER_CLOSED)
-        coverage = closed.split("; ", 1)[1] if "; " in closed else ""
-        plant = next((p for p in self.procs if p.name in ("plant", "container")), None)
-        summary = announce.last_line(plant.log() if plant else "", announce.FINISHED)
-        tail = announce.missing_tail(coverage, summary) if not self.realtime else ""
-        if tail:  # the recorder knows only the ticks it saw: the plant knows the last one
-            coverage += f"; {tail}"
-            code = code or 1
-        if coverage:
-            self._say(f"[launch] recorder: {coverage}")  # every tick recorded, or which are not
-        if summary and self.realtime:
-            self._say(f"[launch] plant: {summary}")  # the commands' freshness
+        summary, coverage = self._closing_statuses()
+        if coverage is not None:
+            short = coverage.ending_before(None if self.realtime else summary)
+            code = code or (1 if short is not coverage else 0)
+            coverage = short
+            self._say(f"[launch] recorder: {coverage.text}")  # every tick recorded, or which are not
+        if summary is not None and self.realtime:
+            self._say(f"[launch] plant: {summary.text()}")  # the commands' freshness
         RunFacts(self.scenario.name, self.layout, self.external, self.realtime, bool(interrupted), code).write(
             self.run_dir
         )
         self._say(f"[launch] done in {wall:.1f} s wall" + (f"; bag {self.bag}" if self.bag else ""))
         running = {p.name: p.cpu_since_mark for p in self.procs}
         return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, running, coverage, summary)
+
+    def _interrupt(self, interrupted: list[int], signum: int) -> None:
+        interrupted.append(signum)
+        self._stop.set()
+
+    def _closing_statuses(self) -> tuple[announce.PlantSummary | None, announce.Coverage | None]:
+        """The plant's summary and the recorder's coverage, as their closing statuses said
+        them (their last words: a process that ended at once may have taken them along, or
+        a command prefix ran it where they cannot be heard), else as their logs say them."""
+        speakers = {source: p for p in self.procs for source in SPEAKERS.get(p.name, ())}
+        if not self.events_from_logs:
+            self.events.wait_for_end("plant" in speakers, "recorder" in speakers, CLOSING_STATUS_WAIT_S)
+        for source, proc in speakers.items():
+            self.events.hear_last_words(source, proc.log())
+        return self.events.summary, self.events.coverage
 
     def _wait_for_recorder(self, recorder: GraphProcess) -> None:
         """Until the recorder says it is ready (its subscriptions exist), it ends, or

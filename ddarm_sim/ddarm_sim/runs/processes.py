@@ -11,7 +11,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -251,6 +251,33 @@ class GraphProcess:
         if not self._log.closed:
             self._log.flush()
         return self.log_path.read_text(errors="replace")
+
+    def follow_log(self, on_line: Callable[[str], None]) -> None:
+        """Each line of its log as it is written, until the process has ended and every
+        line is read. Reads only what was appended since the last look (a 1 h run's log
+        is long)."""
+        pos, partial = 0, b""
+        while True:
+            try:
+                with open(self.log_path or "", "rb") as f:
+                    f.seek(pos)
+                    chunk = f.read()
+            except OSError:  # not written yet, or the run directory is gone
+                if not self.alive():
+                    return
+                time.sleep(0.1)
+                continue
+            pos += len(chunk)
+            data = partial + chunk
+            complete, _, partial = data.rpartition(b"\n")
+            ended = not self.alive() and not chunk
+            if ended:
+                complete, partial = data, b""
+            for line in complete.decode(errors="replace").splitlines():
+                on_line(line)
+            if ended:
+                return
+            time.sleep(0.1)
 
     def wait_for_output(self, text: str, timeout: float = 60.0) -> bool:
         deadline = time.monotonic() + timeout

@@ -45,7 +45,7 @@ class StatusWatch:
         def heard(source: str):
             def take(msg) -> None:
                 for st in msg.status:
-                    events.hear(source, st.message)
+                    events.hear(source, st.message, {kv.key: kv.value for kv in st.values})
 
             return take
 

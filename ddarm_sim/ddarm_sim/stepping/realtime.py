@@ -46,11 +46,15 @@ class Freshness:
     def age_percentile_ms(self, q: float) -> float:
         return histogram_percentile_ms(self.age_counts, q)
 
-    def summary(self) -> str:
-        return (
-            f"commands fresh {self.fresh}, stale {self.stale}, missing {self.missing} (joint-ticks); "
-            f"command age p50 {self.age_percentile_ms(50):.3f} ms, p99 {self.age_percentile_ms(99):.3f} ms"
-        )
+    def figures(self) -> dict[str, int | float]:
+        """The counts, and the commands' age p50 and p99 (ms): the plant's closing status has them."""
+        return {
+            "fresh": self.fresh,
+            "stale": self.stale,
+            "missing": self.missing,
+            "age_p50_ms": self.age_percentile_ms(50),
+            "age_p99_ms": self.age_percentile_ms(99),
+        }
 
 
 class RealtimeDriver(Driver):
