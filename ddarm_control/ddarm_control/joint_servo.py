@@ -93,9 +93,9 @@ class JointServo:
                 return last._replace(repeat=True)
             if tick < last.tick:
                 return Waiting.STALE_STATE
-        ref = self.reference
+        ref, reference_id = self.reference, self.reference_id
         row = ref.row(tick) if ref is not None else None
-        if row is None:
+        if ref is None or reference_id is None or row is None:
             return Waiting.REFERENCE
         ff, ff_row = self._ff, None
         if ff is not None and ff.reference_id == self.reference_id:
@@ -103,10 +103,9 @@ class JointServo:
         if self.require_feedforward and ff_row is None and not self.feedforward_gone:
             return Waiting.FEEDFORWARD
         position_ref = float(ref.position[row, 0])
-        tau_ff = float(ff.torque[ff_row]) if ff_row is not None else 0.0
-        u_ff = self.law.feedforward_voltage(
-            tau_ff, float(ref.velocity[row, 0]), ff.add_velocity_term if ff_row is not None else False
-        )
+        tau_ff = float(ff.torque[ff_row]) if ff is not None and ff_row is not None else 0.0
+        add_velocity_term = ff.add_velocity_term if ff is not None and ff_row is not None else False
+        u_ff = self.law.feedforward_voltage(tau_ff, float(ref.velocity[row, 0]), add_velocity_term)
         self.state, out = self.law.step(self.state, position_ref, position, velocity, u_ff, self.dt)
         self.answered = Command(
             tick,
@@ -117,6 +116,6 @@ class JointServo:
             out.saturated,
             position_ref,
             self.state.lag_state,
-            self.reference_id,
+            reference_id,
         )
         return self.answered

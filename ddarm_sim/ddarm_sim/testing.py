@@ -21,7 +21,16 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-from ddarm_sim.runs.processes import GraphProcess, claim_domain, executable_path, graph_env, params_file, pick_domain_id  # noqa: F401 (re-exported)
+from ddarm_sim.runs.node_params import Layout
+from ddarm_sim.runs.processes import (  # noqa: F401 (re-exported)
+    GraphProcess,
+    claim_domain,
+    domain_for,
+    executable_path,
+    graph_env,
+    params_file,
+    pick_domain_id,
+)
 
 #: what a launched run and ``ddarm simulate`` of the same scenario share bit for bit
 TAPE_FIELDS = ("position", "velocity", "true_position", "true_velocity", "voltage", "torque")
@@ -120,7 +129,7 @@ class Probe:
         self.node = graph_node("ddarm_test_probe", domain_id, graph_env(domain_id))  # as the graph talks
         self.context = self.node.context
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.subscriptions: dict[str, object] = {}  # subscribe's, by topic
+        self.subscriptions: dict[str, Any] = {}  # subscribe's, by topic (rclpy Subscriptions)
         self.executor.add_node(self.node)
 
     def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
@@ -195,8 +204,7 @@ class RosDomain:
     """A private ROS domain for one test: start processes, probe topics, clean up."""
 
     def __init__(self, workdir: Path, domain_id: int | None = None) -> None:
-        self.lease = claim_domain() if domain_id is None else None
-        self.domain_id = self.lease.id if self.lease is not None else domain_id
+        self.domain_id, self.lease = domain_for(domain_id)
         self.workdir = workdir
         self.env = graph_env(self.domain_id)
         self.processes: list[GraphProcess] = []
@@ -307,13 +315,13 @@ def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str, q0_deg=H
     return launch, run, clock, status, pub
 
 
-def launch_beside(tmp_path: Path, scenario: Path, layout: str, argv: list[str], ready: str, name: str):
+def launch_beside(tmp_path: Path, scenario: Path, layout: Layout, argv: list[str], ready: str, name: str):
     """A lockstep launch of ``scenario`` (SAME_BITS' parameters, in ``tmp_path / "run"``)
     on the domain of a process of the test's (``argv``, started first and waited for
     until its log says ``ready``), which must live through the whole run: (the launch's
     result, the process's log, every log of the run, joined)."""
     from ddarm_sim.runs.launch import Launcher
-    from ddarm_sim.runs.processes import GraphProcess, claim_domain, graph_env
+    from ddarm_sim.runs.processes import GraphProcess, graph_env
 
     lease = claim_domain()
     helper = GraphProcess(argv, graph_env(lease.id), tmp_path / f"{name}.log", name)

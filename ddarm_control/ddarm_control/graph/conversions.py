@@ -47,9 +47,11 @@ def msg_to_sampled(msg: SampledTrajectory, names: list[str]) -> Sampled:
     n = msg.num_samples
     if n == 0:
         raise ValueError("empty reference (num_samples = 0)")
-    arrays = [_matrix(getattr(msg, name), n, name) for name in ("position", "velocity", "acceleration")]
+    position, velocity, acceleration = (
+        _matrix(getattr(msg, name), n, name) for name in ("position", "velocity", "acceleration")
+    )
     _check_end(msg)
-    return Sampled(msg.start_tick, msg.period, *arrays, msg.end_tick)
+    return Sampled(msg.start_tick, msg.period, position, velocity, acceleration, msg.end_tick)
 
 
 def _check_end(msg) -> None:

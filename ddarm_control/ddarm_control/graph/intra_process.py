@@ -73,7 +73,7 @@ class LocalSubscription:
         self.node, self.msg_type, self.topic_name = node, msg_type, topic
         self.callback, self.qos, self.raw, self.kwargs = callback, qos, raw, kwargs
         self.as_published = as_published
-        self.dds = None  # the rclpy Subscription, when served by DDS
+        self.dds: Any = None  # the rclpy Subscription (or a PolledSubscription), when served by DDS
         self.local = False
 
     def deliver(self, msg: Any, converted: list) -> None:
@@ -293,6 +293,11 @@ class PolledSubscription:
             self.callback(*taken)
 
 
+def _poll_each(group: list[PolledSubscription]) -> None:
+    for sub in group:
+        sub.poll()
+
+
 class GraphNode(Node):
     """A DDArm node: plain rclpy, or delivered in the process when an IntraProcess is
     installed (the container layout)."""
@@ -317,7 +322,7 @@ class GraphNode(Node):
         group = self._poll_timers.get(period_s)
         if group is None:
             group = self._poll_timers[period_s] = []
-            self.create_timer(period_s, lambda: [sub.poll() for sub in group])
+            self.create_timer(period_s, lambda: _poll_each(group))
         group.append(polled)
         return polled
 
@@ -372,7 +377,7 @@ class GraphNode(Node):
         return self.intra_process.subscription(self, msg_type, topic, take, qos_profile, as_published=True)
 
     def destroy_subscription(self, subscription) -> bool:
-        if isinstance(subscription, LocalSubscription):
+        if isinstance(subscription, LocalSubscription) and self.intra_process is not None:
             self.intra_process.remove(subscription)
             return True
         return super().destroy_subscription(subscription)

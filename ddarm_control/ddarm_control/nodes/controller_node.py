@@ -23,6 +23,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 from ddarm_control.graph.node_parameters import CONTROLLER_PARAMETERS as PARAMETERS
+from ddarm_control.trajectories.reference import Sampled
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
@@ -69,7 +70,7 @@ class ControllerNode(GraphNode):
         self.create_subscription(JointState, JOINT_STATES, self.on_state, qos)
         self.create_subscription(SampledTrajectory, REFERENCE, self.on_reference, latched_reader_qos())
         self.create_subscription(FeedforwardTorque, FEEDFORWARD, self.on_feedforward, latched_reader_qos())
-        self.reference = None
+        self.reference: Sampled | None = None
         self.reference_id = 0
         self.feedforward: tuple[int, int, int, np.ndarray] | None = None  # (id, start, end, torques)
         self.answered: tuple[int, list[JointCommand]] | None = None
@@ -122,7 +123,7 @@ class ControllerNode(GraphNode):
         ff, ff_row = self.feedforward, None
         if ff is not None and ff[0] == self.reference_id:
             ff_row = window_row(ff[1], ff[3].shape[0], ff[2], tick)
-        if row is None or (self.require_feedforward and ff_row is None):
+        if ref is None or row is None or (self.require_feedforward and ff_row is None):
             self.status.count("waiting_reference" if row is None else "waiting_feedforward")
             self.waiting_state = msg  # answered when the window comes
             return
@@ -135,7 +136,7 @@ class ControllerNode(GraphNode):
             msg.position,
             msg.velocity,
             (ref.position[row], ref.velocity[row], ref.acceleration[row]),
-            ff[3][ff_row] if ff_row is not None else np.zeros(6),
+            ff[3][ff_row] if ff is not None and ff_row is not None else np.zeros(6),
         )
         try:
             volts = command_of(self.controller, inputs).tolist()

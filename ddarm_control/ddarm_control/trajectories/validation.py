@@ -90,13 +90,13 @@ def validate_points(
         if lengths != {n_cols}:
             return None, [f"{field_name}: every point needs 0 or {n_cols} values, got lengths {sorted(lengths)}"]
         arrays[field_name] = np.array(rows, dtype=float)[:, order]
-    t = np.asarray(times, dtype=float)
-    reasons = validate_arrays(
-        TrajectoryArrays(t, arrays["positions"], arrays["velocities"], arrays["accelerations"]), params, torque_fn
+    positions = arrays["positions"]
+    assert positions is not None  # every point has them (checked above)
+    trajectory = TrajectoryArrays(
+        np.asarray(times, dtype=float), positions, arrays["velocities"], arrays["accelerations"]
     )
-    if reasons:
-        return None, reasons
-    return TrajectoryArrays(t, arrays["positions"], arrays["velocities"], arrays["accelerations"]), []
+    reasons = validate_arrays(trajectory, params, torque_fn)
+    return (None, reasons) if reasons else (trajectory, [])
 
 
 def validate_arrays(traj: TrajectoryArrays, params: ArmParams, torque_fn=None) -> list[str]:

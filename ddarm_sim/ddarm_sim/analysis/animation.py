@@ -106,7 +106,10 @@ def frames_from_bag(bag: Path, fps: float = 25.0, start_s: float = 0.0, end_s: f
     for t in times:
         i = order[max(int(np.searchsorted(stamps, t, side="right")) - 1, 0)]  # the last pose at or before t
         if use_tf:
-            arm.append(_tf_points({**static, **tf[i][1]}))
+            points = _tf_points({**static, **tf[i][1]})
+            if points is None:
+                raise BagError(f"{bag}: the /tf at {tf[i][0]} ns lacks a link of the arm")
+            arm.append(points)
         else:
             _, names, q = states[i]
             arm.append(chain_points(tree, q, names))
@@ -194,9 +197,9 @@ def animate(
     if out.suffix.lower() == ".mp4":
         if shutil.which("ffmpeg") is None:
             raise BagError(f"{out}: an MP4 needs ffmpeg, which is not installed; write a .gif instead")
-        writer = FFMpegWriter(fps=fps)
+        writer: FFMpegWriter | PillowWriter = FFMpegWriter(fps=fps)  # type: ignore[arg-type]  # a float works
     elif out.suffix.lower() == ".gif":
-        writer = PillowWriter(fps=fps)
+        writer = PillowWriter(fps=fps)  # type: ignore[arg-type]
     else:
         raise BagError(f"{out}: the animation is a .gif (or .mp4 with ffmpeg)")
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -122,7 +122,7 @@ class TapeBuilder:
             col.fill(np.nan)
 
     def build(self) -> Tape:
-        return Tape(self.time_s, **self.cols)
+        return Tape(self.time_s, **self.cols)  # type: ignore[arg-type]  # cols: the joint fields only
 
 
 #: every array field of a tape

@@ -72,12 +72,12 @@ def inertia_variation(
     i = params.index(joint)
     geared = indirect_drive_arm(params)
     q = np.radians(params.indirect_drive.typical_configuration_deg)
-    direct_j = []
+    inertias = []
     for th in theta_2_deg:
         qq = q.copy()
         qq[1] = math.radians(th)
-        direct_j.append(link_inertia(params, qq)[i])
-    direct_j = np.array(direct_j)
+        inertias.append(link_inertia(params, qq)[i])
+    direct_j = np.array(inertias)
     return direct_j, direct_j + geared.reflected_inertia[i]
 
 

@@ -15,6 +15,7 @@ controller's commands, a user's trajectory, a disturbance) comes through DDS.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 
 from ddarm_control.graph.intra_process import GraphNode, IntraProcess, install
 from ddarm_control.graph.parameters import declare_parameters
@@ -41,7 +42,7 @@ def build(names: list[str], nodes: list[GraphNode]) -> list[GraphNode]:
     unknown = [n for n in names if n not in NODES and not n.startswith("controller_")]
     if unknown:
         raise ValueError(f"parameter nodes: unknown nodes {unknown}; known: {list(NODES)}")
-    makers = {
+    makers: dict[str, Callable[[], list]] = {
         "recorder": lambda: [RecorderNode()],
         "trajectory": lambda: [TrajectoryNode()],
         "state_publisher": lambda: [StatePublisherNode()],
@@ -50,7 +51,7 @@ def build(names: list[str], nodes: list[GraphNode]) -> list[GraphNode]:
         "plant": lambda: [PlantNode()],
     }
     order = {n: i for i, n in enumerate(NODES)}
-    for name in sorted(names, key=lambda n: order.get("controller_i" if n.startswith("controller_") else n)):
+    for name in sorted(names, key=lambda n: order["controller_i" if n.startswith("controller_") else n]):
         nodes += [ControllerNode(name)] if name.startswith("controller_") else makers[name]()
     return nodes
 

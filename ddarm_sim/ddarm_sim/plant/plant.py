@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 import ddarm_core
 from ddarm_description.model import Arm
@@ -282,7 +283,7 @@ class Plant:
         minv[np.ix_(f, f)] = mff_inv
         return a, minv
 
-    def step(self, u: np.ndarray, dt: float | None = None, faulted: np.ndarray | None = None) -> Measurement:
+    def step(self, u: ArrayLike, dt: float | None = None, faulted: np.ndarray | None = None) -> Measurement:
         """Hold amplifier inputs u (V) for one period and return the new measurement.
 
         Joints marked ``faulted`` get the safe input u = 0 (back-EMF braking only).

@@ -47,15 +47,7 @@ from ddarm_sim.runs.node_params import (
     own_servo_joints,
     record_servo_states,
 )
-from ddarm_sim.runs.processes import (
-    DomainLease,
-    GraphProcess,
-    claim_domain,
-    dump_stacks,
-    executable_path,
-    graph_env,
-    stop_all,
-)
+from ddarm_sim.runs.processes import GraphProcess, domain_for, dump_stacks, executable_path, graph_env, stop_all
 from ddarm_sim.runs.scenario import Scenario, check_room, free_disk_bytes, load_scenario
 
 #: a run whose plant reports no progress (a simulated second; the plant logs every
@@ -124,9 +116,8 @@ class Launcher:
         """``layout``: one of LAYOUTS (node_parameters; None: ``default_layout``).
         ``node_params``: node -> parameters set over the scenario's (e.g. ``{"plant":
         {"qos": "reliable"}}``; checked against the nodes' declarations like every
-        parameter). ``command_prefix``: per process name
-        (plant, servos, recorder, ...), a command its argv is run under, e.g. ``["ip",
-        "netns", "exec", "host_b"]`` (the two-host test).
+        parameter). ``command_prefix``: per process name (plant, servos, recorder, ...), a
+        command its argv is run under, e.g. ``["ip", "netns", "exec", "host_b"]``.
         ``stall_timeout_s``: a run whose simulated time has not moved for this long is
         stopped (exit status 1). ``external``: joints commanded by a controller the
         launcher does not start or stop (ddarm_control/OWN_CONTROLLER.md); the plant holds tick 0
@@ -154,11 +145,7 @@ class Launcher:
         self.startup_timeout_s = startup_timeout_s
         self.realtime, self.view_port = realtime, view_port
         self.node_params = node_params or {}
-        self.lease: DomainLease | None = None  # a domain claimed for the run, released when it ends
-        if domain_id is None:
-            self.lease = claim_domain()
-            domain_id = self.lease.id
-        self.domain_id = domain_id
+        self.domain_id, self.lease = domain_for(domain_id)  # a claimed one is released when the run ends
         self.localhost_only = localhost_only
         self.env = graph_env(self.domain_id, localhost_only)
         # the nodes' own log files (rcl's) go with the run, not to ~/.ros/log
@@ -169,6 +156,7 @@ class Launcher:
         self.command_prefix = command_prefix or {}
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self.interrupted: list[int] = []  # the signals that asked the run to stop
         self.stall_timeout_s = stall_timeout_s
         # what the run's recorder and plant say: from their latched statuses, or (a command
         # prefix runs them where the launcher has no view of DDS) from their logs' lines
@@ -246,13 +234,13 @@ class Launcher:
             f"{LAYOUT_WORDS[self.layout]}"
         )
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-        interrupted: list[int] = []
+        interrupted = self.interrupted
         for sig in previous:
-            signal.signal(sig, lambda n, f: self._interrupt(interrupted, n))
+            signal.signal(sig, self._interrupt)
         failed = None
         stalled = False
         code = 0
-        watch, marked = None, False
+        watch, marked = None, list[float | None]()
         try:
             if not self.events_from_logs:  # subscribed before any node starts
                 from ddarm_sim.runs.status_watch import StatusWatch
@@ -274,9 +262,7 @@ class Launcher:
                     break
                 started = self.events.graph_ready.is_set()
                 if started and not marked:  # the run's own CPU from here (without the start-up)
-                    for p in self.procs:
-                        p.mark_cpu()
-                    marked = True
+                    marked = [p.mark_cpu() for p in self.procs]
                 if started and time.monotonic() - self.events.progress_at > self.stall_timeout_s:
                     self._say(
                         f"[launch] no progress for {self.stall_timeout_s:g} s wall (the plant's "
@@ -331,14 +317,14 @@ class Launcher:
         running = {p.name: p.cpu_since_mark for p in self.procs}
         return LaunchResult(code, self.bag, failed, wall, self.domain_id, cpu, running, coverage, summary)
 
-    def _interrupt(self, interrupted: list[int], signum: int) -> None:
-        interrupted.append(signum)
+    def _interrupt(self, signum: int, frame) -> None:
+        self.interrupted.append(signum)
         self._stop.set()
 
     def _closing_statuses(self) -> tuple[announce.PlantSummary | None, announce.Coverage | None]:
         """The plant's summary and the recorder's coverage, as their closing statuses said
-        them (their last words: a process that ended at once may have taken them along, or
-        a command prefix ran it where they cannot be heard), else as their logs say them."""
+        them, else (lost with a process that ended at once, or unheard: a command prefix) as
+        their logs say them."""
         speakers = {source: p for p in self.procs for source in SPEAKERS.get(p.name, ())}
         if not self.events_from_logs:
             self.events.wait_for_end("plant" in speakers, "recorder" in speakers, CLOSING_STATUS_WAIT_S)

@@ -53,6 +53,14 @@ class DomainLease:
             _leases.pop(self.id, None)
 
 
+def domain_for(domain_id: int | None) -> tuple[int, DomainLease | None]:
+    """``domain_id``, or (None) a free one claimed with its lease (release it when done)."""
+    if domain_id is not None:
+        return domain_id, None
+    lease = claim_domain()
+    return lease.id, lease
+
+
 def claim_domain() -> DomainLease:
     """A free domain ID, held until ``release()`` (or this process ends)."""
     import fcntl
@@ -221,14 +229,15 @@ class GraphProcess:
         """User + system CPU time of the process, once it has ended."""
         return None if self.rusage is None else self.rusage.ru_utime + self.rusage.ru_stime
 
-    def mark_cpu(self) -> None:
-        """Note the CPU time used so far (Linux's /proc/<pid>/stat; elsewhere none):
-        ``cpu_since_mark`` is then the run's own, without the imports and set-up before."""
+    def mark_cpu(self) -> float | None:
+        """Note the CPU time used so far (Linux's /proc/<pid>/stat; elsewhere none), and
+        return it: ``cpu_since_mark`` is then the run's own, without the set-up before."""
         try:
             fields = Path(f"/proc/{self.pid}/stat").read_text().rsplit(")", 1)[1].split()
             self.cpu_at_mark = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
         except (OSError, ValueError, IndexError):
             self.cpu_at_mark = None
+        return self.cpu_at_mark
 
     @property
     def cpu_since_mark(self) -> float | None:

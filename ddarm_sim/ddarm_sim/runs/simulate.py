@@ -18,7 +18,7 @@ import numpy as np
 from ddarm_control.controller import servo_config
 from ddarm_control.controllers import Controller, command_of, make_controller, tick_inputs
 from ddarm_control.feedforward import Feedforward
-from ddarm_control.joint_servo import JointServo
+from ddarm_control.joint_servo import Command, JointServo
 from ddarm_control.servo import ServoLaw, compiled_spec, servo_law
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
@@ -41,7 +41,7 @@ def plant_config(s: Scenario) -> PlantConfig:
         seed=s.plant.seed,
         velocity_noise_sd_rad_s=tuple(math.radians(x) for x in vel_noise) if vel_noise else None,
         torque_noise_sd_nm=s.plant.torque_noise_sd_nm,
-        core=s.plant.core,  # type: ignore[arg-type]  # checked by the scenario's loader
+        core=s.plant.core,
     )
 
 
@@ -147,6 +147,8 @@ def simulate(
             u, uff, brake, sat = [0.0] * 6, [0.0] * 6, [False] * 6, [False] * 6
             for i, servo in servos:
                 out = servo.answer(k, position[i], velocity[i])
+                if not isinstance(out, Command):  # its reference and feedforward are set above
+                    raise RuntimeError(f"the servo of joint {i + 1} is waiting at tick {k}: {out}")
                 u[i], uff[i], brake[i], sat[i] = out.voltage, out.feedforward, out.brake_active, out.saturated
             if graph.controllers:  # as the controller nodes build their inputs from the messages
                 inputs = tick_inputs(
