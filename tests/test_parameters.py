@@ -3,6 +3,10 @@ parameter files DDArm writes name only declared parameters."""
 
 from __future__ import annotations
 
+import enum
+from dataclasses import dataclass, field
+from typing import Literal
+
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.srv import SetParameters
@@ -91,6 +95,12 @@ def test_a_joint_s_own_damping_factor_reaches_its_servo_node(tmp_path):
         ("ddarm_control", "feedforward", "components:=3", "of type 'INTEGER', expecting type 'STRING'"),
         ("ddarm_sim", "plant", "duration_s:=-3.0", "out of range"),
         ("ddarm_control", "servo", "joint:=joint_9", "'joint_9' is not one of"),
+        # PlantConfig's fields, declared from the dataclass: its choices, types and checks
+        ("ddarm_sim", "plant", "core:=fast", "'fast' is not one of ['compiled', 'python']"),
+        ("ddarm_sim", "plant", "scheme:=euler", "'euler' is not one of"),
+        ("ddarm_sim", "plant", "inductance_h:=[0.001,0.001]", "inductance_h needs 6 values >= 0"),
+        ("ddarm_sim", "plant", "velocity_noise_sd_rad_s:=[0.1,0.1,0.1,0.1,0.1,0.1]", "needs a seed"),
+        ("ddarm_sim", "plant", "locked_joints:=[joint_7]", "not among"),
     ],
 )
 def test_a_node_started_with_a_bad_parameter_says_which_in_one_line_and_exits_2(package, name, arg, said):
@@ -111,3 +121,44 @@ def test_a_node_started_with_a_bad_parameter_says_which_in_one_line_and_exits_2(
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"[{name}] cannot start: parameter {arg.split(':=')[0]}: ")
     assert said in lines[0] and "Traceback" not in out.stdout + out.stderr
+
+
+class _Mode(enum.Enum):
+    SLOW = "slow"
+    FAST = "fast"
+
+
+@dataclass(frozen=True)
+class _Inner:
+    gain: float = field(default=2.0, metadata={"description": "a gain", "unit": "V/rad", "low": 0, "high": 9})
+
+
+@dataclass(frozen=True)
+class _Outer:
+    inner: _Inner = field(default_factory=_Inner)
+    mode: _Mode = field(default=_Mode.SLOW, metadata={"description": "the mode"})
+    scheme: Literal["a", "b"] | None = field(default=None, metadata={"description": "a scheme"})
+    sds: tuple[float, ...] | None = field(default=None, metadata={"description": "noise sds", "unit": "rad"})
+    names: tuple[str, ...] = field(default=(), metadata={"description": "joints"})
+    seed: int | None = field(default=None, metadata={"description": "a seed"})
+
+
+def test_a_dataclass_s_fields_are_declared_as_the_parameters_its_values_fill():
+    """``field_parameters`` (a node's declarations from a dataclass) names, types and
+    defaults each field as ``to_parameters`` writes it; a nested dataclass's fields dotted."""
+    from ddarm_control.graph.parameters import field_parameters
+    from ddarm_description.strict_yaml import to_parameters
+
+    declared = {p.name: p for p in field_parameters(_Outer, choices={"names": ("joint_1", "joint_2")})}
+    full = _Outer(_Inner(3.0), _Mode.FAST, "b", (0.1,), ("joint_1",), 4)
+    assert set(declared) == set(to_parameters(full))
+    got = {n: (p.default, p.type, tuple(p.choices), p.unit, p.low, p.high) for n, p in declared.items()}
+    assert got == {
+        "inner.gain": (2.0, "", (), "V/rad", 0, 9),
+        "mode": ("slow", "", ("slow", "fast"), "", None, None),
+        "scheme": (None, "string", ("a", "b"), "", None, None),
+        "sds": (None, "double_array", (), "rad", None, None),
+        "names": ([], "string_array", ("joint_1", "joint_2"), "", None, None),
+        "seed": (None, "integer", (), "", None, None),
+    }
+    assert all(p.read_only for p in declared.values())

@@ -1,4 +1,5 @@
-"""Strict loading of YAML into frozen dataclasses, and the ASSUMPTION comments of a file.
+"""Strict loading of YAML into frozen dataclasses, the same for a ROS 2 node's parameter
+values (``to_parameters``, ``from_parameters``), and the ASSUMPTION comments of a file.
 
 An unknown key, a missing key or a value of the wrong type is a ``ConfigError``
 naming the file and the dotted key path. YAML is read with a ``yaml.SafeLoader`` (so a
@@ -8,10 +9,12 @@ file can never construct Python objects) that also reads YAML 1.2's floats (``1e
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import re
 import types
 import typing
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -105,6 +108,11 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
         if not isinstance(value, str):
             raise ConfigError(source, key, f"expected a string, got {value!r}")
         return value
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        try:
+            return tp(value)
+        except ValueError:
+            raise ConfigError(source, key, f"must be one of {[m.value for m in tp]}, got {value!r}") from None
     if tp is Any:
         return value
     raise TypeError(f"strict_yaml cannot convert to {tp!r} at {key}")
@@ -131,6 +139,42 @@ def _convert_dataclass(cls: Any, value: Any, source: str, key: str) -> Any:
         raise
     except (ValueError, TypeError) as exc:
         raise ConfigError(source, key, str(exc)) from exc
+
+
+def to_parameters(obj: Any, skip: Collection[str] = (), prefix: str = "") -> dict[str, Any]:
+    """A dataclass's fields as a ROS 2 node's parameter values: a nested dataclass's
+    fields under dotted names (``outer.inner``, as a parameters file's nested keys
+    become), tuples as lists, an enum by its value; None (not set) left out, so the
+    node's declared default stands. ``skip``: fields the node takes otherwise."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if f.name in skip or value is None:
+            continue
+        name = prefix + f.name
+        if dataclasses.is_dataclass(value):
+            out.update(to_parameters(value, prefix=f"{name}."))
+        elif isinstance(value, (tuple, list)):
+            out[name] = [v.value if isinstance(v, enum.Enum) else v for v in value]
+        else:
+            out[name] = value.value if isinstance(value, enum.Enum) else value
+    return out
+
+
+def from_parameters(cls: type[T], values: Mapping[str, Any], source: str, **given: Any) -> T:
+    """``cls`` from a node's parameter values (``to_parameters``' inverse), strictly as
+    from YAML: dotted names nested, rclpy's arrays as lists, a value that is not set
+    (None) left to the field's default; ``given``: the fields the node takes otherwise."""
+    nested: dict[str, Any] = {}
+    for name, value in values.items():
+        if value is None:
+            continue
+        *outer, last = name.split(".")
+        level = nested
+        for part in outer:
+            level = level.setdefault(part, {})
+        level[last] = list(value) if not isinstance(value, (str, bytes)) and hasattr(value, "__len__") else value
+    return load_dataclass(cls, {**nested, **given}, source)
 
 
 def assumptions(path: Path | str) -> list[tuple[str, str]]:

@@ -24,6 +24,7 @@ from ddarm_control.trajectories.waypoints import follow_on, interpolate_waypoint
 from ddarm_description.errors import DDArmError
 from ddarm_description.params import load_arm_params
 from ddarm_sim.analysis.metrics import step_metrics, tracking_metrics
+from ddarm_sim.plant.config import PlantConfig
 from ddarm_sim.recording.bag import BagFile, read_messages
 from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.writer import BagWriter
@@ -287,3 +288,38 @@ def test_the_barrier_applies_exactly_each_joints_first_valid_command_of_each_tic
             barrier.commit()
             first = {}
     assert [t for t, _, _ in applied] == list(range(len(applied)))  # every tick once, in order
+
+
+noise = st.one_of(st.none(), st.tuples(*[st.floats(0.0, 1.0)] * 6))
+
+
+@given(
+    cfg=st.builds(
+        PlantConfig,
+        control_period_s=st.sampled_from([0.001, 0.0005]),
+        substeps=st.integers(1, 64),
+        scheme=st.sampled_from(["rk4", "semi_implicit_euler"]),
+        payload_kg=st.floats(0.0, 6.0),
+        gravity=st.booleans(),
+        back_emf=st.booleans(),
+        friction=st.booleans(),
+        end_stops=st.booleans(),
+        velocity_quantization=st.booleans(),
+        inductance_h=noise,
+        locked_joints=st.lists(st.sampled_from([f"joint_{i}" for i in range(1, 7)]), unique=True).map(tuple),
+        velocity_noise_sd_rad_s=noise,
+        position_noise_sd_rad=noise,
+        torque_noise_sd_nm=noise,
+        seed=st.just(5),
+        core=st.sampled_from([None, "compiled", "python"]),
+    )
+)
+def test_a_plant_config_through_the_plant_node_s_parameters_is_the_same_config(cfg):
+    """The launcher writes a PlantConfig as the plant node's parameters and the node
+    builds its PlantConfig from them (runs/node_params.py, graph/node_parameters.py): the
+    same config, whatever it holds (that the node declares each: node_params'
+    check_against_declarations, on every launch)."""
+    from ddarm_description.strict_yaml import from_parameters, to_parameters
+
+    values = to_parameters(cfg, skip=("control_period_s",))
+    assert from_parameters(PlantConfig, values, "test", control_period_s=cfg.control_period_s) == cfg

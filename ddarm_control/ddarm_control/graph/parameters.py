@@ -4,8 +4,12 @@ every update (refused with a reason, the node going on)."""
 
 from __future__ import annotations
 
+import dataclasses
+import enum
 import math
-from collections.abc import Callable, Sequence
+import types
+import typing
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +24,8 @@ from rclpy.parameter import Parameter
 OPTIONAL_TYPES = {
     "double": Parameter.Type.DOUBLE,
     "integer": Parameter.Type.INTEGER,
+    "string": Parameter.Type.STRING,
+    "double_array": Parameter.Type.DOUBLE_ARRAY,
     "string_array": Parameter.Type.STRING_ARRAY,
 }
 
@@ -59,6 +65,72 @@ class Param:
         if self.type in ("double", "integer"):
             return True
         return isinstance(self.default, (int, float)) and not isinstance(self.default, bool)
+
+
+def field_parameters(
+    cls: type,
+    *,
+    skip: Collection[str] = (),
+    choices: Mapping[str, Sequence[str]] | None = None,
+    read_only: bool = True,
+    prefix: str = "",
+) -> list[Param]:
+    """The parameters a node declares for the fields of the dataclass ``cls``, named as
+    ``strict_yaml.to_parameters`` writes them (a nested dataclass's fields dotted): type
+    and default from the field's, description, unit and bounds from its metadata
+    (``description``, ``unit``, ``low``, ``high``), choices from a Literal or an enum (or
+    ``choices``, by name). ``skip``: fields the node takes otherwise."""
+    hints = typing.get_type_hints(cls)
+    out: list[Param] = []
+    for f in dataclasses.fields(cls):
+        name, tp = prefix + f.name, hints[f.name]
+        if f.name in skip:
+            continue
+        if dataclasses.is_dataclass(tp):
+            out += field_parameters(tp, choices=choices, read_only=read_only, prefix=f"{name}.")  # type: ignore[arg-type]
+            continue
+        if "description" not in f.metadata:
+            raise ValueError(f"{cls.__name__}.{f.name}: a parameter needs a description in the field's metadata")
+        args = typing.get_args(tp)
+        optional = typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args
+        base = next(a for a in args if a is not type(None)) if optional else tp
+        kind, allowed = _kind(base, name)
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        if default is dataclasses.MISSING:
+            raise ValueError(f"{cls.__name__}.{f.name}: a parameter needs a default")
+        value = (
+            [*default] if isinstance(default, tuple) else default.value if isinstance(default, enum.Enum) else default
+        )
+        meta = f.metadata
+        out.append(
+            Param(
+                name,
+                value,
+                meta["description"],
+                meta.get("unit") or "",
+                meta.get("low"),
+                meta.get("high"),
+                choices=tuple((choices or {}).get(name, allowed)),
+                read_only=read_only,
+                type=kind if value is None or value == [] else "",
+            )
+        )
+    return out
+
+
+def _kind(tp: Any, name: str) -> tuple[str, tuple[str, ...]]:
+    """The ROS 2 parameter type of a field's type (OPTIONAL_TYPES' names), and its choices."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is typing.Literal:
+        return "string", tuple(map(str, args))
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        return "string", tuple(str(m.value) for m in tp)
+    if origin is tuple and args and args[0] in (float, str):
+        return ("double_array" if args[0] is float else "string_array"), ()
+    scalar = {float: "double", int: "integer", str: "string", bool: "bool"}.get(tp)
+    if scalar is None:
+        raise TypeError(f"parameter {name}: no ROS 2 parameter type for {tp!r}")
+    return scalar, ()
 
 
 class StartupError(ValueError):
@@ -135,6 +207,13 @@ def _parameter_problem(spec: Param, value: Any) -> str:
             return f"expected a list of names, got {value!r}"
         unknown = [v for v in value if spec.choices and v not in spec.choices]
         return f"{unknown} not among {list(spec.choices)}" if unknown else ""
+    if spec.type == "double_array":
+        ok = isinstance(value, Sequence) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
+        )
+        return "" if ok else f"expected a list of finite numbers, got {value!r}"
+    if spec.type == "string" and spec.choices and value not in spec.choices:
+        return f"{value!r} is not one of {list(spec.choices)}"
     if spec.is_number:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f"expected a number, got {value!r}"

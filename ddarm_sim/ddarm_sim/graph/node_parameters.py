@@ -6,16 +6,17 @@ feedforward's and the trajectory node's."""
 
 from __future__ import annotations
 
+import dataclasses
 from typing import get_args
 
 from ddarm_control.graph.node_parameters import ARM_PARAMETER
-from ddarm_control.graph.parameters import Param
+from ddarm_control.graph.parameters import Param, StartupError, field_parameters
 from ddarm_control.graph.topics import JOINTS, RECORDER_PROGRESS
 from ddarm_control.ticks import TickClock
-from ddarm_core import CORES
+from ddarm_description.errors import ConfigError
+from ddarm_description.strict_yaml import from_parameters
 from ddarm_sim.plant.config import PlantConfig
 from ddarm_sim.plant.disturbance import Disturbance
-from ddarm_sim.plant.integrator import Scheme
 from ddarm_sim.stepping.driver import PlantMode, Timing
 
 # -- plant_node ----------------------------------------------------------------
@@ -29,30 +30,9 @@ PLANT_PARAMETERS = [
         choices=get_args(PlantMode),
         read_only=True,
     ),
-    Param("substeps", 1, "integration steps per control period", "", 1, 64, read_only=True),
-    Param("scheme", "rk4", "integration scheme", choices=get_args(Scheme), read_only=True),
+    # what the plant is built from: PlantConfig's fields, their names, types and defaults
+    *field_parameters(PlantConfig, skip=("control_period_s",), choices={"locked_joints": JOINTS}),
     Param("initial_position", [0.0] * 6, "initial joint angles", "rad", read_only=True),
-    Param("payload_kg", 0.0, "point mass at the tip (section 2: at most 6 kg)", "kg", 0.0, 6.0, read_only=True),
-    Param("gravity", True, "gravity on", read_only=True),
-    Param("friction", True, "Coulomb and viscous friction on", read_only=True),
-    Param(
-        "locked_joints",
-        [],
-        "joints held still (3.4 single-link tests)",
-        choices=JOINTS,
-        read_only=True,
-        type="string_array",
-    ),
-    Param(
-        "core",
-        "",
-        "the core that steps the plant: compiled (ddarm_core) or python ('': DDARM_CORE, else compiled)",
-        choices=("", *CORES),
-        read_only=True,
-    ),
-    Param("seed", None, "noise seed (not set: no noise)", "", 0, 2**31 - 1, read_only=True, type="integer"),
-    Param("velocity_noise_sd", [0.0] * 6, "velocity measurement noise sd", "rad/s", read_only=True),
-    Param("torque_noise_sd", [0.0] * 6, "torque disturbance noise sd, per tick", "N m", read_only=True),
     Param("duration_s", 0.0, "simulated time after which the plant stops (0: never)", "s", 0.0, 1.0e7, read_only=True),
     Param(
         "resend_timeout_s",
@@ -262,21 +242,17 @@ CONTAINER_PARAMETERS = [
 
 # -- the plant's parameters as its objects ----------------------------------------------
 def plant_config(p: dict, period_s: float) -> PlantConfig:
-    """The ``PlantConfig`` of the plant node's parameter values ``p``."""
-    seeded = p["seed"] is not None
-    return PlantConfig(
-        control_period_s=period_s,
-        substeps=p["substeps"],
-        scheme=p["scheme"],
-        payload_kg=p["payload_kg"],
-        gravity=p["gravity"],
-        friction=p["friction"],
-        locked_joints=tuple(p["locked_joints"]),
-        seed=p["seed"] if seeded else None,
-        velocity_noise_sd_rad_s=tuple(p["velocity_noise_sd"]) if seeded else None,
-        torque_noise_sd_nm=tuple(p["torque_noise_sd"]) if seeded else None,
-        core=p["core"] or None,
-    )
+    """The ``PlantConfig`` of the plant node's parameter values ``p`` (a bad one: a
+    ``StartupError`` naming it)."""
+    names = [f.name for f in dataclasses.fields(PlantConfig)]
+    try:
+        return from_parameters(
+            PlantConfig, {k: v for k, v in p.items() if k in names}, "plant parameters", control_period_s=period_s
+        )
+    except ConfigError as exc:  # of one parameter, or of PlantConfig's checks ("<field> needs ...")
+        name = exc.key.removeprefix(PlantConfig.__name__).lstrip(".")
+        name = name or next((n for n in names if exc.reason.startswith(f"{n} ")), "")
+        raise StartupError(f"parameter {name}: {exc.reason}" if name else f"parameters: {exc.reason}") from None
 
 
 #: parameters that act while the node runs (the others are read-only): name -> Timing field

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Literal, get_args
 
 from ddarm_description.params import load_arm_params
+from ddarm_description.strict_yaml import to_parameters
 from ddarm_sim.runs.scenario import ControllerChoice, Scenario
 from ddarm_sim.runs.simulate import plant_config
 
@@ -94,15 +95,8 @@ def node_parameters(
     plant = {
         "control_rate_hz": rate,
         "initial_position": s.q0.tolist(),
-        "payload_kg": cfg.payload_kg,
-        "gravity": cfg.gravity,
-        "friction": cfg.friction,
-        "locked_joints": list(cfg.locked_joints),
+        **to_parameters(cfg, skip=("control_period_s",)),  # the plant node builds the same PlantConfig
         "duration_s": s.duration_s,
-        "seed": None if cfg.seed is None else int(cfg.seed),
-        "core": cfg.core,
-        "velocity_noise_sd": list(cfg.velocity_noise_sd_rad_s or (0.0,) * 6),
-        "torque_noise_sd": list(cfg.torque_noise_sd_nm or (0.0,) * 6),
         # DDArm's own subscribers of /joint_states; an external controller is waited for by
         # its commands (the recorder's ready topics include them, the lockstep's tick 0 too)
         "min_subscribers": ((1 if composed else len(own)) if own else 0) + len(s.controllers) + (1 if bag else 0),
