@@ -1,7 +1,9 @@
 """Assemble a joint's servo from the data file and a controller spec (ROS-free).
 
-The servo node and ``ddarm simulate`` both call ``servo_config`` with the same
-inputs, so the graph and the in-process run compute with the same numbers.
+The servo node and ``ddarm simulate`` both build a joint's ``JointServoChoice`` from the
+scenario (the node through its parameters: strict_yaml.to_parameters, from_parameters)
+and call ``servo_config`` with it, so the graph and the in-process run compute with the
+same numbers.
 """
 
 from __future__ import annotations
@@ -49,6 +51,47 @@ class ControllerSpec:
         """The joint's own damping factor, else the controller's."""
         own = self.joints.get(joint, JointControl()).damping_factor
         return self.damping_factor if own is None else own
+
+
+def _doc(description: str, unit: str = "", low: float | None = None, high: float | None = None) -> dict:
+    """A field's words and bounds: the servo node declares its parameter from them."""
+    return {"description": description, "unit": unit, "low": low, "high": high}
+
+
+@dataclass(frozen=True)
+class JointServoChoice:
+    """What one joint's servo is built from besides the data file: the servo node's
+    parameters of the same names (ddarm_control/graph/node_parameters.py declares them
+    from here)."""
+
+    damping_factor: float = field(
+        default=DEFAULT_DAMPING_FACTOR, metadata=_doc("zeta for the position gain (5.2)", "", 0.1, 10.0)
+    )
+    kp: float | None = field(
+        default=None, metadata=_doc("position gain (not set: designed from zeta)", "V/rad", 0, 1e5)
+    )
+    kv: float | None = field(
+        default=None, metadata=_doc("velocity gain (not set: designed from Table 4)", "V s/rad", 0, 1e4)
+    )
+    brake: bool = field(default=True, metadata=_doc("speed-limit brake (5.3)"))
+    lag_compensator: bool = field(default=False, metadata=_doc("phase-lag compensator (7.1)"))
+    design_configuration: tuple[float, ...] = field(
+        default=(0.0,) * 6, metadata=_doc("configuration the gains are designed at", "rad")
+    )
+    model_payload_kg: float = field(default=0.0, metadata=_doc("payload in the controller's model", "kg", 0, 6))
+
+    @classmethod
+    def of(cls, spec: ControllerSpec, joint: str, q_design: np.ndarray, payload_kg: float = 0.0) -> JointServoChoice:
+        """The choice a controller spec makes for ``joint``, designed at ``q_design`` (rad)."""
+        c = spec.joints.get(joint, JointControl())
+        q = tuple(float(x) for x in q_design)
+        return cls(spec.damping_for(joint), c.kp_v_per_rad, c.kv_v_s_per_rad, c.brake, c.lag_compensator, q, payload_kg)
+
+    def config(self, params: ArmParams, joint: str) -> ServoConfig:
+        """The joint's servo (``servo_config``) as this choice makes it."""
+        control = JointControl(self.kp, self.kv, self.brake, self.lag_compensator)
+        spec = ControllerSpec(self.damping_factor, None, {joint: control})
+        return servo_config(params, spec, joint, np.array(self.design_configuration), self.model_payload_kg)
 
 
 def servo_config(

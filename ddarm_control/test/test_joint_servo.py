@@ -183,3 +183,26 @@ def test_a_fenced_reference_holds_the_servo_at_the_start_tick_and_the_take_over_
     # was refused by every servo, which then waited at the fence for ever)
     for window in (late, lifted_late, resumed(sample, schedule, now)):
         assert window.end_tick >= window.start_tick + window.num_samples - 1
+
+
+def test_a_joint_s_servo_choice_through_the_servo_node_s_parameters_builds_the_spec_s_servo():
+    """The launcher writes each joint's JointServoChoice as its servo node's parameters,
+    the node builds its servo from them (simulate from the choice itself): the servo
+    ``servo_config`` makes of the whole controller spec, per joint, with each override."""
+    from ddarm_control.controller import JointControl, JointServoChoice
+    from ddarm_description.strict_yaml import from_parameters, to_parameters
+
+    spec = ControllerSpec(
+        1.05,
+        None,
+        {
+            "joint_1": JointControl(damping_factor=0.8, lag_compensator=True),
+            "joint_2": JointControl(kp_v_per_rad=120.0, kv_v_s_per_rad=3.5, brake=False),
+        },
+    )
+    for joint in PARAMS.joint_names:
+        choice = JointServoChoice.of(spec, joint, Q, payload_kg=2.0)
+        back = from_parameters(JointServoChoice, to_parameters(choice), "test")
+        assert back == choice
+        assert back.config(PARAMS, joint) == servo_config(PARAMS, spec, joint, Q, 2.0), joint
+    assert JointServoChoice.of(spec, "joint_2", Q).config(PARAMS, "joint_2").kp == 120.0

@@ -9,9 +9,10 @@ from __future__ import annotations
 from ddarm_core import CORES
 from ddarm_description.indirect_drive import ARMS
 
+from ..controller import JointServoChoice
 from ..feedforward import COMPONENTS
 from ..trajectories.reference import WINDOW_OVERLAP, WINDOW_TICKS
-from .parameters import Param
+from .parameters import Param, field_parameters
 from .topics import JOINTS
 
 #: every node that builds the arm's model declares it
@@ -28,24 +29,8 @@ SERVO_PARAMETERS = [
     ARM_PARAMETER,
     Param("joint", "joint_1", "the joint this servo drives", choices=JOINTS, read_only=True),
     Param("control_rate_hz", 1000.0, "the plant's tick rate", "Hz", 10.0, 20000.0, read_only=True),
-    Param("damping_factor", 0.95, "zeta for the position gain (5.2)", "", 0.1, 10.0, read_only=True),
-    Param(
-        "kp", None, "position gain (not set: designed from zeta)", "V/rad", 0.0, 1.0e5, read_only=True, type="double"
-    ),
-    Param(
-        "kv",
-        None,
-        "velocity gain (not set: designed from Table 4)",
-        "V s/rad",
-        0.0,
-        1.0e4,
-        read_only=True,
-        type="double",
-    ),
-    Param("brake", True, "speed-limit brake (5.3)", read_only=True),
-    Param("lag_compensator", False, "phase-lag compensator (7.1)", read_only=True),
-    Param("design_configuration", [0.0] * 6, "configuration the gains are designed at", "rad", read_only=True),
-    Param("model_payload_kg", 0.0, "payload in the controller's model", "kg", 0.0, 6.0, read_only=True),
+    # what the servo is built from besides the data file: JointServoChoice's fields
+    *field_parameters(JointServoChoice),
     Param("require_feedforward", True, "answer a tick only with its feedforward", read_only=True),
     Param("qos", "best_effort", "reliability of per-tick topics", choices=("best_effort", "reliable"), read_only=True),
     Param(

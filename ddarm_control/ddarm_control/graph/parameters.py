@@ -11,12 +11,17 @@ import types
 import typing
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+from ddarm_description.errors import ConfigError
+from ddarm_description.strict_yaml import from_parameters
+
+T = TypeVar("T")
 
 # -- parameters -----------------------------------------------------------------------
 #: the types a parameter without a default value (``Param.default`` None or ``[]``) is
@@ -116,6 +121,20 @@ def field_parameters(
             )
         )
     return out
+
+
+def config_from(cls: type[T], values: Mapping[str, Any], **given: Any) -> T:
+    """The dataclass ``cls`` from a node's parameter values (those of its fields, as
+    ``field_parameters`` declares them; ``given``: the fields the node takes otherwise);
+    a bad one is a ``StartupError`` naming it."""
+    names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+    try:
+        mine = {k: v for k, v in values.items() if k.split(".")[0] in names}
+        return from_parameters(cls, mine, "parameters", **given)
+    except ConfigError as exc:  # of one parameter, or of the class's own checks ("<field> needs ...")
+        name = exc.key.removeprefix(cls.__name__).lstrip(".")
+        name = name or next((n for n in names if exc.reason.startswith(f"{n} ")), "")
+        raise StartupError(f"parameter {name}: {exc.reason}" if name else f"parameters: {exc.reason}") from None
 
 
 def _kind(tp: Any, name: str) -> tuple[str, tuple[str, ...]]:

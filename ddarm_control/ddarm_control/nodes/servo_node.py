@@ -11,7 +11,7 @@ Publishes:
 Answers each lockstep tick once (a re-sent state gets the cached answer, so the
 servo's state never advances twice), and only with the reference and, when
 ``require_feedforward``, the feedforward computed for that reference. Gains are
-designed by ddarm_control.controller.servo_config from the parameters below.
+designed by ddarm_control.controller.JointServoChoice.config from the parameters below.
 Run one process per joint (``servo``) or all six in one (``servos``). Composed, the
 process subscribes to each shared input once and hands every message to the six nodes
 (what rclcpp's intra-process communication does for C++ components): one delivery per
@@ -24,7 +24,6 @@ import math
 import sys
 import time
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -36,11 +35,11 @@ from ddarm_description.params import load_arm_params
 from ddarm_msgs.msg import FeedforwardTorque, JointCommand, SampledTrajectory
 from ddarm_msgs.msg import ServoState as ServoStateMsg
 
-from ..controller import ControllerSpec, JointControl, servo_config
+from ..controller import JointServoChoice
 from ..graph import conversions as conv
 from ..graph.cdr import CdrError, JointCommandCdr, State, read_joint_state
 from ..graph.intra_process import GraphNode
-from ..graph.parameters import declare_parameters
+from ..graph.parameters import config_from, declare_parameters
 from ..graph.run import release_memory, run_node
 from ..graph.status import StatusReporter
 from ..graph.topics import (
@@ -67,11 +66,7 @@ class ServoNode(GraphNode):
         self.joint = joint or p["joint"]
         self.index = self.arm.index(self.joint)
         self.clock = TickClock.from_rate(p["control_rate_hz"])
-        spec = ControllerSpec(
-            p["damping_factor"], None, {self.joint: JointControl(p["kp"], p["kv"], p["brake"], p["lag_compensator"])}
-        )
-        q_design = np.array(p["design_configuration"], dtype=float)
-        config = servo_config(self.arm, spec, self.joint, q_design, p["model_payload_kg"])
+        config = config_from(JointServoChoice, p).config(self.arm, self.joint)
         self.law = servo_law(config, p["core"] or None)
         self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
         # the answer to the latest tick, sent again for each re-sent state (a recorder that

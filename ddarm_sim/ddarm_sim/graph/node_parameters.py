@@ -6,15 +6,12 @@ feedforward's and the trajectory node's."""
 
 from __future__ import annotations
 
-import dataclasses
 from typing import get_args
 
 from ddarm_control.graph.node_parameters import ARM_PARAMETER
-from ddarm_control.graph.parameters import Param, StartupError, field_parameters
+from ddarm_control.graph.parameters import Param, config_from, field_parameters
 from ddarm_control.graph.topics import JOINTS, RECORDER_PROGRESS
 from ddarm_control.ticks import TickClock
-from ddarm_description.errors import ConfigError
-from ddarm_description.strict_yaml import from_parameters
 from ddarm_sim.plant.config import PlantConfig
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.stepping.driver import PlantMode, Timing
@@ -244,15 +241,7 @@ CONTAINER_PARAMETERS = [
 def plant_config(p: dict, period_s: float) -> PlantConfig:
     """The ``PlantConfig`` of the plant node's parameter values ``p`` (a bad one: a
     ``StartupError`` naming it)."""
-    names = [f.name for f in dataclasses.fields(PlantConfig)]
-    try:
-        return from_parameters(
-            PlantConfig, {k: v for k, v in p.items() if k in names}, "plant parameters", control_period_s=period_s
-        )
-    except ConfigError as exc:  # of one parameter, or of PlantConfig's checks ("<field> needs ...")
-        name = exc.key.removeprefix(PlantConfig.__name__).lstrip(".")
-        name = name or next((n for n in names if exc.reason.startswith(f"{n} ")), "")
-        raise StartupError(f"parameter {name}: {exc.reason}" if name else f"parameters: {exc.reason}") from None
+    return config_from(PlantConfig, p, control_period_s=period_s)
 
 
 #: parameters that act while the node runs (the others are read-only): name -> Timing field

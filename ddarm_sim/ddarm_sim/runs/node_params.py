@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 from typing import Literal, get_args
 
+from ddarm_control.controller import JointServoChoice
 from ddarm_description.params import load_arm_params
 from ddarm_description.strict_yaml import to_parameters
 from ddarm_sim.runs.scenario import ControllerChoice, Scenario
@@ -136,17 +137,11 @@ def node_parameters(
             "design_configuration": s.q_design.tolist(),
         }
     for joint in own:
-        c = s.controller.joints.get(joint)
+        servo = JointServoChoice.of(s.controller, joint, s.q_design, s.feedforward.payload_kg)  # simulate's too
         params[f"servo_{joint}"] = {
             "joint": joint,
             "control_rate_hz": rate,
-            "damping_factor": s.controller.damping_for(joint),
-            "kp": None if c is None else c.kp_v_per_rad,
-            "kv": None if c is None else c.kv_v_s_per_rad,
-            "brake": True if c is None else c.brake,
-            "lag_compensator": False if c is None else c.lag_compensator,
-            "design_configuration": s.q_design.tolist(),
-            "model_payload_kg": s.feedforward.payload_kg,
+            **to_parameters(servo),
             "arm": s.arm,
             "core": cfg.core,
         }

@@ -15,7 +15,7 @@ from typing import overload
 
 import numpy as np
 
-from ddarm_control.controller import servo_config
+from ddarm_control.controller import JointServoChoice
 from ddarm_control.controllers import Controller, command_of, make_controller, tick_inputs
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.joint_servo import Command, JointServo
@@ -66,11 +66,8 @@ class Graph:
 
 
 def build_controllers(s: Scenario, params: ArmParams) -> Graph:
-    spec = s.controller_spec()
-    servos = [
-        servo_law(servo_config(params, spec, j, s.q_design, s.feedforward.payload_kg), s.plant.core)
-        for j in params.joint_names
-    ]
+    choices = [JointServoChoice.of(s.controller, j, s.q_design, s.feedforward.payload_kg) for j in params.joint_names]
+    servos = [servo_law(c.config(params, j), s.plant.core) for c, j in zip(choices, params.joint_names)]
     controllers = [
         make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options) for c in s.controllers
     ]
