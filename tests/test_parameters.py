@@ -162,3 +162,51 @@ def test_a_dataclass_s_fields_are_declared_as_the_parameters_its_values_fill():
         "seed": (None, "integer", (), "", None, None),
     }
     assert all(p.read_only for p in declared.values())
+
+
+def test_a_scenario_s_plant_and_servos_are_what_its_nodes_build_from_their_parameters(tmp_path):
+    """The launcher's parameters (node_parameters) give the plant node and each servo node
+    the PlantConfig and JointServoChoice simulate builds from the same scenario
+    (runs/plan.py): every shipped scenario, and one that sets every plant and servo choice
+    a scenario has."""
+    from ddarm_control.controller import JointServoChoice
+    from ddarm_control.graph.parameters import config_from
+    from ddarm_sim.plant.config import PlantConfig
+    from ddarm_sim.runs.node_params import node_parameters
+    from ddarm_sim.runs.plan import run_plan
+    from ddarm_sim.runs.scenario import load_scenario, scenario_dir
+    from ddarm_sim.testing import scenario_variant
+
+    paths = sorted(scenario_dir().glob("*.yaml"))
+    assert len(paths) > 10
+    every = scenario_variant(
+        tmp_path,
+        "fig9_joint_1_overdamped",
+        plant={
+            "payload_kg": 2.5,
+            "gravity": False,
+            "friction": False,
+            "locked_joints": ["joint_2", "joint_5"],
+            "seed": 11,
+            "velocity_noise_sd_deg_s": [0.1, 0.2, 0.3, 0.0, 0.0, 0.4],
+            "torque_noise_sd_nm": [0.5, 0.0, 0.0, 0.0, 0.0, 0.01],
+            "core": "python",
+        },
+        controller={
+            "damping_factor": 0.9,
+            "design_configuration_deg": [0.0, 30.0, 0.0, 10.0, 0.0, 0.0],
+            "joints": {
+                "joint_1": {"damping_factor": 1.1},
+                "joint_3": {"kp_v_per_rad": 120.0, "kv_v_s_per_rad": 3.5, "brake": False},
+                "joint_6": {"lag_compensator": True},
+            },
+        },
+        feedforward={"components": "full", "payload_kg": 1.5},
+    )
+    for path in [*paths, every]:
+        s = load_scenario(path)
+        params, plan = node_parameters(s, path, None, layout="separate"), run_plan(s)
+        assert config_from(PlantConfig, params["plant"], control_period_s=s.period_s) == plan.plant, path.name
+        for joint in s.servo_joints:
+            assert config_from(JointServoChoice, params[f"servo_{joint}"]) == plan.servos[joint], (path.name, joint)
+    assert plan.plant != PlantConfig(control_period_s=s.period_s, core=plan.plant.core)  # the variant sets them

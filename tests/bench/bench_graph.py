@@ -41,9 +41,10 @@ from ddarm_description.model import build_model
 from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.plant import Plant
 from ddarm_sim.runs.launch import Launcher
+from ddarm_sim.runs.plan import run_plan
 from ddarm_sim.runs.processes import graph_env
 from ddarm_sim.runs.scenario import load_scenario
-from ddarm_sim.runs.simulate import plant_config, simulate
+from ddarm_sim.runs.simulate import simulate
 
 
 def scenario_file(seconds: float, directory: Path) -> Path:
@@ -117,7 +118,7 @@ def _in_process(path: Path) -> tuple[float, float, float]:
     t0 = time.perf_counter()
     tape = simulate(s)
     whole = time.perf_counter() - t0
-    plant = Plant(load_arm_params(), plant_config(s), s.q0)
+    plant = Plant(load_arm_params(), run_plan(s).plant, s.q0)
     volts = np.asarray(tape.voltage[:-1])
     t0 = time.perf_counter()
     for u in volts:

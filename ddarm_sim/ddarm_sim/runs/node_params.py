@@ -10,11 +10,10 @@ import json
 from pathlib import Path
 from typing import Literal, get_args
 
-from ddarm_control.controller import JointServoChoice
 from ddarm_description.params import load_arm_params
 from ddarm_description.strict_yaml import to_parameters
+from ddarm_sim.runs.plan import run_plan
 from ddarm_sim.runs.scenario import ControllerChoice, Scenario
-from ddarm_sim.runs.simulate import plant_config
 
 #: the graph's topics and types, recorded from the start (the recorder subscribes first)
 GRAPH_TOPICS = [
@@ -92,7 +91,8 @@ def node_parameters(
         raise ValueError(f"joints {taken} are both external and the scenario's controllers'")
     rate = float(s.control_rate_hz)
     d = s.disturbance
-    cfg = plant_config(s)  # the one scenario -> PlantConfig (simulate uses it too)
+    plan = run_plan(s)  # simulate's too
+    cfg = plan.plant
     plant = {
         "control_rate_hz": rate,
         "initial_position": s.q0.tolist(),
@@ -137,11 +137,10 @@ def node_parameters(
             "design_configuration": s.q_design.tolist(),
         }
     for joint in own:
-        servo = JointServoChoice.of(s.controller, joint, s.q_design, s.feedforward.payload_kg)  # simulate's too
         params[f"servo_{joint}"] = {
             "joint": joint,
             "control_rate_hz": rate,
-            **to_parameters(servo),
+            **to_parameters(plan.servos[joint]),
             "arm": s.arm,
             "core": cfg.core,
         }

@@ -8,14 +8,12 @@ values, so a lockstep graph run and this function give the same bits:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import overload
 
 import numpy as np
 
-from ddarm_control.controller import JointServoChoice
 from ddarm_control.controllers import Controller, command_of, make_controller, tick_inputs
 from ddarm_control.feedforward import Feedforward
 from ddarm_control.joint_servo import Command, JointServo
@@ -24,36 +22,9 @@ from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
 from ddarm_sim.analysis.tape import BYTES_PER_ROW, StreamedTape, Tape, TapeBuilder, TapeStream
 from ddarm_sim.plant.disturbance import Disturbance
-from ddarm_sim.plant.plant import Plant, PlantConfig
+from ddarm_sim.plant.plant import Plant
+from ddarm_sim.runs.plan import RunPlan, run_plan
 from ddarm_sim.runs.scenario import Scenario, check_room
-
-
-def plant_config(s: Scenario) -> PlantConfig:
-    """The plant of a scenario: the one conversion, used by ``simulate`` and by the
-    launcher's parameters for the plant node (which rebuild the same PlantConfig)."""
-    vel_noise = s.plant.velocity_noise_sd_deg_s
-    return PlantConfig(
-        control_period_s=s.period_s,
-        payload_kg=s.plant.payload_kg,
-        gravity=s.plant.gravity,
-        friction=s.plant.friction,
-        locked_joints=s.plant.locked_joints,
-        seed=s.plant.seed,
-        velocity_noise_sd_rad_s=tuple(math.radians(x) for x in vel_noise) if vel_noise else None,
-        torque_noise_sd_nm=s.plant.torque_noise_sd_nm,
-        core=s.plant.core,
-    )
-
-
-def disturbance(s: Scenario) -> Disturbance | None:
-    d = s.disturbance
-    if d is None:
-        return None
-    return Disturbance(d.frame, d.point_m, d.force_n, d.joint_torque_nm)
-
-
-def disturbance_tick(s: Scenario) -> int:
-    return 0 if s.disturbance is None else int(round(s.disturbance.start_s * 1e9 / s.period_ns))
 
 
 @dataclass
@@ -65,9 +36,9 @@ class Graph:
     feedforward: Feedforward
 
 
-def build_controllers(s: Scenario, params: ArmParams) -> Graph:
-    choices = [JointServoChoice.of(s.controller, j, s.q_design, s.feedforward.payload_kg) for j in params.joint_names]
-    servos = [servo_law(c.config(params, j), s.plant.core) for c, j in zip(choices, params.joint_names)]
+def build_controllers(s: Scenario, params: ArmParams, plan: RunPlan | None = None) -> Graph:
+    plan = plan or run_plan(s)
+    servos = [servo_law(plan.servos[j].config(params, j), s.plant.core) for j in params.joint_names]
     controllers = [
         make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options) for c in s.controllers
     ]
@@ -119,9 +90,10 @@ def simulate(
             "`ddarm simulate` holds its tape whole in memory; `ddarm simulate --out DIR` writes it to DIR as it runs",
         )
         tape = TapeBuilder(n + 1)
-    plant = Plant(truth, plant_config(scenario), scenario.q0)
-    graph = build_controllers(scenario, params)
-    dist, dist_tick = disturbance(scenario), disturbance_tick(scenario)
+    plan = run_plan(scenario)
+    plant = Plant(truth, plan.plant, scenario.q0)
+    graph = build_controllers(scenario, params, plan)
+    dist_tick, dist = plan.disturbance or (-1, None)
     m = plant.measure()
     # the servo nodes' core, fed as the nodes feed it: each joint's columns of the reference
     # and of the feedforward computed for it (reference 1), one window at a time
