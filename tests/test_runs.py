@@ -30,8 +30,15 @@ SHORT = "step_joint_6"
 @pytest.fixture(scope="module")
 def launched(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("run")
-    with pytest.MonkeyPatch.context() as patch:  # the closing statuses as published, not their log lines
-        patch.setattr(announce.RunEvents, "hear_last_words", lambda *args: None)
+    # the plant's closing status as published, not its log line (the recorder's may be read
+    # from its log: it exits at once, ``FINAL_STATUS_TIMEOUT_S``)
+    hear_last_words = announce.RunEvents.hear_last_words
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(
+            announce.RunEvents,
+            "hear_last_words",
+            lambda events, source, log: None if source == "plant" else hear_last_words(events, source, log),
+        )
         result = Launcher(find_scenario(SHORT), run_dir, quiet=True, node_params=SAME_BITS).run()
     assert result.exit_code == 0, (run_dir / "logs").glob("*.log")
     assert result.coverage is not None and result.coverage.complete, result.coverage

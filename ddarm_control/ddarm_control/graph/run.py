@@ -113,8 +113,9 @@ def run_node(
     except SystemExit as exc:
         code = int(exc.code or 0)
     finally:
-        if rclpy.ok() and (code or any(getattr(n, "exit_code", 0) for n in nodes)):
-            for node in nodes:  # ending on an error: its last status reaches its subscribers
+        ended = any(getattr(n, "exit_code", 0) or getattr(n, "stop_requested", False) for n in nodes)
+        if rclpy.ok() and (code or ended):
+            for node in nodes:  # ending by itself (done, or an error): its last status reaches its subscribers
                 status = getattr(node, "status", None)
                 if isinstance(status, StatusReporter):
                     status.flush(FINAL_STATUS_TIMEOUT_S)

@@ -17,10 +17,13 @@ from ..graph.topics import status_qos, status_topic
 MAX_REPORTED = 10
 
 
-#: how long a node ending on an error waits for its statuses to be acknowledged before it
-#: exits (``run_node``): the plant's "cannot start" was lost on a loaded machine when it
-#: exited at once, and was acknowledged in 1.98-1.99 s when it waited (Fast DDS acknowledges
-#: at the writer's heartbeat); 3 s leaves a margin; a normal stop does not wait
+#: how long a node that ends by itself (its run done, or an error; ``run_node``) waits for
+#: its statuses to be acknowledged before it exits: a status sent just before the exit was
+#: lost on a loaded machine (the plant's "cannot start"; its "finished" in a CI run), and a
+#: lost one is repaired only at the writer's next heartbeat (1.98-1.99 s measured); 3 s
+#: leaves a margin. A node stopped by a signal does not wait: the recorder, stopped last,
+#: would wait for the readers of the nodes stopped before it (about 2 s a run, measured);
+#: the launcher reads its closing words from its log when the status does not come.
 FINAL_STATUS_TIMEOUT_S = 3.0
 
 

@@ -61,8 +61,9 @@ STALL_TIMEOUT_S = 120.0
 #: recorder that will not come (its log says why)
 RECORDER_READY_TIMEOUT_S = 60.0
 
-#: at a run's end, how long the launcher waits for the plant's and the recorder's
-#: closing statuses it has not yet heard (then it reads their logs)
+#: at a run's end, how long the launcher waits for the plant's and the recorder's closing
+#: statuses it has not yet heard (the plant waits until its last status is acknowledged
+#: before it exits; then it reads their logs)
 CLOSING_STATUS_WAIT_S = 1.0
 
 #: which of the run's words each process says (the container holds both nodes)
@@ -291,6 +292,7 @@ class Launcher:
                 code = 128 + interrupted[0]  # 130 SIGINT, 143 SIGTERM, 129 SIGHUP
         finally:
             self._shutdown()
+            summary, coverage = self._closing_statuses()  # while the watch still hears them
             if watch is not None:
                 watch.close()
             for sig, handler in previous.items():
@@ -302,7 +304,6 @@ class Launcher:
             rc = next(p.returncode for p in self.procs if p.name == failed)
             self._say(f"[launch] node {failed} died (exit {rc}); see {self.run_dir / 'logs' / (failed + '.log')}")
         wall = time.monotonic() - t0
-        summary, coverage = self._closing_statuses()
         if coverage is not None:
             short = coverage.ending_before(None if self.realtime else summary)
             code = code or (1 if short is not coverage else 0)
