@@ -4,6 +4,7 @@ status values or read from the lines of their logs (rcutils' default console for
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import pytest
 
@@ -81,12 +82,10 @@ def test_status_values_and_log_lines_give_the_same_events(speak):
 
 
 def test_a_realtime_summary_and_a_bag_with_holes_read_back_from_their_words_and_their_values():
-    holes = Coverage(
-        bag="/tmp/b",
-        messages=9,
+    holes = replace(
+        COVERAGE,
         complete=False,
         text="ticks MISSING in the bag: {'/joint_states': 2} (ticks 0..9; 0 repeats)",
-        first_tick=0,
         last_tick=9,
     )
     empty = Coverage(bag="/tmp/b", messages=2, complete=False, text="no per-tick topics")
@@ -144,7 +143,7 @@ def test_a_late_listener_takes_recording_or_progress_for_readiness():
 
 def test_the_last_words_are_read_from_a_log_only_where_the_status_was_not_heard():
     events = RunEvents()
-    other = PlantSummary(**{**SUMMARY.__dict__, "tick": 599})
+    other = replace(SUMMARY, tick=599)
     log = "\n".join(_as_line("plant", m) for m in ("plant ready: x", other.text(), "shutting down"))
     events.hear_last_words("plant", log)
     assert events.summary == other
@@ -156,15 +155,8 @@ def test_the_last_words_are_read_from_a_log_only_where_the_status_was_not_heard(
 
 
 def test_a_bag_missing_its_last_ticks_is_named_though_the_recorder_saw_no_gap():
-    short = Coverage(
-        bag="/b",
-        messages=9,
-        complete=True,
-        text="every tick 0..982 of 10 per-tick topics recorded (3 repeats)",
-        first_tick=0,
-        last_tick=982,
-    )
-    finished = PlantSummary(**{**SUMMARY.__dict__, "tick": 1000})
+    short = replace(COVERAGE, text="every tick 0..982 of 10 per-tick topics recorded (3 repeats)", last_tick=982)
+    finished = replace(SUMMARY, tick=1000)
     ended = short.ending_before(finished)
     assert not ended.complete
     assert ended.text.endswith("; but the plant finished at tick 1000: ticks 983..1000 are not in the bag")
