@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
@@ -105,7 +106,7 @@ class TrajectoryNode(GraphNode):
             raw=True,
         )
         self.pending: list[JointTrajectory] = []
-        self.fallback = None  # a timer while a trajectory waits for /clock
+        self.fallback: Timer | None = None  # a timer while a trajectory waits for /clock
         self.feedforward = Feedforward(self.arm, "full")  # the torques a reference needs
         warm_up()  # a user's first trajectory then takes no longer than the next
         self.accepting = False  # a /clock taken by _check_joined_in_time moves the tick only
@@ -145,6 +146,12 @@ class TrajectoryNode(GraphNode):
             f"trajectory ready: reference of {last + 1} samples, in windows of {p['window_ticks']} ticks"
         )
 
+    @property
+    def current(self) -> Source:
+        """The reference going out (``start`` sets the first as the node starts)."""
+        assert self.source is not None
+        return self.source
+
     def start(self, first: int, end: int, sample: Callable[[int, int], Sampled]) -> None:
         """A new reference, ticks first..end: its first window goes out now."""
         self.reference_id += 1
@@ -156,7 +163,7 @@ class TrajectoryNode(GraphNode):
         self.send_due()
 
     def send_due(self) -> None:
-        src = self.source
+        src = self.current
         for a, n in src.schedule.due(self.tick):
             self.pub.publish(conv.sampled_to_msg(src.sample(a, n), self.names, src.reference_id))
             release_memory()
@@ -231,7 +238,7 @@ class TrajectoryNode(GraphNode):
             return reasons
         now = self.tick
         start = now + self.p["lead_ticks"]
-        src = self.source
+        src = self.current
         guard = fence(src.sample, src.schedule, now, start)  # the current reference, now .. start - 1
         self.pub.publish(conv.sampled_to_msg(guard, self.names, src.reference_id))
         ref = departure(

@@ -57,9 +57,11 @@ def merged(default: Tolerance, position: float, velocity: float, acceleration: f
     )
 
 
-def default_goal_tolerance(
-    coulomb_nm: Sequence[float], kstar: Sequence[float], kp: Sequence[float], encoder_step: Sequence[float]
-) -> list[Tolerance]:
+#: per-joint numbers: a list, or the data file's arrays
+Floats = Sequence[float] | np.ndarray
+
+
+def default_goal_tolerance(coulomb_nm: Floats, kstar: Floats, kp: Floats, encoder_step: Floats) -> list[Tolerance]:
     """Each joint's default goal tolerance of position: twice what the servo's static
     accuracy allows at rest (f_c / (K* Kp) + one encoder step, the bound of
     tests/test_user_trajectory.py)."""

@@ -91,6 +91,14 @@ def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     )
 
 
+def _attribute(element, name: str, where: str, what: str) -> str:
+    """An element's attribute that the tree needs: a ConfigError naming it when missing."""
+    value = element.get(name) if element is not None else None
+    if value is None:
+        raise ConfigError(where, what, f"has no {name}")
+    return value
+
+
 def _floats(text: str | None, n: int, where: str) -> np.ndarray:
     values = np.array([float(v) for v in (text or " ".join(["0"] * n)).split()])
     if values.shape != (n,):
@@ -112,7 +120,7 @@ class UrdfTree:
     @classmethod
     def from_text(cls, text: str, where: str = "<urdf>") -> UrdfTree:
         robot = ET.fromstring(text)
-        joints = []
+        joints: list[UrdfJoint] = []
         for j in robot.findall("joint"):
             origin = j.find("origin")
             xyz = _floats(origin.get("xyz") if origin is not None else None, 3, where)
@@ -122,27 +130,33 @@ class UrdfTree:
             placement[:3, 3] = xyz
             axis_el = j.find("axis")
             axis = _floats(axis_el.get("xyz") if axis_el is not None else "1 0 0", 3, where)
+            name = _attribute(j, "name", where, "joint")
+            parent, child = (
+                _attribute(j.find(end), "link", where, f"joint {name}.{end}") for end in ("parent", "child")
+            )
             joints.append(
                 UrdfJoint(
-                    j.get("name"),
-                    j.get("type"),
-                    j.find("parent").get("link"),
-                    j.find("child").get("link"),
+                    name,
+                    _attribute(j, "type", where, f"joint {name}"),
+                    parent,
+                    child,
                     placement,
                     axis / np.linalg.norm(axis),
                 )
             )
-        children = {j.child for j in joints}
-        roots = [link.get("name") for link in robot.findall("link") if link.get("name") not in children]
+        children = {joint.child for joint in joints}
+        links = [_attribute(link, "name", where, "link") for link in robot.findall("link")]
+        roots = [link for link in links if link not in children]
         if len(roots) != 1:
             raise ConfigError(where, "links", f"expected one root link, found {roots}")
-        ordered, frontier = [], [roots[0]]
+        ordered: list[UrdfJoint] = []
+        frontier = [roots[0]]
         while frontier:  # breadth first: parents before children
             parent = frontier.pop(0)
-            for j in joints:
-                if j.parent == parent:
-                    ordered.append(j)
-                    frontier.append(j.child)
+            for joint in joints:
+                if joint.parent == parent:
+                    ordered.append(joint)
+                    frontier.append(joint.child)
         return cls(roots[0], tuple(ordered), text)
 
     @property

@@ -7,6 +7,7 @@ from __future__ import annotations
 import bisect
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -33,12 +34,12 @@ def bag_to_tape(
     decoded. ``progress(ms, total_ms)``: how much of the span to read has been read, in
     milliseconds of log time."""
     bag = bag if isinstance(bag, BagFile) else BagFile(bag)
-    rows: dict[str, dict[int, object]] = {}
+    rows: dict[str, dict[int, Any]] = {}  # topic -> stamp -> message
     # id -> its windows in order (start tick, position, velocity): a reference comes in windows
     references: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
-    first_reference = None
-    period_ns = None
-    servo: dict[tuple[int, int], object] = {}
+    first_reference: int | None = None
+    period_ns: int | None = None
+    servo: dict[tuple[int, int], Any] = {}  # (joint, tick) -> its command
     per_tick = ("/joint_states", "/ddarm/ground_truth", "/ddarm/drive_state")
     # what a tape is made of: the references, the per-tick topics, the servos' commands
     used = {t for t in bag.topics() if t in per_tick or t.endswith("/command")}
@@ -51,7 +52,7 @@ def bag_to_tape(
         ]
     span = _span_ms(bag, start_ns, end_ns)
     shown = -1
-    first_tick = None
+    first_tick: int | None = None
     for stream in streams:
         for topic, log_ns, msg in stream:
             if (
@@ -65,6 +66,7 @@ def bag_to_tape(
                 if period_ns is None:  # the plant's period, from its first reference
                     period_ns = int(round(msg.period * 1e9))
                     first_tick = 0 if start_ns is None else -(-start_ns // period_ns)
+                assert first_tick is not None
                 windows = references.setdefault(int(msg.reference_id), [])
                 if windows and windows[-1][0] <= first_tick and int(msg.start_tick) <= first_tick:
                     windows.pop()  # begun before the first tick analysed, superseded
@@ -88,9 +90,10 @@ def bag_to_tape(
             f"(a bag recorded by `ddarm launch`)"
             + ("" if start_ns is None else f", with /joint_states from {start_ns * 1e-9:g} s on")
         )
+    assert period_ns is not None and first_tick is not None and first_reference is not None  # from a reference
     ticks = sorted(t // period_ns for t in rows["/joint_states"] if t // period_ns >= first_tick)
     if not ticks:
-        raise BagError(f"{bag}: no /joint_states from {start_ns * 1e-9:g} s on")
+        raise BagError(f"{bag}: no /joint_states from {(start_ns or 0) * 1e-9:g} s on")
     n = ticks[-1] + 1 - first_tick
     tb = TapeBuilder(n)
     following = [first_reference] * 6  # per joint: the reference its servo follows
@@ -128,7 +131,7 @@ def bag_to_tape(
             if st is not None:
                 ff[j], brake[j] = st.feedforward, float(st.brake_active)
         if nxt is not None:
-            sat = np.array(nxt.saturated, dtype=float)
+            sat = np.array(nxt.saturated, dtype=np.float64)
         values.update(feedforward=ff, brake=brake, saturated=sat)
         tb.row(k - first_tick, **values)
     tape = tb.build()

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -142,10 +143,11 @@ class PlantNode(GraphNode):
             self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status, latched_qos())
         if window is not None and not self.realtime:
             self.create_subscription(Clock, RECORDER_PROGRESS, self.on_recorder_progress, progress_qos())
+        d = self.driver
         self._carry_out(
-            self.driver.on_timer(self.created_at, self._readiness)
-            if not self.realtime
-            else self.driver.on_period(self.created_at, self._readiness)
+            d.on_period(self.created_at, self._readiness)
+            if isinstance(d, RealtimeDriver)
+            else d.on_timer(self.created_at, self._readiness)
         )
         if self.realtime:
             self.create_timer(self.clock.period_s, self.realtime_tick)
@@ -266,7 +268,7 @@ class PlantNode(GraphNode):
             self._refuse("wrong_joint", f"command on {command_topic(name)} names {joint_name!r}")
             return
         now = time.monotonic()
-        if self.realtime:
+        if isinstance(self.driver, RealtimeDriver):
             if not self.driver.on_command(now, index, voltage):
                 self._refuse("not_finite", f"{name}: voltage {voltage}")
             return
@@ -295,10 +297,12 @@ class PlantNode(GraphNode):
         )
 
     def on_recorder_progress(self, msg: Clock) -> None:
-        tick, forged = self.clock.at_or_before(conv.stamp_to_ns(msg.clock)), self.driver.forged_progress
-        self._carry_out(self._stepping(self.driver.on_recorded, time.monotonic(), tick))
-        if self.driver.forged_progress > forged:  # no recorder has written a tick not yet published
-            self.status.refuse("progress", f"tick {tick} is ahead of the plant's {self.driver.barrier.tick}")
+        driver = self.driver
+        assert isinstance(driver, LockstepDriver)  # subscribed in lockstep only
+        tick, forged = self.clock.at_or_before(conv.stamp_to_ns(msg.clock)), driver.forged_progress
+        self._carry_out(self._stepping(driver.on_recorded, time.monotonic(), tick))
+        if driver.forged_progress > forged:  # no recorder has written a tick not yet published
+            self.status.refuse("progress", f"tick {tick} is ahead of the plant's {driver.barrier.tick}")
 
     def on_recorder_status(self, msg) -> None:
         if announce.says_recording(msg):
@@ -306,12 +310,13 @@ class PlantNode(GraphNode):
 
     # -- time --------------------------------------------------------------------------
     def watchdog(self) -> None:
-        now = time.monotonic()
+        now, driver = time.monotonic(), self.driver
+        assert isinstance(driver, LockstepDriver)  # its timer runs in lockstep only
         gap, self.last_watchdog = now - self.last_watchdog, now
-        if gap > STALL_S and self.driver.graph_ready:
-            self.driver.excuse(gap)
+        if gap > STALL_S and driver.graph_ready:
+            driver.excuse(gap)
             return
-        self._carry_out(self._stepping(self.driver.on_timer, now, self._readiness))
+        self._carry_out(self._stepping(driver.on_timer, now, self._readiness))
         self._say_what_holds_tick_0(now)
 
     def _say_what_holds_tick_0(self, now: float) -> None:
@@ -347,12 +352,14 @@ class PlantNode(GraphNode):
                 self.crowded.discard(topic)
 
     def realtime_tick(self) -> None:
-        now = time.monotonic()
-        self._carry_out(self._stepping(self.driver.on_period, now, self._readiness))
+        driver = self.driver
+        assert isinstance(driver, RealtimeDriver)  # its timer runs on the wall clock only
+        self._carry_out(self._stepping(driver.on_period, time.monotonic(), self._readiness))
 
     def _finish(self, tick: int) -> None:
-        realtime = (
-            {"faulted_ticks": self.driver.faulted_ticks, **self.driver.freshness.figures()} if self.realtime else {}
+        d = self.driver
+        realtime: dict[str, Any] = (
+            {"faulted_ticks": d.faulted_ticks, **d.freshness.figures()} if isinstance(d, RealtimeDriver) else {}
         )
         summary = announce.PlantSummary(
             tick=tick,

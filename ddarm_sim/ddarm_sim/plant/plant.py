@@ -177,13 +177,13 @@ class Plant:
         each, None for none), the numbers ``step`` would draw tick by tick, in its order."""
         enc = self.encoders
         sds = (self._torque_noise, enc.position_noise_sd, enc.velocity_noise_sd)
-        drawn = [i for i, sd in enumerate(sds) if sd is not None]
+        drawn = [(i, sd) for i, sd in enumerate(sds) if sd is not None]
         if not drawn or self.rng is None:
             return None, None, None
         z = self.rng.normal(0.0, 1.0, (steps, 6 * len(drawn)))
         out: list[np.ndarray | None] = [None, None, None]
-        for n, i in enumerate(drawn):
-            out[i] = z[:, 6 * n : 6 * n + 6] * sds[i]
+        for n, (i, sd) in enumerate(drawn):
+            out[i] = z[:, 6 * n : 6 * n + 6] * sd
         return out[0], out[1], out[2]
 
     def run_servo_ticks(
@@ -226,7 +226,8 @@ class Plant:
         return blocks
 
     def _step_compiled(self, u: np.ndarray, dt: float, faulted: np.ndarray | None) -> Measurement:
-        noise = self.rng.normal(0.0, 1.0, 6) * self._torque_noise if self._torque_noise is not None else None
+        rng, sd = self.rng, self._torque_noise
+        noise = rng.normal(0.0, 1.0, 6) * sd if sd is not None and rng is not None else None
         position_noise, velocity_noise = self._reading_noise()
         try:
             self._core.step(u, dt, faulted, noise, position_noise, velocity_noise)
@@ -284,12 +285,9 @@ class Plant:
         return a, minv
 
     def step(self, u: ArrayLike, dt: float | None = None, faulted: np.ndarray | None = None) -> Measurement:
-        """Hold amplifier inputs u (V) for one period and return the new measurement.
-
-        Joints marked ``faulted`` get the safe input u = 0 (back-EMF braking only).
-        This is the hot path of every run: arrays are built once per step, nothing that
-        is zero is added, and the state is handed out read-only instead of copied.
-        """
+        """Hold amplifier inputs u (V) for one period and return the new measurement; joints
+        ``faulted`` get the safe u = 0 (back-EMF braking only). The hot path of every run:
+        arrays built once per step, nothing zero added, the state handed out read-only."""
         cfg = self.config
         dt = cfg.control_period_s if dt is None else float(dt)
         u = np.array(u, dtype=float)
@@ -313,12 +311,12 @@ class Plant:
         s = self.state
         q, v = s.q, s.v
         ext = None  # external joint torques: none unless a disturbance acts
-        noise = self.rng.normal(0.0, 1.0, 6) * self._torque_noise if self._torque_noise is not None else None
+        rng, sd = self.rng, self._torque_noise
+        noise = rng.normal(0.0, 1.0, 6) * sd if sd is not None and rng is not None else None
         ku = drive.kstar * u_sat  # eq. (8)'s K* u, held over the period
         b = self._b
-        torque_sum = friction_sum = None
+        torque_sum = friction_sum = current = back_emf = None
         sat_any = in_sat
-        current = back_emf = None
         for _ in range(cfg.substeps):
             if not self.disturbance.is_zero:
                 ext = self.disturbance.joint_torques(self.dynamics, q)
@@ -368,6 +366,8 @@ class Plant:
             friction_sum = friction_tau if friction_sum is None else friction_sum + friction_tau
         if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise FloatingPointError(f"plant state diverged at tick {s.tick}: q={q}, v={v}")
+        assert torque_sum is not None and friction_sum is not None and current is not None  # substeps >= 1
+        assert back_emf is not None
         if cfg.substeps > 1:
             torque_sum, friction_sum = torque_sum / cfg.substeps, friction_sum / cfg.substeps
         last = _Last((v - s.v) / dt, torque_sum, u_sat, current, back_emf, friction_sum, sat_any, faulted)
