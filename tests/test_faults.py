@@ -410,6 +410,18 @@ def _started(argv: list[str], env: dict[str, str]):
     return proc, ready, lines, reader
 
 
+def test_a_sigint_the_interpreter_reported_as_it_started_still_ends_the_node():
+    """CPython 3.11 reports a KeyboardInterrupt raised while it looks at sys.path[0]
+    ("Failed checking if argv[0] is an import path entry") and runs the program: the node
+    ends by that SIGINT before its start-up (a CI rehearsal's feedforward ran on instead,
+    "did not end within 20 s"). The interpreter's state is made as it leaves it."""
+    from ddarm_sim.runs.processes import graph_env
+
+    code = "import sys; sys.last_value = KeyboardInterrupt(); from ddarm_control.nodes.entry import feedforward; feedforward()"
+    out = subprocess.run([sys.executable, "-c", code], env=graph_env(pick_domain_id()), capture_output=True, timeout=30)
+    assert out.returncode == -signal.SIGINT and b"feedforward ready" not in out.stderr, out.stderr[-2000:]
+
+
 @pytest.mark.slow
 def test_a_node_signalled_at_a_random_moment_of_its_start_up_ends_cleanly_200_times(tmp_path):
     """SIGINT or SIGTERM, 200 starts over six executables (two at a time) with fixed

@@ -9,8 +9,10 @@ once, by the signal's default action (exit status -2 or -15, as a process signal
 Python ran any of DDArm's code): nothing exists yet that needs a clean end (no ROS
 context, no file), and finishing the start-up only to stop would keep the signaller
 waiting for it. From the end of the imports on, a signal goes to ``run_node``'s record and
-the node ends cleanly. Only the executables import this module: a process that imports
-the nodes for their declarations keeps its handlers.
+the node ends cleanly. A SIGINT that came earlier still, while the interpreter started,
+and that the interpreter reported and went on from, ends the process as the guard is
+installed. Only the executables import this module: a process that imports the nodes for
+their declarations keeps its handlers.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import importlib
 import os
 import signal
+import sys
 from collections.abc import Callable
 
 
@@ -28,6 +31,13 @@ def _end_by_default_action(sig: int, frame: object) -> None:
 
 for _sig in (signal.SIGINT, signal.SIGTERM):
     signal.signal(_sig, _end_by_default_action)
+
+# A SIGINT during the interpreter's own start that CPython reported and went on from: 3.11
+# prints "Failed checking if argv[0] is an import path entry" and the KeyboardInterrupt
+# (PyErr_Print, which keeps it as sys.last_value), then runs the program, which would
+# never hear of the signal. It was for this process: end as it asked.
+if isinstance(getattr(sys, "last_value", None), KeyboardInterrupt):
+    _end_by_default_action(signal.SIGINT, None)
 
 
 def entry_point(target: str) -> Callable[[], int]:
