@@ -327,8 +327,9 @@ class Launcher:
         them, else (lost with a process that ended at once, or unheard: a command prefix) as
         their logs say them."""
         speakers = {source: p for p in self.procs for source in SPEAKERS.get(p.name, ())}
-        if not self.events_from_logs:
-            self.events.wait_for_end("plant" in speakers, "recorder" in speakers, CLOSING_STATUS_WAIT_S)
+        finished = "plant" in speakers and speakers["plant"].returncode == 0 and not self.interrupted
+        if not self.events_from_logs:  # a plant stopped or failed says no summary: not waited for
+            self.events.wait_for_end(finished, "recorder" in speakers, CLOSING_STATUS_WAIT_S)
         for source, proc in speakers.items():
             self.events.hear_last_words(source, proc.log())
         return self.events.summary, self.events.coverage
