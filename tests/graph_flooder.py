@@ -40,17 +40,21 @@ def main() -> int:
 
     rclpy.init()
     node = rclpy.create_node("graph_flooder", enable_rosout=False)
-    taken = [0]
+    taken: list[int] = []  # per subscription
 
-    def take(_msg) -> None:
-        taken[0] += 1
+    def counter(i: int):
+        def take(_msg) -> None:
+            taken[i] += 1
+
+        return take
 
     topics = [(JointState, JOINT_STATES), (ArmState, GROUND_TRUTH), (DriveState, DRIVE_STATE)]
     topics += [(JointCommand, command_topic(j)) for j in JOINTS]
     for _ in range(args.subscribers):
-        for msg_type, topic in topics:
-            node.create_subscription(msg_type, topic, take, tick_qos("best_effort"))
-        node.create_subscription(Clock, CLOCK, take, clock_qos())
+        for msg_type, topic in [*topics, (Clock, CLOCK)]:
+            taken.append(0)
+            qos = clock_qos() if topic == CLOCK else tick_qos("best_effort")
+            node.create_subscription(msg_type, topic, counter(len(taken) - 1), qos)
     pub = node.create_publisher(JointTrajectory, USER_TRAJECTORY, event_qos())
     bad = JointTrajectory(
         joint_names=["joint_9"],
@@ -73,7 +77,12 @@ def main() -> int:
             sent += 1
             next_at += period
         executor.spin_once(timeout_sec=max(0.0, min(next_at - time.monotonic(), 0.001)))
-    print(f"graph_flooder: took {taken[0]} messages, sent {sent} trajectories", flush=True)
+    starved = sum(1 for n in taken if n == 0)
+    print(
+        f"graph_flooder: took {sum(taken)} messages, sent {sent} trajectories; "
+        f"{starved} of {len(taken)} subscriptions took none",
+        flush=True,
+    )
     executor.remove_node(node)
     node.destroy_node()
     rclpy.try_shutdown()

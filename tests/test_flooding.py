@@ -27,7 +27,9 @@ def test_ten_extra_subscribers_and_a_trajectory_flood_cost_no_tick_and_no_bit(tm
     # still get the last ticks before the graph stops (the plant waits for it)
     assert result.coverage is not None and result.coverage.complete, result.coverage
     assert (result.coverage.first_tick, result.coverage.last_tick) == (0, 1000), result.coverage
-    taken = int(re.search(r"took (\d+) messages, sent (\d+)", flooder_log).group(1))
-    assert taken > 10 * 1000  # the extra subscribers were served (ten of ~10 topics a tick)
+    # every extra subscriber was served (how many of its best-effort messages it took is
+    # its own process's speed: 8266 of ~100 000 in a loaded CI run)
+    m = re.search(r"took (\d+) messages, sent (\d+) trajectories; (\d+) of (\d+) subscriptions took none", flooder_log)
+    assert m is not None and int(m.group(1)) > 0 and int(m.group(3)) == 0, flooder_log[-2000:]
     assert "refused trajectory" in logs  # the flood reached the trajectory node, which refused it
     assert_same_bits(result.bag, path)
