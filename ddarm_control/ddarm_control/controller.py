@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ddarm_description.params import ArmParams
+from ddarm_description.strict_yaml import parameter_doc
 
 from .gains import DEFAULT_DAMPING_FACTOR, design_gains
 from .lag_compensator import LagCompensator, position_loop_crossover
@@ -53,11 +54,6 @@ class ControllerSpec:
         return self.damping_factor if own is None else own
 
 
-def _doc(description: str, unit: str = "", low: float | None = None, high: float | None = None) -> dict:
-    """A field's words and bounds: the servo node declares its parameter from them."""
-    return {"description": description, "unit": unit, "low": low, "high": high}
-
-
 @dataclass(frozen=True)
 class JointServoChoice:
     """What one joint's servo is built from besides the data file: the servo node's
@@ -65,20 +61,22 @@ class JointServoChoice:
     from here)."""
 
     damping_factor: float = field(
-        default=DEFAULT_DAMPING_FACTOR, metadata=_doc("zeta for the position gain (5.2)", "", 0.1, 10.0)
+        default=DEFAULT_DAMPING_FACTOR, metadata=parameter_doc("zeta for the position gain (5.2)", "", 0.1, 10.0)
     )
     kp: float | None = field(
-        default=None, metadata=_doc("position gain (not set: designed from zeta)", "V/rad", 0, 1e5)
+        default=None, metadata=parameter_doc("position gain (not set: designed from zeta)", "V/rad", 0, 1e5)
     )
     kv: float | None = field(
-        default=None, metadata=_doc("velocity gain (not set: designed from Table 4)", "V s/rad", 0, 1e4)
+        default=None, metadata=parameter_doc("velocity gain (not set: designed from Table 4)", "V s/rad", 0, 1e4)
     )
-    brake: bool = field(default=True, metadata=_doc("speed-limit brake (5.3)"))
-    lag_compensator: bool = field(default=False, metadata=_doc("phase-lag compensator (7.1)"))
+    brake: bool = field(default=True, metadata=parameter_doc("speed-limit brake (5.3)"))
+    lag_compensator: bool = field(default=False, metadata=parameter_doc("phase-lag compensator (7.1)"))
     design_configuration: tuple[float, ...] = field(
-        default=(0.0,) * 6, metadata=_doc("configuration the gains are designed at", "rad")
+        default=(0.0,) * 6, metadata=parameter_doc("configuration the gains are designed at", "rad")
     )
-    model_payload_kg: float = field(default=0.0, metadata=_doc("payload in the controller's model", "kg", 0, 6))
+    model_payload_kg: float = field(
+        default=0.0, metadata=parameter_doc("payload in the controller's model", "kg", 0, 6)
+    )
 
     @classmethod
     def of(cls, spec: ControllerSpec, joint: str, q_design: np.ndarray, payload_kg: float = 0.0) -> JointServoChoice:

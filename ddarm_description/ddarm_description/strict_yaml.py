@@ -141,6 +141,12 @@ def _convert_dataclass(cls: Any, value: Any, source: str, key: str) -> Any:
         raise ConfigError(source, key, str(exc)) from exc
 
 
+def parameter_doc(description: str, unit: str = "", low: float | None = None, high: float | None = None) -> dict:
+    """A dataclass field's metadata for the node parameter it becomes: its words, unit and
+    bounds (ddarm_control's ``field_parameters`` declares the parameter from them)."""
+    return {"description": description, "unit": unit, "low": low, "high": high}
+
+
 def to_parameters(obj: Any, skip: Collection[str] = (), prefix: str = "") -> dict[str, Any]:
     """A dataclass's fields as a ROS 2 node's parameter values: a nested dataclass's
     fields under dotted names (``outer.inner``, as a parameters file's nested keys

@@ -9,12 +9,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ddarm_core import Core, check_core
+from ddarm_description.strict_yaml import parameter_doc
 from ddarm_sim.plant.integrator import SCHEMES, Scheme
-
-
-def _doc(description: str, unit: str = "", low: float | None = None, high: float | None = None) -> dict:
-    """A field's words and bounds: the plant node declares its parameter from them."""
-    return {"description": description, "unit": unit, "low": low, "high": high}
 
 
 @dataclass(frozen=True)
@@ -24,37 +20,43 @@ class PlantConfig:
     and default (ddarm_sim/graph/node_parameters.py declares them from here)."""
 
     control_period_s: float = 0.001
-    substeps: int = field(default=1, metadata=_doc("integration steps per control period", "", 1, 64))
-    scheme: Scheme = field(default="rk4", metadata=_doc("integration scheme"))
-    payload_kg: float = field(default=0.0, metadata=_doc("point mass at the tip (section 2: at most 6 kg)", "kg", 0, 6))
-    gravity: bool = field(default=True, metadata=_doc("gravity on"))
-    back_emf: bool = field(default=True, metadata=_doc("the motors' back-EMF (eq. 5) on"))
-    friction: bool = field(default=True, metadata=_doc("Coulomb and viscous friction on"))
-    end_stops: bool = field(default=True, metadata=_doc("the joints' end stops (data file end_stops) on"))
+    substeps: int = field(default=1, metadata=parameter_doc("integration steps per control period", "", 1, 64))
+    scheme: Scheme = field(default="rk4", metadata=parameter_doc("integration scheme"))
+    payload_kg: float = field(
+        default=0.0, metadata=parameter_doc("point mass at the tip (section 2: at most 6 kg)", "kg", 0, 6)
+    )
+    gravity: bool = field(default=True, metadata=parameter_doc("gravity on"))
+    back_emf: bool = field(default=True, metadata=parameter_doc("the motors' back-EMF (eq. 5) on"))
+    friction: bool = field(default=True, metadata=parameter_doc("Coulomb and viscous friction on"))
+    end_stops: bool = field(default=True, metadata=parameter_doc("the joints' end stops (data file end_stops) on"))
     velocity_quantization: bool = field(
         default=True,
-        metadata=_doc(
+        metadata=parameter_doc(
             "the velocity circuit's 1/128-of-full-scale steps and dead band (5.1); off: the true speed "
             "(clipped at full scale), for analyses that need a quantization-free loop"
         ),
     )
     inductance_h: tuple[float, ...] | None = field(
-        default=None, metadata=_doc("eq. (5)'s motor inductance L per joint (not set: neglected)", "H")
+        default=None, metadata=parameter_doc("eq. (5)'s motor inductance L per joint (not set: neglected)", "H")
     )
-    locked_joints: tuple[str, ...] = field(default=(), metadata=_doc("joints held still (3.4 single-link tests)"))
+    locked_joints: tuple[str, ...] = field(
+        default=(), metadata=parameter_doc("joints held still (3.4 single-link tests)")
+    )
     velocity_noise_sd_rad_s: tuple[float, ...] | None = field(
-        default=None, metadata=_doc("velocity measurement noise sd per joint (needs a seed; not set: none)", "rad/s")
+        default=None,
+        metadata=parameter_doc("velocity measurement noise sd per joint (needs a seed; not set: none)", "rad/s"),
     )
     position_noise_sd_rad: tuple[float, ...] | None = field(
-        default=None, metadata=_doc("position measurement noise sd per joint (needs a seed; not set: none)", "rad")
+        default=None,
+        metadata=parameter_doc("position measurement noise sd per joint (needs a seed; not set: none)", "rad"),
     )
     torque_noise_sd_nm: tuple[float, ...] | None = field(
-        default=None, metadata=_doc("torque disturbance noise sd per joint and tick (needs a seed)", "N m")
+        default=None, metadata=parameter_doc("torque disturbance noise sd per joint and tick (needs a seed)", "N m")
     )
-    seed: int | None = field(default=None, metadata=_doc("noise seed (not set: no noise)", "", 0, 2**31 - 1))
+    seed: int | None = field(default=None, metadata=parameter_doc("noise seed (not set: no noise)", "", 0, 2**31 - 1))
     core: Core | None = field(
         default=None,
-        metadata=_doc(
+        metadata=parameter_doc(
             "the core that steps the plant: compiled (ddarm_core) or python (this package's formulation); "
             "not set: the environment's DDARM_CORE, else compiled"
         ),

@@ -36,8 +36,7 @@ class Graph:
     feedforward: Feedforward
 
 
-def build_controllers(s: Scenario, params: ArmParams, plan: RunPlan | None = None) -> Graph:
-    plan = plan or run_plan(s)
+def build_controllers(s: Scenario, params: ArmParams, plan: RunPlan) -> Graph:
     servos = [servo_law(plan.servos[j].config(params, j), s.plant.core) for j in params.joint_names]
     controllers = [
         make_controller(c.class_path, params, c.joints, s.period_s, s.q_design, c.options) for c in s.controllers
