@@ -68,6 +68,29 @@ def test_urdf_transforms_chain_to_table_1_dh_frames():
             assert np.allclose(poses[f"dh_frame_{i}"], frame, atol=1e-12, rtol=0)
 
 
+def test_a_joint_s_pose_is_its_transform():
+    """/tf's closed form (translation, origin quaternion times the axis rotation) against
+    the 4x4 transform the tree chains: every joint of the arm, and joints of each kind
+    with random origins and axes (the arm's own axes are all z), at random values."""
+    from ddarm_description.kinematics.urdf_tree import UrdfJoint, rpy_matrix
+
+    rng = np.random.default_rng(2)
+    joints = list(UrdfTree.from_file().joints)
+    for kind in ("revolute", "continuous", "prismatic", "fixed"):
+        for _ in range(10):
+            origin = np.eye(4)
+            origin[:3, :3], origin[:3, 3] = rpy_matrix(*rng.uniform(-3.0, 3.0, 3)), rng.normal(size=3)
+            axis = rng.normal(size=3)
+            joints.append(UrdfJoint("j", kind, "a", "b", origin, axis / np.linalg.norm(axis)))
+    for joint in joints:
+        for q in rng.uniform(-7.0, 7.0, 20):
+            tx, ty, tz, x, y, z, w = joint.pose(q)
+            t = joint.transform(q)
+            assert w >= 0 and abs(math.hypot(x, y, z, w) - 1) < 1e-12
+            assert np.allclose([tx, ty, tz], t[:3, 3], atol=1e-12, rtol=0)
+            assert np.allclose(quaternion_matrix(x, y, z, w), t[:3, :3], atol=1e-12, rtol=0)
+
+
 def test_quaternions_round_trip_for_every_branch():
     from scipy.spatial.transform import Rotation
 

@@ -25,6 +25,7 @@ from ddarm_control.graph.cdr import (
     DriveStateCdr,
     JointCommandCdr,
     JointStateCdr,
+    TfMessageCdr,
     read_joint_command,
     read_joint_state,
 )
@@ -110,6 +111,26 @@ def test_joint_command_bytes_are_rclpys(joint, sec, nanosec, tick, numbers, brak
     msg.header.stamp = Time(sec=sec, nanosec=nanosec)
     ours = JointCommandCdr(joint).encode(sec, nanosec, tick, voltage, feedforward, error, brake, reference_id)
     assert_same_message(ours, msg)
+
+
+FRAME = st.text(st.characters(codec="utf-8", exclude_characters="\x00"), max_size=9)
+
+
+@settings(deadline=None)
+@given(frames=st.lists(st.tuples(FRAME, FRAME), max_size=7), sec=SEC, nanosec=NANOSEC, data=st.data())
+def test_tf_message_bytes_are_rclpys(frames, sec, nanosec, data):
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    poses = [data.draw(st.lists(FLOATS, min_size=7, max_size=7)) for _ in frames]
+    msg = TFMessage()
+    for (parent, child), pose in zip(frames, poses):
+        t = TransformStamped(child_frame_id=child)
+        t.header.frame_id, t.header.stamp = parent, Time(sec=sec, nanosec=nanosec)
+        v, r = t.transform.translation, t.transform.rotation
+        v.x, v.y, v.z, r.x, r.y, r.z, r.w = pose
+        msg.transforms.append(t)
+    assert_same_message(TfMessageCdr(frames).encode(sec, nanosec, poses), msg)
 
 
 # -- reading: rclpy's bytes back, and bytes that are no message -----------------------

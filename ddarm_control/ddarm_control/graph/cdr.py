@@ -32,6 +32,7 @@ class CdrError(ValueError):
 
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
+_POSE = struct.Struct("<7d")
 #: a JointCommand after its strings, from an 8-aligned offset: tick, voltage,
 #: feedforward, error, brake_active (a byte), padding to 4, reference_id
 _COMMAND_TAIL = struct.Struct("<QdddB3xI")
@@ -276,6 +277,33 @@ class ClockCdr:
     def encode(self, sec: int, nanosec: int) -> bytes:
         buf = bytearray(self.template)
         struct.pack_into("<iI", buf, self.stamp, sec, nanosec)
+        return bytes(buf)
+
+
+class TfMessageCdr:
+    """tf2_msgs/TFMessage of one TransformStamped per (parent, child) of ``frames``, all
+    with one stamp; each transform's seven numbers (translation x, y, z, rotation x, y,
+    z, w) at fixed offsets."""
+
+    def __init__(self, frames: Sequence[tuple[str, str]]) -> None:
+        t = _Template()
+        t.scalar("I", len(frames))
+        self.stamps, self.poses = [], []
+        for parent, child in frames:
+            self.stamps.append(t.scalar("i"))
+            t.scalar("I")
+            t.string(parent)
+            t.string(child)
+            self.poses.append(t.scalar("d"))
+            for _ in range(6):
+                t.scalar("d")
+        self.template = bytes(t.buf)
+
+    def encode(self, sec: int, nanosec: int, poses: Sequence[Sequence[float]]) -> bytes:
+        buf = bytearray(self.template)
+        for stamp, at, pose in zip(self.stamps, self.poses, poses, strict=True):
+            _STAMP.pack_into(buf, stamp, sec, nanosec)
+            _POSE.pack_into(buf, at, *pose)
         return bytes(buf)
 
 

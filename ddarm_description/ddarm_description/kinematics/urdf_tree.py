@@ -10,8 +10,10 @@ XML directly, so the chain is a second formulation beside Table 1's DH chain
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +41,31 @@ class UrdfJoint:
         else:
             motion[:3, :3] = axis_angle(self.axis, q)
         return self.origin @ motion
+
+    @cached_property
+    def _origin_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+        return tuple(float(v) for v in self.origin[:3, 3]), quaternion_xyzw(self.origin[:3, :3])  # type: ignore[return-value]
+
+    def pose(self, q: float = 0.0) -> tuple[float, float, float, float, float, float, float]:
+        """``transform(q)`` as /tf carries it: translation x, y, z, then the rotation's unit
+        quaternion x, y, z, w (w >= 0), in closed form: the origin's quaternion times the
+        rotation by q about the axis (a few float operations, where ``transform`` and
+        ``quaternion_xyzw`` build and read 4x4 matrices: ~25 us a joint)."""
+        (tx, ty, tz), (x, y, z, w) = self._origin_pose
+        if self.type == "prismatic":
+            tx, ty, tz = (float(v) for v in self.transform(q)[:3, 3])
+        elif self.type != "fixed":
+            s, c = math.sin(0.5 * q), math.cos(0.5 * q)
+            ax, ay, az = (s * float(v) for v in self.axis)
+            x, y, z, w = (
+                w * ax + x * c + y * az - z * ay,
+                w * ay - x * az + y * c + z * ax,
+                w * az + x * ay - y * ax + z * c,
+                w * c - x * ax - y * ay - z * az,
+            )
+            if w < 0.0:
+                x, y, z, w = -x, -y, -z, -w
+        return tx, ty, tz, x, y, z, w
 
 
 def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:

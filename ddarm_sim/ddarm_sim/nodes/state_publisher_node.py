@@ -23,12 +23,12 @@ import sys
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TransformStamped
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from ddarm_control.graph import announce
+from ddarm_control.graph.cdr import CdrError, TfMessageCdr, read_joint_state
 from ddarm_control.graph.intra_process import GraphNode
 from ddarm_control.graph.parameters import declare_parameters
 from ddarm_control.graph.run import run_node
@@ -45,19 +45,17 @@ from ddarm_control.graph.topics import (
     tick_qos,
 )
 from ddarm_control.ticks import TickClock, cdr_stamp_ns
-from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree, quaternion_xyzw
+from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree
 from ddarm_sim.graph.node_parameters import STATE_PUBLISHER_PARAMETERS as PARAMETERS
 
 
 def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:
-    t = joint.transform(q)
     msg = TransformStamped()
     msg.header.stamp = stamp
     msg.header.frame_id = joint.parent
     msg.child_frame_id = joint.child
-    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (float(v) for v in t[:3, 3])
-    r = msg.transform.rotation
-    r.x, r.y, r.z, r.w = quaternion_xyzw(t[:3, :3])
+    v, r = msg.transform.translation, msg.transform.rotation
+    v.x, v.y, v.z, r.x, r.y, r.z, r.w = joint.pose(q)
     return msg
 
 
@@ -65,7 +63,7 @@ def transform_msg(joint: UrdfJoint, q: float, stamp) -> TransformStamped:
 #: the states of the ticks it publishes /tf for (the stamp is read from the bytes:
 #: ticks.cdr_stamp_ns): a /joint_states decoded a tick cost the node most of its CPU
 #: (tests/bench/README.md). ASSUMPTION: 2 ms, a /tf at most that late for a viewer, a few
-#: states taken per wake-up at 1 kHz; in a container the states come as objects.
+#: states taken per wake-up at 1 kHz; in a container the plant's bytes come as published.
 STATE_POLL_PERIOD_S = 0.002
 
 
@@ -80,6 +78,9 @@ class StatePublisherNode(GraphNode):
         self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, latched_qos())
         self.pub_static = self.create_publisher(TFMessage, TF_STATIC, latched_qos())
         self.pub_tf = self.create_publisher(TFMessage, TF, tf_qos())
+        # /tf as CDR built from the poses (graph/cdr.py): building the TFMessage and
+        # serializing it cost ~380 us a /tf, the closed-form poses and the bytes ~15
+        self.tf_cdr = TfMessageCdr([(j.parent, j.child) for j in self.tree.moving])
         self.pub_description.publish(String(data=self.tree.text))
         self.pub_static.publish(TFMessage(transforms=[transform_msg(j, 0.0, Time()) for j in self.tree.fixed]))
         if self.intra_process is not None:  # the plant's bytes, or objects from DDS
@@ -114,28 +115,35 @@ class StatePublisherNode(GraphNode):
     def _refuse(self, text: str) -> None:
         self.status.refuse("joint_state", f"{text}; no /tf for it")
 
+    def _due(self, tick: int | None) -> bool:
+        """Whether the state of ``tick`` gets a /tf: on the period, and not a re-send the
+        recorder has had."""
+        return tick is not None and not tick % self.period_ticks and not (tick == self.last_tick and self.recording)
+
     def on_state_cdr(self, data: bytes, info=None) -> None:
         """A state as its bytes: decoded only when its tick is one to publish /tf for."""
         ns = cdr_stamp_ns(data)
         tick = None if ns is None else self.clock.exact(ns)
-        if tick is None or tick % self.period_ticks or (tick == self.last_tick and self.recording):
+        if not self._due(tick):
             return
         try:
-            msg = deserialize_message(data, JointState)
-        except Exception as exc:  # malformed bytes: refused, never applied
-            self._refuse(f"undecodable state ({type(exc).__name__})")
+            state = read_joint_state(data)
+        except CdrError as exc:  # malformed bytes: refused, never applied
+            self._refuse(f"undecodable state ({exc})")
             return
-        self.on_state(msg)
+        self._publish(tick, state.sec, state.nanosec, state.name, state.position)
 
     def on_state(self, msg: JointState) -> None:
         tick = self.clock.tick_of(msg.header.stamp)
-        if tick is None or tick % self.period_ticks or (tick == self.last_tick and self.recording):
-            return  # off-rate, or a re-send the recorder has had
-        names = list(msg.name)
-        if len(msg.position) != len(names):
-            self._refuse(f"{len(names)} names but {len(msg.position)} positions")
+        if self._due(tick):
+            self._publish(tick, msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name, msg.position)
+
+    def _publish(self, tick, sec: int, nanosec: int, names, positions) -> None:
+        names = list(names)
+        if len(positions) != len(names):
+            self._refuse(f"{len(names)} names but {len(positions)} positions")
             return
-        q = dict(zip(names, msg.position))
+        q = dict(zip(names, (float(v) for v in positions)))
         missing = [j.name for j in self.tree.moving if j.name not in q]
         if missing:
             self._refuse(f"no position for {missing}")
@@ -145,9 +153,7 @@ class StatePublisherNode(GraphNode):
             self._refuse(f"non-finite position of {bad}")
             return
         self.last_tick = tick
-        self.pub_tf.publish(
-            TFMessage(transforms=[transform_msg(j, q[j.name], msg.header.stamp) for j in self.tree.moving])
-        )
+        self.pub_tf.publish(self.tf_cdr.encode(sec, nanosec, [j.pose(q[j.name]) for j in self.tree.moving]))
 
 
 def main(args=None) -> int:
