@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -235,3 +235,67 @@ def test_controller_state_bytes_are_rclpys_message_and_a_strict_reader_takes_the
         sec,
         nanosec,
     )
+
+
+def _outcome(read, data):
+    """What a reader makes of ``data``: its fields (NaN equal to NaN), or its refusal."""
+    try:
+        got = read(data)
+    except CdrError as exc:
+        return ("refused", str(exc))
+    return tuple(np.asarray(v).tobytes() if isinstance(v, np.ndarray) else v for v in got)
+
+
+STATE_NAMES = ["joint_1", "joint_2"]
+
+
+def _own_shapes():
+    """A template's own bytes (random numbers), with bytes flipped, cut short or appended,
+    and rclpy's bytes of the same messages."""
+    command = st.builds(
+        lambda *v: JointCommandCdr("joint_4").encode(*v),
+        SEC,
+        NANOSEC,
+        st.integers(0, 2**64 - 1),
+        FLOATS,
+        FLOATS,
+        FLOATS,
+        st.booleans(),
+        st.integers(0, 2**32 - 1),
+    )
+    doubles = st.lists(st.floats(width=64), min_size=2, max_size=2).map(np.array)
+    state = st.builds(lambda *v: JointStateCdr(STATE_NAMES).encode(*v), SEC, NANOSEC, doubles, doubles, doubles)
+    valid = st.one_of(command, state)
+    flipped = valid.flatmap(
+        lambda b: st.lists(st.tuples(st.integers(0, len(b) - 1), st.integers(0, 255)), min_size=1, max_size=3).map(
+            lambda flips: bytes(dict(flips).get(i, x) for i, x in enumerate(b))
+        )
+    )
+    cut = st.tuples(valid, st.integers(0, 130)).map(lambda v: v[0][: v[1]])
+    return st.one_of(
+        valid, flipped, cut, st.tuples(valid, st.binary(max_size=9)).map(lambda v: v[0] + v[1]), _mutations()
+    )
+
+
+def _edited(data: bytes, at: int, value: bytes) -> bytes:
+    return data[:at] + value + data[at + len(value) :]
+
+
+_COMMAND = JointCommandCdr("joint_4")
+_A_COMMAND = _COMMAND.encode(1, 2, 3, 0.5, 0.25, -1.0, True, 9)
+_STATE = JointStateCdr(STATE_NAMES)
+_A_STATE = _STATE.encode(1, 2, np.ones(2), np.zeros(2), np.ones(2))
+
+
+@settings(deadline=None, max_examples=300)
+@given(data=_own_shapes())
+@example(data=_edited(_A_COMMAND, _COMMAND.brake, b"\x02"))  # a brake byte that is no bool
+@example(data=JointCommandCdr("joint_5").encode(1, 2, 3, 0.5, 0.25, -1.0, True, 9))  # another joint, same size
+@example(data=_edited(_A_COMMAND, 17, b"\x07"))  # padding as rclpy may leave it
+@example(data=JointStateCdr(["joint_1", "joint_3"]).encode(1, 2, np.ones(2), np.zeros(2), np.ones(2)))
+@example(data=_edited(_A_STATE, _STATE.velocity - 8, b"\x03"))  # three velocities said, two there
+def test_a_template_reads_its_own_shape_as_the_field_reader_does(data):
+    """``JointCommandCdr.read`` / ``JointStateCdr.read`` (fixed offsets) give what the
+    field-by-field readers give, or refuse as they do, for any bytes."""
+    assert _outcome(JointCommandCdr("joint_4").read, data) == _outcome(read_joint_command, data)
+    assert _outcome(JointStateCdr(STATE_NAMES).read, data) == _outcome(read_joint_state, data)

@@ -11,92 +11,37 @@ the message objects and converting them for DDS was a fifth of the plant's CPU
 (tests/bench/README.md). The layout is plain CDR, little endian (the encapsulation
 header 00 01 00 00, then each field aligned to its size from the end of that header), as
 Fast DDS's ROS 2 type support writes it; ddarm_control/test/test_cdr.py checks every
-encoder against rclpy's serialization and deserialization of the same message.
+encoder against rclpy's serialization and deserialization of the same message. The
+readers are graph/cdr_reader.py's; a template also reads bytes of its own shape at its
+offsets (``read``: a state in ~1 us where the field-by-field reader takes ~5).
 """
 
 from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 
-#: CDR, little endian (XCDR1), no options
-ENCAPSULATION = b"\x00\x01\x00\x00"
+from .cdr_reader import COMMAND_TAIL, ENCAPSULATION, CdrError, Command, State, read_joint_command, read_joint_state
 
+__all__ = [
+    "ArmStateCdr",
+    "CdrError",
+    "ClockCdr",
+    "Command",
+    "ControllerStateCdr",
+    "DriveStateCdr",
+    "JointCommandCdr",
+    "JointStateCdr",
+    "State",
+    "TfMessageCdr",
+    "read_joint_command",
+    "read_joint_state",
+]
 
-class CdrError(ValueError):
-    """Bytes that are not a CDR message of the expected type (said with where and why)."""
-
-
-_U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
-#: a JointCommand after its strings, from an 8-aligned offset: tick, voltage,
-#: feedforward, error, brake_active (a byte), padding to 4, reference_id
-_COMMAND_TAIL = struct.Struct("<QdddB3xI")
-
-
-class _Reader:
-    """Fields read in order from CDR bytes, with the alignment ``_Template`` writes."""
-
-    def __init__(self, data: bytes) -> None:
-        if data[:2] != ENCAPSULATION[:2] or len(data) < len(ENCAPSULATION):
-            raise CdrError(f"not little-endian CDR (encapsulation {data[:4].hex(' ') or 'missing'})")
-        self.data, self.at = data, len(ENCAPSULATION)
-
-    def align(self, size: int) -> None:
-        self.at += -(self.at - len(ENCAPSULATION)) % size
-
-    def _fits(self, size: int) -> None:
-        if self.at + size > len(self.data):
-            raise CdrError(f"ends at byte {len(self.data)}, inside a field at byte {self.at}")
-
-    def u32(self) -> int:
-        self.align(4)
-        self._fits(4)
-        (value,) = _U32.unpack_from(self.data, self.at)
-        self.at += 4
-        return value
-
-    def stamp(self) -> tuple[int, int]:
-        """A std_msgs/Header's stamp (its frame_id read and dropped)."""
-        self._fits(8)  # (the header is the first field: aligned)
-        sec, nanosec = _STAMP.unpack_from(self.data, self.at)
-        self.at += 8
-        self.string()
-        return sec, nanosec
-
-    def string(self) -> str:
-        n = self.u32()
-        end = self.at + n
-        if n == 0 or end > len(self.data) or self.data[end - 1] != 0:
-            raise CdrError(f"a string of {n} bytes at byte {self.at} does not fit or is not terminated")
-        try:
-            # up to its first NUL, as rclpy reads it (a C string)
-            text = self.data[self.at : end - 1].split(b"\x00", 1)[0].decode()
-        except UnicodeDecodeError as exc:
-            raise CdrError(f"a string at byte {self.at} is not UTF-8") from exc
-        self.at = end
-        return text
-
-    def strings(self) -> tuple[str, ...]:
-        n = self.u32()
-        if 5 * n > len(self.data) - self.at:  # each at least a length and its terminator
-            raise CdrError(f"{n} strings cannot fit in the {len(self.data) - self.at} bytes left")
-        return tuple(self.string() for _ in range(n))
-
-    def doubles(self) -> np.ndarray:
-        n = self.u32()
-        if n:
-            self.align(8)
-        end = self.at + 8 * n
-        if end > len(self.data):
-            raise CdrError(f"{n} doubles at byte {self.at} go past the end (byte {len(self.data)})")
-        values = np.frombuffer(self.data, dtype="<f8", count=n, offset=self.at)
-        self.at = end
-        return values
 
 
 class _Template:
@@ -162,7 +107,31 @@ class JointStateCdr:
         t.strings(names)
         n = len(names)
         self.position, self.velocity, self.effort = (t.array("d", n) for _ in range(3))
-        self.n, self.template = n, bytes(t.buf)
+        self.n, self.template, self.names = n, bytes(t.buf), tuple(names)
+        # what lies between the numbers: the names, the arrays' counts and padding
+        ends = (self.stamp + 8, self.position + 8 * n, self.velocity + 8 * n)
+        self._rows = tuple((at - self.position) // 8 for at in (self.position, self.velocity, self.effort))
+        self._fixed = tuple(
+            (a, b, self.template[a:b]) for a, b in zip(ends, (self.position, self.velocity, self.effort))
+        )
+
+    def read(self, data: bytes) -> State:
+        """``read_joint_state`` of bytes of this shape (these names, as the template
+        writes them, padding zeros included) read at the template's offsets; any other
+        bytes (other names, rclpy's serialization with its padding) by ``read_joint_state``."""
+        if (
+            self.n
+            and len(data) == len(self.template)
+            and data[:4] == ENCAPSULATION
+            and all(data[a:b] == f for a, b, f in self._fixed)
+        ):
+            sec, nanosec = _STAMP.unpack_from(data, self.stamp)
+            # one view from the first number to the last, the arrays its rows (the counts
+            # and padding between them are whole doubles: each array is 8-aligned)
+            a, (p, v, e) = self.position, self._rows
+            numbers = np.frombuffer(data, dtype="<f8", count=e + self.n, offset=a)
+            return State(sec, nanosec, self.names, numbers[p : p + self.n], numbers[v : v + self.n], numbers[e:])
+        return read_joint_state(data)
 
     def encode(self, sec: int, nanosec: int, position, velocity, effort) -> bytes:
         buf = bytearray(self.template)
@@ -321,7 +290,25 @@ class JointCommandCdr:
         t.scalar("d")
         self.brake = t.scalar("?")
         self.reference_id = t.scalar("I")
-        self.template = bytes(t.buf)
+        self.template, self.joint_name = bytes(t.buf), joint_name
+        self._fixed = self.template[self.stamp + 8 : self.tick]  # frame_id, joint name, padding
+
+    def read(self, data: bytes) -> Command:
+        """``read_joint_command`` of bytes of this shape (this joint's, as the template
+        writes them) read at the template's offsets; any other bytes (another joint's,
+        rclpy's serialization with its padding) by ``read_joint_command``."""
+        if (
+            len(data) == len(self.template)
+            and data[:4] == ENCAPSULATION
+            and data[self.stamp + 8 : self.tick] == self._fixed
+        ):
+            sec, nanosec = _STAMP.unpack_from(data, self.stamp)
+            tick, voltage, feedforward, error, brake, reference_id = COMMAND_TAIL.unpack_from(data, self.tick)
+            if brake <= 1:
+                return Command(
+                    sec, nanosec, self.joint_name, tick, voltage, feedforward, error, bool(brake), reference_id
+                )
+        return read_joint_command(data)
 
     def encode(
         self,
@@ -340,48 +327,3 @@ class JointCommandCdr:
         struct.pack_into("<?", buf, self.brake, brake_active)
         struct.pack_into("<I", buf, self.reference_id, reference_id)
         return bytes(buf)
-
-
-class Command(NamedTuple):
-    """The fields of a ddarm_msgs/JointCommand the plant uses, and the rest."""
-
-    sec: int
-    nanosec: int
-    joint_name: str
-    tick: int
-    voltage: float
-    feedforward: float
-    error: float
-    brake_active: bool
-    reference_id: int
-
-
-def read_joint_command(data: bytes) -> Command:
-    """A ddarm_msgs/JointCommand's fields from its CDR bytes; CdrError if they are not one."""
-    r = _Reader(data)
-    sec, nanosec = r.stamp()
-    joint = r.string()
-    r.align(8)
-    r._fits(_COMMAND_TAIL.size)
-    tick, voltage, feedforward, error, brake, reference_id = _COMMAND_TAIL.unpack_from(data, r.at)
-    if brake > 1:
-        raise CdrError(f"brake_active is byte {brake}, not a bool")
-    return Command(sec, nanosec, joint, tick, voltage, feedforward, error, bool(brake), reference_id)
-
-
-class State(NamedTuple):
-    """A sensor_msgs/JointState's fields (the arrays read-only views of the bytes)."""
-
-    sec: int
-    nanosec: int
-    name: tuple[str, ...]
-    position: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
-
-
-def read_joint_state(data: bytes) -> State:
-    """A sensor_msgs/JointState's fields from its CDR bytes; CdrError if they are not one."""
-    r = _Reader(data)
-    sec, nanosec = r.stamp()
-    return State(sec, nanosec, r.strings(), r.doubles(), r.doubles(), r.doubles())

@@ -37,7 +37,7 @@ from ddarm_msgs.msg import ServoState as ServoStateMsg
 
 from ..controller import JointServoChoice
 from ..graph import conversions as conv
-from ..graph.cdr import CdrError, JointCommandCdr, State, read_joint_state
+from ..graph.cdr import CdrError, JointCommandCdr, JointStateCdr, State
 from ..graph.intra_process import GraphNode
 from ..graph.parameters import config_from, declare_parameters
 from ..graph.run import release_memory, run_node
@@ -236,13 +236,14 @@ def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
     (in a container, a state from DDS: a plant outside the process)."""
 
     deliver = fan_out(nodes, "on_state")
+    reader = JointStateCdr(JOINTS)  # the plant's names: read at fixed offsets
 
     def take(data) -> None:
         if not isinstance(data, bytes):
             deliver(conv.state_of(data))
             return
         try:
-            state = read_joint_state(data)
+            state = reader.read(data)
         except CdrError as exc:
             for node in nodes:
                 node.status.refuse("joint_state", f"{len(data)} bytes that are no JointState: {exc}")

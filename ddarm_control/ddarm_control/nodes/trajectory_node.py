@@ -66,11 +66,23 @@ class Source:
     reference_id: int
     sample: Callable[[int, int], Sampled]
     schedule: WindowSchedule
+    sent: Sampled | None = None  # the last window published (``window``)
+
+    def window(self, start_tick: int, num_samples: int) -> Sampled:
+        """A window to publish (kept: ``at`` reads the ticks it covers from it)."""
+        self.sent = self.sample(start_tick, num_samples)
+        return self.sent
 
     def at(self, tick: int) -> Sampled:
         """The reference at ``tick`` alone (before its first tick its first sample, after
-        its last tick its last, where the arm holds)."""
-        return self.sample(min(max(tick, self.schedule.first), self.schedule.end), 1)
+        its last tick its last, where the arm holds): the published window's row when it
+        covers the tick (what the servos track; sampling one tick anew cost ~0.2 ms, the
+        controller state's every 20 ticks), else sampled."""
+        tick = min(max(tick, self.schedule.first), self.schedule.end)
+        sent = self.sent
+        if sent is not None and 0 <= tick - sent.start_tick < sent.num_samples:
+            return sent.window(tick, 1)
+        return self.sample(tick, 1)
 
 
 class Accepted(NamedTuple):
@@ -165,7 +177,7 @@ class TrajectoryNode(GraphNode):
     def send_due(self) -> None:
         src = self.current
         for a, n in src.schedule.due(self.tick):
-            self.pub.publish(conv.sampled_to_msg(src.sample(a, n), self.names, src.reference_id))
+            self.pub.publish(conv.sampled_to_msg(src.window(a, n), self.names, src.reference_id))
             release_memory()
 
     def on_clock_bytes(self, data: bytes, info: dict | None = None) -> None:

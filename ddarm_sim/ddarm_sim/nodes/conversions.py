@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 
-from ddarm_control.graph.cdr import ArmStateCdr, CdrError, ClockCdr, DriveStateCdr, JointStateCdr, read_joint_command
+from ddarm_control.graph.cdr import ArmStateCdr, CdrError, ClockCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
 from ddarm_control.ticks import stamp_ns
 from ddarm_msgs.msg import Disturbance as DisturbanceMsg
 from ddarm_sim.plant.config import Measurement
@@ -58,19 +58,21 @@ class TickMessages:
         return divmod(m.tick * self.period_ns, 1_000_000_000)
 
 
-def command_callback(index: int, topic: str, on_command, refuse):
+def command_callback(index: int, joint_name: str, topic: str, on_command, refuse):
     """The callback of joint ``index``'s command subscription (on ``topic``), which calls
     ``on_command(index, joint_name, stamp_ns, tick, voltage)`` for a command given as its
-    CDR bytes (read here: no JointCommand object is built; bytes that are no JointCommand
-    are refused, ``refuse("malformed", why)``) or as the object (a controller node's in a
-    container, an external controller's from DDS there)."""
+    CDR bytes (read here: no JointCommand object is built; a command of the joint's own
+    shape, as DDArm's servos write it, at fixed offsets: ``JointCommandCdr.read``; bytes
+    that are no JointCommand are refused, ``refuse("malformed", why)``) or as the object
+    (a controller node's in a container, an external controller's from DDS there)."""
+    reader = JointCommandCdr(joint_name)
 
     def take(data) -> None:
         if not isinstance(data, bytes):
             on_command(index, data.joint_name, stamp_ns(data.header.stamp), data.tick, data.voltage)
             return
         try:
-            c = read_joint_command(data)
+            c = reader.read(data)
         except CdrError as exc:
             refuse("malformed", f"{topic}: {len(data)} bytes that are no JointCommand: {exc}")
             return

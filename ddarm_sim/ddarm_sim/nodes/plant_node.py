@@ -128,7 +128,7 @@ class PlantNode(GraphNode):
         self.pub_clock = self.create_publisher(Clock, CLOCK, clock_qos())
         self.messages = conv.TickMessages(self.names, self.clock.period_ns)  # CDR bytes (graph/cdr.py)
         for i, name in enumerate(self.names):
-            take = conv.command_callback(i, command_topic(name), self.on_command, self._refuse)
+            take = conv.command_callback(i, name, command_topic(name), self.on_command, self._refuse)
             self.create_tick_subscription(JointCommand, command_topic(name), take, qos)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
         self.last_js: bytes | None = None  # the latest state, re-sent when commands are late
