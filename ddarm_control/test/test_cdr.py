@@ -243,7 +243,7 @@ def _outcome(read, data):
         got = read(data)
     except CdrError as exc:
         return ("refused", str(exc))
-    return tuple(np.asarray(v).tobytes() if isinstance(v, np.ndarray) else v for v in got)
+    return tuple(np.asarray(v).tobytes() if isinstance(v, np.ndarray | float) else v for v in got)
 
 
 STATE_NAMES = ["joint_1", "joint_2"]
@@ -292,6 +292,7 @@ _A_STATE = _STATE.encode(1, 2, np.ones(2), np.zeros(2), np.ones(2))
 @example(data=_edited(_A_COMMAND, _COMMAND.brake, b"\x02"))  # a brake byte that is no bool
 @example(data=JointCommandCdr("joint_5").encode(1, 2, 3, 0.5, 0.25, -1.0, True, 9))  # another joint, same size
 @example(data=_edited(_A_COMMAND, 17, b"\x07"))  # padding as rclpy may leave it
+@example(data=_edited(_A_COMMAND, _COMMAND.numbers, np.array(np.nan).tobytes()))  # a NaN voltage
 @example(data=JointStateCdr(["joint_1", "joint_3"]).encode(1, 2, np.ones(2), np.zeros(2), np.ones(2)))
 @example(data=_edited(_A_STATE, _STATE.velocity - 8, b"\x03"))  # three velocities said, two there
 def test_a_template_reads_its_own_shape_as_the_field_reader_does(data):
