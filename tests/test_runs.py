@@ -21,7 +21,7 @@ from ddarm_sim.recording.writer import BagWriter
 from ddarm_sim.runs.launch import Launcher
 from ddarm_sim.runs.scenario import find_scenario, load_scenario
 from ddarm_sim.runs.simulate import simulate
-from ddarm_sim.testing import SAME_BITS, pick_domain_id, processes_with
+from ddarm_sim.testing import SAME_BITS, as_killed, pick_domain_id, processes_with
 
 pytestmark = pytest.mark.ros
 SHORT = "step_joint_6"
@@ -504,13 +504,13 @@ def truncated_copy(bag, target):
     half = sum(source.counts.values()) // 2
     ends = []
     for i, (_, ch, m) in enumerate(source.messages()):
-        writer.write(ch.topic, m.data, m.log_time, m.publish_time)
+        writer.write(ch.topic, m.data, m.log_time)
         if i % 200 == 199:
             writer.flush()
-            ends.append((writer._stream.tell(), i + 1))
+            ends.append((writer.file.stat().st_size, i + 1))
         if i + 1 == half:
             break
-    writer._stream.close()
+    as_killed(writer)
     path = target / f"{target.name}_0.mcap"
     data = path.read_bytes()
     # the last flush wrote a chunk record, then its message indexes: cut in the middle of

@@ -81,6 +81,16 @@ def assert_same_bits(bag: Path, scenario: str | Path, fields: tuple[str, ...] = 
         np.testing.assert_array_equal(getattr(recorded, name), getattr(expected, name), err_msg=name)
 
 
+def as_killed(bag) -> None:
+    """Leave a ``BagWriter``'s bag as a SIGKILL would now: its files as they are on disk
+    (up to its last ``flush``), without their summaries or the bag's metadata.yaml."""
+    on_disk = {f.name: (bag.path / f.name).read_bytes() for f in bag.files}
+    bag.close()
+    for name, data in on_disk.items():
+        (bag.path / name).write_bytes(data)
+    (bag.path / "metadata.yaml").unlink()
+
+
 def run_cli(
     *args: str, cwd: Path | None = None, env: dict[str, str] | None = None, timeout: float = 600.0
 ) -> subprocess.CompletedProcess[str]:

@@ -182,7 +182,7 @@ def a_bag(directory: Path) -> tuple[Path, list[int]]:
     with BagWriter(directory / "bag") as bag:
         bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", qos_profiles_yaml([qos_dict("best_effort", "volatile")]), "")
         for k in range(300):
-            bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000, k * 1_000_000)
+            bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000)
             if k % 50 == 49:
                 bag.flush()
     return directory / "bag", [k * 1_000_000 for k in range(300)]

@@ -18,6 +18,7 @@ from ddarm_sim.recording.recover import recover
 from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.tick_coverage import TickCoverage, stamp_ns
 from ddarm_sim.recording.writer import BagWriter
+from ddarm_sim.testing import as_killed
 
 QOS = qos_profiles_yaml([qos_dict("best_effort", "volatile")])
 
@@ -31,7 +32,7 @@ def test_a_written_bag_reads_back_exactly_and_rosbags_agrees(tmp_path):
     with BagWriter(tmp_path / "bag") as bag:
         bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", QOS, "")
         for k in range(100):
-            bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000, k * 1_000_000)
+            bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000)
     summary = info(tmp_path / "bag")
     assert summary.topics == {"/clock": ("rosgraph_msgs/msg/Clock", 100)} and summary.duration_s == pytest.approx(0.099)
     got = [(log, m.clock.sec * 10**9 + m.clock.nanosec) for _, log, m in read_messages(tmp_path / "bag")]
@@ -44,9 +45,9 @@ def test_a_killed_writer_is_recovered_up_to_its_last_flush(tmp_path):
     bag = BagWriter(tmp_path / "bag")
     bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", QOS, "")
     for k in range(50):
-        bag.write("/clock", clock_cdr(k), k, k)
+        bag.write("/clock", clock_cdr(k), k)
     bag.flush()
-    bag._stream.close()  # killed: no summary, no metadata.yaml
+    as_killed(bag)  # no summary, no metadata.yaml
     with pytest.warns(BagTruncatedWarning, match="read 50 messages, logged up to 0.000 s"):
         assert info(tmp_path / "bag").topics["/clock"][1] == 50
     assert recover(tmp_path / "bag").topics["/clock"][1] == 50
@@ -60,11 +61,11 @@ def test_a_truncated_bag_is_read_up_to_its_damaged_tail_with_a_warning(tmp_path)
     bag.add_topic("/clock", "rosgraph_msgs/msg/Clock", QOS, "")
     ends = []
     for k in range(40):
-        bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000, k * 1_000_000)
+        bag.write("/clock", clock_cdr(k * 1_000_000), k * 1_000_000)
         if k % 10 == 9:
             bag.flush()
-            ends.append(bag._stream.tell())
-    bag._stream.close()
+            ends.append(bag.file.stat().st_size)
+    as_killed(bag)
     path = tmp_path / "bag" / "bag_0.mcap"
     cut = (ends[2] + ends[3]) // 2  # into the fourth chunk
     path.write_bytes(path.read_bytes()[:cut])
@@ -157,9 +158,9 @@ def write_clock_bag(path, seconds: float, split_s: float = 0.0, *, close: bool =
         t = k * 10_000_000
         if k == 50:  # a topic that appears late
             bag.add_topic("/late", "rosgraph_msgs/msg/Clock", QOS, "")
-        bag.write("/clock", clock_cdr(t), t, t)
+        bag.write("/clock", clock_cdr(t), t)
         if k >= 50:
-            bag.write("/late", clock_cdr(t + 1), t, t)
+            bag.write("/late", clock_cdr(t + 1), t)
     if close:
         bag.close()
     return bag
@@ -194,21 +195,23 @@ def test_a_split_bag_reads_back_as_the_same_bag_in_one_file_and_rosbags_agrees(t
 def test_a_split_bag_frees_each_file_s_writer_and_its_chunk_indexes(tmp_path):
     """What bounds a long recording's memory: a closed file's writer is gone."""
     import gc
-    import weakref
+    import sys
 
     bag = write_clock_bag(tmp_path / "bag", 1.0, split_s=0.5, close=False)
-    first = weakref.ref(bag.writer)
+    first = bag.writer
     for k in range(100, 160):  # into the third file
-        bag.write("/clock", clock_cdr(k * 10_000_000), k * 10_000_000, k * 10_000_000)
+        bag.write("/clock", clock_cdr(k * 10_000_000), k * 10_000_000)
     gc.collect()
-    assert len(bag.files) == 4 and first() is None
+    assert len(bag.files) == 4 and sys.getrefcount(first) == 2  # this test's name and the call's argument
+    with pytest.raises(Exception, match="closed"):
+        first.flush()
     bag.close()
 
 
 def test_a_split_bag_killed_in_its_last_file_is_read_with_a_warning_and_recovered(tmp_path):
     bag = write_clock_bag(tmp_path / "bag", 5.0, split_s=2.0, close=False)
     bag.flush()
-    bag._stream.close()  # killed in its third file: no summary, no metadata.yaml
+    as_killed(bag)  # in its third file: no summary, no metadata.yaml
     with pytest.warns(BagTruncatedWarning, match="bag_2.mcap: truncated"):
         f = BagFile(tmp_path / "bag")
     assert f.topics() == {"/clock": ("rosgraph_msgs/msg/Clock", 500), "/late": ("rosgraph_msgs/msg/Clock", 450)}

@@ -59,7 +59,7 @@ def split_memory(split_s: float, files: int, chunks_per_file: int = 2000) -> lis
                 bag.add_topic(t, "std_msgs/msg/String", "", "")
             for k in range(files * chunks_per_file):
                 for t in topics:
-                    bag.write(t, bytes(200), k * period_ns, k * period_ns)
+                    bag.write(t, bytes(200), k * period_ns)
                 bag.flush()
                 if (k + 1) % chunks_per_file == 0:
                     held.append((tracemalloc.get_traced_memory()[0] - before) / 1e6)

@@ -279,7 +279,7 @@ class RecorderNode(GraphNode):
             if name == CLOCK and stamp is not None:
                 self.sim_ns = stamp
             log_ns = stamp if stamp is not None and name in self.per_tick else self.sim_ns
-        self.bag.write(name, data, log_ns, info.get("source_timestamp", received))
+        self.bag.write(name, data, log_ns)
         if name == JOINT_STATES and stamp is not None:  # the plant's flow control: its own states only
             self.written_ns = max(self.written_ns, stamp)
         if self.coverage is not None and name in self.covered and stamp is not None:

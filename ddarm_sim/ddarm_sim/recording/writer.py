@@ -1,14 +1,23 @@
 """Writing a rosbag2-compatible MCAP bag (``BagWriter``, ROS-free), split into files as
 rosbag2 splits, with its metadata.yaml (the layout: recording/bag.py).
+
+The MCAP files are written by foxglove-sdk's writer (Rust, mcap-rust): ~1 us a message
+against ~3.5 us for the pure-Python ``mcap`` writer, which was the largest share of the
+container's time (tests/bench/README.md). What differs from rosbag2's own files: a
+message's ``publish_time`` is its ``log_time`` (the writer takes one time; rosbag2 puts
+the publisher's send time there, which no reader of DDArm's uses), its ``sequence``
+counts the channel's messages from 1, and the Header names foxglove-sdk as its library.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import yaml
-from mcap.writer import CompressionType, Writer
+from foxglove import Channel, Context, Schema, open_mcap
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from ddarm_sim.recording.schemas import message_definition
 
@@ -19,7 +28,7 @@ class TopicInfo:
     type: str
     qos_yaml: str
     type_hash: str
-    channel_id: int = -1
+    channel: Any = None  # its foxglove Channel, while the bag is written
     count: int = 0
 
 
@@ -67,6 +76,7 @@ class BagWriter:
         self.path.mkdir(parents=True)
         self.files: list[FileStats] = []
         self.closed = False
+        self._context = Context()  # the bag's channels, and its writer (no other sink)
         self._open_file()
 
     @property
@@ -75,21 +85,15 @@ class BagWriter:
         return self.path / self.files[-1].name
 
     def _open_file(self) -> None:
-        """Start the next file: its own writer, every topic known so far registered again
-        (in the same order, so a topic keeps its channel id from file to file)."""
+        """Start the next file: its own writer on the bag's context, which announces every
+        channel known so far to it (a topic keeps its channel id from file to file)."""
         self.files.append(FileStats(file_name(self.path.name, len(self.files))))
-        self._stream = open(self.file, "wb")
-        self.writer = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=1 << 20)
-        self.writer.start(profile="ros2", library="ddarm-recorder")
-        self._schemas: dict[str, int] = {}
-        for info in self.topics.values():
-            self._register(info)
-        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
+        self.writer = open_mcap(self.file, context=self._context, writer_options=_options())
+        self.writer.write_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
 
     def _finish_file(self) -> None:
-        self.writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
-        self.writer.finish()
-        self._stream.close()
+        self.writer.write_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata())})
+        self.writer.close()
 
     def __enter__(self) -> BagWriter:
         return self
@@ -98,15 +102,12 @@ class BagWriter:
         self.close()
 
     def _register(self, info: TopicInfo) -> None:
-        if info.type not in self._schemas:
-            self._schemas[info.type] = self.writer.register_schema(
-                info.type, "ros2msg", message_definition(info.type).encode()
-            )
-        info.channel_id = self.writer.register_channel(
+        info.channel = Channel(
             info.name,
-            "cdr",
-            self._schemas[info.type],
-            {"offered_qos_profiles": info.qos_yaml, "topic_type_hash": info.type_hash},
+            message_encoding="cdr",
+            schema=Schema(name=info.type, encoding="ros2msg", data=message_definition(info.type).encode()),
+            metadata={"offered_qos_profiles": info.qos_yaml, "topic_type_hash": info.type_hash},
+            context=self._context,
         )
 
     def add_topic(self, name: str, type_name: str, qos_yaml: str, type_hash: str) -> TopicInfo:
@@ -117,7 +118,7 @@ class BagWriter:
         self.topics[name] = info
         return info
 
-    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
         info = self.topics[topic]
         if (
             self.split_ns is not None
@@ -127,15 +128,15 @@ class BagWriter:
         ):
             self._finish_file()
             self._open_file()
-        self.writer.add_message(info.channel_id, log_time_ns, bytes(data), publish_time_ns, 0)
+        info.channel.log(bytes(data), log_time=log_time_ns)
         info.count += 1
         self.files[-1].add(log_time_ns)
         self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
         self.end_ns = max(self.end_ns, log_time_ns)
 
     def flush(self) -> None:
+        """The chunk being written finished and everything so far on disk."""
         self.writer.flush()
-        self._stream.flush()
 
     def _metadata(self) -> dict:
         return bag_metadata(self.topics.values(), self.start_ns or 0, self.end_ns, self.files)
@@ -145,6 +146,8 @@ class BagWriter:
             return
         self.closed = True
         self._finish_file()
+        for info in self.topics.values():
+            info.channel.close()
         write_metadata_yaml(self.path, self._metadata())
 
 
@@ -191,3 +194,10 @@ def bag_metadata(topics, start_ns: int, end_ns: int, files: list[FileStats]) -> 
 def write_metadata_yaml(path: Path, meta: dict) -> None:
     with open(Path(path) / "metadata.yaml", "w") as f:
         yaml.safe_dump({"rosbag2_bagfile_information": meta}, f, sort_keys=False)
+
+
+def _options() -> MCAPWriteOptions:
+    """zstd chunks of 1 MiB (uncompressed), as rosbag2's MCAP storage writes by default;
+    compressed on the calling thread (a worker per core would take the core the rest of
+    a container's graph runs on)."""
+    return MCAPWriteOptions(profile="ros2", compression=MCAPCompression.Zstd, chunk_size=1 << 20, compression_threads=0)
