@@ -267,23 +267,29 @@ class RecorderNode(GraphNode):
     def _record(self, name: str, data: bytes, info: dict) -> None:
         if name not in self.bag.topics:
             self._register(name)
-        received = info.get("received_timestamp", time.time_ns())
+        sim_ns = self.sim_ns
         stamp = None
-        if self.sim_ns is None:
-            log_ns = received
+        if sim_ns is None:  # wall time: the time it came
+            log_ns = info.get("received_timestamp")
+            if log_ns is None:
+                log_ns = time.time_ns()
             if self.coverage is not None and name in self.covered:
                 stamp = stamp_ns(data)
-        else:
-            if name in self.per_tick and self.stamped[name] or name == CLOCK:
-                stamp = self._trusted_stamp(name, data, self.sim_ns)
-            if name == CLOCK and stamp is not None:
-                self.sim_ns = stamp
-            log_ns = stamp if stamp is not None and name in self.per_tick else self.sim_ns
+        else:  # simulated time: a per-tick message's own stamp (and /clock's), else the last /clock's
+            if (name in self.per_tick and self.stamped[name]) or name == CLOCK:
+                stamp = self._trusted_stamp(name, data, sim_ns)
+            if stamp is None:
+                log_ns = sim_ns
+            else:
+                log_ns = stamp
+                if name == CLOCK:
+                    self.sim_ns = stamp
         self.bag.write(name, data, log_ns)
-        if name == JOINT_STATES and stamp is not None:  # the plant's flow control: its own states only
-            self.written_ns = max(self.written_ns, stamp)
-        if self.coverage is not None and name in self.covered and stamp is not None:
-            self.coverage.add(name, stamp)
+        if stamp is not None:
+            if name == JOINT_STATES and stamp > self.written_ns:  # the plant's flow control: its own states only
+                self.written_ns = stamp
+            if self.coverage is not None and name in self.covered:
+                self.coverage.add(name, stamp)
         if self.waiting_for and name in self.waiting_for:
             self.waiting_for.discard(name)
             if not self.waiting_for:

@@ -43,8 +43,10 @@ class FileStats:
 
     def add(self, log_time_ns: int) -> None:
         self.count += 1
-        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
-        self.end_ns = max(self.end_ns, log_time_ns)
+        if self.start_ns is None or log_time_ns < self.start_ns:
+            self.start_ns = log_time_ns
+        if log_time_ns > self.end_ns:
+            self.end_ns = log_time_ns
 
 
 def file_name(bag_name: str, index: int) -> str:
@@ -131,8 +133,10 @@ class BagWriter:
         info.channel.log(bytes(data), log_time=log_time_ns)
         info.count += 1
         self.files[-1].add(log_time_ns)
-        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
-        self.end_ns = max(self.end_ns, log_time_ns)
+        if self.start_ns is None or log_time_ns < self.start_ns:
+            self.start_ns = log_time_ns
+        if log_time_ns > self.end_ns:
+            self.end_ns = log_time_ns
 
     def flush(self) -> None:
         """The chunk being written finished and everything so far on disk."""
