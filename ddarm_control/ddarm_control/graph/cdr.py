@@ -290,6 +290,7 @@ class JointCommandCdr:
         t.scalar("d")
         self.brake = t.scalar("?")
         self.reference_id = t.scalar("I")
+        assert (self.brake, self.reference_id) == (self.tick + 32, self.tick + 36), "COMMAND_TAIL's layout"
         self.template, self.joint_name = bytes(t.buf), joint_name
         self._fixed = self.template[self.stamp + 8 : self.tick]  # frame_id, joint name, padding
 
@@ -322,8 +323,7 @@ class JointCommandCdr:
         reference_id: int,
     ) -> bytes:
         buf = bytearray(self.template)
-        struct.pack_into("<iI", buf, self.stamp, sec, nanosec)
-        struct.pack_into("<Qddd", buf, self.tick, tick, voltage, feedforward, error)
-        struct.pack_into("<?", buf, self.brake, brake_active)
-        struct.pack_into("<I", buf, self.reference_id, reference_id)
+        _STAMP.pack_into(buf, self.stamp, sec, nanosec)
+        # tick to reference_id are consecutive, as the reader's COMMAND_TAIL reads them
+        COMMAND_TAIL.pack_into(buf, self.tick, tick, voltage, feedforward, error, bool(brake_active), reference_id)
         return bytes(buf)

@@ -219,10 +219,12 @@ class ServoNode(GraphNode):
 def fan_out(nodes: list[ServoNode], handler: str):
     """A callback that hands its message to each node's ``handler`` in order."""
 
+    handlers = [(node, getattr(node, handler)) for node in nodes]
+
     def deliver(msg) -> None:
-        for node in nodes:
+        for node, handle in handlers:
             try:
-                getattr(node, handler)(msg)
+                handle(msg)
             except Exception as exc:  # one node's failure must not starve the others
                 node.get_logger().error(f"{handler} failed, node keeps running: {exc!r}")
 
