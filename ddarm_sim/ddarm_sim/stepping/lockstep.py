@@ -92,7 +92,9 @@ class LockstepBarrier:
         """(u, faulted) to apply for this tick; the barrier stays on it until ``commit``."""
         if not self.ready():
             raise RuntimeError(f"tick {self.tick}: joints {np.flatnonzero(self.missing)} missing")
-        return np.where(self.faulted, 0.0, self.voltages), self.faulted.copy()
+        u, faulted = self.voltages.copy(), self.faulted.copy()
+        u[faulted] = 0.0
+        return u, faulted
 
     def commit(self) -> None:
         """The tick has been stepped: wait for the next one's commands."""
