@@ -206,3 +206,62 @@ def test_a_polled_subscription_takes_what_dds_holds_at_each_poll_and_no_more(ros
     finally:
         install(None)
         rclpy.try_shutdown(context=context)
+
+
+def test_a_tick_subscription_taken_when_asked_waits_for_its_node_in_order_with_dds_s_time(ros_domain):
+    """``create_tick_subscription(..., when_asked=True)`` (the realtime plant's commands):
+    what DDS brings waits until the node's ``take_pending``, then comes raw, in order, with
+    the time DDS received it; in a container, a publisher in the process still hands its
+    messages over as it publishes them, and only a topic from outside waits."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    from ddarm_control.graph.intra_process import GraphNode, IntraProcess, PolledSubscription, install
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain.domain_id)
+    try:
+        node = GraphNode("asking", context=context)
+        got = []
+        node.create_tick_subscription(String, "/asked", lambda d, info=None: got.append((d, info)), 10, when_asked=True)
+        talker = rclpy.create_node("talker", context=context)
+        pub = talker.create_publisher(String, "/asked", QoSProfile(depth=10))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + 60
+        while not pub.get_subscription_count():
+            assert time.monotonic() < deadline, "no match"
+            time.sleep(0.05)
+        sent_at = time.time_ns()
+        for k in range(3):
+            pub.publish(String(data=f"m{k}"))
+        executor.spin_once(timeout_sec=0.3)
+        assert got == []  # no wake-up, nothing taken
+        while len(got) < 3:  # DDS delivers asynchronously
+            assert time.monotonic() < deadline, got
+            node.take_pending()
+            time.sleep(0.02)
+        assert [deserialize_message(d, String).data for d, _ in got] == ["m0", "m1", "m2"]
+        assert all(sent_at <= info["received_timestamp"] <= time.time_ns() for _, info in got)
+        node.destroy_node()
+
+        bus = IntraProcess()
+        install(bus)
+        inside, outside = [], []
+        publisher = GraphNode("publisher", context=context)
+        local_pub = publisher.create_publisher(String, "/local", 10)
+        reader = GraphNode("reader", context=context)
+        reader.create_tick_subscription(String, "/local", inside.append, 10, when_asked=True)
+        reader.create_tick_subscription(String, "/from_outside", outside.append, 10, when_asked=True)
+        bus.connect()
+        local_pub.publish(String(data="now"))
+        bus.drain(1.0)
+        assert [m.data for m in inside] == ["now"]  # handed over as published, not waiting
+        assert len(reader._pending) == 1 and isinstance(reader._pending[0], PolledSubscription)
+        assert reader._pending[0].subscription.topic_name == "/from_outside" and not bus.polled
+    finally:
+        install(None)
+        rclpy.try_shutdown(context=context)

@@ -148,6 +148,24 @@ def test_same_commands_give_bit_identical_states_equal_to_in_process(ros_domain,
     np.testing.assert_array_equal(first, np.array(expected))
 
 
+def test_a_realtime_plant_takes_the_commands_dds_holds_at_its_period(ros_domain):
+    """Realtime, the commands of a controller in another process are taken at the plant's
+    period (``when_asked``: no wake-up per command), and applied: the drive state shows
+    each joint's voltage, none faulted."""
+    from ddarm_msgs.msg import DriveState
+
+    ros_domain.start("ddarm_sim", "plant", params={"mode": "realtime", "control_rate_hz": 100.0})
+    drive = ros_domain.probe.subscribe(DriveState, "/ddarm/drive_state", tick_qos())
+    controller = Driver(ros_domain)
+    u = np.linspace(0.1, 0.6, 6)
+
+    def applied() -> bool:
+        controller.send(max(controller.latest_tick(), 0), u)
+        return any(not any(d.faulted) and np.allclose(d.voltage, u) for d in drive)
+
+    assert ros_domain.probe.spin_until(applied, 60)
+
+
 def test_realtime_mode_advances_on_the_wall_clock_and_faults_missing_commands(ros_domain):
     ros_domain.start("ddarm_sim", "plant", params={"mode": "realtime", "control_rate_hz": 100.0})
     states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos())

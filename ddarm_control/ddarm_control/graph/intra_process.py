@@ -67,12 +67,14 @@ class LocalSubscription:
         raw: bool,
         kwargs: dict,
         as_published: bool = False,
+        pending: list | None = None,
     ) -> None:
         """``as_published``: the callback takes the object or its bytes, whichever was
-        published (``raw`` is then False: from DDS it gets objects, the executor's way)."""
+        published (``raw`` is then False: from DDS it gets objects, the executor's way);
+        ``pending``: from DDS, a PolledSubscription in that list (``take_pending``)."""
         self.node, self.msg_type, self.topic_name = node, msg_type, topic
         self.callback, self.qos, self.raw, self.kwargs = callback, qos, raw, kwargs
-        self.as_published = as_published
+        self.as_published, self.pending = as_published, pending
         self.dds: Any = None  # the rclpy Subscription (or a PolledSubscription), when served by DDS
         self.local = False
 
@@ -127,11 +129,9 @@ class LocalPublisher:
         return getattr(self.dds, name)
 
 
-#: how often the delivery passes take the polled subscriptions: once a control period at
-#: most. A pass runs after each executor event (each command of an external controller:
-#: six a tick), and taking a dozen mostly empty subscriptions at every one was a large
-#: share of the realtime container's CPU (tests/bench/README.md); what they carry (the
-#: recorder's copies) can wait a tick
+#: how often the delivery passes (one after each executor event) take the polled
+#: subscriptions, the recorder's copies of topics from outside: at every pass they were a
+#: large share of the realtime container's CPU (tests/bench/README.md); they can wait a tick
 POLL_PERIOD_S = 0.001
 
 
@@ -170,10 +170,11 @@ class IntraProcess:
         qos: QoSProfile | int,
         raw: bool = False,
         as_published: bool = False,
+        pending: list | None = None,
         **kwargs,
     ) -> LocalSubscription:
         name = node.resolve_topic_name(topic)
-        sub = LocalSubscription(node, msg_type, name, callback, _profile(qos), raw, kwargs, as_published)
+        sub = LocalSubscription(node, msg_type, name, callback, _profile(qos), raw, kwargs, as_published, pending)
         if self.connected:
             self._decide(sub)
         else:
@@ -189,12 +190,12 @@ class IntraProcess:
 
     def _decide(self, sub: LocalSubscription) -> None:
         pubs = self.publishers.get(sub.topic_name)
-        if not pubs and sub.raw and isinstance(sub.node, GraphNode):
+        if not pubs and (sub.raw or sub.pending is not None) and isinstance(sub.node, GraphNode):
             polled = PolledSubscription(
                 sub.node.hidden_node(), sub.msg_type, sub.topic_name, sub.callback, sub.qos, raw=True
             )
             sub.dds = polled
-            self.polled.append(polled)
+            (self.polled if sub.pending is None else sub.pending).append(polled)  # by drain / by its node
             return
         if not pubs:
             sub.dds = Node.create_subscription(
@@ -212,7 +213,7 @@ class IntraProcess:
             self.local[sub.topic_name].remove(sub)
             sub.local = False
         elif isinstance(sub.dds, PolledSubscription):
-            self.polled.remove(sub.dds)
+            (sub.pending if sub.pending is not None else self.polled).remove(sub.dds)
             sub.dds.destroy()
             sub.dds = None
         elif sub.dds is not None:
@@ -266,14 +267,12 @@ def _profile(qos: QoSProfile | int) -> QoSProfile:
 
 
 class PolledSubscription:
-    """A subscription taken from a timer rather than delivered by the executor: for a
-    high-rate topic a node needs only now and then (the trajectory node's /clock, 1000
-    messages per simulated second, of which it needs one a window; with a depth-1 QoS a
-    poll finds the latest message only), or a raw one where the executor cannot take raw
-    messages (rclpy 7.1.6's EventsExecutor). It belongs to a hidden node
-    (``_<node>_poll``, in the same context) that no executor spins, so no message wakes
-    the process; ``poll`` takes every message DDS holds for it, in order, and calls
-    ``callback`` with each (message, info), as the executor would."""
+    """A subscription taken when asked (a timer, a delivery pass, the realtime plant's
+    period) rather than by the executor: a high-rate topic a node needs now and then (the
+    trajectory node's /clock), a raw one the EventsExecutor of rclpy 7.1.6 cannot take,
+    commands needed only at a step. On a hidden node (``_<node>_poll``, same context)
+    that no executor spins: no message wakes the process. ``poll`` takes every message
+    DDS holds, in order, calling ``callback(message, info)`` as the executor would."""
 
     def __init__(
         self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile, raw: bool = False
@@ -309,6 +308,7 @@ class GraphNode(Node):
         self.intra_process = _INSTALLED
         self._poll_node: Node | None = None
         self._poll_timers: dict[float, list[PolledSubscription]] = {}
+        self._pending: list[PolledSubscription] = []  # taken by take_pending
 
     def create_polled_subscription(self, msg_type, topic, callback, qos_profile, period_s: float, raw: bool = False):
         """A topic this node takes every ``period_s`` of wall time (PolledSubscription;
@@ -366,15 +366,29 @@ class GraphNode(Node):
             return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
         return self.intra_process.subscription(self, msg_type, topic, callback, qos_profile, **kwargs)
 
-    def create_tick_subscription(self, msg_type, topic, take, qos_profile):
+    def create_tick_subscription(self, msg_type, topic, take, qos_profile, when_asked: bool = False):
         """A per-tick topic (/joint_states, a command) for ``take``, which reads a message
-        given as CDR bytes or as the object: through DDS the bytes (raw; no object is
-        built), in a container the message as its publisher in the process published it
-        (the plant's and the servos' bytes), or objects from DDS for a topic published
-        outside the process (an external controller's commands: the executor wakes for them)."""
+        given as CDR bytes or as the object: through DDS the bytes (raw), in a container
+        the message as its publisher in the process published it (the plant's and the
+        servos' bytes), or objects from DDS for a topic published outside the process.
+        ``when_asked``: what DDS brings is taken raw only at ``take_pending`` (the realtime
+        plant's period: a command matters only when it steps), ``take(data, info)``: no
+        wake-up, no object built; a publisher in the process still hands over as it comes."""
+        if when_asked and self.intra_process is None:
+            polled = PolledSubscription(
+                self.hidden_node(), msg_type, self.resolve_topic_name(topic), take, _profile(qos_profile), raw=True
+            )
+            self._pending.append(polled)
+            return polled
         if self.intra_process is None:
             return super().create_subscription(msg_type, topic, take, qos_profile, raw=True)
-        return self.intra_process.subscription(self, msg_type, topic, take, qos_profile, as_published=True)
+        return self.intra_process.subscription(
+            self, msg_type, topic, take, qos_profile, as_published=True, pending=self._pending if when_asked else None
+        )
+
+    def take_pending(self) -> None:
+        """Take what DDS holds for the ``when_asked`` subscriptions, in order."""
+        _poll_each(self._pending)
 
     def destroy_subscription(self, subscription) -> bool:
         if isinstance(subscription, LocalSubscription) and self.intra_process is not None:

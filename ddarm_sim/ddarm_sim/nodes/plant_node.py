@@ -14,10 +14,9 @@ Publishes (every tick, stamped with simulated time t_k = k / control_rate_hz):
                                                        (latched: transient local)
 Parameters: PLANT_PARAMETERS (ddarm_sim/graph/node_parameters.py; bad updates refused).
 
-The rules of time (start-up, lockstep, re-sends, faults, realtime) are the pure drivers
-of ddarm_sim.stepping (driver.py states them); this node hands them the wall-clock time
-and what arrived, and carries out what they return. An exception in the physics ends
-the run: status ERROR, exit status 1.
+The rules of time (start-up, lockstep, re-sends, faults, realtime) are the pure drivers of
+ddarm_sim.stepping (driver.py states them); this node hands them the wall-clock time and what
+arrived, and carries out what they return. An exception in the physics ends the run (ERROR, 1).
 """
 
 from __future__ import annotations
@@ -75,10 +74,9 @@ from ddarm_sim.stepping.realtime import RealtimeDriver, histogram_bin, histogram
 
 #: while tick 0 waits, say what for this often (s, wall)
 WAIT_LOG_PERIOD_S = 5.0
-#: a watchdog wake this much later than the previous one (its period is resend_timeout_s / 2)
-#: means the plant itself did not run -- descheduled, or blocked in a DDS write (seen: ~1 s
-#: when a subscriber is SIGKILLed) -- and that time is excused, not counted as the servos'
-#: silence; the wake then decides nothing, so the commands queued meanwhile are taken first
+#: a watchdog wake this much later than the previous one (period resend_timeout_s / 2): the
+#: plant did not run (descheduled, or ~1 s blocked in a DDS write to a SIGKILLed subscriber);
+#: that time is excused, not the servos' silence, and the wake decides nothing
 STALL_S = 0.2
 #: after the last tick, the longest the plant waits for the servos' last answers (s, wall;
 #: realtime: always this long) and, with flow control, for the recorder's last tick
@@ -129,7 +127,7 @@ class PlantNode(GraphNode):
         self.messages = conv.TickMessages(self.names, self.clock.period_ns)  # CDR bytes (graph/cdr.py)
         for i, name in enumerate(self.names):
             take = conv.command_callback(i, name, command_topic(name), self.on_command, self._refuse)
-            self.create_tick_subscription(JointCommand, command_topic(name), take, qos)
+            self.create_tick_subscription(JointCommand, command_topic(name), take, qos, when_asked=self.realtime)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
         self.last_js: bytes | None = None  # the latest state, re-sent when commands are late
         self.exit_code = 0
@@ -259,7 +257,9 @@ class PlantNode(GraphNode):
             raise FatalError(f"plant step failed at tick {self.plant.state.tick}") from exc
 
     # -- input -------------------------------------------------------------------------
-    def on_command(self, index: int, joint_name: str, stamp_ns: int, tick: int, voltage: float) -> None:
+    def on_command(
+        self, index: int, joint_name: str, stamp_ns: int, tick: int, voltage: float, received_ns: int | None = None
+    ) -> None:
         self.driver.hear(index)
         if not self.driver.graph_ready:
             return
@@ -268,7 +268,8 @@ class PlantNode(GraphNode):
             self._refuse("wrong_joint", f"command on {command_topic(name)} names {joint_name!r}")
             return
         now = time.monotonic()
-        if isinstance(self.driver, RealtimeDriver):
+        if isinstance(self.driver, RealtimeDriver):  # taken at the period: it came when DDS received it
+            now -= max(0.0, (time.time_ns() - received_ns) * 1e-9) if received_ns else 0.0
             if not self.driver.on_command(now, index, voltage):
                 self._refuse("not_finite", f"{name}: voltage {voltage}")
             return
@@ -354,6 +355,7 @@ class PlantNode(GraphNode):
     def realtime_tick(self) -> None:
         driver = self.driver
         assert isinstance(driver, RealtimeDriver)  # its timer runs on the wall clock only
+        self.take_pending()  # the commands DDS has received since the last period
         self._carry_out(self._stepping(driver.on_period, time.monotonic(), self._readiness))
 
     def _finish(self, tick: int) -> None:

@@ -38,7 +38,10 @@ blocked in a DDS write), it ``excuse``s that time before any decision, so the co
 that waited in its queue meanwhile are taken before a fault could be declared.
 
 Realtime: every period the plant steps with each joint's latest command; a command older
-than ``command_max_age_s`` (or none) is a fault for that tick (u = 0).
+than ``command_max_age_s`` (or none) is a fault for that tick (u = 0). The plant node takes
+the commands DDS holds at the period (no wake-up per command: a command matters only when
+the plant steps), each as arrived when DDS received it; a command from a node in its own
+process arrives when it is handed over.
 """
 
 from __future__ import annotations
