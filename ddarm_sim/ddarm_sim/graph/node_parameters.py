@@ -121,9 +121,9 @@ RECORDER_PARAMETERS = [
     Param("topics", [], "topics to record, as name:pkg/msg/Type", read_only=True, type="string_array"),
     Param("all_topics", True, "also record every topic discovered", read_only=True),
     Param("flush_period_s", 1.0, "write everything to disk this often", "s", 0.05, 60.0, read_only=True),
-    # ASSUMPTION: 300 s of log time a file. The MCAP writer holds ~1 KB per chunk until
+    # ASSUMPTION: 300 s of log time a file. The MCAP writer holds ~250 B per chunk until
     # its file closes and the recorder ends a chunk at each flush and each MiB: at 0.07x
-    # real time (the slowest composed graph measured) a file's indexes stay under ~6 MB
+    # real time (the slowest composed graph measured) a file's indexes stay under ~2 MB
     Param(
         "max_file_duration_s",
         300.0,

@@ -61,7 +61,7 @@ class BagWriter:
     ``split_s`` > 0 splits the bag into files as rosbag2's ``--max-bag-duration`` does:
     file i holds the messages logged from ``i * split_s`` after the bag's first one (a
     message logged late, with an earlier time, goes in the file being written). The MCAP
-    writer keeps an index of every chunk it wrote until its file is closed (~1 KB a
+    writer keeps an index of every chunk it wrote until its file is closed (~250 B a
     chunk, tests/bench/bag_index_memory.py), so splitting is what keeps a long
     recording's memory bounded."""
 
