@@ -270,20 +270,15 @@ class RecorderNode(GraphNode):
         sim_ns = self.sim_ns
         stamp = None
         if sim_ns is None:  # wall time: the time it came
-            log_ns = info.get("received_timestamp")
-            if log_ns is None:
-                log_ns = time.time_ns()
+            log_ns = info.get("received_timestamp") or time.time_ns()
             if self.coverage is not None and name in self.covered:
                 stamp = stamp_ns(data)
         else:  # simulated time: a per-tick message's own stamp (and /clock's), else the last /clock's
             if (name in self.per_tick and self.stamped[name]) or name == CLOCK:
                 stamp = self._trusted_stamp(name, data, sim_ns)
-            if stamp is None:
-                log_ns = sim_ns
-            else:
-                log_ns = stamp
-                if name == CLOCK:
-                    self.sim_ns = stamp
+            if stamp is not None and name == CLOCK:
+                self.sim_ns = stamp
+            log_ns = sim_ns if stamp is None else stamp
         self.bag.write(name, data, log_ns)
         if stamp is not None:
             if name == JOINT_STATES and stamp > self.written_ns:  # the plant's flow control: its own states only
