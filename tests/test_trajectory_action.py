@@ -105,8 +105,11 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     # a goal within the limits: SUCCESSFUL within DDArm's default tolerances, feedback on the way
     done = client.result(client.send(goal(10.0, 1.0)))
     assert (done.status, done.result.error_code) == (GoalStatus.STATUS_SUCCEEDED, R.SUCCESSFUL), done.result
+    # the result may come before the last feedback is taken here (another topic): the
+    # latest feedback by its stamp once the rest has come, not the latest taken so far
+    client.probe.spin_for(1.0)
     assert len(client.feedback) >= 10  # every 50 ms of simulated time over >= 1 s
-    last = client.feedback[-1].feedback
+    last = max((f.feedback for f in client.feedback), key=lambda f: (f.header.stamp.sec, f.header.stamp.nanosec))
     assert abs(last.actual.positions[3] - math.radians(10.0)) < math.radians(0.5)
 
     # ~/query_state: the reference at a simulated time from the current reference's start
