@@ -23,7 +23,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .cdr_reader import COMMAND_TAIL, ENCAPSULATION, CdrError, Command, State, read_joint_command, read_joint_state
+from .cdr_reader import (
+    COMMAND_TAIL,
+    ENCAPSULATION,
+    STAMP,
+    CdrError,
+    Command,
+    State,
+    read_joint_command,
+    read_joint_state,
+)
 
 __all__ = [
     "ArmStateCdr",
@@ -40,7 +49,6 @@ __all__ = [
     "read_joint_state",
 ]
 
-_STAMP = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
 
 
@@ -125,7 +133,7 @@ class JointStateCdr:
             and data[:4] == ENCAPSULATION
             and all(data[a:b] == f for a, b, f in self._fixed)
         ):
-            sec, nanosec = _STAMP.unpack_from(data, self.stamp)
+            sec, nanosec = STAMP.unpack_from(data, self.stamp)
             # one view from the first number to the last, the arrays its rows (the counts
             # and padding between them are whole doubles: each array is 8-aligned)
             a, (p, v, e) = self.position, self._rows
@@ -135,7 +143,7 @@ class JointStateCdr:
 
     def encode(self, sec: int, nanosec: int, position, velocity, effort) -> bytes:
         buf = bytearray(self.template)
-        struct.pack_into("<iI", buf, self.stamp, sec, nanosec)
+        STAMP.pack_into(buf, self.stamp, sec, nanosec)
         n8 = 8 * self.n
         for at, values in ((self.position, position), (self.velocity, velocity), (self.effort, effort)):
             buf[at : at + n8] = _f64(values)
@@ -176,7 +184,7 @@ class ControllerStateCdr:
         """``arrays``: the reference's positions, velocities, accelerations, then the
         feedback's positions and velocities, then the error's."""
         buf = bytearray(self.template)
-        struct.pack_into("<iI", buf, self.stamp, sec, nanosec)
+        STAMP.pack_into(buf, self.stamp, sec, nanosec)
         n8 = 8 * self.n
         for at, values in zip(self.arrays, arrays, strict=True):
             buf[at : at + n8] = _f64(values)
@@ -199,7 +207,7 @@ class ArmStateCdr:
 
     def encode(self, sec: int, nanosec: int, tick: int, position, velocity, acceleration, effort) -> bytes:
         buf = bytearray(self.template)
-        struct.pack_into("<iI", buf, self.stamp, sec, nanosec)
+        STAMP.pack_into(buf, self.stamp, sec, nanosec)
         struct.pack_into("<Q", buf, self.tick, tick)
         n8 = 8 * self.n
         for at, values in zip(self.arrays, (position, velocity, acceleration, effort), strict=True):
@@ -225,7 +233,7 @@ class DriveStateCdr:
 
     def encode(self, sec: int, nanosec: int, floats: Sequence, flags: Sequence) -> bytes:
         buf = bytearray(self.template)
-        struct.pack_into("<iI", buf, self.stamp, sec, nanosec)
+        STAMP.pack_into(buf, self.stamp, sec, nanosec)
         n8 = 8 * self.n
         for at, values in zip(self.floats, floats, strict=True):
             buf[at : at + n8] = _f64(values)
@@ -245,7 +253,7 @@ class ClockCdr:
 
     def encode(self, sec: int, nanosec: int) -> bytes:
         buf = bytearray(self.template)
-        struct.pack_into("<iI", buf, self.stamp, sec, nanosec)
+        STAMP.pack_into(buf, self.stamp, sec, nanosec)
         return bytes(buf)
 
 
@@ -271,7 +279,7 @@ class TfMessageCdr:
     def encode(self, sec: int, nanosec: int, poses: Sequence[Sequence[float]]) -> bytes:
         buf = bytearray(self.template)
         for stamp, at, pose in zip(self.stamps, self.poses, poses, strict=True):
-            _STAMP.pack_into(buf, stamp, sec, nanosec)
+            STAMP.pack_into(buf, stamp, sec, nanosec)
             _POSE.pack_into(buf, at, *pose)
         return bytes(buf)
 
@@ -303,7 +311,7 @@ class JointCommandCdr:
             and data[:4] == ENCAPSULATION
             and data[self.stamp + 8 : self.tick] == self._fixed
         ):
-            sec, nanosec = _STAMP.unpack_from(data, self.stamp)
+            sec, nanosec = STAMP.unpack_from(data, self.stamp)
             tick, voltage, feedforward, error, brake, reference_id = COMMAND_TAIL.unpack_from(data, self.tick)
             if brake <= 1:
                 return Command(
@@ -323,7 +331,7 @@ class JointCommandCdr:
         reference_id: int,
     ) -> bytes:
         buf = bytearray(self.template)
-        _STAMP.pack_into(buf, self.stamp, sec, nanosec)
+        STAMP.pack_into(buf, self.stamp, sec, nanosec)
         # tick to reference_id are consecutive, as the reader's COMMAND_TAIL reads them
         COMMAND_TAIL.pack_into(buf, self.tick, tick, voltage, feedforward, error, bool(brake_active), reference_id)
         return bytes(buf)

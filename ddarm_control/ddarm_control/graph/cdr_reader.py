@@ -21,7 +21,8 @@ class CdrError(ValueError):
 
 
 _U32 = struct.Struct("<I")
-_STAMP = struct.Struct("<iI")
+#: a stamp: int32 sec, uint32 nanosec (std_msgs/Header.stamp, rosgraph_msgs/Clock.clock)
+STAMP = struct.Struct("<iI")
 #: a JointCommand after its strings, from an 8-aligned offset: tick, voltage,
 #: feedforward, error, brake_active (a byte), padding to 4, reference_id
 COMMAND_TAIL = struct.Struct("<QdddB3xI")
@@ -52,7 +53,7 @@ class _Reader:
     def stamp(self) -> tuple[int, int]:
         """A std_msgs/Header's stamp (its frame_id read and dropped)."""
         self._fits(8)  # (the header is the first field: aligned)
-        sec, nanosec = _STAMP.unpack_from(self.data, self.at)
+        sec, nanosec = STAMP.unpack_from(self.data, self.at)
         self.at += 8
         self.string()
         return sec, nanosec
