@@ -222,7 +222,8 @@ def test_a_tick_subscription_taken_when_asked_waits_for_its_node_in_order_with_d
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import String
 
-    from ddarm_control.graph.intra_process import GraphNode, IntraProcess, PolledSubscription, install
+    from ddarm_control.graph.intra_process import GraphNode, IntraProcess, install
+    from ddarm_control.graph.run import PolledSubscription
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain.domain_id)
@@ -265,6 +266,67 @@ def test_a_tick_subscription_taken_when_asked_waits_for_its_node_in_order_with_d
         assert [m.data for m in inside] == ["now"]  # handed over as published, not waiting
         assert len(reader._pending) == 1 and isinstance(reader._pending[0], PolledSubscription)
         assert reader._pending[0].subscription.topic_name == "/from_outside" and not bus.polled
+    finally:
+        install(None)
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_topic_from_outside_is_taken_once_for_every_subscriber_of_it_in_the_container(ros_domain):
+    """The realtime container's external commands: the plant's subscription taken at its
+    period and the recorder's raw copy share one DDS subscription (one take a message),
+    each getting every message, in order, with DDS's receive time, at the plant's period;
+    a subscriber of another QoS keeps its own; the last one gone, the topic's is gone."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    from ddarm_control.graph.intra_process import GraphNode, IntraProcess, install
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain.domain_id)
+    bus = IntraProcess()
+    install(bus)
+    try:
+        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        recorded, asked, reliable = [], [], []
+        recorder = GraphNode("recorder", context=context)
+        copy = recorder.create_subscription(
+            String, "/outside", lambda d, info: recorded.append((d, info)), deep, raw=True
+        )
+        plant = GraphNode("plant", context=context)
+        plant.create_tick_subscription(
+            String, "/outside", lambda d, info: asked.append((d, info)), tick_qos(), when_asked=True
+        )
+        other = GraphNode("other", context=context)
+        other.create_subscription(String, "/outside", lambda d, info: reliable.append(d), 10, raw=True)
+        bus.connect()
+        talker = rclpy.create_node("talker", context=context)
+        pub = talker.create_publisher(String, "/outside", 10)  # reliable: every reader matches
+        deadline = time.monotonic() + 60
+        while pub.get_subscription_count() < 2:
+            assert time.monotonic() < deadline, "no match"
+            time.sleep(0.05)
+        time.sleep(0.5)
+        assert pub.get_subscription_count() == 2  # the shared one and the reliable one's own
+        assert len(plant._pending) == 1 and not any(p in bus.polled for p in plant._pending)
+        for k in range(5):
+            pub.publish(String(data=f"m{k}"))
+        while len(asked) < 5:  # DDS delivers asynchronously; the plant's period takes for both
+            assert time.monotonic() < deadline, asked
+            plant.take_pending()
+            time.sleep(0.02)
+        assert recorded == asked  # the same bytes and DDS's receive time: one take
+        assert [deserialize_message(d, String).data for d, _ in asked] == [f"m{k}" for k in range(5)]
+        bus.drain(1.0, poll=True)
+        assert len(reliable) == 5 and len(recorded) == 5  # its own subscription; nothing taken twice
+        recorder.destroy_subscription(copy)
+        pub.publish(String(data="later"))
+        while len(asked) < 6:
+            assert time.monotonic() < deadline, asked
+            plant.take_pending()
+            time.sleep(0.02)
+        assert len(recorded) == 5  # gone from the shared take, which still serves the plant
     finally:
         install(None)
         rclpy.try_shutdown(context=context)

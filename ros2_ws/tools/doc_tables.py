@@ -208,6 +208,11 @@ def bench() -> str:
         f"{rows['floor_middleware']['rtf']:.3g} | - | - | - |",
         f"| the same through the container's hand-over, one process: the in-process floor | "
         f"{rows['floor_in_process']['rtf']:.3g} | - | - | - |",
+        _realtime_row(
+            "the same two processes on the wall clock, no work: the realtime floor",
+            "period 1 ms",
+            rows["floor_realtime"],
+        ),
     ]
     layouts = (
         ("container", "every node in one process"),
@@ -216,22 +221,21 @@ def bench() -> str:
     )
     for layout, what in layouts:
         r = rows[f"graph_{layout}"]
+        euler = f", {r['of_floor_euler']:.3f} of the Euler floor" if layout == "container" else ""
+        target = f"{r['target_of_floor']:g} of its floor" + (", 0.05 of the Euler floor" if euler else "")
         out.append(
-            f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} ({r['of_floor']:.2f} of its floor) | "
-            f"{r['target_rtf']:g} | "
-            f"{r['p50_ms']:.2f} / {r['p99_ms']:.2f} ms | {_cpu(r['cpu_per_sim_s'])} |"
+            f"| graph, {what} (`--layout {layout}`) | {r['rtf']:.3g} ({r['of_floor']:.2f} of its floor{euler}) | "
+            f"{target} | {r['p50_ms']:.2f} / {r['p99_ms']:.2f} ms | {_cpu(r['cpu_per_sim_s'])} |"
         )
     for key, what, target in (
         ("graph_realtime_composed", "`--realtime`, composed", ">= 95 % fresh"),
         ("graph_realtime_container", "`--realtime --layout container`, an external controller", ">= 99 % fresh"),
         ("graph_realtime_container_own", "`--realtime`, its default layout: the container, DDArm's servos", "-"),
     ):
-        rt = rows[key]
         out.append(
-            f"| graph on the wall clock ({what}) | - | period 1 ms{', ' + target if target != '-' else ''} | "
-            f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms | commands fresh {rt['fresh']} "
-            f"({100 * rt['fresh_fraction']:.1f} %), stale {rt['stale']}, missing {rt['missing']} (joint-ticks); "
-            f"age p50 {rt['age_p50_ms']:.2f} ms, p99 {rt['age_p99_ms']:.2f} ms |"
+            _realtime_row(
+                f"graph on the wall clock ({what})", f"period 1 ms{', ' + target if target != '-' else ''}", rows[key]
+            )
         )
     sw = rows["sweep_throughput"]
     out.append(
@@ -251,6 +255,16 @@ def bench() -> str:
         + ("every tick in the bag." if complete else "NOT every tick in the bag."),
     ]
     return "\n".join(out)
+
+
+def _realtime_row(what: str, target: str, rt: dict) -> str:
+    """A row on the wall clock: its periods' spread (the graph's rows) and its commands' freshness."""
+    wall = f"{rt['p50_ms']:.2f} / {rt['p99_ms']:.2f} ms" if "p50_ms" in rt else "-"
+    return (
+        f"| {what} | - | {target} | {wall} | commands fresh {rt['fresh']} "
+        f"({100 * rt['fresh_fraction']:.1f} %), stale {rt['stale']}, missing {rt['missing']} (joint-ticks); "
+        f"age p50 {rt['age_p50_ms']:.2f} ms, p99 {rt['age_p99_ms']:.2f} ms |"
+    )
 
 
 TABLES: dict[str, tuple[Path, Callable[[], str]]] = {

@@ -307,7 +307,7 @@ def main() -> None:
             f"Plant.step {py_step_us:.0f} us",
             flush=True,
         )
-        from floors import in_process_floor, middleware_floor  # tests/bench/floors.py
+        from floors import in_process_floor, middleware_floor, realtime_floor  # tests/bench/floors.py
 
         floors = {
             "floor_middleware": statistics.median(middleware_floor(args.seconds) for _ in range(args.runs)),
@@ -320,10 +320,12 @@ def main() -> None:
         )
         print(f"{'the same in one process: in-process floor':48s} {floors['floor_in_process']:8.2f} x real time")
         floor_of = {"container": "floor_in_process", "composed": "floor_middleware", "separate": "floor_middleware"}
+        # the targets are ratios to the floors of the same run (#35): the machine's speed
+        # moves from day to day, a layout's share of what its transport allows does not
         for label, layout, target in (
-            ("graph, every node in one process (container)", "container", 3.0),
-            ("graph, servos composed, recorder on", "composed", 1.5),
-            ("graph, one process per node, recorder on", "separate", 1.0),
+            ("graph, every node in one process (container)", "container", 0.5),
+            ("graph, servos composed, recorder on", "composed", 0.5),
+            ("graph, one process per node, recorder on", "separate", 0.3),
         ):
             runs = sorted((graph(path, layout) for _ in range(args.runs)), key=lambda r: r["rtf"])
             r = runs[len(runs) // 2]  # the median run
@@ -332,12 +334,14 @@ def main() -> None:
                 **{k: v for k, v in r.items() if k != "fewest_per_tick_topic"},
                 "of_simulate": r["rtf"] / core,
                 "of_floor": r["rtf"] / floors[floor_of[layout]],
-                "target_rtf": target,
+                "of_floor_euler": r["rtf"] / floor,
+                "target_of_floor": target,
                 "bag_complete": complete,
             }
             print(
                 f"{label:48s} {r['rtf']:8.2f} x real time   {r['rtf'] / core:.3f} of simulate, "
-                f"{r['rtf'] / floors[floor_of[layout]]:.3f} of its floor (target >= {target:g}x)",
+                f"{r['rtf'] / floors[floor_of[layout]]:.3f} of its floor (target >= {target:g}), "
+                f"{r['rtf'] / floor:.3f} of the Euler floor",
                 flush=True,
             )
             print(
@@ -349,6 +353,14 @@ def main() -> None:
             print(
                 "    CPU s per simulated s: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["cpu_per_sim_s"].items()))
             )
+        runs = sorted((realtime_floor(args.seconds) for _ in range(args.runs)), key=lambda r: r["fresh_fraction"])
+        rows["floor_realtime"] = r = runs[len(runs) // 2]  # the median run
+        print(
+            f"{'the exchange on the wall clock, no work':48s} commands fresh {r['fresh']}, stale {r['stale']} "
+            f"(joint-ticks, {100 * r['fresh_fraction']:.1f} % fresh), age p50 {r['age_p50_ms']} ms, "
+            f"p99 {r['age_p99_ms']} ms",
+            flush=True,
+        )
         for key, label, layout, external in (
             ("graph_realtime_composed", "graph, realtime (wall clock), servos composed", "composed", False),
             ("graph_realtime_container", "graph, realtime, container + external controller", "container", True),

@@ -13,6 +13,13 @@ six commands of the tick are in. No physics, no law, no recorder.
   separate layouts.
 - ``in_process_floor``: two GraphNodes in one process through the container's
   hand-over (``IntraProcess``): the floor of the container layout.
+- ``realtime_floor``: the same two processes on the wall clock, as ``--realtime`` with a
+  controller outside the graph runs them: the plant's side publishes a state every 1 ms
+  period of a timer and takes the commands DDS has received at the next period (as the
+  realtime plant does: ``create_tick_subscription(..., when_asked=True)``, a command
+  arriving when DDS received it), counting them as ``RealtimeDriver`` does (fresh:
+  arrived since the previous period; stale: an older one); the floor of the realtime
+  rows with an external controller.
 
 Run alone: ``python tests/bench/floors.py [--seconds 5]``.
 """
@@ -141,6 +148,81 @@ def middleware_floor(seconds: float) -> float:
         servos.wait(10)
 
 
+def realtime_floor(seconds: float) -> dict:
+    """The exchange on the wall clock: joint-ticks fresh and stale and the commands' age
+    at the period that takes them (``Freshness``, the realtime plant's own counts)."""
+    import numpy as np
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from ddarm_control.graph.cdr import JointCommandCdr, JointStateCdr
+    from ddarm_control.graph.intra_process import GraphNode
+    from ddarm_control.graph.topics import JOINT_STATES, command_topic, tick_qos
+    from ddarm_msgs.msg import JointCommand
+    from ddarm_sim.runs.processes import graph_env, participant_env, pick_domain_id
+    from ddarm_sim.stepping.realtime import Freshness, histogram_bin, histogram_percentile_ms
+
+    env = graph_env(pick_domain_id())
+    servos = subprocess.Popen([sys.executable, __file__, "--servos"], env=env)
+    try:
+        context = rclpy.Context()
+        with participant_env(env):
+            rclpy.init(args=[], context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+        node = GraphNode("floor_plant", context=context, enable_rosout=False)
+        state = JointStateCdr(NAMES)
+        zeros = [0.0] * 6
+        pub = node.create_publisher(JointState, JOINT_STATES, tick_qos("best_effort"))
+        latest: dict[int, float] = {}  # joint -> monotonic time DDS received its command
+
+        def taker(i: int):
+            reader = JointCommandCdr(NAMES[i])
+
+            def take(data: bytes, info: dict) -> None:
+                reader.read(data)
+                latest[i] = time.monotonic() - max(0.0, (time.time_ns() - info["received_timestamp"]) * 1e-9)
+
+            return take
+
+        for i, name in enumerate(NAMES):
+            node.create_tick_subscription(JointCommand, command_topic(name), taker(i), tick_qos(), when_asked=True)
+        counts = Freshness()
+        intervals = np.zeros(10_001, dtype=np.int64)  # between periods: the plant's histogram
+        ticks = round(seconds * 1e9 / PERIOD_NS)
+        run = {"tick": 0, "stepped_at": None, "counted": 0}
+
+        def period() -> None:
+            node.take_pending()
+            now = time.monotonic()
+            if len(latest) == 6:  # every joint has answered once: the run starts
+                intervals[histogram_bin(now - run["stepped_at"])] += 1
+                for at in latest.values():
+                    counts.add_age(now - at)
+                    if at > run["stepped_at"]:
+                        counts.fresh += 1
+                    else:
+                        counts.stale += 1
+                run["counted"] += 1
+            run["stepped_at"] = now
+            run["tick"] += 1
+            sec, nanosec = divmod(run["tick"] * PERIOD_NS, 1_000_000_000)
+            pub.publish(state.encode(sec, nanosec, zeros, zeros, zeros))
+
+        node.create_timer(PERIOD_NS * 1e-9, period)
+        _spin([node], lambda: run["counted"] >= ticks)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    finally:
+        servos.terminate()
+        servos.wait(10)
+    total = counts.fresh + counts.stale
+    return {
+        **counts.figures(),
+        "fresh_fraction": counts.fresh / total if total else None,
+        "p50_ms": histogram_percentile_ms(intervals, 50),
+        "p99_ms": histogram_percentile_ms(intervals, 99),
+    }
+
+
 def _serve_forever() -> None:
     """The servos' process of ``middleware_floor`` (until SIGTERM)."""
     import signal
@@ -196,3 +278,4 @@ if __name__ == "__main__":
     print(f"pid {os.getpid()}")
     print(f"middleware floor  {middleware_floor(args.seconds):8.2f} x real time")
     print(f"in-process floor  {in_process_floor(args.seconds):8.2f} x real time")
+    print(f"realtime floor    {realtime_floor(args.seconds)}")

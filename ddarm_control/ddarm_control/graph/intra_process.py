@@ -38,7 +38,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 
-from .run import FatalError
+from .run import FatalError, PolledSubscription, poll_each
 
 #: how often a publisher asks DDS whether a subscriber outside the process is matched: a
 #: subscriber that comes during a run gets its messages from at most this much later
@@ -151,6 +151,10 @@ class IntraProcess:
         #: every POLL_PERIOD_S: no executor takes them (the EventsExecutor of rclpy 7.1.6
         #: cannot take raw ones)
         self.polled: list[PolledSubscription] = []
+        #: such a topic's one DDS subscription: another subscriber in the process of the same
+        #: type and QoS (the recorder's copy of the realtime plant's commands) shares its take
+        #: (then at the plant's period): no message is taken twice
+        self.outside: dict[str, PolledSubscription] = {}
         self._poll_due = 0.0
 
     # -- building ----------------------------------------------------------------------
@@ -191,11 +195,19 @@ class IntraProcess:
     def _decide(self, sub: LocalSubscription) -> None:
         pubs = self.publishers.get(sub.topic_name)
         if not pubs and (sub.raw or sub.pending is not None) and isinstance(sub.node, GraphNode):
-            polled = PolledSubscription(
-                sub.node.hidden_node(), sub.msg_type, sub.topic_name, sub.callback, sub.qos, raw=True
-            )
-            sub.dds = polled
-            (self.polled if sub.pending is None else sub.pending).append(polled)  # by drain / by its node
+            shared = self.outside.get(sub.topic_name)
+            if shared is not None and shared.shares(sub.msg_type, sub.qos):  # one take for both
+                shared.callbacks.append(sub.callback)
+                if sub.pending is not None and shared in self.polled:  # now taken at the node's period
+                    self.polled.remove(shared)
+                    sub.pending.append(shared)
+            else:
+                shared = PolledSubscription(
+                    sub.node.hidden_node(), sub.msg_type, sub.topic_name, sub.callback, sub.qos, raw=True
+                )
+                (self.polled if sub.pending is None else sub.pending).append(shared)  # by drain / by its node
+                self.outside.setdefault(sub.topic_name, shared)
+            sub.dds = shared
             return
         if not pubs:
             sub.dds = Node.create_subscription(
@@ -213,9 +225,15 @@ class IntraProcess:
             self.local[sub.topic_name].remove(sub)
             sub.local = False
         elif isinstance(sub.dds, PolledSubscription):
-            (sub.pending if sub.pending is not None else self.polled).remove(sub.dds)
-            sub.dds.destroy()
-            sub.dds = None
+            polled, sub.dds = sub.dds, None
+            polled.callbacks.remove(sub.callback)
+            if not polled.callbacks:
+                for group in (self.polled, sub.pending or []):
+                    if polled in group:
+                        group.remove(polled)
+                if self.outside.get(sub.topic_name) is polled:
+                    del self.outside[sub.topic_name]
+                polled.destroy()
         elif sub.dds is not None:
             sub.node.destroy_subscription(sub.dds)
             sub.dds = None
@@ -231,13 +249,7 @@ class IntraProcess:
         now = time.perf_counter()
         if poll or now >= self._poll_due:
             self._poll_due = now + POLL_PERIOD_S
-            for polled in self.polled:
-                try:
-                    polled.poll()
-                except FatalError:
-                    raise
-                except Exception as exc:  # as the executor's loop does
-                    polled.hidden.get_logger().error(f"callback on {polled.subscription.topic_name} failed: {exc!r}")
+            poll_each(self.polled)
         queue = self.queue
         end = time.perf_counter() + budget_s
         n = 0
@@ -266,37 +278,6 @@ def _profile(qos: QoSProfile | int) -> QoSProfile:
     return QoSProfile(depth=qos) if isinstance(qos, int) else qos
 
 
-class PolledSubscription:
-    """A subscription taken when asked (a timer, a delivery pass, the realtime plant's
-    period) rather than by the executor: a high-rate topic a node needs now and then (the
-    trajectory node's /clock), a raw one the EventsExecutor of rclpy 7.1.6 cannot take,
-    commands needed only at a step. On a hidden node (``_<node>_poll``, same context)
-    that no executor spins: no message wakes the process. ``poll`` takes every message
-    DDS holds, in order, calling ``callback(message, info)`` as the executor would."""
-
-    def __init__(
-        self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile, raw: bool = False
-    ) -> None:
-        self.subscription = hidden.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
-        self.hidden, self.msg_type, self.raw, self.callback = hidden, msg_type, raw, callback
-
-    def destroy(self) -> None:
-        self.hidden.destroy_subscription(self.subscription)
-
-    def poll(self) -> None:
-        while True:
-            with self.subscription.handle:
-                taken = self.subscription.handle.take_message(self.msg_type, self.raw)
-            if taken is None:
-                return
-            self.callback(*taken)
-
-
-def _poll_each(group: list[PolledSubscription]) -> None:
-    for sub in group:
-        sub.poll()
-
-
 class GraphNode(Node):
     """A DDArm node: plain rclpy, or delivered in the process when an IntraProcess is
     installed (the container layout)."""
@@ -322,7 +303,7 @@ class GraphNode(Node):
         group = self._poll_timers.get(period_s)
         if group is None:
             group = self._poll_timers[period_s] = []
-            self.create_timer(period_s, lambda: _poll_each(group))
+            self.create_timer(period_s, lambda: poll_each(group))
         group.append(polled)
         return polled
 
@@ -388,7 +369,7 @@ class GraphNode(Node):
 
     def take_pending(self) -> None:
         """Take what DDS holds for the ``when_asked`` subscriptions, in order."""
-        _poll_each(self._pending)
+        poll_each(self._pending)
 
     def destroy_subscription(self, subscription) -> bool:
         if isinstance(subscription, LocalSubscription) and self.intra_process is not None:

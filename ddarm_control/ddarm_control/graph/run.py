@@ -1,6 +1,7 @@
 """How a node process runs: ``run_node`` (init, spin, clean shutdown on SIGINT and
-SIGTERM, one line and exit 2 for a node that cannot start), the stack dump of a stalled
-process, and giving freed memory back."""
+SIGTERM, one line and exit 2 for a node that cannot start), the subscriptions it takes
+when it asks rather than when the executor does (``PolledSubscription``), the stack dump
+of a stalled process, and giving freed memory back."""
 
 from __future__ import annotations
 
@@ -8,11 +9,15 @@ import os
 import signal
 import sys
 from collections.abc import Callable
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from ..graph.announce import STACK_DUMP_SIGNAL
 from ..graph.parameters import StartupError
 from ..graph.status import FINAL_STATUS_TIMEOUT_S, StatusReporter
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
 
 
 class FatalError(Exception):
@@ -132,6 +137,53 @@ def run_node(
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return code
+
+
+class PolledSubscription:
+    """A subscription taken when asked (a timer, a delivery pass, the realtime plant's
+    period) rather than by the executor: a high-rate topic a node needs now and then (the
+    trajectory node's /clock), a raw one the EventsExecutor of rclpy 7.1.6 cannot take,
+    commands needed only at a step. On a hidden node (``_<node>_poll``, same context)
+    that no executor spins: no message wakes the process. ``poll`` takes every message
+    DDS holds, in order, calling each of ``callbacks`` with ``(message, info)`` as the
+    executor would."""
+
+    def __init__(
+        self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile, raw: bool = False
+    ) -> None:
+        self.subscription = hidden.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
+        self.hidden, self.msg_type, self.raw, self.qos = hidden, msg_type, raw, qos
+        self.callbacks = [callback]
+
+    def shares(self, msg_type: Any, qos: QoSProfile) -> bool:
+        """Whether a subscriber of ``msg_type`` and ``qos`` gets from this one what its own
+        subscription would (the same type, reliability and durability: bytes, as raw)."""
+        q = self.qos
+        same = (qos.history, qos.reliability, qos.durability) == (q.history, q.reliability, q.durability)
+        return self.raw and msg_type is self.msg_type and same and qos.depth <= q.depth
+
+    def destroy(self) -> None:
+        self.hidden.destroy_subscription(self.subscription)
+
+    def poll(self) -> None:
+        while True:
+            with self.subscription.handle:
+                taken = self.subscription.handle.take_message(self.msg_type, self.raw)
+            if taken is None:
+                return
+            for callback in self.callbacks:
+                try:
+                    callback(*taken)
+                except FatalError:
+                    raise
+                except Exception as exc:  # as the executor's loop does: the others still get it
+                    self.hidden.get_logger().error(f"callback on {self.subscription.topic_name} failed: {exc!r}")
+
+
+def poll_each(group: list[PolledSubscription]) -> None:
+    """Take each of ``group``, in order."""
+    for sub in group:
+        sub.poll()
 
 
 def release_memory() -> None:
