@@ -274,8 +274,9 @@ def test_a_tick_subscription_taken_when_asked_waits_for_its_node_in_order_with_d
 def test_a_topic_from_outside_is_taken_once_for_every_subscriber_of_it_in_the_container(ros_domain):
     """The realtime container's external commands: the plant's subscription taken at its
     period and the recorder's raw copy share one DDS subscription (one take a message),
-    each getting every message, in order, with DDS's receive time, at the plant's period;
-    a subscriber of another QoS keeps its own; the last one gone, the topic's is gone."""
+    each getting every message, in order, with DDS's receive time: the plant at its
+    period, the recorder at the next delivery pass (after the step); a subscriber of
+    another QoS keeps its own; one gone, the take goes on for the other."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
@@ -316,16 +317,18 @@ def test_a_topic_from_outside_is_taken_once_for_every_subscriber_of_it_in_the_co
             assert time.monotonic() < deadline, asked
             plant.take_pending()
             time.sleep(0.02)
+        assert recorded == []  # its copies wait for the next delivery pass (after the step)
+        bus.drain(1.0, poll=True)
         assert recorded == asked  # the same bytes and DDS's receive time: one take
         assert [deserialize_message(d, String).data for d, _ in asked] == [f"m{k}" for k in range(5)]
-        bus.drain(1.0, poll=True)
-        assert len(reliable) == 5 and len(recorded) == 5  # its own subscription; nothing taken twice
+        assert len(reliable) == 5  # its own subscription
         recorder.destroy_subscription(copy)
         pub.publish(String(data="later"))
         while len(asked) < 6:
             assert time.monotonic() < deadline, asked
             plant.take_pending()
             time.sleep(0.02)
+        bus.drain(1.0, poll=True)
         assert len(recorded) == 5  # gone from the shared take, which still serves the plant
     finally:
         install(None)

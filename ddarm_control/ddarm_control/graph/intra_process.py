@@ -38,7 +38,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 
-from .run import FatalError, PolledSubscription, poll_each
+from .run import FatalError, PolledSubscription, poll_each, run_later
 
 #: how often a publisher asks DDS whether a subscriber outside the process is matched: a
 #: subscriber that comes during a run gets its messages from at most this much later
@@ -155,6 +155,9 @@ class IntraProcess:
         #: type and QoS (the recorder's copy of the realtime plant's commands) shares its take
         #: (then at the plant's period): no message is taken twice
         self.outside: dict[str, PolledSubscription] = {}
+        #: the other subscribers' calls of a take at a node's period, made by the next
+        #: delivery pass (after the plant has stepped and published)
+        self.later: list = []
         self._poll_due = 0.0
 
     # -- building ----------------------------------------------------------------------
@@ -197,10 +200,12 @@ class IntraProcess:
         if not pubs and (sub.raw or sub.pending is not None) and isinstance(sub.node, GraphNode):
             shared = self.outside.get(sub.topic_name)
             if shared is not None and shared.shares(sub.msg_type, sub.qos):  # one take for both
-                shared.callbacks.append(sub.callback)
                 if sub.pending is not None and shared in self.polled:  # now taken at the node's period
                     self.polled.remove(shared)
                     sub.pending.append(shared)
+                    shared.callbacks.insert(0, sub.callback)  # first: the others' calls wait (take_pending)
+                else:
+                    shared.callbacks.append(sub.callback)
             else:
                 shared = PolledSubscription(
                     sub.node.hidden_node(), sub.msg_type, sub.topic_name, sub.callback, sub.qos, raw=True
@@ -250,6 +255,7 @@ class IntraProcess:
         if poll or now >= self._poll_due:
             self._poll_due = now + POLL_PERIOD_S
             poll_each(self.polled)
+        run_later(self.later)
         queue = self.queue
         end = time.perf_counter() + budget_s
         n = 0
@@ -369,7 +375,7 @@ class GraphNode(Node):
 
     def take_pending(self) -> None:
         """Take what DDS holds for the ``when_asked`` subscriptions, in order."""
-        poll_each(self._pending)
+        poll_each(self._pending, None if self.intra_process is None else self.intra_process.later)
 
     def destroy_subscription(self, subscription) -> bool:
         if isinstance(subscription, LocalSubscription) and self.intra_process is not None:

@@ -146,7 +146,9 @@ class PolledSubscription:
     commands needed only at a step. On a hidden node (``_<node>_poll``, same context)
     that no executor spins: no message wakes the process. ``poll`` takes every message
     DDS holds, in order, calling each of ``callbacks`` with ``(message, info)`` as the
-    executor would."""
+    executor would; given ``later``, the first one only, the others' calls appended to
+    ``later`` (a node's take at its period, the recorder's copy after its step:
+    ``run_later``)."""
 
     def __init__(
         self, hidden: Node, msg_type: Any, topic: str, callback: Callable, qos: QoSProfile, raw: bool = False
@@ -165,25 +167,43 @@ class PolledSubscription:
     def destroy(self) -> None:
         self.hidden.destroy_subscription(self.subscription)
 
-    def poll(self) -> None:
+    def poll(self, later: list | None = None) -> None:
+        first, *rest = self.callbacks
         while True:
             with self.subscription.handle:
                 taken = self.subscription.handle.take_message(self.msg_type, self.raw)
             if taken is None:
                 return
-            for callback in self.callbacks:
-                try:
-                    callback(*taken)
-                except FatalError:
-                    raise
-                except Exception as exc:  # as the executor's loop does: the others still get it
-                    self.hidden.get_logger().error(f"callback on {self.subscription.topic_name} failed: {exc!r}")
+            self.call(first, taken)
+            for callback in rest:
+                if later is None:
+                    self.call(callback, taken)
+                else:
+                    later.append((self, callback, taken))
+
+    def call(self, callback: Callable, taken: tuple) -> None:
+        """``callback(*taken)``; an exception is logged, as the executor's loop does (the
+        other callbacks still get the message); a FatalError ends the process's loop."""
+        try:
+            callback(*taken)
+        except FatalError:
+            raise
+        except Exception as exc:
+            self.hidden.get_logger().error(f"callback on {self.subscription.topic_name} failed: {exc!r}")
 
 
-def poll_each(group: list[PolledSubscription]) -> None:
-    """Take each of ``group``, in order."""
+def poll_each(group: list[PolledSubscription], later: list | None = None) -> None:
+    """Take each of ``group``, in order (``later``: as ``PolledSubscription.poll``)."""
     for sub in group:
-        sub.poll()
+        sub.poll(later)
+
+
+def run_later(later: list) -> None:
+    """The calls ``poll`` put off, in order; ``later`` is emptied."""
+    calls = later[:]
+    later.clear()
+    for sub, callback, taken in calls:
+        sub.call(callback, taken)
 
 
 def release_memory() -> None:
