@@ -263,7 +263,7 @@ def _realtime_row(what: str, target: str, rt: dict) -> str:
     return (
         f"| {what} | - | {target} | {wall} | commands fresh {rt['fresh']} "
         f"({100 * rt['fresh_fraction']:.1f} %), stale {rt['stale']}, missing {rt['missing']} (joint-ticks); "
-        f"age p50 {rt['age_p50_ms']:.2f} ms, p99 {rt['age_p99_ms']:.2f} ms |"
+        f"age p50 {rt['age_p50_ms']:.2f} ms, p99 {rt['age_p99_ms']:.2f} ms; CPU s per s: {_cpu(rt['cpu_per_sim_s'])} |"
     )
 
 

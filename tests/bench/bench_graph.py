@@ -176,7 +176,9 @@ def realtime(path: Path, layout: str = "composed", external: bool = False) -> di
     if done is None or not done.realtime:
         raise RuntimeError(f"no realtime closing status from the plant: {done}")
     counts = (done.fresh or 0) + (done.stale or 0) + (done.missing or 0)
+    seconds = load_scenario(path).duration_s  # on the wall clock: simulated s are wall s
     return {
+        "cpu_per_sim_s": {name: (c or 0.0) / seconds for name, c in (result.cpu_running_s or {}).items()},
         "layout": layout,
         "external_controller": external,
         "p50_ms": done.p50_ms,

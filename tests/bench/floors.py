@@ -188,12 +188,14 @@ def realtime_floor(seconds: float) -> dict:
         counts = Freshness()
         intervals = np.zeros(10_001, dtype=np.int64)  # between periods: the plant's histogram
         ticks = round(seconds * 1e9 / PERIOD_NS)
-        run = {"tick": 0, "stepped_at": None, "counted": 0}
+        run = {"tick": 0, "stepped_at": 0.0, "counted": 0, "cpu_from": 0.0}
 
         def period() -> None:
             node.take_pending()
             now = time.monotonic()
             if len(latest) == 6:  # every joint has answered once: the run starts
+                if not run["counted"]:
+                    run["cpu_from"] = time.process_time()
                 intervals[histogram_bin(now - run["stepped_at"])] += 1
                 for at in latest.values():
                     counts.add_age(now - at)
@@ -209,6 +211,7 @@ def realtime_floor(seconds: float) -> dict:
 
         node.create_timer(PERIOD_NS * 1e-9, period)
         _spin([node], lambda: run["counted"] >= ticks)
+        cpu = (time.process_time() - run["cpu_from"]) / seconds  # this process's, all its threads
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     finally:
@@ -220,6 +223,7 @@ def realtime_floor(seconds: float) -> dict:
         "fresh_fraction": counts.fresh / total if total else None,
         "p50_ms": histogram_percentile_ms(intervals, 50),
         "p99_ms": histogram_percentile_ms(intervals, 99),
+        "cpu_per_sim_s": {"plant side": cpu},
     }
 
 
