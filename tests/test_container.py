@@ -276,7 +276,8 @@ def test_a_topic_from_outside_is_taken_once_for_every_subscriber_of_it_in_the_co
     period and the recorder's raw copy share one DDS subscription (one take a message),
     each getting every message, in order, with DDS's receive time: the plant at its
     period, the recorder at the next delivery pass (after the step); a subscriber of
-    another QoS keeps its own; one gone, the take goes on for the other."""
+    another QoS keeps its own; the plant's gone, the delivery passes take the copy again;
+    both gone, the topic's subscription is gone."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
@@ -296,7 +297,7 @@ def test_a_topic_from_outside_is_taken_once_for_every_subscriber_of_it_in_the_co
             String, "/outside", lambda d, info: recorded.append((d, info)), deep, raw=True
         )
         plant = GraphNode("plant", context=context)
-        plant.create_tick_subscription(
+        commands = plant.create_tick_subscription(
             String, "/outside", lambda d, info: asked.append((d, info)), tick_qos(), when_asked=True
         )
         other = GraphNode("other", context=context)
@@ -322,14 +323,18 @@ def test_a_topic_from_outside_is_taken_once_for_every_subscriber_of_it_in_the_co
         assert recorded == asked  # the same bytes and DDS's receive time: one take
         assert [deserialize_message(d, String).data for d, _ in asked] == [f"m{k}" for k in range(5)]
         assert len(reliable) == 5  # its own subscription
-        recorder.destroy_subscription(copy)
+        plant.destroy_subscription(commands)
         pub.publish(String(data="later"))
-        while len(asked) < 6:
-            assert time.monotonic() < deadline, asked
-            plant.take_pending()
+        while len(recorded) < 6:  # the plant gone: the delivery passes take the copy again
+            assert time.monotonic() < deadline, recorded
+            bus.drain(1.0, poll=True)
             time.sleep(0.02)
-        bus.drain(1.0, poll=True)
-        assert len(recorded) == 5  # gone from the shared take, which still serves the plant
+        assert len(asked) == 5 and not plant._pending
+        recorder.destroy_subscription(copy)
+        assert len(bus.polled) == 1 and not bus.outside  # the last one gone: its take too (the reliable one stays)
+        while pub.get_subscription_count() != 1:  # DDS unmatches it (the reliable one's stays)
+            assert time.monotonic() < deadline, pub.get_subscription_count()
+            time.sleep(0.05)
     finally:
         install(None)
         rclpy.try_shutdown(context=context)

@@ -18,7 +18,8 @@ The rules:
   matched (a user's node, ``ros2 topic echo``, a viewer), and always on a transient-local
   topic (a late joiner outside gets its latched copy from DDS).
 - A topic with no publisher in the process (a user's trajectory, an external controller's
-  commands, a disturbance) is subscribed through DDS as usual. A publisher outside the
+  commands, a disturbance) is subscribed through DDS as usual; raw subscribers of it there
+  of one type and QoS (the realtime plant, the recorder) share one take. A publisher outside the
   process on a topic that has one inside is not heard inside (DDArm's graph has no such
   topic: each topic has one publishing node).
 - A transient-local publisher keeps its last ``depth`` messages for subscribers that come
@@ -198,12 +199,16 @@ class IntraProcess:
     def _decide(self, sub: LocalSubscription) -> None:
         pubs = self.publishers.get(sub.topic_name)
         if not pubs and (sub.raw or sub.pending is not None) and isinstance(sub.node, GraphNode):
-            shared = self.outside.get(sub.topic_name)
-            if shared is not None and shared.shares(sub.msg_type, sub.qos):  # one take for both
-                if sub.pending is not None and shared in self.polled:  # now taken at the node's period
+            shared, asks = self.outside.get(sub.topic_name), sub.pending is not None
+            if (
+                shared is not None
+                and shared.shares(sub.msg_type, sub.qos)
+                and (shared in self.polled or not asks)  # not another node's period's
+            ):  # one take for both
+                if sub.pending is not None:  # now taken at the node's period, its call first
                     self.polled.remove(shared)
                     sub.pending.append(shared)
-                    shared.callbacks.insert(0, sub.callback)  # first: the others' calls wait (take_pending)
+                    shared.callbacks.insert(0, sub.callback)  # the others' calls wait (take_pending)
                 else:
                     shared.callbacks.append(sub.callback)
             else:
@@ -232,10 +237,13 @@ class IntraProcess:
         elif isinstance(sub.dds, PolledSubscription):
             polled, sub.dds = sub.dds, None
             polled.callbacks.remove(sub.callback)
+            if sub.pending is not None and polled in sub.pending:  # its node's period takes it no more
+                sub.pending.remove(polled)
+                if polled.callbacks:
+                    self.polled.append(polled)  # the others': the delivery passes again
             if not polled.callbacks:
-                for group in (self.polled, sub.pending or []):
-                    if polled in group:
-                        group.remove(polled)
+                if polled in self.polled:
+                    self.polled.remove(polled)
                 if self.outside.get(sub.topic_name) is polled:
                     del self.outside[sub.topic_name]
                 polled.destroy()

@@ -159,7 +159,8 @@ class PolledSubscription:
 
     def shares(self, msg_type: Any, qos: QoSProfile) -> bool:
         """Whether a subscriber of ``msg_type`` and ``qos`` gets from this one what its own
-        subscription would (the same type, reliability and durability: bytes, as raw)."""
+        subscription would: raw bytes of the same type, the same history, reliability and
+        durability, a queue at least as deep."""
         q = self.qos
         same = (qos.history, qos.reliability, qos.durability) == (q.history, q.reliability, q.durability)
         return self.raw and msg_type is self.msg_type and same and qos.depth <= q.depth
