@@ -128,6 +128,27 @@ def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_app
     assert abs(errors[-1]) < 3.0 < np.abs(errors).max()
 
 
+def test_on_the_wall_clock_the_container_applies_and_records_the_commands_of_a_controller_outside(tmp_path):
+    """``--realtime`` (the container): the plant takes the controller's commands at its
+    period and the recorder's copies share that take; every voltage the plant applied to
+    joint 4 is a command the bag holds, and the bag holds the commands of the whole run."""
+    run = Run(tmp_path, "step_joint_4", "--realtime", "--external", "joint_4").start()
+    run.wait_for_output("waiting for your controller of joint_4")
+    ctl = run.controller(["joint_4"], [60.0], [4.0])
+    try:
+        code = run.join()
+    finally:
+        ctl.stop()
+    assert code == 0, run.text()
+    commands, drive = commands_and_drive(run.bag, "joint_4")
+    j = ARM.joint_names.index("joint_4")
+    limit = ARM.input_limit[j]
+    sent = {float(np.clip(c.voltage, -limit, limit)) for c in commands.values()}
+    applied = [m.voltage[j] for m in drive.values() if not m.faulted[j]]
+    assert len(applied) > 300 and set(applied) <= sent  # the plant's commands, each recorded
+    assert min(commands) < 100 and max(commands) > 500  # from the start to the end of the run
+
+
 def test_a_multi_joint_controller_started_first_runs_with_one_process_per_servo(tmp_path):
     run = Run(tmp_path, "step_joint_4", "--external", "joint_4,joint_6", "--layout", "separate")
     ctl = run.controller(["joint_4", "joint_6"], [60.0, 6.0], [4.0, 0.3])
