@@ -4,6 +4,7 @@ every one of these raised something other than a named refusal, or gave a wrong 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -68,7 +69,7 @@ def test_a_bag_cut_to_a_few_bytes_or_with_a_damaged_chunk_is_refused_by_name(tmp
     """mcap's reader raised OSError (a seek before the start) and zstandard's error."""
     from test_fuzz_cores import a_bag
 
-    from ddarm_sim.recording.bag import BagFile, read_messages
+    from ddarm_sim.recording.bag import BagFile, BagTruncatedWarning, read_messages
 
     for name, damage in (
         ("short", lambda raw: raw[: int(len(raw) * 0.001953125)]),
@@ -77,10 +78,13 @@ def test_a_bag_cut_to_a_few_bytes_or_with_a_damaged_chunk_is_refused_by_name(tmp
         bag, _ = a_bag(tmp_path / name)
         path = bag / "bag_0.mcap"
         path.write_bytes(damage(path.read_bytes()))
-        try:  # read up to the damage (with a warning), or refused by name
-            list(read_messages(BagFile(bag)))
-        except DDArmError:
-            pass
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:  # read up to the damage (with a warning naming the file), or refused by name
+                list(read_messages(BagFile(bag)))
+            except DDArmError:
+                pass
+        assert all(issubclass(w.category, BagTruncatedWarning) and str(path) in str(w.message) for w in caught)
 
 
 def flip(raw: bytes, at: int) -> bytes:
