@@ -80,17 +80,19 @@ class RealtimeDriver(Driver):
             return []
         if not self.graph_ready:
             return self._startup(now, ready)
-        u = np.zeros(6)
-        faulted = np.ones(6, bool)
+        # six numbers: Python lists, one array each at the end (numpy's calls on six
+        # elements took 4.2 us a period, the lists 1.4 us: timeit)
+        u, faulted, max_age = [0.0] * 6, [True] * 6, self.timing.command_max_age_s
         for i, (volts, at) in self.latest.items():
-            if now - at <= self.timing.command_max_age_s:
+            if now - at <= max_age:
                 u[i], faulted[i] = volts, False
-        if faulted.any() and self.started:
+        any_faulted = True in faulted
+        if any_faulted and self.started:
             self.faulted_ticks += 1
-        self.started = self.started or not faulted.any()
+        self.started = self.started or not any_faulted
         if self.started:
             f = self.freshness
-            f.missing += int(faulted.sum())
+            f.missing += faulted.count(True)
             for i, (_, at) in self.latest.items():
                 if not faulted[i]:
                     f.add_age(now - at)
@@ -99,4 +101,4 @@ class RealtimeDriver(Driver):
                     else:
                         f.stale += 1
         self.stepped_at = now
-        return self._step(now, u, faulted)
+        return self._step(now, np.array(u), np.array(faulted))
