@@ -38,10 +38,11 @@ def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain,
     # long enough to outlast discovery (this process announces itself every 3 s, env.sh's
     # profile): the plant does not wait for subscribers it does not know
     path = scenario_variant(tmp_path, "step_joint_4", "longer", duration_s=5.0)
-    # a deep queue: the probe takes the states as it spins, behind a container at 2x real
-    # time on a loaded machine (depth 10 lost 60 % of them there: a test of this process's
-    # speed, not of the container's delivery)
-    states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos(depth=1000))
+    # a queue deeper than the run's 5001 states: the probe takes them as it spins, behind a
+    # container at 5x real time on a loaded machine, and a shallower queue drops what it has
+    # not taken yet (depth 10 lost 60 % of them, depth 1000 once every state of three tenths
+    # of the run: a test of this process's speed, not of the container's delivery)
+    states = ros_domain.probe.subscribe(JointState, "/joint_states", tick_qos(depth=6000))
     references = ros_domain.probe.subscribe(SampledTrajectory, "/ddarm/reference", latched_qos())
     run_dir = tmp_path / "run"
     launch = ros_domain.start_argv(
@@ -72,9 +73,8 @@ def test_a_subscriber_in_another_process_gets_the_container_s_topics(ros_domain,
     heard = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: list(m.position) for m in states}
     assert heard, "no /joint_states heard outside the container"
     assert all(bag[stamp] == position for stamp, position in heard.items())
-    # from the first state heard on, states heard all through the run: best effort drops
-    # what this process does not take in time (it heard 2003 of 5001 beside a container at
-    # 5x real time), so how many it hears says how fast it is, not what the container sends
+    # from the first state heard on, states heard all through the run (not all of them:
+    # best effort over UDP may lose some, and how many says how fast this process is)
     after_first = sorted(stamp for stamp in bag if stamp >= min(heard))
     tenths = [after_first[k * len(after_first) // 10 : (k + 1) * len(after_first) // 10] for k in range(10)]
     assert all(heard.keys() & set(tenth) for tenth in tenths), [len(heard.keys() & set(t)) for t in tenths]

@@ -84,6 +84,15 @@ class Run:
                 self.proc.kill()
             self.lease.release()
 
+    def join_with_controller(self, joints: list[str], kp: list[float], kv: list[float]) -> int:
+        """The example controller of ``joints`` started now, the launch's exit status once
+        it ends (the controller stopped then)."""
+        ctl = self.controller(joints, kp, kv)
+        try:
+            return self.join()
+        finally:
+            ctl.stop()
+
 
 def commands_and_drive(bag: Path, joint: str) -> tuple[dict[int, JointCommand], dict[int, object]]:
     commands = {int(m.tick): m for _, _, m in read_messages(bag, {f"/ddarm/{joint}/command"})}
@@ -113,11 +122,7 @@ def test_a_controller_started_after_the_launch_controls_its_joint_every_tick_app
     run.wait_for_output("holding tick 0")  # the plant says what it waits for
     # DDArm's servos of the other joints run (in the container: beside the plant)
     assert processes_with(str(run.dir), "servos" if layout == "composed" else "container")
-    ctl = run.controller(["joint_4"], [60.0], [4.0])
-    try:
-        code = run.join()
-    finally:
-        ctl.stop()
+    code = run.join_with_controller(["joint_4"], [60.0], [4.0])
     assert code == 0, run.text()
     assert "[launch] recorder: every tick 0..600" in run.text(), run.text()
     assert_applied_every_tick(run.bag, "joint_4", 600)
@@ -134,11 +139,7 @@ def test_on_the_wall_clock_the_container_applies_and_records_the_commands_of_a_c
     joint 4 is a command the bag holds, and the bag holds the commands of the whole run."""
     run = Run(tmp_path, "step_joint_4", "--realtime", "--external", "joint_4").start()
     run.wait_for_output("waiting for your controller of joint_4")
-    ctl = run.controller(["joint_4"], [60.0], [4.0])
-    try:
-        code = run.join()
-    finally:
-        ctl.stop()
+    code = run.join_with_controller(["joint_4"], [60.0], [4.0])
     assert code == 0, run.text()
     commands, drive = commands_and_drive(run.bag, "joint_4")
     j = ARM.joint_names.index("joint_4")

@@ -27,6 +27,7 @@ Run alone: ``python tests/bench/floors.py [--seconds 5]``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import subprocess
 import sys
@@ -118,18 +119,31 @@ def _spin(nodes, until, between=None) -> None:
         executor.shutdown()
 
 
-def middleware_floor(seconds: float) -> float:
-    """Simulated s per wall s of the lockstep exchange between two processes over DDS."""
+@contextlib.contextmanager
+def _beside_servos():
+    """An rclpy context on a fresh domain, with the servos' process (``--servos``) in it."""
     import rclpy
 
     from ddarm_sim.runs.processes import graph_env, participant_env, pick_domain_id
 
     env = graph_env(pick_domain_id())
     servos = subprocess.Popen([sys.executable, __file__, "--servos"], env=env)
+    context = rclpy.Context()
     try:
-        context = rclpy.Context()
         with participant_env(env):
             rclpy.init(args=[], context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+        servos.terminate()
+        servos.wait(10)
+
+
+def middleware_floor(seconds: float) -> float:
+    """Simulated s per wall s of the lockstep exchange between two processes over DDS."""
+    import rclpy
+
+    with _beside_servos() as context:
         node = rclpy.create_node("floor_plant", context=context, enable_rosout=False)
         plant = _Plant(node, round(seconds * 1e9 / PERIOD_NS))
 
@@ -141,33 +155,22 @@ def middleware_floor(seconds: float) -> float:
         _spin([node], lambda: plant.done, resend)
         wall = time.monotonic() - plant.started_at
         node.destroy_node()
-        rclpy.try_shutdown(context=context)
         return seconds / wall
-    finally:
-        servos.terminate()
-        servos.wait(10)
 
 
 def realtime_floor(seconds: float) -> dict:
     """The exchange on the wall clock: joint-ticks fresh and stale and the commands' age
     at the period that takes them (``Freshness``, the realtime plant's own counts)."""
     import numpy as np
-    import rclpy
     from sensor_msgs.msg import JointState
 
     from ddarm_control.graph.cdr import JointCommandCdr, JointStateCdr
     from ddarm_control.graph.intra_process import GraphNode
     from ddarm_control.graph.topics import JOINT_STATES, command_topic, tick_qos
     from ddarm_msgs.msg import JointCommand
-    from ddarm_sim.runs.processes import graph_env, participant_env, pick_domain_id
     from ddarm_sim.stepping.realtime import Freshness, histogram_bin, histogram_percentile_ms
 
-    env = graph_env(pick_domain_id())
-    servos = subprocess.Popen([sys.executable, __file__, "--servos"], env=env)
-    try:
-        context = rclpy.Context()
-        with participant_env(env):
-            rclpy.init(args=[], context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+    with _beside_servos() as context:
         node = GraphNode("floor_plant", context=context, enable_rosout=False)
         state = JointStateCdr(NAMES)
         zeros = [0.0] * 6
@@ -213,10 +216,6 @@ def realtime_floor(seconds: float) -> dict:
         _spin([node], lambda: run["counted"] >= ticks)
         cpu = (time.process_time() - run["cpu_from"]) / seconds  # this process's, all its threads
         node.destroy_node()
-        rclpy.try_shutdown(context=context)
-    finally:
-        servos.terminate()
-        servos.wait(10)
     total = counts.fresh + counts.stale
     return {
         **counts.figures(),
