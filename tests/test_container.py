@@ -338,3 +338,31 @@ def test_a_topic_from_outside_is_taken_once_for_every_subscriber_of_it_in_the_co
     finally:
         install(None)
         rclpy.try_shutdown(context=context)
+
+
+def test_an_outside_take_is_shared_only_with_a_subscriber_it_serves_as_its_own_would():
+    """``PolledSubscription.shares``: raw bytes of the same type, the same history,
+    reliability and durability, and a queue no deeper than the shared one's (the
+    recorder's 1000 serves the plant's 10, not the other way round)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from ddarm_control.graph.run import PolledSubscription
+    from ddarm_msgs.msg import JointCommand
+
+    class Hidden:  # no DDS: the rule alone
+        def create_subscription(self, *args, **kwargs) -> None:
+            return None
+
+    def qos(depth, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE):
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability, durability=durability)
+
+    shared = PolledSubscription(Hidden(), JointCommand, "/c", print, qos(1000), raw=True)
+    assert shared.shares(JointCommand, qos(10)) and shared.shares(JointCommand, qos(1000))
+    assert not shared.shares(JointCommand, qos(1001))
+    assert not shared.shares(String, qos(10))
+    assert not shared.shares(JointCommand, qos(10, reliability=ReliabilityPolicy.RELIABLE))
+    assert not shared.shares(JointCommand, qos(10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    assert not shared.shares(JointCommand, keep_all)
+    assert not PolledSubscription(Hidden(), JointCommand, "/c", print, qos(1000)).shares(JointCommand, qos(10))
