@@ -181,7 +181,7 @@ def realtime_floor(seconds: float) -> dict:
             reader = JointCommandCdr(NAMES[i])
 
             def take(data: bytes, info: dict) -> None:
-                reader.read(data)
+                reader.read(data)  # read as the plant reads it: its one cost per command
                 latest[i] = time.monotonic() - max(0.0, (time.time_ns() - info["received_timestamp"]) * 1e-9)
 
             return take

@@ -201,6 +201,8 @@ def poll_each(group: list[PolledSubscription], later: list | None = None) -> Non
 
 def run_later(later: list) -> None:
     """The calls ``poll`` put off, in order; ``later`` is emptied."""
+    if not later:  # every delivery pass asks: mostly nothing waits
+        return
     calls = later[:]
     later.clear()
     for sub, callback, taken in calls:
