@@ -9,6 +9,10 @@ position, velocity)`` returns the command for that tick, or why it cannot answer
 (``Waiting``). A tick is answered once: asked again (a re-sent state) it returns the
 same command (``repeat=True``) without advancing the law's state; an earlier tick is
 stale.
+
+``CompiledJointServo`` is the same servo in the compiled core (ddarm_core's
+``JointServoCore``, the law's tick included): the same answers, bit for bit, in one call;
+``joint_servo`` builds the one of a law's core.
 """
 
 from __future__ import annotations
@@ -18,7 +22,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .servo import ServoLaw, ServoState
+import ddarm_core
+
+from .servo import CompiledServoLaw, ServoLaw, ServoState
 from .trajectories.reference import Sampled, window_row
 
 
@@ -119,3 +125,71 @@ class JointServo:
             reference_id,
         )
         return self.answered
+
+
+#: JointServoCore.answer's codes (ddarm_core/src/joint_servo.hpp, Answer) but COMMAND and REPEAT
+_WAITING = {2: Waiting.STALE_STATE, 3: Waiting.REFERENCE, 4: Waiting.FEEDFORWARD}
+
+
+class CompiledJointServo:
+    """``JointServo`` of a compiled law, in the compiled core: the same interface and
+    answers; the windows are copied into the core as they are set."""
+
+    def __init__(self, law: CompiledServoLaw, dt: float, require_feedforward: bool = True) -> None:
+        self.law, self.dt, self.require_feedforward = law, dt, require_feedforward
+        self._core = ddarm_core.JointServoCore(law.spec, dt, require_feedforward)
+        self.reference: Sampled | None = None
+        self.reference_id: int | None = None
+        self.answered: Command | None = None
+
+    @property
+    def feedforward_gone(self) -> bool:
+        return self._core.feedforward_gone
+
+    @feedforward_gone.setter
+    def feedforward_gone(self, gone: bool) -> None:
+        self._core.feedforward_gone = gone
+
+    @property
+    def has_feedforward(self) -> bool:
+        return self._core.has_feedforward
+
+    @property
+    def state(self) -> ServoState:
+        return ServoState(self._core.lag_state, self._core.last_velocity)
+
+    def set_reference(self, reference: Sampled, reference_id: int) -> None:
+        self.reference, self.reference_id = reference, reference_id
+        self._core.set_reference(
+            reference.start_tick, reference.position[:, 0], reference.velocity[:, 0], reference.last_tick, reference_id
+        )
+
+    def set_feedforward(
+        self,
+        reference_id: int,
+        torque: np.ndarray,
+        add_velocity_term: bool,
+        start_tick: int | None = None,
+        end_tick: int | None = None,
+    ) -> None:
+        """As ``JointServo.set_feedforward``."""
+        if start_tick is None:
+            start_tick = self.reference.start_tick if self.reference is not None else 0
+        end = start_tick + len(torque) - 1 if end_tick is None else end_tick
+        self._core.set_feedforward(reference_id, start_tick, end, np.asarray(torque, dtype=float), add_velocity_term)
+
+    def answer(self, tick: int, position: float, velocity: float) -> Command | Waiting:
+        out = self._core.answer(tick, position, velocity)
+        if out.__class__ is tuple:
+            self.answered = Command(*out)
+            return self.answered
+        if out == 1 and self.answered is not None:  # a re-sent state (the core has answered it)
+            return self.answered._replace(repeat=True)
+        return _WAITING[out]
+
+
+def joint_servo(law: ServoLaw, dt: float, require_feedforward: bool = True) -> JointServo | CompiledJointServo:
+    """The servo over ticks of ``law``, in the law's core."""
+    if isinstance(law, CompiledServoLaw):
+        return CompiledJointServo(law, dt, require_feedforward)
+    return JointServo(law, dt, require_feedforward)

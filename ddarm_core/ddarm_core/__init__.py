@@ -2,7 +2,7 @@
 
 ``ddarm_sim.plant.plant.Plant`` and ``ddarm simulate`` use it unless the Python core is
 asked for (``core: python`` in a scenario's plant, or ``DDARM_CORE=python``); the Python
-formulation (ddarm_sim/plant, ddarm_control/servo.py) is the readable reference and the
+formulation (ddarm_sim/plant, ddarm_control/servo.py, joint_servo.py) is the readable reference and the
 oracle of this module's tests.
 
 ``default_core()`` is the one rule of which core a run uses when nothing names one: the
@@ -15,6 +15,7 @@ from typing import Literal
 
 from ddarm_core._core import (
     DivergedError,
+    JointServoCore,
     PlantCore,
     PlantSpec,
     ServoBank,
@@ -50,6 +51,7 @@ __all__ = [
     "check_core",
     "default_core",
     "DivergedError",
+    "JointServoCore",
     "PlantCore",
     "PlantSpec",
     "ServoBank",

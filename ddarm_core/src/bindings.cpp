@@ -6,12 +6,14 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/variant.h>
 #include <nanobind/stl/vector.h>
 
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 
+#include "joint_servo.hpp"
 #include "plant_tick.hpp"
 #include "servo_tick.hpp"
 
@@ -24,6 +26,17 @@ using Values = nb::ndarray<double, nb::numpy, nb::shape<10, -1>, nb::c_contig, n
 using Flags = nb::ndarray<bool, nb::numpy, nb::shape<3, -1>, nb::c_contig, nb::device::cpu>;
 using Block = nb::ndarray<double, nb::numpy, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using ConstBlock = nb::ndarray<const double, nb::numpy, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Column = nb::ndarray<const double, nb::ndim<1>, nb::device::cpu>;
+
+std::vector<double> copy_of(const Column &c) {
+  std::vector<double> out(c.shape(0));
+  for (size_t i = 0; i < out.size(); ++i) out[i] = c(i);
+  return out;
+}
+
+// JointServoCore.answer for Python: a code of Answer but COMMAND, or the command's fields
+// in joint_servo.py's Command order
+using Answered = std::variant<int, std::tuple<long long, double, double, double, bool, bool, double, double, long long>>;
 
 // The rows of a measurement, in plant.py's Measurement order.
 enum Row { POSITION, VELOCITY, Q, V, ACC, TORQUE, VOLTAGE, CURRENT, BACK_EMF, FRICTION };
@@ -271,6 +284,43 @@ NB_MODULE(_core, m) {
       "ServoLaw.step: (lag_state, voltage, error, brake_active, saturated)");
   m.def("feedforward_voltage", &feedforward_voltage, nb::arg("spec"), nb::arg("tau_ff"), nb::arg("velocity_ref"),
         nb::arg("add_velocity_term"));
+
+  nb::class_<JointServoCore>(m, "JointServoCore")
+      .def(nb::init<const ServoSpec &, double, bool>(), nb::arg("spec"), nb::arg("dt"), nb::arg("require_feedforward"))
+      .def(
+          "set_reference",
+          [](JointServoCore &s, long long start_tick, const Column &position, const Column &velocity,
+             long long last_tick, long long reference_id) {
+            s.set_reference(start_tick, copy_of(position), copy_of(velocity), last_tick, reference_id);
+          },
+          nb::arg("start_tick"), nb::arg("position"), nb::arg("velocity"), nb::arg("last_tick"),
+          nb::arg("reference_id"))
+      .def(
+          "set_feedforward",
+          [](JointServoCore &s, long long reference_id, long long start_tick, long long end_tick,
+             const Column &torque, bool add_velocity_term) {
+            s.set_feedforward(reference_id, start_tick, end_tick, copy_of(torque), add_velocity_term);
+          },
+          nb::arg("reference_id"), nb::arg("start_tick"), nb::arg("end_tick"), nb::arg("torque"),
+          nb::arg("add_velocity_term"))
+      .def(
+          "answer",
+          [](JointServoCore &s, long long tick, double position, double velocity) -> Answered {
+            const Answer a = s.answer(tick, position, velocity);
+            if (a != Answer::COMMAND) return static_cast<int>(a);
+            const JointCommand &c = s.answered();
+            return std::make_tuple(c.tick, c.voltage, c.feedforward, c.error, c.brake_active, c.saturated,
+                                   c.reference_position, c.lag_state, c.reference_id);
+          },
+          nb::arg("tick"), nb::arg("position"), nb::arg("velocity"),
+          "JointServo.answer: the command's fields, or the code of why not (1 repeat, 2 stale, 3 and 4 waiting)")
+      .def_rw("feedforward_gone", &JointServoCore::feedforward_gone)
+      .def_prop_ro("has_feedforward", &JointServoCore::has_feedforward)
+      .def_prop_ro("lag_state", [](const JointServoCore &s) { return s.state().lag_state; })
+      .def_prop_ro("last_velocity", [](const JointServoCore &s) -> std::optional<double> {
+        if (!s.state().has_last_velocity) return std::nullopt;
+        return s.state().last_velocity;
+      });
 
   nb::class_<ServoBank>(m, "ServoBank")
       .def(nb::init<std::vector<ServoSpec>, std::vector<int>>(), nb::arg("specs"), nb::arg("joints"));

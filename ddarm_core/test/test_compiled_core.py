@@ -4,7 +4,7 @@ From the same state and input, one compiled plant tick equals the Python tick to
 relative, with the same quantized readings and flags (random states and commands, both
 sides of Coulomb friction's stick/slip decision, at and past the end stops, with noise,
 locked joints, inductance, a disturbance); the compiled servo tick gives the Python law's
-bits; whole runs agree in every metric the report prints, to its printed digits.
+bits, and so does the compiled servo over ticks (its windows, repeats and waits); whole runs agree in every metric the report prints, to its printed digits.
 """
 
 from __future__ import annotations
@@ -17,7 +17,9 @@ import pytest
 
 import ddarm_core
 from ddarm_control.controller import ControllerSpec, JointControl, servo_config
+from ddarm_control.joint_servo import Command, CompiledJointServo, JointServo, Waiting, joint_servo
 from ddarm_control.servo import CompiledServoLaw, ServoLaw, ServoState, compiled_spec, servo_law
+from ddarm_control.trajectories.reference import Sampled
 from ddarm_description.params import load_arm_params
 from ddarm_sim.plant.disturbance import Disturbance
 from ddarm_sim.plant.friction import coulomb_impulse
@@ -154,6 +156,54 @@ def test_the_compiled_servo_tick_gives_the_python_laws_bits() -> None:
             braked += brake
             saturated += sat
     assert braked > 100 and saturated > 100
+
+
+def _window(rng: np.random.Generator, start: int) -> tuple[Sampled, int]:
+    """A random window of 1-40 samples from ``start``, the reference's last tick at its
+    end or beyond it (more windows to come), with a random reference id."""
+    n = int(rng.integers(1, 41))
+    column = rng.normal(0.0, 0.3, (n, 1))
+    end = start + n - 1 + int(rng.integers(0, 2)) * int(rng.integers(1, 60))
+    return Sampled(start, 1e-3, column, rng.normal(0.0, 2.0, (n, 1)), np.zeros((n, 1)), end), int(rng.integers(1, 4))
+
+
+def test_the_compiled_servo_over_ticks_answers_as_the_python_one() -> None:
+    """Random scripts of windows, feedforward (for this reference or another), a gone
+    feedforward node, re-sent, stale and far ticks: every answer and state the same bits."""
+    rng = np.random.default_rng(5)
+    seen: dict[object, int] = {}
+    for config in _servo_configs():
+        for require in (True, False):
+            python = JointServo(ServoLaw(config), 1e-3, require)
+            compiled = joint_servo(CompiledServoLaw(config), 1e-3, require)
+            assert isinstance(compiled, CompiledJointServo)
+            tick = 0
+            for _ in range(400):
+                event = rng.random()
+                if event < 0.06:
+                    ref, rid = _window(rng, tick + int(rng.integers(-5, 10)))
+                    python.set_reference(ref, rid)
+                    compiled.set_reference(ref, rid)
+                elif event < 0.12:
+                    torque = rng.normal(0.0, 20.0, int(rng.integers(1, 41)))
+                    rid, add = int(rng.integers(1, 4)), bool(rng.random() < 0.5)
+                    bounds = () if rng.random() < 0.3 else (tick + int(rng.integers(-5, 10)),)
+                    if bounds and rng.random() < 0.5:
+                        bounds += (bounds[0] + len(torque) - 1 + int(rng.integers(0, 30)),)
+                    python.set_feedforward(rid, torque, add, *bounds)
+                    compiled.set_feedforward(rid, torque, add, *bounds)
+                elif event < 0.14:
+                    python.feedforward_gone = compiled.feedforward_gone = bool(rng.random() < 0.5)
+                else:
+                    tick = max(0, tick + int(rng.choice([1, 1, 1, 0, -2, 7])))
+                    position, velocity = rng.normal(0.0, 0.3), rng.normal(0.0, 3.0)
+                    a = python.answer(tick, position, velocity)
+                    b = compiled.answer(tick, position, velocity)
+                    assert a == b and type(a) is type(b), (a, b)
+                    assert compiled.state == python.state and compiled.has_feedforward == python.has_feedforward
+                    key = ("repeat" if a.repeat else "command") if isinstance(a, Command) else a
+                    seen[key] = seen.get(key, 0) + 1
+    assert all(seen.get(k, 0) > 20 for k in ("command", "repeat", *Waiting)), seen
 
 
 def test_the_servo_law_runs_in_the_core_the_run_names(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -52,7 +52,7 @@ from ..graph.topics import (
     servo_state_topic,
     tick_qos,
 )
-from ..joint_servo import Command, JointServo, Waiting
+from ..joint_servo import Command, Waiting, joint_servo
 from ..servo import servo_law
 from ..ticks import TickClock
 
@@ -68,7 +68,7 @@ class ServoNode(GraphNode):
         self.clock = TickClock.from_rate(p["control_rate_hz"])
         config = config_from(JointServoChoice, p).config(self.arm, self.joint)
         self.law = servo_law(config, p["core"] or None)
-        self.core = JointServo(self.law, self.clock.period_s, p["require_feedforward"])
+        self.core = joint_servo(self.law, self.clock.period_s, p["require_feedforward"])
         # the answer to the latest tick, sent again for each re-sent state (a recorder that
         # matched late gets it: the plant re-sends tick 0 until the recorder is recording)
         self.answered_msg: bytes | None = None

@@ -16,7 +16,7 @@ import numpy as np
 
 from ddarm_control.controllers import Controller, command_of, make_controller, tick_inputs
 from ddarm_control.feedforward import Feedforward
-from ddarm_control.joint_servo import Command, JointServo
+from ddarm_control.joint_servo import Command, joint_servo
 from ddarm_control.servo import ServoLaw, compiled_spec, servo_law
 from ddarm_description.indirect_drive import select_arm
 from ddarm_description.params import ArmParams, load_arm_params
@@ -98,7 +98,7 @@ def simulate(
     # and of the feedforward computed for it (reference 1), one window at a time
     own = set(scenario.servo_joints)
     servos = [
-        (i, JointServo(law, scenario.period_s)) for i, law in enumerate(graph.servos) if params.joint_names[i] in own
+        (i, joint_servo(law, scenario.period_s)) for i, law in enumerate(graph.servos) if params.joint_names[i] in own
     ]
     if plant.config.core == "compiled" and not graph.controllers:
         _run_compiled(scenario, params, plant, graph, tape, progress, dist, dist_tick)

@@ -1,0 +1,115 @@
+// One joint's servo over ticks, compiled: what a servo node answers a state with.
+//
+// The readable formulation, and the oracle of this code's tests, is
+// ddarm_control/ddarm_control/joint_servo.py (JointServo): the latest window of the
+// reference and of the feedforward torques computed for it, a tick answered once (asked
+// again, the same answer without advancing the law's state), an earlier tick stale, a tick
+// no window reaches yet waiting. The law is servo_tick.hpp's, so an answer has the Python
+// servo's bits.
+#pragma once
+
+#include <stdexcept>
+#include <vector>
+
+#include "servo_tick.hpp"
+
+namespace ddarm_core {
+
+// joint_servo.py's Waiting and a repeated answer, as answer()'s codes
+enum class Answer { COMMAND = 0, REPEAT = 1, STALE_STATE = 2, WAITING_REFERENCE = 3, WAITING_FEEDFORWARD = 4 };
+
+// joint_servo.py's Command (repeat: Answer::REPEAT)
+struct JointCommand {
+  long long tick = 0;
+  double voltage = 0, feedforward = 0, error = 0;
+  bool brake_active = false, saturated = false;
+  double reference_position = 0, lag_state = 0;
+  long long reference_id = 0;
+};
+
+// reference.py's window_row: the row of ``tick`` in samples start .. start + n - 1 of a
+// reference whose last sample is at ``end``; -1 for a tick only a later window reaches
+inline long window_row(long long start, long long n, long long end, long long tick) {
+  const long long row = tick - start;
+  if (row < 0) return 0;
+  if (row < n) return static_cast<long>(row);
+  return start + n - 1 >= end ? static_cast<long>(n - 1) : -1;
+}
+
+class JointServoCore {
+ public:
+  JointServoCore(const ServoSpec &spec, double dt, bool require_feedforward)
+      : spec_(spec), dt_(dt), require_feedforward_(require_feedforward) {}
+
+  // this joint's columns of a reference window (JointServo.set_reference)
+  void set_reference(long long start_tick, std::vector<double> position, std::vector<double> velocity,
+                     long long last_tick, long long reference_id) {
+    if (position.size() != velocity.size()) throw std::invalid_argument("a reference's columns differ in length");
+    ref_start_ = start_tick;
+    ref_last_ = last_tick;
+    ref_id_ = reference_id;
+    ref_position_ = std::move(position);
+    ref_velocity_ = std::move(velocity);
+    has_reference_ = true;
+  }
+
+  // tau_r at ticks start_tick .. of reference ``reference_id``, which ends at end_tick
+  void set_feedforward(long long reference_id, long long start_tick, long long end_tick, std::vector<double> torque,
+                       bool add_velocity_term) {
+    ff_id_ = reference_id;
+    ff_start_ = start_tick;
+    ff_end_ = end_tick;
+    ff_torque_ = std::move(torque);
+    ff_add_velocity_term_ = add_velocity_term;
+    has_feedforward_ = true;
+  }
+
+  Answer answer(long long tick, double position, double velocity) {
+    if (has_answer_) {
+      if (tick == answered_.tick) return Answer::REPEAT;
+      if (tick < answered_.tick) return Answer::STALE_STATE;
+    }
+    if (!has_reference_) return Answer::WAITING_REFERENCE;
+    const long long n = static_cast<long long>(ref_position_.size());
+    const long row = window_row(ref_start_, n, ref_last_, tick);
+    if (row < 0) return Answer::WAITING_REFERENCE;
+    if (n == 0) throw std::out_of_range("the reference window is empty");
+    long ff_row = -1;
+    const bool ff_matches = has_feedforward_ && ff_id_ == ref_id_;
+    if (ff_matches) ff_row = window_row(ff_start_, static_cast<long long>(ff_torque_.size()), ff_end_, tick);
+    if (require_feedforward_ && ff_row < 0 && !feedforward_gone) return Answer::WAITING_FEEDFORWARD;
+    if (ff_row >= 0 && ff_torque_.empty()) throw std::out_of_range("the feedforward window is empty");
+    const double position_ref = ref_position_[row];
+    const double tau_ff = ff_row >= 0 ? ff_torque_[ff_row] : 0.0;
+    const bool add_velocity_term = ff_row >= 0 ? ff_add_velocity_term_ : false;
+    const double u_ff = feedforward_voltage(spec_, tau_ff, ref_velocity_[row], add_velocity_term);
+    const ServoOut o = servo_step(spec_, state_, position_ref, position, velocity, u_ff, dt_);
+    answered_ = JointCommand{tick,         o.voltage, u_ff, o.error, o.brake_active, o.saturated, position_ref,
+                             state_.lag_state, ref_id_};
+    has_answer_ = true;
+    return Answer::COMMAND;
+  }
+
+  const JointCommand &answered() const { return answered_; }
+  const ServoState &state() const { return state_; }
+  bool has_feedforward() const { return has_feedforward_; }
+
+  bool feedforward_gone = false;  // the feedforward node is known to be gone: feedback alone
+
+ private:
+  ServoSpec spec_;
+  double dt_;
+  bool require_feedforward_;
+  ServoState state_;
+  bool has_reference_ = false;
+  long long ref_start_ = 0, ref_last_ = 0, ref_id_ = 0;
+  std::vector<double> ref_position_, ref_velocity_;
+  bool has_feedforward_ = false;
+  long long ff_id_ = 0, ff_start_ = 0, ff_end_ = 0;
+  std::vector<double> ff_torque_;
+  bool ff_add_velocity_term_ = false;
+  bool has_answer_ = false;
+  JointCommand answered_;
+};
+
+}  // namespace ddarm_core
