@@ -6,7 +6,9 @@ building the Python message (rclpy publishes bytes as they are: ``Publisher.publ
 
 A per-tick message has the same shape every tick (the joint names, an empty frame_id,
 arrays of six), so its bytes are a template made once, with the numbers of each tick put
-in at fixed offsets (``struct.pack_into``). In the composed and separate layouts building
+in at fixed offsets (``struct.pack_into``; each array through a numpy view of the
+message's one buffer, ``_views``: a /joint_states in 0.6 us where packing each array's
+bytes took 1.3, a drive state 1.4 us against 4.1, timeit). In the composed and separate layouts building
 the message objects and converting them for DDS was a fifth of the plant's CPU
 (tests/bench/README.md). The layout is plain CDR, little endian (the encapsulation
 header 00 01 00 00, then each field aligned to its size from the end of that header), as
@@ -50,6 +52,7 @@ __all__ = [
 ]
 
 _POSE = struct.Struct("<7d")
+_TICK = struct.Struct("<Q")
 
 
 class _Template:
@@ -98,12 +101,10 @@ class _Template:
         return at
 
 
-def _f64(values: np.ndarray) -> bytes:
-    return np.ascontiguousarray(values, dtype="<f8").tobytes()
-
-
-def _bools(values: np.ndarray) -> bytes:
-    return np.ascontiguousarray(values, dtype=bool).tobytes()
+def _views(buf: bytearray, dtype: str, offsets: Sequence[int], n: int) -> tuple[np.ndarray, ...]:
+    """A writable array of ``n`` values of ``dtype`` over ``buf`` at each of ``offsets``:
+    a message's arrays are written into its one buffer through these."""
+    return tuple(np.frombuffer(buf, dtype=dtype, count=n, offset=at) for at in offsets)
 
 
 class JointStateCdr:
@@ -116,6 +117,8 @@ class JointStateCdr:
         n = len(names)
         self.position, self.velocity, self.effort = (t.array("d", n) for _ in range(3))
         self.n, self.template, self.names = n, bytes(t.buf), tuple(names)
+        self._buf = bytearray(self.template)  # each message is written here, then copied out
+        self._arrays = _views(self._buf, "<f8", (self.position, self.velocity, self.effort), n)
         # what lies between the numbers: the names, the arrays' counts and padding
         ends = (self.stamp + 8, self.position + 8 * n, self.velocity + 8 * n)
         self._rows = tuple((at - self.position) // 8 for at in (self.position, self.velocity, self.effort))
@@ -142,11 +145,9 @@ class JointStateCdr:
         return read_joint_state(data)
 
     def encode(self, sec: int, nanosec: int, position, velocity, effort) -> bytes:
-        buf = bytearray(self.template)
+        buf, (p, v, e) = self._buf, self._arrays
         STAMP.pack_into(buf, self.stamp, sec, nanosec)
-        n8 = 8 * self.n
-        for at, values in ((self.position, position), (self.velocity, velocity), (self.effort, effort)):
-            buf[at : at + n8] = _f64(values)
+        p[:], v[:], e[:] = position, velocity, effort
         return bytes(buf)
 
 
@@ -179,15 +180,16 @@ class ControllerStateCdr:
             t.scalar("I")
         t.scalar("d", 1.0)  # speed_scaling_factor
         self.n, self.template = n, bytes(t.buf)
+        self._buf = bytearray(self.template)
+        self._arrays = _views(self._buf, "<f8", self.arrays, n)
 
     def encode(self, sec: int, nanosec: int, arrays: Sequence) -> bytes:
         """``arrays``: the reference's positions, velocities, accelerations, then the
         feedback's positions and velocities, then the error's."""
-        buf = bytearray(self.template)
+        buf = self._buf
         STAMP.pack_into(buf, self.stamp, sec, nanosec)
-        n8 = 8 * self.n
-        for at, values in zip(self.arrays, arrays, strict=True):
-            buf[at : at + n8] = _f64(values)
+        for view, values in zip(self._arrays, arrays, strict=True):
+            view[:] = values
         return bytes(buf)
 
 
@@ -204,14 +206,14 @@ class ArmStateCdr:
         n = len(names)
         self.arrays = tuple(t.array("d", n) for _ in self.FIELDS)
         self.n, self.template = n, bytes(t.buf)
+        self._buf = bytearray(self.template)
+        self._arrays = _views(self._buf, "<f8", self.arrays, n)
 
     def encode(self, sec: int, nanosec: int, tick: int, position, velocity, acceleration, effort) -> bytes:
-        buf = bytearray(self.template)
+        buf, (p, v, a, e) = self._buf, self._arrays
         STAMP.pack_into(buf, self.stamp, sec, nanosec)
-        struct.pack_into("<Q", buf, self.tick, tick)
-        n8 = 8 * self.n
-        for at, values in zip(self.arrays, (position, velocity, acceleration, effort), strict=True):
-            buf[at : at + n8] = _f64(values)
+        _TICK.pack_into(buf, self.tick, tick)
+        p[:], v[:], a[:], e[:] = position, velocity, acceleration, effort
         return bytes(buf)
 
 
@@ -230,15 +232,17 @@ class DriveStateCdr:
         self.floats = tuple(t.array("d", n) for _ in self.FLOATS)
         self.flags = tuple(t.array("?", n) for _ in self.FLAGS)
         self.n, self.template = n, bytes(t.buf)
+        self._buf = bytearray(self.template)
+        self._floats = _views(self._buf, "<f8", self.floats, n)
+        self._flags = _views(self._buf, "?", self.flags, n)
 
     def encode(self, sec: int, nanosec: int, floats: Sequence, flags: Sequence) -> bytes:
-        buf = bytearray(self.template)
+        buf = self._buf
         STAMP.pack_into(buf, self.stamp, sec, nanosec)
-        n8 = 8 * self.n
-        for at, values in zip(self.floats, floats, strict=True):
-            buf[at : at + n8] = _f64(values)
-        for at, values in zip(self.flags, flags, strict=True):
-            buf[at : at + self.n] = _bools(values)
+        for view, values in zip(self._floats, floats, strict=True):
+            view[:] = values
+        for view, values in zip(self._flags, flags, strict=True):
+            view[:] = values
         return bytes(buf)
 
 

@@ -35,6 +35,7 @@ class TickMessages:
             DriveStateCdr(names),
             ClockCdr(),
         )
+        self._tick, self._stamp = -1, (0, 0)
 
     def joint_state(self, m: Measurement) -> bytes:
         return self.js.encode(*self._sec_ns(m), m.position, m.velocity, m.torque)
@@ -55,7 +56,10 @@ class TickMessages:
         )
 
     def _sec_ns(self, m: Measurement) -> tuple[int, int]:
-        return divmod(m.tick * self.period_ns, 1_000_000_000)
+        """The stamp of ``m``'s tick (once a tick for its four messages)."""
+        if m.tick != self._tick:
+            self._tick, self._stamp = m.tick, divmod(m.tick * self.period_ns, 1_000_000_000)
+        return self._stamp
 
 
 def command_callback(index: int, joint_name: str, topic: str, on_command, refuse):
