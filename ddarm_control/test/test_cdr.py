@@ -296,7 +296,13 @@ _A_STATE = _STATE.encode(1, 2, np.ones(2), np.zeros(2), np.ones(2))
 @example(data=JointStateCdr(["joint_1", "joint_3"]).encode(1, 2, np.ones(2), np.zeros(2), np.ones(2)))
 @example(data=_edited(_A_STATE, _STATE.velocity - 8, b"\x03"))  # three velocities said, two there
 def test_a_template_reads_its_own_shape_as_the_field_reader_does(data):
-    """``JointCommandCdr.read`` / ``JointStateCdr.read`` (fixed offsets) give what the
-    field-by-field readers give, or refuse as they do, for any bytes."""
+    """``JointCommandCdr.read`` / ``read_applied`` / ``JointStateCdr.read`` (fixed
+    offsets) give what the field-by-field readers give, or refuse as they do, for any bytes."""
     assert _outcome(JointCommandCdr("joint_4").read, data) == _outcome(read_joint_command, data)
+
+    def applied(data: bytes) -> tuple:
+        c = read_joint_command(data)
+        return c.joint_name, c.sec * 1_000_000_000 + c.nanosec, c.tick, c.voltage
+
+    assert _outcome(JointCommandCdr("joint_4").read_applied, data) == _outcome(applied, data)
     assert _outcome(JointStateCdr(STATE_NAMES).read, data) == _outcome(read_joint_state, data)

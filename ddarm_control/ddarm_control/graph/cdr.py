@@ -323,6 +323,22 @@ class JointCommandCdr:
                 )
         return read_joint_command(data)
 
+    def read_applied(self, data: bytes) -> tuple[str, int, int, float]:
+        """What the plant applies of a command, read as ``read`` reads it (and refused,
+        CdrError, where ``read`` refuses it): (joint name, stamp in ns, tick, voltage),
+        no Command built."""
+        if (
+            len(data) == len(self.template)
+            and data[:4] == ENCAPSULATION
+            and data[self.stamp + 8 : self.tick] == self._fixed
+        ):
+            sec, nanosec = STAMP.unpack_from(data, self.stamp)
+            tick, voltage, _, _, brake, _ = COMMAND_TAIL.unpack_from(data, self.tick)
+            if brake <= 1:
+                return self.joint_name, sec * 1_000_000_000 + nanosec, tick, voltage
+        c = read_joint_command(data)
+        return c.joint_name, c.sec * 1_000_000_000 + c.nanosec, c.tick, c.voltage
+
     def encode(
         self,
         sec: int,

@@ -67,7 +67,7 @@ def command_callback(index: int, joint_name: str, topic: str, on_command, refuse
     ``on_command(index, joint_name, stamp_ns, tick, voltage, received_ns)`` (when DDS
     received it, if taken with its info; else None) for a command given as its
     CDR bytes (read here: no JointCommand object is built; a command of the joint's own
-    shape, as DDArm's servos write it, at fixed offsets: ``JointCommandCdr.read``; bytes
+    shape, as DDArm's servos write it, at fixed offsets: ``JointCommandCdr.read_applied``; bytes
     that are no JointCommand are refused, ``refuse("malformed", why)``) or as the object
     (a controller node's in a container, an external controller's from DDS there)."""
     reader = JointCommandCdr(joint_name)
@@ -78,11 +78,11 @@ def command_callback(index: int, joint_name: str, topic: str, on_command, refuse
             on_command(index, data.joint_name, stamp_ns(data.header.stamp), data.tick, data.voltage, received)
             return
         try:
-            c = reader.read(data)
+            joint, ns, tick, voltage = reader.read_applied(data)
         except CdrError as exc:
             refuse("malformed", f"{topic}: {len(data)} bytes that are no JointCommand: {exc}")
             return
-        on_command(index, c.joint_name, stamp_ns(c), c.tick, c.voltage, received)
+        on_command(index, joint, ns, tick, voltage, received)
 
     return take
 
