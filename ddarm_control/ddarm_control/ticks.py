@@ -79,4 +79,7 @@ class TickClock:
         return ns // self.period_ns
 
     def tick_of(self, stamp) -> int | None:
-        return self.exact(stamp_ns(stamp))
+        """``exact`` of a stamp (anything with sec and nanosec), in one call: the servos
+        ask it of every state."""
+        tick, rest = divmod(stamp.sec * 1_000_000_000 + stamp.nanosec, self.period_ns)
+        return tick if rest == 0 else None

@@ -106,7 +106,7 @@ class LocalPublisher:
     def publish(self, msg: Any) -> None:
         subscribers = self.bus.local.get(self.topic_name)
         if subscribers:
-            self.bus.queue.append((tuple(subscribers), msg))
+            self.bus.queue.append((subscribers, msg))
         if self.history is not None:
             self.history.append(msg)
         if self.latched or self._subscribers_outside() > 0:
@@ -143,7 +143,9 @@ class IntraProcess:
     def __init__(self, running: Callable[[], bool] = lambda: True) -> None:
         self.running = running
         self.publishers: dict[str, list[LocalPublisher]] = {}
-        self.local: dict[str, list[LocalSubscription]] = {}
+        #: a topic's subscribers in the process, a new tuple at each change: a queued message
+        #: keeps the ones of its publish without a copy
+        self.local: dict[str, tuple[LocalSubscription, ...]] = {}
         self.undecided: list[LocalSubscription] = []
         self.connected = False
         self.queue: deque = deque()
@@ -225,14 +227,14 @@ class IntraProcess:
             )
             return
         sub.local = True
-        self.local.setdefault(sub.topic_name, []).append(sub)
+        self.local[sub.topic_name] = (*self.local.get(sub.topic_name, ()), sub)
         for pub in pubs:  # what a transient-local publisher has kept
             if pub.history and sub.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
                 self.queue.extend(((sub,), msg) for msg in pub.history)
 
     def remove(self, sub: LocalSubscription) -> None:
         if sub.local:
-            self.local[sub.topic_name].remove(sub)
+            self.local[sub.topic_name] = tuple(s for s in self.local[sub.topic_name] if s is not sub)
             sub.local = False
         elif isinstance(sub.dds, PolledSubscription):
             polled, sub.dds = sub.dds, None

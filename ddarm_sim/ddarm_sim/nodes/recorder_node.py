@@ -247,12 +247,9 @@ class RecorderNode(GraphNode):
         except Exception as exc:  # one message must never cost the run its bag
             self.status.refuse("message", f"{len(data)} bytes not recorded: {exc!r}", subject=name)
 
-    def _trusted_stamp(self, name: str, data: bytes, sim_ns: int) -> int | None:
-        """The stamp a per-tick message (or /clock) carries, if it can be the log time:
-        a valid time within STAMP_TRUST_S of the last /clock; None otherwise (and said)."""
-        ns = stamp_ns(data)
-        if ns is not None and abs(ns - sim_ns) <= STAMP_TRUST_NS:
-            return ns
+    def _untrusted(self, name: str, ns: int | None, sim_ns: int) -> None:
+        """A per-tick message (or /clock) whose stamp cannot be its log time (``_record``
+        trusts a valid time within STAMP_TRUST_NS of the last /clock): said."""
         why = (
             "holds no valid stamp"
             if ns is None
@@ -262,7 +259,6 @@ class RecorderNode(GraphNode):
             )
         )
         self.status.refuse("stamp", f"a message that {why}: kept at the last /clock's time", subject=name)
-        return None
 
     def _record(self, name: str, data: bytes, info: dict) -> None:
         if name not in self.bag.topics:
@@ -275,7 +271,10 @@ class RecorderNode(GraphNode):
                 stamp = stamp_ns(data)
         else:  # simulated time: a per-tick message's own stamp (and /clock's), else the last /clock's
             if (name in self.per_tick and self.stamped[name]) or name == CLOCK:
-                stamp = self._trusted_stamp(name, data, sim_ns)
+                stamp = stamp_ns(data)  # the log time if it can be: a valid time near the last /clock
+                if stamp is None or not -STAMP_TRUST_NS <= stamp - sim_ns <= STAMP_TRUST_NS:
+                    self._untrusted(name, stamp, sim_ns)
+                    stamp = None
             if stamp is not None and name == CLOCK:
                 self.sim_ns = stamp
             log_ns = sim_ns if stamp is None else stamp

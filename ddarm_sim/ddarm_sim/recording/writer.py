@@ -30,6 +30,10 @@ class TopicInfo:
     type_hash: str
     channel: Any = None  # its foxglove Channel, while the bag is written
     count: int = 0
+    #: the channel's log(bytes, log_time, sink_id): the Rust channel's own (foxglove-sdk
+    #: 0.30's ``Channel.base``), past the Python ``Channel.log``, which asks the channel for
+    #: its encoding (a new str from Rust) at every message: 0.34 us a message against 0.58
+    log: Any = None
 
 
 @dataclass
@@ -111,6 +115,7 @@ class BagWriter:
             metadata={"offered_qos_profiles": info.qos_yaml, "topic_type_hash": info.type_hash},
             context=self._context,
         )
+        info.log = info.channel.base.log
 
     def add_topic(self, name: str, type_name: str, qos_yaml: str, type_hash: str) -> TopicInfo:
         if name in self.topics:
@@ -130,7 +135,7 @@ class BagWriter:
         ):
             self._finish_file()
             self._open_file()
-        info.channel.log(bytes(data), log_time=log_time_ns)
+        info.log(bytes(data), log_time_ns, None)
         info.count += 1
         self.files[-1].add(log_time_ns)
         if self.start_ns is None or log_time_ns < self.start_ns:
