@@ -55,6 +55,13 @@ class _Feedforward(NamedTuple):
     add_velocity_term: bool
 
 
+def _feedforward_span(reference: Sampled | None, n: int, start_tick: int | None, end_tick: int | None):
+    """The ticks (first, the reference's last) of ``n`` feedforward torques: by default from
+    the held reference's first row, of a reference that ends with them."""
+    start = start_tick if start_tick is not None else reference.start_tick if reference is not None else 0
+    return start, start + n - 1 if end_tick is None else end_tick
+
+
 class JointServo:
     def __init__(self, law: ServoLaw, dt: float, require_feedforward: bool = True) -> None:
         self.law = law
@@ -83,10 +90,8 @@ class JointServo:
         """tau_r of this joint at ticks start_tick .. start_tick + len(torque) - 1 of the
         reference ``reference_id``, which ends at ``end_tick`` (defaults: the rows of the
         reference held, a whole reference)."""
-        if start_tick is None:
-            start_tick = self.reference.start_tick if self.reference is not None else 0
-        end = start_tick + len(torque) - 1 if end_tick is None else end_tick
-        self._ff = _Feedforward(reference_id, start_tick, end, torque, add_velocity_term)
+        start, end = _feedforward_span(self.reference, len(torque), start_tick, end_tick)
+        self._ff = _Feedforward(reference_id, start, end, torque, add_velocity_term)
 
     @property
     def has_feedforward(self) -> bool:
@@ -173,10 +178,8 @@ class CompiledJointServo:
         end_tick: int | None = None,
     ) -> None:
         """As ``JointServo.set_feedforward``."""
-        if start_tick is None:
-            start_tick = self.reference.start_tick if self.reference is not None else 0
-        end = start_tick + len(torque) - 1 if end_tick is None else end_tick
-        self._core.set_feedforward(reference_id, start_tick, end, np.asarray(torque, dtype=float), add_velocity_term)
+        start, end = _feedforward_span(self.reference, len(torque), start_tick, end_tick)
+        self._core.set_feedforward(reference_id, start, end, np.asarray(torque, dtype=float), add_velocity_term)
 
     def answer(self, tick: int, position: float, velocity: float) -> Command | Waiting:
         out = self._core.answer(tick, position, velocity)

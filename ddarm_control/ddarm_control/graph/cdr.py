@@ -306,38 +306,39 @@ class JointCommandCdr:
         self.template, self.joint_name = bytes(t.buf), joint_name
         self._fixed = self.template[self.stamp + 8 : self.tick]  # frame_id, joint name, padding
 
-    def read(self, data: bytes) -> Command:
-        """``read_joint_command`` of bytes of this shape (this joint's, as the template
-        writes them) read at the template's offsets; any other bytes (another joint's,
-        rclpy's serialization with its padding) by ``read_joint_command``."""
+    def _own(self, data: bytes) -> tuple | None:
+        """The stamp and the fields after the strings of bytes of this template's shape
+        (this joint's, as the template writes them, with a bool's byte for brake_active),
+        read at its offsets; None for any other bytes."""
         if (
             len(data) == len(self.template)
             and data[:4] == ENCAPSULATION
             and data[self.stamp + 8 : self.tick] == self._fixed
         ):
-            sec, nanosec = STAMP.unpack_from(data, self.stamp)
-            tick, voltage, feedforward, error, brake, reference_id = COMMAND_TAIL.unpack_from(data, self.tick)
-            if brake <= 1:
-                return Command(
-                    sec, nanosec, self.joint_name, tick, voltage, feedforward, error, bool(brake), reference_id
-                )
-        return read_joint_command(data)
+            tail = COMMAND_TAIL.unpack_from(data, self.tick)
+            if tail[4] <= 1:
+                return STAMP.unpack_from(data, self.stamp) + tail
+        return None
+
+    def read(self, data: bytes) -> Command:
+        """``read_joint_command`` of bytes of this shape read at the template's offsets
+        (``_own``); any other bytes (another joint's, rclpy's serialization with its
+        padding) by ``read_joint_command``."""
+        own = self._own(data)
+        if own is None:
+            return read_joint_command(data)
+        sec, nanosec, tick, voltage, feedforward, error, brake, reference_id = own
+        return Command(sec, nanosec, self.joint_name, tick, voltage, feedforward, error, bool(brake), reference_id)
 
     def read_applied(self, data: bytes) -> tuple[str, int, int, float]:
         """What the plant applies of a command, read as ``read`` reads it (and refused,
         CdrError, where ``read`` refuses it): (joint name, stamp in ns, tick, voltage),
         no Command built."""
-        if (
-            len(data) == len(self.template)
-            and data[:4] == ENCAPSULATION
-            and data[self.stamp + 8 : self.tick] == self._fixed
-        ):
-            sec, nanosec = STAMP.unpack_from(data, self.stamp)
-            tick, voltage, _, _, brake, _ = COMMAND_TAIL.unpack_from(data, self.tick)
-            if brake <= 1:
-                return self.joint_name, sec * 1_000_000_000 + nanosec, tick, voltage
-        c = read_joint_command(data)
-        return c.joint_name, c.sec * 1_000_000_000 + c.nanosec, c.tick, c.voltage
+        own = self._own(data)
+        if own is None:
+            c = read_joint_command(data)
+            return c.joint_name, c.sec * 1_000_000_000 + c.nanosec, c.tick, c.voltage
+        return self.joint_name, own[0] * 1_000_000_000 + own[1], own[2], own[3]
 
     def encode(
         self,
