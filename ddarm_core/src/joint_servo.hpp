@@ -8,6 +8,7 @@
 // servo's bits.
 #pragma once
 
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -27,13 +28,17 @@ struct JointCommand {
   long long reference_id = 0;
 };
 
+// window_row's None: a tick only a later window reaches
+constexpr long NO_ROW = std::numeric_limits<long>::min();
+
 // reference.py's window_row: the row of ``tick`` in samples start .. start + n - 1 of a
-// reference whose last sample is at ``end``; -1 for a tick only a later window reaches
+// reference whose last sample is at ``end`` (of an empty window, 0 or -1 as there: no
+// sample, which answer() refuses as the Python's indexing does)
 inline long window_row(long long start, long long n, long long end, long long tick) {
   const long long row = tick - start;
   if (row < 0) return 0;
   if (row < n) return static_cast<long>(row);
-  return start + n - 1 >= end ? static_cast<long>(n - 1) : -1;
+  return start + n - 1 >= end ? static_cast<long>(n - 1) : NO_ROW;
 }
 
 class JointServoCore {
@@ -72,16 +77,18 @@ class JointServoCore {
     if (!has_reference_) return Answer::WAITING_REFERENCE;
     const long long n = static_cast<long long>(ref_position_.size());
     const long row = window_row(ref_start_, n, ref_last_, tick);
-    if (row < 0) return Answer::WAITING_REFERENCE;
+    if (row == NO_ROW) return Answer::WAITING_REFERENCE;
+    long ff_row = NO_ROW;
+    if (has_feedforward_ && ff_id_ == ref_id_)
+      ff_row = window_row(ff_start_, static_cast<long long>(ff_torque_.size()), ff_end_, tick);
+    const bool has_ff_row = ff_row != NO_ROW;
+    if (require_feedforward_ && !has_ff_row && !feedforward_gone) return Answer::WAITING_FEEDFORWARD;
+    // an empty window is refused where the Python indexes it: after the waits
     if (n == 0) throw std::out_of_range("the reference window is empty");
-    long ff_row = -1;
-    const bool ff_matches = has_feedforward_ && ff_id_ == ref_id_;
-    if (ff_matches) ff_row = window_row(ff_start_, static_cast<long long>(ff_torque_.size()), ff_end_, tick);
-    if (require_feedforward_ && ff_row < 0 && !feedforward_gone) return Answer::WAITING_FEEDFORWARD;
-    if (ff_row >= 0 && ff_torque_.empty()) throw std::out_of_range("the feedforward window is empty");
+    if (has_ff_row && ff_torque_.empty()) throw std::out_of_range("the feedforward window is empty");
     const double position_ref = ref_position_[row];
-    const double tau_ff = ff_row >= 0 ? ff_torque_[ff_row] : 0.0;
-    const bool add_velocity_term = ff_row >= 0 ? ff_add_velocity_term_ : false;
+    const double tau_ff = has_ff_row ? ff_torque_[ff_row] : 0.0;
+    const bool add_velocity_term = has_ff_row ? ff_add_velocity_term_ : false;
     const double u_ff = feedforward_voltage(spec_, tau_ff, ref_velocity_[row], add_velocity_term);
     const ServoOut o = servo_step(spec_, state_, position_ref, position, velocity, u_ff, dt_);
     answered_ = JointCommand{tick,         o.voltage, u_ff, o.error, o.brake_active, o.saturated, position_ref,

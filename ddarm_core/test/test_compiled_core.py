@@ -159,12 +159,20 @@ def test_the_compiled_servo_tick_gives_the_python_laws_bits() -> None:
 
 
 def _window(rng: np.random.Generator, start: int) -> tuple[Sampled, int]:
-    """A random window of 1-40 samples from ``start``, the reference's last tick at its
-    end or beyond it (more windows to come), with a random reference id."""
-    n = int(rng.integers(1, 41))
+    """A random window of 0-40 samples from ``start`` (now and then none), the reference's
+    last tick at its end or beyond it (more windows to come), with a random reference id."""
+    n = int(rng.integers(1, 41)) if rng.random() < 0.97 else 0
     column = rng.normal(0.0, 0.3, (n, 1))
     end = start + n - 1 + int(rng.integers(0, 2)) * int(rng.integers(1, 60))
     return Sampled(start, 1e-3, column, rng.normal(0.0, 2.0, (n, 1)), np.zeros((n, 1)), end), int(rng.integers(1, 4))
+
+
+def _answer_or_error(servo, tick: int, position: float, velocity: float):
+    """The servo's answer, or the type of the error it raises (an empty window's)."""
+    try:
+        return servo.answer(tick, position, velocity)
+    except IndexError as exc:
+        return type(exc)
 
 
 def test_the_compiled_servo_over_ticks_answers_as_the_python_one() -> None:
@@ -185,7 +193,7 @@ def test_the_compiled_servo_over_ticks_answers_as_the_python_one() -> None:
                     python.set_reference(ref, rid)
                     compiled.set_reference(ref, rid)
                 elif event < 0.12:
-                    torque = rng.normal(0.0, 20.0, int(rng.integers(1, 41)))
+                    torque = rng.normal(0.0, 20.0, int(rng.integers(1, 41)) if rng.random() < 0.97 else 0)
                     rid, add = int(rng.integers(1, 4)), bool(rng.random() < 0.5)
                     bounds = () if rng.random() < 0.3 else (tick + int(rng.integers(-5, 10)),)
                     if bounds and rng.random() < 0.5:
@@ -197,13 +205,15 @@ def test_the_compiled_servo_over_ticks_answers_as_the_python_one() -> None:
                 else:
                     tick = max(0, tick + int(rng.choice([1, 1, 1, 0, -2, 7])))
                     position, velocity = rng.normal(0.0, 0.3), rng.normal(0.0, 3.0)
-                    a = python.answer(tick, position, velocity)
-                    b = compiled.answer(tick, position, velocity)
+                    a, b = (_answer_or_error(s, tick, position, velocity) for s in (python, compiled))
                     assert a == b and type(a) is type(b), (a, b)
+                    if isinstance(a, type) and issubclass(a, IndexError):  # an empty window: refused alike
+                        seen["empty"] = seen.get("empty", 0) + 1
+                        continue
                     assert compiled.state == python.state and compiled.has_feedforward == python.has_feedforward
                     key = ("repeat" if a.repeat else "command") if isinstance(a, Command) else a
                     seen[key] = seen.get(key, 0) + 1
-    assert all(seen.get(k, 0) > 20 for k in ("command", "repeat", *Waiting)), seen
+    assert all(seen.get(k, 0) > 20 for k in ("command", "repeat", *Waiting)) and seen.get("empty", 0) > 2, seen
 
 
 def test_the_servo_law_runs_in_the_core_the_run_names(monkeypatch: pytest.MonkeyPatch) -> None:
