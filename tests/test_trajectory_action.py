@@ -75,16 +75,34 @@ class Client:
         from rclpy.action import ActionClient
 
         self.probe = ros_domain.probe
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
         self.client = ActionClient(self.probe.node, FollowJointTrajectory, ACTION)
         assert self.probe.spin_until(lambda: self.client.server_is_ready(), 90)
-        self.feedback: list = []
+        # the feedback topic itself, not ActionClient's feedback_callback: rclpy drops the
+        # callback once the result is taken, and with it every feedback still queued behind
+        # it (the probe takes /clock too, so it may lag the graph by many messages)
+        self._feedback = self.probe.subscribe(
+            FollowJointTrajectory.Impl.FeedbackMessage,
+            f"{ACTION}/_action/feedback",
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+        )
 
     def send(self, g):
-        future = self.client.send_goal_async(g, feedback_callback=self.feedback.append)
+        future = self.client.send_goal_async(g)
         assert self.probe.spin_until(lambda: future.done(), 30)
         handle = future.result()
         assert handle.accepted  # every goal is accepted, then checked
         return handle
+
+    def feedback(self, handle) -> list:
+        """Every feedback of ``handle``'s goal the server published, once it has stopped:
+        none new for 0.5 s (the server publishes a goal's last feedback before its result)."""
+        count = -1
+        while self.probe.spin_until(lambda: len(self._feedback) != count, 0.5):
+            count = len(self._feedback)
+        uuid = bytes(handle.goal_id.uuid)
+        return [m.feedback for m in self._feedback if bytes(m.goal_id.uuid) == uuid]
 
     def result(self, handle, timeout: float = 120.0):
         future = handle.get_result_async()
@@ -103,13 +121,14 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     client = Client(ros_domain)
 
     # a goal within the limits: SUCCESSFUL within DDArm's default tolerances, feedback on the way
-    done = client.result(client.send(goal(10.0, 1.0)))
+    handle = client.send(goal(10.0, 1.0))
+    done = client.result(handle)
     assert (done.status, done.result.error_code) == (GoalStatus.STATUS_SUCCEEDED, R.SUCCESSFUL), done.result
     # the result may come before the last feedback is taken here (another topic): the
     # latest feedback by its stamp once the rest has come, not the latest taken so far
-    client.probe.spin_for(1.0)
-    assert len(client.feedback) >= 10  # every 50 ms of simulated time over >= 1 s
-    last = max((f.feedback for f in client.feedback), key=lambda f: (f.header.stamp.sec, f.header.stamp.nanosec))
+    feedback = client.feedback(handle)
+    assert len(feedback) >= 10  # every 50 ms of simulated time over >= 1 s
+    last = max(feedback, key=lambda f: (f.header.stamp.sec, f.header.stamp.nanosec))
     assert abs(last.actual.positions[3] - math.radians(10.0)) < math.radians(0.5)
 
     # ~/query_state: the reference at a simulated time from the current reference's start
