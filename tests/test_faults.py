@@ -386,6 +386,41 @@ CLEAN_ENDS = (0, -signal.SIGINT, -signal.SIGTERM)
 INTERPRETER_START = "Fatal Python error: init_"
 
 
+def test_a_node_whose_teardown_hangs_in_native_code_ends_itself(ros_domain, tmp_path):
+    """A node process whose teardown never returns, blocked in native code that holds the
+    GIL (as Fast DDS 2.14's participant destruction once deadlocked), runs no Python signal
+    handler, so neither a second SIGTERM nor its launcher's death ends it: run_node's
+    watchdog does, TEARDOWN_TIMEOUT_S later, with exit status 1 and its stacks on stderr."""
+    from ddarm_control.graph.run import TEARDOWN_TIMEOUT_S
+
+    script = tmp_path / "stuck.py"
+    script.write_text("""
+import ctypes, sys
+from ddarm_control.graph.run import run_node
+from ddarm_control.graph.intra_process import GraphNode
+
+class Stuck(GraphNode):
+    def __init__(self):
+        super().__init__("stuck")
+        print("ready", flush=True)
+
+    def destroy_node(self):  # C calls that keep the GIL (PyDLL): a lock taken twice, never given
+        libc, mutex = ctypes.PyDLL(None), ctypes.create_string_buffer(64)  # (zeros: a default mutex)
+        libc.pthread_mutex_lock(mutex)
+        libc.pthread_mutex_lock(mutex)  # a signal does not end this wait (as it ends a sleep)
+
+sys.exit(run_node(Stuck))
+""")
+    proc = ros_domain.start_argv([sys.executable, str(script)], "stuck")
+    assert proc.wait_for_output("ready", 60), proc.log()
+    proc.signal(signal.SIGTERM)
+    time.sleep(1.0)
+    proc.signal(signal.SIGTERM)  # not heard: the GIL is held
+    assert proc.proc.wait(timeout=TEARDOWN_TIMEOUT_S + 50) == 1, proc.log()
+    log = proc.log()
+    assert "Timeout" in log and "in destroy_node" in log, log
+
+
 def ended_cleanly(returncode: int, output: str) -> bool:
     python_start = output.startswith(INTERPRETER_START) and "KeyboardInterrupt" in output
     return returncode in CLEAN_ENDS or (returncode == 1 and python_start)

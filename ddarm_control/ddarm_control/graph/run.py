@@ -5,6 +5,7 @@ of a stalled process, and giving freed memory back."""
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -30,6 +31,16 @@ class FatalError(Exception):
 ExecutorKind = Literal["events", "single"]
 
 
+#: how long destroying a process's nodes (the recorder's bag closed, the DDS participant
+#: let go) and shutting rclpy down may take before the process ends itself with exit status
+#: 1 and its threads' stacks on stderr (faulthandler's watchdog thread, which runs in C):
+#: it takes well under a second. Fast DDS 2.14 can deadlock in it (the participant's
+#: destruction waits for a discovery callback that waits for a lock the destruction holds;
+#: seen once in a test's teardown), and a process stuck in native code that holds the GIL
+#: runs no Python signal handler: neither SIGINT nor SIGTERM (the one it gets when its
+#: launcher dies) would end it, and it would spin on after its launcher has gone
+TEARDOWN_TIMEOUT_S = 10.0
+
 #: set by SIGINT or SIGTERM in a process run by ``run_node``: its loops end cleanly
 _SIGNALLED: list[int] = []
 
@@ -37,9 +48,6 @@ _SIGNALLED: list[int] = []
 def dump_stacks_on_signal() -> None:
     """Install the stack dump of STACK_DUMP_SIGNAL (faulthandler: it runs in C, so a
     thread blocked in native code, holding the GIL or not, is shown too)."""
-    import faulthandler
-    import sys
-
     faulthandler.register(STACK_DUMP_SIGNAL, file=sys.stderr, all_threads=True)
 
 
@@ -126,14 +134,18 @@ def run_node(
                     status.flush(FINAL_STATUS_TIMEOUT_S)
         # the executor lets go of every node before the nodes are destroyed: destroying a
         # node's entities under a live EventsExecutor can crash the process (rclpy#1644)
-        if executor is not None:
+        faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT_S, exit=True, file=sys.stderr)
+        try:
+            if executor is not None:
+                for node in nodes:
+                    executor.remove_node(node)
+                executor.shutdown()
             for node in nodes:
-                executor.remove_node(node)
-            executor.shutdown()
-        for node in nodes:
-            code = getattr(node, "exit_code", code) or code
-            node.destroy_node()
-        rclpy.try_shutdown()
+                code = getattr(node, "exit_code", code) or code
+                node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return code
