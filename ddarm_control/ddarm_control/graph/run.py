@@ -6,6 +6,7 @@ of a stalled process, and giving freed memory back."""
 from __future__ import annotations
 
 import faulthandler
+import functools
 import os
 import signal
 import sys
@@ -230,13 +231,20 @@ def release_memory() -> None:
     message: the six servos held 4 GB). With ros2_ws/fastdds_profiles.xml (dynamic history memory,
     set by env.sh) DDS does not keep a copy either.
     """
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
+
+
+@functools.cache
+def _malloc_trim():
+    """glibc's malloc_trim, looked up once (``find_library`` runs ldconfig, about 1 ms
+    of a forked process, at every call); None where there is none (not glibc)."""
     import ctypes
     import ctypes.util
 
     name = ctypes.util.find_library("c")
     try:
-        libc = ctypes.CDLL(name) if name else None
-        if libc is not None and hasattr(libc, "malloc_trim"):
-            libc.malloc_trim(0)
-    except OSError:  # not glibc: nothing to do
-        pass
+        return getattr(ctypes.CDLL(name), "malloc_trim", None) if name else None
+    except OSError:
+        return None
