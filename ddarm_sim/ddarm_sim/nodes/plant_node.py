@@ -260,25 +260,25 @@ class PlantNode(GraphNode):
     def on_command(
         self, index: int, joint_name: str, stamp_ns: int, tick: int, voltage: float, received_ns: int | None = None
     ) -> None:
-        self.driver.hear(index)
-        if not self.driver.graph_ready:
+        (driver := self.driver).hear(index)
+        if not driver.graph_ready:
             return
         name = self.names[index]
         if joint_name != name:
             self._refuse("wrong_joint", f"command on {command_topic(name)} names {joint_name!r}")
             return
         now = time.monotonic()
-        if isinstance(self.driver, RealtimeDriver):  # taken at the period: it came when DDS received it
+        if self.realtime:  # taken at the period: it came when DDS received it
             now -= max(0.0, (time.time_ns() - received_ns) * 1e-9) if received_ns else 0.0
-            if not self.driver.on_command(now, index, voltage):
+            if not driver.on_command(now, index, voltage):
                 self._refuse("not_finite", f"{name}: voltage {voltage}")
             return
         if self.clock.exact(stamp_ns) != tick:
             self._refuse("bad_stamp", f"{name}: stamp {stamp_ns} ns is not tick {tick}'s time")
             return
-        outcome, actions = self._stepping(self.driver.on_command, now, index, tick, voltage)
+        outcome, actions = self._stepping(driver.on_command, now, index, tick, voltage)
         if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
-            self._refuse(outcome.value, f"{name}: tick {tick} (current {self.driver.barrier.tick}), voltage {voltage}")
+            self._refuse(outcome.value, f"{name}: tick {tick} (current {driver.barrier.tick}), voltage {voltage}")
         elif outcome in (Offer.STALE, Offer.DUPLICATE):
             self.status.count(outcome.value)
         self._carry_out(actions)
