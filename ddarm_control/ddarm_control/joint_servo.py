@@ -133,7 +133,9 @@ class JointServo:
 
 
 #: JointServoCore.answer's codes (ddarm_core/src/joint_servo.hpp, Answer) but COMMAND and REPEAT
-_WAITING = {2: Waiting.STALE_STATE, 3: Waiting.REFERENCE, 4: Waiting.FEEDFORWARD}
+WAITING = {2: Waiting.STALE_STATE, 3: Waiting.REFERENCE, 4: Waiting.FEEDFORWARD}
+#: a re-sent state, answered already (Answer::REPEAT); a reading not finite (bindings.cpp)
+REPEAT, NOT_FINITE = 1, -1
 
 
 class CompiledJointServo:
@@ -145,7 +147,12 @@ class CompiledJointServo:
         self._core = ddarm_core.JointServoCore(law.spec, dt, require_feedforward)
         self.reference: Sampled | None = None
         self.reference_id: int | None = None
-        self.answered: Command | None = None
+
+    @property
+    def answered(self) -> Command | None:
+        """The latest command, as the core holds it (``CompiledServos`` answers there too)."""
+        out = self._core.answered
+        return None if out is None else Command(*out)
 
     @property
     def feedforward_gone(self) -> bool:
@@ -184,11 +191,29 @@ class CompiledJointServo:
     def answer(self, tick: int, position: float, velocity: float) -> Command | Waiting:
         out = self._core.answer(tick, position, velocity)
         if out.__class__ is tuple:
-            self.answered = Command(*out)
-            return self.answered
-        if out == 1 and self.answered is not None:  # a re-sent state (the core has answered it)
-            return self.answered._replace(repeat=True)
-        return _WAITING[out]
+            return Command(*out)
+        if out == REPEAT:  # a re-sent state (the core has answered it)
+            return Command(*self._core.answered, repeat=True)
+        return WAITING[out]
+
+
+class CompiledServos:
+    """Several joints' ``CompiledJointServo`` answering one state in one call of the
+    compiled core (a composed servos process), each as its own ``answer`` would, and a new
+    command written as its JointCommand bytes, stamped with the state's time, into the
+    joint's template (``layouts``: graph/cdr.py's ``JointCommandCdr.layout``). ``columns``:
+    each joint's place in the state's readings."""
+
+    def __init__(self, servos: list[CompiledJointServo], columns: list[int], layouts: list[tuple]) -> None:
+        self._core = ddarm_core.ComposedServos(
+            [s._core for s in servos], columns, [ddarm_core.CommandLayout(*layout) for layout in layouts]
+        )
+
+    def answer(self, tick: int, sec: int, nanosec: int, position, velocity) -> list[bytes | int | str]:
+        """For each joint: a new command's bytes, an int (``REPEAT``, ``NOT_FINITE``: its
+        reading is not, and it is not answered; else a code of ``WAITING``), or the
+        message of the error its answer raised."""
+        return self._core.answer(tick, sec, nanosec, position, velocity)
 
 
 def joint_servo(law: ServoLaw, dt: float, require_feedforward: bool = True) -> JointServo | CompiledJointServo:

@@ -14,6 +14,8 @@ import os
 from typing import Literal
 
 from ddarm_core._core import (
+    CommandLayout,
+    ComposedServos,
     DivergedError,
     JointServoCore,
     PlantCore,
@@ -50,6 +52,8 @@ __all__ = [
     "Core",
     "check_core",
     "default_core",
+    "CommandLayout",
+    "ComposedServos",
     "DivergedError",
     "JointServoCore",
     "PlantCore",

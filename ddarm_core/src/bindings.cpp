@@ -9,6 +9,7 @@
 #include <nanobind/stl/variant.h>
 #include <nanobind/stl/vector.h>
 
+#include <cmath>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -36,7 +37,13 @@ std::vector<double> copy_of(const Column &c) {
 
 // JointServoCore.answer for Python: a code of Answer but COMMAND, or the command's fields
 // in joint_servo.py's Command order
-using Answered = std::variant<int, std::tuple<long long, double, double, double, bool, bool, double, double, long long>>;
+using CommandTuple = std::tuple<long long, double, double, double, bool, bool, double, double, long long>;
+using Answered = std::variant<int, CommandTuple>;
+
+CommandTuple command_tuple(const JointCommand &c) {
+  return {c.tick,      c.voltage, c.feedforward, c.error, c.brake_active, c.saturated, c.reference_position,
+          c.lag_state, c.reference_id};
+}
 
 // The rows of a measurement, in plant.py's Measurement order.
 enum Row { POSITION, VELOCITY, Q, V, ACC, TORQUE, VOLTAGE, CURRENT, BACK_EMF, FRICTION };
@@ -58,6 +65,60 @@ void put(const TickOut &m, Values &values, Flags &flags) {
 }
 
 Vec vec_or_empty(const std::optional<Vec> &x) { return x ? *x : Vec(); }
+
+// JointServoCore.answer's code for a joint whose reading is not finite: its node refuses it
+constexpr int NOT_FINITE = -1;
+
+// Several joints' JointServoCore answering one state in one call (joint_servo.py's
+// CompiledServos, a composed servos process): for each, what its answer() gives (a code),
+// a new command as its JointCommand bytes (command_bytes), NOT_FINITE for a reading that
+// is not finite (not answered), or the message of the error its answer raised.
+class ComposedServos {
+ public:
+  ComposedServos(std::vector<nb::object> servos, std::vector<long> columns, std::vector<CommandLayout> layouts)
+      : servos_(std::move(servos)), columns_(std::move(columns)), layouts_(std::move(layouts)) {
+    if (servos_.size() != columns_.size() || servos_.size() != layouts_.size())
+      throw std::invalid_argument("one column and one command layout per servo");
+    if (!little_endian_host()) throw std::runtime_error("the commands' bytes are written for a little-endian host");
+    for (const auto &l : layouts_)
+      if (l.bytes.size() < 4 || l.bytes[1] != 1) throw std::invalid_argument("a command template that is not CDR_LE");
+    for (auto &s : servos_) cores_.push_back(nb::cast<JointServoCore *>(s));
+  }
+
+  nb::list answer(long long tick, int32_t sec, uint32_t nanosec, const Column &position, const Column &velocity) {
+    nb::list out;
+    for (size_t i = 0; i < cores_.size(); ++i) {
+      const long c = columns_[i];
+      if (c < 0 || c >= static_cast<long>(position.shape(0)) || c >= static_cast<long>(velocity.shape(0)))
+        throw std::out_of_range("a servo's column beyond the state's readings");
+      const double p = position(c), v = velocity(c);
+      if (!std::isfinite(p) || !std::isfinite(v)) {
+        out.append(NOT_FINITE);
+        continue;
+      }
+      Answer a;
+      try {
+        a = cores_[i]->answer(tick, p, v);
+      } catch (const std::exception &e) {
+        out.append(nb::str(e.what()));
+        continue;
+      }
+      if (a == Answer::COMMAND) {
+        const std::string b = command_bytes(layouts_[i], sec, nanosec, cores_[i]->answered());
+        out.append(nb::bytes(b.data(), b.size()));
+      } else {
+        out.append(static_cast<int>(a));
+      }
+    }
+    return out;
+  }
+
+ private:
+  std::vector<nb::object> servos_;  // keeps the cores alive
+  std::vector<JointServoCore *> cores_;
+  std::vector<long> columns_;
+  std::vector<CommandLayout> layouts_;
+};
 
 // The plant with its present measurement (what Plant.measure reports).
 struct Plant {
@@ -308,12 +369,15 @@ NB_MODULE(_core, m) {
           [](JointServoCore &s, long long tick, double position, double velocity) -> Answered {
             const Answer a = s.answer(tick, position, velocity);
             if (a != Answer::COMMAND) return static_cast<int>(a);
-            const JointCommand &c = s.answered();
-            return std::make_tuple(c.tick, c.voltage, c.feedforward, c.error, c.brake_active, c.saturated,
-                                   c.reference_position, c.lag_state, c.reference_id);
+            return command_tuple(s.answered());
           },
           nb::arg("tick"), nb::arg("position"), nb::arg("velocity"),
           "JointServo.answer: the command's fields, or the code of why not (1 repeat, 2 stale, 3 and 4 waiting)")
+      .def_prop_ro("answered",
+                   [](const JointServoCore &s) -> std::optional<CommandTuple> {
+                     if (!s.has_answer()) return std::nullopt;
+                     return command_tuple(s.answered());
+                   })
       .def_rw("feedforward_gone", &JointServoCore::feedforward_gone)
       .def_prop_ro("has_feedforward", &JointServoCore::has_feedforward)
       .def_prop_ro("lag_state", [](const JointServoCore &s) { return s.state().lag_state; })
@@ -321,6 +385,23 @@ NB_MODULE(_core, m) {
         if (!s.state().has_last_velocity) return std::nullopt;
         return s.state().last_velocity;
       });
+
+  nb::class_<CommandLayout>(m, "CommandLayout")
+      .def(
+          "__init__",
+          [](CommandLayout *l, nb::bytes bytes, size_t stamp, size_t tick, size_t numbers, size_t brake,
+             size_t reference_id) {
+            new (l) CommandLayout{std::string(bytes.c_str(), bytes.size()), stamp, tick, numbers, brake, reference_id};
+          },
+          nb::arg("template"), nb::arg("stamp"), nb::arg("tick"), nb::arg("numbers"), nb::arg("brake"),
+          nb::arg("reference_id"));
+
+  nb::class_<ComposedServos>(m, "ComposedServos")
+      .def(nb::init<std::vector<nb::object>, std::vector<long>, std::vector<CommandLayout>>(), nb::arg("servos"),
+           nb::arg("columns"), nb::arg("layouts"))
+      .def("answer", &ComposedServos::answer, nb::arg("tick"), nb::arg("sec"), nb::arg("nanosec"),
+           nb::arg("position"), nb::arg("velocity"),
+           "each servo's code, command bytes, NOT_FINITE (-1) or error message for this state");
 
   nb::class_<ServoBank>(m, "ServoBank")
       .def(nb::init<std::vector<ServoSpec>, std::vector<int>>(), nb::arg("specs"), nb::arg("joints"));

@@ -8,8 +8,11 @@
 // servo's bits.
 #pragma once
 
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "servo_tick.hpp"
@@ -98,6 +101,7 @@ class JointServoCore {
   }
 
   const JointCommand &answered() const { return answered_; }
+  bool has_answer() const { return has_answer_; }
   const ServoState &state() const { return state_; }
   bool has_feedforward() const { return has_feedforward_; }
 
@@ -118,5 +122,42 @@ class JointServoCore {
   bool has_answer_ = false;
   JointCommand answered_;
 };
+
+// Where a joint's ddarm_msgs/JointCommand CDR bytes hold each field: graph/cdr.py's
+// JointCommandCdr computes them from the message definition (``layout``), and its template
+// holds the rest (the encapsulation, the frame id and the joint's name). The types are the
+// message's: stamp int32 sec and uint32 nanosec, uint64 tick, float64 voltage, feedforward
+// and error (consecutive), a bool's byte, uint32 reference_id; little-endian (CDR_LE).
+struct CommandLayout {
+  std::string bytes;  // the template
+  size_t stamp = 0, tick = 0, numbers = 0, brake = 0, reference_id = 0;
+};
+
+template <typename T>
+void put_at(std::string &buf, size_t offset, T value) {
+  if (offset + sizeof(T) > buf.size()) throw std::out_of_range("a command's field beyond its template");
+  std::memcpy(&buf[offset], &value, sizeof(T));
+}
+
+// The command's bytes, stamped sec.nanosec: JointCommandCdr.encode's bytes of the same numbers
+inline std::string command_bytes(const CommandLayout &l, int32_t sec, uint32_t nanosec, const JointCommand &c) {
+  std::string buf = l.bytes;
+  put_at<int32_t>(buf, l.stamp, sec);
+  put_at<uint32_t>(buf, l.stamp + 4, nanosec);
+  put_at<uint64_t>(buf, l.tick, static_cast<uint64_t>(c.tick));
+  put_at<double>(buf, l.numbers, c.voltage);
+  put_at<double>(buf, l.numbers + 8, c.feedforward);
+  put_at<double>(buf, l.numbers + 16, c.error);
+  put_at<uint8_t>(buf, l.brake, c.brake_active ? 1 : 0);
+  put_at<uint32_t>(buf, l.reference_id, static_cast<uint32_t>(c.reference_id));
+  return buf;
+}
+
+inline bool little_endian_host() {
+  const uint16_t one = 1;
+  unsigned char first = 0;
+  std::memcpy(&first, &one, 1);
+  return first == 1;
+}
 
 }  // namespace ddarm_core

@@ -216,6 +216,76 @@ def test_the_compiled_servo_over_ticks_answers_as_the_python_one() -> None:
     assert all(seen.get(k, 0) > 20 for k in ("command", "repeat", *Waiting)) and seen.get("empty", 0) > 2, seen
 
 
+def test_the_composed_servos_answer_together_as_each_alone() -> None:
+    """CompiledServos (a composed process's servos answering one state in one call) against
+    each joint's CompiledJointServo answering alone, over random scripts of windows, ticks
+    and readings (some not finite): the same codes, the same servo states, and each new
+    command's bytes those of graph/cdr.py's ``JointCommandCdr.encode`` (which test_cdr.py
+    checks against rclpy's serialization)."""
+    from ddarm_control.graph.cdr import JointCommandCdr
+    from ddarm_control.joint_servo import NOT_FINITE, REPEAT, WAITING, CompiledServos
+
+    rng = np.random.default_rng(11)
+    names = PARAMS.joint_names
+    seen: dict[object, int] = {}
+    configs = list(_servo_configs())
+    for trial in range(6):
+        joints = sorted(rng.choice(6, size=int(rng.integers(2, 7)), replace=False).tolist())
+        picked = [configs[int(rng.integers(len(configs)))] for _ in joints]
+        require = bool(trial % 2)
+        alone = [joint_servo(CompiledServoLaw(c), 1e-3, require) for c in picked]
+        together = [joint_servo(CompiledServoLaw(c), 1e-3, require) for c in picked]
+        cdrs = [JointCommandCdr(names[j]) for j in joints]
+        servos = CompiledServos(together, joints, [c.layout for c in cdrs])
+        tick = 0
+        for _ in range(300):
+            event = rng.random()
+            if event < 0.08:
+                k = int(rng.integers(len(joints)))
+                ref, rid = _window(rng, tick + int(rng.integers(-5, 10)))
+                alone[k].set_reference(ref, rid)
+                together[k].set_reference(ref, rid)
+            elif event < 0.14:
+                k = int(rng.integers(len(joints)))
+                torque = rng.normal(0.0, 20.0, int(rng.integers(1, 41)))
+                rid, add = int(rng.integers(1, 4)), bool(rng.random() < 0.5)
+                alone[k].set_feedforward(rid, torque, add)
+                together[k].set_feedforward(rid, torque, add)
+            else:
+                tick = max(0, tick + int(rng.choice([1, 1, 1, 0, -2, 7])))
+                position, velocity = rng.normal(0.0, 0.3, 6), rng.normal(0.0, 3.0, 6)
+                if rng.random() < 0.1:
+                    (position if rng.random() < 0.5 else velocity)[int(rng.integers(6))] = rng.choice([np.nan, np.inf])
+                sec, nanosec = divmod(tick * 1_000_000, 1_000_000_000)
+                outs = servos.answer(tick, sec, nanosec, position, velocity)
+                assert len(outs) == len(joints)
+                for k, (j, out) in enumerate(zip(joints, outs)):
+                    if not (np.isfinite(position[j]) and np.isfinite(velocity[j])):
+                        assert out == NOT_FINITE, out
+                        key = "not finite"
+                    else:
+                        a = _answer_or_error(alone[k], tick, float(position[j]), float(velocity[j]))
+                        if isinstance(a, type):  # an empty window: its error's message
+                            assert isinstance(out, str) and "empty" in out, out
+                            key = "error"
+                        elif isinstance(a, Waiting):
+                            assert WAITING[out] is a, (out, a)
+                            key = a
+                        elif a.repeat:
+                            assert out == REPEAT, out
+                            key = "repeat"
+                        else:
+                            c = a
+                            expected = cdrs[k].encode(
+                                sec, nanosec, c.tick, c.voltage, c.feedforward, c.error, c.brake_active, c.reference_id
+                            )
+                            assert out == expected, (out, expected)
+                            key = "command"
+                    assert together[k].state == alone[k].state and together[k].answered == alone[k].answered
+                    seen[key] = seen.get(key, 0) + 1
+    assert all(seen.get(k, 0) > 10 for k in ("command", "repeat", "not finite", *Waiting)), seen
+
+
 def test_the_servo_law_runs_in_the_core_the_run_names(monkeypatch: pytest.MonkeyPatch) -> None:
     config = next(_servo_configs())
     monkeypatch.delenv("DDARM_CORE", raising=False)

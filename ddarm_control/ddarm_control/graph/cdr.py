@@ -306,6 +306,12 @@ class JointCommandCdr:
         self.template, self.joint_name = bytes(t.buf), joint_name
         self._fixed = self.template[self.stamp + 8 : self.tick]  # frame_id, joint name, padding
 
+    @property
+    def layout(self) -> tuple[bytes, int, int, int, int, int]:
+        """The template and where its fields are (stamp, tick, the three doubles, brake,
+        reference_id): what the compiled core writes a command into (ddarm_core.CommandLayout)."""
+        return self.template, self.stamp, self.tick, self.numbers, self.brake, self.reference_id
+
     def _own(self, data: bytes) -> tuple | None:
         """The stamp and the fields after the strings of bytes of this template's shape
         (this joint's, as the template writes them, with a bool's byte for brake_active),

@@ -52,7 +52,7 @@ from ..graph.topics import (
     servo_state_topic,
     tick_qos,
 )
-from ..joint_servo import Command, Waiting, joint_servo
+from ..joint_servo import REPEAT, WAITING, Command, CompiledJointServo, CompiledServos, Waiting, joint_servo
 from ..servo import servo_law
 from ..ticks import TickClock
 
@@ -156,12 +156,30 @@ class ServoNode(GraphNode):
                 "already received (feedback alone for new references)",
             )
 
-    def on_state(self, state: State) -> None:
+    def on_state(self, state: State, answer: bytes | int | str | None = None) -> None:
+        """A state to answer, or (``answer``) this joint's answer to it already computed
+        with the other composed servos' (CompiledServos)."""
         self.last_state_at = time.monotonic()
         if "plant" in self.reported_missing:
             self.reported_missing.discard("plant")
             self.status.report(StatusReporter.OK, "state from the plant again")
-        self._answer(state)
+        if answer is None:
+            self._answer(state)
+        elif answer.__class__ is bytes:  # a new command
+            self.waiting_state = None
+            self.pub_cmd.publish(answer)
+            self.answered_msg = answer
+        elif answer == REPEAT:
+            self.waiting_state = None
+            self.pub_cmd.publish(self.answered_msg)
+        elif answer in WAITING:
+            self._wait(state, WAITING[answer])
+        else:  # a reading not finite, or an answer that failed: as this node alone says it
+            self._answer(state)
+
+    def _wait(self, state: State, why: Waiting) -> None:
+        self.waiting_state = state if why in (Waiting.REFERENCE, Waiting.FEEDFORWARD) else None
+        self.status.count(why.value)  # (a state waits for its window, answered when it comes)
 
     def _answer(self, state: State) -> None:
         self.waiting_state = None
@@ -180,9 +198,7 @@ class ServoNode(GraphNode):
             return
         out = self.core.answer(tick, position, velocity)
         if isinstance(out, Waiting):
-            self.status.count(out.value)
-            if out in (Waiting.REFERENCE, Waiting.FEEDFORWARD):
-                self.waiting_state = state  # answered when the window comes
+            self._wait(state, out)
             return
         if out.repeat:  # a re-sent state: the same answer
             self.pub_cmd.publish(self.answered_msg)
@@ -239,6 +255,7 @@ def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
 
     deliver = fan_out(nodes, "on_state")
     reader = JointStateCdr(JOINTS)  # the plant's names: read at fixed offsets
+    together = composed_answers(nodes, reader.names)
 
     def take(data) -> None:
         if not isinstance(data, bytes):
@@ -250,9 +267,40 @@ def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
             for node in nodes:
                 node.status.refuse("joint_state", f"{len(data)} bytes that are no JointState: {exc}")
             return
-        deliver(state)
+        (together or deliver)(state)
 
     owner.create_tick_subscription(JointState, JOINT_STATES, take, qos)
+
+
+def composed_answers(nodes: list[ServoNode], names: tuple[str, ...]):
+    """For composed servos whose laws are compiled, on one clock, none publishing its
+    ServoState: a callback that answers a state of ``names`` for all of them in one call
+    of the compiled core (CompiledServos: about 1 us a joint where each node's own answer
+    took about 2.5) and hands each node its answer; any other state each node answers
+    itself. None for other servos."""
+    if (
+        len(nodes) < 2
+        or not all(isinstance(n.core, CompiledJointServo) and not n.publish_servo_state for n in nodes)
+        or len({n.clock.period_ns for n in nodes}) != 1
+    ):
+        return None
+    servos = CompiledServos(
+        [n.core for n in nodes], [names.index(n.joint) for n in nodes], [n.command_cdr.layout for n in nodes]
+    )
+    clock, each = nodes[0].clock, fan_out(nodes, "on_state")
+
+    def answer(state: State) -> None:
+        tick = clock.tick_of(state)
+        if tick is None or state.name is not names:  # refused, or read by rclpy: each node on its own
+            each(state)
+            return
+        for node, out in zip(nodes, servos.answer(tick, state.sec, state.nanosec, state.position, state.velocity)):
+            try:
+                node.on_state(state, out)
+            except Exception as exc:  # as fan_out: one node's failure must not starve the others
+                node.get_logger().error(f"on_state failed, node keeps running: {exc!r}")
+
+    return answer
 
 
 def main(args=None) -> int:
