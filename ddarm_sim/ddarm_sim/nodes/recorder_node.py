@@ -22,6 +22,7 @@ checked before the bag is created: a bad one leaves no bag directory behind.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import time
@@ -189,7 +190,7 @@ class RecorderNode(GraphNode):
         first = next(iter(msg_type.get_fields_and_field_types().values()), "")
         self.stamped[name] = first in ("std_msgs/Header", "builtin_interfaces/Time")
         sub = self.create_subscription(
-            msg_type, name, lambda data, info, n=name: self.on_message(n, data, info), self._qos_for(name), raw=True
+            msg_type, name, functools.partial(self.on_message, name), self._qos_for(name), raw=True
         )
         self.raw_subscriptions.append((name, sub))
 

@@ -45,13 +45,6 @@ class FileStats:
     end_ns: int = 0
     count: int = 0
 
-    def add(self, log_time_ns: int) -> None:
-        self.count += 1
-        if self.start_ns is None or log_time_ns < self.start_ns:
-            self.start_ns = log_time_ns
-        if log_time_ns > self.end_ns:
-            self.end_ns = log_time_ns
-
 
 def file_name(bag_name: str, index: int) -> str:
     """The bag's ``index``-th MCAP file, as rosbag2 names its split files."""
@@ -73,7 +66,6 @@ class BagWriter:
         self.path = Path(path)
         self.topics: dict[str, TopicInfo] = {}
         self.start_ns: int | None = None
-        self.end_ns = 0
         if not split_s >= 0:
             raise ValueError(f"split_s must be >= 0 (0: one file), got {split_s}")
         self.split_ns = int(round(split_s * 1e9)) if split_s > 0 else None
@@ -137,11 +129,19 @@ class BagWriter:
             self._open_file()
         info.log(bytes(data), log_time_ns, None)
         info.count += 1
-        self.files[-1].add(log_time_ns)
-        if self.start_ns is None or log_time_ns < self.start_ns:
-            self.start_ns = log_time_ns
-        if log_time_ns > self.end_ns:
-            self.end_ns = log_time_ns
+        f = self.files[-1]  # the file's and the bag's first and last log times
+        f.count += 1
+        if f.start_ns is None or log_time_ns < f.start_ns:
+            f.start_ns = log_time_ns
+            if self.start_ns is None or log_time_ns < self.start_ns:
+                self.start_ns = log_time_ns
+        if log_time_ns > f.end_ns:
+            f.end_ns = log_time_ns
+
+    @property
+    def end_ns(self) -> int:
+        """The latest log time written (0: none yet)."""
+        return max(f.end_ns for f in self.files)
 
     def flush(self) -> None:
         """The chunk being written finished and everything so far on disk."""
