@@ -142,11 +142,7 @@ class PlantNode(GraphNode):
         if window is not None and not self.realtime:
             self.create_subscription(Clock, RECORDER_PROGRESS, self.on_recorder_progress, progress_qos())
         d = self.driver
-        self._carry_out(
-            d.on_period(self.created_at, self._readiness)
-            if isinstance(d, RealtimeDriver)
-            else d.on_timer(self.created_at, self._readiness)
-        )
+        self._carry_out((d.on_period if self.realtime else d.on_timer)(self.created_at, self._readiness))
         if self.realtime:
             self.create_timer(self.clock.period_s, self.realtime_tick)
         else:
@@ -277,11 +273,13 @@ class PlantNode(GraphNode):
             self._refuse("bad_stamp", f"{name}: stamp {stamp_ns} ns is not tick {tick}'s time")
             return
         outcome, actions = self._stepping(driver.on_command, now, index, tick, voltage)
-        if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
-            self._refuse(outcome.value, f"{name}: tick {tick} (current {driver.barrier.tick}), voltage {voltage}")
-        elif outcome in (Offer.STALE, Offer.DUPLICATE):
-            self.status.count(outcome.value)
-        self._carry_out(actions)
+        if outcome is not Offer.ACCEPTED:
+            if outcome in (Offer.NOT_FINITE, Offer.FUTURE):
+                self._refuse(outcome.value, f"{name}: tick {tick} (current {driver.barrier.tick}), voltage {voltage}")
+            elif outcome in (Offer.STALE, Offer.DUPLICATE):
+                self.status.count(outcome.value)
+        if actions:
+            self._carry_out(actions)
 
     def on_disturbance(self, msg: DisturbanceMsg) -> None:
         try:

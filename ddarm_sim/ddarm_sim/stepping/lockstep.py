@@ -49,16 +49,18 @@ class LockstepBarrier:
         self.awaited = int(np.count_nonzero(~self.have & ~self.faulted))
 
     def offer(self, joint_index: int, tick: int, voltage: float) -> Offer:
-        """Take one servo command; returns what happened to it."""
-        outcome = self._classify(joint_index, tick, voltage)
-        if outcome is Offer.ACCEPTED:
-            self.voltages[joint_index] = voltage
-            self.have[joint_index] = True
-            if self.faulted[joint_index]:
-                self.faulted[joint_index] = False  # it was not awaited
-            else:
-                self.awaited -= 1
-        return outcome
+        """Take one servo command; returns what happened to it (``_classify``)."""
+        if tick != self.tick or not 0 <= joint_index < self.n_joints or self.have[joint_index]:
+            return self._classify(joint_index, tick, voltage)  # not to be taken: why
+        if not math.isfinite(voltage):
+            return Offer.NOT_FINITE
+        self.voltages[joint_index] = voltage
+        self.have[joint_index] = True
+        if self.faulted[joint_index]:
+            self.faulted[joint_index] = False  # it was not awaited
+        else:
+            self.awaited -= 1
+        return Offer.ACCEPTED
 
     def _classify(self, joint_index: int, tick: int, voltage: float) -> Offer:
         if not 0 <= joint_index < self.n_joints:
