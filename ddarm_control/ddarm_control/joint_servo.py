@@ -193,7 +193,7 @@ class CompiledJointServo:
         if out.__class__ is tuple:
             return Command(*out)
         if out == REPEAT:  # a re-sent state (the core has answered it)
-            return Command(*self._core.answered, repeat=True)
+            return Command(*self._core.answered)._replace(repeat=True)
         return WAITING[out]
 
 

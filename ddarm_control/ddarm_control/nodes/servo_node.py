@@ -15,7 +15,9 @@ designed by ddarm_control.controller.JointServoChoice.config from the parameters
 Run one process per joint (``servo``) or all six in one (``servos``). Composed, the
 process subscribes to each shared input once and hands every message to the six nodes
 (what rclcpp's intra-process communication does for C++ components): one delivery per
-tick instead of six, the same messages, the same answers.
+tick instead of six, the same messages, the same answers; with compiled laws, one call of
+the compiled core answers a state for all six (``composed_answers``), each node then
+publishing its own command.
 """
 
 from __future__ import annotations
@@ -278,15 +280,10 @@ def composed_answers(nodes: list[ServoNode], names: tuple[str, ...]):
     of the compiled core (CompiledServos: about 1 us a joint where each node's own answer
     took about 2.5) and hands each node its answer; any other state each node answers
     itself. None for other servos."""
-    if (
-        len(nodes) < 2
-        or not all(isinstance(n.core, CompiledJointServo) and not n.publish_servo_state for n in nodes)
-        or len({n.clock.period_ns for n in nodes}) != 1
-    ):
+    cores = [n.core for n in nodes if isinstance(n.core, CompiledJointServo) and not n.publish_servo_state]
+    if len(nodes) < 2 or len(cores) != len(nodes) or len({n.clock.period_ns for n in nodes}) != 1:
         return None
-    servos = CompiledServos(
-        [n.core for n in nodes], [names.index(n.joint) for n in nodes], [n.command_cdr.layout for n in nodes]
-    )
+    servos = CompiledServos(cores, [names.index(n.joint) for n in nodes], [n.command_cdr.layout for n in nodes])
     clock, each = nodes[0].clock, fan_out(nodes, "on_state")
 
     def answer(state: State) -> None:

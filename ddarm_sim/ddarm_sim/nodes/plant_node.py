@@ -141,8 +141,8 @@ class PlantNode(GraphNode):
             self.create_subscription(DiagnosticArray, status_topic("recorder"), self.on_recorder_status, latched_qos())
         if window is not None and not self.realtime:
             self.create_subscription(Clock, RECORDER_PROGRESS, self.on_recorder_progress, progress_qos())
-        d = self.driver
-        self._carry_out((d.on_period if self.realtime else d.on_timer)(self.created_at, self._readiness))
+        d, t, ready = self.driver, self.created_at, self._readiness
+        self._carry_out(d.on_period(t, ready) if isinstance(d, RealtimeDriver) else d.on_timer(t, ready))
         if self.realtime:
             self.create_timer(self.clock.period_s, self.realtime_tick)
         else:
@@ -264,7 +264,7 @@ class PlantNode(GraphNode):
             self._refuse("wrong_joint", f"command on {command_topic(name)} names {joint_name!r}")
             return
         now = time.monotonic()
-        if self.realtime:  # taken at the period: it came when DDS received it
+        if isinstance(driver, RealtimeDriver):  # taken at the period: it came when DDS received it
             now -= max(0.0, (time.time_ns() - received_ns) * 1e-9) if received_ns else 0.0
             if not driver.on_command(now, index, voltage):
                 self._refuse("not_finite", f"{name}: voltage {voltage}")
