@@ -176,7 +176,8 @@ def _cpu(cpu: dict[str, float]) -> str:
     servos = [v for k, v in cpu.items() if k.startswith("servo_joint_")]
     parts = [f"{k} {v:.2f}" for k, v in sorted(cpu.items(), key=lambda kv: -kv[1]) if not k.startswith("servo_joint_")]
     if servos:
-        parts.append(f"each of {len(servos)} servos {min(servos):.2f}-{max(servos):.2f}")
+        low, high = f"{min(servos):.2f}", f"{max(servos):.2f}"
+        parts.append(f"each of {len(servos)} servos {low if low == high else f'{low}-{high}'}")
     return ", ".join(parts)
 
 
