@@ -356,3 +356,61 @@ def test_a_refused_reference_leaves_the_servo_on_the_previous_one(ros_domain):
         got = first if k == 0 else answered(k)
         expected = law.answer(k, *readings[k])
         assert got.voltage == expected.voltage and got.reference_id == 1, (k, got.voltage, expected.voltage)
+
+
+def test_composed_servos_refuse_one_joints_bad_reading_and_answer_the_others(ros_domain):
+    """The composed servos answer a state for all their joints in one compiled call
+    (``composed_answers``), the state as the plant writes its bytes: a reading that is not
+    finite is refused by its joint's node alone, on its status, while the other joint
+    answers that tick; both answer the next one; every voltage the in-process law's."""
+    from ddarm_control.controller import ControllerSpec, servo_config
+    from ddarm_control.graph.cdr import JointStateCdr
+    from ddarm_control.joint_servo import JointServo
+    from ddarm_control.servo import ServoLaw
+    from ddarm_description.params import load_arm_params
+
+    servos = ros_domain.start(
+        "ddarm_control", "servos", params={"joints": ["joint_3", "joint_4"], "require_feedforward": False}
+    )
+    assert servos.wait_for_output("composed in one process", 120), servos.log()
+    probe = ros_domain.probe
+    commands = {j: probe.subscribe(JointCommand, command_topic(j), tick_qos()) for j in ("joint_3", "joint_4")}
+    status = probe.subscribe(DiagnosticArray, status_topic("servo_joint_4"), event_qos())
+    refs = probe.node.create_publisher(SampledTrajectory, "/ddarm/reference", latched_qos())
+    states = probe.node.create_publisher(JointState, "/joint_states", tick_qos())
+    assert probe.wait_for_subscribers(refs, 1, 30) and probe.wait_for_subscribers(states, 1, 30)
+    good = Sampled(0, 1e-3, np.full((10, 6), 0.1), np.zeros((10, 6)), np.zeros((10, 6)))
+    laws = {
+        j: JointServo(ServoLaw(servo_config(load_arm_params(), ControllerSpec(), j, np.zeros(6))), 1e-3, False)
+        for j in ("joint_3", "joint_4")
+    }
+    for i, law in enumerate(laws.values()):
+        law.set_reference(good.joint(2 + i), 1)
+    refs.publish(cconv.sampled_to_msg(good, NAMES, 1))
+    writer = JointStateCdr(NAMES)  # the plant's bytes: what the composed servos answer together
+    readings = {0: (0.01, 0.02), 1: (0.02, math.nan), 2: (0.03, 0.05)}
+
+    def send(k: int, answered_by: tuple[str, ...]) -> None:
+        q, v = readings[k]
+        position, velocity = np.full(6, q), np.full(6, 0.01)
+        velocity[3] = v  # joint_4's
+        data = writer.encode(0, k * 1_000_000, position, velocity, np.zeros(6))
+        for _ in range(50):  # best effort: again until this tick is answered
+            states.publish(data)
+            if probe.spin_until(lambda: all(any(c.tick == k for c in commands[j]) for j in answered_by), 0.2):
+                return
+        raise AssertionError(f"tick {k} not answered by {answered_by}")
+
+    send(0, ("joint_3", "joint_4"))
+    send(1, ("joint_3",))
+    assert probe.spin_until(lambda: any("non-finite" in s.message for m in status for s in m.status), 30)
+    send(2, ("joint_3", "joint_4"))
+    for j, law in laws.items():
+        for k, (q, v) in readings.items():
+            got = [c for c in commands[j] if c.tick == k]
+            if j == "joint_4" and k == 1:
+                assert not got  # refused, never answered
+                continue
+            expected = law.answer(k, q, v if j == "joint_4" else 0.01)
+            assert got and got[0].voltage == expected.voltage, (j, k, got, expected)
+    assert servos.alive()

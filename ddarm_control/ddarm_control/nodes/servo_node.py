@@ -281,7 +281,12 @@ def composed_answers(nodes: list[ServoNode], names: tuple[str, ...]):
     took about 2.5) and hands each node its answer; any other state each node answers
     itself. None for other servos."""
     cores = [n.core for n in nodes if isinstance(n.core, CompiledJointServo) and not n.publish_servo_state]
-    if len(nodes) < 2 or len(cores) != len(nodes) or len({n.clock.period_ns for n in nodes}) != 1:
+    if (
+        len(nodes) < 2
+        or len(cores) != len(nodes)
+        or len({n.clock.period_ns for n in nodes}) != 1
+        or any(n.joint not in names for n in nodes)
+    ):
         return None
     servos = CompiledServos(cores, [names.index(n.joint) for n in nodes], [n.command_cdr.layout for n in nodes])
     clock, each = nodes[0].clock, fan_out(nodes, "on_state")
