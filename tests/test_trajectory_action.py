@@ -89,11 +89,16 @@ class Client:
         )
 
     def send(self, g):
-        future = self.client.send_goal_async(g)
-        assert self.probe.spin_until(lambda: future.done(), 30)
-        handle = future.result()
-        assert handle.accepted  # every goal is accepted, then checked
-        return handle
+        return self.send_together(g)[0]
+
+    def send_together(self, *goals) -> list:
+        """The goals' handles, their requests sent back to back (none waits for another's
+        acceptance)."""
+        futures = [self.client.send_goal_async(g) for g in goals]
+        assert self.probe.spin_until(lambda: all(f.done() for f in futures), 30)
+        handles = [f.result() for f in futures]
+        assert all(h.accepted for h in handles)  # every goal is accepted, then checked
+        return handles
 
     def feedback(self, handle) -> list:
         """Every feedback of ``handle``'s goal the server published, once it has stopped:
@@ -193,8 +198,9 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     assert abs(held.position[3] - math.radians(15.0)) > math.radians(1.0) and held.velocity[3] == 0.0
 
     # a newer goal preempts the running one, which ends INVALID_GOAL; the newer one succeeds
-    first = client.send(goal(0.0, 2.0))
-    second = client.send(goal(5.0, 1.0))
+    # (sent together, the first one 30 s long in simulated time: the newer one comes before
+    # the first could end, however fast the graph runs)
+    first, second = client.send_together(goal(0.0, 30.0), goal(5.0, 1.0))
     preempted, newer = client.result(first), client.result(second)
     assert preempted.result.error_code == R.INVALID_GOAL and "preempted" in preempted.result.error_string
     assert newer.result.error_code == R.SUCCESSFUL, newer.result
@@ -214,8 +220,9 @@ def test_goals_succeed_are_refused_with_reasons_abort_on_tolerances_and_preempt(
     assert abs(after.position[3] - math.radians(8.0)) < 1e-9
     assert [after.position[i] for i in (0, 1, 2, 4, 5)] == [before.position[i] for i in (0, 1, 2, 4, 5)]
 
-    # a cancel: CANCELED, the reference brought to rest
-    handle = client.send(goal(25.0, 3.0))
+    # a cancel: CANCELED, the reference brought to rest (the goal 30 s long in simulated
+    # time: the cancel comes before it could end, however fast the graph runs)
+    handle = client.send(goal(25.0, 30.0))
     cancel = handle.cancel_goal_async()
     assert client.probe.spin_until(lambda: cancel.done(), 30)
     done = client.result(handle)
