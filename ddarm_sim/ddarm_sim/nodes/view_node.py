@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import sys
 import threading
+from collections import deque
 
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -41,6 +42,10 @@ from ddarm_sim.recording.schemas import message_definition
 #: latched topics keep this many messages for a late subscriber (a status topic's last)
 LATCHED_DEPTH = 1
 
+#: states forwarded ahead of the latest reference window, kept for its reference: a window
+#: overlaps the next by some ticks, so a few are enough (the view forwards at ``rate_hz``)
+AWAITING_STATES = 64
+
 
 class ViewNode(GraphNode):
     def __init__(self) -> None:
@@ -55,6 +60,9 @@ class ViewNode(GraphNode):
         self.latched: dict[str, bytes] = {}  # latched topic -> its last message
         self.skipped: set[str] = set()
         self.sim_ns = 0  # the latest stamp forwarded
+        #: the stamps of states forwarded beyond the latest window, whose reference goes out
+        #: when their window comes (a fast graph's states can come before it)
+        self.awaiting: deque[int] = deque(maxlen=AWAITING_STATES)
         self.lock = threading.Lock()  # the SDK calls on_subscribe from its own thread
         node = self
 
@@ -94,6 +102,10 @@ class ViewNode(GraphNode):
             self.reference = msg_to_sampled(msg, list(JOINTS))
         except ValueError as exc:
             self.status.refuse("reference", str(exc))
+            return
+        waiting, self.awaiting = list(self.awaiting), deque(maxlen=AWAITING_STATES)
+        for stamp in waiting:
+            self._reference_at(stamp)
 
     def discover(self) -> None:
         import foxglove
@@ -154,6 +166,7 @@ class ViewNode(GraphNode):
             return
         row = ref.row(stamp // period_ns)
         if row is None:
+            self.awaiting.append(stamp)
             return
         sec, nanosec = divmod(stamp, 1_000_000_000)
         data = self.reference_cdr.encode(sec, nanosec, ref.position[row], ref.velocity[row], self.no_effort)
