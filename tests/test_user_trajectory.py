@@ -39,13 +39,11 @@ def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
 def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
     # the container layout: the fastest, and a user's trajectory reaches its trajectory node
     # through DDS as in any layout (no node of the graph publishes that topic)
-    # 12 s: each trajectory is sent seconds of simulated time before the run ends, so it
+    # 10 s: each trajectory is sent seconds of simulated time before the run ends, so it
     # reaches the trajectory node in time however fast the container runs (it ran at 2.5x
     # real time: at 3.6 s, the refused one, sent at 2.7 s, once had no answer, the run
-    # most likely over by the time it arrived); and seconds after the one before ends
-    # (the node reads the clock every 20 ms of wall time: at 10x, 0.2 s of simulated time
-    # late; with 0.3 s between them, the second once came while the first still ran)
-    launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 12.0, "--layout", "container")
+    # most likely over by the time it arrived)
+    launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 10.0, "--layout", "container")
     probe = ros_domain.probe
 
     def sim_s() -> float:
@@ -59,11 +57,11 @@ def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refuse
         return next(s.message for m in status[n:] for s in m.status if expect in s.message)
 
     assert probe.wait_for_subscribers(pub, 1, 60)
-    # each move ends before the next is sent; the last ends (by ~4.1 s) long before the run
+    # each move ends before the next is sent; the last ends (by ~2.6 s) long before the run
     # does: joint 4 settles in a few of its step delay times (57 ms, 5.2)
     send(positions_only(20.0, 1.0), 0.2, "as reference 2")  # 0 -> 20 deg in 1 s
-    send(positions_only(5.0, 1.0), 3.0, "as reference 3")  # 20 -> 5 deg in 1 s
-    refused = send(positions_only(65.0, 0.05), 6.0, "refused trajectory")  # 60 deg in 50 ms
+    send(positions_only(5.0, 1.0), 1.5, "as reference 3")  # 20 -> 5 deg in 1 s
+    refused = send(positions_only(65.0, 0.05), 2.7, "refused trajectory")  # 60 deg in 50 ms
     assert "joint_4 speed peaks at" in refused and "beyond its 180 deg/s limit" in refused, refused
     assert launch.wait(120) and launch.returncode == 0, launch.log()[-3000:]
 

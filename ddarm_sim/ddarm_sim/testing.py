@@ -291,8 +291,6 @@ def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str, q0_deg=H
     from rosgraph_msgs.msg import Clock
     from trajectory_msgs.msg import JointTrajectory
 
-    from ddarm_control.graph.topics import clock_qos
-
     scenario = tmp_path / "hold.yaml"
     scenario.write_text(
         yaml.safe_dump(
@@ -321,9 +319,7 @@ def launch_hold(ros_domain, tmp_path, duration_s: float, *options: str, q0_deg=H
     ]
     launch = ros_domain.start_argv(argv, "launch")
     probe = ros_domain.probe
-    # /clock as the graph's nodes take it (keep last 1): the probe sees the latest tick, not
-    # a backlog of a thousand a simulated second that it takes one by one behind a fast graph
-    clock = probe.subscribe(Clock, "/clock", clock_qos())
+    clock = probe.subscribe(Clock, "/clock")
     status = probe.subscribe(DiagnosticArray, "/ddarm/trajectory/status")
     pub = probe.node.create_publisher(JointTrajectory, "/ddarm/joint_trajectory", 10)
     return launch, run, clock, status, pub
