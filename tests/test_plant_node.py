@@ -177,3 +177,43 @@ def test_realtime_mode_advances_on_the_wall_clock_and_faults_missing_commands(ro
     assert ticks[-1] > ticks[0]  # no command needed to advance
     assert ros_domain.probe.spin_until(lambda: any(all(d.faulted) for d in drive), 30)
     assert all(v == 0.0 for d in drive if all(d.faulted) for v in d.voltage)  # safe input
+
+
+def test_a_plant_that_joins_after_the_recorder_s_refusals_still_hears_it_recording(ros_domain, tmp_path):
+    """A recording plant holds tick 0 until the recorder's latched status says it records;
+    it keeps only the latest status (depth 1). A recorder that refused input after saying
+    so (junk on /clock, as from a fuzzer) has a refusal as its latest status, and the
+    plant, joining then, must still start: every status after "recording" says it too."""
+    from rosgraph_msgs.msg import Clock
+
+    rec = ros_domain.start(
+        "ddarm_sim",
+        "recorder",
+        params={
+            "output": str(tmp_path / "bag"),
+            "topics": ["/joint_states:sensor_msgs/msg/JointState", "/clock:rosgraph_msgs/msg/Clock"],
+            "all_topics": False,
+            "ready_topics": ["/joint_states"],
+            "tick_topics": ["/joint_states"],
+            "sim_time": True,
+        },
+    )
+    assert rec.wait_for_output("recorder ready")
+    probe = ros_domain.probe
+    js = probe.node.create_publisher(JointState, "/joint_states", tick_qos())
+    junk = probe.node.create_publisher(Clock, "/clock", tick_qos())
+    assert probe.wait_for_subscribers(js) and probe.wait_for_subscribers(junk)
+    for _ in range(100):  # best effort: again until it is through
+        js.publish(JointState(name=list(PARAMS.joint_names), position=[0.0] * 6))
+        if rec.wait_for_output("recording", 0.2):
+            break
+    for _ in range(100):  # a /clock 100 s away from the recorder's: refused, three times
+        junk.publish(Clock(clock=stamp(100_000, PERIOD_NS)))
+        if rec.log().count("refused /clock (stamp") >= 3:
+            break
+        probe.spin_for(0.05)
+    assert rec.log().count("refused /clock (stamp") >= 3, rec.log()
+    ros_domain.start("ddarm_sim", "plant", params={"wait_for_recorder": True, "fault_timeout_s": 30.0})
+    drv = Driver(ros_domain)
+    assert drv.wait_tick(0)
+    assert drv.advance(0, np.zeros(6)), "the plant never heard the recorder recording"

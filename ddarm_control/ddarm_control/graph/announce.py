@@ -33,6 +33,10 @@ STACK_DUMP_SIGNAL = signal.SIGUSR1
 
 #: the key of a status's values that names what it says: one of the events below
 EVENT = "event"
+#: the key naming the latest event a node announced as its state (``StatusReporter.announce``,
+#: ``state=True``): every later status of the node carries it, so one that keeps only the
+#: latest status (depth 1) knows it, whatever was reported after it
+STATE = "state"
 
 # the events, and the words each status message begins with (its log line too)
 RECORDER_READY = "recorder ready"  # the recorder's subscriptions exist: start the others
@@ -75,8 +79,11 @@ def _text(value: object) -> str:
 
 
 def says_recording(status) -> bool:
-    """Whether a diagnostic_msgs/DiagnosticArray from the recorder says ``RECORDING``."""
-    return any(kv.key == EVENT and kv.value == EVENT_NAMES[RECORDING] for st in status.status for kv in st.values)
+    """Whether a diagnostic_msgs/DiagnosticArray from the recorder says ``RECORDING``: as
+    its event, or as the state every later status carries (``STATE``), so a subscriber
+    that keeps only the latest status reads it behind the refusals that followed it."""
+    name = EVENT_NAMES[RECORDING]
+    return any(kv.key in (EVENT, STATE) and kv.value == name for st in status.status for kv in st.values)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from ..graph.announce import event_values
+from ..graph.announce import EVENT, STATE, event_values
 from ..graph.topics import status_qos, status_topic
 
 # -- status ---------------------------------------------------------------------------
@@ -37,6 +37,7 @@ class StatusReporter:
         self.name = name
         self.pub = node.create_publisher(DiagnosticArray, status_topic(name), qos or status_qos())
         self.counters: dict[str, int] = {}
+        self.state: dict[str, str] = {}  # the event every later status carries (announce's ``state``)
 
     def count(self, key: str, n: int = 1) -> int:
         self.counters[key] = self.counters.get(key, 0) + n
@@ -61,10 +62,16 @@ class StatusReporter:
 
         return self.pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
-    def announce(self, message: str, level: bytes | int = DiagnosticStatus.OK, /, **values: Any) -> None:
+    def announce(
+        self, message: str, level: bytes | int = DiagnosticStatus.OK, /, state: bool = False, **values: Any
+    ) -> None:
         """Report an event of the run (graph/announce.py): ``message`` begins with its words,
-        and the status's values carry it and ``values``, typed for the launcher."""
-        self._report(level, message, None, True, event_values(message, **values))
+        and the status's values carry it and ``values``, typed for the launcher. With
+        ``state``, every later status carries the event too (``announce.STATE``)."""
+        said = event_values(message, **values)
+        if state:
+            self.state = {STATE: said[EVENT]}
+        self._report(level, message, None, True, said)
 
     def report(self, level: bytes | int, message: str, stamp=None, log: bool = True, **values: Any) -> None:
         self._report(level, message, stamp, log, values)
@@ -84,7 +91,7 @@ class StatusReporter:
             message=message,
             hardware_id="ddarm",
         )
-        items = {**{k: v for k, v in self.counters.items()}, **values}
+        items = {**self.state, **self.counters, **values}
         status.values = [KeyValue(key=str(k), value=str(v)) for k, v in items.items()]
         msg = DiagnosticArray(status=[status])
         if stamp is not None:
