@@ -97,9 +97,16 @@ def test_lockstep_waits_for_every_joint_then_declares_the_fault(ros_domain):
     full.__dict__.update(drv.__dict__, joints=PARAMS.joint_names)
     assert drv.wait_tick(0)
     assert full.advance(0, np.zeros(6))  # tick 0 complete: the run has started
+    from rosgraph_msgs.msg import Clock
+
+    clocks = ros_domain.probe.subscribe(Clock, "/clock")
     drv.send(1, np.zeros(6))  # joint_3 missing for tick 1
     ros_domain.probe.spin_for(1.0)
     assert drv.latest_tick() == 1, "the plant advanced without joint_3's command"
+    # while it waits, the plant re-sends tick 1's state and its /clock (best effort: the
+    # first of each may have been lost, and a trajectory node's next window waits for it)
+    assert sum(stamp_to_ns(c.clock) == PERIOD_NS for c in clocks) >= 2
+    assert sum(stamp_to_ns(s.header.stamp) == PERIOD_NS for s in drv.states) >= 2
     assert drv.wait_tick(2, timeout=30.0), "the plant never declared the fault"
     faults = [st for arr in status for st in arr.status if st.level == b"\x02"]
     assert any("joint_3" in st.message and "u = 0" in st.message for st in faults)

@@ -129,7 +129,7 @@ class PlantNode(GraphNode):
             take = conv.command_callback(i, name, command_topic(name), self.on_command, self._refuse)
             self.create_tick_subscription(JointCommand, command_topic(name), take, qos, when_asked=self.realtime)
         self.create_subscription(DisturbanceMsg, DISTURBANCE, self.on_disturbance, event_qos())
-        self.last_js: bytes | None = None  # the latest state, re-sent when commands are late
+        self.last_js: bytes | None = None  # with last_clock: re-sent when commands are late
         self.exit_code = 0
         self.stop_requested = False
         # wall time between advances, as a histogram (10 us bins to 100 ms): constant memory
@@ -186,7 +186,8 @@ class PlantNode(GraphNode):
             if isinstance(action, Publish):
                 self._publish(action.measurement)
             elif isinstance(action, Resend):
-                self.pub_js.publish(self.last_js)  # best-effort QoS may have dropped it
+                self.pub_js.publish(self.last_js)  # best effort may have dropped it, or the
+                self.pub_clock.publish(self.last_clock)  # /clock a trajectory window waits for
             elif isinstance(action, Fault):
                 self._report_fault(action)
             elif isinstance(action, GraphReady):
@@ -214,7 +215,8 @@ class PlantNode(GraphNode):
         # for it); the rest goes out while they compute.
         self.last_js = self.messages.joint_state(m)
         self.pub_js.publish(self.last_js)
-        self.pub_clock.publish(self.messages.clock(m))
+        self.last_clock = self.messages.clock(m)
+        self.pub_clock.publish(self.last_clock)
         if self.p["publish_ground_truth"]:
             self.pub_truth.publish(self.messages.ground_truth(m))
             self.pub_drive.publish(self.messages.drive_state(m))
