@@ -38,12 +38,17 @@ def positions_only(joint_4_deg: float, at_s: float) -> JointTrajectory:
 
 def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refused(ros_domain, tmp_path):
     # the container layout: the fastest, and a user's trajectory reaches its trajectory node
-    # through DDS as in any layout (no node of the graph publishes that topic)
-    # 10 s: each trajectory is sent seconds of simulated time before the run ends, so it
-    # reaches the trajectory node in time however fast the container runs (it ran at 2.5x
-    # real time: at 3.6 s, the refused one, sent at 2.7 s, once had no answer, the run
-    # most likely over by the time it arrived)
-    launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 10.0, "--layout", "container")
+    # through DDS as in any layout (no node of the graph publishes that topic). Each is sent
+    # when the one before has ended and settled, by the start tick its acceptance named: at
+    # 10x real time and more a trajectory can reach the node a simulated second or two after
+    # it was sent, so times counted from the sending let the next one come while the one
+    # before still ran. 15 s leaves room for three such delays.
+    import re
+
+    from ddarm_sim.runs.scenario import load_scenario
+
+    launch, run, clock, status, pub = launch_hold(ros_domain, tmp_path, 15.0, "--layout", "container")
+    period_s = load_scenario(tmp_path / "hold.yaml").period_s
     probe = ros_domain.probe
 
     def sim_s() -> float:
@@ -56,20 +61,26 @@ def test_user_trajectories_end_at_rest_are_analysed_each_and_a_bad_one_is_refuse
         assert probe.spin_until(lambda: any(expect in s.message for m in status[n:] for s in m.status), 60)
         return next(s.message for m in status[n:] for s in m.status if expect in s.message)
 
+    def settled_s(accepted: str, move_s: float) -> float:
+        """When a move accepted so (from its start tick) has ended and joint 4 settled:
+        it settles in a few of its step delay times (57 ms, 5.2), 0.5 s is ample."""
+        return int(re.search(r"from tick (\d+)", accepted).group(1)) * period_s + move_s + 0.5
+
     assert probe.wait_for_subscribers(pub, 1, 60)
-    # each move ends before the next is sent; the last ends (by ~2.6 s) long before the run
-    # does: joint 4 settles in a few of its step delay times (57 ms, 5.2)
-    send(positions_only(20.0, 1.0), 0.2, "as reference 2")  # 0 -> 20 deg in 1 s
-    send(positions_only(5.0, 1.0), 1.5, "as reference 3")  # 20 -> 5 deg in 1 s
-    refused = send(positions_only(65.0, 0.05), 2.7, "refused trajectory")  # 60 deg in 50 ms
+    second = send(positions_only(20.0, 1.0), 0.2, "as reference 2")  # 0 -> 20 deg in 1 s
+    third = send(positions_only(5.0, 1.0), settled_s(second, 1.0), "as reference 3")  # 20 -> 5 deg in 1 s
+    refused = send(positions_only(65.0, 0.05), settled_s(third, 1.0), "refused trajectory")  # 60 deg in 50 ms
     assert "joint_4 speed peaks at" in refused and "beyond its 180 deg/s limit" in refused, refused
     assert launch.wait(120) and launch.returncode == 0, launch.log()[-3000:]
 
-    references = {m.reference_id: m for t, _, m in read_messages(run / "bag", {"/ddarm/reference"})}
+    windows = [(t, m) for _, t, m in read_messages(run / "bag", {"/ddarm/reference"})]
+    references = {m.reference_id: m for _, m in windows}
     assert sorted(references) == [1, 2, 3]  # the refused one never went out
+    said = [s.message for m in status for s in m.status]
     for rid in (2, 3):  # each ends at rest, exactly
         vel = np.asarray(references[rid].velocity).reshape(-1, 6)
-        assert np.all(vel[-1] == 0.0)
+        sent = [(t, m.start_tick, len(m.velocity) // 6, m.velocity[-3]) for t, m in windows if m.reference_id == rid]
+        assert np.all(vel[-1] == 0.0), (rid, sent, said)  # (log time, start tick, samples, last joint_4 speed)
     tape = bag_to_tape(run / "bag")
     cfg = servo_config(PARAMS, ControllerSpec(), "joint_4", np.radians(Q0_DEG))
     # at rest the servo holds against Coulomb friction: |error| <= f_c / (K* Kp), plus an encoder step
