@@ -33,9 +33,9 @@ STACK_DUMP_SIGNAL = signal.SIGUSR1
 
 #: the key of a status's values that names what it says: one of the events below
 EVENT = "event"
-#: the key naming the latest event a node announced as its state (``StatusReporter.announce``,
-#: ``state=True``): every later status of the node carries it, so one that keeps only the
-#: latest status (depth 1) knows it, whatever was reported after it
+#: the key naming the latest event a node announced as its state
+#: (``StatusReporter.announce_state``): every later status of the node carries it, so a
+#: subscriber that keeps only the latest status (depth 1) knows it, whatever came after it
 STATE = "state"
 
 # the events, and the words each status message begins with (its log line too)

@@ -37,7 +37,7 @@ class StatusReporter:
         self.name = name
         self.pub = node.create_publisher(DiagnosticArray, status_topic(name), qos or status_qos())
         self.counters: dict[str, int] = {}
-        self.state: dict[str, str] = {}  # the event every later status carries (announce's ``state``)
+        self.state: dict[str, str] = {}  # the event every later status carries (``announce_state``)
 
     def count(self, key: str, n: int = 1) -> int:
         self.counters[key] = self.counters.get(key, 0) + n
@@ -62,16 +62,17 @@ class StatusReporter:
 
         return self.pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
-    def announce(
-        self, message: str, level: bytes | int = DiagnosticStatus.OK, /, state: bool = False, **values: Any
-    ) -> None:
+    def announce(self, message: str, level: bytes | int = DiagnosticStatus.OK, /, **values: Any) -> None:
         """Report an event of the run (graph/announce.py): ``message`` begins with its words,
-        and the status's values carry it and ``values``, typed for the launcher. With
-        ``state``, every later status carries the event too (``announce.STATE``)."""
+        and the status's values carry it and ``values``, typed for the launcher."""
+        self._report(level, message, None, True, event_values(message, **values))
+
+    def announce_state(self, message: str, /, **values: Any) -> None:
+        """``announce`` an event that is the node's state from now on: every later status
+        carries it too (``announce.STATE``)."""
         said = event_values(message, **values)
-        if state:
-            self.state = {STATE: said[EVENT]}
-        self._report(level, message, None, True, said)
+        self.state = {STATE: said[EVENT]}
+        self._report(self.OK, message, None, True, said)
 
     def report(self, level: bytes | int, message: str, stamp=None, log: bool = True, **values: Any) -> None:
         self._report(level, message, stamp, log, values)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Callable
 
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
@@ -257,7 +258,7 @@ def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
 
     deliver = fan_out(nodes, "on_state")
     reader = JointStateCdr(JOINTS)  # the plant's names: read at fixed offsets
-    together = composed_answers(nodes, reader.names)
+    together = composed_answers(nodes, reader.names, deliver)
 
     def take(data) -> None:
         if not isinstance(data, bytes):
@@ -274,12 +275,12 @@ def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
     owner.create_tick_subscription(JointState, JOINT_STATES, take, qos)
 
 
-def composed_answers(nodes: list[ServoNode], names: tuple[str, ...]):
+def composed_answers(nodes: list[ServoNode], names: tuple[str, ...], each: Callable[[State], None]):
     """For composed servos whose laws are compiled, on one clock, none publishing its
     ServoState: a callback that answers a state of ``names`` for all of them in one call
     of the compiled core (CompiledServos: about 1 us a joint where each node's own answer
-    took about 2.5) and hands each node its answer; any other state each node answers
-    itself. None for other servos."""
+    took about 2.5) and hands each node its answer; any other state goes to ``each`` (every
+    node answers it itself: ``fan_out``). None for other servos."""
     cores = [n.core for n in nodes if isinstance(n.core, CompiledJointServo) and not n.publish_servo_state]
     if (
         len(nodes) < 2
@@ -289,7 +290,7 @@ def composed_answers(nodes: list[ServoNode], names: tuple[str, ...]):
     ):
         return None
     servos = CompiledServos(cores, [names.index(n.joint) for n in nodes], [n.command_cdr.layout for n in nodes])
-    clock, each = nodes[0].clock, fan_out(nodes, "on_state")
+    clock = nodes[0].clock
 
     def answer(state: State) -> None:
         tick = clock.tick_of(state)

@@ -153,7 +153,7 @@ class RecorderNode(GraphNode):
         self.next_flush = self.next_discovery = time.monotonic()
         self.status.announce(f"{announce.RECORDER_READY}: {self.bag.path}")
         if not self.waiting_for:
-            self.status.announce(f"{announce.RECORDING}: no ready topics to wait for", state=True)
+            self.status.announce_state(f"{announce.RECORDING}: no ready topics to wait for")
 
     def _qos_for(self, name: str) -> QoSProfile:
         graph = publisher_qos(name)  # the graph's own topics: as their nodes publish them
@@ -288,7 +288,7 @@ class RecorderNode(GraphNode):
         if self.waiting_for and name in self.waiting_for:
             self.waiting_for.discard(name)
             if not self.waiting_for:
-                self.status.announce(f"{announce.RECORDING}: every ready topic delivers", state=True)
+                self.status.announce_state(f"{announce.RECORDING}: every ready topic delivers")
 
     def destroy_node(self) -> None:
         self.bag.close()
@@ -301,7 +301,7 @@ class RecorderNode(GraphNode):
             first_tick=None if ticks is None else ticks[0],
             last_tick=None if ticks is None else ticks[1],
         )
-        self.status.announce(closing.line(), state=True, **closing.values())
+        self.status.announce_state(closing.line(), **closing.values())
         super().destroy_node()
 
 

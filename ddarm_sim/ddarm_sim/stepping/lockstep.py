@@ -50,10 +50,13 @@ class LockstepBarrier:
 
     def offer(self, joint_index: int, tick: int, voltage: float) -> Offer:
         """Take one servo command; returns what happened to it (``_classify``)."""
-        if tick != self.tick or not 0 <= joint_index < self.n_joints or self.have[joint_index]:
+        if (
+            tick != self.tick
+            or not 0 <= joint_index < self.n_joints
+            or self.have[joint_index]
+            or not math.isfinite(voltage)
+        ):
             return self._classify(joint_index, tick, voltage)  # not to be taken: why
-        if not math.isfinite(voltage):
-            return Offer.NOT_FINITE
         self.voltages[joint_index] = voltage
         self.have[joint_index] = True
         if self.faulted[joint_index]:
