@@ -240,13 +240,13 @@ def test_a_stamped_goal_gives_the_same_bits_twice(ros_domain, tmp_path):
     for k in range(2):
         directory = tmp_path / f"run{k}"
         directory.mkdir()
-        launch, run, _, _, _ = launch_hold(ros_domain, directory, 34.0, "--layout", "container")
+        launch, run, _, _, _ = launch_hold(ros_domain, directory, 24.0, "--layout", "container")
         client = Client(ros_domain)
         g = goal(15.0, 1.0)
         # a tick the graph must not have passed when the goal comes (OLD_HEADER_TIMESTAMP):
-        # the container runs 10x real time and more, 30 s of simulated time leave the client
-        # about 3 s of wall time from tick 0 to discover the server and send it
-        g.trajectory.header.stamp = Time(sec=30)
+        # the container runs 10x real time and more, 20 s of simulated time leave the client
+        # about 2 s of wall time from tick 0 to send it (it finds the server before tick 0)
+        g.trajectory.header.stamp = Time(sec=20)
         done = client.result(client.send(g))
         assert done.result.error_code == FollowJointTrajectory.Result.SUCCESSFUL, done.result
         assert launch.wait(180) and launch.returncode == 0, launch.log()[-3000:]

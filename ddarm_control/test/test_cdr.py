@@ -306,3 +306,72 @@ def test_a_template_reads_its_own_shape_as_the_field_reader_does(data):
 
     assert _outcome(JointCommandCdr("joint_4").read_applied, data) == _outcome(applied, data)
     assert _outcome(JointStateCdr(STATE_NAMES).read, data) == _outcome(read_joint_state, data)
+
+
+def _batch_read(template, msgs: list, fields: dict[str, str]) -> None:
+    """``template.columns`` of each message's bytes as the template writes them and as
+    rclpy serializes them: each of the template's read, every field as the message holds
+    it (``fields``: column -> the message's field); rclpy's read so too, or left to
+    another reader (its padding is not zeros)."""
+    ours = [m[1] for m in msgs]
+    theirs = [serialize_message(m[0]) for m in msgs]
+    ok, cols = template.columns(ours + theirs)
+    assert ok[: len(msgs)].all()
+    rows = np.cumsum(ok) - 1
+    for i, (msg, _) in enumerate(msgs * 2):
+        if not ok[i]:
+            continue
+        r = rows[i]
+        assert (cols["sec"][r], cols["nanosec"][r]) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        for column, field in fields.items():
+            want = np.asarray(getattr(msg, field))
+            assert np.asarray(cols[column][r]).tobytes() == want.astype(cols[column].dtype).tobytes(), column
+
+
+JOINTS = [f"joint_{i}" for i in range(1, 7)]
+
+
+@settings(deadline=None, max_examples=50)
+@given(sec=st.lists(SEC, min_size=1, max_size=5), data=st.data())
+def test_templates_read_many_messages_at_once_as_rclpy_wrote_them(sec, data):
+    """The batch readers (``columns``, what a bag's per-tick topics are read with) against
+    rclpy's messages of random numbers: /joint_states, ground truth, drive state and a
+    joint's command, several stamps at once; a flag byte that is no bool is not read."""
+    n = len(JOINTS)
+    states, arms, drives, commands = [], [], [], []
+    for s in sec:
+        nanosec = data.draw(NANOSEC)
+        p, v, e, a = _arrays(n, 4, data.draw)
+        msg = JointState(name=JOINTS, position=p.tolist(), velocity=v.tolist(), effort=e.tolist())
+        msg.header.stamp = Time(sec=s, nanosec=nanosec)
+        states.append((msg, JointStateCdr(JOINTS).encode(s, nanosec, p, v, e)))
+        tick = data.draw(st.integers(0, 2**64 - 1))
+        arm = ArmState(tick=tick, name=JOINTS, position=p.tolist(), velocity=v.tolist(), acceleration=a.tolist())
+        arm.effort = e.tolist()
+        arm.header.stamp = msg.header.stamp
+        arms.append((arm, ArmStateCdr(JOINTS).encode(s, nanosec, tick, p, v, a, e)))
+        flags = [np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n))) for _ in range(3)]
+        floats = _arrays(n, 5, data.draw)
+        fields = dict(zip(DriveStateCdr.FLOATS, floats)) | dict(zip(DriveStateCdr.FLAGS, flags))
+        drive = DriveState(name=JOINTS, **{f: x.tolist() for f, x in fields.items()})
+        drive.header.stamp = msg.header.stamp
+        drives.append((drive, DriveStateCdr(JOINTS).encode(s, nanosec, floats, flags)))
+        numbers = data.draw(st.lists(FLOATS, min_size=3, max_size=3))
+        brake, rid = data.draw(st.booleans()), data.draw(st.integers(0, 2**32 - 1))
+        command = JointCommand(joint_name="joint_4", tick=tick, voltage=numbers[0], feedforward=numbers[1])
+        command.error, command.brake_active, command.reference_id = numbers[2], brake, rid
+        command.header.stamp = msg.header.stamp
+        commands.append((command, JointCommandCdr("joint_4").encode(s, nanosec, tick, *numbers, brake, rid)))
+    _batch_read(JointStateCdr(JOINTS), states, {"position": "position", "velocity": "velocity", "effort": "effort"})
+    _batch_read(ArmStateCdr(JOINTS), arms, {"tick": "tick", **{f: f for f in ArmStateCdr.FIELDS}})
+    _batch_read(DriveStateCdr(JOINTS), drives, {f: f for f in (*DriveStateCdr.FLOATS, *DriveStateCdr.FLAGS)})
+    names = ("tick", "voltage", "feedforward", "error", "brake_active", "reference_id")
+    _batch_read(JointCommandCdr("joint_4"), commands, {f: f for f in names})
+    # a flag byte of 2, another joint's command, one cut short: none read
+    template = DriveStateCdr(JOINTS)
+    bad = bytearray(drives[0][1])
+    bad[template.flags[0]] = 2
+    cut = commands[0][1][:-1]
+    other = JointCommandCdr("joint_5").encode(1, 2, 3, 0.5, 0.25, -1.0, True, 9)
+    assert not template.columns([bytes(bad)])[0].any()
+    assert not JointCommandCdr("joint_4").columns([cut, other])[0].any()

@@ -107,6 +107,44 @@ def _views(buf: bytearray, dtype: str, offsets: Sequence[int], n: int) -> tuple[
     return tuple(np.frombuffer(buf, dtype=dtype, count=n, offset=at) for at in offsets)
 
 
+#: a field of a template read as a column (``columns``): (offset, numpy dtype, count)
+Field = tuple[int, str, int]
+
+
+def _stamp_fields(at: int) -> dict[str, Field]:
+    return {"sec": (at, "<i4", 1), "nanosec": (at + 4, "<u4", 1)}
+
+
+def read_columns(template: bytes, fields: dict[str, Field], datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
+    """Many messages of one template's shape read at once (a bag's per-tick topic): which
+    of ``datas`` have its shape (its length, and its bytes wherever ``fields`` are not: the
+    encapsulation, names, counts and zero padding), and for those, in their order, each
+    field's values (a count of 1: one value a message, else a row of ``count``). A bool
+    field ("?") must hold 0 or 1. The rest (another shape, rclpy's padding) is the
+    caller's to read another way."""
+    n = len(template)
+    same = np.fromiter((len(d) == n for d in datas), bool, len(datas))
+    if not same.any():
+        return same, {}
+    rows = np.frombuffer(b"".join(d for d, ok in zip(datas, same) if ok), np.uint8).reshape(-1, n)
+    fixed = np.ones(n, bool)
+    for at, dtype, count in fields.values():
+        fixed[at : at + np.dtype(dtype).itemsize * count] = False
+    ok = (rows[:, fixed] == np.frombuffer(template, np.uint8)[fixed]).all(axis=1)
+    for at, dtype, count in fields.values():
+        if dtype == "?":
+            ok &= (rows[:, at : at + count] <= 1).all(axis=1)
+    rows = rows[ok]
+    out = {}
+    for name, (at, dtype, count) in fields.items():
+        size = np.dtype(dtype).itemsize
+        values = np.ascontiguousarray(rows[:, at : at + size * count]).view(np.dtype(dtype))
+        values = values.reshape(rows.shape[0], count)
+        out[name] = values[:, 0] if count == 1 else values
+    same[same] = ok
+    return same, out
+
+
 class JointStateCdr:
     """sensor_msgs/JointState of ``names``: stamp, position, velocity, effort."""
 
@@ -125,6 +163,12 @@ class JointStateCdr:
         self._fixed = tuple(
             (a, b, self.template[a:b]) for a, b in zip(ends, (self.position, self.velocity, self.effort))
         )
+
+    def columns(self, datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
+        """``read_columns`` of this shape: sec, nanosec, position, velocity, effort."""
+        arrays = {"position": self.position, "velocity": self.velocity, "effort": self.effort}
+        fields = {**_stamp_fields(self.stamp), **{k: (at, "<f8", self.n) for k, at in arrays.items()}}
+        return read_columns(self.template, fields, datas)
 
     def read(self, data: bytes) -> State:
         """``read_joint_state`` of bytes of this shape (these names, as the template
@@ -209,6 +253,13 @@ class ArmStateCdr:
         self._buf = bytearray(self.template)
         self._arrays = _views(self._buf, "<f8", self.arrays, n)
 
+    def columns(self, datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
+        """``read_columns`` of this shape: sec, nanosec, tick and the arrays of FIELDS."""
+        arrays = {k: (at, "<f8", self.n) for k, at in zip(self.FIELDS, self.arrays)}
+        return read_columns(
+            self.template, {**_stamp_fields(self.stamp), "tick": (self.tick, "<u8", 1), **arrays}, datas
+        )
+
     def encode(self, sec: int, nanosec: int, tick: int, position, velocity, acceleration, effort) -> bytes:
         buf, (p, v, a, e) = self._buf, self._arrays
         STAMP.pack_into(buf, self.stamp, sec, nanosec)
@@ -235,6 +286,12 @@ class DriveStateCdr:
         self._buf = bytearray(self.template)
         self._floats = _views(self._buf, "<f8", self.floats, n)
         self._flags = _views(self._buf, "?", self.flags, n)
+
+    def columns(self, datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
+        """``read_columns`` of this shape: sec, nanosec, the FLOATS and the FLAGS (0 or 1)."""
+        floats = {k: (at, "<f8", self.n) for k, at in zip(self.FLOATS, self.floats)}
+        flags = {k: (at, "?", self.n) for k, at in zip(self.FLAGS, self.flags)}
+        return read_columns(self.template, {**_stamp_fields(self.stamp), **floats, **flags}, datas)
 
     def encode(self, sec: int, nanosec: int, floats: Sequence, flags: Sequence) -> bytes:
         buf = self._buf
@@ -325,6 +382,19 @@ class JointCommandCdr:
             if tail[4] <= 1:
                 return STAMP.unpack_from(data, self.stamp) + tail
         return None
+
+    def columns(self, datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
+        """``read_columns`` of this shape: sec, nanosec, tick, voltage, feedforward, error,
+        brake_active (0 or 1), reference_id."""
+        numbers = {k: (self.numbers + 8 * i, "<f8", 1) for i, k in enumerate(("voltage", "feedforward", "error"))}
+        fields = {
+            **_stamp_fields(self.stamp),
+            "tick": (self.tick, "<u8", 1),
+            **numbers,
+            "brake_active": (self.brake, "?", 1),
+            "reference_id": (self.reference_id, "<u4", 1),
+        }
+        return read_columns(self.template, fields, datas)
 
     def read(self, data: bytes) -> Command:
         """``read_joint_command`` of bytes of this shape read at the template's offsets

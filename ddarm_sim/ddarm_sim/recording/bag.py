@@ -19,6 +19,7 @@ import struct
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -219,9 +220,11 @@ class _McapFile:
             self.start_ns = t if self.start_ns is None else min(self.start_ns, t)
             self.end_ns = t if self.end_ns is None else max(self.end_ns, t)
 
-    def messages(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
+    def messages(
+        self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None, ordered=True
+    ):
         """(schema, channel, message) of the given topics logged at or after ``start_ns``
-        and before ``end_ns``."""
+        and before ``end_ns``; in log-time order (``ordered``) or in the file's."""
         wanted = lambda ch: topics is None or ch.topic in topics  # noqa: E731
         with open(self.path, "rb") as f:
             if self.indexed:
@@ -230,7 +233,7 @@ class _McapFile:
                         topics=list(topics) if topics is not None else None,
                         starting_at=start_ns,
                         ending_before=end_ns,
-                        log_time_order=True,
+                        log_time_order=ordered,
                     )
                 except READ_ERRORS as exc:
                     raise damaged(self.path, self.bag, exc) from exc
@@ -303,15 +306,19 @@ class BagFile:
             for cid, ch in self.channels.items()
         }
 
-    def messages(self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None):
+    def messages(
+        self, topics: set[str] | None = None, end_ns: int | None = None, start_ns: int | None = None, ordered=True
+    ):
         """(schema, channel, message) of the given topics logged at or after ``start_ns``
-        and before ``end_ns``: file after file, each in log-time order when it is indexed."""
+        and before ``end_ns``: file after file, each in log-time order when it is indexed
+        and ``ordered`` (the order of the log times' heap: a third of reading a bag), else
+        in the order they were written."""
         for f, channel_map in zip(self.files, self._maps):
             if (end_ns is not None and f.start_ns is not None and f.start_ns >= end_ns) or (
                 start_ns is not None and f.end_ns is not None and f.end_ns < start_ns
             ):
                 continue  # nothing of that window in it
-            for _, channel, message in f.messages(topics, end_ns, start_ns):
+            for _, channel, message in f.messages(topics, end_ns, start_ns, ordered):
                 cid = channel.id if channel_map is None else channel_map[channel.id]
                 if channel_map is not None and cid != message.channel_id:
                     message = dataclasses.replace(message, channel_id=cid)
@@ -323,33 +330,49 @@ class BagFile:
         whose bytes do not decode as its topic's type (malformed CDR, recorded as a
         publisher sent it; or a schema a damaged file no longer parses) is skipped; one
         :class:`MalformedMessagesWarning` at the end counts them by topic."""
+        decode = Decoder()
+        for schema, channel, message in self.messages(topics, end_ns, start_ns):
+            msg = decode(schema, channel, message.data)
+            if msg is not None:
+                yield channel.topic, message.log_time, msg
+        decode.warn(self.path)
+
+
+class Decoder:
+    """A bag's messages decoded via mcap_ros2, a decoder per channel; a message whose
+    bytes do not decode as its topic's type (or whose schema does not parse) gives None
+    and is counted, said once by ``warn``."""
+
+    def __init__(self) -> None:
         from mcap_ros2.decoder import DecoderFactory
 
-        factory, decoders = DecoderFactory(), {}
-        skipped: dict[str, int] = {}
-        for schema, channel, message in self.messages(topics, end_ns, start_ns):
-            if channel.id not in decoders:
-                try:
-                    decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
-                except Exception:  # a schema that does not parse (a damaged file): its messages are skipped
-                    decoders[channel.id] = None
-            decoder = decoders[channel.id]
-            if decoder is None:
-                skipped[channel.topic] = skipped.get(channel.topic, 0) + 1
-                continue
+        self.factory = DecoderFactory()
+        self.decoders: dict[int, Any] = {}
+        self.skipped: dict[str, int] = {}
+
+    def __call__(self, schema, channel, data: bytes):
+        if channel.id not in self.decoders:
             try:
-                msg = decoder(message.data)
+                self.decoders[channel.id] = self.factory.decoder_for(channel.message_encoding, schema)
+            except Exception:  # a schema that does not parse (a damaged file): its messages are skipped
+                self.decoders[channel.id] = None
+        decoder = self.decoders[channel.id]
+        if decoder is not None:
+            try:
+                return decoder(data)
             except Exception:  # mcap_ros2 raises what its parser meets: struct, Unicode, Index errors
-                skipped[channel.topic] = skipped.get(channel.topic, 0) + 1
-                continue
-            yield channel.topic, message.log_time, msg
-        if skipped:
+                pass
+        self.skipped[channel.topic] = self.skipped.get(channel.topic, 0) + 1
+        return None
+
+    def warn(self, path: Path) -> None:
+        if self.skipped:
             warnings.warn(
                 MalformedMessagesWarning(
-                    f"{self.path}: skipped messages that do not decode as their topic's type: "
-                    + ", ".join(f"{n} on {t}" for t, n in sorted(skipped.items()))
+                    f"{path}: skipped messages that do not decode as their topic's type: "
+                    + ", ".join(f"{n} on {t}" for t, n in sorted(self.skipped.items()))
                 ),
-                stacklevel=2,
+                stacklevel=3,
             )
 
 
