@@ -20,7 +20,7 @@ from ddarm_control.graph.cdr import ArmStateCdr, DriveStateCdr, JointCommandCdr,
 from ddarm_msgs.msg import ArmState, DriveState, JointCommand, SampledTrajectory
 from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.analysis.tape import FIELDS, TapeBuilder
-from ddarm_sim.recording.bag import read_messages
+from ddarm_sim.recording.bag import BagFile, read_messages
 from ddarm_sim.recording.schemas import qos_dict, qos_profiles_yaml
 from ddarm_sim.recording.writer import BagWriter
 
@@ -41,7 +41,8 @@ def tape_by_messages(bag: Path, end_ns=None, start_ns=None):
     windows: dict[int, list] = {}
     servo: dict[tuple[int, int], object] = {}
     first_id = period = first_tick = None
-    for topic, log_ns, msg in read_messages(bag, None, end_ns):
+    used = {t for t in BagFile(bag).topics() if t in TYPES}
+    for topic, log_ns, msg in read_messages(bag, used, end_ns):
         if topic == "/ddarm/reference":
             if period is None:
                 period = round(msg.period * 1e9)
