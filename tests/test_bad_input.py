@@ -364,8 +364,8 @@ def test_composed_servos_refuse_one_joints_bad_reading_and_answer_the_others(ros
     finite is refused by its joint's node alone, on its status, while the other joint
     answers that tick; both answer the next one; every voltage the in-process law's."""
     from ddarm_control.controller import ControllerSpec, servo_config
-    from ddarm_control.graph.cdr import JointStateCdr
     from ddarm_control.joint_servo import JointServo
+    from ddarm_control.messages.cdr import JointStateCdr
     from ddarm_control.servo import ServoLaw
     from ddarm_description.params import load_arm_params
 

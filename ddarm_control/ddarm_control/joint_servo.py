@@ -201,7 +201,7 @@ class CompiledServos:
     """Several joints' ``CompiledJointServo`` answering one state in one call of the
     compiled core (a composed servos process), each as its own ``answer`` would, and a new
     command written as its JointCommand bytes, stamped with the state's time, into the
-    joint's template (``layouts``: graph/cdr.py's ``JointCommandCdr.layout``). ``columns``:
+    joint's template (``layouts``: messages/cdr.py's ``JointCommandCdr.layout``). ``columns``:
     each joint's place in the state's readings."""
 
     def __init__(self, servos: list[CompiledJointServo], columns: list[int], layouts: list[tuple]) -> None:

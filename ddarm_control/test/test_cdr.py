@@ -1,8 +1,8 @@
-"""The per-tick messages' CDR built from numbers (graph/cdr.py) against rclpy's own type
+"""The per-tick messages' CDR built from numbers (messages/cdr.py) against rclpy's own type
 support (the second formulation: what Fast DDS serializes with), for random numbers,
 names and stamps: as long as rclpy's bytes of the same message, read back by rclpy as
 that message, and equal to rclpy's bytes at every byte it writes non-zero (rclpy leaves
-the padding between fields as its buffer held it; graph/cdr.py writes zeros there)."""
+the padding between fields as its buffer held it; messages/cdr.py writes zeros there)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ddarm_control.graph.cdr import (
+from ddarm_control.messages.cdr import (
     ArmStateCdr,
     CdrError,
     ClockCdr,

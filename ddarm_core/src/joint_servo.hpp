@@ -123,7 +123,7 @@ class JointServoCore {
   JointCommand answered_;
 };
 
-// Where a joint's ddarm_msgs/JointCommand CDR bytes hold each field: graph/cdr.py's
+// Where a joint's ddarm_msgs/JointCommand CDR bytes hold each field: messages/cdr.py's
 // JointCommandCdr computes them from the message definition (``layout``), and its template
 // holds the rest (the encapsulation, the frame id and the joint's name). The types are the
 // message's: stamp int32 sec and uint32 nanosec, uint64 tick, float64 voltage, feedforward

@@ -220,10 +220,10 @@ def test_the_composed_servos_answer_together_as_each_alone() -> None:
     """CompiledServos (a composed process's servos answering one state in one call) against
     each joint's CompiledJointServo answering alone, over random scripts of windows, ticks
     and readings (some not finite): the same codes, the same servo states, and each new
-    command's bytes those of graph/cdr.py's ``JointCommandCdr.encode`` (which test_cdr.py
+    command's bytes those of messages/cdr.py's ``JointCommandCdr.encode`` (which test_cdr.py
     checks against rclpy's serialization)."""
-    from ddarm_control.graph.cdr import JointCommandCdr
     from ddarm_control.joint_servo import NOT_FINITE, REPEAT, WAITING, CompiledServos
+    from ddarm_control.messages.cdr import JointCommandCdr
 
     rng = np.random.default_rng(11)
     names = PARAMS.joint_names

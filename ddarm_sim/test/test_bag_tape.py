@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from ddarm_control.graph.cdr import ArmStateCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
+from ddarm_control.messages.cdr import ArmStateCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
 from ddarm_msgs.msg import ArmState, DriveState, JointCommand, SampledTrajectory
 from ddarm_sim.analysis.bag_tape import bag_to_tape
 from ddarm_sim.analysis.tape import FIELDS, TapeBuilder
@@ -98,18 +98,19 @@ def tape_by_messages(bag: Path, end_ns=None, start_ns=None):
 
 @st.composite
 def bags(draw):
-    """A bag's messages in order: (topic, bytes, log time)."""
+    """A bag's messages in order: (topic, bytes, log time). Hypothesis draws the bag's
+    shape (its length and seed); a generator of that seed, its numbers and each tick's
+    choices (how each message is written, or not)."""
     n = draw(st.integers(3, 30))
-    floats = st.floats(-10, 10, width=64)
-    six = st.lists(floats, min_size=6, max_size=6).map(np.array)
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    six = lambda: rng.uniform(-10, 10, 6)  # noqa: E731
     out = []
-    switch = {j: draw(st.integers(0, n)) for j in range(6)}  # the tick each servo takes reference 2 from
+    switch = rng.integers(0, n + 1, 6)  # the tick each servo takes reference 2 from
 
     def reference(rid: int, start: int) -> None:
         msg = SampledTrajectory(reference_id=rid, joint_names=NAMES, start_tick=start, period=PERIOD_NS * 1e-9)
-        rows = draw(st.integers(1, n + 2))
-        msg.position = draw(st.lists(floats, min_size=6 * rows, max_size=6 * rows))
-        msg.velocity = draw(st.lists(floats, min_size=6 * rows, max_size=6 * rows))
+        rows = int(rng.integers(1, n + 3))
+        msg.position, msg.velocity = rng.uniform(-10, 10, 6 * rows).tolist(), rng.uniform(-10, 10, 6 * rows).tolist()
         out.append(("/ddarm/reference", serialize_message(msg), start * PERIOD_NS))
 
     reference(1, 0)
@@ -118,9 +119,9 @@ def bags(draw):
             reference(2, k)  # a second reference; and another window of the first
             reference(1, k)
         sec, nanosec = divmod(k * PERIOD_NS, 10**9)
-        p, v, a, e = (draw(six) for _ in range(4))
-        floats5 = [draw(six) for _ in range(5)]
-        flags = [draw(st.lists(st.booleans(), min_size=6, max_size=6)).copy() for _ in range(3)]
+        p, v, a, e = six(), six(), six(), six()
+        floats5 = [six() for _ in range(5)]
+        flags = [rng.integers(0, 2, 6).astype(bool) for _ in range(3)]
         js = JointState(name=NAMES, position=p.tolist(), velocity=v.tolist(), effort=e.tolist())
         gt = ArmState(tick=k, name=NAMES, position=p.tolist(), velocity=v.tolist(), acceleration=a.tolist())
         gt.effort = e.tolist()
@@ -135,28 +136,27 @@ def bags(draw):
         }
         theirs = dict(zip(ours, (js, gt, dr)))
         for topic in ours:
-            how = draw(st.sampled_from(["ours", "ours", "rclpy", "missing", "twice", "junk"]))
-            if how == "missing" and (topic != "/joint_states" or k):
+            how = rng.choice(["ours", "ours", "rclpy", "missing", "twice", "junk"])
+            if how == "missing" and (topic != "/joint_states" or 0 < k < n):  # (a state first and last)
                 continue
             data = serialize_message(theirs[topic]) if how == "rclpy" else ours[topic]
             out.append((topic, data, k * PERIOD_NS))
-            if how == "twice":  # again, other numbers: the later one counts
-                again = ours["/joint_states"] if topic == "/joint_states" else ours[topic]
-                other = JointStateCdr(NAMES).encode(sec, nanosec, draw(six), v, e)
-                out.append((topic, other if topic == "/joint_states" else again, k * PERIOD_NS))
+            if how == "twice":  # again, other numbers where they are a state's: the later one counts
+                other = JointStateCdr(NAMES).encode(sec, nanosec, six(), v, e)
+                out.append((topic, other if topic == "/joint_states" else data, k * PERIOD_NS))
             if how == "junk":
-                out.append((topic, draw(st.binary(max_size=40)), k * PERIOD_NS))
+                out.append((topic, rng.bytes(int(rng.integers(0, 41))), k * PERIOD_NS))
         for j, joint in enumerate(NAMES):
-            if draw(st.integers(0, 5)) == 0:
+            if rng.integers(0, 6) == 0:
                 continue  # no command for this tick
-            rid = draw(st.sampled_from([7, 2, 2])) if k >= switch[j] else 1
-            ff, brake = draw(floats), draw(st.booleans())
+            rid = int(rng.choice([7, 2, 2])) if k >= switch[j] else 1
+            ff, brake = float(rng.uniform(-10, 10)), bool(rng.integers(0, 2))
             c = JointCommand(joint_name=joint, tick=k, voltage=1.0, feedforward=ff, brake_active=brake)
             c.reference_id = rid
             c.header.stamp.sec, c.header.stamp.nanosec = sec, nanosec
             data = (
                 serialize_message(c)
-                if draw(st.booleans())
+                if rng.integers(0, 2)
                 else JointCommandCdr(joint).encode(sec, nanosec, k, 1.0, ff, 0.0, brake, rid)
             )
             out.append((f"/ddarm/{joint}/command", data, k * PERIOD_NS))

@@ -164,9 +164,9 @@ def realtime_floor(seconds: float) -> dict:
     import numpy as np
     from sensor_msgs.msg import JointState
 
-    from ddarm_control.graph.cdr import JointCommandCdr, JointStateCdr
     from ddarm_control.graph.intra_process import GraphNode
     from ddarm_control.graph.topics import JOINT_STATES, command_topic, tick_qos
+    from ddarm_control.messages.cdr import JointCommandCdr, JointStateCdr
     from ddarm_msgs.msg import JointCommand
     from ddarm_sim.stepping.realtime import Freshness, histogram_bin, histogram_percentile_ms
 

@@ -9,8 +9,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ddarm_msgs.msg import FeedforwardTorque, SampledTrajectory
 
+from ..messages.cdr import State
 from ..trajectories.reference import Sampled
-from .cdr import State
 
 
 def _doubles(x: np.ndarray) -> array:
@@ -134,6 +134,6 @@ def get_message(type_name: str):
 
 
 def state_of(msg) -> State:
-    """A sensor_msgs/JointState object's fields, as graph/cdr.py reads them from bytes."""
+    """A sensor_msgs/JointState object's fields, as messages/cdr.py reads them from bytes."""
     stamp = msg.header.stamp
     return State(stamp.sec, stamp.nanosec, tuple(msg.name), msg.position, msg.velocity, msg.effort)

@@ -11,7 +11,7 @@ The rules:
   when it asked for the other form: a raw subscriber (the recorder) gets bytes, an
   ordinary one an object, a per-tick reader (``GraphNode.create_tick_subscription``) the
   message as published. The plant and the servos publish their per-tick messages as CDR
-  bytes (graph/cdr.py), so the bag gets them without serialization. Delivery is in publish
+  bytes (messages/cdr.py), so the bag gets them without serialization. Delivery is in publish
   order, from the process's loop (``drain``), never inside ``publish``, so a chain of
   callbacks (state -> servo -> command -> plant -> next state) is a loop, not a recursion.
 - Such a message goes through DDS as well only when a subscriber outside the process is

@@ -40,7 +40,6 @@ from ddarm_msgs.msg import ServoState as ServoStateMsg
 
 from ..controller import JointServoChoice
 from ..graph import conversions as conv
-from ..graph.cdr import CdrError, JointCommandCdr, JointStateCdr, State
 from ..graph.intra_process import GraphNode
 from ..graph.parameters import config_from, declare_parameters
 from ..graph.run import release_memory, run_node
@@ -56,6 +55,7 @@ from ..graph.topics import (
     tick_qos,
 )
 from ..joint_servo import REPEAT, WAITING, Command, CompiledJointServo, CompiledServos, Waiting, joint_servo
+from ..messages.cdr import CdrError, JointCommandCdr, JointStateCdr, State
 from ..servo import servo_law
 from ..ticks import TickClock
 
@@ -252,7 +252,7 @@ def fan_out(nodes: list[ServoNode], handler: str):
 
 def subscribe_states(owner: GraphNode, nodes: list[ServoNode], qos) -> None:
     """``owner``'s /joint_states subscription, each state read once and handed to
-    ``nodes`` in order: from its CDR bytes (graph/cdr.py: no JointState object is built;
+    ``nodes`` in order: from its CDR bytes (messages/cdr.py: no JointState object is built;
     bytes that are no JointState are refused on each node's status), or from the object
     (in a container, a state from DDS: a plant outside the process)."""
 

@@ -49,8 +49,8 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..graph.cdr import CdrError, ControllerStateCdr, read_joint_state
 from ..graph.topics import JOINT_STATES, STATE_BACKLOG, event_qos, tick_qos
+from ..messages.cdr import CdrError, ControllerStateCdr, read_joint_state
 from ..ticks import cdr_stamp_ns, stamp_ns
 from ..trajectories.tolerances import GoalCheck, Tolerance, judge, merged
 

@@ -3,7 +3,7 @@ indexed by the header stamps (tick k = stamp / period), a tick missing from the 
 of NaN.
 
 The per-tick topics are read a topic at a time as columns: the messages of the shape the
-graph writes them (graph/cdr.py's templates, ``columns``: these joint names, zero
+graph writes them (messages/cdr.py's templates, ``columns``: these joint names, zero
 padding) at their fixed offsets, all at once; any other (rclpy's bytes, another
 publisher's) through mcap_ros2 one by one, and skipped with a warning where they do not
 decode. Decoding every message through mcap_ros2 takes three times as long (a 30 s
@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ddarm_control.graph.cdr import ArmStateCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
+from ddarm_control.messages.cdr import ArmStateCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
 from ddarm_sim.analysis.tape import Tape, TapeBuilder
 from ddarm_sim.recording.bag import BagError, BagFile, Decoder
 

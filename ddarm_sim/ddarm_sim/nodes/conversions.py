@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 
-from ddarm_control.graph.cdr import ArmStateCdr, CdrError, ClockCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
+from ddarm_control.messages.cdr import ArmStateCdr, CdrError, ClockCdr, DriveStateCdr, JointCommandCdr, JointStateCdr
 from ddarm_control.ticks import stamp_ns
 from ddarm_msgs.msg import Disturbance as DisturbanceMsg
 from ddarm_sim.plant.config import Measurement
@@ -23,7 +23,7 @@ stamp_to_ns = stamp_ns  # ddarm_control.ticks: the one decoding of a stamp
 
 class TickMessages:
     """The plant's per-tick messages of a measurement as CDR bytes built from its arrays
-    (graph/cdr.py: no message object is built; the recorder writes these bytes, in a
+    (messages/cdr.py: no message object is built; the recorder writes these bytes, in a
     container too). The fields: /joint_states the encoder readings with effort the motor
     torque applied; ground truth the true state; drive state the drives' signals and flags."""
 

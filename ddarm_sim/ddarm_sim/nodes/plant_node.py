@@ -124,7 +124,7 @@ class PlantNode(GraphNode):
         self.pub_truth = self.create_publisher(ArmState, GROUND_TRUTH, qos)
         self.pub_drive = self.create_publisher(DriveState, DRIVE_STATE, qos)
         self.pub_clock = self.create_publisher(Clock, CLOCK, clock_qos())
-        self.messages = conv.TickMessages(self.names, self.clock.period_ns)  # CDR bytes (graph/cdr.py)
+        self.messages = conv.TickMessages(self.names, self.clock.period_ns)  # CDR bytes (messages/cdr.py)
         for i, name in enumerate(self.names):
             take = conv.command_callback(i, name, command_topic(name), self.on_command, self._refuse)
             self.create_tick_subscription(JointCommand, command_topic(name), take, qos, when_asked=self.realtime)

@@ -28,7 +28,6 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from ddarm_control.graph import announce
-from ddarm_control.graph.cdr import CdrError, TfMessageCdr, read_joint_state
 from ddarm_control.graph.intra_process import GraphNode
 from ddarm_control.graph.parameters import declare_parameters
 from ddarm_control.graph.run import run_node
@@ -44,6 +43,7 @@ from ddarm_control.graph.topics import (
     tf_qos,
     tick_qos,
 )
+from ddarm_control.messages.cdr import CdrError, TfMessageCdr, read_joint_state
 from ddarm_control.ticks import TickClock, cdr_stamp_ns
 from ddarm_description.kinematics.urdf_tree import UrdfJoint, UrdfTree
 from ddarm_sim.graph.node_parameters import STATE_PUBLISHER_PARAMETERS as PARAMETERS
@@ -78,7 +78,7 @@ class StatePublisherNode(GraphNode):
         self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, latched_qos())
         self.pub_static = self.create_publisher(TFMessage, TF_STATIC, latched_qos())
         self.pub_tf = self.create_publisher(TFMessage, TF, tf_qos())
-        # /tf as CDR built from the poses (graph/cdr.py): building the TFMessage and
+        # /tf as CDR built from the poses (messages/cdr.py): building the TFMessage and
         # serializing it cost ~380 us a /tf, the closed-form poses and the bytes ~15
         self.tf_cdr = TfMessageCdr([(j.parent, j.child) for j in self.tree.moving])
         self.pub_description.publish(String(data=self.tree.text))

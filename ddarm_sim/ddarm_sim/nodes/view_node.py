@@ -26,13 +26,13 @@ from collections import deque
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ddarm_control.graph.cdr import JointStateCdr
 from ddarm_control.graph.conversions import get_message, msg_to_sampled
 from ddarm_control.graph.intra_process import GraphNode
 from ddarm_control.graph.parameters import declare_parameters
 from ddarm_control.graph.run import run_node
 from ddarm_control.graph.status import StatusReporter
 from ddarm_control.graph.topics import JOINT_STATES, JOINTS, REFERENCE, latched_reader_qos, publisher_qos, shown
+from ddarm_control.messages.cdr import JointStateCdr
 from ddarm_control.ticks import cdr_stamp_ns
 from ddarm_control.trajectories.reference import Sampled
 from ddarm_sim.graph import view

@@ -14,8 +14,9 @@ the message objects and converting them for DDS was a fifth of the plant's CPU
 header 00 01 00 00, then each field aligned to its size from the end of that header), as
 Fast DDS's ROS 2 type support writes it; ddarm_control/test/test_cdr.py checks every
 encoder against rclpy's serialization and deserialization of the same message. The
-readers are graph/cdr_reader.py's; a template also reads bytes of its own shape at its
-offsets (``read``: a state in ~1 us where the field-by-field reader takes ~5).
+readers are messages/cdr_reader.py's; a template also reads bytes of its own shape at its
+offsets (``read``: a state in ~1 us where the field-by-field reader takes ~5), and a
+bag's many at once (``columns``).
 """
 
 from __future__ import annotations
@@ -32,8 +33,10 @@ from .cdr_reader import (
     CdrError,
     Command,
     State,
+    read_columns,
     read_joint_command,
     read_joint_state,
+    stamp_fields,
 )
 
 __all__ = [
@@ -107,44 +110,6 @@ def _views(buf: bytearray, dtype: str, offsets: Sequence[int], n: int) -> tuple[
     return tuple(np.frombuffer(buf, dtype=dtype, count=n, offset=at) for at in offsets)
 
 
-#: a field of a template read as a column (``columns``): (offset, numpy dtype, count)
-Field = tuple[int, str, int]
-
-
-def _stamp_fields(at: int) -> dict[str, Field]:
-    return {"sec": (at, "<i4", 1), "nanosec": (at + 4, "<u4", 1)}
-
-
-def read_columns(template: bytes, fields: dict[str, Field], datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
-    """Many messages of one template's shape read at once (a bag's per-tick topic): which
-    of ``datas`` have its shape (its length, and its bytes wherever ``fields`` are not: the
-    encapsulation, names, counts and zero padding), and for those, in their order, each
-    field's values (a count of 1: one value a message, else a row of ``count``). A bool
-    field ("?") must hold 0 or 1. The rest (another shape, rclpy's padding) is the
-    caller's to read another way."""
-    n = len(template)
-    same = np.fromiter((len(d) == n for d in datas), bool, len(datas))
-    if not same.any():
-        return same, {}
-    rows = np.frombuffer(b"".join(d for d, ok in zip(datas, same) if ok), np.uint8).reshape(-1, n)
-    fixed = np.ones(n, bool)
-    for at, dtype, count in fields.values():
-        fixed[at : at + np.dtype(dtype).itemsize * count] = False
-    ok = (rows[:, fixed] == np.frombuffer(template, np.uint8)[fixed]).all(axis=1)
-    for at, dtype, count in fields.values():
-        if dtype == "?":
-            ok &= (rows[:, at : at + count] <= 1).all(axis=1)
-    rows = rows[ok]
-    out = {}
-    for name, (at, dtype, count) in fields.items():
-        size = np.dtype(dtype).itemsize
-        values = np.ascontiguousarray(rows[:, at : at + size * count]).view(np.dtype(dtype))
-        values = values.reshape(rows.shape[0], count)
-        out[name] = values[:, 0] if count == 1 else values
-    same[same] = ok
-    return same, out
-
-
 class JointStateCdr:
     """sensor_msgs/JointState of ``names``: stamp, position, velocity, effort."""
 
@@ -167,7 +132,7 @@ class JointStateCdr:
     def columns(self, datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
         """``read_columns`` of this shape: sec, nanosec, position, velocity, effort."""
         arrays = {"position": self.position, "velocity": self.velocity, "effort": self.effort}
-        fields = {**_stamp_fields(self.stamp), **{k: (at, "<f8", self.n) for k, at in arrays.items()}}
+        fields = {**stamp_fields(self.stamp), **{k: (at, "<f8", self.n) for k, at in arrays.items()}}
         return read_columns(self.template, fields, datas)
 
     def read(self, data: bytes) -> State:
@@ -256,9 +221,7 @@ class ArmStateCdr:
     def columns(self, datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
         """``read_columns`` of this shape: sec, nanosec, tick and the arrays of FIELDS."""
         arrays = {k: (at, "<f8", self.n) for k, at in zip(self.FIELDS, self.arrays)}
-        return read_columns(
-            self.template, {**_stamp_fields(self.stamp), "tick": (self.tick, "<u8", 1), **arrays}, datas
-        )
+        return read_columns(self.template, {**stamp_fields(self.stamp), "tick": (self.tick, "<u8", 1), **arrays}, datas)
 
     def encode(self, sec: int, nanosec: int, tick: int, position, velocity, acceleration, effort) -> bytes:
         buf, (p, v, a, e) = self._buf, self._arrays
@@ -291,7 +254,7 @@ class DriveStateCdr:
         """``read_columns`` of this shape: sec, nanosec, the FLOATS and the FLAGS (0 or 1)."""
         floats = {k: (at, "<f8", self.n) for k, at in zip(self.FLOATS, self.floats)}
         flags = {k: (at, "?", self.n) for k, at in zip(self.FLAGS, self.flags)}
-        return read_columns(self.template, {**_stamp_fields(self.stamp), **floats, **flags}, datas)
+        return read_columns(self.template, {**stamp_fields(self.stamp), **floats, **flags}, datas)
 
     def encode(self, sec: int, nanosec: int, floats: Sequence, flags: Sequence) -> bytes:
         buf = self._buf
@@ -388,7 +351,7 @@ class JointCommandCdr:
         brake_active (0 or 1), reference_id."""
         numbers = {k: (self.numbers + 8 * i, "<f8", 1) for i, k in enumerate(("voltage", "feedforward", "error"))}
         fields = {
-            **_stamp_fields(self.stamp),
+            **stamp_fields(self.stamp),
             "tick": (self.tick, "<u8", 1),
             **numbers,
             "brake_active": (self.brake, "?", 1),

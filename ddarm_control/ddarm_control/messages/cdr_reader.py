@@ -1,13 +1,15 @@
 """Reading the graph's per-tick messages from their CDR bytes, field by field, with the
-alignment graph/cdr.py's templates write (and rclpy's serializer, whose padding may hold
+alignment messages/cdr.py's templates write (and rclpy's serializer, whose padding may hold
 anything: it is skipped, never read): a command's fields in ~2 us against ~27 us for
 rclpy's ``deserialize_message``. Bytes that are no such message are a ``CdrError`` saying
 where and why; ddarm_control/test/test_cdr.py checks the readers against rclpy's
-deserialization of random and mutated bytes."""
+deserialization of random and mutated bytes. Many messages of one template's shape are
+read at once by ``read_columns`` (a bag's per-tick topic: ``columns`` of cdr.py's templates)."""
 
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -132,3 +134,42 @@ def read_joint_state(data: bytes) -> State:
     r = _Reader(data)
     sec, nanosec = r.stamp()
     return State(sec, nanosec, r.strings(), r.doubles(), r.doubles(), r.doubles())
+
+
+#: a field of a template read as a column (``columns``): (offset, numpy dtype, count)
+Field = tuple[int, str, int]
+
+
+def stamp_fields(at: int) -> dict[str, Field]:
+    """A header's stamp at ``at`` as two columns."""
+    return {"sec": (at, "<i4", 1), "nanosec": (at + 4, "<u4", 1)}
+
+
+def read_columns(template: bytes, fields: dict[str, Field], datas: Sequence[bytes]) -> tuple[np.ndarray, dict]:
+    """Many messages of one template's shape read at once (a bag's per-tick topic): which
+    of ``datas`` have its shape (its length, and its bytes wherever ``fields`` are not: the
+    encapsulation, names, counts and zero padding), and for those, in their order, each
+    field's values (a count of 1: one value a message, else a row of ``count``). A bool
+    field ("?") must hold 0 or 1. The rest (another shape, rclpy's padding) is the
+    caller's to read another way."""
+    n = len(template)
+    same = np.fromiter((len(d) == n for d in datas), bool, len(datas))
+    if not same.any():
+        return same, {}
+    rows = np.frombuffer(b"".join(d for d, ok in zip(datas, same) if ok), np.uint8).reshape(-1, n)
+    fixed = np.ones(n, bool)
+    for at, dtype, count in fields.values():
+        fixed[at : at + np.dtype(dtype).itemsize * count] = False
+    ok = (rows[:, fixed] == np.frombuffer(template, np.uint8)[fixed]).all(axis=1)
+    for at, dtype, count in fields.values():
+        if dtype == "?":
+            ok &= (rows[:, at : at + count] <= 1).all(axis=1)
+    rows = rows[ok]
+    out = {}
+    for name, (at, dtype, count) in fields.items():
+        size = np.dtype(dtype).itemsize
+        values = np.ascontiguousarray(rows[:, at : at + size * count]).view(np.dtype(dtype))
+        values = values.reshape(rows.shape[0], count)
+        out[name] = values[:, 0] if count == 1 else values
+    same[same] = ok
+    return same, out
