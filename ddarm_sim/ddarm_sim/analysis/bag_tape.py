@@ -73,7 +73,7 @@ def bag_to_tape(
         ]
     span = _span_ms(bag, start_ns, end_ns)
     shown = -1
-    raw: dict[str, list] = {}  # topic -> [(schema, channel, bytes)] in the bag's order
+    raw: dict[str, tuple] = {}  # topic -> (schema, channel, [bytes] in the bag's order): one channel a topic
     references = _References(start_ns)
     for stream in streams:
         for schema, channel, message in stream:
@@ -86,11 +86,11 @@ def bag_to_tape(
                 if msg is not None:
                     references.add(msg)
             else:
-                raw.setdefault(channel.topic, []).append((schema, channel, message.data))
+                raw.setdefault(channel.topic, (schema, channel, []))[2].append(message.data)
     if progress is not None and shown < span[1]:  # the end shown once
         progress(span[1], span[1])
-    rows = {t: _latest(_read(PER_TICK[t], COLUMNS[t], msgs, decode)) for t, msgs in raw.items() if t in PER_TICK}
-    commands = [_command_columns(t, msgs, decode) for t, msgs in raw.items() if t.endswith("/command")]
+    rows = {t: _latest(_read(PER_TICK[t], COLUMNS[t], got, decode)) for t, got in raw.items() if t in PER_TICK}
+    commands = [_command_columns(t, got, decode) for t, got in raw.items() if t.endswith("/command")]
     decode.warn(bag.path)
     if not references.windows or "/joint_states" not in rows or not rows["/joint_states"][0].size:
         raise BagError(
@@ -180,15 +180,16 @@ class _References:
                 position[sel, j], velocity[sel, j] = pos[at, j], vel[at, j]
 
 
-def _read(template: Any, columns: tuple[str, ...], msgs: list, decode: Decoder, constant: dict | None = None):
-    """(stamps in ns, {column: values}, their places in ``msgs``) of ``msgs`` (schema,
-    channel, bytes), in order: those of ``template``'s shape read as its columns (and
+def _read(template: Any, columns: tuple[str, ...], got: tuple, decode: Decoder, constant: dict | None = None):
+    """(stamps in ns, {column: values}, their places) of a topic's messages ``got``
+    (schema, channel, [bytes]), in order: those of ``template``'s shape read as its columns (and
     ``constant``'s, the ones its shape fixes), the rest decoded one by one (a message that
     does not decode, or whose arrays are not of six joints, left out)."""
+    schema, channel, datas = got
     if template is not None:
-        ok, cols = template.columns([data for _, _, data in msgs])
+        ok, cols = template.columns(datas)
     else:
-        ok, cols = np.zeros(len(msgs), bool), {}
+        ok, cols = np.zeros(len(datas), bool), {}
     parts = []  # (places, stamps, {column: values})
     if cols:
         count = int(ok.sum())
@@ -198,7 +199,7 @@ def _read(template: Any, columns: tuple[str, ...], msgs: list, decode: Decoder, 
         )
     others = []
     for i in np.flatnonzero(~ok):
-        msg = decode(*msgs[i])
+        msg = decode(schema, channel, datas[i])
         if msg is not None and all(np.size(getattr(msg, c)) == 6 for c in columns if c in JOINT_ARRAYS):
             others.append((int(i), msg))
     if others:
@@ -220,11 +221,11 @@ def _latest(read) -> tuple[np.ndarray, dict]:
     return stamps[keep], {c: v[keep] for c, v in values.items()}
 
 
-def _command_columns(topic: str, msgs: list, decode: Decoder):
+def _command_columns(topic: str, got: tuple, decode: Decoder):
     """A command topic's columns (``_read``), its joint's own shape read at once."""
     joint = topic.split("/")[-2]
     template = JointCommandCdr(joint) if joint in NAMES else None
-    return _read(template, COLUMNS["command"], msgs, decode, {"joint_name": joint})
+    return _read(template, COLUMNS["command"], got, decode, {"joint_name": joint})
 
 
 def _commands(read, tb: TapeBuilder, following: np.ndarray, first_tick: int, references: _References) -> None:
