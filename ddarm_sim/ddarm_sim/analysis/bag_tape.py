@@ -181,7 +181,7 @@ class _References:
 
 
 def _read(template: Any, columns: tuple[str, ...], got: tuple, decode: Decoder, constant: dict | None = None):
-    """(stamps in ns, {column: values}, their places) of a topic's messages ``got``
+    """(stamps in ns, {column: values}) of a topic's messages ``got``
     (schema, channel, [bytes]), in order: those of ``template``'s shape read as its columns (and
     ``constant``'s, the ones its shape fixes), the rest decoded one by one (a message that
     does not decode, or whose arrays are not of six joints, left out)."""
@@ -207,17 +207,21 @@ def _read(template: Any, columns: tuple[str, ...], got: tuple, decode: Decoder, 
         values = {c: np.array([getattr(m, c) for _, m in others]) for c in columns}
         parts.append((np.array([i for i, _ in others], np.int64), stamps, values))
     if not parts:
-        return np.zeros(0, np.int64), {}, np.zeros(0, np.int64)
-    places = np.concatenate([p for p, _, _ in parts])
-    order = np.argsort(places, kind="stable")  # the bag's order again
+        return np.zeros(0, np.int64), {}
+    order = np.argsort(np.concatenate([p for p, _, _ in parts]), kind="stable")  # the bag's order again
     stamps = np.concatenate([st for _, st, _ in parts])[order]
-    return stamps, {c: np.concatenate([v[c] for _, _, v in parts])[order] for c in columns}, places[order]
+    return stamps, {c: np.concatenate([v[c] for _, _, v in parts])[order] for c in columns}
+
+
+def _last_of(keys: np.ndarray) -> np.ndarray:
+    """The place of each key's last occurrence in ``keys``."""
+    return keys.size - 1 - np.unique(keys[::-1], return_index=True)[1]
 
 
 def _latest(read) -> tuple[np.ndarray, dict]:
     """Of messages with the same stamp, the last in the bag's order."""
-    stamps, values, _ = read
-    keep = stamps.size - 1 - np.unique(stamps[::-1], return_index=True)[1]
+    stamps, values = read
+    keep = _last_of(stamps)
     return stamps[keep], {c: v[keep] for c, v in values.items()}
 
 
@@ -232,17 +236,17 @@ def _commands(read, tb: TapeBuilder, following: np.ndarray, first_tick: int, ref
     """A command topic's feedforward and brake into the tape (the last command of each
     joint and tick in the bag's order), and from each command's tick on the reference it
     says its servo followed (``following``), where the bag holds that reference."""
-    stamps, values, _ = read
+    stamps, values = read
+    if not stamps.size:
+        return
     n = following.shape[0]
+    ticks = values["tick"].astype(np.int64)
     for j, name in enumerate(NAMES):
-        if not stamps.size:
-            return
         mine = np.flatnonzero(values["joint_name"] == name)
         if not mine.size:
             continue
-        ticks = values["tick"][mine].astype(np.int64)
-        pick = mine[mine.size - 1 - np.unique(ticks[::-1], return_index=True)[1]]
-        row = values["tick"][pick].astype(np.int64) - first_tick
+        pick = mine[_last_of(ticks[mine])]
+        row = ticks[pick] - first_tick
         ok = (row >= 0) & (row < n)
         pick, row = pick[ok], row[ok]
         tb.cols["feedforward"][row, j] = values["feedforward"][pick]
