@@ -103,7 +103,8 @@ class ViewNode(GraphNode):
         except ValueError as exc:
             self.status.refuse("reference", str(exc))
             return
-        waiting, self.awaiting = list(self.awaiting), deque(maxlen=AWAITING_STATES)
+        waiting = list(self.awaiting)
+        self.awaiting.clear()
         for stamp in waiting:
             self._reference_at(stamp)
 
