@@ -28,7 +28,8 @@ all: build
 setup: $(STAMP_VENV)
 
 # --no-compile: pip would byte-compile every file of the ~1 GB it installs (about 30 of its
-# ~100 s here); Python compiles the modules a run imports, once, on first import instead
+# ~100 s here); `make build` writes the bytecode of what DDArm imports instead
+# (ros2_ws/tools/compile_bytecode.py: a first import would not where PYTHONDONTWRITEBYTECODE is set)
 $(STAMP_VENV): requirements.lock ros2_ws/tools/repair_ros_wheels.py
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --no-compile --disable-pip-version-check -r requirements.lock
@@ -45,6 +46,7 @@ $(STAMP_BUILD): $(STAMP_VENV) $(PKG_SOURCES)
 	colcon --log-base log build --symlink-install --base-paths src $$compat --event-handlers console_cohesion- status- \
 	  --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$$VIRTUAL_ENV/bin/python"
 	cd $(CURDIR)
+	python ros2_ws/tools/compile_bytecode.py  # every node start reads it, PYTHONDONTWRITEBYTECODE or not
 	printf '#!/usr/bin/env bash\n# the ddarm command: the venv and the workspace, then the CLI\nsource "%s/ros2_ws/env.sh"\nexec python -m ddarm_sim.cli "$$@"\n' "$(CURDIR)" > $(VENV)/bin/ddarm
 	chmod +x $(VENV)/bin/ddarm
 	touch $(CURDIR)/$@

@@ -1,5 +1,6 @@
 """Foundation: executables found as `ros2 run` finds them and start; ddarm_msgs
-between two processes; the ROS-free core imports no ROS."""
+between two processes; the ROS-free core imports no ROS; the build writes the
+bytecode a node start reads."""
 
 from __future__ import annotations
 
@@ -181,3 +182,17 @@ def test_a_localhost_profile_of_your_own_replaces_the_project_s(tmp_path, monkey
     for env in (Launcher(find_scenario("default"), tmp_path / "a").env, graph_env(5)):
         assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(own)
         assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+
+
+def test_the_build_writes_the_bytecode_a_node_start_reads_even_where_it_is_not_written(tmp_path):
+    """`make build`'s ros2_ws/tools/compile_bytecode.py, under PYTHONDONTWRITEBYTECODE=1,
+    writes the .pyc of DDArm's node modules and of what they import lazily (scipy's
+    interpolation, through the trajectories' warm-up), here into a cache of its own."""
+    import os
+
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", PYTHONPYCACHEPREFIX=str(tmp_path))
+    tool = ROOT / "ros2_ws" / "tools" / "compile_bytecode.py"
+    out = subprocess.run([sys.executable, str(tool)], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    written = {p.name.split(".")[0] for p in tmp_path.rglob("*.pyc")}
+    assert {"container_node", "servo_node", "recorder_node", "_bsplines"} <= written, sorted(written)[:20]

@@ -1,0 +1,46 @@
+"""Write the bytecode (``__pycache__/*.pyc``) of every module DDArm's packages import,
+theirs and the venv's, whatever ``PYTHONDONTWRITEBYTECODE`` says.
+
+The venv is installed with ``pip --no-compile`` (Makefile: compiling all of it took a
+third of the install), so Python compiles a module on its first import and writes its
+``.pyc`` then, unless ``PYTHONDONTWRITEBYTECODE`` is set (many container images set it):
+then every process compiles numpy, scipy, rclpy and the rest again each time it starts,
+about 1.3 s more of CPU a node start (the container node: 2.7 s against 1.4 s), times
+eleven in `--layout separate`. Run by `make build`, after the workspace is built."""
+
+from __future__ import annotations
+
+import sys
+
+sys.dont_write_bytecode = False  # before any import below: this run writes what it imports
+
+import importlib  # noqa: E402
+import pkgutil  # noqa: E402
+import time  # noqa: E402
+
+PACKAGES = ("ddarm_description", "ddarm_core", "ddarm_control", "ddarm_sim")
+
+
+def import_all() -> int:
+    """Import every module of DDArm's packages (their tests aside), and run what a node
+    imports only when it starts (scipy.interpolate, through the trajectories' warm-up)."""
+    count = 0
+    for name in PACKAGES:
+        package = importlib.import_module(name)
+        for info in pkgutil.walk_packages(package.__path__, prefix=f"{name}."):
+            if ".test" in info.name or info.name.endswith("__main__"):
+                continue
+            importlib.import_module(info.name)
+            count += 1
+    from ddarm_control.trajectories.waypoints import warm_up
+
+    warm_up()
+    return count
+
+
+if __name__ == "__main__":
+    start = time.monotonic()
+    n = import_all()
+    print(
+        f"bytecode written for {n} DDArm modules and all they import ({len(sys.modules)} modules, {time.monotonic() - start:.1f} s)"
+    )
