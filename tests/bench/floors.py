@@ -21,7 +21,9 @@ six commands of the tick are in. No physics, no law, no recorder.
   arrived since the previous period; stale: an older one); the floor of the realtime
   rows with an external controller.
 
-Run alone: ``python tests/bench/floors.py [--seconds 5]``.
+Run alone: ``python tests/bench/floors.py [--seconds 5]``; ``--container-budget [--runs N]``
+prints, in one run, what half the in-process floor's speed (the container's target in
+tests/bench/README.md) leaves a tick, beside what the plant's step alone takes there.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 NAMES = [f"joint_{i}" for i in range(1, 7)]
 PERIOD_NS = 1_000_000  # 1 kHz, the graph's rate
@@ -270,11 +273,36 @@ def in_process_floor(seconds: float) -> float:
     return seconds / wall
 
 
+def container_budget(seconds: float) -> tuple[float, float]:
+    """(us a tick of the in-process floor, us a tick of ``Plant.step`` called from Python
+    with the bench scenario's voltages), measured one after the other."""
+    import tempfile
+
+    from bench_graph import in_process, scenario_file
+
+    floor = in_process_floor(seconds)
+    with tempfile.TemporaryDirectory() as d:
+        step_us = in_process(scenario_file(seconds, Path(d)))[2]
+    return 1e3 / floor, step_us
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--servos", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--container-budget", action="store_true", help="the container target's arithmetic")
+    ap.add_argument("--runs", type=int, default=3, help="with --container-budget: measurements, alternating")
     args = ap.parse_args()
+    if args.container_budget:
+        for _ in range(args.runs):
+            tick_us, step_us = container_budget(args.seconds)
+            print(
+                f"in-process floor {tick_us:5.1f} us a tick; half its speed leaves {2 * tick_us:5.1f} us a tick "
+                f"for the exchange and all work; Plant.step alone {step_us:5.1f} us; "
+                f"left for the exchange: {2 * tick_us - step_us:5.1f} us (the floor's: {tick_us:5.1f})",
+                flush=True,
+            )
+        sys.exit(0)
     if args.servos:
         _serve_forever()
         sys.exit(0)
