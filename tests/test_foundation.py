@@ -193,6 +193,6 @@ def test_the_build_writes_the_bytecode_a_node_start_reads_even_where_it_is_not_w
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", PYTHONPYCACHEPREFIX=str(tmp_path))
     tool = ROOT / "ros2_ws" / "tools" / "compile_bytecode.py"
     out = subprocess.run([sys.executable, str(tool)], env=env, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
+    assert out.returncode == 0 and "not imported" not in out.stdout, out.stdout + out.stderr
     written = {p.name.split(".")[0] for p in tmp_path.rglob("*.pyc")}
     assert {"container_node", "servo_node", "recorder_node", "_bsplines"} <= written, sorted(written)[:20]

@@ -21,26 +21,37 @@ import time  # noqa: E402
 PACKAGES = ("ddarm_description", "ddarm_core", "ddarm_control", "ddarm_sim")
 
 
-def import_all() -> int:
+def import_all() -> tuple[int, list[str]]:
     """Import every module of DDArm's packages (their tests aside), and run what a node
-    imports only when it starts (scipy.interpolate, through the trajectories' warm-up)."""
-    count = 0
+    imports only when it starts (scipy.interpolate, through the trajectories' warm-up).
+    Returns how many imported, and what failed and why: a warm-up never fails a build
+    (the module then compiles at its import, as without this tool)."""
+    count, failed = 0, []
     for name in PACKAGES:
         package = importlib.import_module(name)
-        for info in pkgutil.walk_packages(package.__path__, prefix=f"{name}."):
+        for info in pkgutil.walk_packages(package.__path__, prefix=f"{name}.", onerror=failed.append):
             if ".test" in info.name or info.name.endswith("__main__"):
                 continue
-            importlib.import_module(info.name)
-            count += 1
-    from ddarm_control.trajectories.waypoints import warm_up
+            try:
+                importlib.import_module(info.name)
+                count += 1
+            except Exception as exc:
+                failed.append(f"{info.name}: {exc!r}")
+    try:
+        from ddarm_control.trajectories.waypoints import warm_up
 
-    warm_up()
-    return count
+        warm_up()
+    except Exception as exc:
+        failed.append(f"the trajectories' warm-up: {exc!r}")
+    return count, failed
 
 
 if __name__ == "__main__":
     start = time.monotonic()
-    n = import_all()
+    n, failed = import_all()
     print(
-        f"bytecode written for {n} DDArm modules and all they import ({len(sys.modules)} modules, {time.monotonic() - start:.1f} s)"
+        f"bytecode written for {n} DDArm modules and all they import "
+        f"({len(sys.modules)} modules, {time.monotonic() - start:.1f} s)"
     )
+    for line in failed:
+        print(f"  not imported, so not compiled: {line}")
