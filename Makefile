@@ -46,6 +46,7 @@ $(STAMP_BUILD): $(STAMP_VENV) $(PKG_SOURCES)
 	colcon --log-base log build --symlink-install --base-paths src $$compat --event-handlers console_cohesion- status- \
 	  --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$$VIRTUAL_ENV/bin/python"
 	cd $(CURDIR)
+	$(ENV)  # again: the workspace's install/ did not exist when it was sourced first
 	python ros2_ws/tools/compile_bytecode.py  # every node start reads it, PYTHONDONTWRITEBYTECODE or not
 	printf '#!/usr/bin/env bash\n# the ddarm command: the venv and the workspace, then the CLI\nsource "%s/ros2_ws/env.sh"\nexec python -m ddarm_sim.cli "$$@"\n' "$(CURDIR)" > $(VENV)/bin/ddarm
 	chmod +x $(VENV)/bin/ddarm

@@ -28,7 +28,11 @@ def import_all() -> tuple[int, list[str]]:
     (the module then compiles at its import, as without this tool)."""
     count, failed = 0, []
     for name in PACKAGES:
-        package = importlib.import_module(name)
+        try:
+            package = importlib.import_module(name)
+        except Exception as exc:
+            failed.append(f"{name}: {exc!r}")
+            continue
         for info in pkgutil.walk_packages(package.__path__, prefix=f"{name}.", onerror=failed.append):
             if ".test" in info.name or info.name.endswith("__main__"):
                 continue

@@ -216,20 +216,20 @@ def sweep_throughput(directory: Path, workers: int) -> float:
     return SWEEP_TRIALS / (time.perf_counter() - t0)
 
 
-def graph(path: Path, layout: str) -> dict:
+def graph(path: Path, layout: str, record: bool = True) -> dict:
     """One graph run: real-time factor, per-tick wall p50/p99, resends, CPU per
-    simulated second per process, messages per tick (from the bag)."""
+    simulated second per process, messages per tick (from the bag; none unrecorded)."""
     from ddarm_control.graph import announce
     from ddarm_sim.recording.bag import info
 
     sim = load_scenario(path).duration_s
     with tempfile.TemporaryDirectory() as d:
         with open(os.devnull, "w") as null:
-            result = Launcher(path, Path(d) / "run", layout=layout, quiet=True, out=null).run()
+            result = Launcher(path, Path(d) / "run", layout=layout, quiet=True, out=null, record=record).run()
         if result.exit_code != 0:
             raise RuntimeError(f"graph run failed: {result.failed_node}")
         log = (Path(d) / "run" / "logs" / ("container.log" if layout == "container" else "plant.log")).read_text()
-        summary = info(result.bag)
+        topics = info(result.bag).topics if record else {}
     times = [float(line.split("[")[2].split("]")[0]) for line in log.splitlines() if announce.PROGRESS in line]
     rtf = (len(times) - 1) / (times[-1] - times[0]) if len(times) >= 2 else sim / result.wall_time_s
     done = result.summary
@@ -240,7 +240,7 @@ def graph(path: Path, layout: str) -> dict:
     ticks = round(sim * 1000) + 1
     per_tick = {
         n: c
-        for n, (_, c) in summary.topics.items()
+        for n, (_, c) in topics.items()
         if n in ("/joint_states", "/clock", "/ddarm/ground_truth", "/ddarm/drive_state") or n.endswith("/command")
     }
     return {
@@ -249,7 +249,7 @@ def graph(path: Path, layout: str) -> dict:
         "p99_ms": done.p99_ms,
         "resends": done.resends,
         "cpu_per_sim_s": cpu,
-        "messages_per_tick": sum(c for _, c in summary.topics.values()) / ticks,
+        "messages_per_tick": sum(c for _, c in topics.values()) / ticks,
         "fewest_per_tick_topic": (min(per_tick.values()) if len(per_tick) == 10 else 0, ticks),
     }
 

@@ -21,9 +21,10 @@ six commands of the tick are in. No physics, no law, no recorder.
   arrived since the previous period; stale: an older one); the floor of the realtime
   rows with an external controller.
 
-Run alone: ``python tests/bench/floors.py [--seconds 5]``; ``--container-budget [--runs N]``
-prints, in one run, what half the in-process floor's speed (the container's target in
-tests/bench/README.md) leaves a tick, beside what the plant's step alone takes there.
+Run alone: ``python tests/bench/floors.py [--seconds 5]``; ``--container-budget [--runs N]
+[--plot PNG]`` measures, one after the other, what half the in-process floor's speed (the
+container's target in tests/bench/README.md) leaves a tick, what the plant's step alone
+takes, and what the container takes with and without its bag.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 NAMES = [f"joint_{i}" for i in range(1, 7)]
 PERIOD_NS = 1_000_000  # 1 kHz, the graph's rate
@@ -164,7 +167,6 @@ def middleware_floor(seconds: float) -> float:
 def realtime_floor(seconds: float) -> dict:
     """The exchange on the wall clock: joint-ticks fresh and stale and the commands' age
     at the period that takes them (``Freshness``, the realtime plant's own counts)."""
-    import numpy as np
     from sensor_msgs.msg import JointState
 
     from ddarm_control.graph.intra_process import GraphNode
@@ -273,17 +275,52 @@ def in_process_floor(seconds: float) -> float:
     return seconds / wall
 
 
-def container_budget(seconds: float) -> tuple[float, float]:
-    """(us a tick of the in-process floor, us a tick of ``Plant.step`` called from Python
-    with the bench scenario's voltages), measured one after the other."""
+def container_budget(seconds: float) -> dict[str, float]:
+    """The container target's arithmetic, us a tick, each measured one after the other:
+    the in-process floor's tick (``floor``), ``Plant.step`` called from Python with the
+    bench scenario's voltages (``step``), and the container's tick with and without its
+    bag (``container``, ``container_unrecorded``); half the floor's speed leaves two
+    floor ticks for the exchange and all work."""
     import tempfile
 
-    from bench_graph import in_process, scenario_file
+    from bench_graph import graph, in_process, scenario_file
 
-    floor = in_process_floor(seconds)
+    out = {"floor": 1e3 / in_process_floor(seconds)}
     with tempfile.TemporaryDirectory() as d:
-        step_us = in_process(scenario_file(seconds, Path(d)))[2]
-    return 1e3 / floor, step_us
+        path = scenario_file(seconds, Path(d))
+        out["step"] = in_process(path)[2]
+        out["container"] = 1e3 / graph(path, "container")["rtf"]
+        out["container_unrecorded"] = 1e3 / graph(path, "container", record=False)["rtf"]
+    return out
+
+
+def plot_container_budget(runs: list[dict[str, float]], path: Path) -> None:
+    """Each run's bars: the budget (half the floor's speed), what the floor's exchange and
+    the plant's step alone take, and the container without and with its bag."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    width = 0.8 / len(runs)
+    for i, r in enumerate(runs):
+        x = np.arange(4) + (i - (len(runs) - 1) / 2) * width
+        first = i == 0
+        ax.bar(
+            x[0], 2 * r["floor"], width, color="tab:green", label="target: half the floor's speed" if first else None
+        )
+        ax.bar(x[1], r["floor"], width, color="tab:gray", label="the floor's exchange" if first else None)
+        ax.bar(x[1], r["step"], width, bottom=r["floor"], color="tab:blue", label="Plant.step alone" if first else None)
+        ax.bar(x[2], r["container_unrecorded"], width, color="tab:orange", label="the container" if first else None)
+        ax.bar(x[3], r["container"], width, color="tab:orange")
+    ax.set_xticks(range(4), ["budget", "floor + step", "container, no bag", "container, bag"])
+    ax.set_ylabel("wall us per simulated tick")
+    ax.set_title(f"The container against half its in-process floor ({len(runs)} runs, alternating)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
@@ -292,16 +329,22 @@ if __name__ == "__main__":
     ap.add_argument("--servos", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--container-budget", action="store_true", help="the container target's arithmetic")
     ap.add_argument("--runs", type=int, default=3, help="with --container-budget: measurements, alternating")
+    ap.add_argument("--plot", help="with --container-budget: a bar chart of the runs, to this PNG")
     args = ap.parse_args()
     if args.container_budget:
+        runs = []
         for _ in range(args.runs):
-            tick_us, step_us = container_budget(args.seconds)
+            r = container_budget(args.seconds)
+            runs.append(r)
             print(
-                f"in-process floor {tick_us:5.1f} us a tick; half its speed leaves {2 * tick_us:5.1f} us a tick "
-                f"for the exchange and all work; Plant.step alone {step_us:5.1f} us; "
-                f"left for the exchange: {2 * tick_us - step_us:5.1f} us (the floor's: {tick_us:5.1f})",
+                f"in-process floor {r['floor']:5.1f} us a tick; half its speed leaves {2 * r['floor']:5.1f} us "
+                f"for the exchange and all work; Plant.step alone {r['step']:5.1f} us, which leaves "
+                f"{2 * r['floor'] - r['step']:5.1f} us for the exchange (the floor's: {r['floor']:5.1f}); "
+                f"the container {r['container_unrecorded']:6.1f} us without its bag, {r['container']:6.1f} with it",
                 flush=True,
             )
+        if args.plot:
+            plot_container_budget(runs, Path(args.plot))
         sys.exit(0)
     if args.servos:
         _serve_forever()
