@@ -630,21 +630,46 @@ def test_sigint_to_launch_leaves_a_complete_bag(tmp_path):
 
 
 def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
+    """A recorder killed while messages come leaves a bag that ``recover`` reads whole, in
+    order, with all that was on disk before the kill: a copy of the bag taken while it
+    ran, once a copy shows its periodic flush, is what must survive. No bound on the
+    machine's speed (what a second of wall time lets it write)."""
+    import shutil
+
     from sensor_msgs.msg import JointState
 
     bag = tmp_path / "killed"
-    rec = ros_domain.start("ddarm_sim", "recorder", params={"output": str(bag), "flush_period_s": 1.0})
+    rec = ros_domain.start("ddarm_sim", "recorder", params={"output": str(bag), "flush_period_s": 0.5})
     assert rec.wait_for_output("recorder ready")
     pub = ros_domain.probe.node.create_publisher(JointState, "/joint_states", 10)
     assert ros_domain.probe.wait_for_subscribers(pub)
     sent = 0
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 3.0:
-        msg = JointState(name=["a"], position=[float(sent)])
-        msg.header.stamp.sec = sent
-        pub.publish(msg)
-        sent += 1
-        ros_domain.probe.spin_for(0.01)
+
+    def publish(n: int) -> None:
+        nonlocal sent
+        for _ in range(n):
+            msg = JointState(name=["a"], position=[float(sent)])
+            msg.header.stamp.sec = sent
+            pub.publish(msg)
+            sent += 1
+            ros_domain.probe.spin_for(0.01)
+
+    def on_disk() -> int:
+        """The /joint_states messages a copy of the bag holds now."""
+        copy = tmp_path / f"copy_{sent}"
+        shutil.copytree(bag, copy)
+        try:
+            return recover(copy).topics.get("/joint_states", (None, 0))[1]
+        except bagmod.BagError:  # nothing readable yet
+            return 0
+
+    deadline = time.monotonic() + 30
+    while on_disk() == 0:  # flushed while messages keep coming, however slow the machine
+        assert time.monotonic() < deadline and rec.alive(), f"no flush in 30 s of {sent} messages: {rec.log()[-2000:]}"
+        publish(20)
+    publish(20)
+    flushed = on_disk()
+    publish(20)
     rec.signal(signal.SIGKILL)
     rec.proc.wait()
     assert not (bag / "metadata.yaml").exists()
@@ -652,9 +677,7 @@ def test_sigkill_to_recorder_leaves_a_recoverable_bag(ros_domain, tmp_path):
     with AnyReader([bag]) as reader:
         got = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == "/joint_states"]
     assert summary.topics["/joint_states"][1] == len(got)
-    # at most the last second (plus the flush period's jitter) is lost
-    rate = sent / 3.0
-    assert len(got) >= sent - 1.5 * rate
+    assert 0 < flushed <= len(got) <= sent, (flushed, len(got), sent)
     assert [m.position[0] for m in got] == sorted(m.position[0] for m in got)
 
 
