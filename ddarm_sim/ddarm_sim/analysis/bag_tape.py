@@ -6,10 +6,9 @@ The per-tick topics are read a topic at a time as columns: the messages of the s
 graph writes them (messages/cdr.py's templates, ``columns``: these joint names, zero
 padding) at their fixed offsets, all at once; any other (rclpy's bytes, another
 publisher's) through mcap_ros2 one by one, and skipped with a warning where they do not
-decode. Decoding every message through mcap_ros2 takes three times as long (a 30 s
-container bag: 3.3 s against 10-11 s on the bench machine, most of the rest being the
-mcap reader's own parsing of the chunks); ddarm_sim/test/test_bag_tape.py checks the
-columns against that decoding."""
+decode. Decoding every message through mcap_ros2 takes about five times as long
+(tests/bench/README.md, "Reading a bag": `bag_read.py`); ddarm_sim/test/test_bag_tape.py
+checks the columns against that decoding."""
 
 from __future__ import annotations
 
@@ -123,10 +122,9 @@ def bag_to_tape(
 
     fill("/joint_states", {"position": "position", "velocity": "velocity"})
     fill("/ddarm/ground_truth", {"true_position": "position", "true_velocity": "velocity"})
-    fill("/ddarm/drive_state", {"voltage": "voltage", "torque": "torque"}, ahead=1)
     tb.cols["brake"][:] = 0.0
-    tb.cols["saturated"][:] = 0.0
-    fill("/ddarm/drive_state", {"saturated": "saturated"}, ahead=1)
+    tb.cols["saturated"][:] = 0.0  # where no drive state: none saturated
+    fill("/ddarm/drive_state", {"voltage": "voltage", "torque": "torque", "saturated": "saturated"}, ahead=1)
     following = np.full((n, 6), references.first_id, dtype=np.int64)  # the reference each servo follows
     for read in commands:
         _commands(read, tb, following, first_tick, references)
